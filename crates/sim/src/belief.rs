@@ -1,0 +1,86 @@
+//! The team's shared belief map and coverage age (SPEC §4, paper §III-C and §V-A).
+//!
+//! The belief `b̂` of a cell is its burning state at its most recent measurement (0 before the
+//! first); the coverage age is the number of UAV steps since that measurement, capped at 255
+//! (255 before the first). Measurements are exchanged, so one map serves the whole team.
+//!
+//! The map stores the step of each cell's last measurement rather than its age, so that a UAV
+//! step touches only the measured cells instead of ageing all 10 000.
+
+/// Largest coverage age; also the age of a never-measured cell.
+pub const MAX_AGE: u32 = 255;
+const NEVER: i32 = i32::MIN / 2;
+
+/// Shared belief and coverage of a grid.
+#[derive(Debug, Clone)]
+pub struct BeliefMap {
+    belief: Vec<u8>,
+    seen_at: Vec<i32>,
+    /// Index of the last completed UAV step; −1 before the first.
+    now: i32,
+}
+
+impl BeliefMap {
+    /// A map of `cells` cells, nothing measured yet.
+    pub fn new(cells: usize) -> Self {
+        Self { belief: vec![0; cells], seen_at: vec![NEVER; cells], now: -1 }
+    }
+
+    /// Forgets everything (start of an episode).
+    pub fn clear(&mut self) {
+        self.belief.fill(0);
+        self.seen_at.fill(NEVER);
+        self.now = -1;
+    }
+
+    /// Marks the start of UAV step `t`'s measurements.
+    #[inline]
+    pub fn begin_step(&mut self, t: i32) {
+        self.now = t;
+    }
+
+    /// 1 where the last measurement saw fire, row-major.
+    #[inline]
+    pub fn belief(&self) -> &[u8] {
+        &self.belief
+    }
+
+    /// Records a measurement of cell `c` in the current step; returns the belief before it.
+    #[inline]
+    pub fn measure(&mut self, c: usize, burning: u8) -> u8 {
+        let before = self.belief[c];
+        self.belief[c] = burning;
+        self.seen_at[c] = self.now;
+        before
+    }
+
+    /// Steps since cell `c` was last measured, capped at [`MAX_AGE`].
+    #[inline]
+    pub fn age(&self, c: usize) -> u32 {
+        ((self.now - self.seen_at[c]) as u32).min(MAX_AGE)
+    }
+
+    /// Writes every cell's coverage age (0–255) into `out`, row-major: with [`Self::belief`],
+    /// the compact snapshot the replay memory stores.
+    pub fn ages_into(&self, out: &mut [u8]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = self.age(c) as u8;
+        }
+    }
+
+    /// Sets a cell directly (for tests and hand-built scenarios): its belief and its age now.
+    pub fn set(&mut self, c: usize, belief: u8, age: u32) {
+        self.belief[c] = belief;
+        self.seen_at[c] = if age >= MAX_AGE { NEVER } else { self.now - age as i32 };
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.belief.len()
+    }
+
+    /// Whether the map has no cells.
+    pub fn is_empty(&self) -> bool {
+        self.belief.is_empty()
+    }
+}

@@ -1,0 +1,252 @@
+//! Configuration of one monitoring scenario: fire, wind, UAVs, sensor, episode and observation.
+//!
+//! Every number of SPEC.md §1–5 is a field here; `Default` is the **paper preset** (Table 4 of
+//! the paper). The doc comment of each field is the reference for the TOML config files and the
+//! Python keyword arguments. [`EnvConfig::validate`] rejects out-of-range values naming the key,
+//! so that a bad config is an error at load time, never a panic or a silent wrong answer later.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+use crate::uav::UavKind;
+
+/// The stochastic wildfire of SPEC §1 (paper §III-A, Algorithm 1, eqs. 1–2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FireConfig {
+    /// Grid extent along axis 0 (`i`, "x", north), in cells of 10 m.
+    pub height: usize,
+    /// Grid extent along axis 1 (`j`, "y", east), in cells of 10 m.
+    pub width: usize,
+    /// Smallest initial fuel of a cell (inclusive); drawn uniformly per cell per episode.
+    pub fuel_min: u8,
+    /// Largest initial fuel of a cell (inclusive).
+    pub fuel_max: u8,
+    /// Side of the square block of cells burning at the start, centred on the grid
+    /// (the paper's 5 × 5 block `48..=52 × 48..=52` on a 100 × 100 grid).
+    pub initial_fire_size: usize,
+    /// Largest wind speed `w_max`; the speed is uniform in `[0, w_max]`, the direction one of the
+    /// four cardinal directions, constant for an episode.
+    pub wind_max: f64,
+    /// Ignition factor κ of eqs. (2b)–(2c).
+    pub kappa: f64,
+    /// Maximum ignition distance `d_max` in cells: a burning cell can ignite cells with
+    /// `0 < ‖d‖ < d_max` (2.5 gives exactly 20 neighbour offsets).
+    pub d_max: f64,
+}
+
+impl Default for FireConfig {
+    fn default() -> Self {
+        Self {
+            height: 100,
+            width: 100,
+            fuel_min: 15,
+            fuel_max: 20,
+            initial_fire_size: 5,
+            wind_max: 1.0,
+            kappa: 0.05,
+            d_max: 2.5,
+        }
+    }
+}
+
+/// The UAV team of SPEC §3 (paper §III-B).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UavConfig {
+    /// UAV model: `fixed-wing` (2 actions: bank ±5°) or `multi-copter` (4 actions: N, E, S, W).
+    pub kind: UavKind,
+    /// Number of UAVs in the team, N.
+    pub agents: usize,
+    /// Airspeed in m/s (fixed-wing). At 20 m/s and 0.5 s per step a UAV covers one cell per step.
+    pub speed: f64,
+    /// Edge of one grid cell in metres.
+    pub cell_size: f64,
+    /// Duration of one UAV step in seconds.
+    pub step_duration: f64,
+    /// Euler sub-steps per UAV step when integrating the fixed-wing motion (eq. 3).
+    pub substeps: usize,
+    /// Bank-angle change of one fixed-wing action, in degrees.
+    pub bank_step_deg: f64,
+    /// Largest absolute bank angle of the fixed-wing, in degrees.
+    pub bank_max_deg: f64,
+    /// Standard gravity in m/s², for the fixed-wing turn rate `ψ̇ = (g / v) tan φ`.
+    pub gravity: f64,
+}
+
+impl Default for UavConfig {
+    fn default() -> Self {
+        Self {
+            kind: UavKind::FixedWing,
+            agents: 3,
+            speed: 20.0,
+            cell_size: 10.0,
+            step_duration: 0.5,
+            substeps: 5,
+            bank_step_deg: 5.0,
+            bank_max_deg: 50.0,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// The downward-looking thermal camera of SPEC §4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Sight range `d_sight` in cells: every cell whose centre lies within this Euclidean
+    /// distance of the UAV is measured (10 cells = 100 m).
+    pub d_sight: f64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self { d_sight: 10.0 }
+    }
+}
+
+/// Episode timing of SPEC §2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Monitored UAV steps per episode, `l`; the episode is truncated (a time limit) after it.
+    pub length: usize,
+    /// UAV steps per fire step, `n_fire_update`: the fire steps after UAV step `t` when
+    /// `(t + 1) % fire_update_every == 0`.
+    pub fire_update_every: usize,
+    /// Fire steps burnt before monitoring starts.
+    pub pre_burn_steps: usize,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self { length: 320, fire_update_every: 5, pre_burn_steps: 12 }
+    }
+}
+
+/// The egocentric image observation of SPEC §5.
+///
+/// The image is `2 · scales.len()` layers of `size × size` pixels: for each scale, a belief
+/// layer and a coverage layer. The paper preset is one scale of 1 cell per pixel and
+/// `size` = grid size. A scale `k > 1` max-pools the belief (and averages the coverage) over
+/// `k × k` samples per pixel, so one pixel covers `k × k` cells: `size = 32, scales = [1, 4]`
+/// gives a full-resolution local view plus a coarse view of a 128-cell window (the paper's
+/// future-work proposal), far cheaper for the network than 100 × 100.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationConfig {
+    /// Image side in pixels; the UAV sits at pixel `(size / 2, size / 2)`.
+    pub size: usize,
+    /// Cells per pixel of each view, each an integer ≥ 1; one belief and one coverage layer per
+    /// view, stacked in this order.
+    pub scales: Vec<usize>,
+}
+
+impl Default for ObservationConfig {
+    fn default() -> Self {
+        Self { size: 100, scales: vec![1] }
+    }
+}
+
+impl ObservationConfig {
+    /// Number of image layers (channels).
+    pub fn channels(&self) -> usize {
+        2 * self.scales.len()
+    }
+
+    /// Floats in one UAV's image.
+    pub fn image_len(&self) -> usize {
+        self.channels() * self.size * self.size
+    }
+}
+
+/// A whole monitoring scenario; `Default` is the paper preset with 3 fixed-wing UAVs.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// The wildfire and wind.
+    pub fire: FireConfig,
+    /// The UAV team.
+    pub uav: UavConfig,
+    /// The UAVs' sensor.
+    pub sensor: SensorConfig,
+    /// Episode timing.
+    pub episode: EpisodeConfig,
+    /// The image observation each UAV sees.
+    pub observation: ObservationConfig,
+}
+
+fn check(ok: bool, key: &str, why: impl Into<String>) -> Result<(), ConfigError> {
+    if ok { Ok(()) } else { Err(ConfigError::Invalid { key: key.to_string(), why: why.into() }) }
+}
+
+fn finite_pos(v: f64, key: &str) -> Result<(), ConfigError> {
+    check(v.is_finite() && v > 0.0, key, format!("must be a finite number > 0, got {v}"))
+}
+
+impl EnvConfig {
+    /// The paper preset for `agents` UAVs of the given kind.
+    pub fn paper(kind: UavKind, agents: usize) -> Self {
+        let mut c = Self::default();
+        c.uav.kind = kind;
+        c.uav.agents = agents;
+        c
+    }
+
+    /// Checks every value; the error names the offending key (e.g. `fire.kappa`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let f = &self.fire;
+        check(f.height >= 1 && f.width >= 1, "fire.height", "the grid needs at least one cell")?;
+        check(f.height <= 4096 && f.width <= 4096, "fire.width", "the grid is limited to 4096 × 4096 cells")?;
+        check(f.initial_fire_size >= 1, "fire.initial_fire_size", "at least one cell must burn initially")?;
+        check(
+            f.initial_fire_size <= f.height && f.initial_fire_size <= f.width,
+            "fire.initial_fire_size",
+            format!(
+                "a {0} × {0} initial fire does not fit in a {1} × {2} grid",
+                f.initial_fire_size, f.height, f.width
+            ),
+        )?;
+        check(f.fuel_min <= f.fuel_max, "fire.fuel_min", format!("must be ≤ fire.fuel_max ({})", f.fuel_max))?;
+        check(f.wind_max.is_finite() && f.wind_max >= 0.0, "fire.wind_max", format!("must be ≥ 0, got {}", f.wind_max))?;
+        check(f.kappa.is_finite() && f.kappa >= 0.0, "fire.kappa", format!("must be ≥ 0, got {}", f.kappa))?;
+        check(f.d_max.is_finite() && f.d_max > 1.0 && f.d_max <= 16.0, "fire.d_max", format!("must be in (1, 16], got {}", f.d_max))?;
+
+        let u = &self.uav;
+        check(u.agents >= 1, "uav.agents", "the team needs at least one UAV")?;
+        check(u.agents <= 64, "uav.agents", format!("at most 64 UAVs, got {}", u.agents))?;
+        finite_pos(u.speed, "uav.speed")?;
+        finite_pos(u.cell_size, "uav.cell_size")?;
+        finite_pos(u.step_duration, "uav.step_duration")?;
+        finite_pos(u.gravity, "uav.gravity")?;
+        check(u.substeps >= 1, "uav.substeps", "at least one Euler sub-step")?;
+        finite_pos(u.bank_step_deg, "uav.bank_step_deg")?;
+        check(
+            u.bank_max_deg.is_finite() && u.bank_max_deg > 0.0 && u.bank_max_deg < 90.0,
+            "uav.bank_max_deg",
+            format!("must be in (0, 90), got {}", u.bank_max_deg),
+        )?;
+
+        check(
+            self.sensor.d_sight.is_finite() && self.sensor.d_sight >= 0.0,
+            "sensor.d_sight",
+            format!("must be ≥ 0, got {}", self.sensor.d_sight),
+        )?;
+
+        let e = &self.episode;
+        check(e.length >= 1, "episode.length", "at least one monitored step")?;
+        check(e.fire_update_every >= 1, "episode.fire_update_every", "must be ≥ 1")?;
+        check(e.pre_burn_steps <= 10_000, "episode.pre_burn_steps", "at most 10000")?;
+
+        let o = &self.observation;
+        check(o.size >= 2 && o.size <= 1024, "observation.size", format!("must be in [2, 1024], got {}", o.size))?;
+        check(!o.scales.is_empty(), "observation.scales", "at least one view")?;
+        check(o.scales.len() <= 8, "observation.scales", "at most 8 views")?;
+        check(
+            o.scales.iter().all(|&k| (1..=32).contains(&k)),
+            "observation.scales",
+            format!("every scale must be an integer in [1, 32], got {:?}", o.scales),
+        )?;
+        Ok(())
+    }
+}

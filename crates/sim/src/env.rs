@@ -1,0 +1,346 @@
+//! The multi-agent wildfire-monitoring environment: one episode of SPEC §1–5.
+//!
+//! ```text
+//! reset(seed)        fire simulated and pre-burnt, UAVs at random start poses, belief empty
+//! step(actions)      one UAV step t, in SPEC §4's order:
+//!                      1. every UAV acts and moves
+//!                      2. every UAV measures the cells within d_sight
+//!                      3. reward = distinct measured burning cells whose belief was 0
+//!                      4. belief and coverage updated
+//!                      5. burning_t and missed_t counted, M_t = missed_t / Σ_t burning_t
+//!                      6. the fire steps if (t + 1) % n_fire_update == 0
+//!                    truncated after step l − 1 (a time limit: learners still bootstrap)
+//! observe(..)        every UAV's image and vector into caller-provided buffers
+//! ```
+//!
+//! The score (eq. 5) is `Σ_t M_t` over the episode, in `[0, 1]`, lower is better; it is
+//! [`Env::score`] once the episode is over. Bad calls return an [`EnvError`]; nothing panics on
+//! user input. The same seed and config give the same episode, bit for bit.
+
+use crate::belief::BeliefMap;
+use crate::config::EnvConfig;
+use crate::error::EnvError;
+use crate::observation::{ObservationShape, Renderer, vector_len, write_vector};
+use crate::seeds;
+use crate::sensing::for_each_span;
+use crate::timeline::{CellState, FireTimeline};
+use crate::uav::{Dynamics, Pose, UavKind};
+
+/// What one UAV step produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Index of the step, `0 ≤ t < l`.
+    pub t: usize,
+    /// Team reward: distinct cells newly measured as burning.
+    pub reward: u32,
+    /// `burning_t`: cells burning after this step's measurements.
+    pub burning: u32,
+    /// `missed_t`: burning cells not flagged burning in the belief.
+    pub missed: u32,
+    /// Fire miss `M_t` (eq. 4).
+    pub fire_miss: f64,
+    /// The time limit was reached: this was the last step.
+    pub truncated: bool,
+}
+
+/// Caller-owned observation buffers for a whole team, reused across steps.
+#[derive(Debug, Clone, Default)]
+pub struct Observations {
+    /// Images, UAV-major: `agents × channels × size × size`.
+    pub images: Vec<f32>,
+    /// Vectors, UAV-major: `agents × vector_len`.
+    pub vectors: Vec<f32>,
+}
+
+impl Observations {
+    /// Zeroed buffers of the right size for `shape` and `agents` UAVs.
+    pub fn new(shape: ObservationShape, agents: usize) -> Self {
+        Self { images: vec![0.0; agents * shape.image_len()], vectors: vec![0.0; agents * shape.vector_len] }
+    }
+}
+
+/// One wildfire-monitoring episode with a team of UAVs.
+#[derive(Debug, Clone)]
+pub struct Env {
+    cfg: EnvConfig,
+    dynamics: Dynamics,
+    shape: ObservationShape,
+    timeline: FireTimeline,
+    /// [`CellState`] per cell, row-major.
+    state: Vec<u8>,
+    fire_index: usize,
+    map: BeliefMap,
+    renderer: Renderer,
+    poses: Vec<Pose>,
+    last_actions: Vec<i32>,
+    t: usize,
+    burning_now: u32,
+    /// Cells burning now and flagged burning in the belief.
+    detected_now: u32,
+    /// `Σ_t burning_t` over the whole episode: the denominator of eq. (4).
+    total_burning: u64,
+    missed_sum: u64,
+    seed: u64,
+}
+
+impl Env {
+    /// A new environment, reset with seed 0. Fails on an invalid config.
+    pub fn new(cfg: EnvConfig) -> Result<Self, EnvError> {
+        cfg.validate()?;
+        let cells = cfg.fire.height * cfg.fire.width;
+        let shape = ObservationShape {
+            channels: cfg.observation.channels(),
+            size: cfg.observation.size,
+            vector_len: vector_len(cfg.uav.kind, cfg.uav.agents),
+        };
+        let mut env = Self {
+            dynamics: Dynamics::new(&cfg.uav, &cfg.fire),
+            shape,
+            timeline: FireTimeline::simulate(&cfg.fire, 0, 0),
+            state: vec![0; cells],
+            fire_index: 0,
+            map: BeliefMap::new(cells),
+            renderer: Renderer::new(&cfg.observation, cfg.fire.height, cfg.fire.width),
+            poses: vec![Pose::default(); cfg.uav.agents],
+            last_actions: vec![-1; cfg.uav.agents],
+            t: 0,
+            burning_now: 0,
+            detected_now: 0,
+            total_burning: 0,
+            missed_sum: 0,
+            seed: 0,
+            cfg,
+        };
+        env.reset(0);
+        Ok(env)
+    }
+
+    /// Starts the episode of `seed`: draws and pre-burns the fire, places the UAVs.
+    pub fn reset(&mut self, seed: u64) {
+        let ep = &self.cfg.episode;
+        self.seed = seed;
+        self.timeline = FireTimeline::simulate(&self.cfg.fire, seed, FireTimeline::steps_for(&self.cfg));
+        self.fire_index = ep.pre_burn_steps;
+        self.timeline.state_at(self.fire_index, &mut self.state);
+        self.total_burning = (0..ep.length)
+            .map(|t| self.timeline.burning_count(ep.pre_burn_steps + t / ep.fire_update_every) as u64)
+            .sum();
+        self.map.clear();
+        let mut rng = seeds::stream(seed, seeds::START_STREAM);
+        for p in self.poses.iter_mut() {
+            *p = self.dynamics.random_start(&mut rng);
+        }
+        self.last_actions.fill(-1);
+        self.t = 0;
+        self.burning_now = self.timeline.burning_count(self.fire_index);
+        self.detected_now = 0;
+        self.missed_sum = 0;
+    }
+
+    /// Checks a joint action without changing anything.
+    pub fn check_actions(&self, actions: &[usize]) -> Result<(), EnvError> {
+        if self.t >= self.cfg.episode.length {
+            return Err(EnvError::EpisodeOver { length: self.cfg.episode.length });
+        }
+        if actions.len() != self.poses.len() {
+            return Err(EnvError::ActionCount { expected: self.poses.len(), got: actions.len() });
+        }
+        let kind = self.cfg.uav.kind;
+        if let Some((agent, &action)) = actions.iter().enumerate().find(|&(_, &a)| a >= kind.n_actions()) {
+            return Err(EnvError::ActionOutOfRange { agent, action, n_actions: kind.n_actions(), kind: kind.name() });
+        }
+        Ok(())
+    }
+
+    /// One UAV step with one action per UAV.
+    pub fn step(&mut self, actions: &[usize]) -> Result<StepInfo, EnvError> {
+        self.check_actions(actions)?;
+        let t = self.t;
+        // 1. act and move
+        for ((pose, &a), last) in self.poses.iter_mut().zip(actions).zip(self.last_actions.iter_mut()) {
+            self.dynamics.apply(pose, a);
+            *last = a as i32;
+        }
+        // 2.–4. measure; a cell seen by several UAVs is rewarded once because the first
+        // measurement already flags it, and every UAV measures the same true state.
+        self.map.begin_step(t as i32);
+        let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, self.cfg.sensor.d_sight);
+        let mut reward = 0u32;
+        for pose in &self.poses {
+            let (state, map) = (&self.state, &mut self.map);
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                for c in i * w + j0..=i * w + j1 {
+                    let burning = (state[c] == CellState::Burning as u8) as u8;
+                    let before = map.measure(c, burning);
+                    reward += (burning == 1 && before == 0) as u32;
+                }
+            });
+        }
+        self.detected_now += reward;
+        // 5. count against the fire as it is during this step
+        let missed = self.burning_now - self.detected_now;
+        self.missed_sum += missed as u64;
+        let fire_miss = self.fraction(missed as u64);
+        let burning = self.burning_now;
+        // 6. fire step
+        self.t += 1;
+        if self.t % self.cfg.episode.fire_update_every == 0 {
+            self.advance_fire();
+        }
+        let truncated = self.t >= self.cfg.episode.length;
+        Ok(StepInfo { t, reward, burning, missed, fire_miss, truncated })
+    }
+
+    fn advance_fire(&mut self) {
+        self.fire_index += 1;
+        let (ign, ext) = self.timeline.events(self.fire_index);
+        let belief = self.map.belief();
+        // An igniting cell has never burnt, so its belief is 0: it is missed until seen.
+        for &c in ext {
+            self.detected_now -= belief[c as usize] as u32;
+        }
+        self.burning_now = self.burning_now + ign.len() as u32 - ext.len() as u32;
+        self.timeline.apply(self.fire_index, &mut self.state);
+    }
+
+    fn fraction(&self, missed: u64) -> f64 {
+        if self.total_burning == 0 { 0.0 } else { missed as f64 / self.total_burning as f64 }
+    }
+
+    /// Writes every UAV's observation for the current state into `obs`.
+    pub fn observe(&mut self, obs: &mut Observations) -> Result<(), EnvError> {
+        let n = self.poses.len();
+        check_len("images", n * self.shape.image_len(), obs.images.len())?;
+        check_len("vectors", n * self.shape.vector_len, obs.vectors.len())?;
+        self.observe_into(&mut obs.images, &mut obs.vectors);
+        Ok(())
+    }
+
+    /// [`Self::observe`] on raw slices whose lengths the caller has checked.
+    pub(crate) fn observe_into(&mut self, images: &mut [f32], vectors: &mut [f32]) {
+        self.renderer.prepare(&self.map);
+        let kind = self.cfg.uav.kind;
+        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        for (a, pose) in self.poses.iter().enumerate() {
+            self.renderer.render(kind, pose, &mut images[a * il..(a + 1) * il]);
+            write_vector(kind, &self.poses, &self.last_actions, a, &mut vectors[a * vl..(a + 1) * vl]);
+        }
+    }
+
+    /// Writes one UAV's image and vector.
+    pub fn observe_agent(&mut self, agent: usize, image: &mut [f32], vector: &mut [f32]) -> Result<(), EnvError> {
+        if agent >= self.poses.len() {
+            return Err(EnvError::AgentOutOfRange { agent, agents: self.poses.len() });
+        }
+        check_len("image", self.shape.image_len(), image.len())?;
+        check_len("vector", self.shape.vector_len, vector.len())?;
+        self.renderer.prepare(&self.map);
+        self.renderer.render(self.cfg.uav.kind, &self.poses[agent], image);
+        write_vector(self.cfg.uav.kind, &self.poses, &self.last_actions, agent, vector);
+        Ok(())
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+
+    /// Shapes of one UAV's observation.
+    pub fn observation_shape(&self) -> ObservationShape {
+        self.shape
+    }
+
+    /// Actions per UAV.
+    pub fn n_actions(&self) -> usize {
+        self.cfg.uav.kind.n_actions()
+    }
+
+    /// Team size.
+    pub fn agents(&self) -> usize {
+        self.poses.len()
+    }
+
+    /// UAV model.
+    pub fn kind(&self) -> UavKind {
+        self.cfg.uav.kind
+    }
+
+    /// Seed of the current episode.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Steps taken in this episode.
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    /// Whether the time limit has been reached.
+    pub fn is_over(&self) -> bool {
+        self.t >= self.cfg.episode.length
+    }
+
+    /// UAV poses.
+    pub fn poses(&self) -> &[Pose] {
+        &self.poses
+    }
+
+    /// Each UAV's last action (−1 before the first step).
+    pub fn last_actions(&self) -> &[i32] {
+        &self.last_actions
+    }
+
+    /// The motion model.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// The team's belief and coverage.
+    pub fn belief_map(&self) -> &BeliefMap {
+        &self.map
+    }
+
+    /// Mutable belief map, for hand-built scenarios and tests.
+    pub fn belief_map_mut(&mut self) -> &mut BeliefMap {
+        &mut self.map
+    }
+
+    /// Sets the UAV poses, for hand-built scenarios and tests.
+    pub fn set_poses(&mut self, poses: &[Pose]) -> Result<(), EnvError> {
+        if poses.len() != self.poses.len() {
+            return Err(EnvError::ActionCount { expected: self.poses.len(), got: poses.len() });
+        }
+        self.poses.copy_from_slice(poses);
+        Ok(())
+    }
+
+    /// [`CellState`] of every cell, row-major.
+    pub fn cell_states(&self) -> &[u8] {
+        &self.state
+    }
+
+    /// The episode's fire history.
+    pub fn timeline(&self) -> &FireTimeline {
+        &self.timeline
+    }
+
+    /// Burning cells now.
+    pub fn burning_now(&self) -> u32 {
+        self.burning_now
+    }
+
+    /// `Σ_t burning_t` over the whole episode (the denominator of eq. 4).
+    pub fn total_burning(&self) -> u64 {
+        self.total_burning
+    }
+
+    /// The score so far, `Σ M_t` over the steps taken: the paper's score (eq. 5) once the
+    /// episode is over.
+    pub fn score(&self) -> f64 {
+        self.fraction(self.missed_sum)
+    }
+}
+
+fn check_len(name: &'static str, expected: usize, got: usize) -> Result<(), EnvError> {
+    if expected == got { Ok(()) } else { Err(EnvError::BufferSize { name, expected, got }) }
+}

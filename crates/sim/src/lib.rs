@@ -1,0 +1,51 @@
+//! # firefront-sim: wildfire front monitoring with a team of UAVs
+//!
+//! The simulator of Viseras, Meissner and Marchal, "Wildfire Front Monitoring with Multiple
+//! UAVs using Deep Q-Learning" (IEEE Access 2021), as specified by the project's SPEC.md. It
+//! depends on no deep-learning library; the learner, the CLI and the Python package build on it.
+//!
+//! | module | paper | what |
+//! |---|---|---|
+//! | [`fire`] | §III-A, Alg. 1, eqs. 1–2 | stochastic grid fire with wind |
+//! | [`timeline`] | | a whole episode's fire, simulated at reset, replayed as events |
+//! | [`uav`] | §III-B, eq. 3 | multi-copter and fixed-wing motion |
+//! | [`sensing`] | §III-C | which cells a UAV measures |
+//! | [`belief`] | §III-C, §V-A | shared belief map and coverage age |
+//! | [`observation`] | §V-B | egocentric rotated image and vector observations |
+//! | [`env`] | §III-C, §V-C | the environment: reward, fire miss (eq. 4), score (eq. 5) |
+//! | [`batch`] | | many environments stepped in parallel |
+//! | [`policy`] | | `still`, `random`, `heuristic` and the trait learned policies implement |
+//! | [`evaluation`] | §VI, Table 5 | episodes on fixed seeds, Table 5 summary, fire-miss curve |
+//! | [`config`] | Table 4 | every parameter, paper preset as default |
+//! | [`seeds`] | | random streams and the train / validation / test seed ranges |
+//!
+//! ```
+//! use firefront_sim::{Env, EnvConfig, UavKind};
+//! let mut env = Env::new(EnvConfig::paper(UavKind::FixedWing, 3)).unwrap();
+//! env.reset(7);
+//! let info = env.step(&[0, 1, 1]).unwrap();
+//! assert_eq!(info.t, 0);
+//! assert!(env.step(&[0, 2, 1]).is_err()); // a fixed-wing has actions 0 and 1
+//! ```
+
+pub mod batch;
+pub mod belief;
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod evaluation;
+pub mod fire;
+pub mod observation;
+pub mod policy;
+pub mod seeds;
+pub mod sensing;
+pub mod timeline;
+pub mod uav;
+
+pub use batch::EnvBatch;
+pub use config::{EnvConfig, EpisodeConfig, FireConfig, ObservationConfig, SensorConfig, UavConfig};
+pub use env::{Env, Observations, StepInfo};
+pub use error::{ConfigError, EnvError};
+pub use observation::ObservationShape;
+pub use policy::Policy;
+pub use uav::{Pose, UavKind};

@@ -1,0 +1,226 @@
+//! The observation each UAV's Q-network sees (SPEC §5, paper §V-B): an egocentric image and a
+//! vector.
+//!
+//! **Image.** For each view scale `k` of [`ObservationConfig::scales`], two layers of
+//! `size × size` pixels: belief (1.0 where `b̂ = 1`) and coverage (age / 255; 0.0 = measured in
+//! the last step, 1.0 = never or ≥ 255 steps ago). With `k = 1` pixel `(r, c)` shows the cell
+//! containing the world point `p + (h − r)·f + (c − h)·s`, `h = size / 2`, where `p` is the UAV
+//! position, `f` the forward unit vector (fixed-wing `(cos ψ, sin ψ)`, multi-copter north) and
+//! `s` the right-hand one (`(−sin ψ, cos ψ)`, multi-copter east): the UAV sits at pixel `(h, h)`
+//! and, for the fixed-wing, its heading points up. Off-map pixels read belief 0.0, coverage 1.0.
+//! A view with `k > 1` is the `k × k` pooling of the `k`-times-larger view rendered the same way
+//! (belief: max, coverage: mean), so one pixel covers `k × k` cells.
+//!
+//! **Vector.** Multi-copter: own `[x, y]`, then per other UAV `j` (in index order)
+//! `[Δx, Δy, d, a_{t−1}^j]` (the last action is −1 before the first step). Fixed-wing: own
+//! `[φ]`, then per other UAV `[d, Δβ, Δψ, φ_j]`, with Δβ the bearing of `j` relative to own
+//! heading and Δψ = ψ_j − ψ, both wrapped to `[−π, π)`. Lengths in cells, angles in radians.
+//!
+//! Rendering is the hot path of training: the team's belief and coverage are turned into a
+//! float grid once per step ([`Renderer::prepare`]), then every UAV's image is sampled from it
+//! into a caller-provided buffer, with no allocation.
+
+use crate::belief::{BeliefMap, MAX_AGE};
+use crate::config::ObservationConfig;
+use crate::uav::{Pose, UavKind, wrap_angle};
+
+/// Shapes of one UAV's observation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ObservationShape {
+    /// Image layers.
+    pub channels: usize,
+    /// Image side in pixels.
+    pub size: usize,
+    /// Length of the vector observation.
+    pub vector_len: usize,
+}
+
+impl ObservationShape {
+    /// Floats in one image.
+    pub fn image_len(&self) -> usize {
+        self.channels * self.size * self.size
+    }
+}
+
+/// Length of the vector observation of a team of `agents` UAVs of `kind`.
+pub fn vector_len(kind: UavKind, agents: usize) -> usize {
+    let own = match kind {
+        UavKind::MultiCopter => 2,
+        UavKind::FixedWing => 1,
+    };
+    own + 4 * (agents - 1)
+}
+
+/// Off-map pixel value: belief 0, coverage 1.
+const OFF_MAP: [f32; 2] = [0.0, 1.0];
+/// Added before truncating to get `floor` for any coordinate above −2^20 without a libm call.
+const FLOOR_OFFSET: f64 = 1_048_576.0;
+
+#[inline(always)]
+fn floor_i64(v: f64) -> i64 {
+    (v + FLOOR_OFFSET) as i64 - FLOOR_OFFSET as i64
+}
+
+/// Renders image observations from a belief map. Holds the per-step float grid.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    size: usize,
+    scales: Vec<usize>,
+    height: usize,
+    width: usize,
+    /// `[belief, coverage]` per cell, row-major, as of the last [`Renderer::prepare`].
+    grid: Vec<[f32; 2]>,
+}
+
+impl Renderer {
+    /// A renderer for `cfg` over a `height × width` grid.
+    pub fn new(cfg: &ObservationConfig, height: usize, width: usize) -> Self {
+        Self { size: cfg.size, scales: cfg.scales.clone(), height, width, grid: vec![OFF_MAP; height * width] }
+    }
+
+    /// Converts the belief and coverage to floats; call once per step before [`Self::render`].
+    pub fn prepare(&mut self, map: &BeliefMap) {
+        let inv = 1.0 / MAX_AGE as f32;
+        for (c, g) in self.grid.iter_mut().enumerate() {
+            *g = [map.belief()[c] as f32, map.age(c) as f32 * inv];
+        }
+    }
+
+    /// Like [`Self::prepare`], from a stored snapshot: belief (0/1) and coverage age (0–255)
+    /// per cell, row-major. The replay memory stores maps this way.
+    pub fn prepare_raw(&mut self, belief: &[u8], age: &[u8]) {
+        let inv = 1.0 / MAX_AGE as f32;
+        for ((g, &b), &a) in self.grid.iter_mut().zip(belief).zip(age) {
+            *g = [b as f32, a as f32 * inv];
+        }
+    }
+
+    #[inline(always)]
+    fn lookup(&self, i: i64, j: i64) -> [f32; 2] {
+        if (i as u64) < self.height as u64 && (j as u64) < self.width as u64 {
+            self.grid[i as usize * self.width + j as usize]
+        } else {
+            OFF_MAP
+        }
+    }
+
+    /// Writes the image of a UAV at `pose` into `out` (`2 · scales · size²` floats, layer-major).
+    pub fn render(&self, kind: UavKind, pose: &Pose, out: &mut [f32]) {
+        let n2 = self.size * self.size;
+        debug_assert_eq!(out.len(), 2 * self.scales.len() * n2);
+        for (v, &k) in self.scales.iter().enumerate() {
+            let (belief, cover) = out[2 * v * n2..2 * (v + 1) * n2].split_at_mut(n2);
+            match (kind, k) {
+                (UavKind::MultiCopter, 1) => self.render_axis_aligned(pose, belief, cover),
+                _ => self.render_rotated(kind, pose, k, belief, cover),
+            }
+        }
+    }
+
+    /// Multi-copter at full resolution: each image row is a run of one grid row.
+    fn render_axis_aligned(&self, pose: &Pose, belief: &mut [f32], cover: &mut [f32]) {
+        let (n, h) = (self.size, (self.size / 2) as i64);
+        let (i_uav, j_uav) = (floor_i64(pose.x), floor_i64(pose.y));
+        let j_first = j_uav - h;
+        for r in 0..n {
+            let i = i_uav + h - r as i64;
+            let (brow, crow) = (&mut belief[r * n..(r + 1) * n], &mut cover[r * n..(r + 1) * n]);
+            brow.fill(OFF_MAP[0]);
+            crow.fill(OFF_MAP[1]);
+            if i < 0 || i >= self.height as i64 {
+                continue;
+            }
+            // Columns c with 0 ≤ j_first + c < width.
+            let c_lo = (-j_first).clamp(0, n as i64) as usize;
+            let c_hi = (self.width as i64 - j_first).clamp(0, n as i64) as usize;
+            if c_lo >= c_hi {
+                continue;
+            }
+            let row = &self.grid[i as usize * self.width..(i as usize + 1) * self.width];
+            let src = &row[(j_first + c_lo as i64) as usize..(j_first + c_hi as i64) as usize];
+            for ((b, cv), g) in brow[c_lo..c_hi].iter_mut().zip(&mut crow[c_lo..c_hi]).zip(src) {
+                *b = g[0];
+                *cv = g[1];
+            }
+        }
+    }
+
+    /// Any frame and scale: nearest-neighbour sampling of the rotated window, pooled `k × k`.
+    fn render_rotated(&self, kind: UavKind, pose: &Pose, k: usize, belief: &mut [f32], cover: &mut [f32]) {
+        let (fx, fy, sx, sy) = match kind {
+            UavKind::FixedWing => {
+                let (s, c) = pose.psi.sin_cos();
+                (c, s, -s, c)
+            }
+            UavKind::MultiCopter => (1.0, 0.0, 0.0, 1.0),
+        };
+        let n = self.size;
+        let big = n * k;
+        let h = ((n / 2) * k) as f64;
+        if k == 1 {
+            for r in 0..n {
+                let a = h - r as f64;
+                let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
+                for c in 0..n {
+                    let b = c as f64 - h;
+                    let g = self.lookup(floor_i64(ox + b * sx), floor_i64(oy + b * sy));
+                    belief[r * n + c] = g[0];
+                    cover[r * n + c] = g[1];
+                }
+            }
+            return;
+        }
+        belief.fill(0.0);
+        cover.fill(0.0);
+        for rr in 0..big {
+            let a = h - rr as f64;
+            let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
+            let row = (rr / k) * n;
+            for cc in 0..big {
+                let b = cc as f64 - h;
+                let g = self.lookup(floor_i64(ox + b * sx), floor_i64(oy + b * sy));
+                let p = row + cc / k;
+                belief[p] = belief[p].max(g[0]);
+                cover[p] += g[1];
+            }
+        }
+        let inv = 1.0 / (k * k) as f32;
+        for v in cover.iter_mut() {
+            *v *= inv;
+        }
+    }
+}
+
+/// Writes the vector observation of UAV `agent` into `out` ([`vector_len`] floats).
+pub fn write_vector(kind: UavKind, poses: &[Pose], last_actions: &[i32], agent: usize, out: &mut [f32]) {
+    let me = &poses[agent];
+    let mut o = 0;
+    match kind {
+        UavKind::MultiCopter => {
+            out[0] = me.x as f32;
+            out[1] = me.y as f32;
+            o = 2;
+        }
+        UavKind::FixedWing => {
+            out[0] = me.phi as f32;
+            o += 1;
+        }
+    }
+    for (j, other) in poses.iter().enumerate() {
+        if j == agent {
+            continue;
+        }
+        let (dx, dy) = (other.x - me.x, other.y - me.y);
+        let d = dx.hypot(dy);
+        let v = match kind {
+            UavKind::MultiCopter => [dx, dy, d, last_actions[j] as f64],
+            UavKind::FixedWing => {
+                [d, wrap_angle(dy.atan2(dx) - me.psi), wrap_angle(other.psi - me.psi), other.phi]
+            }
+        };
+        for (slot, x) in out[o..o + 4].iter_mut().zip(v) {
+            *slot = x as f32;
+        }
+        o += 4;
+    }
+}

@@ -1,0 +1,32 @@
+//! Seeds: which random stream draws what, and which episode seeds are for training and testing.
+//!
+//! An episode seed seeds a ChaCha8 generator; each concern reads its own stream of it, so that
+//! the fire is the same whatever the UAVs, the policy or the team size, and a UAV's start pose is
+//! the same whatever the policy. Seed ranges keep training, validation and test episodes apart:
+//! `firefront eval` defaults to the test range, training draws only from the training range.
+
+use std::ops::Range;
+
+/// Stream of the fire: fuel, wind, ignitions.
+pub const FIRE_STREAM: u64 = 0;
+/// Stream of the UAV start poses.
+pub const START_STREAM: u64 = 1;
+/// Stream of a stochastic policy (e.g. `random`), one per episode.
+pub const POLICY_STREAM: u64 = 2;
+/// Stream of a learner's exploration (ε-greedy), one per episode.
+pub const EXPLORATION_STREAM: u64 = 3;
+
+/// Episode seeds used for training.
+pub const TRAIN_SEEDS: Range<u64> = 0..1_000_000_000;
+/// Episode seeds of the periodic greedy evaluation during training.
+pub const VALIDATION_SEEDS: Range<u64> = 2_000_000_000..3_000_000_000;
+/// Episode seeds of the test set: `firefront eval` starts at `TEST_SEEDS.start` by default.
+pub const TEST_SEEDS: Range<u64> = 1_000_000_000..2_000_000_000;
+
+/// A generator for one stream of one episode seed.
+pub fn stream(seed: u64, stream: u64) -> rand_chacha::ChaCha8Rng {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}

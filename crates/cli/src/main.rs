@@ -1,1 +1,45 @@
-fn main(){}
+//! `firefront`: the command-line tool of the Firefront project.
+//!
+//! Every subcommand lives in its own module; this file only parses the command line, sets up
+//! logging and dispatches. `firefront <command> --help` documents each command.
+
+mod common;
+mod eval;
+mod render;
+
+use clap::{Parser, Subcommand};
+
+/// Train and evaluate teams of UAVs that monitor a wildfire front (Viseras et al., IEEE Access 2021).
+#[derive(Parser)]
+#[command(name = "firefront", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run episodes on fixed seeds and print the paper's Table 5 row (All, Best, Intermediate, Worst).
+    Eval(eval::EvalArgs),
+    /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
+    Render(render::RenderArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(args) => eval::run(&args),
+        Command::Render(args) => render::run(&args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

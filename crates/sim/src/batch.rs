@@ -82,6 +82,13 @@ impl EnvBatch {
     /// Steps every environment with its block of `actions`; renders observations into `obs`
     /// when given. Checks every input before stepping any environment.
     pub fn step(&mut self, actions: &[usize], obs: Option<&mut Observations>, infos: &mut Vec<StepInfo>) -> Result<(), EnvError> {
+        self.step_slices(actions, obs.map(|o| (&mut o.images[..], &mut o.vectors[..])), infos)
+    }
+
+    /// [`Self::step`] rendering into any `(images, vectors)` buffers laid out as
+    /// [`Observations`] (e.g. memory owned by NumPy arrays, so that the Python package renders
+    /// without a copy).
+    pub fn step_slices(&mut self, actions: &[usize], obs: Option<(&mut [f32], &mut [f32])>, infos: &mut Vec<StepInfo>) -> Result<(), EnvError> {
         let a = self.agents();
         if actions.len() != a * self.envs.len() {
             return Err(EnvError::ActionCount { expected: a * self.envs.len(), got: actions.len() });
@@ -91,23 +98,23 @@ impl EnvBatch {
         }
         let shape = self.observation_shape();
         let (il, vl) = (a * shape.image_len(), a * shape.vector_len);
-        if let Some(o) = &obs {
+        if let Some((images, vectors)) = &obs {
             let n = self.envs.len();
-            if o.images.len() != n * il {
-                return Err(EnvError::BufferSize { name: "images", expected: n * il, got: o.images.len() });
+            if images.len() != n * il {
+                return Err(EnvError::BufferSize { name: "images", expected: n * il, got: images.len() });
             }
-            if o.vectors.len() != n * vl {
-                return Err(EnvError::BufferSize { name: "vectors", expected: n * vl, got: o.vectors.len() });
+            if vectors.len() != n * vl {
+                return Err(EnvError::BufferSize { name: "vectors", expected: n * vl, got: vectors.len() });
             }
         }
         infos.clear();
         infos.resize(self.envs.len(), StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, truncated: false });
         let envs = &mut self.envs;
         self.pool.install(|| match obs {
-            Some(o) => envs
+            Some((images, vectors)) => envs
                 .par_iter_mut()
                 .zip(actions.par_chunks(a))
-                .zip(o.images.par_chunks_mut(il).zip(o.vectors.par_chunks_mut(vl)))
+                .zip(images.par_chunks_mut(il).zip(vectors.par_chunks_mut(vl)))
                 .zip(infos.par_iter_mut())
                 .for_each(|(((env, act), (img, vec)), info)| {
                     *info = env.step(act).expect("actions checked above");

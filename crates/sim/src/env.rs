@@ -209,10 +209,16 @@ impl Env {
 
     /// Writes every UAV's observation for the current state into `obs`.
     pub fn observe(&mut self, obs: &mut Observations) -> Result<(), EnvError> {
+        self.observe_slices(&mut obs.images, &mut obs.vectors)
+    }
+
+    /// [`Self::observe`] into any buffers laid out as [`Observations`] (e.g. memory owned by
+    /// NumPy arrays, so that the Python package renders without a copy).
+    pub fn observe_slices(&mut self, images: &mut [f32], vectors: &mut [f32]) -> Result<(), EnvError> {
         let n = self.poses.len();
-        check_len("images", n * self.shape.image_len(), obs.images.len())?;
-        check_len("vectors", n * self.shape.vector_len, obs.vectors.len())?;
-        self.observe_into(&mut obs.images, &mut obs.vectors);
+        check_len("images", n * self.shape.image_len(), images.len())?;
+        check_len("vectors", n * self.shape.vector_len, vectors.len())?;
+        self.observe_into(images, vectors);
         Ok(())
     }
 

@@ -108,10 +108,16 @@ pub struct Fire {
     kernel: Vec<KernelEntry>,
     /// Reach of the kernel along each axis.
     reach: usize,
-    /// Scratch: product of non-ignition factors per cell.
+    /// Index offset of each kernel entry in the padded `survive` grid.
+    kernel_offsets: Vec<isize>,
+    /// Scratch: product of non-ignition factors per cell, on the grid padded by `reach`.
     survive: Vec<f64>,
-    /// Scratch: burning cells of the previous state.
+    /// Burning cells, row-major order.
     burning_list: Vec<u32>,
+    /// Cells that ignited in the last step.
+    ignited: Vec<u32>,
+    /// Cells that went out in the last step.
+    extinguished: Vec<u32>,
     steps: usize,
 }
 
@@ -134,7 +140,22 @@ impl Fire {
         }
         let kernel = kernel(cfg.kappa, cfg.d_max, wind.vector());
         let reach = kernel.iter().map(|e| e.di.unsigned_abs().max(e.dj.unsigned_abs())).max().unwrap_or(0) as usize;
-        Self { height: h, width: w, fuel, burning, wind, kernel, reach, survive: vec![1.0; h * w], burning_list: Vec::new(), steps: 0 }
+        let burning_list = (0..h * w).filter(|&c| burning[c] != 0).map(|c| c as u32).collect();
+        Self {
+            height: h,
+            width: w,
+            fuel,
+            burning,
+            wind,
+            kernel_offsets: kernel.iter().map(|e| e.di as isize * (w + 2 * reach) as isize + e.dj as isize).collect(),
+            kernel,
+            reach,
+            survive: vec![1.0; (h + 2 * reach) * (w + 2 * reach)],
+            burning_list,
+            ignited: Vec::new(),
+            extinguished: Vec::new(),
+            steps: 0,
+        }
     }
 
     /// Grid extent along axis 0.
@@ -164,7 +185,12 @@ impl Fire {
 
     /// Number of burning cells.
     pub fn burning_count(&self) -> usize {
-        self.burning.iter().map(|&b| b as usize).sum()
+        self.burning_list.len()
+    }
+
+    /// The burning cells, row-major.
+    pub fn burning_cells(&self) -> &[u32] {
+        &self.burning_list
     }
 
     /// Fire steps taken so far.
@@ -177,59 +203,80 @@ impl Fire {
         &self.kernel
     }
 
-    /// One synchronous fire step (Algorithm 1).
-    pub fn step(&mut self, rng: &mut impl rand::Rng) {
+    /// One synchronous fire step (Algorithm 1). Returns the cells that ignited and the cells
+    /// that went out, each in row-major order.
+    pub fn step(&mut self, rng: &mut impl rand::Rng) -> (&[u32], &[u32]) {
         let (h, w) = (self.height, self.width);
-        self.burning_list.clear();
-        let (mut imin, mut imax, mut jmin, mut jmax) = (usize::MAX, 0, usize::MAX, 0);
-        for (c, &b) in self.burning.iter().enumerate() {
-            if b != 0 {
-                self.burning_list.push(c as u32);
-                let (i, j) = (c / w, c % w);
-                imin = imin.min(i);
-                imax = imax.max(i);
-                jmin = jmin.min(j);
-                jmax = jmax.max(j);
-            }
-        }
         self.steps += 1;
+        self.ignited.clear();
+        self.extinguished.clear();
         if self.burning_list.is_empty() {
-            return;
+            return (&self.ignited, &self.extinguished);
         }
         // Cells that a burning cell can reach: the burning bounding box grown by the kernel reach.
+        let (mut imin, mut imax, mut jmin, mut jmax) = (usize::MAX, 0, usize::MAX, 0);
+        for &c in &self.burning_list {
+            let (i, j) = (c as usize / w, c as usize % w);
+            imin = imin.min(i);
+            imax = imax.max(i);
+            jmin = jmin.min(j);
+            jmax = jmax.max(j);
+        }
         let (i0, i1) = (imin.saturating_sub(self.reach), (imax + self.reach).min(h - 1));
         let (j0, j1) = (jmin.saturating_sub(self.reach), (jmax + self.reach).min(w - 1));
+        // `survive` is padded by `reach` cells on every side, so a kernel offset is one index
+        // offset and needs no bounds check; products landing in the padding are never read.
+        let (r, pw) = (self.reach, w + 2 * self.reach);
         for i in i0..=i1 {
-            self.survive[i * w + j0..=i * w + j1].fill(1.0);
+            let row = (i + r) * pw + r;
+            self.survive[row + j0..=row + j1].fill(1.0);
         }
         for &c in &self.burning_list {
-            let (k, l) = ((c as usize / w) as i32, (c as usize % w) as i32);
-            for e in &self.kernel {
-                let (n, m) = (k + e.di, l + e.dj);
-                if n >= 0 && m >= 0 && (n as usize) < h && (m as usize) < w {
-                    self.survive[n as usize * w + m as usize] *= e.survive;
-                }
+            let (k, l) = (c as usize / w, c as usize % w);
+            let centre = (k + r) * pw + (l + r);
+            for (e, &off) in self.kernel.iter().zip(&self.kernel_offsets) {
+                let n = (centre as isize + off) as usize;
+                self.survive[n] *= e.survive;
             }
         }
         // Burning cells consume fuel or go out; both read only the previous state of their own cell.
+        let mut still = Vec::with_capacity(self.burning_list.len());
         for &c in &self.burning_list {
-            let c = c as usize;
-            if self.fuel[c] > 0 {
-                self.fuel[c] -= 1;
+            let cu = c as usize;
+            if self.fuel[cu] > 0 {
+                self.fuel[cu] -= 1;
+                still.push(c);
             } else {
-                self.burning[c] = 0;
+                self.burning[cu] = 0;
+                self.extinguished.push(c);
             }
         }
         // Ignition of cells that were not burning and have fuel (a cell that went out has none).
         for i in i0..=i1 {
-            for c in i * w + j0..=i * w + j1 {
-                if self.burning[c] == 0 && self.fuel[c] > 0 && self.survive[c] < 1.0 {
-                    let p = 1.0 - self.survive[c];
-                    if rng.random::<f64>() < p {
-                        self.burning[c] = 1;
-                    }
+            let row = (i + r) * pw + r;
+            for j in j0..=j1 {
+                let c = i * w + j;
+                let q = self.survive[row + j];
+                if self.burning[c] == 0 && self.fuel[c] > 0 && q < 1.0 && rng.random::<f64>() < 1.0 - q {
+                    self.burning[c] = 1;
+                    self.ignited.push(c as u32);
                 }
             }
         }
+        // The new burning list, kept in row-major order: merge of two sorted lists.
+        self.burning_list.clear();
+        let (mut a, mut b) = (still.iter().peekable(), self.ignited.iter().peekable());
+        while let (Some(&&x), Some(&&y)) = (a.peek(), b.peek()) {
+            if x < y {
+                self.burning_list.push(x);
+                a.next();
+            } else {
+                self.burning_list.push(y);
+                b.next();
+            }
+        }
+        self.burning_list.extend(a);
+        self.burning_list.extend(b);
+        (&self.ignited, &self.extinguished)
     }
 }

@@ -53,8 +53,16 @@ pub fn vector_len(kind: UavKind, agents: usize) -> usize {
 
 /// Off-map pixel value: belief 0, coverage 1.
 const OFF_MAP: [f32; 2] = [0.0, 1.0];
-/// Added before truncating to get `floor` for any coordinate above −2^20 without a libm call.
+/// Added before truncating to get `floor` of a coordinate without a libm call: exact to 2^-32
+/// for coordinates above −2^20 cells.
 const FLOOR_OFFSET: f64 = 1_048_576.0;
+/// The same for 32.32 fixed-point values: exact to 2^-9 units (2^-41 cells) above −2^43 units.
+const FIXED_OFFSET: f64 = 8_796_093_022_208.0;
+
+#[inline(always)]
+fn to_fixed(v: f64) -> i64 {
+    (v * 4_294_967_296.0 + FIXED_OFFSET) as i64 - FIXED_OFFSET as i64
+}
 
 #[inline(always)]
 fn floor_i64(v: f64) -> i64 {
@@ -157,15 +165,22 @@ impl Renderer {
         let n = self.size;
         let big = n * k;
         let h = ((n / 2) * k) as f64;
+        // Along an image row the sample point moves by `s` per pixel. It is stepped in 32.32
+        // fixed point from the row's first point (computed in f64), which makes `floor` a shift;
+        // the drift over a row is below 1e-7 cells.
+        let (dx, dy) = (to_fixed(sx), to_fixed(sy));
         if k == 1 {
             for r in 0..n {
                 let a = h - r as f64;
                 let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
-                for c in 0..n {
-                    let b = c as f64 - h;
-                    let g = self.lookup(floor_i64(ox + b * sx), floor_i64(oy + b * sy));
-                    belief[r * n + c] = g[0];
-                    cover[r * n + c] = g[1];
+                let (mut qx, mut qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
+                let (brow, crow) = (&mut belief[r * n..(r + 1) * n], &mut cover[r * n..(r + 1) * n]);
+                for (b, cv) in brow.iter_mut().zip(crow.iter_mut()) {
+                    let g = self.lookup(qx >> 32, qy >> 32);
+                    *b = g[0];
+                    *cv = g[1];
+                    qx += dx;
+                    qy += dy;
                 }
             }
             return;
@@ -175,13 +190,15 @@ impl Renderer {
         for rr in 0..big {
             let a = h - rr as f64;
             let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
+            let (mut qx, mut qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
             let row = (rr / k) * n;
             for cc in 0..big {
-                let b = cc as f64 - h;
-                let g = self.lookup(floor_i64(ox + b * sx), floor_i64(oy + b * sy));
+                let g = self.lookup(qx >> 32, qy >> 32);
                 let p = row + cc / k;
                 belief[p] = belief[p].max(g[0]);
                 cover[p] += g[1];
+                qx += dx;
+                qy += dy;
             }
         }
         let inv = 1.0 / (k * k) as f32;

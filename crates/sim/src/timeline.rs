@@ -46,26 +46,15 @@ impl FireTimeline {
         let mut rng = seeds::stream(seed, seeds::FIRE_STREAM);
         let mut fire = Fire::new(cfg, &mut rng);
         let initial_fuel = fire.fuel().to_vec();
-        let mut prev = fire.burning().to_vec();
-        let initial_burning: Vec<u32> = (0..prev.len()).filter(|&c| prev[c] != 0).map(|c| c as u32).collect();
-        let mut burning_counts = vec![initial_burning.len() as u32];
+        let initial_burning = fire.burning_cells().to_vec();
+        let mut burning_counts = Vec::with_capacity(steps + 1);
+        burning_counts.push(initial_burning.len() as u32);
         let (mut ignitions, mut extinctions) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
         for _ in 0..steps {
-            fire.step(&mut rng);
-            let now = fire.burning();
-            let (mut ign, mut ext) = (Vec::new(), Vec::new());
-            for (c, (&a, &b)) in prev.iter().zip(now).enumerate() {
-                match (a, b) {
-                    (0, 1) => ign.push(c as u32),
-                    (1, 0) => ext.push(c as u32),
-                    _ => {}
-                }
-            }
-            let last = *burning_counts.last().unwrap_or(&0) as usize;
-            burning_counts.push((last + ign.len() - ext.len()) as u32);
-            ignitions.push(ign);
-            extinctions.push(ext);
-            prev.copy_from_slice(now);
+            let (ign, ext) = fire.step(&mut rng);
+            ignitions.push(ign.to_vec());
+            extinctions.push(ext.to_vec());
+            burning_counts.push(fire.burning_count() as u32);
         }
         Self { height: cfg.height, width: cfg.width, wind: fire.wind(), initial_fuel, initial_burning, ignitions, extinctions, burning_counts }
     }

@@ -1,0 +1,351 @@
+//! The training configuration: one TOML file describes a whole run.
+//!
+//! `Default` is the **paper preset** (SPEC §6, paper Table 4) for MSTA with the fixed-wing:
+//! the paper's Q-network on the 2 × 100 × 100 observation, replay of 800 000 transitions,
+//! batch 128, γ = 0.9, Adam at 3·10⁻⁴, target update every 1000 gradient steps and the ε schedule
+//! 1 → 0.1 → 0 over 80 000 / 800 000 / 3 200 000 frames. Every field's doc comment below is its
+//! reference documentation; unknown keys are rejected by the parser and out-of-range values by
+//! [`TrainConfig::validate`], both naming the key. The `[env]` table is the simulator's
+//! [`EnvConfig`] with its sub-tables (`[env.fire]`, `[env.uav]`, `[env.observation]`, …).
+
+use std::path::Path;
+
+use firefront_sim::{EnvConfig, UavKind};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{LearnError, Result};
+use crate::method::Method;
+
+/// The Q-network (SPEC §6). Presets differ only in these values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// Batch-normalise both inputs (image per channel, vector per component), as the paper does.
+    pub batch_norm: bool,
+    /// Widths of the dense ReLU layers on the vector input (paper: `[50, 50, 50]`).
+    pub vector_layers: Vec<usize>,
+    /// Output channels of each image block "conv k × k (stride 1, same padding) → ReLU →
+    /// max-pool", in order (paper: four blocks of 32).
+    pub conv_channels: Vec<usize>,
+    /// Side `k` of the square convolution kernels (paper: 3; odd).
+    pub kernel: usize,
+    /// Side of the square max-pooling window and stride after each convolution (paper: 2).
+    pub pool: usize,
+    /// Widths of the dense ReLU layers after concatenating both branches (paper: `[256]`);
+    /// a linear layer with one output per action follows.
+    pub head_layers: Vec<usize>,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self {
+            batch_norm: true,
+            vector_layers: vec![50, 50, 50],
+            conv_channels: vec![32, 32, 32, 32],
+            kernel: 3,
+            pool: 2,
+            head_layers: vec![256],
+        }
+    }
+}
+
+/// Double deep Q-learning (SPEC §6, paper §IV).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DqnConfig {
+    /// Discount factor γ in `[0, 1)` (paper: 0.9).
+    pub gamma: f64,
+    /// Adam learning rate (paper: 3·10⁻⁴).
+    pub learning_rate: f64,
+    /// Adam β₁.
+    pub adam_beta1: f64,
+    /// Adam β₂.
+    pub adam_beta2: f64,
+    /// Adam ε (numerical stabiliser of the update's denominator).
+    pub adam_eps: f64,
+    /// Transitions per gradient step (paper: 128).
+    pub batch_size: usize,
+    /// Gradient steps between hard copies of the online network into the target network
+    /// (paper: 1000).
+    pub target_update_every: u64,
+    /// Replay ratio: gradient steps per environment step (frame); fractions spread evenly, e.g.
+    /// 0.25 is one gradient step every 4 frames (ours; the paper does not say, 1.0 is the
+    /// common DQN-library default of one update per step).
+    pub replay_ratio: f64,
+    /// Frames played before the first gradient step (ours).
+    pub learning_starts: u64,
+    /// Threshold δ of the Huber loss on the TD error.
+    pub huber_delta: f64,
+    /// Rewards are multiplied by this before learning (1.0: the raw count of newly detected
+    /// burning cells).
+    pub reward_scale: f64,
+    /// Clip the gradient's global L2 norm to this value; 0 disables clipping (paper: none).
+    pub grad_clip_norm: f64,
+}
+
+impl Default for DqnConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.9,
+            learning_rate: 3e-4,
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_eps: 1e-8,
+            batch_size: 128,
+            target_update_every: 1000,
+            replay_ratio: 1.0,
+            learning_starts: 10_000,
+            huber_delta: 1.0,
+            reward_scale: 1.0,
+            grad_clip_norm: 0.0,
+        }
+    }
+}
+
+/// The ε-greedy exploration schedule (SPEC §6): ε = `start` for the first `hold_frames`
+/// frames, linear to `mid` at `mid_frames`, linear to `end` at `end_frames`, then `end`.
+/// A frame is one environment step of the training environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExplorationConfig {
+    /// Initial ε (paper: 1).
+    pub start: f64,
+    /// Frames during which ε stays at `start` (paper: 80 000).
+    pub hold_frames: u64,
+    /// ε reached at `mid_frames` (paper: 0.1).
+    pub mid: f64,
+    /// Frame at which ε reaches `mid` (paper: 800 000).
+    pub mid_frames: u64,
+    /// Final ε (paper: 0).
+    pub end: f64,
+    /// Frame at which ε reaches `end` (paper: 3 200 000).
+    pub end_frames: u64,
+}
+
+impl Default for ExplorationConfig {
+    fn default() -> Self {
+        Self { start: 1.0, hold_frames: 80_000, mid: 0.1, mid_frames: 800_000, end: 0.0, end_frames: 3_200_000 }
+    }
+}
+
+/// The replay memory (see [`crate::replay`] for its compact storage).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplayConfig {
+    /// Transitions kept; the oldest are overwritten (paper: 800 000).
+    pub capacity: usize,
+    /// A full belief/coverage snapshot is stored every this many steps of an episode; the
+    /// frames in between store only what their sensors measured. Larger is smaller and slower
+    /// to sample.
+    pub keyframe_every: usize,
+}
+
+impl Default for ReplayConfig {
+    fn default() -> Self {
+        Self { capacity: 800_000, keyframe_every: 32 }
+    }
+}
+
+/// Length of the run, validation, logging and checkpoints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Training episodes (paper: ≈ 9 000 for one UAV; 10 000 × 320 frames = the 3.2 M frames of
+    /// the ε schedule).
+    pub episodes: u64,
+    /// Greedy validation every this many episodes (0: never), on the first `eval_episodes`
+    /// seeds of the validation range (never the test seeds).
+    pub eval_every: u64,
+    /// Validation episodes per evaluation.
+    pub eval_episodes: usize,
+    /// UAVs deployed in validation (MSTA: copies of the one trained network).
+    pub eval_agents: usize,
+    /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
+    /// resumed run loses at most this many episodes.
+    pub checkpoint_every: u64,
+    /// Intra-op threads of libtorch (`--threads` overrides).
+    pub threads: usize,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1 }
+    }
+}
+
+/// A whole training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Multi-agent method of paper Table 3: `msta` (implemented), `indi`, `joint`, `vdn`
+    /// (not implemented yet: rejected with a clear error).
+    pub method: Method,
+    /// Seed of the run: network initialisation, replay sampling and the training episode seeds
+    /// (drawn from the simulator's training range only).
+    pub seed: u64,
+    /// The training environment; for MSTA `env.uav.agents` must be 1 (one UAV trained alone).
+    pub env: EnvConfig,
+    /// The Q-network.
+    pub network: NetworkConfig,
+    /// Double DQN hyper-parameters.
+    pub dqn: DqnConfig,
+    /// ε-greedy schedule.
+    pub exploration: ExplorationConfig,
+    /// Replay memory.
+    pub replay: ReplayConfig,
+    /// Run length, validation and checkpoints.
+    pub train: RunConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        let mut env = EnvConfig::paper(UavKind::FixedWing, 1);
+        env.uav.agents = 1;
+        Self {
+            method: Method::Msta,
+            seed: 0,
+            env,
+            network: NetworkConfig::default(),
+            dqn: DqnConfig::default(),
+            exploration: ExplorationConfig::default(),
+            replay: ReplayConfig::default(),
+            train: RunConfig::default(),
+        }
+    }
+}
+
+fn check(ok: bool, key: &str, why: impl Into<String>) -> Result<()> {
+    if ok { Ok(()) } else { Err(LearnError::config(key, why)) }
+}
+
+fn unit(v: f64, key: &str) -> Result<()> {
+    check(v.is_finite() && (0.0..=1.0).contains(&v), key, format!("must be in [0, 1], got {v}"))
+}
+
+impl TrainConfig {
+    /// Parses a TOML document and validates it. `origin` names the source in errors.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
+        let cfg: TrainConfig = toml::from_str(text)
+            .map_err(|e| LearnError::ConfigParse { path: origin.to_path_buf(), why: e.to_string() })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads, parses and validates a TOML config file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(LearnError::io(path))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// The config as TOML (what model directories and checkpoints carry).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a TrainConfig always serialises")
+    }
+
+    /// Checks every value; the error names the offending key.
+    pub fn validate(&self) -> Result<()> {
+        self.env.validate().map_err(|e| match e {
+            firefront_sim::ConfigError::Invalid { key, why } => LearnError::config(format!("env.{key}"), why),
+        })?;
+        self.method.check_implemented()?;
+        self.method.check_env(&self.env)?;
+
+        let n = &self.network;
+        check(!n.conv_channels.is_empty(), "network.conv_channels", "at least one convolution block")?;
+        check(n.conv_channels.iter().all(|&c| (1..=1024).contains(&c)), "network.conv_channels", "each in [1, 1024]")?;
+        check(n.vector_layers.iter().all(|&c| (1..=4096).contains(&c)), "network.vector_layers", "each in [1, 4096]")?;
+        check(n.head_layers.iter().all(|&c| (1..=8192).contains(&c)), "network.head_layers", "each in [1, 8192]")?;
+        check(n.kernel % 2 == 1 && n.kernel <= 15, "network.kernel", format!("must be odd and ≤ 15, got {}", n.kernel))?;
+        check((1..=8).contains(&n.pool), "network.pool", format!("must be in [1, 8], got {}", n.pool))?;
+        let side = crate::network::feature_side(self.env.observation.size, n.pool, n.conv_channels.len());
+        check(
+            side >= 1,
+            "network.conv_channels",
+            format!(
+                "{} blocks of {}×{} max-pooling shrink a {}-pixel image to nothing: use fewer blocks or a larger env.observation.size",
+                n.conv_channels.len(),
+                n.pool,
+                n.pool,
+                self.env.observation.size
+            ),
+        )?;
+
+        let d = &self.dqn;
+        check(d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma), "dqn.gamma", format!("must be in [0, 1), got {}", d.gamma))?;
+        check(
+            d.learning_rate.is_finite() && d.learning_rate > 0.0 && d.learning_rate < 1.0,
+            "dqn.learning_rate",
+            format!("must be in (0, 1), got {}", d.learning_rate),
+        )?;
+        check((0.0..1.0).contains(&d.adam_beta1), "dqn.adam_beta1", format!("must be in [0, 1), got {}", d.adam_beta1))?;
+        check((0.0..1.0).contains(&d.adam_beta2), "dqn.adam_beta2", format!("must be in [0, 1), got {}", d.adam_beta2))?;
+        check(d.adam_eps.is_finite() && d.adam_eps > 0.0, "dqn.adam_eps", format!("must be > 0, got {}", d.adam_eps))?;
+        check((2..=65_536).contains(&d.batch_size), "dqn.batch_size", format!("must be in [2, 65536], got {}", d.batch_size))?;
+        check(d.target_update_every >= 1, "dqn.target_update_every", "must be ≥ 1")?;
+        check(
+            d.replay_ratio.is_finite() && d.replay_ratio > 0.0 && d.replay_ratio <= 64.0,
+            "dqn.replay_ratio",
+            format!("must be in (0, 64], got {}", d.replay_ratio),
+        )?;
+        check(d.huber_delta.is_finite() && d.huber_delta > 0.0, "dqn.huber_delta", format!("must be > 0, got {}", d.huber_delta))?;
+        check(d.reward_scale.is_finite() && d.reward_scale > 0.0, "dqn.reward_scale", format!("must be > 0, got {}", d.reward_scale))?;
+        check(d.grad_clip_norm.is_finite() && d.grad_clip_norm >= 0.0, "dqn.grad_clip_norm", "must be ≥ 0 (0 disables)")?;
+
+        let x = &self.exploration;
+        unit(x.start, "exploration.start")?;
+        unit(x.mid, "exploration.mid")?;
+        unit(x.end, "exploration.end")?;
+        check(x.hold_frames <= x.mid_frames, "exploration.hold_frames", "must be ≤ exploration.mid_frames")?;
+        check(x.mid_frames <= x.end_frames, "exploration.mid_frames", "must be ≤ exploration.end_frames")?;
+
+        let r = &self.replay;
+        check(r.capacity >= d.batch_size, "replay.capacity", format!("must hold at least one batch ({})", d.batch_size))?;
+        check(r.capacity <= 100_000_000, "replay.capacity", "at most 100 000 000")?;
+        check((1..=1024).contains(&r.keyframe_every), "replay.keyframe_every", "must be in [1, 1024]")?;
+
+        let t = &self.train;
+        check(t.episodes >= 1, "train.episodes", "at least one episode")?;
+        check(t.eval_every == 0 || t.eval_episodes >= 1, "train.eval_episodes", "at least one episode when validating")?;
+        check((1..=64).contains(&t.eval_agents), "train.eval_agents", format!("must be in [1, 64], got {}", t.eval_agents))?;
+        check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;
+        check(t.threads <= 256, "train.threads", "at most 256")?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let c = TrainConfig::default();
+        c.validate().unwrap();
+        let back = TrainConfig::from_toml_str(&c.to_toml(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = TrainConfig::from_toml_str("[dqn]\ngama = 0.9\n", Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("gama"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_is_named() {
+        let e = TrainConfig::from_toml_str("[dqn]\ngamma = 1.5\n", Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("dqn.gamma"), "{e}");
+        let e = TrainConfig::from_toml_str("[env.fire]\nkappa = -1.0\n", Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("env.fire.kappa"), "{e}");
+        let e = TrainConfig::from_toml_str("[env.uav]\nagents = 3\n", Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("env.uav.agents"), "{e}");
+    }
+
+    #[test]
+    fn unimplemented_methods_are_refused() {
+        for m in ["indi", "joint", "vdn"] {
+            let e = TrainConfig::from_toml_str(&format!("method = \"{m}\"\n"), Path::new("x.toml")).unwrap_err();
+            assert!(e.to_string().contains("not implemented"), "{e}");
+        }
+    }
+}

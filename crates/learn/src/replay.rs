@@ -1,0 +1,641 @@
+//! The replay memory, stored compactly and rendered on sampling.
+//!
+//! A naive store of the paper's observation (2 × 100 × 100 f32 for the state and again for the
+//! next state) needs 160 kB per transition, 128 GB for 800 000. Instead the memory stores, per
+//! environment step (a **frame**), only what is needed to *re-render* the observation:
+//!
+//! - the UAV poses and last actions (the vector observation and the image's centre/rotation),
+//! - the bits its sensors just measured: the belief of the cells in each UAV's footprint,
+//!   in [`for_each_span`] order (≤ 56 bytes per UAV at d_sight = 10),
+//! - every `keyframe_every` steps of an episode (and at its start) a **keyframe**: the whole
+//!   team belief, bit-packed, and the coverage age as u8.
+//!
+//! A frame's belief and coverage are rebuilt from its keyframe by replaying the measurements of
+//! the frames in between: a measured cell takes the measured bit and age 0, every other cell ages
+//! by one (capped at 255), which is exactly how [`firefront_sim::belief::BeliefMap`] evolves.
+//! The footprint is recomputed from the stored pose, so the measured set needs no storage. The
+//! image is then rendered with [`Renderer::prepare_raw`] and [`Renderer::render`], so a
+//! sampled observation equals, bit for bit, the one the environment rendered at that step.
+//!
+//! With the paper preset and keyframes every 32 steps this is about 460 bytes per transition
+//! (≈ 370 MB for 800 000 transitions); see [`ReplayMemory::bytes_per_transition`]. A transition
+//! is a frame and its successor in the same episode; the last frame of an episode (step 320)
+//! is stored as the successor of step 319, so the time-limit transition bootstraps from it. The
+//! environment has no terminal states, so every sampled transition has `terminal = 0`.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use firefront_sim::belief::MAX_AGE;
+use firefront_sim::observation::{Renderer, vector_len, write_vector};
+use firefront_sim::sensing::for_each_span;
+use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
+use rand::RngExt;
+
+use crate::error::{LearnError, Result};
+
+const NEVER: i32 = i32::MIN / 2;
+const MAGIC: &[u8; 8] = b"FFRPLY01";
+
+/// Sampled transitions, as flat buffers ready to become tensors.
+#[derive(Debug, Clone, Default)]
+pub struct Batch {
+    /// Transitions in the batch.
+    pub size: usize,
+    /// UAVs per transition.
+    pub agents: usize,
+    /// State images, `[size, agents, channels, S, S]` flattened.
+    pub images: Vec<f32>,
+    /// State vectors, `[size, agents, vector_len]` flattened.
+    pub vectors: Vec<f32>,
+    /// Next-state images.
+    pub next_images: Vec<f32>,
+    /// Next-state vectors.
+    pub next_vectors: Vec<f32>,
+    /// Actions taken, `[size, agents]`.
+    pub actions: Vec<i64>,
+    /// Team rewards, `[size]`.
+    pub rewards: Vec<f32>,
+    /// 1 where the next state is terminal (never in this environment: the episode end is a
+    /// time limit, whose target bootstraps), `[size]`.
+    pub terminal: Vec<f32>,
+    /// Logical frame index of each transition's state (for tests and debugging).
+    pub frames: Vec<u64>,
+}
+
+/// Belief and coverage of one frame, being rebuilt.
+#[derive(Debug, Clone)]
+struct Scratch {
+    belief: Vec<u8>,
+    seen: Vec<i32>,
+    age: Vec<u8>,
+}
+
+/// The compact replay memory. See the module docs.
+#[derive(Debug, Clone)]
+pub struct ReplayMemory {
+    cap: usize,
+    key_every: usize,
+    agents: usize,
+    kind: UavKind,
+    height: usize,
+    width: usize,
+    d_sight: f64,
+    shape: ObservationShape,
+    meas_bytes: usize,
+    belief_bytes: usize,
+    // per frame, ring of `cap`
+    t: Vec<u16>,
+    key: Vec<u64>,
+    poses: Vec<Pose>,
+    last_actions: Vec<i8>,
+    meas: Vec<u8>,
+    actions: Vec<u8>,
+    rewards: Vec<f32>,
+    has_next: Vec<u8>,
+    // keyframes, ring of `kf_cap`
+    kf_cap: usize,
+    kf_frame: Vec<u64>,
+    kf_belief: Vec<u8>,
+    kf_age: Vec<u8>,
+    total: u64,
+    kf_total: u64,
+    renderer: Renderer,
+    scratch: Scratch,
+}
+
+/// Upper bound of the cells a disk of radius `r` covers on the grid.
+fn footprint_bound(r: f64) -> usize {
+    let side = (2.0 * r).floor() as usize + 2;
+    side * side
+}
+
+impl ReplayMemory {
+    /// An empty memory of `capacity` frames for environments of `env_cfg`, with a keyframe
+    /// every `keyframe_every` steps.
+    pub fn new(env_cfg: &EnvConfig, capacity: usize, keyframe_every: usize) -> Self {
+        let cells = env_cfg.fire.height * env_cfg.fire.width;
+        let agents = env_cfg.uav.agents;
+        let kind = env_cfg.uav.kind;
+        let key_every = keyframe_every.max(1);
+        let frames_per_episode = env_cfg.episode.length + 1;
+        let kf_cap = capacity.div_ceil(key_every) + capacity.div_ceil(frames_per_episode) + 2;
+        let meas_bytes = footprint_bound(env_cfg.sensor.d_sight).div_ceil(8);
+        let belief_bytes = cells.div_ceil(8);
+        let shape = ObservationShape {
+            channels: env_cfg.observation.channels(),
+            size: env_cfg.observation.size,
+            vector_len: vector_len(kind, agents),
+        };
+        Self {
+            cap: capacity,
+            key_every,
+            agents,
+            kind,
+            height: env_cfg.fire.height,
+            width: env_cfg.fire.width,
+            d_sight: env_cfg.sensor.d_sight,
+            shape,
+            meas_bytes,
+            belief_bytes,
+            t: vec![0; capacity],
+            key: vec![0; capacity],
+            poses: vec![Pose::default(); capacity * agents],
+            last_actions: vec![0; capacity * agents],
+            meas: vec![0; capacity * agents * meas_bytes],
+            actions: vec![0; capacity * agents],
+            rewards: vec![0.0; capacity],
+            has_next: vec![0; capacity],
+            kf_cap,
+            kf_frame: vec![0; kf_cap],
+            kf_belief: vec![0; kf_cap * belief_bytes],
+            kf_age: vec![0; kf_cap * cells],
+            total: 0,
+            kf_total: 0,
+            renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
+            scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells] },
+        }
+    }
+
+    /// Frames that can be stored.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    /// Frames stored so far (capped at the capacity).
+    pub fn len(&self) -> usize {
+        self.total.min(self.cap as u64) as usize
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// Frames ever pushed.
+    pub fn total_frames(&self) -> u64 {
+        self.total
+    }
+
+    /// Shape of one UAV's observation as sampled.
+    pub fn observation_shape(&self) -> ObservationShape {
+        self.shape
+    }
+
+    /// Bytes the memory holds when full (all of it is allocated up front).
+    pub fn bytes(&self) -> usize {
+        self.t.len() * 2
+            + self.key.len() * 8
+            + self.poses.len() * std::mem::size_of::<Pose>()
+            + self.last_actions.len()
+            + self.meas.len()
+            + self.actions.len()
+            + self.rewards.len() * 4
+            + self.has_next.len()
+            + self.kf_frame.len() * 8
+            + self.kf_belief.len()
+            + self.kf_age.len()
+    }
+
+    /// [`Self::bytes`] per stored transition.
+    pub fn bytes_per_transition(&self) -> f64 {
+        self.bytes() as f64 / self.cap as f64
+    }
+
+    fn oldest(&self) -> u64 {
+        self.total.saturating_sub(self.cap as u64)
+    }
+
+    /// Stores the first frame of an episode (right after `env.reset`).
+    pub fn push_reset(&mut self, env: &Env) {
+        debug_assert_eq!(env.t(), 0);
+        self.write_frame(env);
+    }
+
+    /// Stores the step just taken: `actions` and `reward` complete the previous frame's
+    /// transition, and the environment's new state becomes the next frame.
+    pub fn push_step(&mut self, env: &Env, actions: &[usize], reward: f32) {
+        assert!(self.total > 0, "push_step before push_reset");
+        let prev = ((self.total - 1) % self.cap as u64) as usize;
+        for (a, &act) in actions.iter().enumerate() {
+            self.actions[prev * self.agents + a] = act as u8;
+        }
+        self.rewards[prev] = reward;
+        self.has_next[prev] = 1;
+        self.write_frame(env);
+    }
+
+    fn write_frame(&mut self, env: &Env) {
+        let slot = (self.total % self.cap as u64) as usize;
+        let t = env.t();
+        let map = env.belief_map();
+        let belief = map.belief();
+        if t % self.key_every == 0 {
+            let k = (self.kf_total % self.kf_cap as u64) as usize;
+            self.kf_frame[k] = self.total;
+            let bits = &mut self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
+            bits.fill(0);
+            for (c, &b) in belief.iter().enumerate() {
+                bits[c / 8] |= (b & 1) << (c % 8);
+            }
+            let cells = belief.len();
+            map.ages_into(&mut self.kf_age[k * cells..(k + 1) * cells]);
+            self.kf_total += 1;
+        }
+        self.key[slot] = self.kf_total - 1;
+        self.t[slot] = t as u16;
+        self.has_next[slot] = 0;
+        self.rewards[slot] = 0.0;
+        let (h, w, r) = (self.height, self.width, self.d_sight);
+        for (a, (pose, &last)) in env.poses().iter().zip(env.last_actions()).enumerate() {
+            self.poses[slot * self.agents + a] = *pose;
+            self.last_actions[slot * self.agents + a] = last as i8;
+            self.actions[slot * self.agents + a] = 0;
+            let off = (slot * self.agents + a) * self.meas_bytes;
+            let bits = &mut self.meas[off..off + self.meas_bytes];
+            bits.fill(0);
+            let mut n = 0usize;
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                for c in i * w + j0..=i * w + j1 {
+                    bits[n / 8] |= (belief[c] & 1) << (n % 8);
+                    n += 1;
+                }
+            });
+            debug_assert!(n <= self.meas_bytes * 8);
+        }
+        self.total += 1;
+    }
+
+    /// Whether the transition starting at logical frame `l` can be sampled.
+    fn valid(&self, l: u64) -> bool {
+        if l < self.oldest() || l + 1 >= self.total {
+            return false;
+        }
+        let slot = (l % self.cap as u64) as usize;
+        if self.has_next[slot] == 0 {
+            return false;
+        }
+        let k = self.key[slot];
+        k >= self.kf_total.saturating_sub(self.kf_cap as u64)
+            && self.kf_frame[(k % self.kf_cap as u64) as usize] >= self.oldest()
+    }
+
+    /// Transitions that can be sampled now (O(capacity); for tests and reports).
+    pub fn transitions(&self) -> usize {
+        (self.oldest()..self.total).filter(|&l| self.valid(l)).count()
+    }
+
+    /// Rebuilds the belief and coverage of logical frame `l` into the scratch buffers.
+    fn rebuild(&mut self, l: u64) {
+        let slot = (l % self.cap as u64) as usize;
+        let k = (self.key[slot] % self.kf_cap as u64) as usize;
+        let kf = self.kf_frame[k];
+        let tk = self.t[(kf % self.cap as u64) as usize] as i32;
+        let cells = self.scratch.belief.len();
+        let bits = &self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
+        let ages = &self.kf_age[k * cells..(k + 1) * cells];
+        for c in 0..cells {
+            self.scratch.belief[c] = (bits[c / 8] >> (c % 8)) & 1;
+            let a = ages[c] as i32;
+            self.scratch.seen[c] = if a >= MAX_AGE as i32 { NEVER } else { tk - 1 - a };
+        }
+        for f in kf + 1..=l {
+            self.apply_delta(f);
+        }
+    }
+
+    /// Applies the measurements of logical frame `f` to the scratch belief.
+    fn apply_delta(&mut self, f: u64) {
+        let slot = (f % self.cap as u64) as usize;
+        let now = self.t[slot] as i32 - 1;
+        let (h, w, r) = (self.height, self.width, self.d_sight);
+        for a in 0..self.agents {
+            let pose = self.poses[slot * self.agents + a];
+            let off = (slot * self.agents + a) * self.meas_bytes;
+            let bits = &self.meas[off..off + self.meas_bytes];
+            let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
+            let mut n = 0usize;
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                for c in i * w + j0..=i * w + j1 {
+                    belief[c] = (bits[n / 8] >> (n % 8)) & 1;
+                    seen[c] = now;
+                    n += 1;
+                }
+            });
+        }
+    }
+
+    /// Renders the observation of every UAV of logical frame `l` (whose belief is in the
+    /// scratch buffers) into `images` and `vectors`.
+    fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32]) {
+        let slot = (l % self.cap as u64) as usize;
+        let now = self.t[slot] as i32 - 1;
+        for (age, &s) in self.scratch.age.iter_mut().zip(&self.scratch.seen) {
+            *age = (now - s).min(MAX_AGE as i32) as u8;
+        }
+        self.renderer.prepare_raw(&self.scratch.belief, &self.scratch.age);
+        let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
+        let last: Vec<i32> =
+            self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32).collect();
+        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        for a in 0..self.agents {
+            self.renderer.render(self.kind, &poses[a], &mut images[a * il..(a + 1) * il]);
+            write_vector(self.kind, poses, &last, a, &mut vectors[a * vl..(a + 1) * vl]);
+        }
+    }
+
+    /// Renders the observations of logical frame `l` (any stored frame whose keyframe is still
+    /// held) into buffers of `agents × image_len` and `agents × vector_len` floats.
+    pub fn observation(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32]) -> bool {
+        if l < self.oldest() || l >= self.total {
+            return false;
+        }
+        let slot = (l % self.cap as u64) as usize;
+        let k = self.key[slot];
+        if k < self.kf_total.saturating_sub(self.kf_cap as u64)
+            || self.kf_frame[(k % self.kf_cap as u64) as usize] < self.oldest()
+        {
+            return false;
+        }
+        self.rebuild(l);
+        self.render(l, images, vectors);
+        true
+    }
+
+    /// Samples `size` transitions uniformly (with replacement) into `batch`. Returns `false`
+    /// (and samples nothing) when no transition is stored yet.
+    pub fn sample(&mut self, size: usize, rng: &mut impl rand::Rng, batch: &mut Batch) -> bool {
+        let lo = self.oldest();
+        if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
+            return false;
+        }
+        let (il, vl, n) = (self.shape.image_len(), self.shape.vector_len, self.agents);
+        batch.size = size;
+        batch.agents = n;
+        batch.images.resize(size * n * il, 0.0);
+        batch.next_images.resize(size * n * il, 0.0);
+        batch.vectors.resize(size * n * vl, 0.0);
+        batch.next_vectors.resize(size * n * vl, 0.0);
+        batch.actions.resize(size * n, 0);
+        batch.rewards.resize(size, 0.0);
+        batch.terminal.clear();
+        batch.terminal.resize(size, 0.0);
+        batch.frames.resize(size, 0);
+        let mut images = std::mem::take(&mut batch.images);
+        let mut next_images = std::mem::take(&mut batch.next_images);
+        let mut vectors = std::mem::take(&mut batch.vectors);
+        let mut next_vectors = std::mem::take(&mut batch.next_vectors);
+        for b in 0..size {
+            let l = loop {
+                let l = rng.random_range(lo..self.total);
+                if self.valid(l) {
+                    break l;
+                }
+            };
+            let slot = (l % self.cap as u64) as usize;
+            self.rebuild(l);
+            self.render(l, &mut images[b * n * il..(b + 1) * n * il], &mut vectors[b * n * vl..(b + 1) * n * vl]);
+            self.apply_delta(l + 1);
+            self.render(
+                l + 1,
+                &mut next_images[b * n * il..(b + 1) * n * il],
+                &mut next_vectors[b * n * vl..(b + 1) * n * vl],
+            );
+            for a in 0..n {
+                batch.actions[b * n + a] = self.actions[slot * n + a] as i64;
+            }
+            batch.rewards[b] = self.rewards[slot];
+            batch.frames[b] = l;
+        }
+        batch.images = images;
+        batch.next_images = next_images;
+        batch.vectors = vectors;
+        batch.next_vectors = next_vectors;
+        true
+    }
+
+    /// Writes the whole memory to `path` (part of a checkpoint, so that a resumed run samples
+    /// exactly what an uninterrupted one would).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let file = std::fs::File::create(path).map_err(LearnError::io(path))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        let mut put = |bytes: &[u8]| w.write_all(bytes).map_err(LearnError::io(path));
+        put(MAGIC)?;
+        for v in [
+            self.cap as u64,
+            self.key_every as u64,
+            self.agents as u64,
+            self.scratch.belief.len() as u64,
+            self.kf_cap as u64,
+            self.meas_bytes as u64,
+            self.total,
+            self.kf_total,
+        ] {
+            put(&v.to_le_bytes())?;
+        }
+        let mut buf = Vec::with_capacity(self.cap * 8);
+        buf.extend(self.t.iter().flat_map(|v| v.to_le_bytes()));
+        buf.extend(self.key.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        buf.clear();
+        buf.extend(self.poses.iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        buf.clear();
+        buf.extend(self.last_actions.iter().map(|&v| v as u8));
+        put(&buf)?;
+        put(&self.meas)?;
+        put(&self.actions)?;
+        buf.clear();
+        buf.extend(self.rewards.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        put(&self.has_next)?;
+        buf.clear();
+        buf.extend(self.kf_frame.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        put(&self.kf_belief)?;
+        put(&self.kf_age)?;
+        drop(put);
+        w.flush().map_err(LearnError::io(path))?;
+        w.into_inner().map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?.sync_all().map_err(LearnError::io(path))
+    }
+
+    /// Reads a memory written by [`Self::save`] into this one, which must have been created
+    /// with the same config; a truncated or mismatched file is a [`LearnError::Corrupt`].
+    pub fn load(&mut self, path: &Path) -> Result<()> {
+        let file = std::fs::File::open(path).map_err(LearnError::io(path))?;
+        let mut r = std::io::BufReader::with_capacity(1 << 20, file);
+        let corrupt = |why: String| LearnError::corrupt(path, why);
+        let mut get = |n: usize| -> Result<Vec<u8>> {
+            let mut b = vec![0u8; n];
+            r.read_exact(&mut b).map_err(|e| LearnError::corrupt(path, format!("replay file truncated ({e})")))?;
+            Ok(b)
+        };
+        if get(8)? != MAGIC {
+            return Err(corrupt("not a Firefront replay file (bad magic)".into()));
+        }
+        let mut header = [0u64; 8];
+        for h in header.iter_mut() {
+            *h = u64::from_le_bytes(get(8)?.try_into().expect("8 bytes"));
+        }
+        let expect = [
+            self.cap as u64,
+            self.key_every as u64,
+            self.agents as u64,
+            self.scratch.belief.len() as u64,
+            self.kf_cap as u64,
+            self.meas_bytes as u64,
+        ];
+        if header[..6] != expect {
+            return Err(corrupt(format!("replay layout {:?} does not match the config's {:?}", &header[..6], expect)));
+        }
+        let (total, kf_total) = (header[6], header[7]);
+        let t = get(self.cap * 2)?;
+        let key = get(self.cap * 8)?;
+        let poses = get(self.poses.len() * 32)?;
+        let last = get(self.last_actions.len())?;
+        let meas = get(self.meas.len())?;
+        let actions = get(self.actions.len())?;
+        let rewards = get(self.rewards.len() * 4)?;
+        let has_next = get(self.has_next.len())?;
+        let kf_frame = get(self.kf_cap * 8)?;
+        let kf_belief = get(self.kf_belief.len())?;
+        let kf_age = get(self.kf_age.len())?;
+        let mut extra = [0u8; 1];
+        if get_more(&mut r, &mut extra) {
+            return Err(corrupt("replay file has trailing bytes".into()));
+        }
+        self.t = t.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+        self.key = key.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
+        let f: Vec<f64> = poses.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
+        self.poses = f.chunks_exact(4).map(|p| Pose { x: p[0], y: p[1], psi: p[2], phi: p[3] }).collect();
+        self.last_actions = last.into_iter().map(|v| v as i8).collect();
+        self.meas = meas;
+        self.actions = actions;
+        self.rewards = rewards.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4"))).collect();
+        self.has_next = has_next;
+        self.kf_frame = kf_frame.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
+        self.kf_belief = kf_belief;
+        self.kf_age = kf_age;
+        self.total = total;
+        self.kf_total = kf_total;
+        Ok(())
+    }
+}
+
+fn get_more(r: &mut impl Read, buf: &mut [u8]) -> bool {
+    matches!(r.read(buf), Ok(n) if n > 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use firefront_sim::{Observations, ObservationConfig};
+    use rand::SeedableRng;
+
+    fn cfg(kind: UavKind, agents: usize, obs: ObservationConfig) -> EnvConfig {
+        let mut c = EnvConfig::paper(kind, agents);
+        c.observation = obs;
+        c
+    }
+
+    /// Plays `episodes` random episodes, storing frames, and checks that every stored frame
+    /// renders exactly like the environment did.
+    fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize) {
+        let mut env = Env::new(env_cfg.clone()).unwrap();
+        let mut mem = ReplayMemory::new(&env_cfg, cap, key_every);
+        let shape = env.observation_shape();
+        let n = env.agents();
+        let mut obs = Observations::new(shape, n);
+        let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>)> = Vec::new();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut actions = vec![0usize; n];
+        for ep in 0..episodes {
+            env.reset(100 + ep as u64);
+            mem.push_reset(&env);
+            env.observe(&mut obs).unwrap();
+            rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+            while !env.is_over() {
+                for a in actions.iter_mut() {
+                    *a = rng.random_range(0..env.n_actions());
+                }
+                let info = env.step(&actions).unwrap();
+                mem.push_step(&env, &actions, info.reward as f32);
+                env.observe(&mut obs).unwrap();
+                rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+            }
+        }
+        let mut img = vec![0.0; n * shape.image_len()];
+        let mut vec = vec![0.0; n * shape.vector_len];
+        let mut checked = 0;
+        for (l, want_img, want_vec) in &rendered {
+            if mem.observation(*l, &mut img, &mut vec) {
+                assert_eq!(&img, want_img, "image of frame {l}");
+                assert_eq!(&vec, want_vec, "vector of frame {l}");
+                checked += 1;
+            }
+        }
+        assert!(checked >= cap.min(rendered.len()) / 2, "checked only {checked}");
+        // Sampled transitions: state and next state are the environment's renders.
+        let mut batch = Batch::default();
+        assert!(mem.sample(64, &mut rng, &mut batch));
+        let (il, vl) = (shape.image_len(), shape.vector_len);
+        for b in 0..batch.size {
+            let l = batch.frames[b];
+            let s = rendered.iter().find(|r| r.0 == l).unwrap();
+            let s2 = rendered.iter().find(|r| r.0 == l + 1).unwrap();
+            assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
+            assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
+            assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
+            assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
+            assert_eq!(batch.terminal[b], 0.0);
+        }
+    }
+
+    #[test]
+    fn round_trip_fixed_wing_paper_observation() {
+        round_trip(cfg(UavKind::FixedWing, 1, ObservationConfig::default()), 500, 32, 2);
+    }
+
+    #[test]
+    fn round_trip_multi_copter_team_multiscale_wrapping() {
+        // Capacity smaller than an episode: the ring wraps and frames lose their keyframe.
+        round_trip(cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 16, scales: vec![1, 4] }), 700, 7, 3);
+    }
+
+    #[test]
+    fn paper_memory_fits_in_4_gib() {
+        let mem = ReplayMemory::new(&cfg(UavKind::FixedWing, 1, ObservationConfig::default()), 800_000, 32);
+        let gib = mem.bytes() as f64 / (1u64 << 30) as f64;
+        assert!(gib <= 4.0, "{gib} GiB");
+        assert!(mem.bytes_per_transition() < 600.0, "{} B", mem.bytes_per_transition());
+    }
+
+    #[test]
+    fn save_load_and_truncation() {
+        let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
+        let mut env = Env::new(c.clone()).unwrap();
+        let mut mem = ReplayMemory::new(&c, 400, 16);
+        env.reset(3);
+        mem.push_reset(&env);
+        for k in 0..100 {
+            let info = env.step(&[k % 2]).unwrap();
+            mem.push_step(&env, &[k % 2], info.reward as f32);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("replay.bin");
+        mem.save(&p).unwrap();
+        let mut back = ReplayMemory::new(&c, 400, 16);
+        back.load(&p).unwrap();
+        let mut r1 = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut r2 = r1.clone();
+        let (mut b1, mut b2) = (Batch::default(), Batch::default());
+        assert!(mem.sample(16, &mut r1, &mut b1));
+        assert!(back.sample(16, &mut r2, &mut b2));
+        assert_eq!(b1.images, b2.images);
+        assert_eq!(b1.rewards, b2.rewards);
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() - 10]).unwrap();
+        let e = ReplayMemory::new(&c, 400, 16).load(&p).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+    }
+}

@@ -1,0 +1,45 @@
+//! # firefront-py: the Rust core of the `firefront` Python package
+//!
+//! A PyO3 extension module, `firefront._firefront`, over the simulator crate. It holds no
+//! Python-facing API conventions itself: the PettingZoo and Gymnasium classes are thin Python
+//! wrappers (in `python/firefront/`) around the types here, because a `#[pyclass]` cannot
+//! subclass a Python class.
+//!
+//! | item | what |
+//! |---|---|
+//! | [`config`] | keyword-argument overrides (as JSON) → a validated `EnvConfig` |
+//! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
+//! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
+//! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
+//!
+//! Observations are written straight into freshly allocated NumPy arrays (no intermediate
+//! buffer, no copy), with the GIL released while the simulator steps and renders. Every bad
+//! input comes back as a Python `ValueError`; nothing here panics on user input.
+
+mod batch;
+mod config;
+mod frame;
+mod rollout;
+mod simulator;
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// The error every bad input becomes in Python.
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Rust core of the `firefront` package: the wildfire-monitoring simulator of Viseras et al.
+/// (IEEE Access 2021). Use the `firefront` package; this module is its implementation.
+#[pymodule]
+mod _firefront {
+    #[pymodule_export]
+    use crate::batch::Batch;
+    #[pymodule_export]
+    use crate::config::default_config;
+    #[pymodule_export]
+    use crate::rollout::{bench_batch, bench_env, policy_rollout, rollout};
+    #[pymodule_export]
+    use crate::simulator::Simulator;
+}

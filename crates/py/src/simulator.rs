@@ -1,0 +1,167 @@
+//! [`Simulator`]: one wildfire-monitoring environment as a Python object.
+//!
+//! `reset` and `step` return the team's observations as fresh NumPy arrays, `images`
+//! (`agents × channels × size × size`) and `vectors` (`agents × vector_len`), into which the
+//! simulator renders directly with the GIL released: one allocation, no copy. Fresh arrays each
+//! call, because learners keep the observations they are given (replay memories), so a reused
+//! buffer would silently change them.
+
+use firefront_sim::{Env, UavKind};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods};
+use pyo3::prelude::*;
+
+use crate::{config, frame, value_error};
+
+/// Team observations: `(images, vectors)`.
+pub type Obs<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>);
+
+/// What `Simulator.step` returns: images, vectors, then `t`, team reward, `burning_t`,
+/// `missed_t`, fire miss `M_t`, truncated, and the score so far.
+pub type StepOut<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64);
+
+/// Converts Python action integers to indices, rejecting those out of range with the
+/// simulator's wording; `what(i)` names the UAV of entry `i`.
+pub fn actions_from(raw: &[i64], kind: UavKind, what: impl Fn(usize) -> String) -> PyResult<Vec<usize>> {
+    let n = kind.n_actions();
+    raw.iter()
+        .enumerate()
+        .map(|(i, &a)| match usize::try_from(a) {
+            Ok(a) if a < n => Ok(a),
+            _ => Err(value_error(format!("action {a} of {} is out of range: a {kind} UAV has actions 0..{n}", what(i)))),
+        })
+        .collect()
+}
+
+/// One environment (`firefront_sim::Env`) built from JSON config overrides.
+#[pyclass(module = "firefront._firefront")]
+pub struct Simulator {
+    env: Env,
+}
+
+impl Simulator {
+    /// Zeroed observation arrays for the whole team.
+    fn obs_arrays<'py>(&self, py: Python<'py>) -> Obs<'py> {
+        let s = self.env.observation_shape();
+        let n = self.env.agents();
+        (PyArray4::zeros(py, [n, s.channels, s.size, s.size], false), PyArray2::zeros(py, [n, s.vector_len], false))
+    }
+}
+
+#[pymethods]
+impl Simulator {
+    /// Builds the environment of `config_json` (overrides of the paper preset, see
+    /// `default_config`); raises `ValueError` naming the offending key.
+    #[new]
+    fn new(config_json: &str) -> PyResult<Self> {
+        let cfg = config::parse(config_json)?;
+        Ok(Self { env: Env::new(cfg).map_err(value_error)? })
+    }
+
+    /// The full config in use, as JSON `{section: {field: value}}`.
+    fn config_json(&self) -> String {
+        serde_json::to_string(self.env.config()).expect("a config serialises")
+    }
+
+    /// Team size.
+    #[getter]
+    fn agents(&self) -> usize {
+        self.env.agents()
+    }
+
+    /// Actions per UAV.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.env.n_actions()
+    }
+
+    /// `(channels, size, vector_len)` of one UAV's observation.
+    #[getter]
+    fn observation_shape(&self) -> (usize, usize, usize) {
+        let s = self.env.observation_shape();
+        (s.channels, s.size, s.vector_len)
+    }
+
+    /// Steps taken in this episode.
+    #[getter]
+    fn t(&self) -> usize {
+        self.env.t()
+    }
+
+    /// Seed of the current episode.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.env.seed()
+    }
+
+    /// The score so far (eq. 5 once the episode is over).
+    #[getter]
+    fn score(&self) -> f64 {
+        self.env.score()
+    }
+
+    /// Starts the episode of `seed`; returns the first observations.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Obs<'py>> {
+        let (images, vectors) = self.obs_arrays(py);
+        {
+            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
+            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
+            let env = &mut self.env;
+            py.detach(|| {
+                env.reset(seed);
+                env.observe_slices(is, vs)
+            })
+            .map_err(value_error)?;
+        }
+        Ok((images, vectors))
+    }
+
+    /// One UAV step with one action per UAV, in UAV order.
+    fn step<'py>(&mut self, py: Python<'py>, actions: Vec<i64>) -> PyResult<StepOut<'py>> {
+        let actions = actions_from(&actions, self.env.kind(), |i| format!("UAV {i}"))?;
+        let (images, vectors) = self.obs_arrays(py);
+        let info = {
+            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
+            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
+            let env = &mut self.env;
+            py.detach(|| {
+                let info = env.step(&actions)?;
+                env.observe_slices(is, vs)?;
+                Ok::<_, firefront_sim::EnvError>(info)
+            })
+            .map_err(value_error)?
+        };
+        Ok((images, vectors, info.t, info.reward, info.burning, info.missed, info.fire_miss, info.truncated, self.env.score()))
+    }
+
+    /// The observations of the current state, freshly rendered.
+    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Obs<'py>> {
+        let (images, vectors) = self.obs_arrays(py);
+        {
+            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
+            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
+            self.env.observe_slices(is, vs).map_err(value_error)?;
+        }
+        Ok((images, vectors))
+    }
+
+    /// The global state for centralised training: belief, coverage and poses (see
+    /// `frame::state`).
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        PyArray1::from_vec(py, frame::state(&self.env))
+    }
+
+    /// UAV poses, one row `[x, y, psi, phi]` per UAV (cells, radians).
+    fn poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let flat: Vec<f64> = self.env.poses().iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).collect();
+        PyArray1::from_vec(py, flat).reshape([self.env.agents(), 4]).expect("agents × 4 values")
+    }
+
+    /// An RGB picture of the scenario, `scale` pixels per cell (see `frame::rgb`).
+    fn render<'py>(&self, py: Python<'py>, scale: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        if !(1..=16).contains(&scale) {
+            return Err(value_error(format!("render scale must be in 1..=16 pixels per cell, got {scale}")));
+        }
+        let (h, w) = (self.env.config().fire.height, self.env.config().fire.width);
+        PyArray1::from_vec(py, frame::rgb(&self.env, scale)).reshape([h * scale, w * scale, 3]).map_err(value_error)
+    }
+}

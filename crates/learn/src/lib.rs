@@ -1,2 +1,48 @@
-//! placeholder
-pub fn hello() -> i64 { tch::Tensor::from(3i64).int64_value(&[]) }
+//! # firefront-learn: deep Q-learning for wildfire front monitoring
+//!
+//! The learning side of the paper (SPEC §6): the Q-network, a compact replay memory, double
+//! DQN with a target network, Adam and a Huber loss, the ε schedule, and training runs with
+//! logs, validation and checkpoints. Of the methods of paper Table 3, MSTA (train one UAV alone,
+//! deploy N copies) is implemented; INDI, JOINT and VDN are named by [`Method`] and refused.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`config`] | the TOML training config (paper preset as default) |
+//! | [`presets`] | paper / cpu / tiny presets as config values |
+//! | [`method`] | the methods of Table 3 and where they differ |
+//! | [`network`] | the Q-network |
+//! | [`replay`] | the compact replay memory (rendered on sampling) |
+//! | [`schedule`] | the ε schedule |
+//! | [`adam`] | Adam with checkpointable state |
+//! | [`dqn`] | the double-DQN algorithm, top to bottom |
+//! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
+//! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
+//! | [`train`] | `firefront train` |
+//! | [`tfevents`] | TensorBoard event files |
+//! | [`plot`] | `firefront plot`: the learning curve as SVG |
+//!
+//! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
+//! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.
+
+pub mod adam;
+pub mod checkpoint;
+pub mod config;
+pub mod dqn;
+pub mod error;
+pub mod method;
+pub mod network;
+pub mod plot;
+pub mod policy;
+pub mod presets;
+pub mod replay;
+pub mod schedule;
+pub mod tfevents;
+pub mod train;
+
+pub use config::TrainConfig;
+pub use error::LearnError;
+pub use method::Method;
+pub use plot::{PlotArgs, plot};
+pub use policy::{QPolicy, load_policy};
+pub use tch::Device;
+pub use train::{TrainArgs, parse_device, set_threads, train};

@@ -1,0 +1,243 @@
+//! Checkpoints: everything a killed run needs to continue exactly as if it had not stopped.
+//!
+//! `OUT/checkpoint/` holds
+//!
+//! | file | what |
+//! |---|---|
+//! | `online.safetensors` | online network (weights and batch-norm running statistics) |
+//! | `target.safetensors` | target network |
+//! | `adam.safetensors` | Adam moments `m.<param>`, `v.<param>` |
+//! | `replay.bin` | the whole replay memory ([`crate::replay::ReplayMemory::save`]) |
+//! | `state.json` | counters (episodes, frames, gradient steps, Adam step, replay-ratio credit), the replay sampler's generator state, best validation score, the config, and the CRC-32C of every other file |
+//!
+//! Checkpoints are taken between episodes, so no environment state is needed: training
+//! episode `e`'s seed and exploration stream depend only on the run seed and `e`. The replay
+//! memory is saved too, which is what makes a resumed run identical to an uninterrupted one;
+//! it costs about [`crate::replay::ReplayMemory::bytes`] of disk.
+//!
+//! Writing is atomic: the files go to `OUT/checkpoint.tmp/`, the old checkpoint is renamed to
+//! `OUT/checkpoint.old/`, the new one into place, and the old one removed; a crash at any point
+//! leaves a complete checkpoint under one of the two names, which [`load`] finds. A missing,
+//! truncated or altered file fails its CRC check with an error naming it.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::Tensor;
+
+use crate::config::TrainConfig;
+use crate::dqn::Learner;
+use crate::error::{LearnError, Result};
+use crate::network::QNetwork;
+
+/// Version of the checkpoint layout.
+pub const VERSION: u32 = 1;
+
+/// The training state besides tensors and replay, as stored in `state.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Checkpoint layout version.
+    pub version: u32,
+    /// Training episodes completed.
+    pub episode: u64,
+    /// Frames played.
+    pub frames: u64,
+    /// Gradient steps taken.
+    pub grad_steps: u64,
+    /// Replay-ratio accumulator.
+    pub credit: f64,
+    /// Adam updates taken.
+    pub adam_step: i64,
+    /// Seed of the replay sampler's ChaCha8 generator, hex.
+    pub rng_seed: String,
+    /// Its stream.
+    pub rng_stream: u64,
+    /// Its word position (a u128, decimal).
+    pub rng_word_pos: String,
+    /// Best validation score so far.
+    pub best_validation: Option<f64>,
+    /// Training wall-clock seconds so far (over all sessions).
+    pub wall_seconds: f64,
+    /// The run's config, TOML.
+    pub config: String,
+    /// CRC-32C of each other file of the checkpoint.
+    pub files: BTreeMap<String, u32>,
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&tmp).map_err(LearnError::io(&tmp))?;
+    f.write_all(bytes).map_err(LearnError::io(&tmp))?;
+    f.sync_all().map_err(LearnError::io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(LearnError::io(path))
+}
+
+/// Saves every variable of `net` as safetensors (atomically).
+pub fn save_weights(net: &QNetwork, path: &Path) -> Result<()> {
+    save_tensors(&net.named_variables(), path)
+}
+
+fn save_tensors(tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
+    let tmp = path.with_extension("safetensors.tmp");
+    let cpu: Vec<(String, Tensor)> = tensors.iter().map(|(n, t)| (n.clone(), t.to_device(tch::Device::Cpu))).collect();
+    Tensor::write_safetensors(&cpu, &tmp)?;
+    std::fs::rename(&tmp, path).map_err(LearnError::io(path))
+}
+
+fn read_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
+    if !path.is_file() {
+        return Err(LearnError::corrupt(path, "file missing"));
+    }
+    Tensor::read_safetensors(path).map_err(|e| LearnError::corrupt(path, format!("unreadable safetensors file: {e}")))
+}
+
+/// Loads safetensors weights into `net`; every variable must be present with its shape.
+pub fn load_weights(net: &mut QNetwork, path: &Path) -> Result<()> {
+    let tensors = read_tensors(path)?;
+    copy_into(net, &tensors, path)
+}
+
+fn copy_into(net: &mut QNetwork, tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
+    for (name, mut dst) in net.named_variables() {
+        let src = tensors
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| t)
+            .ok_or_else(|| LearnError::corrupt(path, format!("variable `{name}` missing: the network config differs")))?;
+        if src.size() != dst.size() {
+            return Err(LearnError::corrupt(
+                path,
+                format!("variable `{name}` has shape {:?}, the network expects {:?}", src.size(), dst.size()),
+            ));
+        }
+        tch::no_grad(|| dst.copy_(&src.to_device(dst.device())));
+    }
+    Ok(())
+}
+
+fn crc_of(path: &Path) -> Result<u32> {
+    let bytes = std::fs::read(path).map_err(LearnError::io(path))?;
+    Ok(crc32c::crc32c(&bytes))
+}
+
+/// Paths of a run's checkpoint directory, its temporary and its previous version.
+fn dirs(out: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    (out.join("checkpoint"), out.join("checkpoint.tmp"), out.join("checkpoint.old"))
+}
+
+/// Whether `out` holds a checkpoint (complete or being replaced).
+pub fn exists(out: &Path) -> bool {
+    let (cur, _, old) = dirs(out);
+    cur.join("state.json").is_file() || old.join("state.json").is_file()
+}
+
+/// Writes a checkpoint of `learner` after `episode` episodes into `out/checkpoint/`.
+pub fn save(out: &Path, learner: &Learner, episode: u64, best_validation: Option<f64>, wall_seconds: f64) -> Result<()> {
+    let (cur, tmp, old) = dirs(out);
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
+    save_weights(&learner.online, &tmp.join("online.safetensors"))?;
+    save_weights(&learner.target, &tmp.join("target.safetensors"))?;
+    save_tensors(&learner.adam.state(), &tmp.join("adam.safetensors"))?;
+    learner.replay.save(&tmp.join("replay.bin"))?;
+    let mut files = BTreeMap::new();
+    for f in ["online.safetensors", "target.safetensors", "adam.safetensors", "replay.bin"] {
+        files.insert(f.to_string(), crc_of(&tmp.join(f))?);
+    }
+    let rng = &learner.rng;
+    let state = TrainState {
+        version: VERSION,
+        episode,
+        frames: learner.frames,
+        grad_steps: learner.grad_steps,
+        credit: learner.credit,
+        adam_step: learner.adam.step,
+        rng_seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
+        rng_stream: rng.get_stream(),
+        rng_word_pos: rng.get_word_pos().to_string(),
+        best_validation,
+        wall_seconds,
+        config: learner.cfg.to_toml(),
+        files,
+    };
+    let json = serde_json::to_vec_pretty(&state).expect("the state serialises");
+    write_atomic(&tmp.join("state.json"), &json)?;
+    if cur.exists() {
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(LearnError::io(&old))?;
+        }
+        std::fs::rename(&cur, &old).map_err(LearnError::io(&cur))?;
+    }
+    std::fs::rename(&tmp, &cur).map_err(LearnError::io(&cur))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(LearnError::io(&old))?;
+    }
+    Ok(())
+}
+
+/// Reads `out`'s checkpoint state and verifies every file's CRC; returns the directory too.
+pub fn read_state(out: &Path) -> Result<(PathBuf, TrainState)> {
+    let (cur, _, old) = dirs(out);
+    let dir = if cur.join("state.json").is_file() {
+        cur
+    } else if old.join("state.json").is_file() {
+        old
+    } else {
+        return Err(LearnError::corrupt(out, "no checkpoint here (expected checkpoint/state.json)"));
+    };
+    let path = dir.join("state.json");
+    let text = std::fs::read(&path).map_err(LearnError::io(&path))?;
+    let state: TrainState =
+        serde_json::from_slice(&text).map_err(|e| LearnError::corrupt(&path, format!("unreadable state: {e}")))?;
+    if state.version != VERSION {
+        return Err(LearnError::corrupt(&path, format!("checkpoint version {} is not {VERSION}", state.version)));
+    }
+    for (f, &crc) in &state.files {
+        let p = dir.join(f);
+        if !p.is_file() {
+            return Err(LearnError::corrupt(&p, "file missing"));
+        }
+        let got = crc_of(&p)?;
+        if got != crc {
+            return Err(LearnError::corrupt(&p, format!("CRC-32C {got:08x} does not match the recorded {crc:08x} (truncated or altered)")));
+        }
+    }
+    Ok((dir, state))
+}
+
+/// Restores `learner` (freshly built from the same config) from `out`'s checkpoint; returns
+/// the state (episodes done, best validation, wall time).
+pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
+    let (dir, state) = read_state(out)?;
+    copy_into(&mut learner.online, &read_tensors(&dir.join("online.safetensors"))?, &dir.join("online.safetensors"))?;
+    copy_into(&mut learner.target, &read_tensors(&dir.join("target.safetensors"))?, &dir.join("target.safetensors"))?;
+    let adam_path = dir.join("adam.safetensors");
+    learner.adam.load_state(&read_tensors(&adam_path)?, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
+    learner.replay.load(&dir.join("replay.bin"))?;
+    let bad = |why: &str| LearnError::corrupt(dir.join("state.json"), why.to_string());
+    let seed_bytes: Vec<u8> = (0..state.rng_seed.len() / 2)
+        .map(|i| u8::from_str_radix(&state.rng_seed[2 * i..2 * i + 2], 16))
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad("bad rng_seed"))?;
+    let seed: [u8; 32] = seed_bytes.try_into().map_err(|_| bad("rng_seed must be 32 bytes"))?;
+    let mut rng = ChaCha8Rng::from_seed(seed);
+    rng.set_stream(state.rng_stream);
+    rng.set_word_pos(state.rng_word_pos.parse().map_err(|_| bad("bad rng_word_pos"))?);
+    learner.rng = rng;
+    learner.frames = state.frames;
+    learner.grad_steps = state.grad_steps;
+    learner.credit = state.credit;
+    Ok(state)
+}
+
+/// The config a checkpoint was written with.
+pub fn config_of(state: &TrainState) -> Result<TrainConfig> {
+    TrainConfig::from_toml_str(&state.config, Path::new("checkpoint/state.json"))
+}

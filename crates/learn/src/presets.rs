@@ -1,0 +1,43 @@
+//! Named presets, as config values (the shipped `configs/*.toml` spell the same values out).
+//!
+//! - **paper**: [`TrainConfig::default`] — SPEC §6 exactly: the 2 × 100 × 100 observation,
+//!   3 × 50 dense on the vector, 4 × (conv 3×3×32 + max-pool 2×2), dense 256.
+//! - **cpu**: a cheaper observation (a full-resolution-ish local view plus a coarse global one)
+//!   and a narrower network, so that one CPU core trains a useful policy in about an hour.
+//! - **tiny**: for tests only.
+
+use firefront_sim::{ObservationConfig, UavKind};
+
+use crate::config::{NetworkConfig, TrainConfig};
+
+/// The paper preset for MSTA with `kind`.
+pub fn paper(kind: UavKind) -> TrainConfig {
+    let mut c = TrainConfig::default();
+    c.env.uav.kind = kind;
+    c
+}
+
+/// Observation of the CPU preset: 16 × 16 pixels at 2 cells per pixel (a 32-cell local window:
+/// the 20-cell sensor footprint and its surroundings) and at 8 cells per pixel (a 128-cell
+/// window: the whole forest from anywhere in it).
+pub fn cpu_observation() -> ObservationConfig {
+    ObservationConfig { size: 16, scales: vec![2, 8] }
+}
+
+/// Network of the CPU preset: the paper's structure, narrower and with three blocks.
+pub fn cpu_network() -> NetworkConfig {
+    NetworkConfig { conv_channels: vec![16, 32, 32], head_layers: vec![128], vector_layers: vec![32, 32], ..NetworkConfig::default() }
+}
+
+/// A tiny network for tests (on an 8-pixel observation).
+pub fn tiny_network() -> NetworkConfig {
+    NetworkConfig { conv_channels: vec![4, 4], head_layers: vec![16], vector_layers: vec![8], ..NetworkConfig::default() }
+}
+
+/// The CPU preset for MSTA with `kind` (the run length and schedule are in the config files).
+pub fn cpu(kind: UavKind) -> TrainConfig {
+    let mut c = paper(kind);
+    c.env.observation = cpu_observation();
+    c.network = cpu_network();
+    c
+}

@@ -1,0 +1,328 @@
+//! `firefront train`: a whole training run from a TOML config, with logs, validation,
+//! checkpoints and `--resume`.
+//!
+//! Output directory `OUT/`:
+//!
+//! | path | what |
+//! |---|---|
+//! | `config.toml` | the effective config |
+//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes |
+//! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
+//! | `checkpoint/` | the latest checkpoint ([`crate::checkpoint`]), every `train.checkpoint_every` episodes |
+//! | `model/` | the latest online network as a model directory ([`crate::policy`]) |
+//! | `best-model/` | the network with the best validation score so far |
+//!
+//! `--resume` restores the checkpoint (networks, optimiser, replay memory, generator, counters)
+//! and continues with the next episode; rows of `train.csv` written after the checkpoint are
+//! dropped, so the log reads as if the run had never stopped. A resumed run produces the same
+//! networks as an uninterrupted one (same seed, config and thread count). TensorBoard gets a new
+//! event file per session; the steps after the checkpoint appear twice there.
+//!
+//! Training episode `e` uses seed `train_seed(seed, e)` from the simulator's training range;
+//! validation uses the first `train.eval_episodes` validation seeds, greedy, with
+//! `train.eval_agents` UAVs. Test seeds are never touched.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use firefront_sim::evaluation::summarize;
+use firefront_sim::seeds::{TRAIN_SEEDS, VALIDATION_SEEDS};
+use firefront_sim::{Env, Observations};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use tch::Device;
+
+use crate::checkpoint;
+use crate::config::TrainConfig;
+use crate::dqn::Learner;
+use crate::network::QNetwork;
+use crate::policy::{greedy_actions, save_model};
+use crate::tfevents::EventWriter;
+
+/// Arguments of `firefront train`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainArgs {
+    /// Training config (TOML); every key is documented in crates/learn/src/config.rs, examples in configs/.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Output directory (created): train.csv, TensorBoard event file, checkpoint/, model/, best-model/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in OUT from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Device: cpu, cuda (fails when libtorch sees no GPU) or auto (cuda when available).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+    /// libtorch intra-op threads [default: train.threads of the config].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Override train.episodes of the config (e.g. to extend a resumed run).
+    #[arg(long)]
+    pub episodes: Option<u64>,
+    /// No progress bar (log lines only).
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Parses `cpu`, `cuda`, `cuda:N` or `auto`.
+pub fn parse_device(name: &str) -> crate::error::Result<Device> {
+    match name {
+        "cpu" => Ok(Device::Cpu),
+        "auto" => Ok(Device::cuda_if_available()),
+        "cuda" | "gpu" if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+        n if n.starts_with("cuda:") && tch::Cuda::is_available() => {
+            let k: usize = n[5..].parse().map_err(|_| crate::error::LearnError::NoDevice(n.into()))?;
+            if (k as i64) < tch::Cuda::device_count() { Ok(Device::Cuda(k)) } else { Err(crate::error::LearnError::NoDevice(n.into())) }
+        }
+        n => Err(crate::error::LearnError::NoDevice(n.into())),
+    }
+}
+
+/// Sets libtorch's intra-op thread count (≥ 1).
+pub fn set_threads(n: usize) {
+    tch::set_num_threads(n.max(1) as i32);
+}
+
+/// Seed of training episode `episode` of a run with `seed`: a mix of both, in the training range.
+pub fn train_seed(seed: u64, episode: u64) -> u64 {
+    let mut z = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ episode.wrapping_add(0x632b_e59b_d9b4_e019);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    TRAIN_SEEDS.start + z % (TRAIN_SEEDS.end - TRAIN_SEEDS.start)
+}
+
+/// Validation scores of the greedy network: one episode per seed of the first `episodes`
+/// validation seeds, `agents` copies deployed.
+pub fn validate(net: &QNetwork, cfg: &TrainConfig, episodes: usize, agents: usize) -> crate::error::Result<Vec<f64>> {
+    let mut env_cfg = cfg.env.clone();
+    env_cfg.uav.agents = agents;
+    let mut env = Env::new(env_cfg)?;
+    let shape = env.observation_shape();
+    let mut obs = Observations::new(shape, agents);
+    let mut actions = vec![0usize; agents];
+    let mut scores = Vec::with_capacity(episodes);
+    for k in 0..episodes {
+        env.reset(VALIDATION_SEEDS.start + k as u64);
+        while !env.is_over() {
+            env.observe(&mut obs)?;
+            greedy_actions(net, &obs, agents, shape, &mut actions);
+            env.step(&actions)?;
+        }
+        scores.push(env.score());
+    }
+    Ok(scores)
+}
+
+const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst";
+
+fn fmt(v: f64) -> String {
+    if v.is_finite() { format!("{v:.6}") } else { String::new() }
+}
+
+/// Keeps the rows of `train.csv` up to episode `last` (a resumed run drops what came after its
+/// checkpoint).
+fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
+    if !path.is_file() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path)?;
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let keep = i == 0 || line.split(',').next().and_then(|e| e.parse::<u64>().ok()).is_some_and(|e| e <= last);
+        if keep {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    checkpoint::write_atomic(path, out.as_bytes())?;
+    Ok(())
+}
+
+/// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
+fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
+    let sections: [(&str, bool); 7] = [
+        ("method", old.method == new.method),
+        ("seed", old.seed == new.seed),
+        ("env", old.env == new.env),
+        ("network", old.network == new.network),
+        ("dqn", old.dqn == new.dqn),
+        ("exploration", old.exploration == new.exploration),
+        ("replay", old.replay == new.replay),
+    ];
+    for (name, same) in sections {
+        if !same {
+            bail!("--resume: `{name}` in the config differs from the checkpoint's; only [train] may change when resuming");
+        }
+    }
+    Ok(())
+}
+
+/// Runs `firefront train`.
+pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
+    let mut cfg = TrainConfig::load(&args.config)?;
+    if let Some(e) = args.episodes {
+        cfg.train.episodes = e;
+    }
+    if let Some(t) = args.threads {
+        cfg.train.threads = t;
+    }
+    cfg.validate()?;
+    let device = parse_device(&args.device)?;
+    set_threads(cfg.train.threads);
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut learner = Learner::new(&cfg, device)?;
+    let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
+    if args.resume {
+        let (_, state) = checkpoint::read_state(out).context("--resume")?;
+        check_same_run(&checkpoint::config_of(&state)?, &cfg)?;
+        let state = checkpoint::load(out, &mut learner)?;
+        episode = state.episode;
+        best = state.best_validation;
+        wall_before = state.wall_seconds;
+        truncate_csv(&out.join("train.csv"), episode)?;
+        tracing::info!("resumed {} at episode {episode} ({} frames, {} gradient steps)", out.display(), learner.frames, learner.grad_steps);
+    } else if checkpoint::exists(out) {
+        bail!("{} already holds a training run: pass --resume to continue it, or choose another --out", out.display());
+    }
+    checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
+    let csv_path = out.join("train.csv");
+    let fresh_csv = !csv_path.is_file() || !args.resume;
+    let mut csv = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(!fresh_csv)
+        .truncate(fresh_csv)
+        .open(&csv_path)
+        .with_context(|| format!("opening {}", csv_path.display()))?;
+    if fresh_csv {
+        writeln!(csv, "{CSV_HEADER}")?;
+    }
+    let mut events = EventWriter::create(out)?;
+
+    tracing::info!(
+        "training {} on {:?}: {} episodes, network of {} parameters, replay {} transitions ({:.0} B each, {:.0} MiB)",
+        cfg.method.name(),
+        device,
+        cfg.train.episodes,
+        learner.online.parameter_count(),
+        cfg.replay.capacity,
+        learner.replay.bytes_per_transition(),
+        learner.replay.bytes() as f64 / (1 << 20) as f64
+    );
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::with_draw_target(Some(cfg.train.episodes), ProgressDrawTarget::stderr_with_hz(2));
+        b.set_style(
+            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} episodes (eta {eta}) {msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b
+    };
+    bar.set_position(episode);
+
+    let mut env = Env::new(cfg.env.clone())?;
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    let start = Instant::now();
+    let mut recent: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
+    let mut last_val = f64::NAN;
+    while episode < cfg.train.episodes {
+        let seed = train_seed(cfg.seed, episode);
+        let t0 = Instant::now();
+        let stats = learner.play_episode(&mut env, seed, &mut obs)?;
+        let dt = t0.elapsed().as_secs_f64().max(1e-9);
+        episode += 1;
+        let steps = cfg.env.episode.length as f64;
+        let (sps, gps) = (steps / dt, stats.grad_steps as f64 / dt);
+        recent.push_back(stats.score);
+        if recent.len() > 50 {
+            recent.pop_front();
+        }
+        let recent_mean = recent.iter().sum::<f64>() / recent.len() as f64;
+
+        let mut val = None;
+        if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
+            let scores = validate(&learner.online, &cfg, cfg.train.eval_episodes, cfg.train.eval_agents)?;
+            let s = summarize(&scores);
+            last_val = s.all;
+            if best.is_none_or(|b| s.all < b) {
+                best = Some(s.all);
+                save_model(&out.join("best-model"), &cfg, &learner.online)?;
+            }
+            tracing::info!(
+                "episode {episode}: validation All {:.4} (best {:.4}) with {} UAVs; recent training score {recent_mean:.4}, ε {:.3}, {:.0} frames, {} gradient steps",
+                s.all,
+                best.unwrap_or(f64::NAN),
+                cfg.train.eval_agents,
+                stats.epsilon,
+                learner.frames as f64,
+                learner.grad_steps
+            );
+            val = Some(s);
+        }
+        let wall = wall_before + start.elapsed().as_secs_f64();
+        let v = |f: fn(&firefront_sim::evaluation::Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
+        writeln!(
+            csv,
+            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{}",
+            learner.frames,
+            learner.grad_steps,
+            wall,
+            stats.epsilon,
+            stats.score,
+            stats.team_return,
+            fmt(stats.loss),
+            fmt(stats.q_mean),
+            sps,
+            gps,
+            fmt(v(|s| s.all)),
+            fmt(v(|s| s.best)),
+            fmt(v(|s| s.intermediate)),
+            fmt(v(|s| s.worst)),
+        )?;
+        let mut scalars = vec![
+            ("train/score", stats.score as f32),
+            ("train/return", stats.team_return as f32),
+            ("train/loss", stats.loss as f32),
+            ("train/q_mean", stats.q_mean as f32),
+            ("train/epsilon", stats.epsilon as f32),
+            ("perf/env_steps_per_s", sps as f32),
+            ("perf/grad_steps_per_s", gps as f32),
+        ];
+        if let Some(s) = &val {
+            scalars.push(("validation/all", s.all as f32));
+            scalars.push(("validation/best", s.best as f32));
+            scalars.push(("validation/worst", s.worst as f32));
+        }
+        events.scalars(episode as i64, &scalars)?;
+        bar.set_position(episode);
+        bar.set_message(format!(
+            "ε {:.3} score {:.3} (avg50 {recent_mean:.3}) val {:.3} | {sps:.0} steps/s {gps:.1} grad/s",
+            stats.epsilon, stats.score, last_val
+        ));
+        if episode % cfg.train.checkpoint_every == 0 || episode == cfg.train.episodes {
+            csv.flush()?;
+            events.flush()?;
+            save_model(&out.join("model"), &cfg, &learner.online)?;
+            checkpoint::save(out, &learner, episode, best, wall)?;
+            tracing::debug!("checkpoint at episode {episode}");
+        }
+    }
+    bar.finish();
+    csv.flush()?;
+    events.flush()?;
+    tracing::info!(
+        "done: {episode} episodes, {} frames, {} gradient steps in {:.0} s; best validation {:.4}; model in {}",
+        learner.frames,
+        learner.grad_steps,
+        wall_before + start.elapsed().as_secs_f64(),
+        best.unwrap_or(f64::NAN),
+        out.join("model").display()
+    );
+    Ok(())
+}

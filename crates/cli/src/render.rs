@@ -166,7 +166,7 @@ fn draw_belief(c: &mut Canvas, env: &Env) {
 pub fn run(args: &RenderArgs) -> Result<()> {
     let mut cfg = args.scenario.config()?;
     if args.no_wind {
-        cfg.fire.wind_max = 0.0;
+        cfg.fire.wind_speed = Some(0.0);
     }
     let scale = args.scale as usize;
     let panels = if args.fire_only { 1 } else { 2 };

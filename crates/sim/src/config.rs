@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
+use crate::fire::Cardinal;
 use crate::uav::UavKind;
 
 /// The stochastic wildfire of SPEC §1 (paper §III-A, Algorithm 1, eqs. 1–2).
@@ -33,6 +34,11 @@ pub struct FireConfig {
     /// Maximum ignition distance `d_max` in cells: a burning cell can ignite cells with
     /// `0 < ‖d‖ < d_max` (2.5 gives exactly 20 neighbour offsets).
     pub d_max: f64,
+    /// Fixes the wind speed instead of drawing it (the draw still happens, so the rest of the
+    /// episode's randomness is unchanged); e.g. 0 for a fire without wind.
+    pub wind_speed: Option<f64>,
+    /// Fixes the wind direction (`north`, `east`, `south`, `west`) instead of drawing it.
+    pub wind_direction: Option<Cardinal>,
 }
 
 impl Default for FireConfig {
@@ -46,6 +52,8 @@ impl Default for FireConfig {
             wind_max: 1.0,
             kappa: 0.05,
             d_max: 2.5,
+            wind_speed: None,
+            wind_direction: None,
         }
     }
 }
@@ -209,6 +217,9 @@ impl EnvConfig {
         )?;
         check(f.fuel_min <= f.fuel_max, "fire.fuel_min", format!("must be ≤ fire.fuel_max ({})", f.fuel_max))?;
         check(f.wind_max.is_finite() && f.wind_max >= 0.0, "fire.wind_max", format!("must be ≥ 0, got {}", f.wind_max))?;
+        if let Some(v) = f.wind_speed {
+            check(v.is_finite() && v >= 0.0, "fire.wind_speed", format!("must be ≥ 0, got {v}"))?;
+        }
         check(f.kappa.is_finite() && f.kappa >= 0.0, "fire.kappa", format!("must be ≥ 0, got {}", f.kappa))?;
         check(f.d_max.is_finite() && f.d_max > 1.0 && f.d_max <= 16.0, "fire.d_max", format!("must be in (1, 16], got {}", f.d_max))?;
 

@@ -129,7 +129,7 @@ impl Fire {
         let fuel: Vec<u8> = (0..h * w).map(|_| rng.random_range(cfg.fuel_min..=cfg.fuel_max)).collect();
         let speed = rng.random::<f64>() * cfg.wind_max;
         let direction = Cardinal::ALL[rng.random_range(0..4usize)];
-        let wind = Wind { speed, direction };
+        let wind = Wind { speed: cfg.wind_speed.unwrap_or(speed), direction: cfg.wind_direction.unwrap_or(direction) };
         let mut burning = vec![0u8; h * w];
         let s = cfg.initial_fire_size;
         let (i0, j0) = (h / 2 - s / 2, w / 2 - s / 2);

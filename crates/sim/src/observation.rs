@@ -69,6 +69,11 @@ fn floor_i64(v: f64) -> i64 {
     (v + FLOOR_OFFSET) as i64 - FLOOR_OFFSET as i64
 }
 
+/// Coverage layer value of each age, `age / 255` rounded once.
+fn coverage_lut() -> [f32; MAX_AGE as usize + 1] {
+    std::array::from_fn(|a| a as f32 / MAX_AGE as f32)
+}
+
 /// Renders image observations from a belief map. Holds the per-step float grid.
 #[derive(Debug, Clone)]
 pub struct Renderer {
@@ -88,18 +93,18 @@ impl Renderer {
 
     /// Converts the belief and coverage to floats; call once per step before [`Self::render`].
     pub fn prepare(&mut self, map: &BeliefMap) {
-        let inv = 1.0 / MAX_AGE as f32;
+        let lut = coverage_lut();
         for (c, g) in self.grid.iter_mut().enumerate() {
-            *g = [map.belief()[c] as f32, map.age(c) as f32 * inv];
+            *g = [map.belief()[c] as f32, lut[map.age(c) as usize]];
         }
     }
 
     /// Like [`Self::prepare`], from a stored snapshot: belief (0/1) and coverage age (0–255)
     /// per cell, row-major. The replay memory stores maps this way.
     pub fn prepare_raw(&mut self, belief: &[u8], age: &[u8]) {
-        let inv = 1.0 / MAX_AGE as f32;
+        let lut = coverage_lut();
         for ((g, &b), &a) in self.grid.iter_mut().zip(belief).zip(age) {
-            *g = [b as f32, a as f32 * inv];
+            *g = [b as f32, lut[a as usize]];
         }
     }
 

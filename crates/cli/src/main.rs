@@ -23,6 +23,10 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),
+    /// Train a Q-network from a TOML config (MSTA); checkpoints, logs and --resume.
+    Train(firefront_learn::TrainArgs),
+    /// Draw a run's learning curve (train.csv) as an SVG figure.
+    Plot(firefront_learn::PlotArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -34,6 +38,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Train(args) => firefront_learn::train(&args),
+        Command::Plot(args) => firefront_learn::plot(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

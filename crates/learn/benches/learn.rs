@@ -1,1 +1,93 @@
-fn main(){}
+//! Learner benchmarks: replay sampling, gradient steps and greedy inference, per preset.
+//!
+//! `cargo bench -p firefront-learn` runs the CPU preset; `FIREFRONT_BENCH_PAPER=1` adds the
+//! paper preset (about 1–2 s per gradient step on this class of CPU). Threads: libtorch uses
+//! `FIREFRONT_BENCH_THREADS` (default 1). The replay memory's bytes per transition are printed.
+
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use firefront_learn::config::TrainConfig;
+use firefront_learn::dqn::Learner;
+use firefront_learn::policy::greedy_actions;
+use firefront_learn::presets;
+use firefront_learn::replay::Batch;
+use firefront_sim::{Env, Observations, UavKind};
+use tch::Device;
+
+fn presets_to_run() -> Vec<(&'static str, TrainConfig)> {
+    let mut v = vec![("cpu", cpu_config())];
+    if std::env::var_os("FIREFRONT_BENCH_PAPER").is_some() {
+        v.push(("paper", presets::paper(UavKind::FixedWing)));
+    }
+    v
+}
+
+fn cpu_config() -> TrainConfig {
+    // Same as configs/msta-fixed-wing-cpu.toml where it matters for speed.
+    TrainConfig::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/msta-fixed-wing-cpu.toml")))
+        .unwrap_or_else(|_| presets::cpu(UavKind::FixedWing))
+}
+
+/// A learner whose replay holds `episodes` random episodes (no training yet).
+fn filled(cfg: &TrainConfig, episodes: u64) -> Learner {
+    let mut cfg = cfg.clone();
+    cfg.dqn.learning_starts = u64::MAX;
+    cfg.replay.capacity = cfg.replay.capacity.min(50_000);
+    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    for e in 0..episodes {
+        l.play_episode(&mut env, e, &mut obs).unwrap();
+    }
+    l
+}
+
+fn bench(c: &mut Criterion) {
+    let threads: i32 = std::env::var("FIREFRONT_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(1);
+    tch::set_num_threads(threads);
+    for (name, cfg) in presets_to_run() {
+        let mut learner = filled(&cfg, 4);
+        let full = firefront_learn::replay::ReplayMemory::new(&cfg.env, cfg.replay.capacity, cfg.replay.keyframe_every);
+        eprintln!(
+            "[{name}] replay: {:.0} bytes per transition, {:.1} MiB for {} transitions; network {} parameters; batch {}",
+            full.bytes_per_transition(),
+            full.bytes() as f64 / (1 << 20) as f64,
+            cfg.replay.capacity,
+            learner.online.parameter_count(),
+            cfg.dqn.batch_size
+        );
+        drop(full);
+        let bsz = cfg.dqn.batch_size;
+        let mut g = c.benchmark_group(format!("learn/{name}"));
+        g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+        let mut batch = Batch::default();
+        let mut rng = learner.rng.clone();
+        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.replay.sample(bsz, &mut rng, &mut batch)));
+        g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
+        // One UAV's decision: render + one forward pass, as when deployed.
+        let mut env = Env::new(cfg.env.clone()).unwrap();
+        env.reset(7);
+        let mut obs = Observations::new(env.observation_shape(), 1);
+        let mut act = [0usize];
+        g.bench_function("inference_one_uav_decision", |b| {
+            b.iter(|| {
+                env.observe(&mut obs).unwrap();
+                greedy_actions(&learner.online, &obs, 1, env.observation_shape(), &mut act);
+            })
+        });
+        g.bench_function("env_step_with_render", |b| {
+            b.iter(|| {
+                if env.is_over() {
+                    env.reset(8);
+                }
+                env.observe(&mut obs).unwrap();
+                env.step(&[0]).unwrap();
+            })
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

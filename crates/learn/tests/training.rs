@@ -1,0 +1,284 @@
+//! End-to-end tests of the learner on a tiny setup (8-pixel observation, tiny network, short
+//! episodes): a training run through `train`, checkpoint round trips, exact resumption,
+//! corrupt checkpoints, deployment of a trained model as N copies, and the shipped configs.
+//!
+//! libtorch's generator and thread count are process-global, so the tests take one lock.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use firefront_learn::checkpoint;
+use firefront_learn::config::TrainConfig;
+use firefront_learn::dqn::Learner;
+use firefront_learn::policy::{greedy_actions, load_model, save_model};
+use firefront_learn::{TrainArgs, load_policy, presets};
+use firefront_sim::{Env, ObservationConfig, Observations, UavKind};
+use tch::{Device, Kind, Tensor};
+
+static LOCK: Mutex<()> = Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    let g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    g
+}
+
+fn tiny(kind: UavKind) -> TrainConfig {
+    let mut c = presets::paper(kind);
+    c.seed = 3;
+    c.env.observation = ObservationConfig { size: 8, scales: vec![4] };
+    c.env.episode.length = 40;
+    c.network = presets::tiny_network();
+    c.dqn.batch_size = 16;
+    c.dqn.learning_starts = 30;
+    c.dqn.replay_ratio = 0.5;
+    c.dqn.target_update_every = 10;
+    c.exploration.hold_frames = 20;
+    c.exploration.mid_frames = 100;
+    c.exploration.end_frames = 200;
+    c.replay.capacity = 1000;
+    c.replay.keyframe_every = 8;
+    c.train.episodes = 6;
+    c.train.eval_every = 2;
+    c.train.eval_episodes = 2;
+    c.train.eval_agents = 2;
+    c.train.checkpoint_every = 2;
+    c.train.threads = 1;
+    c.validate().unwrap();
+    c
+}
+
+fn write_config(dir: &Path, cfg: &TrainConfig) -> PathBuf {
+    let p = dir.join("config-in.toml");
+    std::fs::write(&p, cfg.to_toml()).unwrap();
+    p
+}
+
+fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
+    TrainArgs { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None, quiet: true }
+}
+
+/// Q-values of `net`-holding learners on a fixed input.
+fn probe_q(net: &firefront_learn::network::QNetwork) -> Vec<f32> {
+    let s = net.shape();
+    let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu))
+        .view([4, s.channels as i64, s.size as i64, s.size as i64]);
+    let vec = Tensor::linspace(-1.0, 1.0, (4 * s.vector_len) as i64, (Kind::Float, Device::Cpu)).view([4, s.vector_len as i64]);
+    let q = tch::no_grad(|| net.forward(&img, &vec, false));
+    Vec::try_from(q.flatten(0, -1)).unwrap()
+}
+
+#[test]
+fn tiny_training_run_end_to_end() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(UavKind::FixedWing);
+    let out = dir.path().join("run");
+    firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap();
+    let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 6, "{csv}");
+    assert!(rows[0].starts_with("episode,seed,frames"));
+    let last: Vec<&str> = rows[6].split(',').collect();
+    assert_eq!(last[2], "240"); // frames
+    assert!(last[3].parse::<u64>().unwrap() > 50, "gradient steps taken: {}", last[3]);
+    assert!(!last[12].is_empty(), "validation at the last episode");
+    assert!(std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("events.out.tfevents.")));
+    for d in ["model", "best-model", "checkpoint"] {
+        assert!(out.join(d).is_dir(), "{d}");
+    }
+    // A second run into the same directory without --resume is refused.
+    let e = firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+    // The learning curve plot.
+    let svg = out.join("curve.svg");
+    firefront_learn::plot(&firefront_learn::PlotArgs {
+        log: out.join("train.csv"),
+        out: svg.clone(),
+        window: 3,
+        reference: vec!["heuristic=0.5".into()],
+        title: "t".into(),
+    })
+    .unwrap();
+    assert!(std::fs::read_to_string(svg).unwrap().contains("<svg"));
+
+    // Deploy N = 3 copies: one batched forward pass per step over the 3 UAVs.
+    let (mut policy, mut env_cfg) = load_policy(&out.join("model"), Device::Cpu).unwrap();
+    assert_eq!(env_cfg.uav.agents, 1);
+    assert!(policy.needs_observations());
+    env_cfg.uav.agents = 3;
+    let report = firefront_sim::evaluation::evaluate(
+        &env_cfg,
+        &|| load_policy(&out.join("model"), Device::Cpu).unwrap().0,
+        &[1_000_000_000, 1_000_000_001],
+        1,
+        false,
+        &|| {},
+    )
+    .unwrap();
+    assert_eq!(report.scores.len(), 2);
+    assert!(report.summary.all >= 0.0 && report.summary.all <= 1.0);
+    // The policy's actions are the per-UAV argmax of the network.
+    let mut env = Env::new(env_cfg).unwrap();
+    env.reset(5);
+    policy.reset(&env);
+    let mut obs = Observations::new(env.observation_shape(), 3);
+    env.observe(&mut obs).unwrap();
+    let mut a = [9usize; 3];
+    policy.act(&env, Some(&obs), &mut a);
+    assert!(a.iter().all(|&x| x < 2));
+}
+
+#[test]
+fn checkpoint_and_model_round_trip_give_identical_q_values() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(UavKind::MultiCopter);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), 1);
+    for e in 0..3 {
+        learner.play_episode(&mut env, e, &mut obs).unwrap();
+    }
+    assert!(learner.grad_steps > 0);
+    checkpoint::save(dir.path(), &learner, 3, Some(0.5), 1.0).unwrap();
+    let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
+    assert_ne!(probe_q(&restored.online), probe_q(&learner.online), "a fresh learner differs after training");
+    let state = checkpoint::load(dir.path(), &mut restored).unwrap();
+    assert_eq!(state.episode, 3);
+    assert_eq!(probe_q(&restored.online), probe_q(&learner.online));
+    assert_eq!(probe_q(&restored.target), probe_q(&learner.target));
+    assert_eq!((restored.frames, restored.grad_steps, restored.adam.step), (learner.frames, learner.grad_steps, learner.adam.step));
+    // Model directory round trip, and greedy actions through the policy path.
+    save_model(&dir.path().join("m"), &cfg, &learner.online).unwrap();
+    let (cfg2, net2) = load_model(&dir.path().join("m"), Device::Cpu).unwrap();
+    assert_eq!(cfg2, cfg);
+    assert_eq!(probe_q(&net2), probe_q(&learner.online));
+    env.reset(9);
+    env.observe(&mut obs).unwrap();
+    let (mut a1, mut a2) = ([0usize], [0usize]);
+    greedy_actions(&learner.online, &obs, 1, env.observation_shape(), &mut a1);
+    greedy_actions(&net2, &obs, 1, env.observation_shape(), &mut a2);
+    assert_eq!(a1, a2);
+}
+
+#[test]
+fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(UavKind::FixedWing);
+    let config = write_config(dir.path(), &cfg);
+    // Uninterrupted: 6 episodes.
+    let full = dir.path().join("full");
+    firefront_learn::train(&args(config.clone(), full.clone())).unwrap();
+    // Interrupted after the checkpoint at episode 4 (as if killed during episode 5), resumed.
+    let part = dir.path().join("part");
+    let mut a = args(config.clone(), part.clone());
+    a.episodes = Some(4);
+    firefront_learn::train(&a).unwrap();
+    // Simulate the kill: rows for an episode after the checkpoint that was never checkpointed.
+    let csv = part.join("train.csv");
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    text.push_str("5,0,0,0,0,0,0,0,,,0,0,,,,\n");
+    std::fs::write(&csv, text).unwrap();
+    let mut r = args(config, part.clone());
+    r.resume = true;
+    firefront_learn::train(&r).unwrap();
+
+    let (_, net_full) = load_model(&full.join("model"), Device::Cpu).unwrap();
+    let (_, net_part) = load_model(&part.join("model"), Device::Cpu).unwrap();
+    assert_eq!(probe_q(&net_full), probe_q(&net_part));
+    let strip = |p: &Path| -> Vec<String> {
+        // Everything but the wall-clock and throughput columns.
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                [&f[..4], &f[5..10], &f[12..]].concat().join(",")
+            })
+            .collect()
+    };
+    assert_eq!(strip(&full.join("train.csv")), strip(&part.join("train.csv")));
+    // Resuming with a different learning config is refused, naming the section.
+    let mut other = cfg.clone();
+    other.dqn.gamma = 0.5;
+    let mut r = args(write_config(dir.path(), &other), part.clone());
+    r.resume = true;
+    let e = firefront_learn::train(&r).unwrap_err();
+    assert!(e.to_string().contains("`dqn`"), "{e}");
+}
+
+#[test]
+fn corrupt_or_truncated_checkpoints_give_clear_errors() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(UavKind::FixedWing);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), 1);
+    learner.play_episode(&mut env, 0, &mut obs).unwrap();
+    checkpoint::save(dir.path(), &learner, 1, None, 0.0).unwrap();
+    let ck = dir.path().join("checkpoint");
+
+    // Truncated replay memory.
+    let replay = ck.join("replay.bin");
+    let bytes = std::fs::read(&replay).unwrap();
+    std::fs::write(&replay, &bytes[..bytes.len() / 2]).unwrap();
+    let e = checkpoint::load(dir.path(), &mut Learner::new(&cfg, Device::Cpu).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("replay.bin") && e.contains("CRC"), "{e}");
+    std::fs::write(&replay, &bytes).unwrap();
+
+    // One flipped byte in the weights.
+    let w = ck.join("online.safetensors");
+    let mut wb = std::fs::read(&w).unwrap();
+    let k = wb.len() - 5;
+    wb[k] ^= 0xff;
+    std::fs::write(&w, &wb).unwrap();
+    let e = checkpoint::load(dir.path(), &mut Learner::new(&cfg, Device::Cpu).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("online.safetensors") && e.contains("truncated or altered"), "{e}");
+
+    // Missing state.
+    std::fs::remove_file(ck.join("state.json")).unwrap();
+    let e = checkpoint::load(dir.path(), &mut Learner::new(&cfg, Device::Cpu).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("no checkpoint"), "{e}");
+
+    // A truncated model file.
+    let m = dir.path().join("model");
+    save_model(&m, &cfg, &learner.online).unwrap();
+    let mb = std::fs::read(m.join("model.safetensors")).unwrap();
+    std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
+    let e = load_policy(&m, Device::Cpu).err().expect("truncated model is refused").to_string();
+    assert!(e.contains("model.safetensors"), "{e}");
+    // A model directory without its config.
+    std::fs::remove_file(m.join("config.toml")).unwrap();
+    let e = load_policy(&m, Device::Cpu).err().expect("config is required").to_string();
+    assert!(e.contains("config.toml"), "{e}");
+}
+
+#[test]
+fn shipped_configs_parse_and_paper_configs_are_the_paper_preset() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&root).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") && p.file_name().unwrap().to_string_lossy().starts_with("msta-") {
+            let cfg = TrainConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            let kind = if name.contains("multi-copter") { UavKind::MultiCopter } else { UavKind::FixedWing };
+            assert_eq!(cfg.env.uav.kind, kind, "{name}");
+            if name.ends_with("-paper.toml") {
+                let mut want = presets::paper(kind);
+                want.train = cfg.train.clone();
+                assert_eq!(cfg, want, "{name} must be the paper preset");
+                assert_eq!(cfg.train.episodes * cfg.env.episode.length as u64, cfg.exploration.end_frames);
+            }
+            if name.ends_with("-cpu.toml") {
+                assert_eq!(cfg.env.observation, presets::cpu_observation(), "{name}");
+                assert_eq!(cfg.network, presets::cpu_network(), "{name}");
+            }
+            n += 1;
+        }
+    }
+    assert!(n >= 4, "expected the MSTA configs for both UAV types and presets, found {n}");
+}

@@ -108,10 +108,22 @@ pub struct Fire {
     kernel: Vec<KernelEntry>,
     /// Reach of the kernel along each axis.
     reach: usize,
-    /// Index offset of each kernel entry in the padded `survive` grid.
-    kernel_offsets: Vec<isize>,
-    /// Scratch: product of non-ignition factors per cell, on the grid padded by `reach`.
-    survive: Vec<f64>,
+    /// Index offset, in the padded grid, from a candidate to the burning cell of each kernel
+    /// entry, in *reverse* kernel order (row-major order of the burning cells), with its factor.
+    gather: Vec<(isize, f64)>,
+    /// 1 while burning, on the grid padded by `reach` cells on every side (never set there), so
+    /// that a kernel offset needs no bounds check.
+    burning_padded: Vec<u8>,
+    /// 64-bit words per grid row in the bit masks.
+    words: usize,
+    /// Bit mask of the candidates: cells not burning with fuel left.
+    candidates: Vec<u64>,
+    /// Scratch: bit mask of the burning cells.
+    mask: Vec<u64>,
+    /// Scratch: OR of the burning masks of the rows within reach of one row.
+    rows_or: Vec<u64>,
+    /// Scratch: bit mask of one row's cells within reach of a burning cell.
+    near: Vec<u64>,
     /// Burning cells, row-major order.
     burning_list: Vec<u32>,
     /// Cells that ignited in the last step.
@@ -140,22 +152,46 @@ impl Fire {
         }
         let kernel = kernel(cfg.kappa, cfg.d_max, wind.vector());
         let reach = kernel.iter().map(|e| e.di.unsigned_abs().max(e.dj.unsigned_abs())).max().unwrap_or(0) as usize;
-        let burning_list = (0..h * w).filter(|&c| burning[c] != 0).map(|c| c as u32).collect();
-        Self {
+        let pw = (w + 2 * reach) as isize;
+        let gather = kernel.iter().rev().map(|e| (-(e.di as isize * pw + e.dj as isize), e.survive)).collect();
+        let words = w.div_ceil(64);
+        let mut fire = Self {
             height: h,
             width: w,
             fuel,
             burning,
             wind,
-            kernel_offsets: kernel.iter().map(|e| e.di as isize * (w + 2 * reach) as isize + e.dj as isize).collect(),
             kernel,
             reach,
-            survive: vec![1.0; (h + 2 * reach) * (w + 2 * reach)],
-            burning_list,
+            gather,
+            burning_padded: vec![0; (h + 2 * reach) * (w + 2 * reach)],
+            words,
+            candidates: vec![0; h * words],
+            mask: vec![0; h * words],
+            rows_or: vec![0; words],
+            near: vec![0; words],
+            burning_list: Vec::new(),
             ignited: Vec::new(),
             extinguished: Vec::new(),
             steps: 0,
+        };
+        for c in 0..h * w {
+            if fire.burning[c] != 0 {
+                fire.burning_list.push(c as u32);
+                let p = fire.padded(c);
+                fire.burning_padded[p] = 1;
+            } else if fire.fuel[c] > 0 {
+                fire.candidates[(c / w) * words + (c % w) / 64] |= 1u64 << ((c % w) % 64);
+            }
         }
+        fire
+    }
+
+    /// Index of cell `c` in the padded grid.
+    #[inline]
+    fn padded(&self, c: usize) -> usize {
+        let (i, j) = (c / self.width, c % self.width);
+        (i + self.reach) * (self.width + 2 * self.reach) + j + self.reach
     }
 
     /// Grid extent along axis 0.
@@ -205,63 +241,75 @@ impl Fire {
 
     /// One synchronous fire step (Algorithm 1). Returns the cells that ignited and the cells
     /// that went out, each in row-major order.
+    ///
+    /// Only candidates (not burning, fuel left) within the kernel's reach of a burning cell can
+    /// ignite; they are found with row bit masks, and each multiplies the factors of its burning
+    /// neighbours in row-major order of those neighbours.
     pub fn step(&mut self, rng: &mut impl rand::Rng) -> (&[u32], &[u32]) {
-        let (h, w) = (self.height, self.width);
+        let (h, w, r, words) = (self.height, self.width, self.reach, self.words);
         self.steps += 1;
         self.ignited.clear();
         self.extinguished.clear();
-        if self.burning_list.is_empty() {
+        let (Some(&first), Some(&last)) = (self.burning_list.first(), self.burning_list.last()) else {
             return (&self.ignited, &self.extinguished);
-        }
-        // Cells that a burning cell can reach: the burning bounding box grown by the kernel reach.
-        let (mut imin, mut imax, mut jmin, mut jmax) = (usize::MAX, 0, usize::MAX, 0);
+        };
+        // Rows that hold burning cells (the list is row-major), and their bit masks.
+        let (imin, imax) = (first as usize / w, last as usize / w);
+        self.mask[imin * words..(imax + 1) * words].fill(0);
         for &c in &self.burning_list {
             let (i, j) = (c as usize / w, c as usize % w);
-            imin = imin.min(i);
-            imax = imax.max(i);
-            jmin = jmin.min(j);
-            jmax = jmax.max(j);
+            self.mask[i * words + j / 64] |= 1u64 << (j % 64);
         }
-        let (i0, i1) = (imin.saturating_sub(self.reach), (imax + self.reach).min(h - 1));
-        let (j0, j1) = (jmin.saturating_sub(self.reach), (jmax + self.reach).min(w - 1));
-        // `survive` is padded by `reach` cells on every side, so a kernel offset is one index
-        // offset and needs no bounds check; products landing in the padding are never read.
-        let (r, pw) = (self.reach, w + 2 * self.reach);
-        for i in i0..=i1 {
-            let row = (i + r) * pw + r;
-            self.survive[row + j0..=row + j1].fill(1.0);
-        }
-        for &c in &self.burning_list {
-            let (k, l) = (c as usize / w, c as usize % w);
-            let centre = (k + r) * pw + (l + r);
-            for (e, &off) in self.kernel.iter().zip(&self.kernel_offsets) {
-                let n = (centre as isize + off) as usize;
-                self.survive[n] *= e.survive;
-            }
-        }
-        // Burning cells consume fuel or go out; both read only the previous state of their own cell.
-        let mut still = Vec::with_capacity(self.burning_list.len());
-        for &c in &self.burning_list {
-            let cu = c as usize;
-            if self.fuel[cu] > 0 {
-                self.fuel[cu] -= 1;
-                still.push(c);
-            } else {
-                self.burning[cu] = 0;
-                self.extinguished.push(c);
-            }
-        }
-        // Ignition of cells that were not burning and have fuel (a cell that went out has none).
-        for i in i0..=i1 {
-            let row = (i + r) * pw + r;
-            for j in j0..=j1 {
-                let c = i * w + j;
-                let q = self.survive[row + j];
-                if self.burning[c] == 0 && self.fuel[c] > 0 && q < 1.0 && rng.random::<f64>() < 1.0 - q {
-                    self.burning[c] = 1;
-                    self.ignited.push(c as u32);
+        // 1. Ignition draws from the previous state, candidates in row-major order.
+        let pw = w + 2 * r;
+        for i in imin.saturating_sub(r)..=(imax + r).min(h - 1) {
+            self.rows_or.fill(0);
+            for k in i.saturating_sub(r).max(imin)..=(i + r).min(imax) {
+                for (n, &m) in self.rows_or.iter_mut().zip(&self.mask[k * words..(k + 1) * words]) {
+                    *n |= m;
                 }
             }
+            dilate_row(&self.rows_or, &mut self.near, r);
+            for wi in 0..words {
+                let mut bits = self.near[wi] & self.candidates[i * words + wi];
+                while bits != 0 {
+                    let j = wi * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let centre = ((i + r) * pw + j + r) as isize;
+                    let mut survive = 1.0;
+                    for &(off, q) in &self.gather {
+                        if self.burning_padded[(centre + off) as usize] != 0 {
+                            survive *= q;
+                        }
+                    }
+                    if survive < 1.0 && rng.random::<f64>() < 1.0 - survive {
+                        self.ignited.push((i * w + j) as u32);
+                    }
+                }
+            }
+        }
+        // 2. Burning cells consume fuel or go out; a cell that went out has no fuel, so it is
+        //    never a candidate again.
+        let mut still = Vec::with_capacity(self.burning_list.len());
+        for k in 0..self.burning_list.len() {
+            let c = self.burning_list[k] as usize;
+            if self.fuel[c] > 0 {
+                self.fuel[c] -= 1;
+                still.push(c as u32);
+            } else {
+                self.burning[c] = 0;
+                let p = self.padded(c);
+                self.burning_padded[p] = 0;
+                self.extinguished.push(c as u32);
+            }
+        }
+        // 3. The ignitions take effect.
+        for k in 0..self.ignited.len() {
+            let c = self.ignited[k] as usize;
+            self.burning[c] = 1;
+            let p = self.padded(c);
+            self.burning_padded[p] = 1;
+            self.candidates[(c / w) * words + (c % w) / 64] &= !(1u64 << ((c % w) % 64));
         }
         // The new burning list, kept in row-major order: merge of two sorted lists.
         self.burning_list.clear();
@@ -278,5 +326,24 @@ impl Fire {
         self.burning_list.extend(a);
         self.burning_list.extend(b);
         (&self.ignited, &self.extinguished)
+    }
+}
+
+/// Writes into `out` the bit mask `src` dilated by `r < 64` columns to each side.
+#[inline]
+fn dilate_row(src: &[u64], out: &mut [u64], r: usize) {
+    let n = src.len();
+    for wi in 0..n {
+        let mut v = src[wi];
+        for s in 1..=r {
+            v |= src[wi] << s | src[wi] >> s;
+            if wi > 0 {
+                v |= src[wi - 1] >> (64 - s);
+            }
+            if wi + 1 < n {
+                v |= src[wi + 1] << (64 - s);
+            }
+        }
+        out[wi] = v;
     }
 }

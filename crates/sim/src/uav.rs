@@ -165,8 +165,9 @@ impl Dynamics {
                 pose.phi = (pose.phi + delta).clamp(-self.bank_max, self.bank_max);
                 let yaw_rate = self.turn_rate * pose.phi.tan();
                 for _ in 0..self.substeps {
-                    pose.x += self.speed * pose.psi.cos() * self.dt;
-                    pose.y += self.speed * pose.psi.sin() * self.dt;
+                    let (sin, cos) = pose.psi.sin_cos();
+                    pose.x += self.speed * cos * self.dt;
+                    pose.y += self.speed * sin * self.dt;
                     pose.psi = wrap_angle(pose.psi + yaw_rate * self.dt);
                 }
             }

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The project's test command: installs what is missing (scripts/setup.sh), runs every Rust test
+# of the workspace (simulator, learner, CLI), then the Python package's tests.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+"$here/setup.sh"
+source "$here/env.sh"
+cd "$root"
+echo "== cargo test --workspace" >&2
+cargo test --workspace --quiet
+echo "== python tests" >&2
+"$here/test-python.sh"

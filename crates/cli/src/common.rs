@@ -51,14 +51,42 @@ impl ScenarioArgs {
 /// Builds policies for worker threads: one call per thread.
 pub type PolicyFactory = Box<dyn Fn() -> Box<dyn Policy> + Sync>;
 
-/// Resolves `--policy`: a built-in name (`still`, `random`, `heuristic`).
-pub fn policy_factory(name: &str, _cfg: &EnvConfig) -> Result<PolicyFactory> {
+/// What `--policy` names, with the environment config to run it in.
+pub struct Resolved {
+    /// The scenario, with a trained model's observation preset and UAV type.
+    pub config: EnvConfig,
+    /// Makes one policy per worker thread.
+    pub factory: PolicyFactory,
+}
+
+/// Resolves `--policy`: a built-in name (`still`, `random`, `heuristic`) or the path of a trained
+/// model (a model directory, or the `model.safetensors` in one). A model brings its observation
+/// preset and UAV type; the scenario (team size, fire, …) comes from the command line.
+pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
     if policy::builtin(name).is_some() {
         let name = name.to_string();
-        return Ok(Box::new(move || policy::builtin(&name).expect("checked to be a built-in")));
+        let factory: PolicyFactory = Box::new(move || policy::builtin(&name).expect("checked to be a built-in"));
+        return Ok(Resolved { config: scenario.config()?, factory });
     }
-    if std::path::Path::new(name).exists() {
-        bail!("`{name}` is a path, but this build has no learner to load trained models");
+    let path = PathBuf::from(name);
+    if !path.exists() {
+        bail!("unknown policy `{name}`: expected one of {} or the path of a trained model", policy::BUILTIN.join(", "));
     }
-    bail!("unknown policy `{name}`: expected one of {} or the path of a trained model", policy::BUILTIN.join(", "))
+    let (_, trained) = firefront_learn::load_policy(&path, firefront_learn::Device::Cpu)
+        .with_context(|| format!("cannot load the model {}", path.display()))?;
+    if let Some(kind) = scenario.uav
+        && kind != trained.uav.kind
+    {
+        bail!("the model {} was trained for {} UAVs, not {kind}", path.display(), trained.uav.kind);
+    }
+    let mut config = scenario.config()?;
+    config.uav.kind = trained.uav.kind;
+    config.observation = trained.observation.clone();
+    config.validate()?;
+    // Worker threads run episodes in parallel; one libtorch thread each avoids oversubscription.
+    firefront_learn::set_threads(1);
+    let factory: PolicyFactory = Box::new(move || {
+        firefront_learn::load_policy(&path, firefront_learn::Device::Cpu).expect("the model loaded a moment ago").0
+    });
+    Ok(Resolved { config, factory })
 }

@@ -7,7 +7,7 @@ use firefront_sim::seeds::TEST_SEEDS;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::common::{ScenarioArgs, policy_factory};
+use crate::common::{Resolved, ScenarioArgs, resolve_policy};
 
 /// Runs K episodes with seeds S … S+K−1 and prints All (mean), Best (mean of the best 10 %),
 /// Intermediate (middle 80 %) and Worst (worst 10 %) of the score (fire miss, lower is better).
@@ -54,8 +54,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let Some(_) = args.first_seed.checked_add(args.episodes as u64) else {
         bail!("--first-seed {} + --episodes {} overflows", args.first_seed, args.episodes);
     };
-    let cfg = args.scenario.config()?;
-    let factory = policy_factory(&args.policy, &cfg)?;
+    let Resolved { config: cfg, factory } = resolve_policy(&args.policy, &args.scenario)?;
     let threads = match args.threads {
         Some(0) => bail!("--threads must be at least 1"),
         Some(t) => t,

@@ -18,7 +18,7 @@ use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::timeline::{CellState, FireTimeline};
 use firefront_sim::{EnvConfig, Pose};
 
-use crate::common::{ScenarioArgs, policy_factory};
+use crate::common::{Resolved, ScenarioArgs, resolve_policy};
 
 /// Writes an animated GIF of one episode.
 #[derive(Args, Debug)]
@@ -164,7 +164,7 @@ fn draw_belief(c: &mut Canvas, env: &Env) {
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let mut cfg = args.scenario.config()?;
+    let Resolved { config: mut cfg, factory } = resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario)?;
     if args.no_wind {
         cfg.fire.wind_speed = Some(0.0);
     }
@@ -198,7 +198,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             emit(&mut enc, &canvas)?;
         }
     } else {
-        let factory = policy_factory(&args.policy, &cfg)?;
         let mut policy = factory();
         let mut env = Env::new(cfg.clone())?;
         env.reset(args.seed);

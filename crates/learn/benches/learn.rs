@@ -73,7 +73,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("inference_one_uav_decision", |b| {
             b.iter(|| {
                 env.observe(&mut obs).unwrap();
-                greedy_actions(&learner.online, &obs, 1, env.observation_shape(), &mut act);
+                greedy_actions(&learner.online, &learner.input, &env, &obs, &mut act);
             })
         });
         g.bench_function("env_step_with_render", |b| {

@@ -34,6 +34,9 @@ pub struct NetworkConfig {
     /// Widths of the dense ReLU layers after concatenating both branches (paper: `[256]`);
     /// a linear layer with one output per action follows.
     pub head_layers: Vec<usize>,
+    /// Append the UAV's own normalised position and heading (`x/H − ½, y/W − ½, cos ψ, sin ψ`)
+    /// to the vector input (ours, not in the paper: see [`crate::features`]). Paper: false.
+    pub pose_input: bool,
 }
 
 impl Default for NetworkConfig {
@@ -45,6 +48,7 @@ impl Default for NetworkConfig {
             kernel: 3,
             pool: 2,
             head_layers: vec![256],
+            pose_input: false,
         }
     }
 }

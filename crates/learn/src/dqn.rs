@@ -29,6 +29,7 @@ use tch::{Device, Kind, Reduction, Tensor};
 use crate::adam::Adam;
 use crate::config::TrainConfig;
 use crate::error::Result;
+use crate::features::VectorInput;
 use crate::method::Method;
 use crate::network::{NetShape, QNetwork};
 use crate::policy::greedy_actions;
@@ -79,6 +80,8 @@ pub struct Learner {
     /// The run's config.
     pub cfg: TrainConfig,
     device: Device,
+    /// Layout of the network's vector input.
+    pub input: VectorInput,
     /// The online network (the one acting and being trained).
     pub online: QNetwork,
     /// The target network.
@@ -105,7 +108,8 @@ impl Learner {
         cfg.method.check_implemented()?;
         tch::manual_seed(cfg.seed as i64);
         let env = &cfg.env;
-        let shape = NetShape::new(&env.observation, cfg.method.network_vector_len(env.uav.kind), env.uav.kind);
+        let input = VectorInput::new(cfg);
+        let shape = NetShape::new(&env.observation, input.len(), env.uav.kind);
         let online = QNetwork::new(&cfg.network, shape, device);
         let mut target = QNetwork::new(&cfg.network, shape, device);
         target.copy_from(&online)?;
@@ -118,6 +122,7 @@ impl Learner {
         Ok(Self {
             cfg: cfg.clone(),
             device,
+            input,
             online,
             target,
             adam,
@@ -160,7 +165,7 @@ impl Learner {
                 }
             } else {
                 env.observe(obs)?;
-                greedy_actions(&self.online, obs, agents, env.observation_shape(), &mut actions);
+                greedy_actions(&self.online, &self.input, env, obs, &mut actions);
             }
             let info = env.step(&actions)?;
             team_return += info.reward as f64;
@@ -208,7 +213,7 @@ impl Learner {
         };
         self.adam.update(&self.params, scale);
         self.grad_steps += 1;
-        if self.grad_steps % self.cfg.dqn.target_update_every == 0 {
+        if self.grad_steps.is_multiple_of(self.cfg.dqn.target_update_every) {
             self.target.copy_from(&self.online).expect("online and target share one config");
         }
         Some((loss.double_value(&[]), q_mean))
@@ -222,13 +227,16 @@ impl Learner {
         let n = b.agents as i64;
         let (rows, c, s) = (b.size as i64 * n, shape.channels as i64, shape.size as i64);
         let to = |v: &[f32], dims: &[i64]| Tensor::from_slice(v).view(dims).to_device(self.device);
-        let net_vlen = self.online.shape().vector_len;
-        let env_vlen = shape.vector_len;
-        let own = |v: &[f32]| -> Vec<f32> { v.chunks_exact(env_vlen).flat_map(|c| c[..net_vlen].iter().copied()).collect() };
+        let net_vlen = self.input.len() as i64;
+        let input = |v: &[f32], poses: &[firefront_sim::Pose]| {
+            let mut out = Vec::with_capacity(rows as usize * net_vlen as usize);
+            self.input.fill(v, shape.vector_len, poses, &mut out);
+            out
+        };
         let images = to(&b.images, &[rows, c, s, s]);
         let next_images = to(&b.next_images, &[rows, c, s, s]);
-        let vectors = to(&own(&b.vectors), &[rows, net_vlen as i64]);
-        let next_vectors = to(&own(&b.next_vectors), &[rows, net_vlen as i64]);
+        let vectors = to(&input(&b.vectors, &b.poses), &[rows, net_vlen]);
+        let next_vectors = to(&input(&b.next_vectors, &b.next_poses), &[rows, net_vlen]);
         let actions = Tensor::from_slice(&b.actions).view([rows, 1]).to_device(self.device);
         let rewards = to(&b.rewards, &[b.size as i64]);
         let terminal = to(&b.terminal, &[b.size as i64]);

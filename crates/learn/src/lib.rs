@@ -10,6 +10,7 @@
 //! | [`config`] | the TOML training config (paper preset as default) |
 //! | [`presets`] | paper / cpu / tiny presets as config values |
 //! | [`method`] | the methods of Table 3 and where they differ |
+//! | [`features`] | what the network's vector input holds |
 //! | [`network`] | the Q-network |
 //! | [`replay`] | the compact replay memory (rendered on sampling) |
 //! | [`schedule`] | the ε schedule |
@@ -29,6 +30,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod dqn;
 pub mod error;
+pub mod features;
 pub mod method;
 pub mod network;
 pub mod plot;

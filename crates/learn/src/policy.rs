@@ -14,11 +14,12 @@
 use std::path::{Path, PathBuf};
 
 use firefront_sim::policy::Policy;
-use firefront_sim::{Env, EnvConfig, ObservationShape, Observations, UavKind};
+use firefront_sim::{Env, EnvConfig, Observations, UavKind};
 use tch::{Device, Tensor};
 
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
+use crate::features::VectorInput;
 use crate::network::{NetShape, QNetwork};
 
 /// File of the network variables in a model directory.
@@ -26,17 +27,19 @@ pub const MODEL_FILE: &str = "model.safetensors";
 /// File of the training config in a model directory.
 pub const CONFIG_FILE: &str = "config.toml";
 
-/// Greedy actions of `agents` UAVs from their rendered observations (`env_shape` is the shape
-/// of one UAV's observation in the environment): one batched forward pass, batch norms in
-/// inference mode. The network sees the first `vector_len` entries of each UAV's vector.
-pub fn greedy_actions(net: &QNetwork, obs: &Observations, agents: usize, env_shape: ObservationShape, out: &mut [usize]) {
+/// Greedy actions of every UAV of `env` from their rendered observations `obs`: one batched
+/// forward pass over the team, batch norms in inference mode; `input` builds each UAV's vector.
+pub fn greedy_actions(net: &QNetwork, input: &VectorInput, env: &Env, obs: &Observations, out: &mut [usize]) {
     let ns = net.shape();
+    let agents = env.agents();
+    let env_shape = env.observation_shape();
     let (il, vl) = (env_shape.image_len(), env_shape.vector_len);
     let images = Tensor::from_slice(&obs.images[..agents * il])
         .view([agents as i64, ns.channels as i64, ns.size as i64, ns.size as i64])
         .to_device(net.device());
-    let own: Vec<f32> = obs.vectors[..agents * vl].chunks_exact(vl).flat_map(|v| v[..ns.vector_len].iter().copied()).collect();
-    let vectors = Tensor::from_slice(&own).view([agents as i64, ns.vector_len as i64]).to_device(net.device());
+    let mut v = Vec::with_capacity(agents * input.len());
+    input.fill(&obs.vectors[..agents * vl], vl, env.poses(), &mut v);
+    let vectors = Tensor::from_slice(&v).view([agents as i64, ns.vector_len as i64]).to_device(net.device());
     let q = tch::no_grad(|| net.forward(&images, &vectors, false));
     let best: Vec<i64> = Vec::try_from(q.argmax(1, false).to_device(Device::Cpu)).expect("argmax is a 1-d int64 tensor");
     for (o, b) in out.iter_mut().zip(best) {
@@ -49,6 +52,7 @@ pub fn greedy_actions(net: &QNetwork, obs: &Observations, agents: usize, env_sha
 pub struct QPolicy {
     name: String,
     net: QNetwork,
+    input: VectorInput,
     kind: UavKind,
     observation: firefront_sim::ObservationConfig,
 }
@@ -56,7 +60,7 @@ pub struct QPolicy {
 impl QPolicy {
     /// Wraps a network trained for `cfg`.
     pub fn new(name: String, net: QNetwork, cfg: &TrainConfig) -> Self {
-        Self { name, net, kind: cfg.env.uav.kind, observation: cfg.env.observation.clone() }
+        Self { name, net, input: VectorInput::new(cfg), kind: cfg.env.uav.kind, observation: cfg.env.observation.clone() }
     }
 
     /// The network.
@@ -89,7 +93,7 @@ impl Policy for QPolicy {
 
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {
         let obs = obs.expect("QPolicy::needs_observations is true: the caller renders observations");
-        greedy_actions(&self.net, obs, env.agents(), env.observation_shape(), actions);
+        greedy_actions(&self.net, &self.input, env, obs, actions);
     }
 }
 
@@ -112,7 +116,7 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, QNetwork)
     }
     let cfg = TrainConfig::load(&cfg_path)?;
     let env = &cfg.env;
-    let shape = NetShape::new(&env.observation, cfg.method.network_vector_len(env.uav.kind), env.uav.kind);
+    let shape = NetShape::new(&env.observation, VectorInput::new(&cfg).len(), env.uav.kind);
     let mut net = QNetwork::new(&cfg.network, shape, device);
     crate::checkpoint::load_weights(&mut net, &weights)?;
     Ok((cfg, net))

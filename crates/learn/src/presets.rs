@@ -24,14 +24,21 @@ pub fn cpu_observation() -> ObservationConfig {
     ObservationConfig { size: 16, scales: vec![2, 8] }
 }
 
-/// Network of the CPU preset: the paper's structure, narrower and with three blocks.
+/// Network of the CPU preset: the paper's structure, narrower and with three blocks, with the
+/// pose features of [`crate::features`].
 pub fn cpu_network() -> NetworkConfig {
-    NetworkConfig { conv_channels: vec![16, 32, 32], head_layers: vec![128], vector_layers: vec![32, 32], ..NetworkConfig::default() }
+    NetworkConfig {
+        conv_channels: vec![16, 32, 32],
+        head_layers: vec![128],
+        vector_layers: vec![32, 32],
+        pose_input: true,
+        ..NetworkConfig::default()
+    }
 }
 
 /// A tiny network for tests (on an 8-pixel observation).
 pub fn tiny_network() -> NetworkConfig {
-    NetworkConfig { conv_channels: vec![4, 4], head_layers: vec![16], vector_layers: vec![8], ..NetworkConfig::default() }
+    NetworkConfig { conv_channels: vec![4, 4], head_layers: vec![16], vector_layers: vec![8], pose_input: true, ..NetworkConfig::default() }
 }
 
 /// The CPU preset for MSTA with `kind` (the run length and schedule are in the config files).

@@ -52,6 +52,10 @@ pub struct Batch {
     pub next_images: Vec<f32>,
     /// Next-state vectors.
     pub next_vectors: Vec<f32>,
+    /// UAV poses of the state, `[size, agents]`.
+    pub poses: Vec<Pose>,
+    /// UAV poses of the next state.
+    pub next_poses: Vec<Pose>,
     /// Actions taken, `[size, agents]`.
     pub actions: Vec<i64>,
     /// Team rewards, `[size]`.
@@ -230,7 +234,7 @@ impl ReplayMemory {
         let t = env.t();
         let map = env.belief_map();
         let belief = map.belief();
-        if t % self.key_every == 0 {
+        if t.is_multiple_of(self.key_every) {
             let k = (self.kf_total % self.kf_cap as u64) as usize;
             self.kf_frame[k] = self.total;
             let bits = &mut self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
@@ -256,8 +260,8 @@ impl ReplayMemory {
             bits.fill(0);
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
-                for c in i * w + j0..=i * w + j1 {
-                    bits[n / 8] |= (belief[c] & 1) << (n % 8);
+                for &b in &belief[i * w + j0..=i * w + j1] {
+                    bits[n / 8] |= (b & 1) << (n % 8);
                     n += 1;
                 }
             });
@@ -377,6 +381,8 @@ impl ReplayMemory {
         batch.vectors.resize(size * n * vl, 0.0);
         batch.next_vectors.resize(size * n * vl, 0.0);
         batch.actions.resize(size * n, 0);
+        batch.poses.resize(size * n, Pose::default());
+        batch.next_poses.resize(size * n, Pose::default());
         batch.rewards.resize(size, 0.0);
         batch.terminal.clear();
         batch.terminal.resize(size, 0.0);
@@ -401,8 +407,11 @@ impl ReplayMemory {
                 &mut next_images[b * n * il..(b + 1) * n * il],
                 &mut next_vectors[b * n * vl..(b + 1) * n * vl],
             );
+            let next = ((l + 1) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * n + a] as i64;
+                batch.poses[b * n + a] = self.poses[slot * n + a];
+                batch.next_poses[b * n + a] = self.poses[next * n + a];
             }
             batch.rewards[b] = self.rewards[slot];
             batch.frames[b] = l;
@@ -454,7 +463,6 @@ impl ReplayMemory {
         put(&buf)?;
         put(&self.kf_belief)?;
         put(&self.kf_age)?;
-        drop(put);
         w.flush().map_err(LearnError::io(path))?;
         w.into_inner().map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?.sync_all().map_err(LearnError::io(path))
     }

@@ -104,11 +104,12 @@ pub fn validate(net: &QNetwork, cfg: &TrainConfig, episodes: usize, agents: usiz
     let mut obs = Observations::new(shape, agents);
     let mut actions = vec![0usize; agents];
     let mut scores = Vec::with_capacity(episodes);
+    let input = crate::features::VectorInput::new(cfg);
     for k in 0..episodes {
         env.reset(VALIDATION_SEEDS.start + k as u64);
         while !env.is_over() {
             env.observe(&mut obs)?;
-            greedy_actions(net, &obs, agents, shape, &mut actions);
+            greedy_actions(net, &input, &env, &obs, &mut actions);
             env.step(&actions)?;
         }
         scores.push(env.score());

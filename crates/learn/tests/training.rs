@@ -157,8 +157,8 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
     env.reset(9);
     env.observe(&mut obs).unwrap();
     let (mut a1, mut a2) = ([0usize], [0usize]);
-    greedy_actions(&learner.online, &obs, 1, env.observation_shape(), &mut a1);
-    greedy_actions(&net2, &obs, 1, env.observation_shape(), &mut a2);
+    greedy_actions(&learner.online, &learner.input, &env, &obs, &mut a1);
+    greedy_actions(&net2, &firefront_learn::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
     assert_eq!(a1, a2);
 }
 

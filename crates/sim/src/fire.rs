@@ -108,17 +108,15 @@ pub struct Fire {
     kernel: Vec<KernelEntry>,
     /// Reach of the kernel along each axis.
     reach: usize,
-    /// Index offset, in the padded grid, from a candidate to the burning cell of each kernel
-    /// entry, in *reverse* kernel order (row-major order of the burning cells), with its factor.
-    gather: Vec<(isize, f64)>,
-    /// 1 while burning, on the grid padded by `reach` cells on every side (never set there), so
-    /// that a kernel offset needs no bounds check.
-    burning_padded: Vec<u8>,
-    /// 64-bit words per grid row in the bit masks.
+    /// Non-ignition factor of a burning cell at `(i + a − reach, j + b − reach)` for the candidate
+    /// `(i, j)`, at `a · (2 reach + 1) + b`; 1.0 where the kernel has no entry.
+    window: Vec<f64>,
+    /// 64-bit words per grid row in the bit masks. Column `j` is bit `j + reach`, so that the
+    /// `2 reach + 1` columns around any cell are one shift of two words away.
     words: usize,
     /// Bit mask of the candidates: cells not burning with fuel left.
     candidates: Vec<u64>,
-    /// Scratch: bit mask of the burning cells.
+    /// Bit mask of the burning cells (valid on the rows of the burning list).
     mask: Vec<u64>,
     /// Scratch: OR of the burning masks of the rows within reach of one row.
     rows_or: Vec<u64>,
@@ -152,9 +150,14 @@ impl Fire {
         }
         let kernel = kernel(cfg.kappa, cfg.d_max, wind.vector());
         let reach = kernel.iter().map(|e| e.di.unsigned_abs().max(e.dj.unsigned_abs())).max().unwrap_or(0) as usize;
-        let pw = (w + 2 * reach) as isize;
-        let gather = kernel.iter().rev().map(|e| (-(e.di as isize * pw + e.dj as isize), e.survive)).collect();
-        let words = w.div_ceil(64);
+        let side = 2 * reach + 1;
+        let mut window = vec![1.0; side * side];
+        for e in &kernel {
+            // The burning cell sits at −d from the candidate.
+            let (a, b) = ((reach as i32 - e.di) as usize, (reach as i32 - e.dj) as usize);
+            window[a * side + b] = e.survive;
+        }
+        let words = (w + 2 * reach).div_ceil(64) + 1;
         let mut fire = Self {
             height: h,
             width: w,
@@ -163,8 +166,7 @@ impl Fire {
             wind,
             kernel,
             reach,
-            gather,
-            burning_padded: vec![0; (h + 2 * reach) * (w + 2 * reach)],
+            window,
             words,
             candidates: vec![0; h * words],
             mask: vec![0; h * words],
@@ -178,20 +180,19 @@ impl Fire {
         for c in 0..h * w {
             if fire.burning[c] != 0 {
                 fire.burning_list.push(c as u32);
-                let p = fire.padded(c);
-                fire.burning_padded[p] = 1;
             } else if fire.fuel[c] > 0 {
-                fire.candidates[(c / w) * words + (c % w) / 64] |= 1u64 << ((c % w) % 64);
+                let (word, bit) = fire.bit(c);
+                fire.candidates[word] |= bit;
             }
         }
         fire
     }
 
-    /// Index of cell `c` in the padded grid.
+    /// Word index and bit of cell `c` in the row bit masks.
     #[inline]
-    fn padded(&self, c: usize) -> usize {
-        let (i, j) = (c / self.width, c % self.width);
-        (i + self.reach) * (self.width + 2 * self.reach) + j + self.reach
+    fn bit(&self, c: usize) -> (usize, u64) {
+        let (i, j) = (c / self.width, c % self.width + self.reach);
+        (i * self.words + j / 64, 1u64 << (j % 64))
     }
 
     /// Grid extent along axis 0.
@@ -256,15 +257,17 @@ impl Fire {
         // Rows that hold burning cells (the list is row-major), and their bit masks.
         let (imin, imax) = (first as usize / w, last as usize / w);
         self.mask[imin * words..(imax + 1) * words].fill(0);
-        for &c in &self.burning_list {
-            let (i, j) = (c as usize / w, c as usize % w);
-            self.mask[i * words + j / 64] |= 1u64 << (j % 64);
+        for k in 0..self.burning_list.len() {
+            let (word, bit) = self.bit(self.burning_list[k] as usize);
+            self.mask[word] |= bit;
         }
         // 1. Ignition draws from the previous state, candidates in row-major order.
-        let pw = w + 2 * r;
+        let side = 2 * r + 1;
+        let span = (1u64 << side) - 1;
         for i in imin.saturating_sub(r)..=(imax + r).min(h - 1) {
+            let (k0, k1) = (i.saturating_sub(r).max(imin), (i + r).min(imax));
             self.rows_or.fill(0);
-            for k in i.saturating_sub(r).max(imin)..=(i + r).min(imax) {
+            for k in k0..=k1 {
                 for (n, &m) in self.rows_or.iter_mut().zip(&self.mask[k * words..(k + 1) * words]) {
                     *n |= m;
                 }
@@ -273,13 +276,19 @@ impl Fire {
             for wi in 0..words {
                 let mut bits = self.near[wi] & self.candidates[i * words + wi];
                 while bits != 0 {
-                    let j = wi * 64 + bits.trailing_zeros() as usize;
+                    // Column of the candidate; its window of columns j − r ..= j + r is bits j ..= j + 2r.
+                    let j = wi * 64 + bits.trailing_zeros() as usize - r;
                     bits &= bits - 1;
-                    let centre = ((i + r) * pw + j + r) as isize;
+                    let (jw, js) = (j / 64, j % 64);
                     let mut survive = 1.0;
-                    for &(off, q) in &self.gather {
-                        if self.burning_padded[(centre + off) as usize] != 0 {
-                            survive *= q;
+                    // Burning neighbours in row-major order, the order of the product in eq. (1).
+                    for k in k0..=k1 {
+                        let row = &self.mask[k * words + jw..k * words + jw + 2];
+                        let mut win = (((row[0] as u128) | ((row[1] as u128) << 64)) >> js) as u64 & span;
+                        let factors = &self.window[(k + r - i) * side..(k + r - i + 1) * side];
+                        while win != 0 {
+                            survive *= factors[win.trailing_zeros() as usize];
+                            win &= win - 1;
                         }
                     }
                     if survive < 1.0 && rng.random::<f64>() < 1.0 - survive {
@@ -298,8 +307,6 @@ impl Fire {
                 still.push(c as u32);
             } else {
                 self.burning[c] = 0;
-                let p = self.padded(c);
-                self.burning_padded[p] = 0;
                 self.extinguished.push(c as u32);
             }
         }
@@ -307,9 +314,8 @@ impl Fire {
         for k in 0..self.ignited.len() {
             let c = self.ignited[k] as usize;
             self.burning[c] = 1;
-            let p = self.padded(c);
-            self.burning_padded[p] = 1;
-            self.candidates[(c / w) * words + (c % w) / 64] &= !(1u64 << ((c % w) % 64));
+            let (word, bit) = self.bit(c);
+            self.candidates[word] &= !bit;
         }
         // The new burning list, kept in row-major order: merge of two sorted lists.
         self.burning_list.clear();

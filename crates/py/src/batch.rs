@@ -3,13 +3,15 @@
 //!
 //! Arrays are environment-major: actions `num_envs · agents` (environment `e`, UAV `a` at
 //! `e · agents + a`), images `num_envs × agents × channels × size × size`, vectors
-//! `num_envs × agents × vector_len`. Observations are rendered straight into fresh NumPy arrays
-//! with the GIL released.
+//! `num_envs × agents × vector_len`. Observations are rendered straight into NumPy arrays with
+//! the GIL released, recycling arrays Python has dropped (see [`crate::pool`]).
 
-use firefront_sim::{EnvBatch, StepInfo};
-use numpy::{PyArray1, PyArray3, PyArray5, PyArrayMethods, PyReadonlyArray1};
+use firefront_sim::{EnvBatch, EnvError, StepInfo};
+use numpy::ndarray::{Ix3, Ix5};
+use numpy::{PyArray1, PyArray3, PyArray5, PyReadonlyArray1};
 use pyo3::prelude::*;
 
+use crate::pool::ObsPool;
 use crate::simulator::actions_from;
 use crate::{config, value_error};
 
@@ -35,14 +37,21 @@ pub type BatchStepOut<'py> = (
 #[pyclass(module = "firefront._firefront")]
 pub struct Batch {
     batch: EnvBatch,
-    infos: Vec<StepInfo>,
+    obs: ObsPool<Ix5, Ix3>,
 }
 
 impl Batch {
-    fn obs_arrays<'py>(&self, py: Python<'py>) -> BatchObs<'py> {
-        let s = self.batch.observation_shape();
-        let (e, n) = (self.batch.len(), self.batch.agents());
-        (PyArray5::zeros(py, [e, n, s.channels, s.size, s.size], false), PyArray3::zeros(py, [e, n, s.vector_len], false))
+    /// Batch observation arrays fresh to Python, filled by `fill(batch, images, vectors)`
+    /// without the GIL.
+    fn observe_fresh<'py>(
+        &mut self,
+        py: Python<'py>,
+        fill: impl Send + FnOnce(&mut EnvBatch, &mut [f32], &mut [f32]) -> Result<(), EnvError>,
+    ) -> PyResult<BatchObs<'py>> {
+        let batch = &mut self.batch;
+        let (images, vectors, out) = self.obs.fill(py, |is, vs| fill(batch, is, vs));
+        out.map_err(value_error)?;
+        Ok((images, vectors))
     }
 }
 
@@ -51,8 +60,14 @@ impl Batch {
     /// Builds `num_envs ≥ 1` environments of `config_json` (overrides of the paper preset).
     #[new]
     fn new(config_json: &str, num_envs: usize, threads: usize) -> PyResult<Self> {
-        let cfg = config::parse(config_json)?;
-        Ok(Self { batch: EnvBatch::new(cfg, num_envs, threads).map_err(value_error)?, infos: Vec::new() })
+        let batch =
+            EnvBatch::new(config::parse(config_json)?, num_envs, threads).map_err(value_error)?;
+        let (s, n) = (batch.observation_shape(), batch.agents());
+        let obs = ObsPool::new(
+            [num_envs, n, s.channels, s.size, s.size],
+            [num_envs, n, s.vector_len],
+        );
+        Ok(Self { batch, obs })
     }
 
     /// Number of environments.
@@ -67,6 +82,12 @@ impl Batch {
         self.batch.agents()
     }
 
+    /// Actions per UAV.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.batch.envs()[0].n_actions()
+    }
+
     /// The full config in use, as JSON `{section: {field: value}}`.
     fn config_json(&self) -> String {
         serde_json::to_string(self.batch.envs()[0].config()).expect("a config serialises")
@@ -74,48 +95,48 @@ impl Batch {
 
     /// Resets environment `e` with `seeds[e]`; returns the first observations.
     fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<BatchObs<'py>> {
-        let (images, vectors) = self.obs_arrays(py);
-        {
-            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
-            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
-            let batch = &mut self.batch;
-            py.detach(|| {
-                batch.reset(&seeds)?;
-                let n = batch.len();
-                for (e, (img, vec)) in is.chunks_mut(is.len() / n).zip(vs.chunks_mut(vs.len() / n)).enumerate() {
-                    batch.env_mut(e).observe_slices(img, vec)?;
-                }
-                Ok::<_, firefront_sim::EnvError>(())
-            })
-            .map_err(value_error)?;
-        }
-        Ok((images, vectors))
+        self.observe_fresh(py, |batch, is, vs| {
+            batch.reset(&seeds)?;
+            let n = batch.len();
+            for (e, (img, vec)) in is
+                .chunks_mut(is.len() / n)
+                .zip(vs.chunks_mut(vs.len() / n))
+                .enumerate()
+            {
+                batch.env_mut(e).observe_slices(img, vec)?;
+            }
+            Ok(())
+        })
     }
 
     /// One UAV step in every environment; `actions` as in the module docs.
-    fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray1<'py, i64>) -> PyResult<BatchStepOut<'py>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<BatchStepOut<'py>> {
         let a = self.batch.agents();
         let kind = self.batch.envs()[0].kind();
-        let actions = actions_from(actions.as_slice().map_err(value_error)?, kind, |i| format!("UAV {} of environment {}", i % a, i / a))?;
-        let (images, vectors) = self.obs_arrays(py);
-        {
-            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
-            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
-            let (batch, infos) = (&mut self.batch, &mut self.infos);
-            py.detach(|| batch.step_slices(&actions, Some((is, vs)), infos)).map_err(value_error)?;
-        }
-        let column = |f: fn(&StepInfo) -> f64| PyArray1::from_iter(py, self.infos.iter().map(f));
+        let flat: Vec<i64> = actions.as_array().iter().copied().collect();
+        let actions = actions_from(&flat, kind, |i| {
+            format!("UAV {} of environment {}", i % a, i / a)
+        })?;
+        let mut infos = Vec::with_capacity(self.batch.len());
+        let (images, vectors) = self.observe_fresh(py, |batch, is, vs| {
+            batch.step_slices(&actions, Some((is, vs)), &mut infos)
+        })?;
+        let column = |f: fn(&StepInfo) -> f64| PyArray1::from_iter(py, infos.iter().map(f));
         let scores = PyArray1::from_iter(py, self.batch.envs().iter().map(|e| e.score()));
         Ok((
             images,
             vectors,
             column(|i| i.reward as f64),
             column(|i| i.fire_miss),
-            PyArray1::from_iter(py, self.infos.iter().map(|i| i.burning)),
-            PyArray1::from_iter(py, self.infos.iter().map(|i| i.missed)),
-            PyArray1::from_iter(py, self.infos.iter().map(|i| i.truncated)),
+            PyArray1::from_iter(py, infos.iter().map(|i| i.burning)),
+            PyArray1::from_iter(py, infos.iter().map(|i| i.missed)),
+            PyArray1::from_iter(py, infos.iter().map(|i| i.truncated)),
             scores,
-            self.infos[0].t,
+            infos[0].t,
         ))
     }
 }

@@ -12,13 +12,15 @@
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
 //! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
 //!
-//! Observations are written straight into freshly allocated NumPy arrays (no intermediate
-//! buffer, no copy), with the GIL released while the simulator steps and renders. Every bad
-//! input comes back as a Python `ValueError`; nothing here panics on user input.
+//! Observations are written straight into NumPy arrays (no intermediate buffer, no copy), with
+//! the GIL released while the simulator steps and renders; [`pool`] recycles the arrays Python
+//! has dropped, so that steady-state stepping allocates nothing. Every bad input comes back as
+//! a Python `ValueError`; nothing here panics on user input.
 
 mod batch;
 mod config;
 mod frame;
+mod pool;
 mod rollout;
 mod simulator;
 

@@ -1,15 +1,17 @@
 //! [`Simulator`]: one wildfire-monitoring environment as a Python object.
 //!
-//! `reset` and `step` return the team's observations as fresh NumPy arrays, `images`
+//! `reset` and `step` return the team's observations as NumPy arrays, `images`
 //! (`agents × channels × size × size`) and `vectors` (`agents × vector_len`), into which the
-//! simulator renders directly with the GIL released: one allocation, no copy. Fresh arrays each
-//! call, because learners keep the observations they are given (replay memories), so a reused
-//! buffer would silently change them.
+//! simulator renders directly with the GIL released: no copy, and no allocation once the
+//! arrays of earlier steps have been dropped (see [`crate::pool`]). An array Python still holds
+//! is never overwritten.
 
 use firefront_sim::{Env, UavKind};
+use numpy::ndarray::{Ix2, Ix4};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods};
 use pyo3::prelude::*;
 
+use crate::pool::{Filled, ObsPool};
 use crate::{config, frame, value_error};
 
 /// Team observations: `(images, vectors)`.
@@ -17,17 +19,34 @@ pub type Obs<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>);
 
 /// What `Simulator.step` returns: images, vectors, then `t`, team reward, `burning_t`,
 /// `missed_t`, fire miss `M_t`, truncated, and the score so far.
-pub type StepOut<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64);
+pub type StepOut<'py> = (
+    Bound<'py, PyArray4<f32>>,
+    Bound<'py, PyArray2<f32>>,
+    usize,
+    u32,
+    u32,
+    u32,
+    f64,
+    bool,
+    f64,
+);
 
 /// Converts Python action integers to indices, rejecting those out of range with the
 /// simulator's wording; `what(i)` names the UAV of entry `i`.
-pub fn actions_from(raw: &[i64], kind: UavKind, what: impl Fn(usize) -> String) -> PyResult<Vec<usize>> {
+pub fn actions_from(
+    raw: &[i64],
+    kind: UavKind,
+    what: impl Fn(usize) -> String,
+) -> PyResult<Vec<usize>> {
     let n = kind.n_actions();
     raw.iter()
         .enumerate()
         .map(|(i, &a)| match usize::try_from(a) {
             Ok(a) if a < n => Ok(a),
-            _ => Err(value_error(format!("action {a} of {} is out of range: a {kind} UAV has actions 0..{n}", what(i)))),
+            _ => Err(value_error(format!(
+                "action {a} of {} is out of range: a {kind} UAV has actions 0..{n}",
+                what(i)
+            ))),
         })
         .collect()
 }
@@ -36,14 +55,20 @@ pub fn actions_from(raw: &[i64], kind: UavKind, what: impl Fn(usize) -> String) 
 #[pyclass(module = "firefront._firefront")]
 pub struct Simulator {
     env: Env,
+    obs: ObsPool<Ix4, Ix2>,
 }
 
 impl Simulator {
-    /// Zeroed observation arrays for the whole team.
-    fn obs_arrays<'py>(&self, py: Python<'py>) -> Obs<'py> {
-        let s = self.env.observation_shape();
-        let n = self.env.agents();
-        (PyArray4::zeros(py, [n, s.channels, s.size, s.size], false), PyArray2::zeros(py, [n, s.vector_len], false))
+    /// Team observation arrays fresh to Python, filled by `fill(env, images, vectors)` without
+    /// the GIL.
+    fn observe_fresh<'py, R: Send>(
+        &mut self,
+        py: Python<'py>,
+        fill: impl Send + FnOnce(&mut Env, &mut [f32], &mut [f32]) -> Result<R, firefront_sim::EnvError>,
+    ) -> PyResult<Filled<'py, Ix4, Ix2, R>> {
+        let env = &mut self.env;
+        let (images, vectors, out) = self.obs.fill(py, |is, vs| fill(env, is, vs));
+        Ok((images, vectors, out.map_err(value_error)?))
     }
 }
 
@@ -53,8 +78,12 @@ impl Simulator {
     /// `default_config`); raises `ValueError` naming the offending key.
     #[new]
     fn new(config_json: &str) -> PyResult<Self> {
-        let cfg = config::parse(config_json)?;
-        Ok(Self { env: Env::new(cfg).map_err(value_error)? })
+        let env = Env::new(config::parse(config_json)?).map_err(value_error)?;
+        let (s, n) = (env.observation_shape(), env.agents());
+        Ok(Self {
+            env,
+            obs: ObsPool::new([n, s.channels, s.size, s.size], [n, s.vector_len]),
+        })
     }
 
     /// The full config in use, as JSON `{section: {field: value}}`.
@@ -101,46 +130,38 @@ impl Simulator {
 
     /// Starts the episode of `seed`; returns the first observations.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Obs<'py>> {
-        let (images, vectors) = self.obs_arrays(py);
-        {
-            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
-            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
-            let env = &mut self.env;
-            py.detach(|| {
-                env.reset(seed);
-                env.observe_slices(is, vs)
-            })
-            .map_err(value_error)?;
-        }
+        let (images, vectors, ()) = self.observe_fresh(py, |env, is, vs| {
+            env.reset(seed);
+            env.observe_slices(is, vs)
+        })?;
         Ok((images, vectors))
     }
 
     /// One UAV step with one action per UAV, in UAV order.
     fn step<'py>(&mut self, py: Python<'py>, actions: Vec<i64>) -> PyResult<StepOut<'py>> {
         let actions = actions_from(&actions, self.env.kind(), |i| format!("UAV {i}"))?;
-        let (images, vectors) = self.obs_arrays(py);
-        let info = {
-            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
-            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
-            let env = &mut self.env;
-            py.detach(|| {
-                let info = env.step(&actions)?;
-                env.observe_slices(is, vs)?;
-                Ok::<_, firefront_sim::EnvError>(info)
-            })
-            .map_err(value_error)?
-        };
-        Ok((images, vectors, info.t, info.reward, info.burning, info.missed, info.fire_miss, info.truncated, self.env.score()))
+        let (images, vectors, info) = self.observe_fresh(py, |env, is, vs| {
+            let info = env.step(&actions)?;
+            env.observe_slices(is, vs)?;
+            Ok(info)
+        })?;
+        Ok((
+            images,
+            vectors,
+            info.t,
+            info.reward,
+            info.burning,
+            info.missed,
+            info.fire_miss,
+            info.truncated,
+            self.env.score(),
+        ))
     }
 
     /// The observations of the current state, freshly rendered.
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Obs<'py>> {
-        let (images, vectors) = self.obs_arrays(py);
-        {
-            let (mut iw, mut vw) = (images.readwrite(), vectors.readwrite());
-            let (is, vs) = (iw.as_slice_mut().map_err(value_error)?, vw.as_slice_mut().map_err(value_error)?);
-            self.env.observe_slices(is, vs).map_err(value_error)?;
-        }
+        let (images, vectors, ()) =
+            self.observe_fresh(py, |env, is, vs| env.observe_slices(is, vs))?;
         Ok((images, vectors))
     }
 
@@ -152,16 +173,27 @@ impl Simulator {
 
     /// UAV poses, one row `[x, y, psi, phi]` per UAV (cells, radians).
     fn poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self.env.poses().iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).collect();
-        PyArray1::from_vec(py, flat).reshape([self.env.agents(), 4]).expect("agents × 4 values")
+        let flat: Vec<f64> = self
+            .env
+            .poses()
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.psi, p.phi])
+            .collect();
+        PyArray1::from_vec(py, flat)
+            .reshape([self.env.agents(), 4])
+            .expect("agents × 4 values")
     }
 
     /// An RGB picture of the scenario, `scale` pixels per cell (see `frame::rgb`).
     fn render<'py>(&self, py: Python<'py>, scale: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         if !(1..=16).contains(&scale) {
-            return Err(value_error(format!("render scale must be in 1..=16 pixels per cell, got {scale}")));
+            return Err(value_error(format!(
+                "render scale must be in 1..=16 pixels per cell, got {scale}"
+            )));
         }
         let (h, w) = (self.env.config().fire.height, self.env.config().fire.width);
-        PyArray1::from_vec(py, frame::rgb(&self.env, scale)).reshape([h * scale, w * scale, 3]).map_err(value_error)
+        PyArray1::from_vec(py, frame::rgb(&self.env, scale))
+            .reshape([h * scale, w * scale, 3])
+            .map_err(value_error)
     }
 }

@@ -1,0 +1,67 @@
+"""Firefront: wildfire front monitoring with a team of UAVs (Viseras, Meissner and Marchal,
+IEEE Access 2021), a Rust simulator with PettingZoo and Gymnasium interfaces.
+
+- :func:`parallel_env`: the team as a PettingZoo ``ParallelEnv`` (:func:`env`: as an ``AECEnv``);
+- :func:`gym_env`: one UAV alone as a Gymnasium ``Env`` (the MSTA training setting);
+- :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust.
+
+Every config value of the simulator is a keyword argument, with the paper preset as default
+(see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
+``pettingzoo.make("parallel" | "aec", ...)`` and with ``gymnasium.make`` /
+``gymnasium.make_vec``. See docs/python.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import pettingzoo
+from pettingzoo.utils import parallel_to_aec
+
+from ._config import KEYS as CONFIG_KEYS
+from ._config import PAPER_PRESET
+from .parallel import FirefrontParallelEnv
+from .single import FirefrontEnv
+from .vector import FirefrontVectorEnv
+
+__all__ = [
+    "CONFIG_KEYS",
+    "ENV_ID",
+    "PAPER_PRESET",
+    "FirefrontEnv",
+    "FirefrontParallelEnv",
+    "FirefrontVectorEnv",
+    "env",
+    "gym_env",
+    "parallel_env",
+    "vector_env",
+]
+
+#: The id under which the environments are registered with PettingZoo and Gymnasium.
+ENV_ID = "firefront/Firefront-v0"
+
+
+def parallel_env(uav: str = "fixed-wing", agents: int = 3, **config: Any) -> FirefrontParallelEnv:
+    """The team of ``agents`` UAVs as a PettingZoo ``ParallelEnv``."""
+    return FirefrontParallelEnv(uav=uav, agents=agents, **config)
+
+
+def env(uav: str = "fixed-wing", agents: int = 3, **config: Any) -> pettingzoo.AECEnv:
+    """The team as a PettingZoo ``AECEnv`` (the parallel env through ``parallel_to_aec``)."""
+    return parallel_to_aec(parallel_env(uav=uav, agents=agents, **config))
+
+
+def gym_env(uav: str = "fixed-wing", **config: Any) -> FirefrontEnv:
+    """One UAV alone as a Gymnasium ``Env``."""
+    return FirefrontEnv(uav=uav, **config)
+
+
+def vector_env(num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, **config: Any) -> FirefrontVectorEnv:
+    """``num_envs`` environments as a Gymnasium ``VectorEnv``, stepped in parallel in Rust."""
+    return FirefrontVectorEnv(num_envs=num_envs, uav=uav, agents=agents, threads=threads, **config)
+
+
+pettingzoo.register("parallel", ENV_ID, entry_point=parallel_env)
+pettingzoo.register("aec", ENV_ID, entry_point=env)
+gymnasium.register(ENV_ID, entry_point=gym_env, vector_entry_point=vector_env)

@@ -1,0 +1,87 @@
+"""Keyword arguments → simulator config.
+
+Every value of the simulator's ``EnvConfig`` (SPEC.md §1–5) is a flat keyword argument named
+like its field, e.g. ``kappa=0.05`` (``fire.kappa``), ``d_sight=10`` (``sensor.d_sight``),
+``length=320`` (``episode.length``), ``size=32, scales=[1, 4]`` (``observation.*``); optional
+values take ``None`` for "not set" (e.g. ``wind_speed=None`` draws the wind speed). Two names
+differ from the field: ``uav`` is ``uav.kind`` (``"fixed-wing"`` or ``"multi-copter"``), and
+``max_cycles`` (PettingZoo's name) is an alias of ``length``. Missing keys keep the paper preset.
+
+The field list and the defaults come from the Rust core itself (``_firefront.default_config``),
+so this module never goes out of date; the Rust side validates the values and reports a bad
+one as a ``ValueError`` naming its key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+from typing import Any
+
+import numpy as np
+
+from . import _firefront
+
+#: The paper preset, ``{section: {field: default}}``.
+PAPER_PRESET: dict[str, dict[str, Any]] = json.loads(_firefront.default_config())
+
+
+def _flat_names() -> dict[str, tuple[str, str]]:
+    names: dict[str, tuple[str, str]] = {}
+    for section, fields in PAPER_PRESET.items():
+        for field in fields:
+            key = "uav" if (section, field) == ("uav", "kind") else field
+            if key in names:
+                raise RuntimeError(f"config field `{field}` appears in two sections: {names[key][0]} and {section}")
+            names[key] = (section, field)
+    return names
+
+
+#: Keyword argument → ``(section, field)`` of the config.
+KEYS: dict[str, tuple[str, str]] = _flat_names()
+
+
+def _plain(key: str, value: Any) -> Any:
+    """A JSON-serialisable form of ``value``: NumPy scalars and arrays and tuples become
+    Python numbers and lists; NaN and infinities (which JSON cannot carry) are rejected."""
+    if isinstance(value, (np.generic, np.ndarray)):
+        value = value.tolist()
+    if isinstance(value, (tuple, list)):
+        return [_plain(key, v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"`{key}` must be a finite number, got {value}")
+    return value
+
+
+def config_json(**kwargs: Any) -> str:
+    """The config overrides ``{section: {field: value}}`` as JSON for the Rust core.
+
+    Raises ``ValueError`` for an unknown key, listing the valid ones.
+    """
+    if "max_cycles" in kwargs:
+        if "length" in kwargs:
+            raise ValueError("give either `max_cycles` or `length` (the same setting), not both")
+        kwargs["length"] = kwargs.pop("max_cycles")
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in kwargs.items():
+        if key not in KEYS:
+            valid = ", ".join(sorted([*KEYS, "max_cycles"]))
+            raise ValueError(f"unknown config key `{key}`; valid keys: {valid}")
+        section, field = KEYS[key]
+        nested.setdefault(section, {})[field] = _plain(key, value)
+    try:
+        return json.dumps(nested)
+    except TypeError as e:
+        raise ValueError(f"config values must be numbers, strings or lists: {e}") from None
+
+
+def check_seed(seed: Any) -> int:
+    """``seed`` as an episode seed, an integer in ``[0, 2**64)``; else ``ValueError``."""
+    try:
+        s = operator.index(seed)
+    except TypeError:
+        raise ValueError(f"a seed must be a non-negative integer, got {seed!r}") from None
+    if not 0 <= s < 2**64:
+        raise ValueError(f"a seed must be in [0, 2**64), got {s}")
+    return s

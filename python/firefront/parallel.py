@@ -1,0 +1,147 @@
+"""The multi-UAV team as a PettingZoo ``ParallelEnv`` (and, through PettingZoo's converter, an
+``AECEnv``).
+
+Agents are ``"uav_0" … "uav_{N-1}"``. All UAVs share the team reward (SPEC §4: cells newly
+measured as burning). Nothing terminates; every episode is truncated after ``length`` steps
+(320, paper preset), after which ``agents`` is empty until the next ``reset``. Each step's
+``infos[agent]`` holds ``t``, ``fire_miss`` (eq. 4, ``M_t``), ``score`` (eq. 5 so far: the
+paper's score once truncated), ``burning`` and ``missed``; ``reset`` infos hold the episode
+``seed``, which reproduces the episode in the Rust core and the CLI.
+
+Seeding: ``reset(seed=s)`` plays the simulator's episode ``s``; a ``reset()`` without a seed
+draws the next episode seed from a generator seeded by the last explicit seed (or by fresh
+entropy if there was none), so a seeded sequence of resets is reproducible.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+
+from . import _firefront
+from ._config import check_seed, config_json
+from .spaces import observation_space, state_space
+
+
+class FirefrontParallelEnv(ParallelEnv):
+    """A team of ``agents`` UAVs of type ``uav`` monitoring a wildfire (paper preset by default).
+
+    Keyword arguments: ``render_mode`` (``None`` or ``"rgb_array"``), ``render_scale`` (pixels
+    per cell of ``render()``), and any config key of :mod:`firefront._config`
+    (e.g. ``kappa=0.1, wind_max=0, d_sight=8, size=32, scales=[1, 4]``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "name": "firefront_v0", "is_parallelizable": True, "render_fps": 2}
+
+    def __init__(self, uav: str = "fixed-wing", agents: int = 3, render_mode: str | None = None, render_scale: int = 4, **config: Any):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self._sim = _firefront.Simulator(config_json(uav=uav, agents=agents, **config))
+        self._sim.render(render_scale)  # checks the scale now rather than at the first render
+        self.render_mode = render_mode
+        self.render_scale = render_scale
+        self.config: dict[str, Any] = json.loads(self._sim.config_json())
+        self.kind: str = self.config["uav"]["kind"]
+        self.possible_agents: list[str] = [f"uav_{i}" for i in range(self._sim.agents)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._n_actions = self._sim.n_actions
+        self.observation_spaces = {a: observation_space(self.config) for a in self.possible_agents}
+        self.action_spaces = {a: gymnasium.spaces.Discrete(self._n_actions) for a in self.possible_agents}
+        self.state_space = state_space(self.config)
+        self._rng = np.random.default_rng()
+
+    def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
+        """``{"image": Box, "vector": Box}`` of one UAV (see :mod:`firefront.spaces`)."""
+        return self.observation_spaces[self._agent(agent)]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
+        """``Discrete(2)`` (fixed-wing: bank left, right) or ``Discrete(4)`` (multi-copter: N, E, S, W)."""
+        return self.action_spaces[self._agent(agent)]
+
+    def _agent(self, agent: Any) -> str:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; the agents are {self.possible_agents}")
+        return agent
+
+    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+        # Views into the step's fresh arrays: no copy.
+        return {a: {"image": images[i], "vector": vectors[i]} for i, a in enumerate(self.possible_agents)}
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """Starts an episode; ``options`` are accepted for API compatibility and unused."""
+        if seed is not None:
+            episode = check_seed(seed)
+            self._rng = np.random.default_rng(episode)
+        else:
+            episode = int(self._rng.integers(0, 2**63))
+        images, vectors = self._sim.reset(episode)
+        self.agents = self.possible_agents[:]
+        return self._observations(images, vectors), {a: {"seed": episode} for a in self.agents}
+
+    def _joint_action(self, actions: Any) -> list[int]:
+        if not self.agents:
+            raise ValueError("the episode is over (all agents are truncated): call reset() before step()")
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown} in actions; the agents are {self.possible_agents}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing actions for {missing}: every live agent needs one")
+        joint = []
+        for a in self.possible_agents:
+            value = actions[a]
+            try:
+                action = operator.index(value)
+            except TypeError:
+                raise ValueError(f"the action of {a} must be an integer, got {value!r}") from None
+            if not 0 <= action < self._n_actions:
+                raise ValueError(f"action {action} of {a} is out of range: a {self.kind} UAV has actions 0..{self._n_actions}")
+            joint.append(action)
+        return joint
+
+    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+        """One UAV step for the whole team; returns observations, rewards, terminations,
+        truncations and infos, one entry per agent."""
+        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step(self._joint_action(actions))
+        agents = self.possible_agents
+        observations = self._observations(images, vectors)
+        rewards = dict.fromkeys(agents, float(reward))
+        terminations = dict.fromkeys(agents, False)
+        truncations = dict.fromkeys(agents, truncated)
+        infos = {a: {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed} for a in agents}
+        if truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """Global state: belief and coverage of every cell, then ``[x, y, ψ, φ]`` per UAV."""
+        return self._sim.state()
+
+    def poses(self) -> np.ndarray:
+        """UAV poses, one row ``[x, y, ψ, φ]`` per UAV (cells, radians), in float64."""
+        return self._sim.poses()
+
+    def render(self) -> np.ndarray | None:
+        """An RGB picture (``height · scale × width · scale × 3``, uint8, north up) in
+        ``rgb_array`` mode; ``None`` (with a warning) without a render mode."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; create the env with render_mode='rgb_array'")
+            return None
+        return self._sim.render(self.render_scale)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    @property
+    def score(self) -> float:
+        """The score (eq. 5) of the current episode so far."""
+        return self._sim.score

@@ -1,0 +1,82 @@
+"""One UAV alone as a Gymnasium ``Env``: the setting in which the paper trains MSTA (a single
+agent whose network is then copied to every UAV of a team).
+
+Observations are ``{"image", "vector"}`` of that UAV (see :mod:`firefront.spaces`), actions
+``Discrete(2)`` (fixed-wing) or ``Discrete(4)`` (multi-copter). The episode never terminates
+and is truncated after ``length`` steps. ``info`` holds ``t``, ``fire_miss``, ``score``,
+``burning`` and ``missed`` after a step, the episode ``seed`` after a reset. Seeding follows
+Gymnasium: ``reset(seed=s)`` seeds ``np_random`` and plays the simulator's episode ``s``; a
+``reset()`` without a seed plays an episode seed drawn from ``np_random``.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from . import _firefront
+from ._config import check_seed, config_json
+from .spaces import observation_space
+
+
+class FirefrontEnv(gymnasium.Env):
+    """A single UAV of type ``uav`` (paper preset by default); keyword arguments as for
+    :class:`firefront.parallel.FirefrontParallelEnv`, except that the team size is 1."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(self, uav: str = "fixed-wing", render_mode: str | None = None, render_scale: int = 4, **config: Any):
+        if config.get("agents", 1) != 1:
+            raise ValueError(f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams")
+        config.pop("agents", None)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self._sim = _firefront.Simulator(config_json(uav=uav, agents=1, **config))
+        self._sim.render(render_scale)  # checks the scale now rather than at the first render
+        self.render_mode = render_mode
+        self.render_scale = render_scale
+        self.config: dict[str, Any] = json.loads(self._sim.config_json())
+        self.kind: str = self.config["uav"]["kind"]
+        self.observation_space = observation_space(self.config)
+        self.action_space = gymnasium.spaces.Discrete(self._sim.n_actions)
+        self._over = True
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """Starts an episode; ``options`` are accepted for API compatibility and unused."""
+        episode = check_seed(seed) if seed is not None else None
+        super().reset(seed=seed)
+        if episode is None:
+            episode = int(self.np_random.integers(0, 2**63))
+        images, vectors = self._sim.reset(episode)
+        self._over = False
+        return {"image": images[0], "vector": vectors[0]}, {"seed": episode}
+
+    def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
+        """One UAV step."""
+        if self._over:
+            raise ValueError("the episode is over (truncated) or not started: call reset() before step()")
+        try:
+            a = operator.index(action)
+        except TypeError:
+            raise ValueError(f"the action must be an integer, got {action!r}") from None
+        if not 0 <= a < self.action_space.n:
+            raise ValueError(f"action {a} is out of range: a {self.kind} UAV has actions 0..{self.action_space.n}")
+        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step([a])
+        self._over = truncated
+        info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
+        return {"image": images[0], "vector": vectors[0]}, float(reward), False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB picture (uint8, north up) in ``rgb_array`` mode; ``None`` otherwise."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; create the env with render_mode='rgb_array'")
+            return None
+        return self._sim.render(self.render_scale)
+
+    def poses(self) -> np.ndarray:
+        """The UAV's pose ``[[x, y, ψ, φ]]`` (cells, radians), float64."""
+        return self._sim.poses()

@@ -1,0 +1,80 @@
+"""Gymnasium spaces of the Firefront environments, derived from a resolved config.
+
+One UAV observes (SPEC §5):
+
+- ``image``: ``Box(0, 1, (channels, size, size), float32)``, ``channels = 2 · len(scales)``
+  (per view a belief layer and a coverage layer);
+- ``vector``: ``Box(low, high, (vector_len,), float32)``. Multi-copter: own ``[x, y]``, then per
+  other UAV ``[Δx, Δy, d, last action]`` (``vector_len = 2 + 4 (N − 1)``). Fixed-wing: own
+  ``[φ]``, then per other UAV ``[d, Δβ, Δψ, φ_j]`` (``vector_len = 1 + 4 (N − 1)``). Lengths in
+  cells, angles in radians.
+
+Angles are wrapped to ``[−π, π)`` in f64; rounded to f32 they stay within ``±f32(π)``, the
+bound. The bounds are exact consequences of the config: a fixed-wing flies at most
+``length · speed · step_duration / cell_size`` cells from its start cell in an episode, so
+even outside the forest every value is finite and inside its box.
+
+The global ``state`` (for centralised training) is belief and coverage of every cell, then
+``[x, y, ψ, φ]`` per UAV: ``2 · height · width + 4 N`` floats.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+def _reach(cfg: dict[str, Any]) -> tuple[float, float]:
+    """Lowest and highest coordinate offset a UAV can reach outside the grid, in cells."""
+    u, e = cfg["uav"], cfg["episode"]
+    if u["kind"] == "multi-copter":
+        return 0.0, 0.0
+    travel = e["length"] * u["speed"] * u["step_duration"] / u["cell_size"]
+    return -(travel + 1.0), travel + 1.0
+
+
+def vector_bounds(cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` of one UAV's vector observation, float32."""
+    f, u = cfg["fire"], cfg["uav"]
+    h, w, others = float(f["height"]), float(f["width"]), u["agents"] - 1
+    if u["kind"] == "multi-copter":
+        own = ([0.0, 0.0], [h, w])
+        per_other = ([-h, -w, 0.0, -1.0], [h, w, math.hypot(h, w), 3.0])
+    else:
+        phi = math.radians(u["bank_max_deg"])
+        lo, hi = _reach(cfg)
+        d_max = math.hypot(h + hi - lo, w + hi - lo)
+        own = ([-phi], [phi])
+        per_other = ([0.0, -math.pi, -math.pi, -phi], [d_max, math.pi, math.pi, phi])
+    low = np.array(own[0] + per_other[0] * others, dtype=np.float32)
+    high = np.array(own[1] + per_other[1] * others, dtype=np.float32)
+    return low, high
+
+
+def observation_space(cfg: dict[str, Any], lead: tuple[int, ...] = ()) -> spaces.Dict:
+    """The ``{"image", "vector"}`` space of one UAV, with ``lead`` extra leading dimensions."""
+    o = cfg["observation"]
+    channels, size = 2 * len(o["scales"]), o["size"]
+    low, high = vector_bounds(cfg)
+    shape = (*lead, low.size)
+    return spaces.Dict(
+        {
+            "image": spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, channels, size, size), np.float32),
+            "vector": spaces.Box(np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32),
+        }
+    )
+
+
+def state_space(cfg: dict[str, Any]) -> spaces.Box:
+    """The box of the global state vector."""
+    f, u = cfg["fire"], cfg["uav"]
+    cells, n = f["height"] * f["width"], u["agents"]
+    lo, hi = _reach(cfg)
+    phi = math.radians(u["bank_max_deg"]) if u["kind"] == "fixed-wing" else 0.0
+    pose_low = [lo, lo, -math.pi, -phi]
+    pose_high = [f["height"] + hi, f["width"] + hi, math.pi, phi]
+    low = np.array([0.0] * (2 * cells) + pose_low * n, dtype=np.float32)
+    high = np.array([1.0] * (2 * cells) + pose_high * n, dtype=np.float32)
+    return spaces.Box(low, high, dtype=np.float32)

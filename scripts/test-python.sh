@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Builds the `firefront` Python package (crates/py + python/) as a release abi3 wheel with
+# maturin, installs it into the project's virtual environment `.venv` (prepared by
+# scripts/setup.sh), and runs the Python test suite python/tests with pytest.
+# Extra arguments go to pytest, e.g. `scripts/test-python.sh -k vector -x`.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$root/.venv"
+if [ ! -x "$venv/bin/maturin" ] || [ ! -x "$venv/bin/pytest" ]; then
+  echo "test-python: $venv lacks maturin or pytest; run scripts/setup.sh first" >&2
+  exit 1
+fi
+wheels="$root/target/wheels"
+rm -f "$wheels"/firefront-*.whl
+(cd "$root/python" && "$venv/bin/maturin" build --release --quiet --interpreter "$venv/bin/python" --out "$wheels")
+"$venv/bin/pip" install --quiet --no-deps --force-reinstall "$wheels"/firefront-*.whl
+cd "$root"
+exec "$venv/bin/python" -m pytest python/tests -q "$@"

@@ -169,8 +169,9 @@ impl Env {
         for pose in &self.poses {
             let (state, map) = (&self.state, &mut self.map);
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
-                for c in i * w + j0..=i * w + j1 {
-                    let burning = (state[c] == CellState::Burning as u8) as u8;
+                let first = i * w + j0;
+                for (c, &s) in (first..).zip(&state[first..=i * w + j1]) {
+                    let burning = (s == CellState::Burning as u8) as u8;
                     let before = map.measure(c, burning);
                     reward += (burning == 1 && before == 0) as u32;
                 }
@@ -184,7 +185,7 @@ impl Env {
         let burning = self.burning_now;
         // 6. fire step
         self.t += 1;
-        if self.t % self.cfg.episode.fire_update_every == 0 {
+        if self.t.is_multiple_of(self.cfg.episode.fire_update_every) {
             self.advance_fire();
         }
         let truncated = self.t >= self.cfg.episode.length;

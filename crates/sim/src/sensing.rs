@@ -13,7 +13,8 @@ pub fn for_each_span(x: f64, y: f64, r: f64, height: usize, width: usize, mut sp
     // Rows whose centre is within r: x − 0.5 − r ≤ i ≤ x − 0.5 + r.
     let i_lo = (x - 0.5 - r).ceil().max(0.0);
     let i_hi = (x - 0.5 + r).floor().min(height as f64 - 1.0);
-    if !(i_lo <= i_hi) {
+    // Also false for NaN positions, which measure nothing.
+    if i_lo.partial_cmp(&i_hi).is_none_or(|o| o.is_gt()) {
         return;
     }
     for i in i_lo as usize..=i_hi as usize {

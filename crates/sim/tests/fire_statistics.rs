@@ -114,9 +114,9 @@ fn burning_and_burnt_out_counts_match_a_naive_reference() {
         let mut rng = seeds::stream(seed, seeds::FIRE_STREAM);
         let mut fire = Fire::new(&cfg, &mut rng);
         let mut out = 0usize;
-        for k in 0..steps {
+        for counts in ours.iter_mut() {
             out += fire.step(&mut rng).1.len();
-            ours[k].push((fire.burning_count(), out));
+            counts.push((fire.burning_count(), out));
         }
         let mut rng = seeds::stream(seed + 1_000_000, 7);
         for (k, c) in reference_fire(s, steps, &mut rng).into_iter().enumerate() {

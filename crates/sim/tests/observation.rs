@@ -210,5 +210,5 @@ fn pooled_view_is_pooling_of_full_resolution() {
             assert!((a.images[n * n + r * n + c] - csum / (k * k) as f32).abs() < 1e-6);
         }
     }
-    assert!(b.images[..big * big].iter().any(|&v| v == 1.0), "the test should see some fire");
+    assert!(b.images[..big * big].contains(&1.0), "the test should see some fire");
 }

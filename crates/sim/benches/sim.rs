@@ -37,19 +37,25 @@ fn env_steps(c: &mut Criterion) {
             let mut rng = seeds::stream(0, seeds::POLICY_STREAM);
             let mut seed = 0;
             let name = format!("{}_3uav_{}", kind, if observe { "observe" } else { "no_obs" });
-            // Steps only; the episode's fire is simulated at reset, timed in `fire/` and in `episode/`.
+            // Steps only: resets (which simulate the episode's fire) are not timed here; they
+            // are in `fire/episode_timeline` and `episode/`.
             g.bench_function(&name, |b| {
-                b.iter(|| {
-                    if env.is_over() {
-                        seed += 1;
-                        env.reset(seed);
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        if env.is_over() {
+                            seed += 1;
+                            env.reset(seed);
+                        }
+                        let a = [rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions())];
+                        let start = std::time::Instant::now();
+                        black_box(env.step(&a).unwrap());
+                        if observe {
+                            env.observe(&mut obs).unwrap();
+                        }
+                        total += start.elapsed();
                     }
-                    let a = [rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions())];
-                    let info = env.step(&a).unwrap();
-                    if observe {
-                        env.observe(&mut obs).unwrap();
-                    }
-                    black_box(info)
+                    total
                 })
             });
         }

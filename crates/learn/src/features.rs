@@ -59,3 +59,30 @@ impl VectorInput {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn own_part_then_pose_features() {
+        let mut cfg = crate::presets::cpu(firefront_sim::UavKind::FixedWing);
+        let input = VectorInput::new(&cfg);
+        assert_eq!(input.len(), 1 + POSE_FEATURES);
+        // Two UAVs of a 3-UAV team (env vectors of 1 + 4·2 = 9 floats): only [φ] is kept.
+        let env_vec: Vec<f32> = (0..18).map(|v| v as f32).collect();
+        let poses = [Pose { x: 50.0, y: 25.0, psi: 0.0, phi: 0.1 }, Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 }];
+        let mut out = Vec::new();
+        input.fill(&env_vec, 9, &poses, &mut out);
+        let want = [0.0, 0.0, -0.25, 1.0, 0.0, 9.0, -0.5, 0.5, 0.0, 1.0];
+        assert_eq!(out.len(), want.len());
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
+        cfg.network.pose_input = false;
+        let input = VectorInput::new(&cfg);
+        out.clear();
+        input.fill(&env_vec, 9, &poses, &mut out);
+        assert_eq!(out, vec![0.0, 9.0]);
+    }
+}

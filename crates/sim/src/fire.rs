@@ -116,7 +116,7 @@ pub struct Fire {
     words: usize,
     /// Bit mask of the candidates: cells not burning with fuel left.
     candidates: Vec<u64>,
-    /// Bit mask of the burning cells (valid on the rows of the burning list).
+    /// Bit mask of the burning cells.
     mask: Vec<u64>,
     /// Scratch: OR of the burning masks of the rows within reach of one row.
     rows_or: Vec<u64>,
@@ -180,6 +180,8 @@ impl Fire {
         for c in 0..h * w {
             if fire.burning[c] != 0 {
                 fire.burning_list.push(c as u32);
+                let (word, bit) = fire.bit(c);
+                fire.mask[word] |= bit;
             } else if fire.fuel[c] > 0 {
                 let (word, bit) = fire.bit(c);
                 fire.candidates[word] |= bit;
@@ -240,6 +242,45 @@ impl Fire {
         &self.kernel
     }
 
+    /// `Π (1 − P_nmkl)` over the burning neighbours of candidate `(i, j)` (rows `k0..=k1` hold
+    /// them), multiplied in row-major order of the neighbours, the order of the product in
+    /// eq. (1).
+    #[inline]
+    fn survive_at(&self, i: usize, j: usize, k0: usize, k1: usize) -> f64 {
+        let (r, words) = (self.reach, self.words);
+        let side = 2 * r + 1;
+        let span = (1u64 << side) - 1;
+        // Columns j − r ..= j + r of a mask row are its bits j ..= j + 2r.
+        let (jw, js) = (j / 64, j % 64);
+        let window_of = |k: usize| {
+            let base = k * words + jw;
+            ((((self.mask[base] as u128) | ((self.mask[base + 1] as u128) << 64)) >> js) as u64) & span
+        };
+        let mut survive = 1.0;
+        if side * side <= 64 {
+            // All neighbours as one pattern, bit `(k − i + r) · side + (l − j + r)` for (k, l):
+            // its set bits in increasing order are the neighbours in row-major order.
+            let mut pattern = 0u64;
+            for k in k0..=k1 {
+                pattern |= window_of(k) << ((k + r - i) * side);
+            }
+            while pattern != 0 {
+                survive *= self.window[pattern.trailing_zeros() as usize];
+                pattern &= pattern - 1;
+            }
+        } else {
+            for k in k0..=k1 {
+                let factors = &self.window[(k + r - i) * side..(k + r - i + 1) * side];
+                let mut win = window_of(k);
+                while win != 0 {
+                    survive *= factors[win.trailing_zeros() as usize];
+                    win &= win - 1;
+                }
+            }
+        }
+        survive
+    }
+
     /// One synchronous fire step (Algorithm 1). Returns the cells that ignited and the cells
     /// that went out, each in row-major order.
     ///
@@ -254,16 +295,9 @@ impl Fire {
         let (Some(&first), Some(&last)) = (self.burning_list.first(), self.burning_list.last()) else {
             return (&self.ignited, &self.extinguished);
         };
-        // Rows that hold burning cells (the list is row-major), and their bit masks.
+        // Rows that hold burning cells (the list is row-major).
         let (imin, imax) = (first as usize / w, last as usize / w);
-        self.mask[imin * words..(imax + 1) * words].fill(0);
-        for k in 0..self.burning_list.len() {
-            let (word, bit) = self.bit(self.burning_list[k] as usize);
-            self.mask[word] |= bit;
-        }
         // 1. Ignition draws from the previous state, candidates in row-major order.
-        let side = 2 * r + 1;
-        let span = (1u64 << side) - 1;
         for i in imin.saturating_sub(r)..=(imax + r).min(h - 1) {
             let (k0, k1) = (i.saturating_sub(r).max(imin), (i + r).min(imax));
             self.rows_or.fill(0);
@@ -279,18 +313,7 @@ impl Fire {
                     // Column of the candidate; its window of columns j − r ..= j + r is bits j ..= j + 2r.
                     let j = wi * 64 + bits.trailing_zeros() as usize - r;
                     bits &= bits - 1;
-                    let (jw, js) = (j / 64, j % 64);
-                    let mut survive = 1.0;
-                    // Burning neighbours in row-major order, the order of the product in eq. (1).
-                    for k in k0..=k1 {
-                        let row = &self.mask[k * words + jw..k * words + jw + 2];
-                        let mut win = (((row[0] as u128) | ((row[1] as u128) << 64)) >> js) as u64 & span;
-                        let factors = &self.window[(k + r - i) * side..(k + r - i + 1) * side];
-                        while win != 0 {
-                            survive *= factors[win.trailing_zeros() as usize];
-                            win &= win - 1;
-                        }
-                    }
+                    let survive = self.survive_at(i, j, k0, k1);
                     if survive < 1.0 && rng.random::<f64>() < 1.0 - survive {
                         self.ignited.push((i * w + j) as u32);
                     }
@@ -307,6 +330,8 @@ impl Fire {
                 still.push(c as u32);
             } else {
                 self.burning[c] = 0;
+                let (word, bit) = self.bit(c);
+                self.mask[word] &= !bit;
                 self.extinguished.push(c as u32);
             }
         }
@@ -316,6 +341,7 @@ impl Fire {
             self.burning[c] = 1;
             let (word, bit) = self.bit(c);
             self.candidates[word] &= !bit;
+            self.mask[word] |= bit;
         }
         // The new burning list, kept in row-major order: merge of two sorted lists.
         self.burning_list.clear();

@@ -14,13 +14,14 @@ const KAPPA: f64 = 0.05;
 const D_MAX: f64 = 2.5;
 
 /// Ignition probability of a candidate from eq. (1)–(2), with `burning(k, l)` the old state.
-fn ignition_probability(n: i64, m: i64, wind: (f64, f64), burning: &dyn Fn(i64, i64) -> bool) -> f64 {
+fn ignition_probability(n: i64, m: i64, wind: (f64, f64), d_max: f64, burning: &dyn Fn(i64, i64) -> bool) -> f64 {
     let mut none = 1.0;
-    for k in n - 3..=n + 3 {
-        for l in m - 3..=m + 3 {
+    let reach = d_max.ceil() as i64;
+    for k in n - reach..=n + reach {
+        for l in m - reach..=m + reach {
             let d = ((n - k) as f64, (m - l) as f64);
             let norm = d.0.hypot(d.1);
-            if norm == 0.0 || norm >= D_MAX || !burning(k, l) {
+            if norm == 0.0 || norm >= d_max || !burning(k, l) {
                 continue;
             }
             let p0 = KAPPA / (norm * norm);
@@ -31,15 +32,22 @@ fn ignition_probability(n: i64, m: i64, wind: (f64, f64), burning: &dyn Fn(i64, 
     1.0 - none
 }
 
+/// Also with a longer reach (d_max = 5, which takes the simulator's general path) and wind.
 #[test]
 fn first_step_ignitions_match_the_formula() {
-    let cfg = FireConfig { wind_speed: Some(0.0), ..FireConfig::default() };
+    for (d_max, speed) in [(D_MAX, 0.0), (5.0, 0.7)] {
+        first_step_case(d_max, speed);
+    }
+}
+
+fn first_step_case(d_max: f64, speed: f64) {
+    let cfg = FireConfig { wind_speed: Some(speed), wind_direction: Some(firefront_sim::fire::Cardinal::East), d_max, ..FireConfig::default() };
     let block = |k: i64, l: i64| (48..=52).contains(&k) && (48..=52).contains(&l);
     let (mut mean, mut var) = (0.0, 0.0);
     for n in 40..60 {
         for m in 40..60 {
             if !block(n, m) {
-                let p = ignition_probability(n, m, (0.0, 0.0), &block);
+                let p = ignition_probability(n, m, (0.0, speed), d_max, &block);
                 mean += p;
                 var += p * (1.0 - p);
             }
@@ -54,7 +62,7 @@ fn first_step_ignitions_match_the_formula() {
     }
     let observed = total as f64 / runs as f64;
     let sigma = (var / runs as f64).sqrt();
-    assert!((observed - mean).abs() < 4.0 * sigma, "observed {observed}, expected {mean} ± {sigma}");
+    assert!((observed - mean).abs() < 4.0 * sigma, "d_max {d_max}: observed {observed}, expected {mean} ± {sigma}");
 }
 
 /// SPEC §1 written out naively on an `s × s` grid; returns (burning, burnt-out) counts after each
@@ -87,7 +95,7 @@ fn reference_fire(s: usize, steps: usize, rng: &mut impl rand::Rng) -> Vec<(usiz
                         out[c] = true;
                     }
                 } else if fuel[c] > 0 {
-                    let p = ignition_probability(n as i64, m as i64, wind, &at);
+                    let p = ignition_probability(n as i64, m as i64, wind, D_MAX, &at);
                     if p > 0.0 && rng.random::<f64>() < p {
                         burning[c] = true;
                     }

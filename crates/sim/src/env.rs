@@ -185,10 +185,11 @@ impl Env {
         let burning = self.burning_now;
         // 6. fire step
         self.t += 1;
-        if self.t.is_multiple_of(self.cfg.episode.fire_update_every) {
+        let truncated = self.t >= self.cfg.episode.length;
+        // A fire step due after the last UAV step would be observed by nobody.
+        if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
             self.advance_fire();
         }
-        let truncated = self.t >= self.cfg.episode.length;
         Ok(StepInfo { t, reward, burning, missed, fire_miss, truncated })
     }
 

@@ -136,7 +136,7 @@ impl Fire {
     /// The config must have passed [`crate::EnvConfig::validate`].
     pub fn new(cfg: &FireConfig, rng: &mut impl rand::Rng) -> Self {
         let (h, w) = (cfg.height, cfg.width);
-        let fuel: Vec<u8> = (0..h * w).map(|_| rng.random_range(cfg.fuel_min..=cfg.fuel_max)).collect();
+        let fuel = draw_fuel(h * w, cfg.fuel_min, cfg.fuel_max, rng);
         let speed = rng.random::<f64>() * cfg.wind_max;
         let direction = Cardinal::ALL[rng.random_range(0..4usize)];
         let wind = Wind { speed: cfg.wind_speed.unwrap_or(speed), direction: cfg.wind_direction.unwrap_or(direction) };
@@ -359,6 +359,26 @@ impl Fire {
         self.burning_list.extend(b);
         (&self.ignited, &self.extinguished)
     }
+}
+
+/// `cells` fuel values uniform in `lo..=hi`, row-major: each byte of a 64-bit draw gives one
+/// value by rejection (a byte below the largest multiple of the range's size is accepted), eight
+/// times fewer draws than one per cell.
+fn draw_fuel(cells: usize, lo: u8, hi: u8, rng: &mut impl rand::Rng) -> Vec<u8> {
+    let n = hi as u32 - lo as u32 + 1;
+    if n == 1 {
+        return vec![lo; cells];
+    }
+    let limit = (256 / n) * n;
+    let mut fuel = Vec::with_capacity(cells);
+    while fuel.len() < cells {
+        for b in rng.next_u64().to_le_bytes() {
+            if (b as u32) < limit && fuel.len() < cells {
+                fuel.push(lo + (b as u32 % n) as u8);
+            }
+        }
+    }
+    fuel
 }
 
 /// Writes into `out` the bit mask `src` dilated by `r < 64` columns to each side.

@@ -60,9 +60,10 @@ impl FireTimeline {
     }
 
     /// Fire steps an episode of this config needs: the pre-burn plus one every
-    /// `fire_update_every` UAV steps.
+    /// `fire_update_every` UAV steps that a later UAV step observes (a fire step due after the
+    /// last UAV step is seen by nobody and not simulated).
     pub fn steps_for(cfg: &EnvConfig) -> usize {
-        cfg.episode.pre_burn_steps + cfg.episode.length / cfg.episode.fire_update_every
+        cfg.episode.pre_burn_steps + (cfg.episode.length - 1) / cfg.episode.fire_update_every
     }
 
     /// Grid extent along axis 0.

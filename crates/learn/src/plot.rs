@@ -136,10 +136,14 @@ pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
     let colors = ["#31a354", "#756bb1", "#636363", "#de2d26"];
     for (k, (label, v)) in refs.iter().enumerate() {
         let c = colors[k % colors.len()];
-        let _ = writeln!(svg, r#"<line x1="{l}" x2="{0}" y1="{1}" y2="{1}" stroke="{c}" stroke-dasharray="6 4"/><text x="{2}" y="{3}" fill="{c}" text-anchor="end">{4} {v:.2}</text>"#, w - r, py(*v), w - r - 4.0, py(*v) - 4.0, xml(label));
+        // Labels alternate between the right and the left end so that close lines stay legible.
+        let (tx, anchor) = if k % 2 == 0 { (w - r - 4.0, "end") } else { (l + 4.0, "start") };
+        let _ = writeln!(svg, r#"<line x1="{l}" x2="{0}" y1="{1}" y2="{1}" stroke="{c}" stroke-dasharray="6 4"/><text x="{2}" y="{3}" fill="{c}" text-anchor="{anchor}">{4} {v}</text>"#, w - r, py(*v), tx, py(*v) - 4.0, xml(label));
     }
     // Legend.
-    let (lx, ly) = (w - r - 250.0, t + 16.0);
+    // Legend, bottom left (low scores are rare early in training, where the curve starts high).
+    let (lx, ly) = (l + 12.0, h - b - 62.0);
+    let _ = writeln!(svg, r##"<rect x="{}" y="{}" width="290" height="62" fill="white" fill-opacity="0.85" stroke="#ccc"/>"##, lx - 6.0, ly - 12.0);
     let legend = [
         ("#9ecae1", "training score (1 UAV, ε-greedy)".to_string()),
         ("#08519c", format!("moving average over {} episodes", args.window.max(1))),

@@ -71,6 +71,8 @@ pub struct Env {
     fire_index: usize,
     map: BeliefMap,
     renderer: Renderer,
+    /// The renderer's float grid predates a change of the belief map.
+    grid_stale: bool,
     poses: Vec<Pose>,
     last_actions: Vec<i32>,
     t: usize,
@@ -101,6 +103,7 @@ impl Env {
             fire_index: 0,
             map: BeliefMap::new(cells),
             renderer: Renderer::new(&cfg.observation, cfg.fire.height, cfg.fire.width),
+            grid_stale: true,
             poses: vec![Pose::default(); cfg.uav.agents],
             last_actions: vec![-1; cfg.uav.agents],
             t: 0,
@@ -126,6 +129,7 @@ impl Env {
             .map(|t| self.timeline.burning_count(ep.pre_burn_steps + t / ep.fire_update_every) as u64)
             .sum();
         self.map.clear();
+        self.grid_stale = true;
         let mut rng = seeds::stream(seed, seeds::START_STREAM);
         for p in self.poses.iter_mut() {
             *p = self.dynamics.random_start(&mut rng);
@@ -164,6 +168,7 @@ impl Env {
         // 2.–4. measure; a cell seen by several UAVs is rewarded once because the first
         // measurement already flags it, and every UAV measures the same true state.
         self.map.begin_step(t as i32);
+        self.grid_stale = true;
         let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, self.cfg.sensor.d_sight);
         let mut reward = 0u32;
         for pose in &self.poses {
@@ -226,12 +231,20 @@ impl Env {
 
     /// [`Self::observe`] on raw slices whose lengths the caller has checked.
     pub(crate) fn observe_into(&mut self, images: &mut [f32], vectors: &mut [f32]) {
-        self.renderer.prepare(&self.map);
+        self.prepare_grid();
         let kind = self.cfg.uav.kind;
         let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
         for (a, pose) in self.poses.iter().enumerate() {
             self.renderer.render(kind, pose, &mut images[a * il..(a + 1) * il]);
             write_vector(kind, &self.poses, &self.last_actions, a, &mut vectors[a * vl..(a + 1) * vl]);
+        }
+    }
+
+    /// Converts the belief and coverage for rendering, once per change of the map.
+    fn prepare_grid(&mut self) {
+        if self.grid_stale {
+            self.renderer.prepare(&self.map);
+            self.grid_stale = false;
         }
     }
 
@@ -242,7 +255,7 @@ impl Env {
         }
         check_len("image", self.shape.image_len(), image.len())?;
         check_len("vector", self.shape.vector_len, vector.len())?;
-        self.renderer.prepare(&self.map);
+        self.prepare_grid();
         self.renderer.render(self.cfg.uav.kind, &self.poses[agent], image);
         write_vector(self.cfg.uav.kind, &self.poses, &self.last_actions, agent, vector);
         Ok(())
@@ -310,6 +323,7 @@ impl Env {
 
     /// Mutable belief map, for hand-built scenarios and tests.
     pub fn belief_map_mut(&mut self) -> &mut BeliefMap {
+        self.grid_stale = true;
         &mut self.map
     }
 

@@ -212,3 +212,29 @@ fn pooled_view_is_pooling_of_full_resolution() {
     }
     assert!(b.images[..big * big].contains(&1.0), "the test should see some fire");
 }
+
+/// Each observation reflects the latest step: the UAV's own cell reads "never measured" before
+/// the first step and "measured last step" after it, also when observing twice per step.
+#[test]
+fn observations_follow_the_steps() {
+    let mut e = Env::new(EnvConfig::paper(UavKind::MultiCopter, 1)).unwrap();
+    e.reset(4);
+    let mut obs = Observations::new(e.observation_shape(), 1);
+    let centre = 100 * 100 + 50 * 100 + 50; // coverage layer, pixel (50, 50)
+    e.observe(&mut obs).unwrap();
+    assert_eq!(obs.images[centre], 1.0);
+    e.step(&[0]).unwrap();
+    e.observe(&mut obs).unwrap();
+    assert_eq!(obs.images[centre], 0.0);
+    let before = obs.images.clone();
+    e.observe(&mut obs).unwrap();
+    assert!(before == obs.images);
+    e.step(&[0]).unwrap();
+    e.observe(&mut obs).unwrap();
+    assert_eq!(obs.images[centre], 0.0);
+    // Both steps moved north (seed 4 starts far from the edges). Pixel (61, 50) shows the cell
+    // 11 rows south of the UAV: 10 rows from where it was after step 0, so measured then, and out
+    // of sight now: age 1.
+    let far = 100 * 100 + (50 + 11) * 100 + 50;
+    assert_eq!(obs.images[far], 1.0 / 255.0);
+}

@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
         let mut batch = Batch::default();
         let mut rng = learner.rng.clone();
-        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.replay.sample(bsz, &mut rng, &mut batch)));
+        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.replay.sample(bsz, learner.cfg.dqn.n_step, learner.cfg.dqn.gamma, &mut rng, &mut batch)));
         g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
         // One UAV's decision: render + one forward pass, as when deployed.
         let mut env = Env::new(cfg.env.clone()).unwrap();

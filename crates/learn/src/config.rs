@@ -37,6 +37,10 @@ pub struct NetworkConfig {
     /// Append the UAV's own normalised position and heading (`x/H − ½, y/W − ½, cos ψ, sin ψ`)
     /// to the vector input (ours, not in the paper: see [`crate::features`]). Paper: false.
     pub pose_input: bool,
+    /// Append the forest centre's distance and bearing in the UAV's own frame
+    /// (`d / max(H, W), cos Δβ, sin Δβ`) to the vector input (ours, not in the paper: see
+    /// [`crate::features`]). Paper: false.
+    pub centre_input: bool,
 }
 
 impl Default for NetworkConfig {
@@ -49,6 +53,7 @@ impl Default for NetworkConfig {
             pool: 2,
             head_layers: vec![256],
             pose_input: false,
+            centre_input: false,
         }
     }
 }
@@ -59,6 +64,11 @@ impl Default for NetworkConfig {
 pub struct DqnConfig {
     /// Discount factor γ in `[0, 1)` (paper: 0.9).
     pub gamma: f64,
+    /// Steps `n` of the n-step return in the target, `r_t + γ r_{t+1} + … + γ^{n−1} r_{t+n−1} +
+    /// γ^n max Q(s_{t+n})`, cut short at the episode's end (ours; paper: 1, one-step targets).
+    /// Rewards reach decisions `n` times faster; the price is a bias from the exploratory
+    /// actions inside the window.
+    pub n_step: usize,
     /// Adam learning rate (paper: 3·10⁻⁴).
     pub learning_rate: f64,
     /// Adam β₁.
@@ -91,6 +101,7 @@ impl Default for DqnConfig {
     fn default() -> Self {
         Self {
             gamma: 0.9,
+            n_step: 1,
             learning_rate: 3e-4,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -276,6 +287,7 @@ impl TrainConfig {
 
         let d = &self.dqn;
         check(d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma), "dqn.gamma", format!("must be in [0, 1), got {}", d.gamma))?;
+        check((1..=320).contains(&d.n_step), "dqn.n_step", format!("must be in [1, 320], got {}", d.n_step))?;
         check(
             d.learning_rate.is_finite() && d.learning_rate > 0.0 && d.learning_rate < 1.0,
             "dqn.learning_rate",

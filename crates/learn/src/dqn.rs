@@ -56,9 +56,10 @@ pub struct EpisodeStats {
     pub epsilon: f64,
 }
 
-/// Double-DQN targets `y = r + γ (1 − terminal) · mix_i Q_target(s'_i, argmax_a Q_online(s'_i, a))`
+/// Double-DQN targets `y = r + γ^k (1 − terminal) · mix_i Q_target(s'_i, argmax_a Q_online(s'_i, a))`
 /// for `B` transitions of `agents` UAVs each: the Q tables are `[B · agents, A]` (UAV-minor),
-/// rewards and terminal flags `[B]`, the result `[B]`. Each UAV's next action is its own
+/// rewards, discounts `γ^k` (`k` steps to `s'`: 1 in the paper, see `n_step`) and terminal
+/// flags `[B]`, the result `[B]`. Each UAV's next action is its own
 /// argmax under the online network (double Q-learning); `method` mixes the UAVs' values.
 pub fn double_dqn_targets(
     method: Method,
@@ -66,12 +67,12 @@ pub fn double_dqn_targets(
     q_next_target: &Tensor,
     rewards: &Tensor,
     terminal: &Tensor,
-    gamma: f64,
+    discounts: &Tensor,
     agents: i64,
 ) -> Tensor {
     let a_star = q_next_online.argmax(1, true);
     let q_next = method.mix(&q_next_target.gather(1, &a_star, false).view([-1, agents]));
-    rewards + (1.0 - terminal) * q_next * gamma
+    rewards + (1.0 - terminal) * q_next * discounts
 }
 
 /// The learner: networks, optimiser, replay memory and counters.
@@ -198,7 +199,7 @@ impl Learner {
     /// while the memory holds fewer than a batch of transitions.
     pub fn train_step(&mut self) -> Option<(f64, f64)> {
         let bsz = self.cfg.dqn.batch_size;
-        if self.replay.len() < bsz + 1 || !self.replay.sample(bsz, &mut self.rng, &mut self.batch) {
+        if self.replay.len() < bsz + 1 || !self.replay.sample(bsz, self.cfg.dqn.n_step, self.cfg.dqn.gamma, &mut self.rng, &mut self.batch) {
             return None;
         }
         let (loss, q_mean) = self.loss_on_batch();
@@ -240,6 +241,7 @@ impl Learner {
         let actions = Tensor::from_slice(&b.actions).view([rows, 1]).to_device(self.device);
         let rewards = to(&b.rewards, &[b.size as i64]);
         let terminal = to(&b.terminal, &[b.size as i64]);
+        let discounts = to(&b.discounts, &[b.size as i64]);
         let method: Method = self.cfg.method;
 
         // Q(s, a) of each UAV's own action, mixed into the value being learnt: [B].
@@ -250,7 +252,7 @@ impl Learner {
         let y = tch::no_grad(|| {
             let q_next_online = self.online.forward(&next_images, &next_vectors, false);
             let q_next_target = self.target.forward(&next_images, &next_vectors, false);
-            double_dqn_targets(method, &q_next_online, &q_next_target, &rewards, &terminal, self.cfg.dqn.gamma, n)
+            double_dqn_targets(method, &q_next_online, &q_next_target, &rewards, &terminal, &discounts, n)
         });
         let loss = q_sa.huber_loss(&y, Reduction::Mean, self.cfg.dqn.huber_delta);
         let q_mean = q_sa.detach().mean(Kind::Float).double_value(&[]);
@@ -274,7 +276,8 @@ mod tests {
         let q_target = Tensor::from_slice(&[10.0f32, 20.0, 30.0, 40.0, 50.0, 60.0]).view([2, 3]);
         let rewards = Tensor::from_slice(&[1.0f32, 2.0]);
         let terminal = Tensor::from_slice(&[0.0f32, 1.0]);
-        let y = double_dqn_targets(Method::Msta, &q_online, &q_target, &rewards, &terminal, 0.9, 1);
+        let discounts = Tensor::from_slice(&[0.9f32, 0.9]);
+        let y = double_dqn_targets(Method::Msta, &q_online, &q_target, &rewards, &terminal, &discounts, 1);
         let y: Vec<f32> = Vec::try_from(y).unwrap();
         // Row 0: online argmax = action 1 → target 20 → 1 + 0.9 · 20 = 19.
         // Row 1: terminal → 2. (A truncated step has terminal = 0 and bootstraps like row 0.)

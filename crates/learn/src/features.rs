@@ -7,13 +7,25 @@
 //! paper's fixed-wing vector holds no position, and an off-map pixel looks like an unexplored
 //! one, so without them the network cannot tell where the forest and its centre (where every
 //! fire starts) lie until it has found the fire.
+//!
+//! With [`crate::config::NetworkConfig::centre_input`] (ours too) three features of the forest
+//! centre in the UAV's own frame follow: its distance over the longer grid side, and `cos Δβ`,
+//! `sin Δβ` of its bearing relative to the heading (the multi-copter's "heading" is north). The
+//! pose features say the same thing in world coordinates, but turning them into "bank left or
+//! right to reach the centre" is a non-linear function the network must first learn; in the
+//! UAV's frame it is the sign of `sin Δβ`. It is the knowledge the heuristic steers by before
+//! the fire is found (SPEC §1: every fire starts at the centre).
 
 use firefront_sim::Pose;
+use firefront_sim::uav::wrap_angle;
 
 use crate::config::TrainConfig;
 
 /// Number of pose features appended with `pose_input`.
 pub const POSE_FEATURES: usize = 4;
+
+/// Number of forest-centre features appended with `centre_input`.
+pub const CENTRE_FEATURES: usize = 3;
 
 /// The layout of the network's vector input.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,6 +34,8 @@ pub struct VectorInput {
     pub own_len: usize,
     /// Whether the pose features follow.
     pub pose_input: bool,
+    /// Whether the forest-centre features follow (after the pose features, if any).
+    pub centre_input: bool,
     height: f64,
     width: f64,
 }
@@ -32,6 +46,7 @@ impl VectorInput {
         Self {
             own_len: cfg.method.network_vector_len(cfg.env.uav.kind),
             pose_input: cfg.network.pose_input,
+            centre_input: cfg.network.centre_input,
             height: cfg.env.fire.height as f64,
             width: cfg.env.fire.width as f64,
         }
@@ -39,7 +54,9 @@ impl VectorInput {
 
     /// Length of the network's vector input.
     pub fn len(&self) -> usize {
-        self.own_len + if self.pose_input { POSE_FEATURES } else { 0 }
+        self.own_len
+            + if self.pose_input { POSE_FEATURES } else { 0 }
+            + if self.centre_input { CENTRE_FEATURES } else { 0 }
     }
 
     /// Always false: the own part is never empty.
@@ -55,6 +72,12 @@ impl VectorInput {
             if self.pose_input {
                 let (s, c) = p.psi.sin_cos();
                 out.extend_from_slice(&[(p.x / self.height - 0.5) as f32, (p.y / self.width - 0.5) as f32, c as f32, s as f32]);
+            }
+            if self.centre_input {
+                let (dx, dy) = (self.height / 2.0 - p.x, self.width / 2.0 - p.y);
+                let d = dx.hypot(dy) / self.height.max(self.width);
+                let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - p.psi).sin_cos() } else { (0.0, 1.0) };
+                out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
         }
     }
@@ -84,5 +107,29 @@ mod tests {
         out.clear();
         input.fill(&env_vec, 9, &poses, &mut out);
         assert_eq!(out, vec![0.0, 9.0]);
+    }
+
+    #[test]
+    fn centre_features_in_the_uav_frame() {
+        let mut cfg = crate::presets::cpu(firefront_sim::UavKind::FixedWing);
+        cfg.network.pose_input = false;
+        cfg.network.centre_input = true;
+        let input = VectorInput::new(&cfg);
+        assert_eq!(input.len(), 1 + CENTRE_FEATURES);
+        let poses = [
+            // South of the centre, heading north: the centre is straight ahead, 30 cells away.
+            Pose { x: 20.0, y: 50.0, psi: 0.0, phi: 0.0 },
+            // West of the centre, heading north: the centre is to the right (east), Δβ = +π/2.
+            Pose { x: 50.0, y: 10.0, psi: 0.0, phi: 0.0 },
+            // Same place heading south: the centre is to the left, Δβ = −π/2.
+            Pose { x: 50.0, y: 10.0, psi: -std::f64::consts::PI, phi: 0.0 },
+        ];
+        let mut out = Vec::new();
+        input.fill(&[0.5, 0.5, 0.5], 1, &poses, &mut out);
+        let want = [0.5, 0.3, 1.0, 0.0, 0.5, 0.4, 0.0, 1.0, 0.5, 0.4, 0.0, -1.0];
+        assert_eq!(out.len(), want.len());
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
     }
 }

@@ -22,6 +22,11 @@
 //! is a frame and its successor in the same episode; the last frame of an episode (step 320)
 //! is stored as the successor of step 319, so the time-limit transition bootstraps from it. The
 //! environment has no terminal states, so every sampled transition has `terminal = 0`.
+//!
+//! With n-step returns ([`crate::config::DqnConfig::n_step`]) a sampled transition runs from
+//! frame `l` to frame `l + k`, `k = n` or fewer where the episode's last frame comes first; its
+//! reward is the discounted sum of the `k` rewards and its next state's value is discounted by
+//! `γ^k`. The frames in between are stored anyway, so this costs no memory.
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -58,8 +63,14 @@ pub struct Batch {
     pub next_poses: Vec<Pose>,
     /// Actions taken, `[size, agents]`.
     pub actions: Vec<i64>,
-    /// Team rewards, `[size]`.
+    /// Team rewards, `[size]`: with n-step returns the discounted sum
+    /// `r_l + γ r_{l+1} + … + γ^{k−1} r_{l+k−1}` over the `k` steps to the next state.
     pub rewards: Vec<f32>,
+    /// Discount of each next state's value, `γ^k`, `[size]`.
+    pub discounts: Vec<f32>,
+    /// Steps `k` from each state to its next state (`n_step`, fewer where the episode ends
+    /// first), `[size]`.
+    pub steps: Vec<u32>,
     /// 1 where the next state is terminal (never in this environment: the episode end is a
     /// time limit, whose target bootstraps), `[size]`.
     pub terminal: Vec<f32>,
@@ -366,9 +377,10 @@ impl ReplayMemory {
         true
     }
 
-    /// Samples `size` transitions uniformly (with replacement) into `batch`. Returns `false`
-    /// (and samples nothing) when no transition is stored yet.
-    pub fn sample(&mut self, size: usize, rng: &mut impl rand::Rng, batch: &mut Batch) -> bool {
+    /// Samples `size` transitions uniformly (with replacement) into `batch`, each spanning up
+    /// to `n_step` steps discounted by `gamma` (1: the one-step transitions of the paper).
+    /// Returns `false` (and samples nothing) when no transition is stored yet.
+    pub fn sample(&mut self, size: usize, n_step: usize, gamma: f64, rng: &mut impl rand::Rng, batch: &mut Batch) -> bool {
         let lo = self.oldest();
         if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
             return false;
@@ -384,6 +396,8 @@ impl ReplayMemory {
         batch.poses.resize(size * n, Pose::default());
         batch.next_poses.resize(size * n, Pose::default());
         batch.rewards.resize(size, 0.0);
+        batch.discounts.resize(size, 0.0);
+        batch.steps.resize(size, 0);
         batch.terminal.clear();
         batch.terminal.resize(size, 0.0);
         batch.frames.resize(size, 0);
@@ -401,19 +415,32 @@ impl ReplayMemory {
             let slot = (l % self.cap as u64) as usize;
             self.rebuild(l);
             self.render(l, &mut images[b * n * il..(b + 1) * n * il], &mut vectors[b * n * vl..(b + 1) * n * vl]);
-            self.apply_delta(l + 1);
+            // Walk to the next state: k steps, fewer if the episode ends first.
+            let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
+            loop {
+                let s = ((l + k) % self.cap as u64) as usize;
+                if k >= n_step.max(1) as u64 || self.has_next[s] == 0 {
+                    break;
+                }
+                ret += disc * self.rewards[s] as f64;
+                disc *= gamma;
+                k += 1;
+                self.apply_delta(l + k);
+            }
             self.render(
-                l + 1,
+                l + k,
                 &mut next_images[b * n * il..(b + 1) * n * il],
                 &mut next_vectors[b * n * vl..(b + 1) * n * vl],
             );
-            let next = ((l + 1) % self.cap as u64) as usize;
+            let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * n + a] as i64;
                 batch.poses[b * n + a] = self.poses[slot * n + a];
                 batch.next_poses[b * n + a] = self.poses[next * n + a];
             }
-            batch.rewards[b] = self.rewards[slot];
+            batch.rewards[b] = ret as f32;
+            batch.discounts[b] = disc as f32;
+            batch.steps[b] = k as u32;
             batch.frames[b] = l;
         }
         batch.images = images;
@@ -555,6 +582,8 @@ mod tests {
         let n = env.agents();
         let mut obs = Observations::new(shape, n);
         let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>)> = Vec::new();
+        // Reward of the transition leaving each frame; None for an episode's last frame.
+        let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut actions = vec![0usize; n];
         for ep in 0..episodes {
@@ -567,10 +596,12 @@ mod tests {
                     *a = rng.random_range(0..env.n_actions());
                 }
                 let info = env.step(&actions).unwrap();
+                rewards.push((mem.total_frames() - 1, Some(info.reward as f32)));
                 mem.push_step(&env, &actions, info.reward as f32);
                 env.observe(&mut obs).unwrap();
                 rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
             }
+            rewards.push((mem.total_frames() - 1, None));
         }
         let mut img = vec![0.0; n * shape.image_len()];
         let mut vec = vec![0.0; n * shape.vector_len];
@@ -583,19 +614,36 @@ mod tests {
             }
         }
         assert!(checked >= cap.min(rendered.len()) / 2, "checked only {checked}");
-        // Sampled transitions: state and next state are the environment's renders.
-        let mut batch = Batch::default();
-        assert!(mem.sample(64, &mut rng, &mut batch));
+        // Sampled transitions: state and next state are the environment's renders, rewards
+        // and discounts the n-step sums over the recorded rewards, cut at the episode's end.
         let (il, vl) = (shape.image_len(), shape.vector_len);
-        for b in 0..batch.size {
-            let l = batch.frames[b];
-            let s = rendered.iter().find(|r| r.0 == l).unwrap();
-            let s2 = rendered.iter().find(|r| r.0 == l + 1).unwrap();
-            assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
-            assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
-            assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
-            assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
-            assert_eq!(batch.terminal[b], 0.0);
+        let gamma = 0.9f64;
+        for n_step in [1usize, 5, 400] {
+            let mut batch = Batch::default();
+            assert!(mem.sample(64, n_step, gamma, &mut rng, &mut batch));
+            for b in 0..batch.size {
+                let l = batch.frames[b];
+                let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
+                while k < n_step as u64 {
+                    match rewards.iter().find(|r| r.0 == l + k).unwrap().1 {
+                        Some(r) => ret += disc * r as f64,
+                        None => break,
+                    }
+                    disc *= gamma;
+                    k += 1;
+                }
+                assert!(k >= 1);
+                assert_eq!(batch.steps[b] as u64, k, "frame {l}, n_step {n_step}");
+                assert!((batch.rewards[b] as f64 - ret).abs() < 1e-4 * (1.0 + ret), "frame {l}");
+                assert!((batch.discounts[b] as f64 - disc).abs() < 1e-6, "frame {l}");
+                let s = rendered.iter().find(|r| r.0 == l).unwrap();
+                let s2 = rendered.iter().find(|r| r.0 == l + k).unwrap();
+                assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
+                assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
+                assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
+                assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
+                assert_eq!(batch.terminal[b], 0.0);
+            }
         }
     }
 
@@ -637,8 +685,8 @@ mod tests {
         let mut r1 = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let mut r2 = r1.clone();
         let (mut b1, mut b2) = (Batch::default(), Batch::default());
-        assert!(mem.sample(16, &mut r1, &mut b1));
-        assert!(back.sample(16, &mut r2, &mut b2));
+        assert!(mem.sample(16, 3, 0.9, &mut r1, &mut b1));
+        assert!(back.sample(16, 3, 0.9, &mut r2, &mut b2));
         assert_eq!(b1.images, b2.images);
         assert_eq!(b1.rewards, b2.rewards);
         let bytes = std::fs::read(&p).unwrap();

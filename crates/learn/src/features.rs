@@ -10,13 +10,16 @@
 //!
 //! With [`crate::config::NetworkConfig::centre_input`] (ours too) three features of the forest
 //! centre in the UAV's own frame follow: its distance over the longer grid side, and `cos Δβ`,
-//! `sin Δβ` of its bearing relative to the heading (the multi-copter's "heading" is north). The
+//! `sin Δβ` of its bearing relative to the heading. The
 //! pose features say the same thing in world coordinates, but turning them into "bank left or
 //! right to reach the centre" is a non-linear function the network must first learn; in the
 //! UAV's frame it is the sign of `sin Δβ`. It is the knowledge the heuristic steers by before
 //! the fire is found (SPEC §1: every fire starts at the centre).
+//!
+//! "Heading" here is the image's up direction: the fixed-wing's ψ, and north for the
+//! multi-copter, whose drawn ψ steers nothing (SPEC §3) and is ignored.
 
-use firefront_sim::Pose;
+use firefront_sim::{Pose, UavKind};
 use firefront_sim::uav::wrap_angle;
 
 use crate::config::TrainConfig;
@@ -36,6 +39,7 @@ pub struct VectorInput {
     pub pose_input: bool,
     /// Whether the forest-centre features follow (after the pose features, if any).
     pub centre_input: bool,
+    kind: UavKind,
     height: f64,
     width: f64,
 }
@@ -47,6 +51,7 @@ impl VectorInput {
             own_len: cfg.method.network_vector_len(cfg.env.uav.kind),
             pose_input: cfg.network.pose_input,
             centre_input: cfg.network.centre_input,
+            kind: cfg.env.uav.kind,
             height: cfg.env.fire.height as f64,
             width: cfg.env.fire.width as f64,
         }
@@ -69,14 +74,18 @@ impl VectorInput {
     pub fn fill(&self, env_vectors: &[f32], env_len: usize, poses: &[Pose], out: &mut Vec<f32>) {
         for (v, p) in env_vectors.chunks_exact(env_len).zip(poses) {
             out.extend_from_slice(&v[..self.own_len]);
+            let heading = match self.kind {
+                UavKind::FixedWing => p.psi,
+                UavKind::MultiCopter => 0.0,
+            };
             if self.pose_input {
-                let (s, c) = p.psi.sin_cos();
+                let (s, c) = heading.sin_cos();
                 out.extend_from_slice(&[(p.x / self.height - 0.5) as f32, (p.y / self.width - 0.5) as f32, c as f32, s as f32]);
             }
             if self.centre_input {
                 let (dx, dy) = (self.height / 2.0 - p.x, self.width / 2.0 - p.y);
                 let d = dx.hypot(dy) / self.height.max(self.width);
-                let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - p.psi).sin_cos() } else { (0.0, 1.0) };
+                let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - heading).sin_cos() } else { (0.0, 1.0) };
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
         }
@@ -111,7 +120,7 @@ mod tests {
 
     #[test]
     fn centre_features_in_the_uav_frame() {
-        let mut cfg = crate::presets::cpu(firefront_sim::UavKind::FixedWing);
+        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
         cfg.network.pose_input = false;
         cfg.network.centre_input = true;
         let input = VectorInput::new(&cfg);
@@ -127,6 +136,18 @@ mod tests {
         let mut out = Vec::new();
         input.fill(&[0.5, 0.5, 0.5], 1, &poses, &mut out);
         let want = [0.5, 0.3, 1.0, 0.0, 0.5, 0.4, 0.0, 1.0, 0.5, 0.4, 0.0, -1.0];
+        assert_eq!(out.len(), want.len());
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
+        // The multi-copter's image is north up whatever its drawn ψ: so are its features.
+        let mut cfg = crate::presets::cpu(UavKind::MultiCopter);
+        cfg.network.centre_input = true;
+        let input = VectorInput::new(&cfg);
+        let poses = [Pose { x: 50.0, y: 10.0, psi: 2.0, phi: 0.0 }];
+        out.clear();
+        input.fill(&[0.5, 0.1], 2, &poses, &mut out);
+        let want = [0.5, 0.1, 0.0, -0.4, 1.0, 0.0, 0.4, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-6, "{out:?}");

@@ -166,7 +166,10 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
 fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     let _g = lock();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = tiny(UavKind::FixedWing);
+    // With the options of the shipped n-step configs, so that their paths run end to end too.
+    let mut cfg = tiny(UavKind::FixedWing);
+    cfg.dqn.n_step = 3;
+    cfg.network.centre_input = true;
     let config = write_config(dir.path(), &cfg);
     // Uninterrupted: 6 episodes.
     let full = dir.path().join("full");

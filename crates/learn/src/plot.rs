@@ -140,9 +140,9 @@ pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
         let (tx, anchor) = if k % 2 == 0 { (w - r - 4.0, "end") } else { (l + 4.0, "start") };
         let _ = writeln!(svg, r#"<line x1="{l}" x2="{0}" y1="{1}" y2="{1}" stroke="{c}" stroke-dasharray="6 4"/><text x="{2}" y="{3}" fill="{c}" text-anchor="{anchor}">{4} {v}</text>"#, w - r, py(*v), tx, py(*v) - 4.0, xml(label));
     }
-    // Legend.
-    // Legend, bottom left (low scores are rare early in training, where the curve starts high).
-    let (lx, ly) = (l + 12.0, h - b - 62.0);
+    // Legend, top right: the curves start high on the left (ε = 1) and end low, and a good
+    // run's validation points lie near the bottom.
+    let (lx, ly) = (w - r - 290.0, t + 22.0);
     let _ = writeln!(svg, r##"<rect x="{}" y="{}" width="290" height="62" fill="white" fill-opacity="0.85" stroke="#ccc"/>"##, lx - 6.0, ly - 12.0);
     let legend = [
         ("#9ecae1", "training score (1 UAV, ε-greedy)".to_string()),

@@ -80,6 +80,11 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
         bail!("the model {} was trained for {} UAVs, not {kind}", path.display(), trained.uav.kind);
     }
     let mut config = scenario.config()?;
+    if scenario.agents.is_none() && config.uav.agents != trained.uav.agents && trained.uav.agents > 1 {
+        // A team model's own team size is the natural default.
+        config.uav.agents = trained.uav.agents;
+    }
+    firefront_learn::model_serves(&path, config.uav.agents).with_context(|| format!("--policy {}", path.display()))?;
     config.uav.kind = trained.uav.kind;
     config.observation = trained.observation.clone();
     config.validate()?;

@@ -1,12 +1,15 @@
-//! Learner benchmarks: replay sampling, gradient steps and greedy inference, per preset.
+//! Learner benchmarks: replay sampling, gradient steps and greedy inference, per preset, and the
+//! gradient step of every team method with 3 UAVs.
 //!
 //! `cargo bench -p firefront-learn` runs the CPU preset; `FIREFRONT_BENCH_PAPER=1` adds the
 //! paper preset (about 1–2 s per gradient step on this class of CPU). Threads: libtorch uses
-//! `FIREFRONT_BENCH_THREADS` (default 1). The replay memory's bytes per transition are printed.
+//! `FIREFRONT_BENCH_THREADS` (default 1). The replay memories' bytes per (team) transition are
+//! printed.
 
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use firefront_learn::Method;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::greedy_actions;
@@ -54,7 +57,7 @@ fn bench(c: &mut Criterion) {
             full.bytes_per_transition(),
             full.bytes() as f64 / (1 << 20) as f64,
             cfg.replay.capacity,
-            learner.online.parameter_count(),
+            learner.parameter_count(),
             cfg.dqn.batch_size
         );
         drop(full);
@@ -62,8 +65,9 @@ fn bench(c: &mut Criterion) {
         let mut g = c.benchmark_group(format!("learn/{name}"));
         g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
         let mut batch = Batch::default();
-        let mut rng = learner.rng.clone();
-        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.replay.sample(bsz, learner.cfg.dqn.n_step, learner.cfg.dqn.gamma, &mut rng, &mut batch)));
+        let mut rng = learner.units[0].rng.clone();
+        let (n_step, gamma) = (learner.cfg.dqn.n_step, learner.cfg.dqn.gamma);
+        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.units[0].replay.sample(bsz, n_step, gamma, &mut rng, &mut batch)));
         g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
         // One UAV's decision: render + one forward pass, as when deployed.
         let mut env = Env::new(cfg.env.clone()).unwrap();
@@ -73,7 +77,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("inference_one_uav_decision", |b| {
             b.iter(|| {
                 env.observe(&mut obs).unwrap();
-                greedy_actions(&learner.online, &learner.input, &env, &obs, &mut act);
+                greedy_actions(&learner.units[0].online, &learner.input, &env, &obs, &mut act);
             })
         });
         g.bench_function("env_step_with_render", |b| {
@@ -87,6 +91,24 @@ fn bench(c: &mut Criterion) {
         });
         g.finish();
     }
+    // The team methods, 3 UAVs, CPU preset: one gradient step (every learner's, for INDI).
+    let mut g = c.benchmark_group("learn/team3");
+    g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+    for method in [Method::Vdn, Method::Qmix, Method::Indi, Method::Joint] {
+        let mut cfg = cpu_config();
+        cfg.method = method;
+        cfg.env.uav.agents = 3;
+        cfg.train.eval_agents = 3;
+        let mut learner = filled(&cfg, 2);
+        eprintln!(
+            "[team3 {}] replay: {:.0} bytes per team transition (all memories); {} parameters",
+            method.name(),
+            learner.replay_bytes_per_transition(),
+            learner.parameter_count()
+        );
+        g.bench_function(format!("{}_gradient_step_{}", method.name(), cfg.dqn.batch_size), |b| b.iter(|| learner.train_step().unwrap()));
+    }
+    g.finish();
 }
 
 criterion_group!(benches, bench);

@@ -4,11 +4,14 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | `online.safetensors` | online network (weights and batch-norm running statistics) |
-//! | `target.safetensors` | target network |
+//! | `online.safetensors` | online network(s) (weights and batch-norm running statistics) and QMIX's mixer |
+//! | `target.safetensors` | target network(s) and mixer |
 //! | `adam.safetensors` | Adam moments `m.<param>`, `v.<param>` |
-//! | `replay.bin` | the whole replay memory ([`crate::replay::ReplayMemory::save`]) |
-//! | `state.json` | counters (episodes, frames, gradient steps, Adam step, replay-ratio credit), the replay sampler's generator state, best validation score, the config, and the CRC-32C of every other file |
+//! | `replay.bin` | the whole replay memory ([`crate::replay::ReplayMemory::save`]); INDI's learners `1 …` in `replay.<i>.bin` |
+//! | `state.json` | counters (episodes, frames, gradient steps, Adam step, replay-ratio credit), the replay samplers' generator states, best validation score, the config, and the CRC-32C of every other file |
+//!
+//! Variables are named as in a model directory: a single network's by position (`conv0.weight`),
+//! INDI's with an `agent<i>.` prefix, QMIX's mixer with `mixer.`.
 //!
 //! Checkpoints are taken between episodes, so no environment state is needed: training
 //! episode `e`'s seed and exploration stream depend only on the run seed and `e`. The replay
@@ -58,6 +61,9 @@ pub struct TrainState {
     pub rng_stream: u64,
     /// Its word position (a u128, decimal).
     pub rng_word_pos: String,
+    /// Generator states of INDI's learners `1 …` (learner 0's is above).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub more_rngs: Vec<RngState>,
     /// Best validation score so far.
     pub best_validation: Option<f64>,
     /// Training wall-clock seconds so far (over all sessions).
@@ -66,6 +72,55 @@ pub struct TrainState {
     pub config: String,
     /// CRC-32C of each other file of the checkpoint.
     pub files: BTreeMap<String, u32>,
+}
+
+/// A ChaCha8 generator's state, as stored in `state.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RngState {
+    /// Seed, hex.
+    pub seed: String,
+    /// Stream.
+    pub stream: u64,
+    /// Word position (a u128, decimal).
+    pub word_pos: String,
+}
+
+impl RngState {
+    fn of(rng: &ChaCha8Rng) -> Self {
+        Self {
+            seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
+            stream: rng.get_stream(),
+            word_pos: rng.get_word_pos().to_string(),
+        }
+    }
+
+    fn restore(&self, state_path: &Path) -> Result<ChaCha8Rng> {
+        let bad = |why: &str| LearnError::corrupt(state_path, why.to_string());
+        if !self.seed.is_ascii() || self.seed.len() != 64 {
+            return Err(bad("rng seed must be 32 bytes of hex"));
+        }
+        let seed_bytes: Vec<u8> = (0..32)
+            .map(|i| u8::from_str_radix(&self.seed[2 * i..2 * i + 2], 16))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| bad("bad rng seed"))?;
+        let seed: [u8; 32] = seed_bytes.try_into().map_err(|_| bad("rng seed must be 32 bytes"))?;
+        let mut rng = ChaCha8Rng::from_seed(seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(self.word_pos.parse().map_err(|_| bad("bad rng word position"))?);
+        Ok(rng)
+    }
+}
+
+/// The variables of a team's networks under their file names: one network's as they are,
+/// several (INDI's, one per UAV) prefixed `agent<i>.`.
+pub fn prefixed_variables(nets: &[&QNetwork]) -> Vec<(String, Tensor)> {
+    if let [net] = nets {
+        return net.named_variables();
+    }
+    nets.iter()
+        .enumerate()
+        .flat_map(|(i, n)| n.named_variables().into_iter().map(move |(name, t)| (format!("agent{i}.{name}"), t)))
+        .collect()
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
@@ -82,7 +137,8 @@ pub fn save_weights(net: &QNetwork, path: &Path) -> Result<()> {
     save_tensors(&net.named_variables(), path)
 }
 
-fn save_tensors(tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
+/// Saves named tensors as safetensors (atomically).
+pub fn save_tensors(tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.tmp");
     let cpu: Vec<(String, Tensor)> = tensors.iter().map(|(n, t)| (n.clone(), t.to_device(tch::Device::Cpu))).collect();
     Tensor::write_safetensors(&cpu, &tmp)?;
@@ -99,11 +155,18 @@ fn read_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
 /// Loads safetensors weights into `net`; every variable must be present with its shape.
 pub fn load_weights(net: &mut QNetwork, path: &Path) -> Result<()> {
     let tensors = read_tensors(path)?;
-    copy_into(net, &tensors, path)
+    copy_vars(net.named_variables(), &tensors, path)
 }
 
-fn copy_into(net: &mut QNetwork, tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
-    for (name, mut dst) in net.named_variables() {
+/// Loads safetensors weights into the variables `dst` (handles of a network's or mixer's
+/// tensors, named as in the file); every one must be present with its shape.
+pub fn load_vars(dst: Vec<(String, Tensor)>, path: &Path) -> Result<()> {
+    let tensors = read_tensors(path)?;
+    copy_vars(dst, &tensors, path)
+}
+
+fn copy_vars(dst_vars: Vec<(String, Tensor)>, tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
+    for (name, mut dst) in dst_vars {
         let src = tensors
             .iter()
             .find(|(n, _)| *n == name)
@@ -143,25 +206,33 @@ pub fn save(out: &Path, learner: &Learner, episode: u64, best_validation: Option
         std::fs::remove_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
     }
     std::fs::create_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
-    save_weights(&learner.online, &tmp.join("online.safetensors"))?;
-    save_weights(&learner.target, &tmp.join("target.safetensors"))?;
-    save_tensors(&learner.adam.state(), &tmp.join("adam.safetensors"))?;
-    learner.replay.save(&tmp.join("replay.bin"))?;
-    let mut files = BTreeMap::new();
-    for f in ["online.safetensors", "target.safetensors", "adam.safetensors", "replay.bin"] {
-        files.insert(f.to_string(), crc_of(&tmp.join(f))?);
+    save_tensors(&learner.online_variables(), &tmp.join("online.safetensors"))?;
+    save_tensors(&learner.target_variables(), &tmp.join("target.safetensors"))?;
+    let adam: Vec<(String, Tensor)> = learner.units.iter().flat_map(|u| u.adam.state()).collect();
+    save_tensors(&adam, &tmp.join("adam.safetensors"))?;
+    let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
+    for (k, u) in learner.units.iter().enumerate() {
+        let name = replay_file(k);
+        u.replay.save(&tmp.join(&name))?;
+        names.push(name);
     }
-    let rng = &learner.rng;
+    let mut files = BTreeMap::new();
+    for f in names {
+        let crc = crc_of(&tmp.join(&f))?;
+        files.insert(f, crc);
+    }
+    let rng = RngState::of(&learner.units[0].rng);
     let state = TrainState {
         version: VERSION,
         episode,
         frames: learner.frames,
         grad_steps: learner.grad_steps,
         credit: learner.credit,
-        adam_step: learner.adam.step,
-        rng_seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
-        rng_stream: rng.get_stream(),
-        rng_word_pos: rng.get_word_pos().to_string(),
+        adam_step: learner.units[0].adam.step,
+        rng_seed: rng.seed,
+        rng_stream: rng.stream,
+        rng_word_pos: rng.word_pos,
+        more_rngs: learner.units[1..].iter().map(|u| RngState::of(&u.rng)).collect(),
         best_validation,
         wall_seconds,
         config: learner.cfg.to_toml(),
@@ -216,25 +287,32 @@ pub fn read_state(out: &Path) -> Result<(PathBuf, TrainState)> {
 /// the state (episodes done, best validation, wall time).
 pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     let (dir, state) = read_state(out)?;
-    copy_into(&mut learner.online, &read_tensors(&dir.join("online.safetensors"))?, &dir.join("online.safetensors"))?;
-    copy_into(&mut learner.target, &read_tensors(&dir.join("target.safetensors"))?, &dir.join("target.safetensors"))?;
+    let state_path = dir.join("state.json");
+    if state.more_rngs.len() + 1 != learner.units.len() {
+        return Err(LearnError::corrupt(
+            &state_path,
+            format!("{} replay generators for {} learners", state.more_rngs.len() + 1, learner.units.len()),
+        ));
+    }
+    load_vars(learner.online_variables(), &dir.join("online.safetensors"))?;
+    load_vars(learner.target_variables(), &dir.join("target.safetensors"))?;
     let adam_path = dir.join("adam.safetensors");
-    learner.adam.load_state(&read_tensors(&adam_path)?, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
-    learner.replay.load(&dir.join("replay.bin"))?;
-    let bad = |why: &str| LearnError::corrupt(dir.join("state.json"), why.to_string());
-    let seed_bytes: Vec<u8> = (0..state.rng_seed.len() / 2)
-        .map(|i| u8::from_str_radix(&state.rng_seed[2 * i..2 * i + 2], 16))
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| bad("bad rng_seed"))?;
-    let seed: [u8; 32] = seed_bytes.try_into().map_err(|_| bad("rng_seed must be 32 bytes"))?;
-    let mut rng = ChaCha8Rng::from_seed(seed);
-    rng.set_stream(state.rng_stream);
-    rng.set_word_pos(state.rng_word_pos.parse().map_err(|_| bad("bad rng_word_pos"))?);
-    learner.rng = rng;
+    let adam = read_tensors(&adam_path)?;
+    let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
+    for (k, u) in learner.units.iter_mut().enumerate() {
+        u.adam.load_state(&adam, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
+        u.replay.load(&dir.join(replay_file(k)))?;
+        u.rng = if k == 0 { &first } else { &state.more_rngs[k - 1] }.restore(&state_path)?;
+    }
     learner.frames = state.frames;
     learner.grad_steps = state.grad_steps;
     learner.credit = state.credit;
     Ok(state)
+}
+
+/// File of learner `k`'s replay memory in a checkpoint.
+fn replay_file(k: usize) -> String {
+    if k == 0 { "replay.bin".into() } else { format!("replay.{k}.bin") }
 }
 
 /// The config a checkpoint was written with.

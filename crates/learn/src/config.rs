@@ -161,6 +161,25 @@ impl Default for ReplayConfig {
     }
 }
 
+/// QMIX's mixing network ([`crate::mixer`]); ignored by the other methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MixerConfig {
+    /// Width `E` of the mixing network's hidden (ELU) layer (PyMARL's default: 32).
+    pub embed: usize,
+    /// Hidden width of the hypernetworks that generate the mixing weights (PyMARL: 64).
+    pub hyper_hidden: usize,
+    /// Cells per side of one pixel of the global state's belief and coverage maps: 4 gives
+    /// 2 × 25 × 25 for the 100 × 100 forest ([`crate::state`]).
+    pub state_pool: usize,
+}
+
+impl Default for MixerConfig {
+    fn default() -> Self {
+        Self { embed: 32, hyper_hidden: 64, state_pool: 4 }
+    }
+}
+
 /// Length of the run, validation, logging and checkpoints.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -180,11 +199,18 @@ pub struct RunConfig {
     pub checkpoint_every: u64,
     /// Intra-op threads of libtorch (`--threads` overrides).
     pub threads: usize,
+    /// Curriculum (paper §VIII, ours): start the agent network(s) of a team method from this
+    /// trained MSTA model directory (same network and observation config, same UAV kind),
+    /// instead of a random initialisation. Inputs the MSTA network lacks (the other UAVs' part
+    /// of the vector) start with zero weights, so the first Q-values are the MSTA network's.
+    /// A relative path is taken from the working directory. Ignored when resuming.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub init_from: Option<std::path::PathBuf>,
 }
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1 }
+        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None }
     }
 }
 
@@ -192,16 +218,19 @@ impl Default for RunConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
-    /// Multi-agent method of paper Table 3: `msta` (implemented), `indi`, `joint`, `vdn`
-    /// (not implemented yet: rejected with a clear error).
+    /// Multi-agent method: `msta`, `indi`, `joint`, `vdn` (paper Table 3) or `qmix` (its §VIII);
+    /// see [`crate::method`].
     pub method: Method,
     /// Seed of the run: network initialisation, replay sampling and the training episode seeds
     /// (drawn from the simulator's training range only).
     pub seed: u64,
-    /// The training environment; for MSTA `env.uav.agents` must be 1 (one UAV trained alone).
+    /// The training environment; for MSTA `env.uav.agents` must be 1 (one UAV trained alone),
+    /// for the team methods it is the team trained together (at least 2).
     pub env: EnvConfig,
     /// The Q-network.
     pub network: NetworkConfig,
+    /// QMIX's mixing network.
+    pub mixer: MixerConfig,
     /// Double DQN hyper-parameters.
     pub dqn: DqnConfig,
     /// ε-greedy schedule.
@@ -221,6 +250,7 @@ impl Default for TrainConfig {
             seed: 0,
             env,
             network: NetworkConfig::default(),
+            mixer: MixerConfig::default(),
             dqn: DqnConfig::default(),
             exploration: ExplorationConfig::default(),
             replay: ReplayConfig::default(),
@@ -262,7 +292,6 @@ impl TrainConfig {
         self.env.validate().map_err(|e| match e {
             firefront_sim::ConfigError::Invalid { key, why } => LearnError::config(format!("env.{key}"), why),
         })?;
-        self.method.check_implemented()?;
         self.method.check_env(&self.env)?;
 
         let n = &self.network;
@@ -325,6 +354,33 @@ impl TrainConfig {
         check((1..=64).contains(&t.eval_agents), "train.eval_agents", format!("must be in [1, 64], got {}", t.eval_agents))?;
         check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;
         check(t.threads <= 256, "train.threads", "at most 256")?;
+        if !self.method.parts().any_team_size {
+            check(
+                t.eval_agents == self.env.uav.agents,
+                "train.eval_agents",
+                format!(
+                    "a {} model serves only the team it is trained with: must equal env.uav.agents = {}, got {}",
+                    self.method.name(),
+                    self.env.uav.agents,
+                    t.eval_agents
+                ),
+            )?;
+        }
+        if t.init_from.is_some() {
+            check(
+                !self.method.parts().trains_alone && self.method != Method::Joint,
+                "train.init_from",
+                format!(
+                    "starts the per-UAV network(s) of vdn, qmix or indi from an MSTA model; {} has {}",
+                    self.method.name(),
+                    if self.method == Method::Joint { "one network over the joint observation" } else { "nothing to start from" }
+                ),
+            )?;
+        }
+        let m = &self.mixer;
+        check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
+        check((1..=4096).contains(&m.hyper_hidden), "mixer.hyper_hidden", format!("must be in [1, 4096], got {}", m.hyper_hidden))?;
+        check((1..=64).contains(&m.state_pool), "mixer.state_pool", format!("must be in [1, 64], got {}", m.state_pool))?;
         Ok(())
     }
 }
@@ -358,10 +414,21 @@ mod tests {
     }
 
     #[test]
-    fn unimplemented_methods_are_refused() {
-        for m in ["indi", "joint", "vdn"] {
+    fn team_methods_need_a_team_and_fitting_evaluation() {
+        for m in ["indi", "joint", "vdn", "qmix"] {
             let e = TrainConfig::from_toml_str(&format!("method = \"{m}\"\n"), Path::new("x.toml")).unwrap_err();
-            assert!(e.to_string().contains("not implemented"), "{e}");
+            assert!(e.to_string().contains("at least 2"), "{e}");
+            let ok = format!("method = \"{m}\"\n[env.uav]\nagents = 3\n");
+            TrainConfig::from_toml_str(&ok, Path::new("x.toml")).unwrap();
         }
+        let e = TrainConfig::from_toml_str("method = \"indi\"\n[env.uav]\nagents = 3\n[train]\neval_agents = 2\n", Path::new("x.toml"))
+            .unwrap_err();
+        assert!(e.to_string().contains("train.eval_agents"), "{e}");
+        let e = TrainConfig::from_toml_str("method = \"joint\"\n[env.uav]\nagents = 3\n[train]\ninit_from = \"m\"\n", Path::new("x.toml"))
+            .unwrap_err();
+        assert!(e.to_string().contains("train.init_from"), "{e}");
+        let e = TrainConfig::from_toml_str("method = \"joint\"\n[env.uav]\nagents = 7\nkind = \"multi-copter\"\n", Path::new("x.toml"))
+            .unwrap_err();
+        assert!(e.to_string().contains("16384"), "{e}");
     }
 }

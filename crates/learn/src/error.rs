@@ -1,4 +1,4 @@
-//! Error type of the learner: bad configurations, unimplemented methods, unreadable or corrupt
+//! Error type of the learner: bad configurations, unreadable or corrupt
 //! checkpoints and model files, and failures of libtorch or the simulator, each said plainly.
 
 use std::path::PathBuf;
@@ -24,9 +24,6 @@ pub enum LearnError {
         /// The parser's message, which names the key.
         why: String,
     },
-    /// The method is a valid name but not implemented yet.
-    #[error("method `{0}` is not implemented yet (only `msta` is); see paper Table 3 and crates/learn/src/method.rs")]
-    NotImplemented(&'static str),
     /// A checkpoint or model file is missing, truncated or corrupt.
     #[error("corrupt or incomplete checkpoint/model at {path}: {why}")]
     Corrupt {

@@ -18,6 +18,14 @@
 //!
 //! "Heading" here is the image's up direction: the fixed-wing's ψ, and north for the
 //! multi-copter, whose drawn ψ steers nothing (SPEC §3) and is ignored.
+//!
+//! The **team part** comes last: the networks of the team methods (VDN, QMIX, INDI, JOINT) see
+//! the other UAVs' four-number blocks of the vector observation (SPEC §5), `others` of them
+//! (the trained team size minus one), **nearest first**, zero-padded when the team is smaller.
+//! The paper orders them by UAV index, which for a network shared by every UAV carries no
+//! meaning; nearest first keeps the same numbers and lets one shared network serve any team
+//! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
+//! the team network's, which the curriculum ([`crate::curriculum`]) relies on.
 
 use firefront_sim::{Pose, UavKind};
 use firefront_sim::uav::wrap_angle;
@@ -30,11 +38,17 @@ pub const POSE_FEATURES: usize = 4;
 /// Number of forest-centre features appended with `centre_input`.
 pub const CENTRE_FEATURES: usize = 3;
 
-/// The layout of the network's vector input.
+/// Floats per other UAV in the vector observation.
+pub const OTHER_LEN: usize = 4;
+
+/// The layout of the network's vector input (for one UAV).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VectorInput {
-    /// Leading entries of the environment's per-UAV vector that the network sees.
+    /// Leading entries of the environment's per-UAV vector that the network sees (the UAV's
+    /// own part).
     pub own_len: usize,
+    /// Other UAVs whose blocks follow, nearest first (0 for MSTA).
+    pub others: usize,
     /// Whether the pose features follow.
     pub pose_input: bool,
     /// Whether the forest-centre features follow (after the pose features, if any).
@@ -48,7 +62,8 @@ impl VectorInput {
     /// The layout of a run's network.
     pub fn new(cfg: &TrainConfig) -> Self {
         Self {
-            own_len: cfg.method.network_vector_len(cfg.env.uav.kind),
+            own_len: firefront_sim::observation::vector_len(cfg.env.uav.kind, 1),
+            others: cfg.method.other_uavs_seen(cfg.env.uav.agents),
             pose_input: cfg.network.pose_input,
             centre_input: cfg.network.centre_input,
             kind: cfg.env.uav.kind,
@@ -62,6 +77,7 @@ impl VectorInput {
         self.own_len
             + if self.pose_input { POSE_FEATURES } else { 0 }
             + if self.centre_input { CENTRE_FEATURES } else { 0 }
+            + OTHER_LEN * self.others
     }
 
     /// Always false: the own part is never empty.
@@ -88,6 +104,27 @@ impl VectorInput {
                 let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - heading).sin_cos() } else { (0.0, 1.0) };
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
+            if self.others > 0 {
+                self.fill_others(&v[self.own_len..], out);
+            }
+        }
+    }
+
+    /// Appends the `others` nearest blocks of `blocks` (the other UAVs' part of one vector
+    /// observation), zero-padded; ties keep the index order.
+    fn fill_others(&self, blocks: &[f32], out: &mut Vec<f32>) {
+        // Which entry of a block is the distance d (SPEC §5).
+        let d = match self.kind {
+            UavKind::FixedWing => 0,
+            UavKind::MultiCopter => 2,
+        };
+        let mut order: Vec<&[f32]> = blocks.chunks_exact(OTHER_LEN).collect();
+        order.sort_by(|a, b| a[d].total_cmp(&b[d]));
+        for k in 0..self.others {
+            match order.get(k) {
+                Some(b) => out.extend_from_slice(b),
+                None => out.extend_from_slice(&[0.0; OTHER_LEN]),
+            }
         }
     }
 }
@@ -101,6 +138,7 @@ mod tests {
         let mut cfg = crate::presets::cpu(firefront_sim::UavKind::FixedWing);
         let input = VectorInput::new(&cfg);
         assert_eq!(input.len(), 1 + POSE_FEATURES);
+        assert_eq!(input.others, 0, "MSTA sees no other UAV");
         // Two UAVs of a 3-UAV team (env vectors of 1 + 4·2 = 9 floats): only [φ] is kept.
         let env_vec: Vec<f32> = (0..18).map(|v| v as f32).collect();
         let poses = [Pose { x: 50.0, y: 25.0, psi: 0.0, phi: 0.1 }, Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 }];
@@ -116,6 +154,39 @@ mod tests {
         out.clear();
         input.fill(&env_vec, 9, &poses, &mut out);
         assert_eq!(out, vec![0.0, 9.0]);
+    }
+
+    #[test]
+    fn team_part_nearest_first_and_padded() {
+        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
+        cfg.method = crate::Method::Vdn;
+        cfg.env.uav.agents = 3;
+        cfg.network.pose_input = false;
+        let input = VectorInput::new(&cfg);
+        assert_eq!((input.others, input.len()), (2, 1 + 8));
+        // Own φ = 0.5, then two others at d = 30 and d = 10: the nearer comes first.
+        let v = [0.5, 30.0, 0.1, 0.2, 0.3, 10.0, 1.1, 1.2, 1.3];
+        let pose = [Pose::default()];
+        let mut out = Vec::new();
+        input.fill(&v, 9, &pose, &mut out);
+        assert_eq!(out, vec![0.5, 10.0, 1.1, 1.2, 1.3, 30.0, 0.1, 0.2, 0.3]);
+        // Deployed alone: zero-padded. With four others: the two nearest.
+        out.clear();
+        input.fill(&[0.5], 1, &pose, &mut out);
+        assert_eq!(out, vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        out.clear();
+        let v = [0.5, 9.0, 0.0, 0.0, 0.0, 7.0, 1.0, 1.0, 1.0, 8.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0];
+        input.fill(&v, 17, &pose, &mut out);
+        assert_eq!(out, vec![0.5, 3.0, 3.0, 3.0, 3.0, 7.0, 1.0, 1.0, 1.0]);
+        // The multi-copter's distance is the third entry of a block.
+        let mut cfg = crate::presets::cpu(UavKind::MultiCopter);
+        cfg.method = crate::Method::Qmix;
+        cfg.env.uav.agents = 3;
+        cfg.network.pose_input = false;
+        let input = VectorInput::new(&cfg);
+        out.clear();
+        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0], 10, &pose, &mut out);
+        assert_eq!(out, vec![1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
     }
 
     #[test]

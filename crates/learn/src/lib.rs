@@ -2,17 +2,21 @@
 //!
 //! The learning side of the paper (SPEC §6): the Q-network, a compact replay memory, double
 //! DQN with a target network, Adam and a Huber loss, the ε schedule, and training runs with
-//! logs, validation and checkpoints. Of the methods of paper Table 3, MSTA (train one UAV alone,
-//! deploy N copies) is implemented; INDI, JOINT and VDN are named by [`Method`] and refused.
+//! logs, validation and checkpoints; the methods of paper Table 3 — MSTA (train one UAV alone,
+//! deploy N copies), INDI, JOINT and VDN — and QMIX, as small pieces on that one learner.
 //!
 //! | module | what |
 //! |---|---|
 //! | [`config`] | the TOML training config (paper preset as default) |
 //! | [`presets`] | paper / cpu / tiny presets as config values |
-//! | [`method`] | the methods of Table 3 and where they differ |
+//! | [`method`] | the methods of Table 3 and where they differ, one file each |
 //! | [`features`] | what the network's vector input holds |
 //! | [`network`] | the Q-network |
-//! | [`replay`] | the compact replay memory (rendered on sampling) |
+//! | [`controller`] | how a method's network(s) see the team and act (per UAV, joint) |
+//! | [`mixer`] | how the UAVs' Q-values are combined (none, VDN's sum, QMIX) |
+//! | [`state`] | the global state QMIX's mixer sees |
+//! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
+//! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
 //! | [`schedule`] | the ε schedule |
 //! | [`adam`] | Adam with checkpointable state |
 //! | [`dqn`] | the double-DQN algorithm, top to bottom |
@@ -28,16 +32,20 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod config;
+pub mod controller;
+pub mod curriculum;
 pub mod dqn;
 pub mod error;
 pub mod features;
 pub mod method;
+pub mod mixer;
 pub mod network;
 pub mod plot;
 pub mod policy;
 pub mod presets;
 pub mod replay;
 pub mod schedule;
+pub mod state;
 pub mod tfevents;
 pub mod train;
 
@@ -45,6 +53,6 @@ pub use config::TrainConfig;
 pub use error::LearnError;
 pub use method::Method;
 pub use plot::{PlotArgs, plot};
-pub use policy::{QPolicy, load_policy};
+pub use policy::{QPolicy, load_policy, model_serves};
 pub use tch::Device;
 pub use train::{TrainArgs, parse_device, set_threads, train};

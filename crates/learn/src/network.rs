@@ -44,6 +44,15 @@ impl NetShape {
     pub fn new(obs: &firefront_sim::ObservationConfig, vector_len: usize, kind: UavKind) -> Self {
         Self { channels: obs.channels(), size: obs.size, vector_len, n_actions: kind.n_actions() }
     }
+
+    /// The shape of a run's agent network(s): one UAV's observation, or for JOINT the team's
+    /// stacked (`N · C` channels, `N · V` vector, `|A|^N` outputs).
+    pub fn of_run(cfg: &crate::config::TrainConfig, input: &crate::features::VectorInput) -> Self {
+        let (env, kind) = (&cfg.env, cfg.env.uav.kind);
+        let (channels, vector_len, n_actions) =
+            cfg.method.network_io(kind, env.uav.agents, env.observation.channels(), input.len());
+        Self { channels, size: env.observation.size, vector_len, n_actions }
+    }
 }
 
 /// A Q-network and the variables it owns.

@@ -1,25 +1,30 @@
 //! Trained Q-networks as [`Policy`]s, and model directories.
 //!
-//! A **model directory** holds `model.safetensors` (the online network's variables) and
-//! `config.toml` (the whole [`TrainConfig`] it was trained with: the network, and the
-//! environment whose observation preset and UAV kind the network expects). Training writes one
-//! as `OUT/model/` at every checkpoint and `OUT/best-model/` whenever the validation score
-//! improves; `models/` ships some.
+//! A **model directory** holds `model.safetensors` (the online agent network(s): one, or INDI's
+//! one per UAV prefixed `agent<i>.`) and `config.toml` (the whole [`TrainConfig`] it was
+//! trained with: the method, the team size, the network, and the environment whose observation
+//! preset and UAV kind the network expects). Training writes one as `OUT/model/` at every
+//! checkpoint and `OUT/best-model/` whenever the validation score improves; `models/` ships
+//! some.
 //!
-//! [`load_policy`] loads one for deployment: an MSTA network is deployed as N copies, one per
-//! UAV, evaluated in one batched forward pass over the N UAVs' observations. Each copy sees its
-//! own image (rendered from the team's shared belief) and the *own* part of its vector
-//! observation (what it saw when trained alone).
+//! [`load_policy`] loads one for deployment. MSTA, VDN and QMIX models are one network shared
+//! by every UAV, evaluated in one batched forward pass over the team's observations, and serve
+//! any team size; INDI (one network per UAV) and JOINT (one output per joint action) serve only
+//! the team they were trained with ([`crate::method::Method::check_serves`]). Each UAV sees its
+//! own image (rendered from the team's shared belief) and the vector input of
+//! [`crate::features`]. QMIX's mixer is needed only for training and is not part of a model.
 
 use std::path::{Path, PathBuf};
 
 use firefront_sim::policy::Policy;
 use firefront_sim::{Env, EnvConfig, Observations, UavKind};
-use tch::{Device, Tensor};
+use tch::Device;
 
 use crate::config::TrainConfig;
+use crate::controller::greedy_team;
 use crate::error::{LearnError, Result};
 use crate::features::VectorInput;
+use crate::method::{Agents, Method};
 use crate::network::{NetShape, QNetwork};
 
 /// File of the network variables in a model directory.
@@ -27,45 +32,41 @@ pub const MODEL_FILE: &str = "model.safetensors";
 /// File of the training config in a model directory.
 pub const CONFIG_FILE: &str = "config.toml";
 
-/// Greedy actions of every UAV of `env` from their rendered observations `obs`: one batched
+/// Greedy actions of every UAV of `env` from one shared network (MSTA, VDN, QMIX): one batched
 /// forward pass over the team, batch norms in inference mode; `input` builds each UAV's vector.
 pub fn greedy_actions(net: &QNetwork, input: &VectorInput, env: &Env, obs: &Observations, out: &mut [usize]) {
-    let ns = net.shape();
-    let agents = env.agents();
-    let env_shape = env.observation_shape();
-    let (il, vl) = (env_shape.image_len(), env_shape.vector_len);
-    let images = Tensor::from_slice(&obs.images[..agents * il])
-        .view([agents as i64, ns.channels as i64, ns.size as i64, ns.size as i64])
-        .to_device(net.device());
-    let mut v = Vec::with_capacity(agents * input.len());
-    input.fill(&obs.vectors[..agents * vl], vl, env.poses(), &mut v);
-    let vectors = Tensor::from_slice(&v).view([agents as i64, ns.vector_len as i64]).to_device(net.device());
-    let q = tch::no_grad(|| net.forward(&images, &vectors, false));
-    let best: Vec<i64> = Vec::try_from(q.argmax(1, false).to_device(Device::Cpu)).expect("argmax is a 1-d int64 tensor");
-    for (o, b) in out.iter_mut().zip(best) {
-        *o = b as usize;
-    }
+    greedy_team(Method::Msta, &[net], input, env, obs, out);
 }
 
-/// A trained MSTA Q-network deployed on every UAV of a team.
+/// A trained team: the network(s) of a model directory deployed on every UAV.
 #[derive(Debug)]
 pub struct QPolicy {
     name: String,
-    net: QNetwork,
+    method: Method,
+    nets: Vec<QNetwork>,
     input: VectorInput,
     kind: UavKind,
+    trained_agents: usize,
     observation: firefront_sim::ObservationConfig,
 }
 
 impl QPolicy {
-    /// Wraps a network trained for `cfg`.
-    pub fn new(name: String, net: QNetwork, cfg: &TrainConfig) -> Self {
-        Self { name, net, input: VectorInput::new(cfg), kind: cfg.env.uav.kind, observation: cfg.env.observation.clone() }
+    /// Wraps the network(s) trained for `cfg`.
+    pub fn new(name: String, nets: Vec<QNetwork>, cfg: &TrainConfig) -> Self {
+        Self {
+            name,
+            method: cfg.method,
+            nets,
+            input: VectorInput::new(cfg),
+            kind: cfg.env.uav.kind,
+            trained_agents: cfg.env.uav.agents,
+            observation: cfg.env.observation.clone(),
+        }
     }
 
-    /// The network.
+    /// The (first) network.
     pub fn network(&self) -> &QNetwork {
-        &self.net
+        &self.nets[0]
     }
 }
 
@@ -89,11 +90,15 @@ impl Policy for QPolicy {
             env.kind(),
             env.config().observation
         );
+        if let Err(e) = self.method.check_serves(self.trained_agents, env.agents()) {
+            panic!("policy `{}`: {e}; check with Method::check_serves before deploying", self.name);
+        }
     }
 
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {
         let obs = obs.expect("QPolicy::needs_observations is true: the caller renders observations");
-        greedy_actions(&self.net, &self.input, env, obs, actions);
+        let nets: Vec<&QNetwork> = self.nets.iter().collect();
+        greedy_team(self.method, &nets, &self.input, env, obs, actions);
     }
 }
 
@@ -103,8 +108,8 @@ fn model_dir(path: &Path) -> PathBuf {
     if path.is_file() { path.parent().map(Path::to_path_buf).unwrap_or_default() } else { path.to_path_buf() }
 }
 
-/// Loads a model directory's config and network.
-pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, QNetwork)> {
+/// Loads a model directory's config and network(s) (one, or one per UAV for INDI).
+pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetwork>)> {
     let dir = model_dir(path);
     let cfg_path = dir.join(CONFIG_FILE);
     let weights = dir.join(MODEL_FILE);
@@ -115,18 +120,19 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, QNetwork)
         ));
     }
     let cfg = TrainConfig::load(&cfg_path)?;
-    let env = &cfg.env;
-    let shape = NetShape::new(&env.observation, VectorInput::new(&cfg).len(), env.uav.kind);
-    let mut net = QNetwork::new(&cfg.network, shape, device);
-    crate::checkpoint::load_weights(&mut net, &weights)?;
-    Ok((cfg, net))
+    let shape = NetShape::of_run(&cfg, &VectorInput::new(&cfg));
+    let n = if cfg.method.parts().agents == Agents::PerUav { cfg.env.uav.agents } else { 1 };
+    let nets: Vec<QNetwork> = (0..n).map(|_| QNetwork::new(&cfg.network, shape, device)).collect();
+    let refs: Vec<&QNetwork> = nets.iter().collect();
+    crate::checkpoint::load_vars(crate::checkpoint::prefixed_variables(&refs), &weights)?;
+    Ok((cfg, nets))
 }
 
-/// Writes a model directory: the network's variables and the config it was trained with.
-/// Each file is written to a temporary name and renamed into place.
-pub fn save_model(dir: &Path, cfg: &TrainConfig, net: &QNetwork) -> Result<()> {
+/// Writes a model directory: the variables of the network(s) and the config they were trained
+/// with. Each file is written to a temporary name and renamed into place.
+pub fn save_model(dir: &Path, cfg: &TrainConfig, nets: &[&QNetwork]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(LearnError::io(dir))?;
-    crate::checkpoint::save_weights(net, &dir.join(MODEL_FILE))?;
+    crate::checkpoint::save_tensors(&crate::checkpoint::prefixed_variables(nets), &dir.join(MODEL_FILE))?;
     crate::checkpoint::write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml().as_bytes())
 }
 
@@ -134,9 +140,10 @@ pub fn save_model(dir: &Path, cfg: &TrainConfig, net: &QNetwork) -> Result<()> {
 ///
 /// `path` is a model directory (`model.safetensors` + `config.toml`, e.g. `models/msta-fixed-wing-cpu`
 /// or a training run's `OUT/model`) or the `model.safetensors` file in one. Returns the policy
-/// and the environment config it was trained in. The caller must build its environment from that
-/// config — its observation preset and UAV kind must match the network — and may change
-/// `uav.agents` to deploy N copies (MSTA), and the scenario (fire, wind, …) at will.
+/// and the environment config it was trained in (`uav.agents` is the trained team: 1 for MSTA).
+/// The caller must build its environment from that config — its observation preset and UAV
+/// kind must match the network — and may change the scenario (fire, wind, …) at will, and
+/// `uav.agents` where [`model_serves`] allows it (MSTA, VDN, QMIX: any team size).
 pub fn load_policy(path: &Path, device: Device) -> Result<(Box<dyn Policy>, EnvConfig)> {
     let (cfg, net) = load_model(path, device)?;
     let dir = model_dir(path);
@@ -147,4 +154,11 @@ pub fn load_policy(path: &Path, device: Device) -> Result<(Box<dyn Policy>, EnvC
     );
     let env = cfg.env.clone();
     Ok((Box::new(QPolicy::new(name, net, &cfg)), env))
+}
+
+/// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not
+/// (INDI and JOINT models serve only the team they were trained with).
+pub fn model_serves(path: &Path, agents: usize) -> Result<()> {
+    let cfg = TrainConfig::load(&model_dir(path).join(CONFIG_FILE))?;
+    cfg.method.check_serves(cfg.env.uav.agents, agents)
 }

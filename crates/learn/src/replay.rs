@@ -27,6 +27,13 @@
 //! frame `l` to frame `l + k`, `k = n` or fewer where the episode's last frame comes first; its
 //! reward is the discounted sum of the `k` rewards and its next state's value is discounted by
 //! `γ^k`. The frames in between are stored anyway, so this costs no memory.
+//!
+//! A frame is a **team** step: every UAV's pose, last action, measured bits and action, and the
+//! team reward, so sampling renders all N observations of a transition (VDN, QMIX, JOINT).
+//! INDI gives each UAV's learner a memory of its own with a **view** ([`ReplayMemory::with_view`])
+//! that renders only that UAV's observation. QMIX's memory also writes the **global state**
+//! ([`ReplayMemory::with_state`], [`crate::state`]) of both ends of each sampled transition,
+//! from the same rebuilt belief and ages.
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -38,6 +45,7 @@ use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 use rand::RngExt;
 
 use crate::error::{LearnError, Result};
+use crate::state::StateShape;
 
 const NEVER: i32 = i32::MIN / 2;
 const MAGIC: &[u8; 8] = b"FFRPLY01";
@@ -76,6 +84,10 @@ pub struct Batch {
     pub terminal: Vec<f32>,
     /// Logical frame index of each transition's state (for tests and debugging).
     pub frames: Vec<u64>,
+    /// Global states `[size, state_len]` (QMIX's memory only, else empty).
+    pub states: Vec<f32>,
+    /// Global states of the next states.
+    pub next_states: Vec<f32>,
 }
 
 /// Belief and coverage of one frame, being rebuilt.
@@ -117,6 +129,8 @@ pub struct ReplayMemory {
     kf_total: u64,
     renderer: Renderer,
     scratch: Scratch,
+    view: Option<usize>,
+    state: Option<StateShape>,
 }
 
 /// Upper bound of the cells a disk of radius `r` covers on the grid.
@@ -169,6 +183,29 @@ impl ReplayMemory {
             kf_total: 0,
             renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
             scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells] },
+            view: None,
+            state: None,
+        }
+    }
+
+    /// This memory renders only UAV `agent`'s observation, action and pose (an INDI learner's).
+    pub fn with_view(mut self, agent: usize) -> Self {
+        assert!(agent < self.agents, "view of UAV {agent} in a team of {}", self.agents);
+        self.view = Some(agent);
+        self
+    }
+
+    /// Sampling also writes the global state of `shape` (QMIX).
+    pub fn with_state(mut self, shape: StateShape) -> Self {
+        self.state = Some(shape);
+        self
+    }
+
+    /// The UAVs whose observations are rendered: all, or the viewed one.
+    fn rendered(&self) -> std::ops::Range<usize> {
+        match self.view {
+            Some(a) => a..a + 1,
+            None => 0..self.agents,
         }
     }
 
@@ -340,9 +377,9 @@ impl ReplayMemory {
         }
     }
 
-    /// Renders the observation of every UAV of logical frame `l` (whose belief is in the
-    /// scratch buffers) into `images` and `vectors`.
-    fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32]) {
+    /// Renders the observation of every rendered UAV of logical frame `l` (whose belief is in
+    /// the scratch buffers) into `images` and `vectors`, and its global state into `state`.
+    fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32], state: Option<&mut [f32]>) {
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
         for (age, &s) in self.scratch.age.iter_mut().zip(&self.scratch.seen) {
@@ -353,14 +390,18 @@ impl ReplayMemory {
         let last: Vec<i32> =
             self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32).collect();
         let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
-        for a in 0..self.agents {
-            self.renderer.render(self.kind, &poses[a], &mut images[a * il..(a + 1) * il]);
-            write_vector(self.kind, poses, &last, a, &mut vectors[a * vl..(a + 1) * vl]);
+        for (k, a) in self.rendered().enumerate() {
+            self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+            write_vector(self.kind, poses, &last, a, &mut vectors[k * vl..(k + 1) * vl]);
+        }
+        if let (Some(shape), Some(out)) = (self.state, state) {
+            shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
         }
     }
 
     /// Renders the observations of logical frame `l` (any stored frame whose keyframe is still
-    /// held) into buffers of `agents × image_len` and `agents × vector_len` floats.
+    /// held) into buffers of `agents × image_len` and `agents × vector_len` floats (one UAV's
+    /// with a view).
     pub fn observation(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32]) -> bool {
         if l < self.oldest() || l >= self.total {
             return false;
@@ -373,8 +414,18 @@ impl ReplayMemory {
             return false;
         }
         self.rebuild(l);
-        self.render(l, images, vectors);
+        self.render(l, images, vectors, None);
         true
+    }
+
+    /// UAVs per sampled transition: the team, or 1 with a view.
+    pub fn sampled_agents(&self) -> usize {
+        self.rendered().len()
+    }
+
+    /// Length of a sampled global state (0 without one).
+    pub fn state_len(&self) -> usize {
+        self.state.map_or(0, |s| s.len())
     }
 
     /// Samples `size` transitions uniformly (with replacement) into `batch`, each spanning up
@@ -385,7 +436,11 @@ impl ReplayMemory {
         if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
             return false;
         }
-        let (il, vl, n) = (self.shape.image_len(), self.shape.vector_len, self.agents);
+        let (il, vl, n) = (self.shape.image_len(), self.shape.vector_len, self.sampled_agents());
+        let (team, first) = (self.agents, self.rendered().start);
+        let sl = self.state_len();
+        batch.states.resize(size * sl, 0.0);
+        batch.next_states.resize(size * sl, 0.0);
         batch.size = size;
         batch.agents = n;
         batch.images.resize(size * n * il, 0.0);
@@ -405,6 +460,8 @@ impl ReplayMemory {
         let mut next_images = std::mem::take(&mut batch.next_images);
         let mut vectors = std::mem::take(&mut batch.vectors);
         let mut next_vectors = std::mem::take(&mut batch.next_vectors);
+        let mut states = std::mem::take(&mut batch.states);
+        let mut next_states = std::mem::take(&mut batch.next_states);
         for b in 0..size {
             let l = loop {
                 let l = rng.random_range(lo..self.total);
@@ -414,7 +471,12 @@ impl ReplayMemory {
             };
             let slot = (l % self.cap as u64) as usize;
             self.rebuild(l);
-            self.render(l, &mut images[b * n * il..(b + 1) * n * il], &mut vectors[b * n * vl..(b + 1) * n * vl]);
+            self.render(
+                l,
+                &mut images[b * n * il..(b + 1) * n * il],
+                &mut vectors[b * n * vl..(b + 1) * n * vl],
+                Some(&mut states[b * sl..(b + 1) * sl]),
+            );
             // Walk to the next state: k steps, fewer if the episode ends first.
             let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
             loop {
@@ -431,12 +493,13 @@ impl ReplayMemory {
                 l + k,
                 &mut next_images[b * n * il..(b + 1) * n * il],
                 &mut next_vectors[b * n * vl..(b + 1) * n * vl],
+                Some(&mut next_states[b * sl..(b + 1) * sl]),
             );
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
-                batch.actions[b * n + a] = self.actions[slot * n + a] as i64;
-                batch.poses[b * n + a] = self.poses[slot * n + a];
-                batch.next_poses[b * n + a] = self.poses[next * n + a];
+                batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
+                batch.poses[b * n + a] = self.poses[slot * team + first + a];
+                batch.next_poses[b * n + a] = self.poses[next * team + first + a];
             }
             batch.rewards[b] = ret as f32;
             batch.discounts[b] = disc as f32;
@@ -447,6 +510,8 @@ impl ReplayMemory {
         batch.next_images = next_images;
         batch.vectors = vectors;
         batch.next_vectors = next_vectors;
+        batch.states = states;
+        batch.next_states = next_states;
         true
     }
 
@@ -656,6 +721,50 @@ mod tests {
     fn round_trip_multi_copter_team_multiscale_wrapping() {
         // Capacity smaller than an episode: the ring wraps and frames lose their keyframe.
         round_trip(cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 16, scales: vec![1, 4] }), 700, 7, 3);
+    }
+
+    #[test]
+    fn views_and_global_states_are_the_envs() {
+        // An INDI learner's view samples one UAV of the team; QMIX's memory the state too.
+        let c = cfg(UavKind::FixedWing, 3, ObservationConfig { size: 8, scales: vec![2] });
+        let state = StateShape { height: 100, width: 100, pool: 4, agents: 3, kind: UavKind::FixedWing };
+        let mut env = Env::new(c.clone()).unwrap();
+        let mut view = ReplayMemory::new(&c, 200, 8).with_view(1);
+        let mut team = ReplayMemory::new(&c, 200, 8).with_state(state);
+        let shape = env.observation_shape();
+        let mut obs = Observations::new(shape, 3);
+        let mut seen: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> = Vec::new();
+        let mut s = vec![0.0; state.len()];
+        env.reset(11);
+        view.push_reset(&env);
+        team.push_reset(&env);
+        for k in 0..60usize {
+            env.observe(&mut obs).unwrap();
+            state.of_env(&env, &mut s);
+            seen.push((obs.images.clone(), obs.vectors.clone(), s.clone()));
+            let a = [k % 2, (k / 3) % 2, 1];
+            let info = env.step(&a).unwrap();
+            view.push_step(&env, &a, info.reward as f32);
+            team.push_step(&env, &a, info.reward as f32);
+        }
+        let (il, vl) = (shape.image_len(), shape.vector_len);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let (mut bv, mut bt) = (Batch::default(), Batch::default());
+        assert!(view.sample(16, 1, 0.9, &mut rng, &mut bv));
+        assert!(team.sample(16, 1, 0.9, &mut rng, &mut bt));
+        assert_eq!((bv.agents, bt.agents, bv.states.len()), (1, 3, 0));
+        for b in 0..16 {
+            let l = bv.frames[b] as usize;
+            assert_eq!(&bv.images[b * il..(b + 1) * il], &seen[l].0[il..2 * il], "UAV 1's image");
+            assert_eq!(&bv.vectors[b * vl..(b + 1) * vl], &seen[l].1[vl..2 * vl], "UAV 1's vector");
+            let l = bt.frames[b] as usize;
+            assert_eq!(&bt.images[b * 3 * il..(b + 1) * 3 * il], &seen[l].0[..]);
+            let sl = state.len();
+            assert_eq!(&bt.states[b * sl..(b + 1) * sl], &seen[l].2[..], "state of frame {l}");
+            if l + 1 < seen.len() {
+                assert_eq!(&bt.next_states[b * sl..(b + 1) * sl], &seen[l + 1].2[..], "next state of frame {l}");
+            }
+        }
     }
 
     #[test]

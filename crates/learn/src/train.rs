@@ -20,7 +20,8 @@
 //!
 //! Training episode `e` uses seed `train_seed(seed, e)` from the simulator's training range;
 //! validation uses the first `train.eval_episodes` validation seeds, greedy, with
-//! `train.eval_agents` UAVs. Test seeds are never touched.
+//! `train.eval_agents` UAVs. Test seeds are never touched. A fresh run of a team method with
+//! `train.init_from` starts from that MSTA model ([`crate::curriculum`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,9 +36,10 @@ use tch::Device;
 
 use crate::checkpoint;
 use crate::config::TrainConfig;
+use crate::controller::greedy_team;
 use crate::dqn::Learner;
 use crate::network::QNetwork;
-use crate::policy::{greedy_actions, save_model};
+use crate::policy::save_model;
 use crate::tfevents::EventWriter;
 
 /// Arguments of `firefront train`.
@@ -94,9 +96,9 @@ pub fn train_seed(seed: u64, episode: u64) -> u64 {
     TRAIN_SEEDS.start + z % (TRAIN_SEEDS.end - TRAIN_SEEDS.start)
 }
 
-/// Validation scores of the greedy network: one episode per seed of the first `episodes`
-/// validation seeds, `agents` copies deployed.
-pub fn validate(net: &QNetwork, cfg: &TrainConfig, episodes: usize, agents: usize) -> crate::error::Result<Vec<f64>> {
+/// Validation scores of the greedy network(s) `nets` of a run of `cfg`: one episode per seed
+/// of the first `episodes` validation seeds, with a team of `agents`.
+pub fn validate(nets: &[&QNetwork], cfg: &TrainConfig, episodes: usize, agents: usize) -> crate::error::Result<Vec<f64>> {
     let mut env_cfg = cfg.env.clone();
     env_cfg.uav.agents = agents;
     let mut env = Env::new(env_cfg)?;
@@ -109,7 +111,7 @@ pub fn validate(net: &QNetwork, cfg: &TrainConfig, episodes: usize, agents: usiz
         env.reset(VALIDATION_SEEDS.start + k as u64);
         while !env.is_over() {
             env.observe(&mut obs)?;
-            greedy_actions(net, &input, &env, &obs, &mut actions);
+            greedy_team(cfg.method, nets, &input, &env, &obs, &mut actions);
             env.step(&actions)?;
         }
         scores.push(env.score());
@@ -144,11 +146,12 @@ fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
 fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
-    let sections: [(&str, bool); 7] = [
+    let sections: [(&str, bool); 8] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
         ("env", old.env == new.env),
         ("network", old.network == new.network),
+        ("mixer", old.mixer == new.mixer),
         ("dqn", old.dqn == new.dqn),
         ("exploration", old.exploration == new.exploration),
         ("replay", old.replay == new.replay),
@@ -188,6 +191,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         tracing::info!("resumed {} at episode {episode} ({} frames, {} gradient steps)", out.display(), learner.frames, learner.grad_steps);
     } else if checkpoint::exists(out) {
         bail!("{} already holds a training run: pass --resume to continue it, or choose another --out", out.display());
+    } else if let Some(from) = &cfg.train.init_from {
+        crate::curriculum::init_from(&mut learner, from).with_context(|| format!("train.init_from = {}", from.display()))?;
+        tracing::info!("agent network(s) start from the MSTA model {}", from.display());
     }
     checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let csv_path = out.join("train.csv");
@@ -205,14 +211,15 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let mut events = EventWriter::create(out)?;
 
     tracing::info!(
-        "training {} on {:?}: {} episodes, network of {} parameters, replay {} transitions ({:.0} B each, {:.0} MiB)",
+        "training {} with {} UAVs on {:?}: {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB)",
         cfg.method.name(),
+        cfg.env.uav.agents,
         device,
         cfg.train.episodes,
-        learner.online.parameter_count(),
+        learner.parameter_count(),
         cfg.replay.capacity,
-        learner.replay.bytes_per_transition(),
-        learner.replay.bytes() as f64 / (1 << 20) as f64
+        learner.replay_bytes_per_transition(),
+        learner.replay_bytes() as f64 / (1 << 20) as f64
     );
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -248,12 +255,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
 
         let mut val = None;
         if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
-            let scores = validate(&learner.online, &cfg, cfg.train.eval_episodes, cfg.train.eval_agents)?;
+            let scores = validate(&learner.nets(), &cfg, cfg.train.eval_episodes, cfg.train.eval_agents)?;
             let s = summarize(&scores);
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {
                 best = Some(s.all);
-                save_model(&out.join("best-model"), &cfg, &learner.online)?;
+                save_model(&out.join("best-model"), &cfg, &learner.nets())?;
             }
             tracing::info!(
                 "episode {episode}: validation All {:.4} (best {:.4}) with {} UAVs; recent training score {recent_mean:.4}, ε {:.3}, {:.0} frames, {} gradient steps",
@@ -309,7 +316,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if episode % cfg.train.checkpoint_every == 0 || episode == cfg.train.episodes {
             csv.flush()?;
             events.flush()?;
-            save_model(&out.join("model"), &cfg, &learner.online)?;
+            save_model(&out.join("model"), &cfg, &learner.nets())?;
             checkpoint::save(out, &learner, episode, best, wall)?;
             tracing::debug!("checkpoint at episode {episode}");
         }

@@ -4,69 +4,19 @@
 //!
 //! libtorch's generator and thread count are process-global, so the tests take one lock.
 
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+mod common;
+
+use std::path::Path;
+
+use common::{args, assert_resume_exact, lock, probe_q, tiny, write_config};
 
 use firefront_learn::checkpoint;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::{greedy_actions, load_model, save_model};
-use firefront_learn::{TrainArgs, load_policy, presets};
-use firefront_sim::{Env, ObservationConfig, Observations, UavKind};
-use tch::{Device, Kind, Tensor};
-
-static LOCK: Mutex<()> = Mutex::new(());
-
-fn lock() -> std::sync::MutexGuard<'static, ()> {
-    let g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    tch::set_num_threads(1);
-    g
-}
-
-fn tiny(kind: UavKind) -> TrainConfig {
-    let mut c = presets::paper(kind);
-    c.seed = 3;
-    c.env.observation = ObservationConfig { size: 8, scales: vec![4] };
-    c.env.episode.length = 40;
-    c.network = presets::tiny_network();
-    c.dqn.batch_size = 16;
-    c.dqn.learning_starts = 30;
-    c.dqn.replay_ratio = 0.5;
-    c.dqn.target_update_every = 10;
-    c.exploration.hold_frames = 20;
-    c.exploration.mid_frames = 100;
-    c.exploration.end_frames = 200;
-    c.replay.capacity = 1000;
-    c.replay.keyframe_every = 8;
-    c.train.episodes = 6;
-    c.train.eval_every = 2;
-    c.train.eval_episodes = 2;
-    c.train.eval_agents = 2;
-    c.train.checkpoint_every = 2;
-    c.train.threads = 1;
-    c.validate().unwrap();
-    c
-}
-
-fn write_config(dir: &Path, cfg: &TrainConfig) -> PathBuf {
-    let p = dir.join("config-in.toml");
-    std::fs::write(&p, cfg.to_toml()).unwrap();
-    p
-}
-
-fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
-    TrainArgs { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None, quiet: true }
-}
-
-/// Q-values of `net`-holding learners on a fixed input.
-fn probe_q(net: &firefront_learn::network::QNetwork) -> Vec<f32> {
-    let s = net.shape();
-    let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu))
-        .view([4, s.channels as i64, s.size as i64, s.size as i64]);
-    let vec = Tensor::linspace(-1.0, 1.0, (4 * s.vector_len) as i64, (Kind::Float, Device::Cpu)).view([4, s.vector_len as i64]);
-    let q = tch::no_grad(|| net.forward(&img, &vec, false));
-    Vec::try_from(q.flatten(0, -1)).unwrap()
-}
+use firefront_learn::{load_policy, presets};
+use firefront_sim::{Env, Observations, UavKind};
+use tch::Device;
 
 #[test]
 fn tiny_training_run_end_to_end() {
@@ -143,22 +93,22 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
     assert!(learner.grad_steps > 0);
     checkpoint::save(dir.path(), &learner, 3, Some(0.5), 1.0).unwrap();
     let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
-    assert_ne!(probe_q(&restored.online), probe_q(&learner.online), "a fresh learner differs after training");
+    assert_ne!(probe_q(&restored.units[0].online), probe_q(&learner.units[0].online), "a fresh learner differs after training");
     let state = checkpoint::load(dir.path(), &mut restored).unwrap();
     assert_eq!(state.episode, 3);
-    assert_eq!(probe_q(&restored.online), probe_q(&learner.online));
-    assert_eq!(probe_q(&restored.target), probe_q(&learner.target));
-    assert_eq!((restored.frames, restored.grad_steps, restored.adam.step), (learner.frames, learner.grad_steps, learner.adam.step));
+    assert_eq!(probe_q(&restored.units[0].online), probe_q(&learner.units[0].online));
+    assert_eq!(probe_q(&restored.units[0].target), probe_q(&learner.units[0].target));
+    assert_eq!((restored.frames, restored.grad_steps, restored.units[0].adam.step), (learner.frames, learner.grad_steps, learner.units[0].adam.step));
     // Model directory round trip, and greedy actions through the policy path.
-    save_model(&dir.path().join("m"), &cfg, &learner.online).unwrap();
+    save_model(&dir.path().join("m"), &cfg, &learner.nets()).unwrap();
     let (cfg2, net2) = load_model(&dir.path().join("m"), Device::Cpu).unwrap();
     assert_eq!(cfg2, cfg);
-    assert_eq!(probe_q(&net2), probe_q(&learner.online));
+    assert_eq!(probe_q(&net2[0]), probe_q(&learner.units[0].online));
     env.reset(9);
     env.observe(&mut obs).unwrap();
     let (mut a1, mut a2) = ([0usize], [0usize]);
-    greedy_actions(&learner.online, &learner.input, &env, &obs, &mut a1);
-    greedy_actions(&net2, &firefront_learn::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
+    greedy_actions(&learner.units[0].online, &learner.input, &env, &obs, &mut a1);
+    greedy_actions(&net2[0], &firefront_learn::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
     assert_eq!(a1, a2);
 }
 
@@ -170,39 +120,7 @@ fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     let mut cfg = tiny(UavKind::FixedWing);
     cfg.dqn.n_step = 3;
     cfg.network.centre_input = true;
-    let config = write_config(dir.path(), &cfg);
-    // Uninterrupted: 6 episodes.
-    let full = dir.path().join("full");
-    firefront_learn::train(&args(config.clone(), full.clone())).unwrap();
-    // Interrupted after the checkpoint at episode 4 (as if killed during episode 5), resumed.
-    let part = dir.path().join("part");
-    let mut a = args(config.clone(), part.clone());
-    a.episodes = Some(4);
-    firefront_learn::train(&a).unwrap();
-    // Simulate the kill: rows for an episode after the checkpoint that was never checkpointed.
-    let csv = part.join("train.csv");
-    let mut text = std::fs::read_to_string(&csv).unwrap();
-    text.push_str("5,0,0,0,0,0,0,0,,,0,0,,,,\n");
-    std::fs::write(&csv, text).unwrap();
-    let mut r = args(config, part.clone());
-    r.resume = true;
-    firefront_learn::train(&r).unwrap();
-
-    let (_, net_full) = load_model(&full.join("model"), Device::Cpu).unwrap();
-    let (_, net_part) = load_model(&part.join("model"), Device::Cpu).unwrap();
-    assert_eq!(probe_q(&net_full), probe_q(&net_part));
-    let strip = |p: &Path| -> Vec<String> {
-        // Everything but the wall-clock and throughput columns.
-        std::fs::read_to_string(p)
-            .unwrap()
-            .lines()
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                [&f[..4], &f[5..10], &f[12..]].concat().join(",")
-            })
-            .collect()
-    };
-    assert_eq!(strip(&full.join("train.csv")), strip(&part.join("train.csv")));
+    let part = assert_resume_exact(&cfg, dir.path());
     // Resuming with a different learning config is refused, naming the section.
     let mut other = cfg.clone();
     other.dqn.gamma = 0.5;
@@ -248,7 +166,7 @@ fn corrupt_or_truncated_checkpoints_give_clear_errors() {
 
     // A truncated model file.
     let m = dir.path().join("model");
-    save_model(&m, &cfg, &learner.online).unwrap();
+    save_model(&m, &cfg, &learner.nets()).unwrap();
     let mb = std::fs::read(m.join("model.safetensors")).unwrap();
     std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
     let e = load_policy(&m, Device::Cpu).err().expect("truncated model is refused").to_string();
@@ -265,9 +183,19 @@ fn shipped_configs_parse_and_paper_configs_are_the_paper_preset() {
     let mut n = 0;
     for entry in std::fs::read_dir(&root).unwrap() {
         let p = entry.unwrap().path();
-        if p.extension().is_some_and(|e| e == "toml") && p.file_name().unwrap().to_string_lossy().starts_with("msta-") {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if p.extension().is_some_and(|e| e == "toml") && !name.starts_with("msta-") {
+            // The team methods' configs: 3 UAVs, the curriculum's MSTA model shipped.
             let cfg = TrainConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(name.starts_with(&format!("{}-", cfg.method.name())), "{name}");
+            assert_eq!((cfg.env.uav.agents, cfg.train.eval_agents), (3, 3), "{name}");
+            if let Some(from) = &cfg.train.init_from {
+                assert!(root.join("..").join(from).join("model.safetensors").is_file(), "{name}: {}", from.display());
+            }
+            continue;
+        }
+        if p.extension().is_some_and(|e| e == "toml") && name.starts_with("msta-") {
+            let cfg = TrainConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             let kind = if name.contains("multi-copter") { UavKind::MultiCopter } else { UavKind::FixedWing };
             assert_eq!(cfg.env.uav.kind, kind, "{name}");
             if name.ends_with("-paper.toml") {

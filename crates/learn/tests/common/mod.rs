@@ -1,0 +1,123 @@
+//! Shared helpers of the learner's integration tests: the tiny training setup, the lock that
+//! serialises tests (libtorch's generator and thread count are process-global), and a probe of
+//! a network's Q-values on a fixed input.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use firefront_learn::config::TrainConfig;
+use firefront_learn::policy::load_model;
+use firefront_learn::{TrainArgs, presets};
+use firefront_sim::{ObservationConfig, UavKind};
+use tch::{Device, Kind, Tensor};
+
+static LOCK: Mutex<()> = Mutex::new(());
+
+pub fn lock() -> std::sync::MutexGuard<'static, ()> {
+    let g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    g
+}
+
+pub fn tiny(kind: UavKind) -> TrainConfig {
+    let mut c = presets::paper(kind);
+    c.seed = 3;
+    c.env.observation = ObservationConfig { size: 8, scales: vec![4] };
+    c.env.episode.length = 40;
+    c.network = presets::tiny_network();
+    c.dqn.batch_size = 16;
+    c.dqn.learning_starts = 30;
+    c.dqn.replay_ratio = 0.5;
+    c.dqn.target_update_every = 10;
+    c.exploration.hold_frames = 20;
+    c.exploration.mid_frames = 100;
+    c.exploration.end_frames = 200;
+    c.replay.capacity = 1000;
+    c.replay.keyframe_every = 8;
+    c.train.episodes = 6;
+    c.train.eval_every = 2;
+    c.train.eval_episodes = 2;
+    c.train.eval_agents = 2;
+    c.train.checkpoint_every = 2;
+    c.train.threads = 1;
+    c.validate().unwrap();
+    c
+}
+
+pub fn write_config(dir: &Path, cfg: &TrainConfig) -> PathBuf {
+    let p = dir.join("config-in.toml");
+    std::fs::write(&p, cfg.to_toml()).unwrap();
+    p
+}
+
+pub fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
+    TrainArgs { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None, quiet: true }
+}
+
+/// Q-values of `net`-holding learners on a fixed input.
+pub fn probe_q(net: &firefront_learn::network::QNetwork) -> Vec<f32> {
+    let s = net.shape();
+    let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu))
+        .view([4, s.channels as i64, s.size as i64, s.size as i64]);
+    let vec = Tensor::linspace(-1.0, 1.0, (4 * s.vector_len) as i64, (Kind::Float, Device::Cpu)).view([4, s.vector_len as i64]);
+    let q = tch::no_grad(|| net.forward(&img, &vec, false));
+    Vec::try_from(q.flatten(0, -1)).unwrap()
+}
+
+/// The tiny setup for a team method with `agents` UAVs (validation with the same team).
+pub fn tiny_team(kind: UavKind, method: firefront_learn::Method, agents: usize) -> TrainConfig {
+    let mut c = tiny(kind);
+    c.method = method;
+    c.env.uav.agents = agents;
+    c.train.eval_agents = agents;
+    c.mixer.embed = 4;
+    c.mixer.hyper_hidden = 8;
+    c.mixer.state_pool = 10;
+    c.validate().unwrap();
+    c
+}
+
+/// Trains `cfg` for its 6 episodes uninterrupted, and again interrupted after the checkpoint
+/// at episode 4 (a row of an uncheckpointed episode 5 left in the log) and resumed; asserts
+/// that both end with the same networks and the same log apart from timings. Returns the
+/// interrupted run's directory.
+pub fn assert_resume_exact(cfg: &TrainConfig, dir: &Path) -> PathBuf {
+    let config = write_config(dir, cfg);
+    // Uninterrupted: 6 episodes.
+    let full = dir.join("full");
+    firefront_learn::train(&args(config.clone(), full.clone())).unwrap();
+    // Interrupted after the checkpoint at episode 4 (as if killed during episode 5), resumed.
+    let part = dir.join("part");
+    let mut a = args(config.clone(), part.clone());
+    a.episodes = Some(4);
+    firefront_learn::train(&a).unwrap();
+    // Simulate the kill: rows for an episode after the checkpoint that was never checkpointed.
+    let csv = part.join("train.csv");
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    text.push_str("5,0,0,0,0,0,0,0,,,0,0,,,,\n");
+    std::fs::write(&csv, text).unwrap();
+    let mut r = args(config, part.clone());
+    r.resume = true;
+    firefront_learn::train(&r).unwrap();
+
+    let (_, net_full) = load_model(&full.join("model"), Device::Cpu).unwrap();
+    let (_, net_part) = load_model(&part.join("model"), Device::Cpu).unwrap();
+    assert_eq!(net_full.len(), net_part.len());
+    for (a, b) in net_full.iter().zip(&net_part) {
+        assert_eq!(probe_q(a), probe_q(b));
+    }
+    let strip = |p: &Path| -> Vec<String> {
+        // Everything but the wall-clock and throughput columns.
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                [&f[..4], &f[5..10], &f[12..]].concat().join(",")
+            })
+            .collect()
+    };
+    assert_eq!(strip(&full.join("train.csv")), strip(&part.join("train.csv")));
+    part
+}

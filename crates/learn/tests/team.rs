@@ -1,0 +1,198 @@
+//! End-to-end tests of the team methods (VDN, QMIX, INDI, JOINT) on the tiny setup: each
+//! trains through `train` and deploys; a resumed VDN run is exact; checkpoints of several
+//! networks, replays and a mixer round-trip; INDI's learners share nothing; the curriculum
+//! starts from an MSTA model's Q-values; JOINT and INDI models refuse other team sizes.
+
+mod common;
+
+use common::{args, assert_resume_exact, lock, probe_q, tiny, tiny_team, write_config};
+use firefront_learn::checkpoint;
+use firefront_learn::dqn::Learner;
+use firefront_learn::features::VectorInput;
+use firefront_learn::policy::{load_model, save_model};
+use firefront_learn::{Method, load_policy, model_serves};
+use firefront_sim::{Env, Observations, UavKind};
+use tch::{Device, Kind, Tensor};
+
+fn play(learner: &mut Learner, episodes: u64) {
+    let mut env = Env::new(learner.cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    for e in 0..episodes {
+        learner.play_episode(&mut env, e, &mut obs).unwrap();
+    }
+}
+
+#[test]
+fn every_team_method_trains_and_deploys() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    for (method, kind) in [
+        (Method::Vdn, UavKind::MultiCopter),
+        (Method::Qmix, UavKind::FixedWing),
+        (Method::Indi, UavKind::MultiCopter),
+        (Method::Joint, UavKind::FixedWing),
+    ] {
+        let cfg = tiny_team(kind, method, 3);
+        let out = dir.path().join(method.name());
+        firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap();
+        let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
+        let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+        assert_eq!(last[2], "240", "{method:?}: frames");
+        assert!(last[3].parse::<u64>().unwrap() > 50, "{method:?}: gradient steps {}", last[3]);
+        let loss: f64 = last[8].parse().unwrap();
+        assert!(loss.is_finite(), "{method:?}: loss {loss}");
+        let val: f64 = last[12].parse().unwrap();
+        assert!((0.0..=1.0).contains(&val), "{method:?}: validation {val}");
+        // The model records its method and team; it is evaluated with its team size.
+        let model = out.join("best-model");
+        let (mcfg, nets) = load_model(&model, Device::Cpu).unwrap();
+        assert_eq!((mcfg.method, mcfg.env.uav.agents), (method, 3));
+        assert_eq!(nets.len(), if method == Method::Indi { 3 } else { 1 });
+        let (_, env_cfg) = load_policy(&model, Device::Cpu).unwrap();
+        let report = firefront_sim::evaluation::evaluate(
+            &env_cfg,
+            &|| load_policy(&model, Device::Cpu).unwrap().0,
+            &[1_000_000_000, 1_000_000_001],
+            1,
+            false,
+            &|| {},
+        )
+        .unwrap();
+        assert!(report.summary.all >= 0.0 && report.summary.all <= 1.0);
+        // Other team sizes: VDN and QMIX serve any; INDI and JOINT refuse with a clear error.
+        match method {
+            Method::Vdn | Method::Qmix => {
+                model_serves(&model, 5).unwrap();
+                let mut five = env_cfg.clone();
+                five.uav.agents = 5;
+                let r = firefront_sim::evaluation::evaluate(&five, &|| load_policy(&model, Device::Cpu).unwrap().0, &[7], 1, false, &|| {})
+                    .unwrap();
+                assert!((0.0..=1.0).contains(&r.summary.all));
+            }
+            _ => {
+                let e = model_serves(&model, 2).unwrap_err().to_string();
+                assert!(e.contains("team of 3") && e.contains("not 2"), "{e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn resumed_vdn_run_continues_exactly_like_an_uninterrupted_one() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 2);
+    cfg.dqn.n_step = 3;
+    cfg.network.centre_input = true;
+    assert_resume_exact(&cfg, dir.path());
+}
+
+#[test]
+fn checkpoints_of_qmix_and_indi_round_trip() {
+    let _g = lock();
+    for method in [Method::Qmix, Method::Indi] {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = tiny_team(UavKind::MultiCopter, method, 2);
+        let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+        play(&mut learner, 3);
+        assert!(learner.grad_steps > 0);
+        checkpoint::save(dir.path(), &learner, 3, None, 1.0).unwrap();
+        let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
+        checkpoint::load(dir.path(), &mut restored).unwrap();
+        let flat = |v: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> {
+            v.into_iter().map(|(n, t)| (n, Vec::try_from(t.to_kind(Kind::Float).flatten(0, -1)).unwrap())).collect()
+        };
+        assert_eq!(flat(restored.online_variables()), flat(learner.online_variables()), "{method:?}");
+        assert_eq!(flat(restored.target_variables()), flat(learner.target_variables()), "{method:?}");
+        if method == Method::Qmix {
+            assert!(learner.online_variables().iter().any(|(n, _)| n.starts_with("mixer.")));
+        }
+        // The samplers continue identically: the next gradient steps agree.
+        for _ in 0..2 {
+            assert_eq!(restored.train_step(), learner.train_step(), "{method:?}");
+        }
+    }
+}
+
+#[test]
+fn indi_learners_share_no_parameter_and_no_replay() {
+    let _g = lock();
+    let cfg = tiny_team(UavKind::FixedWing, Method::Indi, 3);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    assert_eq!(learner.units.len(), 3);
+    let mut ptrs = Vec::new();
+    for u in &learner.units {
+        for (_, t) in u.online.named_variables().into_iter().chain(u.target.named_variables()) {
+            ptrs.push(t.data_ptr() as usize);
+        }
+    }
+    let n = ptrs.len();
+    ptrs.sort();
+    ptrs.dedup();
+    assert_eq!(ptrs.len(), n, "a tensor is shared between learners");
+    play(&mut learner, 2);
+    // Each memory holds the team's steps but samples only its own UAV, with its own generator.
+    for (k, u) in learner.units.iter().enumerate() {
+        assert_eq!(u.replay.sampled_agents(), 1);
+        for v in &learner.units[k + 1..] {
+            assert!(!std::ptr::eq(&u.replay, &v.replay));
+            assert_ne!(u.rng, v.rng);
+        }
+    }
+    // One gradient step trains every learner, each on its own batch.
+    let before: Vec<Vec<f32>> = learner.units.iter().map(|u| probe_q(&u.online)).collect();
+    learner.train_step().unwrap();
+    let after: Vec<Vec<f32>> = learner.units.iter().map(|u| probe_q(&u.online)).collect();
+    for k in 0..3 {
+        assert_ne!(before[k], after[k], "learner {k} trained");
+    }
+    // Networks started differently and were trained on their own UAVs: all differ.
+    assert_ne!(after[0], after[1]);
+    assert_ne!(after[1], after[2]);
+}
+
+#[test]
+fn curriculum_starts_team_networks_from_the_msta_model() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    // A briefly trained MSTA model (so that its batch-norm statistics are not the identity).
+    let msta_cfg = tiny(UavKind::FixedWing);
+    let mut msta = Learner::new(&msta_cfg, Device::Cpu).unwrap();
+    play(&mut msta, 2);
+    let model = dir.path().join("msta");
+    save_model(&model, &msta_cfg, &msta.nets()).unwrap();
+    let msta_net = &msta.units[0].online;
+
+    for method in [Method::Vdn, Method::Indi] {
+        let mut cfg = tiny_team(UavKind::FixedWing, method, 3);
+        cfg.train.init_from = Some(model.clone());
+        let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
+        firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
+        let (msta_in, team_in) = (VectorInput::new(&msta_cfg), VectorInput::new(&cfg));
+        assert!(team_in.len() > msta_in.len());
+        // Inputs whose first entries are the MSTA network's, and anything in the team part.
+        let s = msta_net.shape();
+        let img = Tensor::rand([5, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
+        let v_msta = Tensor::randn([5, msta_in.len() as i64], (Kind::Float, Device::Cpu));
+        let extra = Tensor::randn([5, (team_in.len() - msta_in.len()) as i64], (Kind::Float, Device::Cpu)) * 30.0;
+        let v_team = Tensor::cat(&[&v_msta, &extra], 1);
+        let want: Vec<f32> = Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
+        for u in &team.units {
+            for net in [&u.online, &u.target] {
+                let got: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g - w).abs() <= 1e-5 * (1.0 + w.abs()), "{method:?}: {got:?} vs {want:?}");
+                }
+            }
+        }
+        // Training moves on from there (the new inputs' weights start at zero, not frozen).
+        play(&mut team, 2);
+        assert!(team.grad_steps > 0);
+    }
+    // A model of another network config is refused, naming the key.
+    let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
+    cfg.network.head_layers = vec![8];
+    let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
+    let e = firefront_learn::curriculum::init_from(&mut team, &model).unwrap_err().to_string();
+    assert!(e.contains("train.init_from") && e.contains("[network]"), "{e}");
+}

@@ -105,9 +105,13 @@ impl QNetwork {
     /// Q-values `[B, n_actions]` of images `[B, C, S, S]` and vectors `[B, V]`. `train` selects
     /// batch statistics (and updates the running averages) in the batch norms.
     pub fn forward(&self, images: &Tensor, vectors: &Tensor, train: bool) -> Tensor {
+        // Channels-last strides (NHWC in memory, NCHW in shape): libtorch's CPU convolution and
+        // max-pool kernels are much faster on it for these small images (1.3–1.8× per gradient
+        // step, see docs/performance.md), and every later op keeps the layout.
+        let images = images.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2]);
         let mut x = match &self.img_bn {
-            Some(bn) => bn.forward_t(images, train),
-            None => images.shallow_clone(),
+            Some(bn) => bn.forward_t(&images, train),
+            None => images,
         };
         for conv in &self.convs {
             x = x.apply(conv).relu();

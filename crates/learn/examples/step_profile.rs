@@ -78,6 +78,13 @@ fn main() -> anyhow::Result<()> {
         println!("  {name:<36} {:>7.2} ms  {:>5.1} %", ms(t), 100.0 * t / total);
     }
     println!("  {:<36} {:>7.2} ms  ({:.1} gradient steps/s)", "total", ms(total), steps as f64 / total);
+    println!(
+        "  replay: {:.0} bytes per team transition ({} memor{}), {} parameters",
+        learner.replay_bytes_per_transition(),
+        learner.units.len(),
+        if learner.units.len() == 1 { "y" } else { "ies" },
+        learner.parameter_count()
+    );
     Ok(())
 }
 

@@ -17,6 +17,7 @@
 //! | [`adam`] | Adam with checkpointable state |
 //! | [`dqn`] | the double-DQN algorithm, top to bottom |
 //! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
+//! | [`lock`] | the run directory's single-writer lock |
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
 //! | [`train`] | `firefront train` |
 //! | [`tfevents`] | TensorBoard event files |
@@ -31,6 +32,7 @@ pub mod config;
 pub mod dqn;
 pub mod error;
 pub mod features;
+pub mod lock;
 pub mod method;
 pub mod network;
 pub mod plot;

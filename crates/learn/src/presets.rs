@@ -4,7 +4,7 @@
 //!   3 × 50 dense on the vector, 4 × (conv 3×3×32 + max-pool 2×2), dense 256.
 //! - **cpu**: a cheaper observation (a full-resolution-ish local view plus a coarse global one)
 //!   and a narrower network, so that one CPU core trains a useful policy in about an hour.
-//! - **tiny**: for tests only.
+//! - **tiny**: for tests only ([`tiny_network`], and [`tiny`]: a whole run that trains in a second).
 
 use firefront_sim::{ObservationConfig, UavKind};
 
@@ -46,5 +46,30 @@ pub fn cpu(kind: UavKind) -> TrainConfig {
     let mut c = paper(kind);
     c.env.observation = cpu_observation();
     c.network = cpu_network();
+    c
+}
+
+/// A whole tiny run for tests: 8-pixel observation, [`tiny_network`], 40-step episodes, replay
+/// of 1000, 6 episodes validated and checkpointed every 2, one thread.
+pub fn tiny(kind: UavKind) -> TrainConfig {
+    let mut c = paper(kind);
+    c.env.observation = ObservationConfig { size: 8, scales: vec![4] };
+    c.env.episode.length = 40;
+    c.network = tiny_network();
+    c.dqn.batch_size = 16;
+    c.dqn.learning_starts = 30;
+    c.dqn.replay_ratio = 0.5;
+    c.dqn.target_update_every = 10;
+    c.exploration.hold_frames = 20;
+    c.exploration.mid_frames = 100;
+    c.exploration.end_frames = 200;
+    c.replay.capacity = 1000;
+    c.replay.keyframe_every = 8;
+    c.train.episodes = 6;
+    c.train.eval_every = 2;
+    c.train.eval_episodes = 2;
+    c.train.eval_agents = 2;
+    c.train.checkpoint_every = 2;
+    c.train.threads = 1;
     c
 }

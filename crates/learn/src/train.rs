@@ -6,6 +6,7 @@
 //! | path | what |
 //! |---|---|
 //! | `config.toml` | the effective config |
+//! | `.lock` | the single-writer lock, held while a run writes here ([`crate::lock`]) |
 //! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
 //! | `checkpoint/` | the latest checkpoint ([`crate::checkpoint`]), every `train.checkpoint_every` episodes |
@@ -175,6 +176,8 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     set_threads(cfg.train.threads);
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // One writer per run directory, for the whole run (released when the process ends).
+    let _lock = crate::lock::RunLock::acquire(out)?;
     let mut learner = Learner::new(&cfg, device)?;
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     if args.resume {

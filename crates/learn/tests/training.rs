@@ -12,7 +12,7 @@ use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::{greedy_actions, load_model, save_model};
 use firefront_learn::{TrainArgs, load_policy, presets};
-use firefront_sim::{Env, ObservationConfig, Observations, UavKind};
+use firefront_sim::{Env, Observations, UavKind};
 use tch::{Device, Kind, Tensor};
 
 static LOCK: Mutex<()> = Mutex::new(());
@@ -24,26 +24,8 @@ fn lock() -> std::sync::MutexGuard<'static, ()> {
 }
 
 fn tiny(kind: UavKind) -> TrainConfig {
-    let mut c = presets::paper(kind);
+    let mut c = presets::tiny(kind);
     c.seed = 3;
-    c.env.observation = ObservationConfig { size: 8, scales: vec![4] };
-    c.env.episode.length = 40;
-    c.network = presets::tiny_network();
-    c.dqn.batch_size = 16;
-    c.dqn.learning_starts = 30;
-    c.dqn.replay_ratio = 0.5;
-    c.dqn.target_update_every = 10;
-    c.exploration.hold_frames = 20;
-    c.exploration.mid_frames = 100;
-    c.exploration.end_frames = 200;
-    c.replay.capacity = 1000;
-    c.replay.keyframe_every = 8;
-    c.train.episodes = 6;
-    c.train.eval_every = 2;
-    c.train.eval_episodes = 2;
-    c.train.eval_agents = 2;
-    c.train.checkpoint_every = 2;
-    c.train.threads = 1;
     c.validate().unwrap();
     c
 }

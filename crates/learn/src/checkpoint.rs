@@ -222,6 +222,14 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     learner.adam.load_state(&read_tensors(&adam_path)?, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
     learner.replay.load(&dir.join("replay.bin"))?;
     let bad = |why: &str| LearnError::corrupt(dir.join("state.json"), why.to_string());
+    // Found by tests/fuzz_loaders.rs: a huge credit hung the next episode's gradient-step loop;
+    // a non-ASCII rng_seed panicked in the slicing below.
+    if !(state.credit.is_finite() && (0.0..=64.0).contains(&state.credit)) {
+        return Err(bad("credit (the replay-ratio accumulator) must be in [0, 64]"));
+    }
+    if !state.rng_seed.is_ascii() {
+        return Err(bad("bad rng_seed"));
+    }
     let seed_bytes: Vec<u8> = (0..state.rng_seed.len() / 2)
         .map(|i| u8::from_str_radix(&state.rng_seed[2 * i..2 * i + 2], 16))
         .collect::<std::result::Result<_, _>>()

@@ -487,7 +487,10 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
         let input = read_input(Path::new(&replay));
         match attempt(&input) {
             Ok(o) => eprintln!("{target}: {replay}: {o}"),
-            Err(p) => panic!("{target}: {replay} panics: {p}"),
+            Err(p) => {
+                eprintln!("{target}: {replay} panics: {p}");
+                panic!("{target}: {replay} panics: {p}")
+            }
         }
         return;
     }

@@ -7,6 +7,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/env.sh"
 cd "$root"
 echo "== cargo test --workspace" >&2
+# Includes the loaders' fuzzers (crates/learn/tests/fuzz_loaders.rs, docs/fuzzing.md), briefly.
+export FIREFRONT_FUZZ_SECS="${FIREFRONT_FUZZ_SECS:-8}"
 cargo test --workspace --quiet
 echo "== python tests" >&2
 "$here/test-python.sh"

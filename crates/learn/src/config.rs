@@ -237,7 +237,33 @@ fn unit(v: f64, key: &str) -> Result<()> {
     check(v.is_finite() && (0.0..=1.0).contains(&v), key, format!("must be in [0, 1], got {v}"))
 }
 
+/// Most parameters a network may have (2²⁷, 512 MiB of f32 per copy; the paper's has 0.34 M).
+pub const MAX_PARAMETERS: u128 = 1 << 27;
+
 impl TrainConfig {
+    /// About how many parameters the network of this config has (exact for the convolutions
+    /// and the head; the vector input is bounded by 64 values), without building it.
+    pub fn parameter_estimate(&self) -> u128 {
+        let n = &self.network;
+        let dense = |widths: &[usize], mut input: u128| -> (u128, u128) {
+            let mut sum = 0;
+            for &w in widths {
+                sum += (input + 1) * w as u128;
+                input = w as u128;
+            }
+            (sum, input)
+        };
+        let (k2, mut c_in, mut conv) = ((n.kernel * n.kernel) as u128, self.env.observation.channels() as u128, 0);
+        for &c in &n.conv_channels {
+            conv += (c_in * k2 + 1) * c as u128;
+            c_in = c as u128;
+        }
+        let side = crate::network::feature_side(self.env.observation.size, n.pool, n.conv_channels.len()) as u128;
+        let (vector, v_out) = dense(&n.vector_layers, 64);
+        let (head, h_out) = dense(&n.head_layers, c_in * side * side + v_out);
+        conv + vector + head + (h_out + 1) * self.env.uav.kind.n_actions() as u128
+    }
+
     /// Parses a TOML document and validates it. `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
         let cfg: TrainConfig = toml::from_str(text)
@@ -282,6 +308,17 @@ impl TrainConfig {
                 n.pool,
                 n.pool,
                 self.env.observation.size
+            ),
+        )?;
+
+        // Found by tests/fuzz_loaders.rs: a model's config.toml asking for a network of 10¹³
+        // parameters made libtorch's allocation fail inside QNetwork::new, a panic.
+        let params = self.parameter_estimate();
+        check(
+            params <= MAX_PARAMETERS,
+            "network",
+            format!(
+                "the network would have about {params} parameters, more than {MAX_PARAMETERS}: use fewer or narrower layers, more pooling or a smaller env.observation.size"
             ),
         )?;
 
@@ -355,6 +392,15 @@ mod tests {
         assert!(e.to_string().contains("env.fire.kappa"), "{e}");
         let e = TrainConfig::from_toml_str("[env.uav]\nagents = 3\n", Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("env.uav.agents"), "{e}");
+    }
+
+    #[test]
+    fn networks_too_large_to_allocate_are_refused() {
+        let paper = TrainConfig::default().parameter_estimate();
+        assert!((300_000..400_000).contains(&paper), "{paper}");
+        let huge = "[env.uav]\nagents = 1\n[env.observation]\nsize = 1024\n[network]\nconv_channels = [1024]\nkernel = 15\npool = 1\nhead_layers = [8192]\n";
+        let e = TrainConfig::from_toml_str(huge, Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("`network`") && e.to_string().contains("parameters"), "{e}");
     }
 
     #[test]

@@ -55,7 +55,7 @@ impl RunLock {
         let since = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
         let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default();
         let line = format!(
-            "pid {}{}, started {} (`firefront train`)\n",
+            "pid {}{}, started {} by `firefront train`\n",
             std::process::id(),
             if host.is_empty() { String::new() } else { format!(" on {host}") },
             utc(since)

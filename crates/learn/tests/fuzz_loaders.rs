@@ -452,17 +452,36 @@ fn outcome_text(r: &Result<(), LearnError>) -> String {
             let last = why.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim();
             format!("ConfigParse({})", last.split(['`', '\'', '"']).next().unwrap_or("").chars().take(40).collect::<String>())
         }
-        Err(LearnError::Io { path, source }) => {
-            format!("Io({}: {:?})", path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(), source.kind())
-        }
+        Err(LearnError::Io { path, source }) => format!("Io({}: {:?})", known_name(path), source.kind()),
         Err(LearnError::Corrupt { path, why }) => format!(
             "Corrupt({}: {})",
-            path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+            known_name(path),
             why.split([':', '(', '`', '{', '[']).next().unwrap_or("").split_whitespace().take(5).collect::<Vec<_>>().join(" ")
         ),
         Err(LearnError::Torch(e)) => format!("Torch({})", e.to_string().chars().take(40).collect::<String>()),
         Err(e) => format!("{}", e.to_string().split_whitespace().take(4).collect::<Vec<_>>().join(" ")),
     }
+}
+
+/// A file's name if it is one the loaders know, else `other` (mutated names in `state.json`
+/// would make every name a new outcome).
+fn known_name(path: &Path) -> String {
+    let name = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    if CHECKPOINT_FILES.contains(&name.as_str()) || name == CONFIG_FILE || name == MODEL_FILE { name } else { "other".into() }
+}
+
+/// Completes partial corpus inputs with the files of `full` (a corpus entry holds only the files
+/// that make its case, e.g. one `state.json`), so that they follow the current format.
+fn complete(partial: Vec<Input>, full: &Input) -> Vec<Input> {
+    partial
+        .into_iter()
+        .map(|mut p| {
+            for (name, bytes) in full {
+                p.entry(name.clone()).or_insert_with(|| bytes.clone());
+            }
+            p
+        })
+        .collect()
 }
 
 type Mutate = dyn Fn(&mut ChaCha8Rng, &mut Input, &[Vec<u8>]);
@@ -484,7 +503,13 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
         r.map(|r| outcome(&r)).map_err(|_| LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default())
     };
     if let Ok(replay) = std::env::var("FIREFRONT_FUZZ_REPLAY") {
-        let input = read_input(Path::new(&replay));
+        // A partial input (a corpus entry) is completed from the generated seed, pushed last.
+        let mut input = read_input(Path::new(&replay));
+        let partial = seeds.last().is_some_and(|full| full.keys().any(|k| !input.contains_key(k)));
+        if partial {
+            input = complete(vec![input], seeds.last().unwrap()).remove(0);
+            fix_crcs(&mut input);
+        }
         match attempt(&input) {
             Ok(o) => eprintln!("{target}: {replay}: {o}"),
             Err(p) => {
@@ -624,8 +649,9 @@ fn forward_once(net: &QNetwork) {
 fn fuzz_model_dir() {
     setup();
     let keys = config_keys(&tiny());
-    let mut seeds = corpus("model");
-    seeds.push(model_seed());
+    let full = model_seed();
+    let mut seeds = complete(corpus("model"), &full);
+    seeds.push(full);
     let dir = tempfile::tempdir().unwrap();
     let mutate = move |rng: &mut ChaCha8Rng, input: &mut Input, pool: &[Vec<u8>]| {
         let name = if rng.random_bool(0.5) { CONFIG_FILE } else { MODEL_FILE };
@@ -685,8 +711,11 @@ fn fuzz_checkpoint() {
     setup();
     let cfg = tiny();
     let keys = config_keys(&cfg);
-    let mut seeds = corpus("checkpoint");
-    seeds.push(checkpoint_seed());
+    let full = checkpoint_seed();
+    let mut seeds = complete(corpus("checkpoint"), &full);
+    // A corpus state.json records the CRCs of its own run's files: match them to these.
+    seeds.iter_mut().for_each(fix_crcs);
+    seeds.push(full);
     let dir = tempfile::tempdir().unwrap();
     let mutate = move |rng: &mut ChaCha8Rng, input: &mut Input, pool: &[Vec<u8>]| {
         let name = *pick(rng, &CHECKPOINT_FILES);

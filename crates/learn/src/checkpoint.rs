@@ -297,6 +297,11 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     load_vars(learner.online_variables(), &dir.join("online.safetensors"))?;
     load_vars(learner.target_variables(), &dir.join("target.safetensors"))?;
     let adam_path = dir.join("adam.safetensors");
+    // Found by tests/fuzz_loaders.rs: a huge credit hung the next episode's gradient-step loop;
+    // a non-ASCII rng seed panicked in the hex slicing (RngState::restore checks it).
+    if !(state.credit.is_finite() && (0.0..=64.0).contains(&state.credit)) {
+        return Err(LearnError::corrupt(&state_path, "credit (the replay-ratio accumulator) must be in [0, 64]"));
+    }
     let adam = read_tensors(&adam_path)?;
     let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
     for (k, u) in learner.units.iter_mut().enumerate() {

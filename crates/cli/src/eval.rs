@@ -2,12 +2,13 @@
 
 use anyhow::{Result, bail};
 use clap::Args;
-use firefront_sim::evaluation::{EvalReport, evaluate};
+use firefront_sim::evaluation::{EvalReport, Summary, evaluate};
 use firefront_sim::seeds::TEST_SEEDS;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use crate::paper;
 
 /// Runs K episodes with seeds S … S+K−1 and prints All (mean), Best (mean of the best 10 %),
 /// Intermediate (middle 80 %) and Worst (worst 10 %) of the score (fire miss, lower is better).
@@ -33,6 +34,10 @@ pub struct EvalArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Also run the heuristic on the same seeds and print its row, and, for 3 UAVs, the
+    /// paper's Table 5 rows of this UAV type.
+    #[arg(long)]
+    pub compare: bool,
 }
 
 #[derive(Serialize)]
@@ -45,6 +50,9 @@ struct JsonReport<'a> {
     threads: usize,
     #[serde(flatten)]
     report: &'a EvalReport,
+    /// The heuristic's Table 5 row on the same seeds (with --compare).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    heuristic_summary: Option<Summary>,
 }
 
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -67,6 +75,14 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     let report = evaluate(&cfg, factory.as_ref(), &seeds, threads, args.observe, &|| bar.inc(1))?;
+    let heuristic = if args.compare {
+        let scenario = ScenarioArgs { uav: Some(cfg.uav.kind), agents: Some(cfg.uav.agents), env_config: args.scenario.env_config.clone() };
+        let Resolved { config, factory } = resolve_policy("heuristic", &scenario)?;
+        bar.set_position(0);
+        Some(evaluate(&config, factory.as_ref(), &seeds, threads, false, &|| bar.inc(1))?.summary)
+    } else {
+        None
+    };
     bar.finish_and_clear();
     if args.json {
         let out = JsonReport {
@@ -77,6 +93,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             observe: args.observe,
             threads,
             report: &report,
+            heuristic_summary: heuristic,
         };
         println!("{}", serde_json::to_string(&out)?);
         return Ok(());
@@ -86,8 +103,21 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         "policy {}, {} {} UAV(s), {} episode(s) from seed {}",
         report.policy, cfg.uav.agents, cfg.uav.kind, args.episodes, args.first_seed
     );
-    println!("{:>10} {:>8} {:>8} {:>8} {:>8}", "", "All", "Best", "Interm.", "Worst");
-    println!("{:>10} {:>8.3} {:>8.3} {:>8.3} {:>8.3}", "score", s.all, s.best, s.intermediate, s.worst);
+    let row = |label: &str, r: [f64; 4], digits: usize| println!("{label:>16} {:>8.digits$} {:>8.digits$} {:>8.digits$} {:>8.digits$}", r[0], r[1], r[2], r[3]);
+    println!("{:>16} {:>8} {:>8} {:>8} {:>8}", "", "All", "Best", "Interm.", "Worst");
+    row("score", [s.all, s.best, s.intermediate, s.worst], 3);
+    if let Some(h) = heuristic {
+        row("heuristic", [h.all, h.best, h.intermediate, h.worst], 3);
+        if cfg.uav.agents == paper::TABLE5_AGENTS {
+            for (method, kind, r) in paper::TABLE5 {
+                if kind == cfg.uav.kind {
+                    row(&format!("paper {method}"), r, 2);
+                }
+            }
+        } else {
+            println!("(the paper's Table 5 is for {} UAVs)", paper::TABLE5_AGENTS);
+        }
+    }
     println!(
         "{:.0} UAV-team steps/s on {} thread(s){}",
         report.env_steps_per_sec,

@@ -5,7 +5,10 @@
 
 mod common;
 mod eval;
+mod font;
+mod paper;
 mod render;
+mod report;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +30,8 @@ enum Command {
     Train(firefront_learn::TrainArgs),
     /// Draw a run's learning curve (train.csv) as an SVG figure.
     Plot(firefront_learn::PlotArgs),
+    /// Evaluate every shipped model and the heuristic; write the results page (Table 5, Figs. 5–7).
+    Report(report::ReportArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -40,6 +45,7 @@ fn main() -> std::process::ExitCode {
         Command::Render(args) => render::run(&args),
         Command::Train(args) => firefront_learn::train(&args),
         Command::Plot(args) => firefront_learn::plot(&args),
+        Command::Report(args) => report::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

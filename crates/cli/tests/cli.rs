@@ -1,6 +1,7 @@
-//! End-to-end tests of the `firefront` binary: eval's table and JSON, render's GIFs, and clear
-//! errors on bad input.
+//! End-to-end tests of the `firefront` binary: eval's table and JSON, render's GIFs, the
+//! results page of `report` on a tiny config, and clear errors on bad input.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn firefront(args: &[&str]) -> std::process::Output {
@@ -64,6 +65,91 @@ fn render_writes_gifs() {
     for f in [&episode, &fire] {
         let bytes = std::fs::read(f).unwrap();
         assert!(bytes.starts_with(b"GIF89a"), "{}", f.display());
+        // A title bar above and a legend below the 100-cell panels.
+        let (w, h) = (u16::from_le_bytes([bytes[6], bytes[7]]), u16::from_le_bytes([bytes[8], bytes[9]]));
+        assert!(h > 120 && w >= 100, "{w} × {h}");
     }
+    // Deterministic frames; --every keeps fewer of them.
+    let again = dir.join("again.gif");
+    let out = firefront(&["render", "--seed", "3", "--every", "40", "--scale", "1", "--out", again.to_str().unwrap()]);
+    assert!(out.status.success());
+    assert_eq!(std::fs::read(&episode).unwrap(), std::fs::read(&again).unwrap());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("(9 frames)"), "{}", String::from_utf8_lossy(&out.stdout));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn eval_compare_prints_the_heuristic_and_the_paper() {
+    let out = firefront(&["eval", "--policy", "random", "--episodes", "2", "--compare"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("heuristic") && text.contains("paper MSTA") && text.contains("paper JOINT"), "{text}");
+}
+
+fn shipped_model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/msta-fixed-wing-cpu-nstep5")
+}
+
+/// The series listed in a figure's `<desc>`.
+fn series(svg: &str) -> Vec<String> {
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "not an SVG document");
+    let desc = svg.split("<desc>series:\n").nth(1).expect("a <desc>").split("</desc>").next().unwrap();
+    desc.lines().map(str::to_string).collect()
+}
+
+#[test]
+fn report_on_a_tiny_config() {
+    let dir = std::env::temp_dir().join(format!("firefront-report-test-{}", std::process::id()));
+    let models = dir.join("models");
+    std::fs::create_dir_all(models.join("msta-a")).unwrap();
+    for f in ["config.toml", "model.safetensors", "train.csv"] {
+        std::fs::copy(shipped_model().join(f), models.join("msta-a").join(f)).unwrap();
+    }
+    // A model that cannot be loaded gets no row, and the report goes on.
+    std::fs::create_dir_all(models.join("indi-broken")).unwrap();
+    std::fs::write(models.join("indi-broken/config.toml"), "method = \"indi\"\n[env.uav]\nkind = \"fixed-wing\"\nagents = 3\n").unwrap();
+    std::fs::write(models.join("indi-broken/model.safetensors"), b"not a network").unwrap();
+    let out_md = dir.join("out/results.md");
+    let args = [
+        "report", "--models", models.to_str().unwrap(), "--seeds", "2", "--out", out_md.to_str().unwrap(),
+        "--uav", "fixed-wing", "--team-sizes", "1,3", "--resamples", "200", "--quiet",
+    ];
+    let out = firefront(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = std::fs::read_to_string(&out_md).unwrap();
+    for needle in ["## Table 5: 3 UAVs", "### fixed-wing", "| MSTA | `", "| heuristic | `heuristic` |", "0.23 / 0.15 / 0.23 / 0.32", "| JOINT | no model yet |",
+        "## Figure 5", "## Figure 6", "## Figure 7", "## Commands", "firefront eval --policy heuristic --uav fixed-wing --agents 3 --episodes 2 --first-seed 1000000000",
+        "## Not evaluated", "indi-broken", "results/fig7-fixed-wing.svg"] {
+        assert!(md.contains(needle), "missing `{needle}` in:\n{md}");
+    }
+    let figures = dir.join("out/results");
+    let fig = |name: &str| std::fs::read_to_string(figures.join(name)).unwrap();
+    // Fig. 5: two panels, each the model's curve and three reference lines.
+    assert_eq!(series(&fig("fig5-fixed-wing.svg")).len(), 8);
+    assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
+    assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
+    // Twice: the same bytes.
+    let first: Vec<Vec<u8>> = ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
+        .iter()
+        .map(|f| std::fs::read(dir.join("out").join(f)).unwrap())
+        .collect();
+    let out = firefront(&args);
+    assert!(out.status.success());
+    for (k, f) in ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"].iter().enumerate() {
+        assert_eq!(first[k], std::fs::read(dir.join("out").join(f)).unwrap(), "{f} differs between two runs");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn plot_draws_the_learning_curve() {
+    let dir = std::env::temp_dir().join(format!("firefront-plot-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("curve.svg");
+    let log = shipped_model().join("train.csv");
+    let out = firefront(&["plot", "--log", log.to_str().unwrap(), "--out", svg.to_str().unwrap(), "--reference", "heuristic=0.215", "--title", "t"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = series(&std::fs::read_to_string(&svg).unwrap());
+    assert_eq!(s.len(), 4, "{s:?}"); // training score, moving average, validation, one reference
     std::fs::remove_dir_all(&dir).ok();
 }

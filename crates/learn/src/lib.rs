@@ -20,7 +20,7 @@
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
 //! | [`train`] | `firefront train` |
 //! | [`tfevents`] | TensorBoard event files |
-//! | [`plot`] | `firefront plot`: the learning curve as SVG |
+//! | [`plot`] | figures as SVG (plotters): `firefront plot`'s learning curve and the charts of `firefront report` |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
 //! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.

@@ -1,13 +1,17 @@
-//! `firefront plot`: the learning curve of a run (paper Fig. 5) as a self-contained SVG.
+//! Figures as SVG with plotters: `firefront plot` (a run's learning curve, paper Fig. 5) and
+//! the line charts of `firefront report` (learning curves, fire miss over time, scalability).
 //!
-//! Reads `train.csv` and draws the training score per episode (faint), its moving average, and
-//! the validation score "All" (points joined by a line). SVG text is drawn by the viewer, so no
-//! font or font library is needed to produce the figure.
+//! [`Panel`] describes one chart — lines, shaded bands, dashed horizontal reference lines, axis
+//! labels — and [`svg`] lays one or more panels side by side into a self-contained SVG. Only
+//! plotters' SVG backend is used: SVG text is laid out by the viewer, so no font file or font
+//! library is needed (the machine has no fontconfig). The SVG carries a `<desc>` listing its
+//! series, one per line, which the tests read. Output depends only on the data: the same
+//! inputs give the same bytes.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
+use plotters::prelude::*;
 
 /// Arguments of `firefront plot`.
 #[derive(clap::Args, Debug, Clone)]
@@ -29,37 +33,259 @@ pub struct PlotArgs {
     pub title: String,
 }
 
-struct Series {
-    episode: Vec<f64>,
-    score: Vec<f64>,
-    val: Vec<(f64, f64)>,
+/// How a line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineStyle {
+    /// A solid line, 2 px.
+    Solid,
+    /// A thin, pale line (raw per-episode values under their average).
+    Faint,
+    /// A solid line with a dot at each point.
+    Markers,
+    /// A dashed line.
+    Dashed,
 }
 
-fn read(args: &PlotArgs) -> anyhow::Result<Series> {
-    let text = std::fs::read_to_string(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().context("empty log")?.split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("log has no `{name}` column"));
-    let (ce, cs, cv) = (col("episode")?, col("score")?, col("val_all")?);
-    let mut s = Series { episode: vec![], score: vec![], val: vec![] };
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        let get = |c: usize| f.get(c).and_then(|v| v.parse::<f64>().ok());
-        if let (Some(e), Some(sc)) = (get(ce), get(cs)) {
-            s.episode.push(e);
-            s.score.push(sc);
-            if let Some(v) = get(cv) {
-                s.val.push((e, v));
-            }
+/// One line of a chart.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// Legend entry; `None` keeps it out of the legend (it still counts as a series).
+    pub label: Option<String>,
+    /// Points in drawing order.
+    pub points: Vec<(f64, f64)>,
+    /// How it is drawn.
+    pub style: LineStyle,
+    /// Index into the palette.
+    pub colour: usize,
+}
+
+/// A shaded band between two curves over the same x values (e.g. a confidence band).
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Lower edge `(x, y)`.
+    pub lower: Vec<(f64, f64)>,
+    /// Upper edge, same x values.
+    pub upper: Vec<(f64, f64)>,
+    /// Index into the palette (drawn pale).
+    pub colour: usize,
+}
+
+/// Where the legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Corner {
+    /// Top left.
+    UpperLeft,
+    /// Top right.
+    UpperRight,
+}
+
+/// One chart.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Caption above the chart.
+    pub title: String,
+    /// Label of the x axis.
+    pub x_label: String,
+    /// Label of the y axis.
+    pub y_label: String,
+    /// Lines, drawn in order over the bands.
+    pub lines: Vec<Line>,
+    /// Bands, drawn first.
+    pub bands: Vec<Band>,
+    /// Dashed horizontal lines `(label, y)` across the chart, in the legend as "label y".
+    pub references: Vec<(String, f64)>,
+    /// Legend position.
+    pub legend: Corner,
+}
+
+impl Panel {
+    /// An empty chart with a caption and axis labels, legend top right.
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+        Self { title: title.into(), x_label: x_label.into(), y_label: y_label.into(), lines: vec![], bands: vec![], references: vec![], legend: Corner::UpperRight }
+    }
+
+    /// The series drawn (lines and references), as listed in the SVG's `<desc>`.
+    pub fn series_names(&self) -> Vec<String> {
+        let lines = self.lines.iter().enumerate().map(|(k, l)| l.label.clone().unwrap_or_else(|| format!("(unlabelled {k})")));
+        lines.chain(self.references.iter().map(|(l, v)| format!("{l} {v}"))).collect()
+    }
+}
+
+/// Tableau-10 colours; references use the palette from its end.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+fn colour(k: usize) -> RGBColor {
+    PALETTE[k % PALETTE.len()]
+}
+
+fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("drawing the figure: {e}")
+}
+
+/// Lays `panels` side by side, each `panel_size` pixels, into one SVG document.
+pub fn svg(panels: &[Panel], panel_size: (u32, u32)) -> anyhow::Result<String> {
+    if panels.is_empty() {
+        bail!("a figure needs at least one panel");
+    }
+    let mut out = String::new();
+    {
+        let size = (panel_size.0 * panels.len() as u32, panel_size.1);
+        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        for (area, panel) in root.split_evenly((1, panels.len())).iter().zip(panels) {
+            draw_panel(area, panel)?;
+        }
+        root.present().map_err(err)?;
+    }
+    // A machine-readable list of the series, right after the opening tag.
+    let desc: Vec<String> = panels.iter().flat_map(|p| p.series_names()).map(|s| xml(&s)).collect();
+    let at = out.find('>').map(|i| i + 1).unwrap_or(0);
+    out.insert_str(at, &format!("\n<desc>series:\n{}\n</desc>", desc.join("\n")));
+    if !out.ends_with('\n') {
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, panel: &Panel) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let xs = panel.lines.iter().flat_map(|l| l.points.iter()).chain(panel.bands.iter().flat_map(|b| b.lower.iter())).map(|p| p.0);
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (x0, x1) = if x0.is_finite() { (x0, if x1 > x0 { x1 } else { x0 + 1.0 }) } else { (0.0, 1.0) };
+    let ys = panel.lines.iter().flat_map(|l| l.points.iter().map(|p| p.1));
+    let ys = ys.chain(panel.bands.iter().flat_map(|b| b.upper.iter().map(|p| p.1))).chain(panel.references.iter().map(|r| r.1));
+    let y_max = ys.filter(|y| y.is_finite()).fold(0.0f64, f64::max).max(0.01) * 1.08;
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 17))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, 0.0..y_max)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .light_line_style(RGBColor(240, 240, 240).stroke_width(1))
+        .bold_line_style(RGBColor(215, 215, 215).stroke_width(1))
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    for b in &panel.bands {
+        let mut pts = b.lower.clone();
+        pts.extend(b.upper.iter().rev());
+        chart.draw_series(std::iter::once(Polygon::new(pts, colour(b.colour).mix(0.18).filled()))).map_err(err)?;
+    }
+    for l in &panel.lines {
+        let c = colour(l.colour);
+        let style = match l.style {
+            LineStyle::Faint => c.mix(0.35).stroke_width(1),
+            _ => c.stroke_width(2),
+        };
+        let ann = match l.style {
+            LineStyle::Dashed => chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(err)?,
+            LineStyle::Markers => chart.draw_series(LineSeries::new(l.points.iter().copied(), style).point_size(3)).map_err(err)?,
+            _ => chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(err)?,
+        };
+        if let Some(label) = &l.label {
+            ann.label(label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(3)));
         }
     }
-    if s.episode.is_empty() {
-        bail!("{} has no episodes", args.log.display());
+    for (k, (label, v)) in panel.references.iter().enumerate() {
+        let c = colour(PALETTE.len() - 1 - (k % PALETTE.len()));
+        let style = c.stroke_width(2);
+        chart
+            .draw_series(DashedLineSeries::new([(x0, *v), (x1, *v)], 7, 5, style))
+            .map_err(err)?
+            .label(format!("{label} {v}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
     }
-    Ok(s)
+    let position = match panel.legend {
+        Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+        Corner::UpperRight => SeriesLabelPosition::UpperRight,
+    };
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85).filled())
+        .border_style(RGBColor(200, 200, 200).stroke_width(1))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    Ok(())
 }
 
-fn moving_average(v: &[f64], w: usize) -> Vec<f64> {
+fn xml(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// One run's log: per-episode columns of train.csv.
+#[derive(Debug, Clone, Default)]
+pub struct TrainLog {
+    /// Episode numbers.
+    pub episode: Vec<f64>,
+    /// Wall-clock seconds of training at the end of the episode.
+    pub wall_s: Vec<f64>,
+    /// Training score per episode.
+    pub score: Vec<f64>,
+    /// Validation rows `(episode, wall_s, [all, best, intermediate, worst])`.
+    pub validation: Vec<(f64, f64, [f64; 4])>,
+}
+
+impl TrainLog {
+    /// Reads a `train.csv` as written by `firefront train`.
+    pub fn read(path: &std::path::Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().with_context(|| format!("{} is empty", path.display()))?.split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("{} has no `{name}` column", path.display()));
+        let (ce, cw, cs) = (col("episode")?, col("wall_s")?, col("score")?);
+        let cv = [col("val_all")?, col("val_best")?, col("val_intermediate")?, col("val_worst")?];
+        let mut log = Self::default();
+        for line in lines {
+            let f: Vec<&str> = line.split(',').collect();
+            let get = |c: usize| f.get(c).and_then(|v| v.parse::<f64>().ok());
+            if let (Some(e), Some(w), Some(s)) = (get(ce), get(cw), get(cs)) {
+                log.episode.push(e);
+                log.wall_s.push(w);
+                log.score.push(s);
+                if let [Some(a), Some(b), Some(i), Some(wo)] = cv.map(get) {
+                    log.validation.push((e, w, [a, b, i, wo]));
+                }
+            }
+        }
+        if log.episode.is_empty() {
+            bail!("{} has no episodes", path.display());
+        }
+        Ok(log)
+    }
+
+    /// The validation row with the lowest All (the first of equals): the network a run keeps
+    /// in `best-model/`.
+    pub fn best_validation(&self) -> Option<(f64, f64, [f64; 4])> {
+        self.validation.iter().copied().fold(None, |best: Option<(f64, f64, [f64; 4])>, v| match best {
+            Some(b) if b.2[0] <= v.2[0] => Some(b),
+            _ => Some(v),
+        })
+    }
+}
+
+/// Moving average over the last `w` values (fewer at the start).
+pub fn moving_average(v: &[f64], w: usize) -> Vec<f64> {
     let w = w.max(1);
     let mut out = Vec::with_capacity(v.len());
     let mut sum = 0.0;
@@ -73,92 +299,31 @@ fn moving_average(v: &[f64], w: usize) -> Vec<f64> {
     out
 }
 
-fn nice_step(range: f64, ticks: f64) -> f64 {
-    let raw = range / ticks;
-    let mag = 10f64.powf(raw.log10().floor());
-    let n = raw / mag;
-    mag * if n < 1.5 { 1.0 } else if n < 3.5 { 2.0 } else if n < 7.5 { 5.0 } else { 10.0 }
+/// Parses `--reference LABEL=VALUE` options.
+pub fn parse_references(refs: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
+    refs.iter()
+        .map(|r| {
+            let (label, value) = r.split_once('=').with_context(|| format!("--reference `{r}`: expected LABEL=VALUE"))?;
+            Ok((label.to_string(), value.parse::<f64>().with_context(|| format!("--reference `{r}`: bad value"))?))
+        })
+        .collect()
 }
 
-/// Renders the SVG of a log.
+/// Renders the SVG of `firefront plot`: training score (faint), its moving average, validation
+/// All (dots), and the reference lines.
 pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
-    let s = read(args)?;
-    let mut refs = Vec::new();
-    for r in &args.reference {
-        let (label, value) = r.split_once('=').with_context(|| format!("--reference `{r}`: expected LABEL=VALUE"))?;
-        refs.push((label.to_string(), value.parse::<f64>().with_context(|| format!("--reference `{r}`: bad value"))?));
+    let log = TrainLog::read(&args.log)?;
+    let mut panel = Panel::new(args.title.clone(), "training episode", "score (fire miss, lower is better)");
+    panel.references = parse_references(&args.reference)?;
+    let zip = |ys: &[f64]| log.episode.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
+    panel.lines.push(Line { label: Some("training score (ε-greedy)".into()), points: zip(&log.score), style: LineStyle::Faint, colour: 0 });
+    let avg = moving_average(&log.score, args.window);
+    panel.lines.push(Line { label: Some(format!("moving average over {} episodes", args.window.max(1))), points: zip(&avg), style: LineStyle::Solid, colour: 0 });
+    if !log.validation.is_empty() {
+        let pts = log.validation.iter().map(|v| (v.0, v.2[0])).collect();
+        panel.lines.push(Line { label: Some("validation All (greedy)".into()), points: pts, style: LineStyle::Markers, colour: 1 });
     }
-    let (w, h) = (800.0, 480.0);
-    let (l, r, t, b) = (70.0, 20.0, 40.0, 60.0);
-    let x_max = s.episode.iter().cloned().fold(1.0, f64::max);
-    let y_max = s.score.iter().chain(refs.iter().map(|x| &x.1)).cloned().fold(0.0, f64::max).clamp(0.1, 1.0);
-    let px = |x: f64| l + (w - l - r) * x / x_max;
-    let py = |y: f64| h - b - (h - t - b) * (y / y_max).clamp(0.0, 1.0);
-    let mut svg = String::new();
-    let _ = writeln!(svg, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="13">"#);
-    let _ = writeln!(svg, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
-    let _ = writeln!(svg, r#"<text x="{}" y="24" text-anchor="middle" font-size="16">{}</text>"#, w / 2.0, xml(&args.title));
-    // Grid and ticks.
-    let ys = nice_step(y_max, 5.0);
-    let mut y = 0.0;
-    while y <= y_max + 1e-9 {
-        let _ = writeln!(svg, r##"<line x1="{l}" x2="{0}" y1="{1}" y2="{1}" stroke="#ddd"/><text x="{2}" y="{3}" text-anchor="end">{y:.2}</text>"##, w - r, py(y), l - 6.0, py(y) + 4.0);
-        y += ys;
-    }
-    let xs = nice_step(x_max, 8.0);
-    let mut x = 0.0;
-    while x <= x_max + 1e-9 {
-        let _ = writeln!(svg, r##"<line x1="{0}" x2="{0}" y1="{t}" y2="{1}" stroke="#eee"/><text x="{0}" y="{2}" text-anchor="middle">{x}</text>"##, px(x), h - b, h - b + 18.0);
-        x += xs;
-    }
-    let _ = writeln!(svg, r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#, w - l - r, h - t - b);
-    let _ = writeln!(svg, r#"<text x="{}" y="{}" text-anchor="middle">training episode</text>"#, (l + w - r) / 2.0, h - 18.0);
-    let _ = writeln!(svg, r#"<text transform="translate(18 {}) rotate(-90)" text-anchor="middle">score (fire miss, lower is better)</text>"#, (t + h - b) / 2.0);
-    let path = |pts: &mut dyn Iterator<Item = (f64, f64)>| {
-        let mut d = String::new();
-        for (i, (x, y)) in pts.enumerate() {
-            let _ = write!(d, "{}{:.1},{:.1} ", if i == 0 { "M" } else { "L" }, px(x), py(y));
-        }
-        d
-    };
-    let raw = path(&mut s.episode.iter().cloned().zip(s.score.iter().cloned()));
-    let _ = writeln!(svg, r##"<path d="{raw}" fill="none" stroke="#9ecae1" stroke-width="0.7"/>"##);
-    let avg = moving_average(&s.score, args.window);
-    let ma = path(&mut s.episode.iter().cloned().zip(avg));
-    let _ = writeln!(svg, r##"<path d="{ma}" fill="none" stroke="#08519c" stroke-width="2"/>"##);
-    if !s.val.is_empty() {
-        let vp = path(&mut s.val.iter().cloned());
-        let _ = writeln!(svg, r##"<path d="{vp}" fill="none" stroke="#e6550d" stroke-width="1.5"/>"##);
-        for &(x, y) in &s.val {
-            let _ = writeln!(svg, r##"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="#e6550d"/>"##, px(x), py(y));
-        }
-    }
-    let colors = ["#31a354", "#756bb1", "#636363", "#de2d26"];
-    for (k, (label, v)) in refs.iter().enumerate() {
-        let c = colors[k % colors.len()];
-        // Labels alternate between the right and the left end so that close lines stay legible.
-        let (tx, anchor) = if k % 2 == 0 { (w - r - 4.0, "end") } else { (l + 4.0, "start") };
-        let _ = writeln!(svg, r#"<line x1="{l}" x2="{0}" y1="{1}" y2="{1}" stroke="{c}" stroke-dasharray="6 4"/><text x="{2}" y="{3}" fill="{c}" text-anchor="{anchor}">{4} {v}</text>"#, w - r, py(*v), tx, py(*v) - 4.0, xml(label));
-    }
-    // Legend, top right: the curves start high on the left (ε = 1) and end low, and a good
-    // run's validation points lie near the bottom.
-    let (lx, ly) = (w - r - 290.0, t + 22.0);
-    let _ = writeln!(svg, r##"<rect x="{}" y="{}" width="290" height="62" fill="white" fill-opacity="0.85" stroke="#ccc"/>"##, lx - 6.0, ly - 12.0);
-    let legend = [
-        ("#9ecae1", "training score (1 UAV, ε-greedy)".to_string()),
-        ("#08519c", format!("moving average over {} episodes", args.window.max(1))),
-        ("#e6550d", "validation All (greedy)".to_string()),
-    ];
-    for (k, (c, label)) in legend.iter().enumerate() {
-        let yy = ly + 18.0 * k as f64;
-        let _ = writeln!(svg, r#"<line x1="{lx}" x2="{}" y1="{yy}" y2="{yy}" stroke="{c}" stroke-width="3"/><text x="{}" y="{}">{}</text>"#, lx + 24.0, lx + 30.0, yy + 4.0, xml(label));
-    }
-    svg.push_str("</svg>\n");
-    Ok(svg)
-}
-
-fn xml(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    svg(&[panel], (820, 500))
 }
 
 /// Runs `firefront plot`.
@@ -166,4 +331,29 @@ pub fn plot(args: &PlotArgs) -> anyhow::Result<()> {
     let svg = render_svg(args)?;
     std::fs::write(&args.out, svg).with_context(|| format!("writing {}", args.out.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn svg_lists_its_series_and_is_deterministic() {
+        let mut p = Panel::new("t", "x", "y");
+        p.lines.push(Line { label: Some("a & b".into()), points: vec![(0.0, 0.5), (1.0, 0.25)], style: LineStyle::Markers, colour: 0 });
+        p.lines.push(Line { label: None, points: vec![(0.0, 0.1), (1.0, 0.2)], style: LineStyle::Dashed, colour: 1 });
+        p.bands.push(Band { lower: vec![(0.0, 0.1), (1.0, 0.1)], upper: vec![(0.0, 0.3), (1.0, 0.3)], colour: 0 });
+        p.references.push(("paper".into(), 0.23));
+        let a = svg(&[p.clone(), p.clone()], (300, 200)).unwrap();
+        assert!(a.starts_with("<svg") && a.trim_end().ends_with("</svg>"));
+        assert!(a.contains("<desc>series:\na &amp; b\n(unlabelled 1)\npaper 0.23\na &amp; b\n"), "{}", &a[..300]);
+        assert_eq!(a, svg(&[p.clone(), p], (300, 200)).unwrap());
+    }
+
+    #[test]
+    fn moving_average_and_best_validation() {
+        assert_eq!(moving_average(&[1.0, 3.0, 5.0], 2), vec![1.0, 2.0, 4.0]);
+        let log = TrainLog { validation: vec![(1.0, 1.0, [0.5; 4]), (2.0, 2.0, [0.3; 4]), (3.0, 3.0, [0.3; 4])], ..Default::default() };
+        assert_eq!(log.best_validation().unwrap().0, 2.0);
+    }
 }

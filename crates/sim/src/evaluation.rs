@@ -19,6 +19,7 @@ use crate::config::EnvConfig;
 use crate::env::{Env, Observations};
 use crate::error::EnvError;
 use crate::policy::Policy;
+use crate::stats::mean;
 
 /// Paper Table 5 row.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -31,10 +32,6 @@ pub struct Summary {
     pub intermediate: f64,
     /// Mean of the worst (highest) 10 %.
     pub worst: f64,
-}
-
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
 }
 
 /// Summarises episode scores as a Table 5 row.
@@ -110,6 +107,8 @@ pub struct EvalReport {
     pub missed_mean: Vec<f64>,
     /// Mean fire miss `M_t` per step over the episodes (paper Fig. 6).
     pub fire_miss_mean: Vec<f64>,
+    /// Sample standard deviation of `M_t` per step over the episodes (0 with one episode).
+    pub fire_miss_sd: Vec<f64>,
     /// UAV-team steps per second of wall-clock time, over all threads.
     pub env_steps_per_sec: f64,
     /// Wall-clock seconds.
@@ -165,16 +164,22 @@ pub fn evaluate(
     let mut burning_mean = vec![0.0; len];
     let mut missed_mean = vec![0.0; len];
     let mut fire_miss_mean = vec![0.0; len];
+    let mut fire_miss_sq = vec![0.0; len];
     for r in &results {
         let total: u64 = r.burning.iter().map(|&b| b as u64).sum();
         for t in 0..len {
             burning_mean[t] += r.burning[t] as f64 / n;
             missed_mean[t] += r.missed[t] as f64 / n;
             if total > 0 {
-                fire_miss_mean[t] += r.missed[t] as f64 / total as f64 / n;
+                let m = r.missed[t] as f64 / total as f64;
+                fire_miss_mean[t] += m / n;
+                fire_miss_sq[t] += m * m;
             }
         }
     }
+    let fire_miss_sd: Vec<f64> = (0..len)
+        .map(|t| if results.len() < 2 { 0.0 } else { ((fire_miss_sq[t] - n * fire_miss_mean[t] * fire_miss_mean[t]) / (n - 1.0)).max(0.0).sqrt() })
+        .collect();
     let scores: Vec<f64> = results.iter().map(|r| r.score).collect();
     Ok(EvalReport {
         policy: name,
@@ -185,6 +190,7 @@ pub fn evaluate(
         burning_mean,
         missed_mean,
         fire_miss_mean,
+        fire_miss_sd,
         env_steps_per_sec: (results.len() * len) as f64 / seconds.max(1e-9),
         seconds,
     })

@@ -16,6 +16,7 @@
 //! | [`batch`] | | many environments stepped in parallel |
 //! | [`policy`] | | `still`, `random`, `heuristic` and the trait learned policies implement |
 //! | [`evaluation`] | §VI, Table 5 | episodes on fixed seeds, Table 5 summary, fire-miss curve |
+//! | [`stats`] | | mean, standard deviation, bootstrap interval of the mean (fixed seed) |
 //! | [`config`] | Table 4 | every parameter, paper preset as default |
 //! | [`seeds`] | | random streams and the train / validation / test seed ranges |
 //!
@@ -39,6 +40,7 @@ pub mod observation;
 pub mod policy;
 pub mod seeds;
 pub mod sensing;
+pub mod stats;
 pub mod timeline;
 pub mod uav;
 

@@ -6,7 +6,8 @@
 //! their `config.toml` names the method (`method = "msta"`, `"vdn"`, …), the UAV type and the
 //! team they were trained with. MSTA, VDN and QMIX serve any team size; INDI and JOINT (and a
 //! method this command does not know) only the size they were trained with. A model that cannot
-//! be loaded or evaluated gets no row or point and is listed under "Not evaluated".
+//! be loaded or evaluated gets no row or point and is listed under "Not evaluated". The
+//! built-in `random` and `still` policies appear in Table 5 as lower baselines.
 //!
 //! One model per method and UAV type represents the method in Figs. 6 and 7: the one with the
 //! lowest best-validation All in its `train.csv` (validation seeds, never the test seeds).
@@ -180,8 +181,13 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 enum Who {
     Heuristic,
+    /// A built-in baseline of Table 5 only: `random` or `still`.
+    Baseline(&'static str),
     Model(usize),
 }
+
+/// The built-in baselines below the heuristic in Table 5.
+const BASELINES: [&str; 2] = ["random", "still"];
 
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 struct Job {
@@ -237,6 +243,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     for &kind in &kinds {
         let kr = kind_rank(kind);
         jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: paper::TABLE5_AGENTS });
+        for b in BASELINES {
+            jobs.insert(Job { kind_rank: kr, who: Who::Baseline(b), agents: paper::TABLE5_AGENTS });
+        }
         for &n in &sizes {
             jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: n });
         }
@@ -263,10 +272,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         let kind = kinds.iter().copied().find(|k| kind_rank(*k) == job.kind_rank).expect("a listed kind");
         let (policy, label) = match &job.who {
             Who::Heuristic => ("heuristic".to_string(), "heuristic".to_string()),
+            Who::Baseline(b) => (b.to_string(), b.to_string()),
             Who::Model(i) => (models[*i].path.display().to_string(), models[*i].name.clone()),
         };
         bar.set_message(format!("{label}, {} {kind}", job.agents));
-        let command = eval_command(&policy, kind, job.agents, args, matches!(job.who, Who::Heuristic));
+        let command = eval_command(&policy, kind, job.agents, args, !matches!(job.who, Who::Model(_)));
         match evaluate_job(&policy, kind, job.agents, &seeds, threads, &bar) {
             Ok(report) => {
                 let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
@@ -512,6 +522,12 @@ impl Page<'_> {
             if let Some(o) = self.get(kind, Who::Heuristic, n) {
                 let [al, b, im, w] = row4(&o.summary);
                 writeln!(md, "| heuristic | `heuristic` | {al} | [{}, {}] | {b} | {im} | {w} | — | none (no learning) |", f3(o.interval.0), f3(o.interval.1))?;
+            }
+            for name in BASELINES {
+                if let Some(o) = self.get(kind, Who::Baseline(name), n) {
+                    let [al, b, im, w] = row4(&o.summary);
+                    writeln!(md, "| baseline | `{name}` | {al} | [{}, {}] | {b} | {im} | {w} | — | none |", f3(o.interval.0), f3(o.interval.1))?;
+                }
             }
             for (method, k, r) in paper::TABLE5.iter() {
                 if *k == kind && !methods_shown.iter().any(|m| m.eq_ignore_ascii_case(method)) {

@@ -177,6 +177,8 @@ where
         .map_err(err)?;
     chart
         .configure_mesh()
+        .x_label_formatter(&|x| tick(*x))
+        .y_label_formatter(&|y| tick(*y))
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
         .light_line_style(RGBColor(240, 240, 240).stroke_width(1))
@@ -202,7 +204,8 @@ where
             _ => chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(err)?,
         };
         if let Some(label) = &l.label {
-            ann.label(label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(3)));
+            let legend_style = if l.style == LineStyle::Faint { c.mix(0.35).stroke_width(3) } else { c.stroke_width(3) };
+            ann.label(label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], legend_style));
         }
     }
     for (k, (label, v)) in panel.references.iter().enumerate() {
@@ -227,6 +230,16 @@ where
         .draw()
         .map_err(err)?;
     Ok(())
+}
+
+/// An axis tick label: integers without a decimal point, other values with up to 3 decimals.
+fn tick(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{}", v.round() as i64)
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').to_string()
+    }
 }
 
 fn xml(s: &str) -> String {

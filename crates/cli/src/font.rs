@@ -102,7 +102,7 @@ mod tests {
         let mut px = vec![0u8; w * h];
         draw(&mut px, w, 1, 1, "1a", 1, 7);
         // The stem of "1" is column 2 of its glyph, rows 0..7.
-        assert!((1..8).all(|r| px[(1 + r) * w + 3] == 7));
+        assert!((0..7).all(|r| px[(1 + r) * w + 3] == 7));
         assert!(px.iter().filter(|&&p| p == 7).count() > 10);
         draw(&mut px, w, 15, 5, "WWW", 2, 9); // clipped, no panic
         assert_eq!(width("abc", 2), 36);

@@ -167,7 +167,8 @@ where
     let (x0, x1) = if x0.is_finite() { (x0, if x1 > x0 { x1 } else { x0 + 1.0 }) } else { (0.0, 1.0) };
     let ys = panel.lines.iter().flat_map(|l| l.points.iter().map(|p| p.1));
     let ys = ys.chain(panel.bands.iter().flat_map(|b| b.upper.iter().map(|p| p.1))).chain(panel.references.iter().map(|r| r.1));
-    let y_max = ys.filter(|y| y.is_finite()).fold(0.0f64, f64::max).max(0.01) * 1.08;
+    let y_max = ys.filter(|y| y.is_finite()).fold(0.0f64, f64::max);
+    let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 17))
         .margin(12)

@@ -11,6 +11,10 @@ paper's score once truncated), ``burning`` and ``missed``; ``reset`` infos hold 
 Seeding: ``reset(seed=s)`` plays the simulator's episode ``s``; a ``reset()`` without a seed
 draws the next episode seed from a generator seeded by the last explicit seed (or by fresh
 entropy if there was none), so a seeded sequence of resets is reproducible.
+
+Observations are ``{"image", "vector"}`` dicts, or one array per UAV with ``obs_format="flat"``
+or ``"image"`` (see :mod:`firefront.spaces`). The env pickles and copies (``pickle``,
+``copy.deepcopy``, cloudpickle) at any point, mid-episode included: see :mod:`firefront._replay`.
 """
 
 from __future__ import annotations
@@ -24,25 +28,29 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from . import _firefront
 from ._config import check_seed, config_json
-from .spaces import observation_space, state_space
+from ._replay import Replayable
+from .spaces import Layout, state_space
 
 
-class FirefrontParallelEnv(ParallelEnv):
+class FirefrontParallelEnv(Replayable, ParallelEnv):
     """A team of ``agents`` UAVs of type ``uav`` monitoring a wildfire (paper preset by default).
 
     Keyword arguments: ``render_mode`` (``None`` or ``"rgb_array"``), ``render_scale`` (pixels
-    per cell of ``render()``), and any config key of :mod:`firefront._config`
+    per cell of ``render()``), ``obs_format`` (``"dict"``, ``"flat"`` or ``"image"``, see
+    :mod:`firefront.spaces`), and any config key of :mod:`firefront._config`
     (e.g. ``kappa=0.1, wind_max=0, d_sight=8, size=32, scales=[1, 4]``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "name": "firefront_v0", "is_parallelizable": True, "render_fps": 2}
 
-    def __init__(self, uav: str = "fixed-wing", agents: int = 3, render_mode: str | None = None, render_scale: int = 4, **config: Any):
+    def __init__(self, uav: str = "fixed-wing", agents: int = 3, render_mode: str | None = None, render_scale: int = 4, obs_format: str = "dict", **config: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self._sim = _firefront.Simulator(config_json(uav=uav, agents=agents, **config))
+        self._config_json = config_json(uav=uav, agents=agents, **config)
+        self._sim = self._new_core()
+        self._episode: int | None = None
+        self._log: list[list[int]] = []
         self._sim.render(render_scale)  # checks the scale now rather than at the first render
         self.render_mode = render_mode
         self.render_scale = render_scale
@@ -52,13 +60,15 @@ class FirefrontParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._n_actions = self._sim.n_actions
-        self.observation_spaces = {a: observation_space(self.config) for a in self.possible_agents}
+        self._layout = Layout(self.config, obs_format)
+        self.observation_spaces = {a: self._layout.space for a in self.possible_agents}
         self.action_spaces = {a: gymnasium.spaces.Discrete(self._n_actions) for a in self.possible_agents}
         self.state_space = state_space(self.config)
         self._rng = np.random.default_rng()
 
-    def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
-        """``{"image": Box, "vector": Box}`` of one UAV (see :mod:`firefront.spaces`)."""
+    def observation_space(self, agent: str) -> gymnasium.spaces.Space:
+        """``{"image": Box, "vector": Box}`` of one UAV, or its ``Box`` with ``obs_format``
+        ``"flat"`` or ``"image"`` (see :mod:`firefront.spaces`)."""
         return self.observation_spaces[self._agent(agent)]
 
     def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
@@ -70,9 +80,9 @@ class FirefrontParallelEnv(ParallelEnv):
             raise ValueError(f"unknown agent {agent!r}; the agents are {self.possible_agents}")
         return agent
 
-    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
-        # Views into the step's fresh arrays: no copy.
-        return {a: {"image": images[i], "vector": vectors[i]} for i, a in enumerate(self.possible_agents)}
+    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, Any]:
+        # "dict": views into the step's fresh arrays, no copy.
+        return {a: self._layout.encode(images[i], vectors[i]) for i, a in enumerate(self.possible_agents)}
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Starts an episode; ``options`` are accepted for API compatibility and unused."""
@@ -82,6 +92,7 @@ class FirefrontParallelEnv(ParallelEnv):
         else:
             episode = int(self._rng.integers(0, 2**63))
         images, vectors = self._sim.reset(episode)
+        self._episode, self._log = episode, []
         self.agents = self.possible_agents[:]
         return self._observations(images, vectors), {a: {"seed": episode} for a in self.agents}
 
@@ -111,7 +122,9 @@ class FirefrontParallelEnv(ParallelEnv):
     def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
         """One UAV step for the whole team; returns observations, rewards, terminations,
         truncations and infos, one entry per agent."""
-        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step(self._joint_action(actions))
+        joint = self._joint_action(actions)
+        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step(joint)
+        self._log.append(joint)
         agents = self.possible_agents
         observations = self._observations(images, vectors)
         rewards = dict.fromkeys(agents, float(reward))

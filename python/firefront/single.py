@@ -7,6 +7,10 @@ and is truncated after ``length`` steps. ``info`` holds ``t``, ``fire_miss``, ``
 ``burning`` and ``missed`` after a step, the episode ``seed`` after a reset. Seeding follows
 Gymnasium: ``reset(seed=s)`` seeds ``np_random`` and plays the simulator's episode ``s``; a
 ``reset()`` without a seed plays an episode seed drawn from ``np_random``.
+
+``obs_format="flat"`` or ``"image"`` gives one array instead of the dict (see
+:mod:`firefront.spaces`). The env pickles and copies at any point, mid-episode included (see
+:mod:`firefront._replay`).
 """
 
 from __future__ import annotations
@@ -18,30 +22,34 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from . import _firefront
 from ._config import check_seed, config_json
-from .spaces import observation_space
+from ._replay import Replayable
+from .spaces import Layout
 
 
-class FirefrontEnv(gymnasium.Env):
+class FirefrontEnv(Replayable, gymnasium.Env):
     """A single UAV of type ``uav`` (paper preset by default); keyword arguments as for
     :class:`firefront.parallel.FirefrontParallelEnv`, except that the team size is 1."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, uav: str = "fixed-wing", render_mode: str | None = None, render_scale: int = 4, **config: Any):
+    def __init__(self, uav: str = "fixed-wing", render_mode: str | None = None, render_scale: int = 4, obs_format: str = "dict", **config: Any):
         if config.get("agents", 1) != 1:
             raise ValueError(f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams")
         config.pop("agents", None)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self._sim = _firefront.Simulator(config_json(uav=uav, agents=1, **config))
+        self._config_json = config_json(uav=uav, agents=1, **config)
+        self._sim = self._new_core()
+        self._episode: int | None = None
+        self._log: list[list[int]] = []
         self._sim.render(render_scale)  # checks the scale now rather than at the first render
         self.render_mode = render_mode
         self.render_scale = render_scale
         self.config: dict[str, Any] = json.loads(self._sim.config_json())
         self.kind: str = self.config["uav"]["kind"]
-        self.observation_space = observation_space(self.config)
+        self._layout = Layout(self.config, obs_format)
+        self.observation_space = self._layout.space
         self.action_space = gymnasium.spaces.Discrete(self._sim.n_actions)
         self._over = True
 
@@ -52,8 +60,9 @@ class FirefrontEnv(gymnasium.Env):
         if episode is None:
             episode = int(self.np_random.integers(0, 2**63))
         images, vectors = self._sim.reset(episode)
+        self._episode, self._log = episode, []
         self._over = False
-        return {"image": images[0], "vector": vectors[0]}, {"seed": episode}
+        return self._layout.encode(images[0], vectors[0]), {"seed": episode}
 
     def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
         """One UAV step."""
@@ -66,9 +75,10 @@ class FirefrontEnv(gymnasium.Env):
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action {a} is out of range: a {self.kind} UAV has actions 0..{self.action_space.n}")
         images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step([a])
+        self._log.append([a])
         self._over = truncated
         info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
-        return {"image": images[0], "vector": vectors[0]}, float(reward), False, truncated, info
+        return self._layout.encode(images[0], vectors[0]), float(reward), False, truncated, info
 
     def render(self) -> np.ndarray | None:
         """An RGB picture (uint8, north up) in ``rgb_array`` mode; ``None`` otherwise."""

@@ -16,6 +16,17 @@ even outside the forest every value is finite and inside its box.
 
 The global ``state`` (for centralised training) is belief and coverage of every cell, then
 ``[x, y, ψ, φ]`` per UAV: ``2 · height · width + 4 N`` floats.
+
+:class:`Layout` offers the same observation in the layouts that the default models of other
+libraries take (the ``obs_format`` keyword of every environment):
+
+- ``"dict"`` (default): the ``{"image", "vector"}`` ``Dict`` above (SB3's ``MultiInputPolicy``);
+- ``"flat"``: one ``Box((C·S·S + V,))``, the image flattened in ``(C, S, S)`` order followed by
+  the vector, with the bounds of both (SB3's ``MlpPolicy``, RLlib's default MLP encoder);
+- ``"image"``: one channels-last ``Box(0, 1, (S, S, C + V))``: the ``C`` image layers, then one
+  constant plane per vector component, scaled from its bounds to ``[0, 1]`` (RLlib's default
+  CNN encoder, which wants ``H × W × C``; its default filters exist for sides 10, 42, 64, 84
+  and 96, other sides need ``conv_filters`` in the model config).
 """
 
 from __future__ import annotations
@@ -25,6 +36,9 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+
+#: The accepted values of the ``obs_format`` keyword, the default first.
+OBS_FORMATS = ("dict", "flat", "image")
 
 def _reach(cfg: dict[str, Any]) -> tuple[float, float]:
     """Lowest and highest coordinate offset a UAV can reach outside the grid, in cells."""
@@ -78,3 +92,42 @@ def state_space(cfg: dict[str, Any]) -> spaces.Box:
     low = np.array([0.0] * (2 * cells) + pose_low * n, dtype=np.float32)
     high = np.array([1.0] * (2 * cells) + pose_high * n, dtype=np.float32)
     return spaces.Box(low, high, dtype=np.float32)
+
+
+class Layout:
+    """One UAV's observation in the layout ``obs_format`` (one of :data:`OBS_FORMATS`), with
+    ``lead`` extra leading dimensions in its space (a team axis): ``space``, and ``encode``,
+    which turns the simulator's arrays into that layout."""
+
+    def __init__(self, cfg: dict[str, Any], obs_format: str = "dict", lead: tuple[int, ...] = ()):
+        if obs_format not in OBS_FORMATS:
+            raise ValueError(f"unknown obs_format {obs_format!r}; accepted: {', '.join(map(repr, OBS_FORMATS))} (default 'dict')")
+        self.name = obs_format
+        o = cfg["observation"]
+        self._channels, self._size = 2 * len(o["scales"]), o["size"]
+        self._low, high = vector_bounds(cfg)
+        width = high - self._low
+        # A component whose bounds coincide carries no information: its plane is 0.
+        self._inv_width = np.divide(1.0, width, out=np.zeros_like(width), where=width > 0).astype(np.float32)
+        c, s, v = self._channels, self._size, self._low.size
+        if obs_format == "dict":
+            self.space: spaces.Space = observation_space(cfg, lead)
+        elif obs_format == "flat":
+            low = np.concatenate([np.zeros(c * s * s, np.float32), self._low])
+            high = np.concatenate([np.ones(c * s * s, np.float32), high])
+            shape = (*lead, low.size)
+            self.space = spaces.Box(np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32)
+        else:
+            self.space = spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, s, s, c + v), np.float32)
+
+    def encode(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, np.ndarray] | np.ndarray:
+        """``images (…, C, S, S)`` and ``vectors (…, V)`` with any common leading dimensions in
+        this layout. ``"dict"`` returns the arrays themselves (no copy); the others new arrays."""
+        if self.name == "dict":
+            return {"image": images, "vector": vectors}
+        lead = images.shape[:-3]
+        if self.name == "flat":
+            return np.concatenate([images.reshape(*lead, -1), vectors], axis=-1)
+        scaled = np.clip((vectors - self._low) * self._inv_width, np.float32(0.0), np.float32(1.0))
+        planes = np.broadcast_to(scaled[..., None, None, :], (*lead, self._size, self._size, scaled.shape[-1]))
+        return np.concatenate([np.moveaxis(images, -3, -1), planes], axis=-1)

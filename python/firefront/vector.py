@@ -15,6 +15,11 @@ observations with reward 0. ``reset(seed=s)`` plays episodes ``s, s + 1, …``; 
 without an explicit seed take seeds drawn from ``np_random``. ``infos`` hold per
 sub-environment ``t``, ``fire_miss``, ``score``, ``burning`` and ``missed`` after a step and
 ``seed`` after a reset, each with Gymnasium's ``_key`` mask.
+
+``obs_format="flat"`` or ``"image"`` gives one array per sub-environment instead of the dict
+(see :mod:`firefront.spaces`; with a team, one per UAV along the team axis). The vector env
+pickles and copies at any point (see :mod:`firefront._replay`): the copy replays the current
+episodes of every sub-environment, and an autoreset pending in the original is pending in it.
 """
 
 from __future__ import annotations
@@ -31,7 +36,8 @@ from gymnasium.vector.utils import batch_space
 
 from . import _firefront
 from ._config import check_seed, config_json
-from .spaces import observation_space
+from ._replay import Replayable
+from .spaces import Layout
 
 
 def _count(name: str, value: Any, least: int) -> int:
@@ -44,39 +50,47 @@ def _count(name: str, value: Any, least: int) -> int:
     return n
 
 
-class FirefrontVectorEnv(VectorEnv):
+class FirefrontVectorEnv(Replayable, VectorEnv):
     """``num_envs`` environments of ``agents`` UAVs of type ``uav`` on ``threads`` threads
-    (0: one per core); further keyword arguments are config keys as for
-    :class:`firefront.parallel.FirefrontParallelEnv`."""
+    (0: one per core); ``obs_format`` as for :class:`firefront.parallel.FirefrontParallelEnv`;
+    further keyword arguments are config keys as for that class."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    _core = "_batch"
 
-    def __init__(self, num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, render_mode: str | None = None, **config: Any):
+    def __init__(self, num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, render_mode: str | None = None, obs_format: str = "dict", **config: Any):
         if render_mode is not None:
             raise ValueError(f"the vector environment does not render (render_mode must be None, got {render_mode!r})")
         self.num_envs = _count("num_envs", num_envs, 1)
         team = _count("agents", agents, 1)
-        self._batch = _firefront.Batch(config_json(uav=uav, agents=team, **config), self.num_envs, _count("threads", threads, 0))
+        self._config_json = config_json(uav=uav, agents=team, **config)
+        self._threads = _count("threads", threads, 0)
+        self._batch = self._new_core()
+        self._episode: list[int] | None = None  # the seeds of the current episodes
+        self._log: list[np.ndarray] = []
         self.render_mode = None
         self.config: dict[str, Any] = json.loads(self._batch.config_json())
         self.kind: str = self.config["uav"]["kind"]
         self.team = team
         n_actions = self._batch.n_actions
+        self._layout = Layout(self.config, obs_format, () if team == 1 else (team,))
+        self.single_observation_space = self._layout.space
         if team == 1:
-            self.single_observation_space = observation_space(self.config)
             self.single_action_space = gymnasium.spaces.Discrete(n_actions)
         else:
-            self.single_observation_space = observation_space(self.config, (team,))
             self.single_action_space = gymnasium.spaces.MultiDiscrete([n_actions] * team)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._started = False
         self._autoreset = False
 
-    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, np.ndarray]:
+    def _new_core(self) -> _firefront.Batch:
+        return _firefront.Batch(self._config_json, self.num_envs, self._threads)
+
+    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> Any:
         if self.team == 1:  # views without the team axis: no copy
-            return {"image": images[:, 0], "vector": vectors[:, 0]}
-        return {"image": images, "vector": vectors}
+            return self._layout.encode(images[:, 0], vectors[:, 0])
+        return self._layout.encode(images, vectors)
 
     def _infos(self, **values: np.ndarray) -> dict[str, np.ndarray]:
         infos: dict[str, np.ndarray] = {}
@@ -87,6 +101,7 @@ class FirefrontVectorEnv(VectorEnv):
 
     def _start(self, seeds: list[int]) -> tuple[dict, dict]:
         images, vectors = self._batch.reset(seeds)
+        self._episode, self._log = seeds, []
         self._started, self._autoreset = True, False
         return self._observations(images, vectors), self._infos(seed=np.array(seeds, dtype=np.uint64))
 
@@ -122,7 +137,9 @@ class FirefrontVectorEnv(VectorEnv):
             raise ValueError(f"actions must have shape {self.action_space.shape} (sub-environments{'' if self.team == 1 else ' × UAVs'}), got {a.shape}")
         if not np.issubdtype(a.dtype, np.integer):
             raise ValueError(f"actions must be integers, got dtype {a.dtype}")
-        images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t = self._batch.step(np.ascontiguousarray(a, dtype=np.int64).reshape(-1))
+        flat = np.array(a, dtype=np.int64).reshape(-1)  # a copy: the log must not alias the caller's array
+        images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t = self._batch.step(flat)
+        self._log.append(flat)
         self._autoreset = bool(truncated.all())
         infos = self._infos(t=np.full(self.num_envs, t), fire_miss=fire_miss, score=scores, burning=burning, missed=missed)
         return self._observations(images, vectors), rewards, np.zeros(self.num_envs, dtype=np.bool_), truncated, infos

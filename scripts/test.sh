@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command: installs what is missing (scripts/setup.sh), runs every Rust test
-# of the workspace (simulator, learner, CLI), then the Python package's tests.
+# of the workspace (simulator, learner, CLI), then the Python package's tests, whose sweep test
+# runs the `firefront` binary that `cargo test` has just built (target/debug, test profile).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$here/setup.sh"
@@ -9,4 +10,4 @@ cd "$root"
 echo "== cargo test --workspace" >&2
 cargo test --workspace --quiet
 echo "== python tests" >&2
-"$here/test-python.sh"
+FIREFRONT="$root/target/debug/firefront" "$here/test-python.sh"

@@ -7,8 +7,9 @@ attributes as usual (spaces, generators, agents, anything a wrapper or ``gymnasi
 without the core, and rebuilds the core on unpickling by resetting to the same seed(s) and
 replaying the recorded actions. A copy made mid-episode therefore continues exactly like the
 original: the same observations, rewards and infos for the same actions. ``pickle``,
-``copy.deepcopy``, ``copy.copy`` and cloudpickle all go through these methods. The cost of a copy
-is one replay of the episode so far (at most ``length`` steps).
+``copy.deepcopy`` and cloudpickle all go through these methods (``copy.copy`` too, which, being
+shallow, shares the generators and spaces with the original but gets its own core and action
+log). The cost of a copy is one replay of the episode so far (at most ``length`` steps).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class Replayable:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._log = list(self._log)  # a shallow copy's own log (its entries are never mutated)
         setattr(self, self._core, self._replay())
 
     def _new_core(self) -> Any:

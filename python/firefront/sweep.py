@@ -317,7 +317,7 @@ def _find_firefront(given: str | None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m firefront.sweep", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="python -m firefront.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--config", required=True, type=Path, help="the sweep config (TOML): base training config, grid, override, eval")
     p.add_argument("--out", required=True, type=Path, help="output folder: one folder per run, summary.md, summary.csv")
     p.add_argument("--resume", action="store_true", help="continue the sweep in OUT: skip finished runs, resume the others")
@@ -327,6 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dry-run", action="store_true", help="print the runs and their CPUs, run nothing")
     args = p.parse_args(argv)
     try:
+        if args.num_cpus is not None and args.num_cpus < 1:
+            raise SweepError(f"--num-cpus must be at least 1, got {args.num_cpus}")
         runs, settings = plan(args.config)
         out = args.out.resolve()
         taken = [r["name"] for r in runs if (out / r["name"]).exists()]

@@ -156,7 +156,19 @@ def sweep_cmd(cfg: Path, out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "firefront.sweep", "--config", str(cfg), "--out", str(out), "--num-cpus", "2", "--firefront", str(FIREFRONT), *extra]
 
 
-@pytest.mark.skipif(not FIREFRONT.is_file(), reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)")
+needs_cli = pytest.mark.skipif(not FIREFRONT.is_file(), reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)")
+
+
+@needs_cli
+def test_a_failing_run_is_reported_not_finished(tmp_path):
+    runs, settings = sweep.plan(write_sweep(tmp_path, GRID + "\n[override]\ndqn = { gamma = 1.5 }\n"))
+    row = sweep.run_one(runs[0], settings, str(tmp_path / "out"), str(FIREFRONT))  # no Ray needed
+    assert row["status"].startswith("failed: firefront train exited with 1"), row
+    folder = tmp_path / "out" / runs[0]["name"]
+    assert "dqn.gamma" in (folder / "train.log").read_text() and not (folder / "result.json").exists()
+
+
+@needs_cli
 def test_sweep_killed_then_resumed(tmp_path):
     cfg, out = write_sweep(tmp_path), tmp_path / "out"
     names = [r["name"] for r in sweep.plan(cfg)[0]]

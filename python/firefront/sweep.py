@@ -219,15 +219,19 @@ def threads_of(run: dict[str, Any]) -> int:
 # --- One run (a Ray task) -------------------------------------------------------------------
 
 
-def _die_with_parent() -> None:
-    # Linux: the trainer gets SIGKILL when the Ray worker running it dies, so a killed sweep
-    # leaves no orphan writing into a run folder that a resumed sweep will use.
+def _parent_death_signal() -> Any:
+    """A function for ``preexec_fn`` that makes the child get SIGKILL when its parent dies
+    (Linux ``prctl(PR_SET_PDEATHSIG)``), or ``None`` where there is none. A killed sweep thus
+    leaves no trainer writing into a run folder that a resumed sweep will use. Loaded here, in
+    the parent: between fork and exec in a threaded Ray worker the child must not import."""
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        prctl = ctypes.CDLL("libc.so.6", use_errno=True).prctl
     except (OSError, AttributeError):
-        pass
+        return None
+    kill = int(signal.SIGKILL)
+    return lambda: prctl(1, kill)  # 1: PR_SET_PDEATHSIG
 
 
 def _run_logged(cmd: list[str], log: Path, stdout: Path | None = None) -> int:
@@ -235,7 +239,7 @@ def _run_logged(cmd: list[str], log: Path, stdout: Path | None = None) -> int:
         err.write(f"$ {' '.join(cmd)}\n")
         err.flush()
         env = {**os.environ, "NO_COLOR": "1"}  # plain log files, no terminal colours
-        return subprocess.run(cmd, stdout=out, stderr=err, env=env, preexec_fn=_die_with_parent).returncode
+        return subprocess.run(cmd, stdout=out, stderr=err, env=env, preexec_fn=_parent_death_signal()).returncode
 
 
 def _validation(train_csv: Path) -> tuple[int, float]:

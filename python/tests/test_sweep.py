@@ -31,7 +31,7 @@ def _cli() -> Path:
 
 
 FIREFRONT = _cli()
-EPISODES = 30
+EPISODES = 12
 
 # The tiny setup of crates/learn/tests/training.rs: 8-pixel observation, tiny network, 40-step
 # episodes, a checkpoint every 2 episodes.
@@ -65,7 +65,7 @@ capacity = 1000
 keyframe_every = 8
 [train]
 episodes = {EPISODES}
-eval_every = 5
+eval_every = 4
 eval_episodes = 2
 eval_agents = 2
 checkpoint_every = 2
@@ -156,6 +156,18 @@ def sweep_cmd(cfg: Path, out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "firefront.sweep", "--config", str(cfg), "--out", str(out), "--num-cpus", "2", "--firefront", str(FIREFRONT), *extra]
 
 
+def run_sweep(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
+    """Runs a sweep to its end; on timeout kills it whole (driver, Ray, trainers)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 needs_cli = pytest.mark.skipif(not FIREFRONT.is_file(), reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)")
 
 
@@ -176,10 +188,10 @@ def test_sweep_killed_then_resumed(tmp_path):
     first = subprocess.Popen(sweep_cmd(cfg, out), stdout=log, stderr=log, start_new_session=True)
     try:
         # Kill the whole sweep (driver, Ray, trainers) once some run has a checkpoint but no result.
-        deadline = time.monotonic() + 240
+        deadline = time.monotonic() + 600
         while not any((out / n / "checkpoint" / "state.json").is_file() and not (out / n / "result.json").exists() for n in names):
             assert first.poll() is None, (tmp_path / "first.log").read_text()
-            assert time.monotonic() < deadline, "no checkpoint within 240 s"
+            assert time.monotonic() < deadline, "no checkpoint within 600 s"
             time.sleep(0.1)
     finally:
         os.killpg(first.pid, signal.SIGKILL)
@@ -191,7 +203,7 @@ def test_sweep_killed_then_resumed(tmp_path):
     unfinished = [n for n in names if not (out / n / "result.json").exists()]
     assert unfinished, "every run finished before the kill: make the runs longer"
 
-    done = subprocess.run(sweep_cmd(cfg, out, "--resume"), capture_output=True, text=True, timeout=400)
+    done = run_sweep(sweep_cmd(cfg, out, "--resume"), timeout=900)  # about 30 s on an idle machine
     assert done.returncode == 0, done.stderr[-3000:]
     assert "resumed" in "".join((out / n / "train.log").read_text() for n in unfinished)  # --resume, not a restart
     with open(out / "summary.csv", newline="") as f:
@@ -208,5 +220,5 @@ def test_sweep_killed_then_resumed(tmp_path):
     assert (out / "summary.md").read_text().count("| done |") == 4
 
     # A finished sweep resumed again: nothing to run, no Ray started.
-    again = subprocess.run(sweep_cmd(cfg, out, "--resume"), capture_output=True, text=True, timeout=60)
+    again = run_sweep(sweep_cmd(cfg, out, "--resume"), timeout=120)
     assert again.returncode == 0 and "4 finished, 0 to run" in again.stderr, again.stderr

@@ -25,14 +25,15 @@ if ! "$venv/bin/python" -c 'import maturin, pytest, pettingzoo, gymnasium, numpy
 fi
 # ray[rllib] pins gymnasium==1.2.2, which the package's gymnasium 1.4 rules out: install Ray with
 # its Tune extra and RLlib's other requirements (those of ray 2.61.0's `rllib` extra) by name.
-if ! "$venv/bin/python" -c 'import stable_baselines3, supersuit, ray, ray.rllib, tree, lz4, ormsgpack, scipy' 2>/dev/null; then
+# The check looks the modules up without importing them (importing RLlib takes seconds).
+if ! "$venv/bin/python" -c 'import importlib.util as u, sys; sys.exit(any(u.find_spec(m) is None for m in ("stable_baselines3", "supersuit", "ray", "tree", "lz4", "ormsgpack", "scipy")))' 2>/dev/null; then
   echo "setup: installing Stable-Baselines3, SuperSuit and Ray (RLlib, Tune) into $venv" >&2
   "$venv/bin/pip" install --quiet -c "$root/scripts/constraints.txt" \
     "stable-baselines3==2.9.2" "supersuit==3.11.0" "ray[tune]==2.61.0" \
     "dm_tree" "lz4" "ormsgpack>=1.7.0" "pyyaml" "scipy"
-fi
-have_torch=$("$venv/bin/python" -c 'import torch; print(torch.__version__)')
-if [ "${have_torch%%+*}" != "2.13.0" ]; then
-  echo "setup: torch $have_torch in $venv, expected 2.13.0 (tch 0.26 links it)" >&2
-  exit 1
+  have_torch=$("$venv/bin/python" -c 'import torch; print(torch.__version__)')
+  if [ "${have_torch%%+*}" != "2.13.0" ]; then
+    echo "setup: torch $have_torch in $venv after installing, expected 2.13.0 (tch 0.26 links it)" >&2
+    exit 1
+  fi
 fi

@@ -15,7 +15,8 @@ if [ $# -lt 3 ]; then
 fi
 run="$1"; name="$2"; title="$3"; shift 3
 [ -f "$run/best-model/model.safetensors" ] || { echo "ship-model: $run/best-model/ has no model.safetensors" >&2; exit 1; }
-ff=("$here/firefront")
+# FIREFRONT_BIN: a built binary to use instead of building through scripts/firefront.
+if [ -n "${FIREFRONT_BIN:-}" ]; then ff=("$FIREFRONT_BIN"); else ff=("$here/firefront"); fi
 dest="$(cd "$here/.." && pwd)/models/$name"
 mkdir -p "$dest"
 cp "$run/best-model/model.safetensors" "$run/best-model/config.toml" "$run/train.csv" "$dest/"
@@ -31,5 +32,7 @@ sizes="$agents"
 case "$method" in msta|vdn|qmix) [ "$agents" != 1 ] && sizes="$agents 1" ;; esac
 for n in $sizes; do
   "${ff[@]}" eval --policy "$dest" --agents "$n" --json |
-    python3 -c 'import json,sys; d=json.load(sys.stdin); s=d["summary"]; print(f"| this model | {d[\"agents\"]} | {s[\"all\"]:.3f} | {s[\"best\"]:.3f} | {s[\"intermediate\"]:.3f} | {s[\"worst\"]:.3f} |")'
+    python3 -c 'import json, sys
+d = json.load(sys.stdin); s = d["summary"]
+print("| this model | %d | %.3f | %.3f | %.3f | %.3f |" % (d["agents"], s["all"], s["best"], s["intermediate"], s["worst"]))'
 done

@@ -184,6 +184,9 @@ fn shipped_configs_parse_and_paper_configs_are_the_paper_preset() {
     for entry in std::fs::read_dir(&root).unwrap() {
         let p = entry.unwrap().path();
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with("sweep-") {
+            continue; // a sweep's grid (python -m firefront.sweep), not a training config
+        }
         if p.extension().is_some_and(|e| e == "toml") && !name.starts_with("msta-") {
             // The team methods' configs: 3 UAVs, the curriculum's MSTA model shipped.
             let cfg = TrainConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));

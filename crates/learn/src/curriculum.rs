@@ -83,9 +83,3 @@ fn copy_widening(src: &QNetwork, dst: &mut QNetwork, path: &Path) -> Result<()> 
     }
     Ok(())
 }
-
-/// Whether every variable of `a` equals `b`'s (for tests).
-pub fn same_weights(a: &QNetwork, b: &QNetwork) -> bool {
-    a.named_variables().iter().zip(b.named_variables()).all(|((n1, t1), (n2, t2))| n1 == &n2 && t1.equal(&t2))
-}
-

@@ -62,11 +62,6 @@ impl QmixNet {
         (hidden.bmm(&w2) + v).view([b])
     }
 
-    /// The variables, by name.
-    pub fn var_store(&self) -> &nn::VarStore {
-        &self.vs
-    }
-
     /// Mutable variables (to load weights).
     pub fn var_store_mut(&mut self) -> &mut nn::VarStore {
         &mut self.vs

@@ -53,7 +53,6 @@ impl StateShape {
         let (h, w, p) = (self.height, self.width, self.pool);
         let plane = rows * cols;
         out[..2 * plane].fill(0.0);
-        let mut counts = vec![0u32; plane];
         for i in 0..h {
             let r = i / p;
             for j in 0..w {
@@ -63,11 +62,13 @@ impl StateShape {
                     out[k] = 1.0;
                 }
                 out[plane + k] += age[c] as f32 / MAX_AGE as f32;
-                counts[k] += 1;
             }
         }
-        for (v, &n) in out[plane..2 * plane].iter_mut().zip(&counts) {
-            *v /= n as f32;
+        // Cells per pooled pixel: p × p, fewer in the last row and column of pixels.
+        for (k, v) in out[plane..2 * plane].iter_mut().enumerate() {
+            let (r, c) = (k / cols, k % cols);
+            let n = (p.min(h - r * p) * p.min(w - c * p)) as f32;
+            *v /= n;
         }
         for (a, pose) in poses.iter().enumerate().take(self.agents) {
             let heading = match self.kind {

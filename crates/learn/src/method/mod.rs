@@ -141,12 +141,6 @@ impl Method {
         Ok(())
     }
 
-    /// UAVs whose observations the network of one learner sees per decision: the whole team for
-    /// JOINT, one UAV otherwise.
-    pub fn uavs_per_network_input(self, agents: usize) -> usize {
-        if self.parts().agents == Agents::Joint { agents } else { 1 }
-    }
-
     /// Other UAVs whose part of the vector observation the network sees: none for MSTA (it was
     /// trained alone), the rest of the trained team for the team methods.
     pub fn other_uavs_seen(self, agents: usize) -> usize {

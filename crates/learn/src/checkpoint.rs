@@ -302,6 +302,12 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     if !(state.credit.is_finite() && (0.0..=64.0).contains(&state.credit)) {
         return Err(LearnError::corrupt(&state_path, "credit (the replay-ratio accumulator) must be in [0, 64]"));
     }
+    // Found by the fuzzer too: counters near u64::MAX overflowed in the next step. No run comes
+    // near 2^53 frames or steps.
+    const COUNTER_MAX: u64 = 1 << 53;
+    if state.frames > COUNTER_MAX || state.grad_steps > COUNTER_MAX || state.episode > COUNTER_MAX || !(0..1 << 53).contains(&state.adam_step) {
+        return Err(LearnError::corrupt(&state_path, "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]"));
+    }
     let adam = read_tensors(&adam_path)?;
     let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
     for (k, u) in learner.units.iter_mut().enumerate() {

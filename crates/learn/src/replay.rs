@@ -589,6 +589,10 @@ impl ReplayMemory {
             return Err(corrupt(format!("replay layout {:?} does not match the config's {:?}", &header[..6], expect)));
         }
         let (total, kf_total) = (header[6], header[7]);
+        // Found by the loaders' fuzzer: counters near u64::MAX overflowed at the next push.
+        if total > 1 << 53 || kf_total > total {
+            return Err(corrupt(format!("replay counters {total} frames / {kf_total} keyframes are impossible")));
+        }
         let t = get(self.cap * 2)?;
         let key = get(self.cap * 8)?;
         let poses = get(self.poses.len() * 32)?;

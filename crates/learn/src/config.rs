@@ -206,11 +206,22 @@ pub struct RunConfig {
     /// A relative path is taken from the working directory. Ignored when resuming.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init_from: Option<std::path::PathBuf>,
+    /// With `init_from`: multiplies the loaded network's output layer (weights and bias), so
+    /// every Q-value, by this factor; greedy actions are unchanged. An MSTA network estimates
+    /// one UAV's return, and VDN's `Σ_i Q_i` of N copies over-estimates the team's (about 2× for
+    /// 3 fixed-wings, measured from the first VDN run's `q_mean`): 0.5 starts the sum near the
+    /// team value, so early TD errors do not reshuffle the greedy choices. 1: unchanged.
+    #[serde(skip_serializing_if = "is_one")]
+    pub init_scale: f64,
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None }
+        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0 }
     }
 }
 
@@ -418,6 +429,16 @@ impl TrainConfig {
                 ),
             )?;
         }
+        check(
+            t.init_scale.is_finite() && t.init_scale > 0.0 && t.init_scale <= 1e3,
+            "train.init_scale",
+            format!("must be in (0, 1000], got {}", t.init_scale),
+        )?;
+        check(
+            t.init_scale == 1.0 || t.init_from.is_some(),
+            "train.init_scale",
+            "scales the network loaded by train.init_from; set train.init_from too (or leave init_scale out)",
+        )?;
         let m = &self.mixer;
         check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
         check((1..=4096).contains(&m.hyper_hidden), "mixer.hyper_hidden", format!("must be in [1, 4096], got {}", m.hyper_hidden))?;

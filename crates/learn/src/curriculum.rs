@@ -7,8 +7,11 @@
 //! the MSTA inputs and keep their identity initialisation for the new ones, and the first layer
 //! that reads the vector gets the MSTA columns and **zero** columns for the new inputs. Its
 //! first Q-values, on any observation, are therefore the MSTA network's; training then learns
-//! what the new inputs are worth. Each of INDI's networks starts from the same model; the
-//! target networks start as copies; the optimiser starts fresh.
+//! what the new inputs are worth. `train.init_scale` then multiplies the output layer, so every
+//! Q-value, by one positive factor (the greedy actions stay the MSTA network's): an MSTA value
+//! is one UAV's return, and VDN's sum of N of them starts far above the team's. Each of INDI's
+//! networks starts from the same model; the target networks start as copies; the optimiser
+//! starts fresh.
 
 use std::path::Path;
 
@@ -44,8 +47,18 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
         return Err(mismatch("network config ([network])"));
     }
     let src = &nets[0];
+    let scale = cfg.train.init_scale;
     for u in &mut learner.units {
         copy_widening(src, &mut u.online, path)?;
+        if scale != 1.0 {
+            for (name, mut t) in u.online.named_variables() {
+                if name.starts_with("out.") {
+                    tch::no_grad(|| {
+                        let _ = t.g_mul_scalar_(scale);
+                    });
+                }
+            }
+        }
         u.target.copy_from(&u.online)?;
     }
     learner.refresh_params();

@@ -189,6 +189,28 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         play(&mut team, 2);
         assert!(team.grad_steps > 0);
     }
+    // `init_scale` multiplies every first Q-value by the factor, on the online and target nets.
+    let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
+    cfg.train.init_from = Some(model.clone());
+    cfg.train.init_scale = 0.5;
+    let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
+    firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
+    let s = msta_net.shape();
+    let img = Tensor::rand([4, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
+    let v_msta = Tensor::randn([4, VectorInput::new(&msta_cfg).len() as i64], (Kind::Float, Device::Cpu));
+    let v_team = Tensor::cat(&[&v_msta, &Tensor::zeros([4, (VectorInput::new(&cfg).len() - VectorInput::new(&msta_cfg).len()) as i64], (Kind::Float, Device::Cpu))], 1);
+    let want: Vec<f32> = Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
+    for net in [&team.units[0].online, &team.units[0].target] {
+        let got: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - 0.5 * w).abs() <= 1e-5 * (1.0 + w.abs()), "init_scale 0.5: {got:?} vs {want:?}");
+        }
+    }
+    // A scale without a model to scale is refused.
+    let mut bad = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
+    bad.train.init_scale = 0.5;
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("train.init_scale"), "{e}");
     // A model of another network config is refused, naming the key.
     let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
     cfg.network.head_layers = vec![8];

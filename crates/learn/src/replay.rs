@@ -14,7 +14,7 @@
 //! the frames in between: a measured cell takes the measured bit and age 0, every other cell ages
 //! by one (capped at 255), which is exactly how [`firefront_sim::belief::BeliefMap`] evolves.
 //! The footprint is recomputed from the stored pose, so the measured set needs no storage. The
-//! image is then rendered with [`Renderer::prepare_raw`] and [`Renderer::render`], so a
+//! image is then rendered straight from the rebuilt cells with [`Renderer::render_from`], so a
 //! sampled observation equals, bit for bit, the one the environment rendered at that step.
 //!
 //! With the paper preset and keyframes every 32 steps this is about 460 bytes per transition
@@ -39,7 +39,7 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 use firefront_sim::belief::MAX_AGE;
-use firefront_sim::observation::{Renderer, vector_len, write_vector};
+use firefront_sim::observation::{Renderer, SeenCells, vector_len, write_vector};
 use firefront_sim::sensing::for_each_span;
 use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 use rand::RngExt;
@@ -95,7 +95,9 @@ pub struct Batch {
 struct Scratch {
     belief: Vec<u8>,
     seen: Vec<i32>,
+    /// Coverage ages, for the global state only.
     age: Vec<u8>,
+    last_actions: Vec<i32>,
 }
 
 /// The compact replay memory. See the module docs.
@@ -182,7 +184,7 @@ impl ReplayMemory {
             total: 0,
             kf_total: 0,
             renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
-            scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells] },
+            scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells], last_actions: Vec::new() },
             view: None,
             state: None,
         }
@@ -382,19 +384,21 @@ impl ReplayMemory {
     fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32], state: Option<&mut [f32]>) {
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
-        for (age, &s) in self.scratch.age.iter_mut().zip(&self.scratch.seen) {
-            *age = (now - s).min(MAX_AGE as i32) as u8;
-        }
-        self.renderer.prepare_raw(&self.scratch.belief, &self.scratch.age);
+        let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
-        let last: Vec<i32> =
-            self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32).collect();
+        let rendered = self.rendered();
+        let last = &mut self.scratch.last_actions;
+        last.clear();
+        last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
         let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
-        for (k, a) in self.rendered().enumerate() {
-            self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
-            write_vector(self.kind, poses, &last, a, &mut vectors[k * vl..(k + 1) * vl]);
+        for (k, a) in rendered.enumerate() {
+            self.renderer.render_from(&cells, self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+            write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
         if let (Some(shape), Some(out)) = (self.state, state) {
+            for (age, &s) in self.scratch.age.iter_mut().zip(&self.scratch.seen) {
+                *age = (now - s).min(MAX_AGE as i32) as u8;
+            }
             shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
         }
     }

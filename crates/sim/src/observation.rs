@@ -69,9 +69,64 @@ fn floor_i64(v: f64) -> i64 {
     (v + FLOOR_OFFSET) as i64 - FLOOR_OFFSET as i64
 }
 
+/// `max` of two belief values (0.0 or 1.0, never NaN): `f32::max` without its NaN handling,
+/// which costs a third of the pooled view's inner loop.
+#[inline(always)]
+fn max01(a: f32, b: f32) -> f32 {
+    if b > a { b } else { a }
+}
+
 /// Coverage layer value of each age, `age / 255` rounded once.
 fn coverage_lut() -> [f32; MAX_AGE as usize + 1] {
     std::array::from_fn(|a| a as f32 / MAX_AGE as f32)
+}
+
+/// Where a [`Renderer`] reads the cells it samples: each in-map cell's `[belief, coverage]`,
+/// by row-major index. The environment reads its per-step float grid ([`Renderer::prepare`]);
+/// the replay memory reads a rebuilt frame directly ([`SeenCells`]), which saves converting
+/// the whole grid for the few hundred to few thousand cells one observation samples.
+pub trait CellSource {
+    /// `[belief, coverage]` of the in-map cell `c` (row-major).
+    fn cell(&self, c: usize) -> [f32; 2];
+}
+
+/// The renderer's own float grid, as of the last [`Renderer::prepare`].
+struct Grid<'a>(&'a [[f32; 2]]);
+
+impl CellSource for Grid<'_> {
+    #[inline(always)]
+    fn cell(&self, c: usize) -> [f32; 2] {
+        self.0[c]
+    }
+}
+
+/// A belief map held as belief bits and the step of each cell's last measurement (how
+/// [`BeliefMap`] and the replay memory's rebuilt frames hold it), read without conversion:
+/// coverage = `min(now − seen, 255) / 255`, exactly the value [`Renderer::prepare`] writes.
+#[derive(Debug, Clone)]
+pub struct SeenCells<'a> {
+    belief: &'a [u8],
+    seen: &'a [i32],
+    now: i32,
+    lut: [f32; MAX_AGE as usize + 1],
+}
+
+impl<'a> SeenCells<'a> {
+    /// Cells with belief `belief` (0/1) last measured at steps `seen` (row-major, equal
+    /// lengths; a never-measured cell has a `seen` at least 255 steps before `now`), at `now`.
+    pub fn new(belief: &'a [u8], seen: &'a [i32], now: i32) -> Self {
+        assert_eq!(belief.len(), seen.len(), "SeenCells: belief and seen have different lengths");
+        Self { belief, seen, now, lut: coverage_lut() }
+    }
+}
+
+impl CellSource for SeenCells<'_> {
+    #[inline(always)]
+    fn cell(&self, c: usize) -> [f32; 2] {
+        // As `BeliefMap::age`: a (corrupt) future step wraps to a large age and is capped.
+        let age = (self.now.wrapping_sub(self.seen[c]) as u32).min(MAX_AGE) as usize;
+        [self.belief[c] as f32, self.lut[age]]
+    }
 }
 
 /// Renders image observations from a belief map. Holds the per-step float grid.
@@ -100,7 +155,7 @@ impl Renderer {
     }
 
     /// Like [`Self::prepare`], from a stored snapshot: belief (0/1) and coverage age (0–255)
-    /// per cell, row-major. The replay memory stores maps this way.
+    /// per cell, row-major.
     pub fn prepare_raw(&mut self, belief: &[u8], age: &[u8]) {
         let lut = coverage_lut();
         for ((g, &b), &a) in self.grid.iter_mut().zip(belief).zip(age) {
@@ -108,30 +163,28 @@ impl Renderer {
         }
     }
 
-    #[inline(always)]
-    fn lookup(&self, i: i64, j: i64) -> [f32; 2] {
-        if (i as u64) < self.height as u64 && (j as u64) < self.width as u64 {
-            self.grid[i as usize * self.width + j as usize]
-        } else {
-            OFF_MAP
-        }
+    /// Writes the image of a UAV at `pose` into `out` (`2 · scales · size²` floats, layer-major)
+    /// from the grid of the last [`Self::prepare`].
+    pub fn render(&self, kind: UavKind, pose: &Pose, out: &mut [f32]) {
+        self.render_from(&Grid(&self.grid), kind, pose, out);
     }
 
-    /// Writes the image of a UAV at `pose` into `out` (`2 · scales · size²` floats, layer-major).
-    pub fn render(&self, kind: UavKind, pose: &Pose, out: &mut [f32]) {
+    /// [`Self::render`] reading the cells from `cells` (a `height × width` map) instead of
+    /// the prepared grid; the same image, bit for bit, as from a grid prepared from them.
+    pub fn render_from(&self, cells: &impl CellSource, kind: UavKind, pose: &Pose, out: &mut [f32]) {
         let n2 = self.size * self.size;
         debug_assert_eq!(out.len(), 2 * self.scales.len() * n2);
         for (v, &k) in self.scales.iter().enumerate() {
             let (belief, cover) = out[2 * v * n2..2 * (v + 1) * n2].split_at_mut(n2);
             match (kind, k) {
-                (UavKind::MultiCopter, 1) => self.render_axis_aligned(pose, belief, cover),
-                _ => self.render_rotated(kind, pose, k, belief, cover),
+                (UavKind::MultiCopter, 1) => self.render_axis_aligned(cells, pose, belief, cover),
+                _ => self.render_rotated(cells, kind, pose, k, belief, cover),
             }
         }
     }
 
     /// Multi-copter at full resolution: each image row is a run of one grid row.
-    fn render_axis_aligned(&self, pose: &Pose, belief: &mut [f32], cover: &mut [f32]) {
+    fn render_axis_aligned(&self, cells: &impl CellSource, pose: &Pose, belief: &mut [f32], cover: &mut [f32]) {
         let (n, h) = (self.size, (self.size / 2) as i64);
         let (i_uav, j_uav) = (floor_i64(pose.x), floor_i64(pose.y));
         let j_first = j_uav - h;
@@ -149,17 +202,15 @@ impl Renderer {
             if c_lo >= c_hi {
                 continue;
             }
-            let row = &self.grid[i as usize * self.width..(i as usize + 1) * self.width];
-            let src = &row[(j_first + c_lo as i64) as usize..(j_first + c_hi as i64) as usize];
-            for ((b, cv), g) in brow[c_lo..c_hi].iter_mut().zip(&mut crow[c_lo..c_hi]).zip(src) {
-                *b = g[0];
-                *cv = g[1];
+            let first = i as usize * self.width + (j_first + c_lo as i64) as usize;
+            for (c, (b, cv)) in brow[c_lo..c_hi].iter_mut().zip(&mut crow[c_lo..c_hi]).enumerate() {
+                [*b, *cv] = cells.cell(first + c);
             }
         }
     }
 
     /// Any frame and scale: nearest-neighbour sampling of the rotated window, pooled `k × k`.
-    fn render_rotated(&self, kind: UavKind, pose: &Pose, k: usize, belief: &mut [f32], cover: &mut [f32]) {
+    fn render_rotated(&self, cells: &impl CellSource, kind: UavKind, pose: &Pose, k: usize, belief: &mut [f32], cover: &mut [f32]) {
         let (fx, fy, sx, sy) = match kind {
             UavKind::FixedWing => {
                 let (s, c) = pose.psi.sin_cos();
@@ -168,47 +219,73 @@ impl Renderer {
             UavKind::MultiCopter => (1.0, 0.0, 0.0, 1.0),
         };
         let n = self.size;
-        let big = n * k;
         let h = ((n / 2) * k) as f64;
-        // Along an image row the sample point moves by `s` per pixel. It is stepped in 32.32
+        // Along a row of samples the point moves by `s` per sample. It is stepped in 32.32
         // fixed point from the row's first point (computed in f64), which makes `floor` a shift;
         // the drift over a row is below 1e-7 cells.
         let (dx, dy) = (to_fixed(sx), to_fixed(sy));
-        if k == 1 {
-            for r in 0..n {
-                let a = h - r as f64;
+        belief.fill(0.0);
+        cover.fill(0.0);
+        // Sample row `rr` of the `n·k`-wide window feeds pixel row `rr / k`; each pixel takes
+        // its k × k samples row by row, left to right (the order of the coverage sum).
+        for (pr, (brow, crow)) in belief.chunks_exact_mut(n).zip(cover.chunks_exact_mut(n)).enumerate() {
+            for sub in 0..k {
+                let a = h - (pr * k + sub) as f64;
                 let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
-                let (mut qx, mut qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
-                let (brow, crow) = (&mut belief[r * n..(r + 1) * n], &mut cover[r * n..(r + 1) * n]);
-                for (b, cv) in brow.iter_mut().zip(crow.iter_mut()) {
-                    let g = self.lookup(qx >> 32, qy >> 32);
-                    *b = g[0];
-                    *cv = g[1];
+                let (qx, qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
+                self.sample_row(cells, (qx, qy), (dx, dy), k, brow, crow);
+            }
+        }
+        if k > 1 {
+            let inv = 1.0 / (k * k) as f32;
+            for v in cover.iter_mut() {
+                *v *= inv;
+            }
+        }
+    }
+
+    /// Accumulates one row of `brow.len() · k` samples from the fixed-point point `q` in steps
+    /// of `d` into the pixel row: belief by max, coverage by sum.
+    #[inline(always)]
+    fn sample_row(&self, cells: &impl CellSource, q: (i64, i64), d: (i64, i64), k: usize, brow: &mut [f32], crow: &mut [f32]) {
+        let ((mut qx, mut qy), (dx, dy)) = (q, d);
+        let last = (brow.len() * k - 1) as i64;
+        // The samples lie on a segment, so the row is inside the map when both ends are: then
+        // no sample needs the off-map test.
+        let inside = |q: i64, d: i64, lim: usize| {
+            let (a, b) = (q >> 32, (q + last * d) >> 32);
+            (a as u64) < lim as u64 && (b as u64) < lim as u64
+        };
+        let w = self.width;
+        if inside(qx, dx, self.height) && inside(qy, dy, w) {
+            for (b, c) in brow.iter_mut().zip(crow.iter_mut()) {
+                let (mut bm, mut cs) = (*b, *c);
+                for _ in 0..k {
+                    let g = cells.cell((qx >> 32) as usize * w + (qy >> 32) as usize);
+                    bm = max01(bm, g[0]);
+                    cs += g[1];
                     qx += dx;
                     qy += dy;
                 }
+                (*b, *c) = (bm, cs);
             }
-            return;
-        }
-        belief.fill(0.0);
-        cover.fill(0.0);
-        for rr in 0..big {
-            let a = h - rr as f64;
-            let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
-            let (mut qx, mut qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
-            let row = (rr / k) * n;
-            for cc in 0..big {
-                let g = self.lookup(qx >> 32, qy >> 32);
-                let p = row + cc / k;
-                belief[p] = belief[p].max(g[0]);
-                cover[p] += g[1];
-                qx += dx;
-                qy += dy;
+        } else {
+            for (b, c) in brow.iter_mut().zip(crow.iter_mut()) {
+                let (mut bm, mut cs) = (*b, *c);
+                for _ in 0..k {
+                    let (i, j) = (qx >> 32, qy >> 32);
+                    let g = if (i as u64) < self.height as u64 && (j as u64) < w as u64 {
+                        cells.cell(i as usize * w + j as usize)
+                    } else {
+                        OFF_MAP
+                    };
+                    bm = max01(bm, g[0]);
+                    cs += g[1];
+                    qx += dx;
+                    qy += dy;
+                }
+                (*b, *c) = (bm, cs);
             }
-        }
-        let inv = 1.0 / (k * k) as f32;
-        for v in cover.iter_mut() {
-            *v *= inv;
         }
     }
 }

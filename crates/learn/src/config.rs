@@ -210,9 +210,16 @@ pub struct RunConfig {
     /// every Q-value, by this factor; greedy actions are unchanged. An MSTA network estimates
     /// one UAV's return, and VDN's `Σ_i Q_i` of N copies over-estimates the team's (about 2× for
     /// 3 fixed-wings, measured from the first VDN run's `q_mean`): 0.5 starts the sum near the
-    /// team value, so early TD errors do not reshuffle the greedy choices. 1: unchanged.
+    /// team value (the TD errors then measure what the team adds, not the scale). 1: unchanged.
     #[serde(skip_serializing_if = "is_one")]
     pub init_scale: f64,
+    /// Batch norm normalises with its running statistics in the training pass too and never
+    /// updates them (as when deployed). For fine-tuning (`init_from`): the running statistics
+    /// of the solo MSTA data drift towards the team's within a few hundred gradient steps and
+    /// by themselves cost a third of the started policy's lead (validation 0.146 → 0.18, 0.16
+    /// with the MSTA statistics put back). No effect without `network.batch_norm`.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub freeze_batch_norm: bool,
 }
 
 fn is_one(x: &f64) -> bool {
@@ -221,7 +228,7 @@ fn is_one(x: &f64) -> bool {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0 }
+        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0, freeze_batch_norm: false }
     }
 }
 

@@ -314,7 +314,7 @@ impl Learner {
 
         // Q(s, a) of each UAV's own action (or of the joint action), mixed into the value being
         // learnt: [B].
-        let q = unit.online.forward(&x.images, &x.vectors, true);
+        let q = unit.online.forward(&x.images, &x.vectors, !self.cfg.train.freeze_batch_norm);
         let q_chosen = q.gather(1, &actions, false).view([bs as i64, nq]);
         let q_sa = self.mixer.mix(&q_chosen, state.as_ref());
         // Targets, without gradient. Each UAV's next action is its own argmax (double Q).

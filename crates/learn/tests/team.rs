@@ -218,3 +218,24 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let e = firefront_learn::curriculum::init_from(&mut team, &model).unwrap_err().to_string();
     assert!(e.contains("train.init_from") && e.contains("[network]"), "{e}");
 }
+
+#[test]
+fn frozen_batch_norm_keeps_the_running_statistics() {
+    let _g = lock();
+    let running = |l: &Learner| -> Vec<Vec<f32>> {
+        let vars = l.units[0].online.named_variables();
+        vars.into_iter().filter(|(n, _)| n.contains("running")).map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap()).collect()
+    };
+    for freeze in [false, true] {
+        let mut cfg = tiny(UavKind::FixedWing);
+        cfg.train.freeze_batch_norm = freeze;
+        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+        let (stats, q) = (running(&l), probe_q(&l.units[0].online));
+        assert!(!stats.is_empty(), "the tiny network has batch norm");
+        play(&mut l, 2);
+        assert!(l.grad_steps > 0);
+        // The weights learn either way; the running statistics move only when not frozen.
+        assert_ne!(probe_q(&l.units[0].online), q);
+        assert_eq!(running(&l) == stats, freeze, "freeze_batch_norm = {freeze}");
+    }
+}

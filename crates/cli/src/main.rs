@@ -26,7 +26,7 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),
-    /// Train a Q-network from a TOML config (MSTA); checkpoints, logs and --resume.
+    /// Train a method (msta, vdn, qmix, indi, joint) from a TOML config; checkpoints, logs and --resume.
     Train(firefront_learn::TrainArgs),
     /// Draw a run's learning curve (train.csv) as an SVG figure.
     Plot(firefront_learn::PlotArgs),
@@ -35,6 +35,13 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    // Rust ignores SIGPIPE, so a closed stdout (`firefront eval --json | head -c 100`) would make
+    // the next print panic; end quietly instead, as other command-line tools do.
+    #[cfg(unix)]
+    // SAFETY: restoring a signal's default disposition before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
         .with_writer(std::io::stderr)

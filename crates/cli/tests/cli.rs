@@ -9,6 +9,21 @@ fn firefront(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
+fn a_closed_stdout_ends_eval_without_a_panic() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_firefront"))
+        .args(["eval", "--policy", "still", "--episodes", "2", "--json", "--threads", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before anything is printed, like `| head`
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
 fn eval_json_has_the_documented_fields() {
     let out = firefront(&["eval", "--policy", "heuristic", "--uav", "multi-copter", "--agents", "2", "--episodes", "4", "--first-seed", "5", "--json", "--threads", "2"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

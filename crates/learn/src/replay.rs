@@ -348,10 +348,17 @@ impl ReplayMemory {
         let cells = self.scratch.belief.len();
         let bits = &self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
         let ages = &self.kf_age[k * cells..(k + 1) * cells];
-        for c in 0..cells {
-            self.scratch.belief[c] = (bits[c / 8] >> (c % 8)) & 1;
-            let a = ages[c] as i32;
-            self.scratch.seen[c] = if a >= MAX_AGE as i32 { NEVER } else { tk - 1 - a };
+        // Eight cells per packed byte, then the ages in a loop the compiler vectorises.
+        let (whole, rest) = self.scratch.belief.as_chunks_mut::<8>();
+        for (out, &byte) in whole.iter_mut().zip(bits) {
+            *out = std::array::from_fn(|i| (byte >> i) & 1);
+        }
+        let tail = whole.len() * 8;
+        for (i, out) in rest.iter_mut().enumerate() {
+            *out = (bits[(tail + i) / 8] >> ((tail + i) % 8)) & 1;
+        }
+        for (seen, &a) in self.scratch.seen.iter_mut().zip(ages) {
+            *seen = if a as u32 >= MAX_AGE { NEVER } else { tk - 1 - a as i32 };
         }
         for f in kf + 1..=l {
             self.apply_delta(f);

@@ -220,6 +220,17 @@ pub struct RunConfig {
     /// with the MSTA statistics put back). No effect without `network.batch_norm`.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub freeze_batch_norm: bool,
+    /// QMIX with `init_from`: the first this many gradient steps train only the mixer, with the
+    /// agent network frozen (its batch-norm statistics too), so that the randomly initialised
+    /// mixing network learns the scale of the started agents' values before its TD errors
+    /// reach them (without it the QMIX fixed-wing run from MSTA fell from 0.25 to 0.41 on
+    /// validation). The agents' Adam then starts as if fresh. 0: no warm-up.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub mixer_warmup_steps: u64,
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
 }
 
 fn is_one(x: &f64) -> bool {
@@ -228,7 +239,7 @@ fn is_one(x: &f64) -> bool {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0, freeze_batch_norm: false }
+        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0, freeze_batch_norm: false, mixer_warmup_steps: 0 }
     }
 }
 
@@ -445,6 +456,11 @@ impl TrainConfig {
             t.init_scale == 1.0 || t.init_from.is_some(),
             "train.init_scale",
             "scales the network loaded by train.init_from; set train.init_from too (or leave init_scale out)",
+        )?;
+        check(
+            t.mixer_warmup_steps == 0 || self.method.parts().mixer == crate::method::Mixer::Qmix,
+            "train.mixer_warmup_steps",
+            format!("trains QMIX's mixing network alone first; {} has no trainable mixer", self.method.name()),
         )?;
         let m = &self.mixer;
         check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;

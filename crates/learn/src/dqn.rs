@@ -153,7 +153,8 @@ impl Learner {
             if u == 0 {
                 params.extend(mixer.named_variables().into_iter().filter(|(_, t)| t.requires_grad()));
             }
-            let adam = Adam::new(&params, d.learning_rate, d.adam_beta1, d.adam_beta2, d.adam_eps);
+            let mut adam = Adam::new(&params, d.learning_rate, d.adam_beta1, d.adam_beta2, d.adam_eps);
+            adam.delay(|n| !n.starts_with("mixer."), cfg.train.mixer_warmup_steps as i64);
             let mut replay = ReplayMemory::new(env, cfg.replay.capacity, cfg.replay.keyframe_every);
             replay = match parts.replays {
                 Replays::Team => replay,
@@ -266,6 +267,15 @@ impl Learner {
             let unit = &mut self.units[k];
             Adam::zero_grad(&mut unit.params);
             loss.backward();
+            if self.grad_steps < self.cfg.train.mixer_warmup_steps {
+                // Mixer warm-up: Adam leaves the agent network alone (`Adam::delay`); without
+                // its gradients the clipping norm is the mixer's.
+                for (name, p) in &unit.params {
+                    if !name.starts_with("mixer.") {
+                        let _ = p.grad().zero_();
+                    }
+                }
+            }
             let clip = self.cfg.dqn.grad_clip_norm;
             let scale = if clip > 0.0 {
                 let norm = Adam::grad_norm(&unit.params);
@@ -314,7 +324,10 @@ impl Learner {
 
         // Q(s, a) of each UAV's own action (or of the joint action), mixed into the value being
         // learnt: [B].
-        let q = unit.online.forward(&x.images, &x.vectors, !self.cfg.train.freeze_batch_norm);
+        // Batch norm in training mode (batch statistics, running ones updated) unless frozen,
+        // as during QMIX's mixer warm-up, when the agent network must not change at all.
+        let warming_up = self.grad_steps < self.cfg.train.mixer_warmup_steps;
+        let q = unit.online.forward(&x.images, &x.vectors, !(self.cfg.train.freeze_batch_norm || warming_up));
         let q_chosen = q.gather(1, &actions, false).view([bs as i64, nq]);
         let q_sa = self.mixer.mix(&q_chosen, state.as_ref());
         // Targets, without gradient. Each UAV's next action is its own argmax (double Q).

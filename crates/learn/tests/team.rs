@@ -239,3 +239,33 @@ fn frozen_batch_norm_keeps_the_running_statistics() {
         assert_eq!(running(&l) == stats, freeze, "freeze_batch_norm = {freeze}");
     }
 }
+
+#[test]
+fn qmix_mixer_warm_up_leaves_the_agent_network_alone() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let msta_cfg = tiny(UavKind::FixedWing);
+    let model = dir.path().join("msta");
+    save_model(&model, &msta_cfg, &Learner::new(&msta_cfg, Device::Cpu).unwrap().nets()).unwrap();
+    let mixer_vars = |l: &Learner| -> Vec<Vec<f32>> {
+        l.mixer.named_variables().into_iter().map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap()).collect()
+    };
+    for warmup in [1_000_000, 1] {
+        let mut cfg = tiny_team(UavKind::FixedWing, Method::Qmix, 2);
+        cfg.train.init_from = Some(model.clone());
+        cfg.train.mixer_warmup_steps = warmup;
+        cfg.validate().unwrap();
+        let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
+        firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
+        let (q, mix) = (probe_q(&team.units[0].online), mixer_vars(&team));
+        play(&mut team, 2);
+        assert!(team.grad_steps > 1);
+        assert_ne!(mixer_vars(&team), mix, "the mixer learns during the warm-up");
+        assert_eq!(probe_q(&team.units[0].online) == q, warmup > team.grad_steps, "warm-up {warmup}");
+    }
+    // Only QMIX has a mixer to warm up.
+    let mut vdn = tiny_team(UavKind::FixedWing, Method::Vdn, 2);
+    vdn.train.mixer_warmup_steps = 10;
+    let e = vdn.validate().unwrap_err().to_string();
+    assert!(e.contains("train.mixer_warmup_steps"), "{e}");
+}

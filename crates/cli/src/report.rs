@@ -102,7 +102,8 @@ struct Model {
     kind: UavKind,
     trained_agents: usize,
     eval_agents: usize,
-    /// The config without its seed: models with equal keys differ only in the training seed.
+    /// The config without its seed and run length: models with equal keys differ only in the
+    /// training seed.
     group_key: String,
     seed: Option<i64>,
     log: Option<TrainLog>,
@@ -165,6 +166,11 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     let trained_agents = get(&v, &["env", "uav", "agents"]).and_then(|a| a.as_integer()).unwrap_or(1) as usize;
     let eval_agents = get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
     let seed = v.remove("seed").and_then(|s| s.as_integer());
+    // The run's length is not the method's config: a training-seed run may be shorter than the
+    // shipped one (each network is its own run's best on validation seeds).
+    if let Some(train) = v.get_mut("train").and_then(|t| t.as_table_mut()) {
+        train.remove("episodes");
+    }
     let group_key = toml::to_string(&v).unwrap_or_default();
     let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };
     let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
@@ -554,9 +560,19 @@ impl Page<'_> {
                 format!("{} ± {}", f3(mean(&v)), f3(std_dev(&v)))
             };
             let names: Vec<String> = members.iter().map(|&i| format!("`{}` (seed {})", self.models[i].name, self.models[i].seed.map(|s| s.to_string()).unwrap_or("?".into()))).collect();
+            // Every run trains on one libtorch thread: the runs' wall-clock summed is their cost
+            // in core-hours (an upper bound on a shared machine).
+            let runs: Vec<(f64, f64)> = members.iter().filter_map(|&i| self.models[i].wall_clock().map(|w| w.1)).collect();
+            let cost = if runs.len() == members.len() {
+                let hours = runs.iter().map(|r| r.0).sum::<f64>() / 3600.0;
+                let eps: Vec<String> = runs.iter().map(|r| r.1.to_string()).collect();
+                format!("all {} runs: {hours:.1} core-hours ({} episodes)", runs.len(), eps.join(" / "))
+            } else {
+                "—".into()
+            };
             writeln!(
                 md,
-                "| {} | mean ± s.d. over {} training seeds: {} | {} | — | {} | {} | {} | — | — |",
+                "| {} | mean ± s.d. over {} training seeds: {} | {} | — | {} | {} | {} | — | {cost} |",
                 method_label(&self.models[members[0]].method),
                 members.len(),
                 names.join(", "),

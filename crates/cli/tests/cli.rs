@@ -120,6 +120,13 @@ fn report_on_a_tiny_config() {
     for f in ["config.toml", "model.safetensors", "train.csv"] {
         std::fs::copy(shipped_model().join(f), models.join("msta-a").join(f)).unwrap();
     }
+    // The same network as if trained with another seed in a shorter run: a training-seed row.
+    std::fs::create_dir_all(models.join("msta-b")).unwrap();
+    let cfg = std::fs::read_to_string(shipped_model().join("config.toml")).unwrap();
+    std::fs::write(models.join("msta-b/config.toml"), cfg.replace("seed = 1\n", "seed = 7\n").replace("episodes = 2400", "episodes = 1200")).unwrap();
+    for f in ["model.safetensors", "train.csv"] {
+        std::fs::copy(shipped_model().join(f), models.join("msta-b").join(f)).unwrap();
+    }
     // A model that cannot be loaded gets no row, and the report goes on.
     std::fs::create_dir_all(models.join("indi-broken")).unwrap();
     std::fs::write(models.join("indi-broken/config.toml"), "method = \"indi\"\n[env.uav]\nkind = \"fixed-wing\"\nagents = 3\n").unwrap();
@@ -134,13 +141,14 @@ fn report_on_a_tiny_config() {
     let md = std::fs::read_to_string(&out_md).unwrap();
     for needle in ["## Table 5: 3 UAVs", "### fixed-wing", "| MSTA | `", "| heuristic | `heuristic` |", "0.23 / 0.15 / 0.23 / 0.32", "| JOINT | no model yet |",
         "## Figure 5", "## Figure 6", "## Figure 7", "## Commands", "firefront eval --policy heuristic --uav fixed-wing --agents 3 --episodes 2 --first-seed 1000000000",
-        "## Not evaluated", "indi-broken", "results/fig7-fixed-wing.svg"] {
+        "## Not evaluated", "indi-broken", "results/fig7-fixed-wing.svg",
+        "mean ± s.d. over 2 training seeds: `msta-a` (seed 1), `msta-b` (seed 7)", "core-hours (2400 / 2400 episodes)"] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");
     }
     let figures = dir.join("out/results");
     let fig = |name: &str| std::fs::read_to_string(figures.join(name)).unwrap();
-    // Fig. 5: two panels, each the model's curve and three reference lines.
-    assert_eq!(series(&fig("fig5-fixed-wing.svg")).len(), 8);
+    // Fig. 5: two panels, each the two models' curves and three reference lines.
+    assert_eq!(series(&fig("fig5-fixed-wing.svg")).len(), 10);
     assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     // Twice: the same bytes.

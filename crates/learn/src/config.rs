@@ -172,11 +172,19 @@ pub struct MixerConfig {
     /// Cells per side of one pixel of the global state's belief and coverage maps: 4 gives
     /// 2 × 25 × 25 for the 100 × 100 forest ([`crate::state`]).
     pub state_pool: usize,
+    /// Ours: QMIX starts as VDN. The hypernetworks' output layers start with zero weights and
+    /// with biases that make `|W₁| = |w₂| = 1/√E`, `b₁ = 0` and `V = 0` in every state, so the
+    /// first mixed value is `Σ_i Q_i` wherever the hidden pre-activations are positive (ELU is
+    /// the identity there; the agents' values of an MSTA start are). A random mixer (false,
+    /// PyMARL's) puts the first team values far from the started agents' (1 300 against 40
+    /// for the multi-copter) and its TD errors undo the MSTA start.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub start_as_sum: bool,
 }
 
 impl Default for MixerConfig {
     fn default() -> Self {
-        Self { embed: 32, hyper_hidden: 64, state_pool: 4 }
+        Self { embed: 32, hyper_hidden: 64, state_pool: 4, start_as_sum: false }
     }
 }
 

@@ -47,7 +47,28 @@ impl QmixNet {
         let b1 = nn::linear(&root / "hyper_b1", s, e, Default::default());
         let w2 = two_layer(&root / "hyper_w2", s, h, e);
         let v = two_layer(&root / "value", s, e, 1);
-        Self { vs, agents: n, embed: e, w1, b1, w2, v }
+        let net = Self { vs, agents: n, embed: e, w1, b1, w2, v };
+        if cfg.start_as_sum {
+            net.start_as_sum();
+        }
+        net
+    }
+
+    /// Output layers of the hypernetworks: zero weights, constant biases such that the mixer
+    /// computes `Σ_i q_i` for positive hidden pre-activations (`E · (1/√E)² = 1`).
+    fn start_as_sum(&self) {
+        let unit = 1.0 / (self.embed as f64).sqrt();
+        tch::no_grad(|| {
+            for (name, mut t) in self.vs.variables() {
+                let fill = match name.as_str() {
+                    "hyper_w1.1.bias" | "hyper_w2.1.bias" => unit,
+                    "hyper_w1.1.weight" | "hyper_w2.1.weight" | "hyper_b1.weight" | "hyper_b1.bias" | "value.1.weight"
+                    | "value.1.bias" => 0.0,
+                    _ => continue,
+                };
+                let _ = t.fill_(fill);
+            }
+        });
     }
 
     /// `y [B]` of the chosen Q-values `q [B, N]` in states `state [B, S]`.
@@ -60,11 +81,6 @@ impl QmixNet {
         let w2 = self.w2.forward(state).abs().view([b, e, 1]);
         let v = self.v.forward(state).view([b, 1, 1]);
         (hidden.bmm(&w2) + v).view([b])
-    }
-
-    /// Mutable variables (to load weights).
-    pub fn var_store_mut(&mut self) -> &mut nn::VarStore {
-        &mut self.vs
     }
 }
 
@@ -144,26 +160,19 @@ mod tests {
 
     #[test]
     fn qmix_with_unit_weights_and_zero_bias_is_the_sum() {
-        // Hypernetworks whose last layers output constants: |W₁| = 1, b₁ = 0, |w₂| = 1, V = 0
-        // (embed 1). Then y = ELU(Σ q) = Σ q for a non-negative sum.
-        let mut net = QmixNet::new(&cfg(1), 3, 4, Device::Cpu);
-        tch::no_grad(|| {
-            for (name, mut t) in net.var_store_mut().variables() {
-                let last = name.starts_with("hyper_b1") || name.contains(".1.");
-                if !last {
-                    continue;
-                }
-                let one = name.ends_with("bias") && (name.starts_with("hyper_w1") || name.starts_with("hyper_w2"));
-                let _ = t.fill_(if one { 1.0 } else { 0.0 });
+        // `start_as_sum`: hypernetworks whose last layers output constants, |W₁| = |w₂| = 1/√E,
+        // b₁ = 0, V = 0; with E = 1 these are unit weights. Then y = ELU(Σ q) = Σ q for a
+        // non-negative sum, in any state.
+        for embed in [1, 8] {
+            let net = QmixNet::new(&MixerConfig { start_as_sum: true, ..cfg(embed) }, 3, 4, Device::Cpu);
+            let q = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 0.5, -0.25, 0.0]).view([2, 3]);
+            let s = Tensor::randn([2, 4], (Kind::Float, Device::Cpu)) * 10.0;
+            let y: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&q, &s))).unwrap();
+            let sum: Vec<f32> = Vec::try_from(TeamMixer::Sum.mix(&q, None)).unwrap();
+            assert_eq!(sum, vec![6.0, 0.25]);
+            for (a, b) in y.iter().zip(&sum) {
+                assert!((a - b).abs() < 1e-5, "embed {embed}: {y:?} vs {sum:?}");
             }
-        });
-        let q = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 0.5, -0.25, 0.0]).view([2, 3]);
-        let s = Tensor::randn([2, 4], (Kind::Float, Device::Cpu));
-        let y: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&q, &s))).unwrap();
-        let sum: Vec<f32> = Vec::try_from(TeamMixer::Sum.mix(&q, None)).unwrap();
-        assert_eq!(sum, vec![6.0, 0.25]);
-        for (a, b) in y.iter().zip(&sum) {
-            assert!((a - b).abs() < 1e-5, "{y:?} vs {sum:?}");
         }
     }
 }

@@ -14,6 +14,7 @@
 //! | [`network`] | the Q-network |
 //! | [`controller`] | how a method's network(s) see the team and act (per UAV, joint) |
 //! | [`mixer`] | how the UAVs' Q-values are combined (none, VDN's sum, QMIX) |
+//! | [`native`] | a native CPU forward/backward of the Q-network and the gradient step on it |
 //! | [`state`] | the global state QMIX's mixer sees |
 //! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
@@ -41,6 +42,7 @@ pub mod features;
 pub mod lock;
 pub mod method;
 pub mod mixer;
+pub mod native;
 pub mod network;
 pub mod plot;
 pub mod policy;

@@ -1,0 +1,238 @@
+//! The architecture of a native Q-network: the layer geometry that a [`NetworkConfig`] and a
+//! [`NetShape`] give (the same as [`crate::network::QNetwork`] builds), and where each of its
+//! variables lives in two flat buffers — the trainable parameters (what Adam updates) and the
+//! batch-norm running statistics. Variables carry `QNetwork`'s names and shapes (`img_bn.weight`,
+//! `conv0.weight [C_out, C_in, k, k]`, `vec1.bias`, `head0.weight`, `out.weight`, …) and sit in
+//! the buffers in sorted-name order, the order of `QNetwork::named_parameters`.
+
+use crate::config::NetworkConfig;
+use crate::network::{NetShape, feature_side};
+
+/// Why a network cannot run natively (the caller can fall back to libtorch).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the native CPU network does not support this network: {0}")]
+pub struct Unsupported(pub String);
+
+/// One variable: its `QNetwork` name and shape, and its offset in its buffer.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Var {
+    /// Name, as in `QNetwork::named_variables`.
+    pub name: String,
+    /// Shape, as libtorch's.
+    pub shape: Vec<usize>,
+    /// Offset in the parameter buffer (trainable) or in the statistics buffer.
+    pub offset: usize,
+    /// Trainable (a parameter) or a running statistic.
+    pub trainable: bool,
+}
+
+impl Var {
+    /// Number of scalars.
+    pub fn len(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    /// Whether the variable has no scalars (never, for a valid network).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A batch norm over `n` features: offsets of its weight and bias (parameters) and of its
+/// running mean and variance (statistics).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BatchNorm {
+    /// Features (channels).
+    pub n: usize,
+    /// Offset of γ in the parameters.
+    pub weight: usize,
+    /// Offset of β in the parameters.
+    pub bias: usize,
+    /// Offset of the running mean in the statistics.
+    pub mean: usize,
+    /// Offset of the running variance in the statistics.
+    pub var: usize,
+}
+
+/// A block "conv k × k (stride 1, same padding) → ReLU → max-pool p × p" on a square image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConvBlock {
+    /// Input channels.
+    pub c_in: usize,
+    /// Output channels.
+    pub c_out: usize,
+    /// Side of the input (and of the convolution's output).
+    pub side: usize,
+    /// Side after pooling (`side / p`, floor).
+    pub out_side: usize,
+    /// Offset of the weight `[c_out, c_in, k, k]`.
+    pub weight: usize,
+    /// Offset of the bias `[c_out]`.
+    pub bias: usize,
+}
+
+/// A dense layer `y = x Wᵀ + b`, with or without a ReLU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dense {
+    /// Inputs.
+    pub n_in: usize,
+    /// Outputs.
+    pub n_out: usize,
+    /// Offset of the weight `[n_out, n_in]`.
+    pub weight: usize,
+    /// Offset of the bias `[n_out]`.
+    pub bias: usize,
+    /// Followed by a ReLU (every layer but the output).
+    pub relu: bool,
+}
+
+/// A native Q-network's architecture.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Arch {
+    /// Input and output sizes.
+    pub shape: NetShape,
+    /// Convolution kernel side (odd).
+    pub kernel: usize,
+    /// Max-pooling window and stride (1: none).
+    pub pool: usize,
+    /// The image's batch norm.
+    pub img_bn: Option<BatchNorm>,
+    /// The vector's batch norm.
+    pub vec_bn: Option<BatchNorm>,
+    /// The image blocks.
+    pub convs: Vec<ConvBlock>,
+    /// The vector branch's dense layers.
+    pub vec: Vec<Dense>,
+    /// The head's dense layers, the output layer last.
+    pub head: Vec<Dense>,
+    /// Every variable, sorted by name.
+    pub vars: Vec<Var>,
+    /// Trainable scalars.
+    pub n_params: usize,
+    /// Running-statistic scalars.
+    pub n_stats: usize,
+}
+
+impl Arch {
+    /// The architecture of `QNetwork::new(cfg, shape, _)`, or why it cannot run natively.
+    pub fn new(cfg: &NetworkConfig, shape: NetShape) -> Result<Self, Unsupported> {
+        let bad = |why: String| Err(Unsupported(why));
+        if cfg.kernel % 2 == 0 {
+            return bad(format!("kernel {} is even (same padding needs an odd kernel)", cfg.kernel));
+        }
+        if cfg.pool == 0 {
+            return bad("pool 0".into());
+        }
+        if cfg.conv_channels.is_empty() {
+            return bad("no convolution block".into());
+        }
+        if shape.channels == 0 || shape.vector_len == 0 || shape.n_actions == 0 {
+            return bad(format!("empty input or output ({shape:?})"));
+        }
+        if feature_side(shape.size, cfg.pool, cfg.conv_channels.len()) == 0 {
+            return bad(format!("{} blocks of {}×{} pooling shrink a {}-pixel image to nothing", cfg.conv_channels.len(), cfg.pool, cfg.pool, shape.size));
+        }
+        if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers].iter().any(|w| w.contains(&0)) {
+            return bad("a layer of width 0".into());
+        }
+        // Shapes by name, then offsets in sorted-name order.
+        let k = cfg.kernel;
+        let mut specs: Vec<(String, Vec<usize>, bool)> = Vec::new();
+        let bn = |name: &str, n: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
+            for (v, trainable) in [("weight", true), ("bias", true), ("running_mean", false), ("running_var", false)] {
+                specs.push((format!("{name}.{v}"), vec![n], trainable));
+            }
+        };
+        if cfg.batch_norm {
+            bn("img_bn", shape.channels, &mut specs);
+            bn("vec_bn", shape.vector_len, &mut specs);
+        }
+        let mut c_in = shape.channels;
+        for (i, &c) in cfg.conv_channels.iter().enumerate() {
+            specs.push((format!("conv{i}.weight"), vec![c, c_in, k, k], true));
+            specs.push((format!("conv{i}.bias"), vec![c], true));
+            c_in = c;
+        }
+        let side = feature_side(shape.size, cfg.pool, cfg.conv_channels.len());
+        let dense_specs = |prefix: &str, widths: &[usize], mut n_in: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
+            for (i, &w) in widths.iter().enumerate() {
+                specs.push((format!("{prefix}{i}.weight"), vec![w, n_in], true));
+                specs.push((format!("{prefix}{i}.bias"), vec![w], true));
+                n_in = w;
+            }
+            n_in
+        };
+        let v_out = dense_specs("vec", &cfg.vector_layers, shape.vector_len, &mut specs);
+        let h_out = dense_specs("head", &cfg.head_layers, c_in * side * side + v_out, &mut specs);
+        specs.push(("out.weight".into(), vec![shape.n_actions, h_out], true));
+        specs.push(("out.bias".into(), vec![shape.n_actions], true));
+        specs.sort_by(|a, b| a.0.cmp(&b.0));
+        let (mut n_params, mut n_stats) = (0, 0);
+        let vars: Vec<Var> = specs
+            .into_iter()
+            .map(|(name, shape, trainable)| {
+                let counter = if trainable { &mut n_params } else { &mut n_stats };
+                let offset = *counter;
+                *counter += shape.iter().product::<usize>();
+                Var { name, shape, offset, trainable }
+            })
+            .collect();
+        let at = |name: String| vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("every layer's variables were listed");
+        let batch_norm = |name: &str, n: usize| BatchNorm {
+            n,
+            weight: at(format!("{name}.weight")),
+            bias: at(format!("{name}.bias")),
+            mean: at(format!("{name}.running_mean")),
+            var: at(format!("{name}.running_var")),
+        };
+        let (img_bn, vec_bn) = if cfg.batch_norm {
+            (Some(batch_norm("img_bn", shape.channels)), Some(batch_norm("vec_bn", shape.vector_len)))
+        } else {
+            (None, None)
+        };
+        let (mut convs, mut c_in, mut s) = (Vec::new(), shape.channels, shape.size);
+        for (i, &c) in cfg.conv_channels.iter().enumerate() {
+            let out_side = s / cfg.pool;
+            convs.push(ConvBlock { c_in, c_out: c, side: s, out_side, weight: at(format!("conv{i}.weight")), bias: at(format!("conv{i}.bias")) });
+            (c_in, s) = (c, out_side);
+        }
+        let dense = |prefix: &str, widths: &[usize], mut n_in: usize| -> Vec<Dense> {
+            widths
+                .iter()
+                .enumerate()
+                .map(|(i, &w)| {
+                    let d = Dense { n_in, n_out: w, weight: at(format!("{prefix}{i}.weight")), bias: at(format!("{prefix}{i}.bias")), relu: true };
+                    n_in = w;
+                    d
+                })
+                .collect()
+        };
+        let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
+        let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out);
+        head.push(Dense { n_in: h_out, n_out: shape.n_actions, weight: at("out.weight".into()), bias: at("out.bias".into()), relu: false });
+        Ok(Self { shape, kernel: k, pool: cfg.pool, img_bn, vec_bn, convs, vec, head, vars, n_params, n_stats })
+    }
+
+    /// Image features entering the head (the last block's `C · side²`).
+    pub fn img_features(&self) -> usize {
+        let last = self.convs.last().expect("at least one block");
+        last.c_out * last.out_side * last.out_side
+    }
+
+    /// Vector features entering the head.
+    pub fn vec_features(&self) -> usize {
+        self.vec.last().map_or(self.shape.vector_len, |d| d.n_out)
+    }
+
+    /// Floats of one image input `[C, S, S]`.
+    pub fn image_len(&self) -> usize {
+        self.shape.channels * self.shape.size * self.shape.size
+    }
+
+    /// Multiply-adds of one forward pass per input row (convolutions and dense layers).
+    pub fn macs_per_row(&self) -> usize {
+        let conv: usize = self.convs.iter().map(|c| c.side * c.side * c.c_out * c.c_in * self.kernel * self.kernel).sum();
+        let dense: usize = self.vec.iter().chain(&self.head).map(|d| d.n_in * d.n_out).sum();
+        conv + dense
+    }
+}

@@ -1,0 +1,100 @@
+//! Batch normalisation of the network's inputs, as libtorch's `batch_norm` with tch's defaults
+//! (momentum 0.1, ε = 10⁻⁵): in training the batch's mean and biased variance normalise, and
+//! the running averages move towards the mean and the *unbiased* variance; in evaluation the
+//! running averages normalise. The input is read channels-first (`[n, C, hw]`, the NCHW image or
+//! `[n, V]` with `hw = 1`) and written channels-last (`[n, hw, C]`), the native layout. Only the
+//! affine parameters need gradients here (the inputs are data): `∂γ = Σ ∂y · x̂`, `∂β = Σ ∂y`.
+
+use super::arch::BatchNorm;
+
+/// tch's `BatchNormConfig::default().momentum`.
+pub const MOMENTUM: f64 = 0.1;
+/// tch's `BatchNormConfig::default().eps`.
+pub const EPS: f64 = 1e-5;
+
+/// Which statistics normalise.
+#[derive(Debug)]
+pub enum Mode<'a> {
+    /// The running averages (evaluation).
+    Running(&'a [f32]),
+    /// The batch's (training); the running averages in the buffer are updated.
+    Batch(&'a mut [f32]),
+}
+
+impl Mode<'_> {
+    /// The same mode for a shorter borrow (to run two batch norms in turn).
+    pub fn reborrow(&mut self) -> Mode<'_> {
+        match self {
+            Mode::Running(s) => Mode::Running(s),
+            Mode::Batch(s) => Mode::Batch(s),
+        }
+    }
+
+    /// Length of the statistics buffer.
+    pub fn len(&self) -> usize {
+        match self {
+            Mode::Running(s) => s.len(),
+            Mode::Batch(s) => s.len(),
+        }
+    }
+
+    /// Whether the statistics buffer is empty (a network without batch norm).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Normalises `x` (`[n, c, hw]`) into `y` and keeps `x̂ = (x − μ) / σ` in `xhat` (both
+/// `[n, hw, c]`); `bn = None` only transposes (`x̂ = y = x`).
+pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], xhat: &mut [f32]) {
+    let count = n * hw;
+    for ch in 0..c {
+        let at = |b: usize, i: usize| x[(b * c + ch) * hw + i];
+        let (mean, invstd) = match (bn, &mut mode) {
+            (None, _) => (0.0, 1.0),
+            (Some(bn), Mode::Running(stats)) => (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt()),
+            (Some(bn), Mode::Batch(stats)) => {
+                let sum: f64 = (0..n).map(|b| (0..hw).map(|i| at(b, i) as f64).sum::<f64>()).sum();
+                let mean = sum / count as f64;
+                let sq: f64 = (0..n).map(|b| (0..hw).map(|i| (at(b, i) as f64 - mean).powi(2)).sum::<f64>()).sum();
+                let var = sq / count as f64;
+                // The running averages see the unbiased variance (count ≥ 2 in training).
+                let unbiased = sq / (count as f64 - 1.0);
+                let (m, v) = (&mut stats[bn.mean + ch], MOMENTUM * mean);
+                *m = (v + (1.0 - MOMENTUM) * *m as f64) as f32;
+                let s = &mut stats[bn.var + ch];
+                *s = (MOMENTUM * unbiased + (1.0 - MOMENTUM) * *s as f64) as f32;
+                (mean, 1.0 / (var + EPS).sqrt())
+            }
+        };
+        let (gamma, beta) = bn.map_or((1.0, 0.0), |bn| (params[bn.weight + ch], params[bn.bias + ch]));
+        let (mean, invstd) = (mean as f32, invstd as f32);
+        // libtorch's form: y = x · α + (β − μ α), α = γ / σ.
+        let alpha = gamma * invstd;
+        let shift = beta - mean * alpha;
+        for b in 0..n {
+            for i in 0..hw {
+                let v = at(b, i);
+                let o = (b * hw + i) * c + ch;
+                xhat[o] = (v - mean) * invstd;
+                y[o] = v * alpha + shift;
+            }
+        }
+    }
+}
+
+/// `∂γ`, `∂β` of `bn` into `grads` from `dy` and `xhat` (both `[count, c]`).
+pub fn backward(bn: &BatchNorm, dy: &[f32], xhat: &[f32], count: usize, grads: &mut [f32]) {
+    let c = bn.n;
+    let (mut dg, mut db) = (vec![0.0f64; c], vec![0.0f64; c]);
+    for (d, h) in dy[..count * c].chunks_exact(c).zip(xhat.chunks_exact(c)) {
+        for ch in 0..c {
+            dg[ch] += (d[ch] * h[ch]) as f64;
+            db[ch] += d[ch] as f64;
+        }
+    }
+    for ch in 0..c {
+        grads[bn.weight + ch] = dg[ch] as f32;
+        grads[bn.bias + ch] = db[ch] as f32;
+    }
+}

@@ -1,0 +1,90 @@
+//! The one matrix product of the native network: `C ← A · B + β C` on strided views of `f32`
+//! slices, checked against the slices' lengths and then handed to `matrixmultiply::sgemm`
+//! (single-threaded, so results do not depend on the thread count). Every convolution (as
+//! im2col), dense layer and their gradients go through [`gemm`].
+
+/// A read-only `rows × cols` matrix view of a slice with arbitrary (non-negative) strides.
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    data: &'a [f32],
+    rows: usize,
+    cols: usize,
+    rs: usize,
+    cs: usize,
+}
+
+impl<'a> View<'a> {
+    /// The row-major matrix `rows × cols` at the start of `data`.
+    pub fn rows(data: &'a [f32], rows: usize, cols: usize) -> Self {
+        Self { data, rows, cols, rs: cols, cs: 1 }
+    }
+
+    /// The transpose (no copy).
+    pub fn t(self) -> Self {
+        Self { data: self.data, rows: self.cols, cols: self.rows, rs: self.cs, cs: self.rs }
+    }
+
+    /// Whether every element lies inside the slice.
+    fn in_bounds(&self) -> bool {
+        self.rows == 0 || self.cols == 0 || (self.rows - 1) * self.rs + (self.cols - 1) * self.cs < self.data.len()
+    }
+}
+
+/// `c ← a · b + beta · c` with `c` row-major `a.rows × b.cols` at the start of the slice.
+/// `beta = 0` overwrites `c` (its old values are not read).
+///
+/// # Panics
+/// When the shapes disagree or a view reaches past its slice: the callers size every buffer
+/// from one layout, so this is a bug, not bad input.
+pub fn gemm(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32]) {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    assert!(b.rows == k, "gemm: inner dimensions {k} and {} differ", b.rows);
+    assert!(a.in_bounds() && b.in_bounds() && c.len() >= m * n, "gemm: a view reaches past its slice");
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        c[..m * n].iter_mut().for_each(|x| *x *= beta);
+        return;
+    }
+    // SAFETY: the asserts above keep every element that sgemm reads (a, b) or writes (c, row
+    // major with strides n and 1, which do not alias) inside its slice; `c` is borrowed
+    // mutably, so it overlaps neither `a` nor `b`.
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.data.as_ptr(),
+            a.rs as isize,
+            a.cs as isize,
+            b.data.as_ptr(),
+            b.rs as isize,
+            b.cs as isize,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_products_by_hand() {
+        // [[1, 2, 3], [4, 5, 6]] · [[1, 0], [0, 1], [1, 1]] = [[4, 5], [10, 11]]
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let b = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let mut c = [0.0; 4];
+        gemm(View::rows(&a, 2, 3), View::rows(&b, 3, 2), 0.0, &mut c);
+        assert_eq!(c, [4.0, 5.0, 10.0, 11.0]);
+        // Accumulating a transposed product: aᵀ · a' with a' = a (3 × 3), plus the old c.
+        let mut d = [1.0; 9];
+        gemm(View::rows(&a, 2, 3).t(), View::rows(&a, 2, 3), 1.0, &mut d);
+        assert_eq!(d, [18.0, 23.0, 28.0, 23.0, 30.0, 37.0, 28.0, 37.0, 46.0]);
+    }
+}

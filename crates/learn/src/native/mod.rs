@@ -1,0 +1,31 @@
+//! A native Rust forward and backward pass for the Q-network family of
+//! [`crate::network::QNetwork`] on the CPU, and the double-DQN gradient step on it
+//! (`dqn.backend = "native"`). libtorch's eager CPU kernels spend most of a small network's
+//! time in per-op overhead; here a convolution is one matrix product over the whole batch
+//! (im2col), ReLU and max-pool are fused, and the buffers are reused from step to step.
+//!
+//! | file | what |
+//! |---|---|
+//! | [`arch`] | the layer geometry of a config and where each variable lives in flat buffers |
+//! | [`weights`] | the flat buffers, loaded from and stored into a `QNetwork` |
+//! | [`gemm`] | the one matrix product (`matrixmultiply`'s single-threaded `sgemm`) |
+//! | [`batchnorm`] | the input batch norms (training and evaluation statistics) |
+//! | [`conv`] | im2col convolution, fused ReLU + max-pool, and their gradients |
+//! | [`dense`] | dense layers and their gradients |
+//! | [`net`] | the whole network's forward and backward passes |
+//!
+//! The weights keep libtorch's variable names, shapes and memory layouts, so a native network
+//! exchanges weights with a `QNetwork` of the same config by plain copies.
+
+pub mod arch;
+pub mod batchnorm;
+pub mod conv;
+pub mod dense;
+pub mod gemm;
+pub mod net;
+pub mod weights;
+
+pub use arch::{Arch, Unsupported};
+pub use batchnorm::Mode;
+pub use net::{BadInput, Cache};
+pub use weights::Weights;

@@ -1,0 +1,217 @@
+//! The native Q-network's forward and backward passes over a batch, on an [`Arch`] and its
+//! [`Weights`]. Inputs are what [`crate::controller::NetInputs`] feeds `QNetwork::forward`: NCHW
+//! `f32` images `[rows, C, S, S]` and vector rows `[rows, V]`; the output is the Q-values
+//! `[rows, |A|]`. Internally the image is channels-last. A [`Cache`] holds every buffer (reused
+//! from call to call) and what the backward pass needs from the last forward pass; the
+//! backward pass returns every parameter's gradient, flat in [`Arch::vars`] order, for a
+//! gradient on the output rows. Everything runs on the calling thread in a fixed order, so the
+//! same inputs give bit-identical results.
+
+use super::arch::Arch;
+use super::batchnorm::{self, Mode};
+use super::gemm::{View, gemm};
+use super::{conv, dense};
+
+/// Inputs that do not fit the network.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("native network input: {0}")]
+pub struct BadInput(pub String);
+
+/// Buffers of one network's passes; what the backward pass reads is from the last forward.
+#[derive(Debug, Default)]
+pub struct Cache {
+    rows: usize,
+    /// The image after its batch norm, channels-last, and `x̂`.
+    img: Vec<f32>,
+    img_hat: Vec<f32>,
+    /// Per block: the repacked weight, the im2col rows, the pooled output and its argmaxes.
+    packed: Vec<Vec<f32>>,
+    cols: Vec<Vec<f32>>,
+    pooled: Vec<Vec<f32>>,
+    argmax: Vec<Vec<u32>>,
+    /// The convolution output before pooling (scratch).
+    conv_out: Vec<f32>,
+    /// The vector's `x̂`; the vector branch's activations (`[0]`: after the batch norm).
+    vec_hat: Vec<f32>,
+    vec_acts: Vec<Vec<f32>>,
+    /// The head's activations (`[0]`: the concatenated features; the last: the Q-values).
+    head_acts: Vec<Vec<f32>>,
+    /// Backward scratch.
+    grad_a: Vec<f32>,
+    grad_b: Vec<f32>,
+    grad_cols: Vec<f32>,
+    grad_packed: Vec<f32>,
+}
+
+/// `v` resized to `len` (contents unspecified: every user overwrites it).
+fn sized<T: Copy + Default>(v: &mut Vec<T>, len: usize) -> &mut [T] {
+    v.resize(len, T::default());
+    &mut v[..len]
+}
+
+fn sized_list<T: Copy + Default>(v: &mut Vec<Vec<T>>, count: usize) {
+    v.resize_with(count, Vec::new);
+}
+
+impl Arch {
+    /// Q-values `[rows, |A|]` of `rows` inputs. `Mode::Batch(stats)` is training mode (batch
+    /// statistics normalise, the running statistics in `stats` are updated), `Mode::Running` is
+    /// evaluation.
+    pub fn forward<'c>(&self, params: &[f32], stats: Mode<'_>, images: &[f32], vectors: &[f32], rows: usize, c: &'c mut Cache) -> Result<&'c [f32], BadInput> {
+        let (ch, s, vl) = (self.shape.channels, self.shape.size, self.shape.vector_len);
+        if params.len() != self.n_params {
+            return Err(BadInput(format!("{} parameters, the network has {}", params.len(), self.n_params)));
+        }
+        if stats.len() != self.n_stats {
+            return Err(BadInput(format!("{} running statistics, the network has {}", stats.len(), self.n_stats)));
+        }
+        if rows == 0 || images.len() != rows * self.image_len() || vectors.len() != rows * vl {
+            return Err(BadInput(format!(
+                "{rows} rows need {} image and {} vector floats, got {} and {}",
+                rows * self.image_len(),
+                rows * vl,
+                images.len(),
+                vectors.len()
+            )));
+        }
+        if matches!(stats, Mode::Batch(_)) && rows < 2 && self.vec_bn.is_some() {
+            return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
+        }
+        let largest = self.convs.iter().map(|b| rows * b.side * b.side * b.c_out).max().unwrap_or(0);
+        if largest > u32::MAX as usize {
+            return Err(BadInput(format!("{rows} rows are too many for one pass")));
+        }
+        c.rows = rows;
+        let mut stats = stats;
+        let n_img = rows * s * s;
+        batchnorm::forward(self.img_bn.as_ref(), params, stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch), sized(&mut c.img_hat, n_img * ch));
+        // Image blocks.
+        let nb = self.convs.len();
+        sized_list(&mut c.packed, nb);
+        sized_list(&mut c.cols, nb);
+        sized_list(&mut c.pooled, nb);
+        sized_list(&mut c.argmax, nb);
+        let k = self.kernel;
+        for (l, b) in self.convs.iter().enumerate() {
+            let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
+            let packed = sized(&mut c.packed[l], b.c_out * kkc);
+            conv::pack_weight(b, k, &params[b.weight..b.weight + b.c_out * kkc], packed);
+            let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
+            let cols = sized(&mut c.cols[l], p * kkc);
+            conv::im2col(b, k, rows, input, cols);
+            let out = sized(&mut c.conv_out, p * b.c_out);
+            dense::fill_rows(out, &params[b.bias..b.bias + b.c_out]);
+            gemm(View::rows(cols, p, kkc), View::rows(packed, b.c_out, kkc).t(), 1.0, out);
+            let po = rows * b.out_side * b.out_side * b.c_out;
+            conv::relu_pool(b, self.pool, rows, out, sized(&mut c.pooled[l], po), sized(&mut c.argmax[l], po));
+        }
+        // Vector branch.
+        sized_list(&mut c.vec_acts, self.vec.len() + 1);
+        batchnorm::forward(self.vec_bn.as_ref(), params, stats, vectors, rows, vl, 1, sized(&mut c.vec_acts[0], rows * vl), sized(&mut c.vec_hat, rows * vl));
+        for (l, d) in self.vec.iter().enumerate() {
+            let (x, y) = c.vec_acts.split_at_mut(l + 1);
+            dense::forward(d, params, &x[l], rows, sized(&mut y[0], rows * d.n_out));
+        }
+        // Head: the image features in libtorch's NCHW flattening order, then the vector's.
+        let (fi, fv) = (self.img_features(), self.vec_features());
+        sized_list(&mut c.head_acts, self.head.len() + 1);
+        let last = self.convs.last().expect("at least one block");
+        let (so, cl) = (last.out_side, last.c_out);
+        let h0 = sized(&mut c.head_acts[0], rows * (fi + fv));
+        let pooled = &c.pooled[nb - 1];
+        let vlast = &c.vec_acts[self.vec.len()];
+        for (r, row) in h0.chunks_exact_mut(fi + fv).enumerate() {
+            for q in 0..so * so {
+                for cc in 0..cl {
+                    row[cc * so * so + q] = pooled[(r * so * so + q) * cl + cc];
+                }
+            }
+            row[fi..].copy_from_slice(&vlast[r * fv..(r + 1) * fv]);
+        }
+        for (l, d) in self.head.iter().enumerate() {
+            let (x, y) = c.head_acts.split_at_mut(l + 1);
+            dense::forward(d, params, &x[l], rows, sized(&mut y[0], rows * d.n_out));
+        }
+        Ok(&c.head_acts[self.head.len()][..rows * self.shape.n_actions])
+    }
+
+    /// Every parameter's gradient (into `grads`, overwritten) of a loss whose gradient on the
+    /// last forward pass's output is `dq` (`[rows, |A|]`).
+    pub fn backward(&self, params: &[f32], c: &mut Cache, dq: &[f32], grads: &mut [f32]) -> Result<(), BadInput> {
+        let rows = c.rows;
+        if dq.len() != rows * self.shape.n_actions || grads.len() != self.n_params || c.head_acts.len() != self.head.len() + 1 {
+            return Err(BadInput(format!(
+                "backward needs a gradient of {} Q-values after a forward pass and {} gradient slots, got {} and {}",
+                rows * self.shape.n_actions,
+                self.n_params,
+                dq.len(),
+                grads.len()
+            )));
+        }
+        // Head, from the output down to the concatenated features.
+        let (mut g, mut gx) = (std::mem::take(&mut c.grad_a), std::mem::take(&mut c.grad_b));
+        sized(&mut g, dq.len()).copy_from_slice(dq);
+        for (l, d) in self.head.iter().enumerate().rev() {
+            let dx = sized(&mut gx, rows * d.n_in);
+            dense::backward(d, params, &c.head_acts[l], &c.head_acts[l + 1], &mut g, rows, grads, Some(dx));
+            std::mem::swap(&mut g, &mut gx);
+        }
+        // g: the features' gradient [rows, fi + fv]. Vector branch.
+        let (fi, fv) = (self.img_features(), self.vec_features());
+        let mut gv = Vec::with_capacity(rows * fv);
+        for row in g.chunks_exact(fi + fv).take(rows) {
+            gv.extend_from_slice(&row[fi..]);
+        }
+        for (l, d) in self.vec.iter().enumerate().rev() {
+            let need_dx = l > 0 || self.vec_bn.is_some();
+            let dx = sized(&mut gx, rows * d.n_in);
+            dense::backward(d, params, &c.vec_acts[l], &c.vec_acts[l + 1], &mut gv, rows, grads, need_dx.then_some(dx));
+            if need_dx {
+                gv.clear();
+                gv.extend_from_slice(&gx[..rows * d.n_in]);
+            }
+        }
+        if let Some(bn) = &self.vec_bn {
+            batchnorm::backward(bn, &gv, &c.vec_hat, rows, grads);
+        }
+        // Image blocks: the last block's pooled gradient from the features (NCHW order).
+        let nb = self.convs.len();
+        let last = self.convs[nb - 1];
+        let (so, cl) = (last.out_side, last.c_out);
+        let mut gp = std::mem::take(&mut gx);
+        let dpooled = sized(&mut gp, rows * so * so * cl);
+        for (r, row) in g.chunks_exact(fi + fv).take(rows).enumerate() {
+            for q in 0..so * so {
+                for cc in 0..cl {
+                    dpooled[(r * so * so + q) * cl + cc] = row[cc * so * so + q];
+                }
+            }
+        }
+        let k = self.kernel;
+        let mut dout = std::mem::take(&mut c.conv_out);
+        for (l, b) in self.convs.iter().enumerate().rev() {
+            let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
+            let dout = sized(&mut dout, p * b.c_out);
+            conv::relu_pool_backward(&gp, &c.pooled[l], &c.argmax[l], dout);
+            dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
+            let dv = View::rows(dout, p, b.c_out);
+            let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
+            gemm(dv.t(), View::rows(&c.cols[l], p, kkc), 0.0, gpk);
+            conv::unpack_weight(b, k, gpk, &mut grads[b.weight..b.weight + b.c_out * kkc]);
+            if l == 0 && self.img_bn.is_none() {
+                break;
+            }
+            let dcols = sized(&mut c.grad_cols, p * kkc);
+            gemm(dv, View::rows(&c.packed[l], b.c_out, kkc), 0.0, dcols);
+            conv::col2im(b, k, rows, dcols, sized(&mut gp, p * b.c_in));
+        }
+        if let Some(bn) = &self.img_bn {
+            let s = self.shape.size;
+            batchnorm::backward(bn, &gp, &c.img_hat, rows * s * s, grads);
+        }
+        c.conv_out = dout;
+        c.grad_a = g;
+        c.grad_b = gp;
+        Ok(())
+    }
+}

@@ -208,7 +208,7 @@ pub fn save(out: &Path, learner: &Learner, episode: u64, best_validation: Option
     std::fs::create_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
     save_tensors(&learner.online_variables(), &tmp.join("online.safetensors"))?;
     save_tensors(&learner.target_variables(), &tmp.join("target.safetensors"))?;
-    let adam: Vec<(String, Tensor)> = learner.units.iter().flat_map(|u| u.adam.state()).collect();
+    let adam: Vec<(String, Tensor)> = learner.units.iter().flat_map(|u| u.adam_state()).collect();
     save_tensors(&adam, &tmp.join("adam.safetensors"))?;
     let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
     for (k, u) in learner.units.iter().enumerate() {
@@ -318,6 +318,7 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     learner.frames = state.frames;
     learner.grad_steps = state.grad_steps;
     learner.credit = state.credit;
+    learner.refresh_params()?;
     Ok(state)
 }
 

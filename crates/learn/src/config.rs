@@ -95,6 +95,26 @@ pub struct DqnConfig {
     pub reward_scale: f64,
     /// Clip the gradient's global L2 norm to this value; 0 disables clipping (paper: none).
     pub grad_clip_norm: f64,
+    /// What computes the gradient step: `"tch"` (libtorch, any device and method) or
+    /// `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, several times
+    /// faster for small networks; the methods whose UAV values are taken as they are or summed
+    /// — MSTA, INDI, VDN). A config asking for `"native"` with QMIX or JOINT is refused by
+    /// validation, and a run of it on a CUDA device by `firefront train`; there is no silent
+    /// fallback. Acting, validation, checkpoints and model files are the same either way; the
+    /// two backends' steps agree to fp32 rounding, not bit for bit, so a run resumes only with
+    /// the backend it started with.
+    pub backend: Backend,
+}
+
+/// Which implementation computes the gradient step (`dqn.backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// libtorch through tch.
+    #[default]
+    Tch,
+    /// The native CPU network of [`crate::native`].
+    Native,
 }
 
 impl Default for DqnConfig {
@@ -113,6 +133,7 @@ impl Default for DqnConfig {
             huber_delta: 1.0,
             reward_scale: 1.0,
             grad_clip_norm: 0.0,
+            backend: Backend::Tch,
         }
     }
 }
@@ -443,7 +464,23 @@ impl TrainConfig {
         check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
         check((1..=4096).contains(&m.hyper_hidden), "mixer.hyper_hidden", format!("must be in [1, 4096], got {}", m.hyper_hidden))?;
         check((1..=64).contains(&m.state_pool), "mixer.state_pool", format!("must be in [1, 64], got {}", m.state_pool))?;
+        if d.backend == Backend::Native {
+            self.native_arch()?;
+        }
         Ok(())
+    }
+
+    /// The native architecture of this run's agent network (`dqn.backend = "native"`), or why
+    /// the native backend cannot train this config.
+    pub fn native_arch(&self) -> Result<crate::native::Arch> {
+        let parts = self.method.parts();
+        check(
+            matches!(parts.mixer, crate::method::Mixer::None | crate::method::Mixer::Sum) && parts.agents != crate::method::Agents::Joint,
+            "dqn.backend",
+            format!("\"native\" trains msta, indi and vdn; {} needs backend = \"tch\"", self.method.name()),
+        )?;
+        let shape = crate::network::NetShape::of_run(self, &crate::features::VectorInput::new(self));
+        crate::native::Arch::new(&self.network, shape).map_err(|e| LearnError::config("dqn.backend", format!("{e}; use backend = \"tch\"")))
     }
 }
 

@@ -61,8 +61,7 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
         }
         u.target.copy_from(&u.online)?;
     }
-    learner.refresh_params();
-    Ok(())
+    learner.refresh_params()
 }
 
 /// Copies `src` into `dst`, whose variables are the same or longer in their last dimension.

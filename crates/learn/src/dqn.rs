@@ -31,12 +31,13 @@ use rand_chacha::ChaCha8Rng;
 use tch::{Device, Kind, Reduction, Tensor};
 
 use crate::adam::Adam;
-use crate::config::TrainConfig;
+use crate::config::{Backend, TrainConfig};
 use crate::controller::{NetInputs, action_indices, greedy_team};
-use crate::error::Result;
+use crate::error::{LearnError, Result};
 use crate::features::VectorInput;
 use crate::method::{Agents, Replays};
 use crate::mixer::TeamMixer;
+use crate::native::{NativeLearner, StepBatch, StepConfig, adam::Hyper};
 use crate::network::{NetShape, QNetwork};
 use crate::replay::{Batch, ReplayMemory};
 use crate::schedule;
@@ -103,6 +104,38 @@ pub struct Unit {
     /// Generator of replay sampling.
     pub rng: ChaCha8Rng,
     batch: Batch,
+    /// With `dqn.backend = "native"`: the native copy of the networks and of Adam's moments,
+    /// which the gradient steps run on.
+    native: Option<Box<NativeUnit>>,
+}
+
+/// A unit's native learner and the buffers of its vector inputs.
+#[derive(Debug)]
+struct NativeUnit {
+    net: NativeLearner,
+    vectors: Vec<f32>,
+    next_vectors: Vec<f32>,
+}
+
+impl Unit {
+    /// Adam's moments as checkpoint tensors (`m.<param>`, `v.<param>`), from whichever backend
+    /// holds them.
+    pub fn adam_state(&self) -> Vec<(String, Tensor)> {
+        match &self.native {
+            Some(n) => n.net.moments(&self.prefix),
+            None => self.adam.state(),
+        }
+    }
+
+    /// Reloads the native learner (if any) from the libtorch networks and Adam.
+    fn reload_native(&mut self) -> Result<()> {
+        if let Some(n) = &mut self.native {
+            n.net
+                .reload(&self.online, &self.target, &self.adam.state(), &self.prefix)
+                .map_err(|e| LearnError::config("dqn.backend", e.to_string()))?;
+        }
+        Ok(())
+    }
 }
 
 /// The learner: its unit(s), the mixer, counters.
@@ -130,6 +163,12 @@ pub struct Learner {
 impl Learner {
     /// A fresh learner for a validated `cfg`. Seeds libtorch with the run seed.
     pub fn new(cfg: &TrainConfig, device: Device) -> Result<Self> {
+        if cfg.dqn.backend == Backend::Native && device != Device::Cpu {
+            return Err(LearnError::config(
+                "dqn.backend",
+                format!("\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"),
+            ));
+        }
         tch::manual_seed(cfg.seed as i64);
         let env = &cfg.env;
         let parts = cfg.method.parts();
@@ -162,7 +201,15 @@ impl Learner {
             };
             let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
             rng.set_stream(REPLAY_STREAM + u as u64);
-            units.push(Unit { prefix, online, target, adam, params, replay, rng, batch: Batch::default() });
+            units.push(Unit { prefix, online, target, adam, params, replay, rng, batch: Batch::default(), native: None });
+        }
+        if d.backend == Backend::Native {
+            let arch = cfg.native_arch()?;
+            for u in &mut units {
+                let net = NativeLearner::new(arch.clone());
+                u.native = Some(Box::new(NativeUnit { net, vectors: Vec::new(), next_vectors: Vec::new() }));
+                u.reload_native()?;
+            }
         }
         Ok(Self { cfg: cfg.clone(), device, input, units, mixer, target_mixer, frames: 0, grad_steps: 0, credit: 0.0 })
     }
@@ -262,30 +309,77 @@ impl Learner {
         }
         let (mut loss_sum, mut q_sum) = (0.0, 0.0);
         for k in 0..self.units.len() {
-            let (loss, q_mean) = self.loss_on_batch(k);
-            let unit = &mut self.units[k];
-            Adam::zero_grad(&mut unit.params);
-            loss.backward();
-            let clip = self.cfg.dqn.grad_clip_norm;
-            let scale = if clip > 0.0 {
-                let norm = Adam::grad_norm(&unit.params);
-                if norm > clip { clip / norm } else { 1.0 }
-            } else {
-                1.0
-            };
-            unit.adam.update(&unit.params, scale);
-            loss_sum += loss.double_value(&[]);
+            let (loss, q_mean) = if self.units[k].native.is_some() { self.native_step(k) } else { self.tch_step(k) };
+            loss_sum += loss;
             q_sum += q_mean;
         }
         self.grad_steps += 1;
         if self.grad_steps.is_multiple_of(self.cfg.dqn.target_update_every) {
             for u in &mut self.units {
                 u.target.copy_from(&u.online).expect("online and target share one config");
+                if let Some(n) = &mut u.native {
+                    n.net.update_target();
+                }
             }
             self.target_mixer.copy_from(&self.mixer).expect("online and target mixers share one config");
         }
         let n = self.units.len() as f64;
         Some((loss_sum / n, q_sum / n))
+    }
+
+    /// Learner `k`'s gradient step on libtorch; returns the Huber loss and the mean mixed Q(s, a).
+    fn tch_step(&mut self, k: usize) -> (f64, f64) {
+        let (loss, q_mean) = self.loss_on_batch(k);
+        let unit = &mut self.units[k];
+        Adam::zero_grad(&mut unit.params);
+        loss.backward();
+        let clip = self.cfg.dqn.grad_clip_norm;
+        let scale = if clip > 0.0 {
+            let norm = Adam::grad_norm(&unit.params);
+            if norm > clip { clip / norm } else { 1.0 }
+        } else {
+            1.0
+        };
+        unit.adam.update(&unit.params, scale);
+        (loss.double_value(&[]), q_mean)
+    }
+
+    /// Learner `k`'s gradient step on the native network ([`crate::native::step`]), the online
+    /// weights then written into its `QNetwork`; returns what [`Self::tch_step`] does.
+    fn native_step(&mut self, k: usize) -> (f64, f64) {
+        let d = &self.cfg.dqn;
+        let cfg = StepConfig {
+            adam: Hyper { lr: self.units[k].adam.lr, beta1: d.adam_beta1, beta2: d.adam_beta2, eps: d.adam_eps },
+            huber_delta: d.huber_delta,
+            grad_clip_norm: d.grad_clip_norm,
+        };
+        let unit = &mut self.units[k];
+        let b = &unit.batch;
+        let (bs, n) = (b.size, b.agents);
+        let rows = bs * n;
+        let vl = unit.replay.observation_shape().vector_len;
+        let il = unit.online.shape().channels * unit.online.shape().size * unit.online.shape().size;
+        let native = unit.native.as_mut().expect("native_step runs on native units");
+        native.vectors.clear();
+        self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], &mut native.vectors);
+        native.next_vectors.clear();
+        self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], &mut native.next_vectors);
+        let batch = StepBatch {
+            per_transition: n,
+            images: &b.images[..rows * il],
+            vectors: &native.vectors,
+            next_images: &b.next_images[..rows * il],
+            next_vectors: &native.next_vectors,
+            actions: &b.actions[..rows],
+            rewards: &b.rewards[..bs],
+            terminal: &b.terminal[..bs],
+            discounts: &b.discounts[..bs],
+        };
+        unit.adam.step += 1;
+        // The batch comes from the learner's own replay and the network from its own config.
+        let out = native.net.step(&batch, &cfg, unit.adam.step).expect("the sampled batch fits the network");
+        native.net.online.store(&native.net.arch, &unit.online).expect("the native and libtorch networks share one config");
+        out
     }
 
     /// The Huber loss of learner `k`'s current batch (with the graph for backpropagation) and
@@ -344,8 +438,9 @@ impl Learner {
         v
     }
 
-    /// Re-collects the parameter handles (after the online weights were replaced in place).
-    pub fn refresh_params(&mut self) {
+    /// Re-collects the parameter handles and reloads the native learners (after the online
+    /// weights, the targets or Adam's moments were replaced in place).
+    pub fn refresh_params(&mut self) -> Result<()> {
         for (k, u) in self.units.iter_mut().enumerate() {
             let mut params: Vec<(String, Tensor)> =
                 u.online.named_parameters().into_iter().map(|(n, t)| (format!("{}{n}", u.prefix), t)).collect();
@@ -353,7 +448,9 @@ impl Learner {
                 params.extend(self.mixer.named_variables().into_iter().filter(|(_, t)| t.requires_grad()));
             }
             u.params = params;
+            u.reload_native()?;
         }
+        Ok(())
     }
 }
 

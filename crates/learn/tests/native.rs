@@ -39,10 +39,10 @@ fn to_vec(t: &Tensor) -> Vec<f32> {
     Vec::try_from(t.flatten(0, -1).to_kind(Kind::Float)).unwrap()
 }
 
-/// `max |a − b| ≤ tol · max(max |b|, 1)`.
+/// `max |a − b| ≤ tol · max(max |b|, 10⁻³)`.
 fn assert_close(what: &str, a: &[f32], b: &[f32], tol: f32) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
-    let scale = b.iter().fold(1.0f32, |m, x| m.max(x.abs()));
+    let scale = b.iter().fold(1e-3f32, |m, x| m.max(x.abs()));
     let err = a.iter().zip(b).fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
     assert!(err <= tol * scale, "{what}: max error {err} against scale {scale}\nnative {:?}\ntorch  {:?}", &a[..a.len().min(8)], &b[..b.len().min(8)]);
 }
@@ -138,4 +138,120 @@ fn unsupported_networks_are_errors() {
     let mut dq = vec![0.0; 3];
     assert!(arch.backward(&w.params, &mut cache, &dq, &mut dq.clone()).is_err());
     dq.clear();
+}
+
+// ---- The native gradient step (dqn.backend = "native") against libtorch's. ----
+
+use firefront_learn::Method;
+use firefront_learn::config::{Backend, TrainConfig};
+use firefront_learn::dqn::Learner;
+use firefront_sim::{Env, Observations, UavKind};
+
+/// Two learners of `cfg` (libtorch, native) from the same seed and replay, after `steps`
+/// gradient steps each on the same sampled batches.
+type Pair = (Learner, Learner, Vec<(f64, f64)>, Vec<(f64, f64)>);
+
+fn stepped_pair(cfg: &TrainConfig, steps: usize) -> Pair {
+    let mut cfg = cfg.clone();
+    cfg.dqn.learning_starts = u64::MAX;
+    cfg.dqn.target_update_every = 2;
+    let mut learners = Vec::new();
+    for backend in [Backend::Tch, Backend::Native] {
+        cfg.dqn.backend = backend;
+        cfg.validate().unwrap();
+        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+        let mut env = Env::new(cfg.env.clone()).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        for e in 0..2 {
+            l.play_episode(&mut env, e, &mut obs).unwrap();
+        }
+        let out: Vec<(f64, f64)> = (0..steps).map(|_| l.train_step().unwrap()).collect();
+        learners.push((l, out));
+    }
+    let (native, out_n) = learners.pop().unwrap();
+    let (tch_l, out_t) = learners.pop().unwrap();
+    (tch_l, native, out_t, out_n)
+}
+
+fn assert_same_learners(a: &Learner, b: &Learner, tol: f32) {
+    let flat = |vars: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> { vars.into_iter().map(|(n, t)| (n, to_vec(&t))).collect() };
+    for (which, va, vb) in [
+        ("online", flat(a.online_variables()), flat(b.online_variables())),
+        ("target", flat(a.target_variables()), flat(b.target_variables())),
+        ("adam", flat(a.units.iter().flat_map(|u| u.adam_state()).collect()), flat(b.units.iter().flat_map(|u| u.adam_state()).collect())),
+    ] {
+        assert_eq!(va.len(), vb.len());
+        for ((na, xa), (nb, xb)) in va.iter().zip(&vb) {
+            assert_eq!(na, nb);
+            assert_close(&format!("{which} {na}"), xb, xa, tol);
+        }
+    }
+    let steps = |l: &Learner| l.units.iter().map(|u| u.adam.step).collect::<Vec<_>>();
+    assert_eq!(steps(a), steps(b));
+}
+
+fn check_step(cfg: &TrainConfig) {
+    let _g = common::lock();
+    // One step: the same loss, Q and updated weights, moments, running statistics.
+    let (t, n, out_t, out_n) = stepped_pair(cfg, 1);
+    let ((lt, qt), (ln, qn)) = (out_t[0], out_n[0]);
+    assert!((lt - ln).abs() <= 1e-5 * lt.abs().max(1.0) && (qt - qn).abs() <= 1e-5 * qt.abs().max(1.0), "{out_t:?} vs {out_n:?}");
+    assert_same_learners(&t, &n, 1e-4);
+    // A few more, with target copies: still together (fp32 rounding grows a little).
+    let (t, n, out_t, out_n) = stepped_pair(cfg, 5);
+    for ((lt, _), (ln, _)) in out_t.iter().zip(&out_n) {
+        assert!((lt - ln).abs() <= 1e-3 * lt.abs().max(1.0), "{out_t:?} vs {out_n:?}");
+    }
+    assert_same_learners(&t, &n, 1e-3);
+}
+
+#[test]
+fn native_step_equals_the_libtorch_step() {
+    let mut cfg = common::tiny(UavKind::FixedWing);
+    cfg.dqn.grad_clip_norm = 0.05; // clipping active
+    check_step(&cfg);
+    let mut cfg = common::tiny(UavKind::MultiCopter);
+    cfg.network.batch_norm = false;
+    check_step(&cfg);
+}
+
+#[test]
+fn native_team_steps_equal_the_libtorch_steps() {
+    // VDN's sum over 3 UAVs (one network, rows UAV-minor) and INDI's per-UAV learners.
+    check_step(&common::tiny_team(UavKind::FixedWing, Method::Vdn, 3));
+    check_step(&common::tiny_team(UavKind::MultiCopter, Method::Indi, 2));
+}
+
+#[test]
+fn native_training_resumes_exactly() {
+    let _g = common::lock();
+    let mut cfg = common::tiny(UavKind::FixedWing);
+    cfg.dqn.backend = Backend::Native;
+    let dir = tempfile::tempdir().unwrap();
+    common::assert_resume_exact(&cfg, dir.path());
+    // Deterministic: the same run twice gives the same model.
+    let again = tempfile::tempdir().unwrap();
+    firefront_learn::train(&common::args(common::write_config(again.path(), &cfg), again.path().join("full"))).unwrap();
+    let (_, a) = firefront_learn::policy::load_model(&dir.path().join("full/model"), Device::Cpu).unwrap();
+    let (_, b) = firefront_learn::policy::load_model(&again.path().join("full/model"), Device::Cpu).unwrap();
+    assert_eq!(common::probe_q(&a[0]), common::probe_q(&b[0]));
+}
+
+#[test]
+fn native_backend_is_refused_where_it_cannot_train() {
+    for m in [Method::Qmix, Method::Joint] {
+        let mut cfg = common::tiny_team(UavKind::FixedWing, m, 2);
+        cfg.dqn.backend = Backend::Native;
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("dqn.backend") && e.contains(m.name()), "{e}");
+    }
+    let mut cfg = common::tiny(UavKind::FixedWing);
+    cfg.dqn.backend = Backend::Native;
+    let e = Learner::new(&cfg, Device::Cuda(0)).unwrap_err().to_string();
+    assert!(e.contains("dqn.backend") && e.contains("CPU"), "{e}");
+    // The key parses, and the default stays libtorch.
+    let c = TrainConfig::from_toml_str("[dqn]\nbackend = \"native\"\n", std::path::Path::new("x.toml")).unwrap();
+    assert_eq!(c.dqn.backend, Backend::Native);
+    assert_eq!(TrainConfig::default().dqn.backend, Backend::Tch);
+    assert!(TrainConfig::from_toml_str("[dqn]\nbackend = \"jax\"\n", std::path::Path::new("x.toml")).is_err());
 }

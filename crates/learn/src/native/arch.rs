@@ -117,7 +117,7 @@ impl Arch {
     /// The architecture of `QNetwork::new(cfg, shape, _)`, or why it cannot run natively.
     pub fn new(cfg: &NetworkConfig, shape: NetShape) -> Result<Self, Unsupported> {
         let bad = |why: String| Err(Unsupported(why));
-        if cfg.kernel % 2 == 0 {
+        if cfg.kernel.is_multiple_of(2) {
             return bad(format!("kernel {} is even (same padding needs an odd kernel)", cfg.kernel));
         }
         if cfg.pool == 0 {

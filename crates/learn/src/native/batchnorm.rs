@@ -46,6 +46,7 @@ impl Mode<'_> {
 
 /// Normalises `x` (`[n, c, hw]`) into `y` and keeps `x̂ = (x − μ) / σ` in `xhat` (both
 /// `[n, hw, c]`); `bn = None` only transposes (`x̂ = y = x`).
+#[allow(clippy::too_many_arguments)] // the layer, its buffers and the input's three dimensions
 pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], xhat: &mut [f32]) {
     let count = n * hw;
     for ch in 0..c {

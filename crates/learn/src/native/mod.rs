@@ -13,19 +13,24 @@
 //! | [`conv`] | im2col convolution, fused ReLU + max-pool, and their gradients |
 //! | [`dense`] | dense layers and their gradients |
 //! | [`net`] | the whole network's forward and backward passes |
+//! | [`adam`] | Adam over flat buffers, as [`crate::adam`] |
+//! | [`step`] | the double-DQN gradient step (mixer none or sum) |
 //!
 //! The weights keep libtorch's variable names, shapes and memory layouts, so a native network
 //! exchanges weights with a `QNetwork` of the same config by plain copies.
 
+pub mod adam;
 pub mod arch;
 pub mod batchnorm;
 pub mod conv;
 pub mod dense;
 pub mod gemm;
 pub mod net;
+pub mod step;
 pub mod weights;
 
 pub use arch::{Arch, Unsupported};
 pub use batchnorm::Mode;
 pub use net::{BadInput, Cache};
+pub use step::{NativeLearner, StepBatch, StepConfig};
 pub use weights::Weights;

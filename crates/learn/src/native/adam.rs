@@ -1,0 +1,50 @@
+//! Adam over flat `f32` buffers, the same maths, in the same `f32` operations and order, as
+//! [`crate::adam::Adam::update`] (`torch.optim.Adam` without weight decay):
+//! `m ← β₁ m + (1 − β₁) g`, `v ← β₂ v + (1 − β₂) g²`,
+//! `p ← p − (lr / (1 − β₁ᵗ)) · m / (√(v / (1 − β₂ᵗ)) + ε)`, with `g` the gradient times the
+//! clipping scale; and the gradient's global L2 norm as the clipping reads it.
+
+use super::arch::Arch;
+
+/// Adam's hyper-parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hyper {
+    /// Learning rate.
+    pub lr: f64,
+    /// β₁.
+    pub beta1: f64,
+    /// β₂.
+    pub beta2: f64,
+    /// ε.
+    pub eps: f64,
+}
+
+/// One update of `params` (in place) from `grads` scaled by `grad_scale`, as Adam's
+/// `step`-th update (`step ≥ 1`).
+pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], grad_scale: f64) {
+    let bc1 = 1.0 - h.beta1.powi(step as i32);
+    let bc2 = 1.0 - h.beta2.powi(step as i32);
+    // libtorch casts each scalar operand to the tensor's f32.
+    let (b1, b2, one_b1, one_b2) = (h.beta1 as f32, h.beta2 as f32, (1.0 - h.beta1) as f32, (1.0 - h.beta2) as f32);
+    let (bc2, eps, lr_bc1, scale) = (bc2 as f32, h.eps as f32, (h.lr / bc1) as f32, grad_scale as f32);
+    let scaled = grad_scale != 1.0;
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let g = if scaled { g * scale } else { g };
+        *m = *m * b1 + g * one_b1;
+        *v = *v * b2 + g * g * one_b2;
+        let denom = (*v / bc2).sqrt() + eps;
+        *p -= *m / denom * lr_bc1;
+    }
+}
+
+/// The global L2 norm of `grads` (each variable's sum of squares in `f64`, then their sum, as
+/// [`crate::adam::Adam::grad_norm`]).
+pub fn grad_norm(arch: &Arch, grads: &[f32]) -> f64 {
+    let total: f64 = arch
+        .vars
+        .iter()
+        .filter(|v| v.trainable)
+        .map(|v| grads[v.offset..v.offset + v.len()].iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>())
+        .sum();
+    total.sqrt()
+}

@@ -1,91 +1,166 @@
 //! Where a training step's time goes: `cargo run --release -p firefront-learn --example
-//! step_profile -- CONFIG [STEPS]` times, on one libtorch thread, the parts of the work that one
-//! gradient step of CONFIG brings with it (at its replay ratio): the environment frames, their
-//! rendering and greedy forward passes (the acting), the replay sampling (rebuilding and
+//! step_profile -- CONFIG [STEPS] [BACKEND]` times, on one thread, the parts of the work that
+//! one gradient step of CONFIG brings with it (at its replay ratio): the environment frames,
+//! their rendering and greedy forward passes (the acting), the replay sampling (rebuilding and
 //! rendering the batch's observations), and the network's part (forwards, backward, Adam) as the
-//! rest of `Learner::train_step`. The replay is first filled with 4 random episodes. Times are
-//! the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), so another process on the same core does
-//! not inflate them; libtorch runs on this one thread.
+//! rest of `Learner::train_step`. BACKEND is `tch`, `native` or `both` (default: the config's
+//! `dqn.backend`); `both` alternates the two learners step by step in one run and prints the
+//! ratio. The replay is first filled with 4 random episodes. Times are the thread's CPU time
+//! (`CLOCK_THREAD_CPUTIME_ID`), so another process on the same core does not inflate them;
+//! libtorch runs on this one thread.
 
 use std::path::PathBuf;
 
-use firefront_learn::config::TrainConfig;
+use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::controller::greedy_team;
 use firefront_learn::dqn::Learner;
+use firefront_learn::native::{Arch, Weights};
+use firefront_learn::network::QNetwork;
 use firefront_learn::replay::Batch;
 use firefront_sim::{Env, Observations};
+use rand_chacha::ChaCha8Rng;
 use tch::Device;
+
+/// One learner being profiled and its accumulated times (seconds).
+struct Profile {
+    cfg: TrainConfig,
+    learner: Learner,
+    env: Env,
+    obs: Observations,
+    actions: Vec<usize>,
+    batch: Batch,
+    rng: ChaCha8Rng,
+    /// Environment, acting, sampling, the whole train_step.
+    times: [f64; 4],
+}
+
+impl Profile {
+    fn new(cfg: &TrainConfig, backend: Backend) -> anyhow::Result<Self> {
+        let mut cfg = cfg.clone();
+        cfg.dqn.backend = backend;
+        cfg.validate()?;
+        let mut learner = Learner::new(&cfg, Device::Cpu)?;
+        let mut env = Env::new(cfg.env.clone())?;
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        for e in 0..4 {
+            learner.play_episode(&mut env, e, &mut obs)?;
+        }
+        env.reset(99);
+        let rng = learner.units[0].rng.clone();
+        let actions = vec![0usize; env.agents()];
+        Ok(Self { cfg, learner, env, obs, actions, batch: Batch::default(), rng, times: [0.0; 4] })
+    }
+
+    fn step(&mut self) -> anyhow::Result<()> {
+        let cfg = &self.cfg;
+        let frames_per_step = (1.0 / cfg.dqn.replay_ratio).round().max(1.0) as usize;
+        let secs = |t0: f64| cpu_now() - t0;
+        for _ in 0..frames_per_step {
+            if self.env.is_over() {
+                self.env.reset(99);
+            }
+            let t = cpu_now();
+            self.env.observe(&mut self.obs)?;
+            greedy_team(cfg.method, &self.learner.nets(), &self.learner.input, &self.env, &self.obs, &mut self.actions);
+            self.times[1] += secs(t);
+            let t = cpu_now();
+            self.env.step(&self.actions)?;
+            self.times[0] += secs(t);
+        }
+        let t = cpu_now();
+        for u in &mut self.learner.units {
+            u.replay.sample(cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma, &mut self.rng, &mut self.batch);
+        }
+        self.times[2] += secs(t);
+        let t = cpu_now();
+        self.learner.train_step().expect("the replay holds 4 episodes");
+        self.times[3] += secs(t);
+        Ok(())
+    }
+
+    /// Prints the parts per gradient step; returns (network ms, total ms).
+    fn report(&self, steps: usize) -> (f64, f64) {
+        let [t_env, t_act, t_sample, t_step] = self.times;
+        // train_step samples too: its network part is its time less one sampling.
+        let t_net = t_step - t_sample;
+        let total = t_env + t_act + t_step;
+        let ms = |t: f64| 1000.0 * t / steps as f64;
+        let cfg = &self.cfg;
+        println!(
+            "{} with {} UAV(s), batch {}, backend {:?}; per gradient step, {steps} steps:",
+            cfg.method.name(),
+            cfg.env.uav.agents,
+            cfg.dqn.batch_size,
+            cfg.dqn.backend
+        );
+        for (name, t) in [
+            ("environment frames", t_env),
+            ("acting: render + greedy forward", t_act),
+            ("replay sampling (rebuild + render)", t_sample),
+            ("network: forwards, backward, Adam", t_net),
+        ] {
+            println!("  {name:<36} {:>7.2} ms  {:>5.1} %", ms(t), 100.0 * t / total);
+        }
+        println!("  {:<36} {:>7.2} ms  ({:.1} gradient steps/s)", "total", ms(total), steps as f64 / total);
+        println!(
+            "  replay: {:.0} bytes per team transition ({} memor{}), {} parameters",
+            self.learner.replay_bytes_per_transition(),
+            self.learner.units.len(),
+            if self.learner.units.len() == 1 { "y" } else { "ies" },
+            self.learner.parameter_count()
+        );
+        (ms(t_net), ms(total))
+    }
+}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 2, "usage: step_profile CONFIG [STEPS]");
+    anyhow::ensure!(args.len() >= 2, "usage: step_profile CONFIG [STEPS] [tch|native|both]");
     let steps: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let mut cfg = TrainConfig::load(&PathBuf::from(&args[1]))?;
     cfg.dqn.learning_starts = u64::MAX;
     cfg.replay.capacity = cfg.replay.capacity.min(20_000);
     tch::set_num_threads(1);
-    let mut learner = Learner::new(&cfg, Device::Cpu)?;
-    let mut env = Env::new(cfg.env.clone())?;
-    let mut obs = Observations::new(env.observation_shape(), env.agents());
-    for e in 0..4 {
-        learner.play_episode(&mut env, e, &mut obs)?;
-    }
-    let frames_per_step = (1.0 / cfg.dqn.replay_ratio).round().max(1.0) as usize;
-    let (bsz, n_step, gamma) = (cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma);
-    let (mut t_env, mut t_act, mut t_sample, mut t_step) = (0.0, 0.0, 0.0, 0.0);
-    let mut actions = vec![0usize; env.agents()];
-    let mut batch = Batch::default();
-    let mut rng = learner.units[0].rng.clone();
-    env.reset(99);
-    let secs = |t0: f64| cpu_now() - t0;
+    let backends = match args.get(3).map(String::as_str) {
+        None => vec![cfg.dqn.backend],
+        Some("tch") => vec![Backend::Tch],
+        Some("native") => vec![Backend::Native],
+        Some("both") => vec![Backend::Tch, Backend::Native],
+        Some(other) => anyhow::bail!("backend `{other}`: expected tch, native or both"),
+    };
+    let mut profiles = backends.iter().map(|&b| Profile::new(&cfg, b)).collect::<anyhow::Result<Vec<_>>>()?;
     for _ in 0..steps {
-        for _ in 0..frames_per_step {
-            if env.is_over() {
-                env.reset(99);
-            }
-            let t = cpu_now();
-            env.observe(&mut obs)?;
-            greedy_team(cfg.method, &learner.nets(), &learner.input, &env, &obs, &mut actions);
-            t_act += secs(t);
-            let t = cpu_now();
-            env.step(&actions)?;
-            t_env += secs(t);
+        for p in &mut profiles {
+            p.step()?;
         }
-        let t = cpu_now();
-        for u in &mut learner.units {
-            u.replay.sample(bsz, n_step, gamma, &mut rng, &mut batch);
-        }
-        t_sample += secs(t);
-        let t = cpu_now();
-        learner.train_step().expect("the replay holds 4 episodes");
-        t_step += secs(t);
     }
-    // train_step samples too: its network part is its time less one sampling.
-    let t_net = t_step - t_sample;
-    let total = t_env + t_act + t_step;
-    let ms = |t: f64| 1000.0 * t / steps as f64;
-    println!(
-        "{} with {} UAV(s), batch {bsz}, {frames_per_step} frames per gradient step; per gradient step, {steps} steps:",
-        cfg.method.name(),
-        cfg.env.uav.agents
-    );
-    for (name, t) in [
-        ("environment frames", t_env),
-        ("acting: render + greedy forward", t_act),
-        ("replay sampling (rebuild + render)", t_sample),
-        ("network: forwards, backward, Adam", t_net),
-    ] {
-        println!("  {name:<36} {:>7.2} ms  {:>5.1} %", ms(t), 100.0 * t / total);
+    let figures: Vec<(f64, f64)> = profiles.iter().map(|p| p.report(steps)).collect();
+    if let [(net_t, total_t), (net_n, total_n)] = figures[..] {
+        let arch = cfg.native_arch()?;
+        // Network rows per gradient step: transitions × UAV rows, over every learner.
+        let p = &profiles[1];
+        let rows = p.batch.size * p.batch.agents * p.learner.units.len();
+        let gflop = 5.0 * 2.0 * arch.macs_per_row() as f64 * rows as f64 / 1e9;
+        println!("native vs tch: network {:.2}x faster, whole step {:.2}x faster", net_t / net_n, total_t / total_n);
+        println!(
+            "network maths {gflop:.3} GFLOP per step (5 passes' worth, as torch_cpu_step.py counts): tch {:.1} GFLOP/s, native {:.1} GFLOP/s",
+            gflop / net_t * 1e3,
+            gflop / net_n * 1e3
+        );
+        println!("native write-back of the online weights into the QNetwork: {:.3} ms per step", store_ms(&cfg, &arch)?);
     }
-    println!("  {:<36} {:>7.2} ms  ({:.1} gradient steps/s)", "total", ms(total), steps as f64 / total);
-    println!(
-        "  replay: {:.0} bytes per team transition ({} memor{}), {} parameters",
-        learner.replay_bytes_per_transition(),
-        learner.units.len(),
-        if learner.units.len() == 1 { "y" } else { "ies" },
-        learner.parameter_count()
-    );
     Ok(())
+}
+
+/// Time of one `Weights::store` into a QNetwork of `cfg` (what each native step adds).
+fn store_ms(cfg: &TrainConfig, arch: &Arch) -> anyhow::Result<f64> {
+    let net = QNetwork::new(&cfg.network, arch.shape, Device::Cpu);
+    let w = Weights::load(arch, &net)?;
+    let t = cpu_now();
+    for _ in 0..200 {
+        w.store(arch, &net)?;
+    }
+    Ok((cpu_now() - t) * 1000.0 / 200.0)
 }
 
 /// CPU time of the calling thread, in seconds.

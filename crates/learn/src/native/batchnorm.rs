@@ -44,10 +44,10 @@ impl Mode<'_> {
     }
 }
 
-/// Normalises `x` (`[n, c, hw]`) into `y` and keeps `x̂ = (x − μ) / σ` in `xhat` (both
-/// `[n, hw, c]`); `bn = None` only transposes (`x̂ = y = x`).
+/// Normalises `x` (`[n, c, hw]`) into `y` and keeps `x̂ = (x − μ) / σ` in `xhat` if given
+/// (both `[n, hw, c]`); `bn = None` only transposes.
 #[allow(clippy::too_many_arguments)] // the layer, its buffers and the input's three dimensions
-pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], xhat: &mut [f32]) {
+pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], mut xhat: Option<&mut [f32]>) {
     let count = n * hw;
     for ch in 0..c {
         let at = |b: usize, i: usize| x[(b * c + ch) * hw + i];
@@ -75,10 +75,14 @@ pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[
         let shift = beta - mean * alpha;
         for b in 0..n {
             for i in 0..hw {
-                let v = at(b, i);
-                let o = (b * hw + i) * c + ch;
-                xhat[o] = (v - mean) * invstd;
-                y[o] = v * alpha + shift;
+                y[(b * hw + i) * c + ch] = at(b, i) * alpha + shift;
+            }
+        }
+        if let Some(xhat) = xhat.as_deref_mut() {
+            for b in 0..n {
+                for i in 0..hw {
+                    xhat[(b * hw + i) * c + ch] = (at(b, i) - mean) * invstd;
+                }
             }
         }
     }

@@ -24,13 +24,12 @@ pub struct Cache {
     /// The image after its batch norm, channels-last, and `x̂`.
     img: Vec<f32>,
     img_hat: Vec<f32>,
-    /// Per block: the repacked weight, the im2col rows, the pooled output and its argmaxes.
+    /// Per block: the repacked weight, the im2col rows, the convolution's output (without its
+    /// bias, which is added after pooling) and the pooled output.
     packed: Vec<Vec<f32>>,
     cols: Vec<Vec<f32>>,
+    conv_out: Vec<Vec<f32>>,
     pooled: Vec<Vec<f32>>,
-    argmax: Vec<Vec<u32>>,
-    /// The convolution output before pooling (scratch).
-    conv_out: Vec<f32>,
     /// The vector's `x̂`; the vector branch's activations (`[0]`: after the batch norm).
     vec_hat: Vec<f32>,
     vec_acts: Vec<Vec<f32>>,
@@ -41,6 +40,7 @@ pub struct Cache {
     grad_b: Vec<f32>,
     grad_cols: Vec<f32>,
     grad_packed: Vec<f32>,
+    grad_out: Vec<f32>,
 }
 
 /// `v` resized to `len` (contents unspecified: every user overwrites it).
@@ -77,20 +77,19 @@ impl Arch {
         if matches!(stats, Mode::Batch(_)) && rows < 2 && self.vec_bn.is_some() {
             return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
         }
-        let largest = self.convs.iter().map(|b| rows * b.side * b.side * b.c_out).max().unwrap_or(0);
-        if largest > u32::MAX as usize {
-            return Err(BadInput(format!("{rows} rows are too many for one pass")));
-        }
         c.rows = rows;
         let mut stats = stats;
         let n_img = rows * s * s;
-        batchnorm::forward(self.img_bn.as_ref(), params, stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch), sized(&mut c.img_hat, n_img * ch));
+        // x̂ for the backward pass: only in training mode and with a batch norm.
+        let keep = matches!(stats, Mode::Batch(_)) && self.img_bn.is_some();
+        let img_hat = keep.then(|| sized(&mut c.img_hat, n_img * ch));
+        batchnorm::forward(self.img_bn.as_ref(), params, stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch), img_hat);
         // Image blocks.
         let nb = self.convs.len();
         sized_list(&mut c.packed, nb);
         sized_list(&mut c.cols, nb);
         sized_list(&mut c.pooled, nb);
-        sized_list(&mut c.argmax, nb);
+        sized_list(&mut c.conv_out, nb);
         let k = self.kernel;
         for (l, b) in self.convs.iter().enumerate() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
@@ -99,15 +98,15 @@ impl Arch {
             let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
             let cols = sized(&mut c.cols[l], p * kkc);
             conv::im2col(b, k, rows, input, cols);
-            let out = sized(&mut c.conv_out, p * b.c_out);
-            dense::fill_rows(out, &params[b.bias..b.bias + b.c_out]);
-            gemm(View::rows(cols, p, kkc), View::rows(packed, b.c_out, kkc).t(), 1.0, out);
+            let out = sized(&mut c.conv_out[l], p * b.c_out);
+            gemm(View::rows(cols, p, kkc), View::rows(packed, b.c_out, kkc).t(), 0.0, out);
             let po = rows * b.out_side * b.out_side * b.c_out;
-            conv::relu_pool(b, self.pool, rows, out, sized(&mut c.pooled[l], po), sized(&mut c.argmax[l], po));
+            conv::relu_pool(b, self.pool, rows, out, &params[b.bias..b.bias + b.c_out], sized(&mut c.pooled[l], po));
         }
         // Vector branch.
         sized_list(&mut c.vec_acts, self.vec.len() + 1);
-        batchnorm::forward(self.vec_bn.as_ref(), params, stats, vectors, rows, vl, 1, sized(&mut c.vec_acts[0], rows * vl), sized(&mut c.vec_hat, rows * vl));
+        let vec_hat = (keep || matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
+        batchnorm::forward(self.vec_bn.as_ref(), params, stats, vectors, rows, vl, 1, sized(&mut c.vec_acts[0], rows * vl), vec_hat);
         for (l, d) in self.vec.iter().enumerate() {
             let (x, y) = c.vec_acts.split_at_mut(l + 1);
             dense::forward(d, params, &x[l], rows, sized(&mut y[0], rows * d.n_out));
@@ -188,11 +187,11 @@ impl Arch {
             }
         }
         let k = self.kernel;
-        let mut dout = std::mem::take(&mut c.conv_out);
+        let mut dout = std::mem::take(&mut c.grad_out);
         for (l, b) in self.convs.iter().enumerate().rev() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let dout = sized(&mut dout, p * b.c_out);
-            conv::relu_pool_backward(&gp, &c.pooled[l], &c.argmax[l], dout);
+            conv::relu_pool_backward(b, self.pool, rows, &c.conv_out[l], &params[b.bias..b.bias + b.c_out], &c.pooled[l], &gp, dout);
             dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
             let dv = View::rows(dout, p, b.c_out);
             let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
@@ -209,7 +208,7 @@ impl Arch {
             let s = self.shape.size;
             batchnorm::backward(bn, &gp, &c.img_hat, rows * s * s, grads);
         }
-        c.conv_out = dout;
+        c.grad_out = dout;
         c.grad_a = g;
         c.grad_b = gp;
         Ok(())

@@ -1,5 +1,6 @@
 //! Learner benchmarks: replay sampling, gradient steps and greedy inference, per preset, and the
-//! gradient step of every team method with 3 UAVs.
+//! gradient step of every team method with 3 UAVs; each gradient step also on the native CPU
+//! network (`dqn.backend = "native"`, `*_native`) where that backend applies.
 //!
 //! `cargo bench -p firefront-learn` runs the CPU preset; `FIREFRONT_BENCH_PAPER=1` adds the
 //! paper preset (about 1–2 s per gradient step on this class of CPU). Threads: libtorch uses
@@ -10,7 +11,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use firefront_learn::Method;
-use firefront_learn::config::TrainConfig;
+use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::greedy_actions;
 use firefront_learn::presets;
@@ -69,6 +70,13 @@ fn bench(c: &mut Criterion) {
         let (n_step, gamma) = (learner.cfg.dqn.n_step, learner.cfg.dqn.gamma);
         g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.units[0].replay.sample(bsz, n_step, gamma, &mut rng, &mut batch)));
         g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
+        // The same step on the native CPU network (dqn.backend = "native"), where it applies.
+        let mut native_cfg = cfg.clone();
+        native_cfg.dqn.backend = Backend::Native;
+        if native_cfg.validate().is_ok() {
+            let mut native = filled(&native_cfg, 4);
+            g.bench_function(format!("gradient_step_{bsz}_native"), |b| b.iter(|| native.train_step().unwrap()));
+        }
         // One UAV's decision: render + one forward pass, as when deployed.
         let mut env = Env::new(cfg.env.clone()).unwrap();
         env.reset(7);
@@ -107,6 +115,11 @@ fn bench(c: &mut Criterion) {
             learner.parameter_count()
         );
         g.bench_function(format!("{}_gradient_step_{}", method.name(), cfg.dqn.batch_size), |b| b.iter(|| learner.train_step().unwrap()));
+        cfg.dqn.backend = Backend::Native;
+        if cfg.validate().is_ok() {
+            let mut native = filled(&cfg, 2);
+            g.bench_function(format!("{}_gradient_step_{}_native", method.name(), cfg.dqn.batch_size), |b| b.iter(|| native.train_step().unwrap()));
+        }
     }
     g.finish();
 }

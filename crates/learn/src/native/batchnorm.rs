@@ -1,7 +1,8 @@
 //! Batch normalisation of the network's inputs, as libtorch's `batch_norm` with tch's defaults
 //! (momentum 0.1, ε = 10⁻⁵): in training the batch's mean and biased variance normalise, and
 //! the running averages move towards the mean and the *unbiased* variance; in evaluation the
-//! running averages normalise. The input is read channels-first (`[n, C, hw]`, the NCHW image or
+//! running averages normalise. The image's γ and β are folded into the first convolution
+//! ([`super::fold`]), so only its `x̂` is computed here. The input is read channels-first (`[n, C, hw]`, the NCHW image or
 //! `[n, V]` with `hw = 1`) and written channels-last (`[n, hw, C]`), the native layout. Only the
 //! affine parameters need gradients here (the inputs are data): `∂γ = Σ ∂y · x̂`, `∂β = Σ ∂y`.
 
@@ -44,44 +45,62 @@ impl Mode<'_> {
     }
 }
 
-/// Normalises `x` (`[n, c, hw]`) into `y` and keeps `x̂ = (x − μ) / σ` in `xhat` if given
-/// (both `[n, hw, c]`); `bn = None` only transposes.
-#[allow(clippy::too_many_arguments)] // the layer, its buffers and the input's three dimensions
-pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], mut xhat: Option<&mut [f32]>) {
+/// Mean and `1/σ` of channel `ch` of `x` (`[n, c, hw]`) under `mode`; in training mode the
+/// running averages move (towards the unbiased variance). Without a batch norm: `(0, 1)`.
+#[allow(clippy::too_many_arguments)] // the layer, its statistics and the input's dimensions
+fn moments(bn: Option<&BatchNorm>, mode: &mut Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, ch: usize) -> (f32, f32) {
     let count = n * hw;
+    let plane = |b: usize| &x[(b * c + ch) * hw..(b * c + ch + 1) * hw];
+    let (mean, invstd) = match (bn, mode) {
+        (None, _) => (0.0, 1.0),
+        (Some(bn), Mode::Running(stats)) => (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt()),
+        (Some(bn), Mode::Batch(stats)) => {
+            let sum: f64 = (0..n).map(|b| plane(b).iter().map(|&v| v as f64).sum::<f64>()).sum();
+            let mean = sum / count as f64;
+            let sq: f64 = (0..n).map(|b| plane(b).iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>()).sum();
+            // The running averages see the unbiased variance (count ≥ 2 in training).
+            let unbiased = sq / (count as f64 - 1.0);
+            let m = &mut stats[bn.mean + ch];
+            *m = (MOMENTUM * mean + (1.0 - MOMENTUM) * *m as f64) as f32;
+            let v = &mut stats[bn.var + ch];
+            *v = (MOMENTUM * unbiased + (1.0 - MOMENTUM) * *v as f64) as f32;
+            (mean, 1.0 / (sq / count as f64 + EPS).sqrt())
+        }
+    };
+    (mean as f32, invstd as f32)
+}
+
+/// `x̂ = (x − μ) / σ` of `x` (`[n, c, hw]`) into `xhat` (`[n, hw, c]`), without the affine
+/// part (the image's γ and β are folded into the first convolution, see
+/// [`super::fold`]); `bn = None` only transposes.
+#[allow(clippy::too_many_arguments)] // the layer, its statistics, the input's dimensions, the output
+pub fn normalise(bn: Option<&BatchNorm>, mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, xhat: &mut [f32]) {
     for ch in 0..c {
-        let at = |b: usize, i: usize| x[(b * c + ch) * hw + i];
-        let (mean, invstd) = match (bn, &mut mode) {
-            (None, _) => (0.0, 1.0),
-            (Some(bn), Mode::Running(stats)) => (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt()),
-            (Some(bn), Mode::Batch(stats)) => {
-                let sum: f64 = (0..n).map(|b| (0..hw).map(|i| at(b, i) as f64).sum::<f64>()).sum();
-                let mean = sum / count as f64;
-                let sq: f64 = (0..n).map(|b| (0..hw).map(|i| (at(b, i) as f64 - mean).powi(2)).sum::<f64>()).sum();
-                let var = sq / count as f64;
-                // The running averages see the unbiased variance (count ≥ 2 in training).
-                let unbiased = sq / (count as f64 - 1.0);
-                let (m, v) = (&mut stats[bn.mean + ch], MOMENTUM * mean);
-                *m = (v + (1.0 - MOMENTUM) * *m as f64) as f32;
-                let s = &mut stats[bn.var + ch];
-                *s = (MOMENTUM * unbiased + (1.0 - MOMENTUM) * *s as f64) as f32;
-                (mean, 1.0 / (var + EPS).sqrt())
+        let (mean, invstd) = moments(bn, &mut mode, x, n, c, hw, ch);
+        for b in 0..n {
+            for (i, &v) in x[(b * c + ch) * hw..(b * c + ch + 1) * hw].iter().enumerate() {
+                xhat[(b * hw + i) * c + ch] = (v - mean) * invstd;
             }
-        };
+        }
+    }
+}
+
+/// Normalises `x` (`[n, c, hw]`) into `y = γ x̂ + β` and keeps `x̂` in `xhat` if given (both
+/// `[n, hw, c]`); `bn = None` only transposes.
+#[allow(clippy::too_many_arguments)] // the layer, its statistics, the input's dimensions, the outputs
+pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], mut xhat: Option<&mut [f32]>) {
+    for ch in 0..c {
+        let (mean, invstd) = moments(bn, &mut mode, x, n, c, hw, ch);
         let (gamma, beta) = bn.map_or((1.0, 0.0), |bn| (params[bn.weight + ch], params[bn.bias + ch]));
-        let (mean, invstd) = (mean as f32, invstd as f32);
         // libtorch's form: y = x · α + (β − μ α), α = γ / σ.
         let alpha = gamma * invstd;
         let shift = beta - mean * alpha;
         for b in 0..n {
-            for i in 0..hw {
-                y[(b * hw + i) * c + ch] = at(b, i) * alpha + shift;
-            }
-        }
-        if let Some(xhat) = xhat.as_deref_mut() {
-            for b in 0..n {
-                for i in 0..hw {
-                    xhat[(b * hw + i) * c + ch] = (at(b, i) - mean) * invstd;
+            for (i, &v) in x[(b * c + ch) * hw..(b * c + ch + 1) * hw].iter().enumerate() {
+                let o = (b * hw + i) * c + ch;
+                y[o] = v * alpha + shift;
+                if let Some(xhat) = xhat.as_deref_mut() {
+                    xhat[o] = (v - mean) * invstd;
                 }
             }
         }

@@ -34,7 +34,7 @@ pub fn unpack_weight(b: &ConvBlock, k: usize, packed: &[f32], w: &mut [f32]) {
 }
 
 /// The kernel columns `kx` whose input column `x + kx − pad` lies in `[0, side)`.
-fn columns(x: usize, k: usize, pad: usize, side: usize) -> std::ops::Range<usize> {
+pub(super) fn columns(x: usize, k: usize, pad: usize, side: usize) -> std::ops::Range<usize> {
     pad.saturating_sub(x)..k.min(side + pad - x)
 }
 
@@ -50,7 +50,7 @@ fn copy_short(dst: &mut [f32], src: &[f32]) {
 }
 
 /// Calls `f(row index, image, y, x)` for every output pixel in order (no divisions).
-fn for_pixels(n: usize, s: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
+pub(super) fn for_pixels(n: usize, s: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
     let mut p = 0;
     for img in 0..n {
         for y in 0..s {

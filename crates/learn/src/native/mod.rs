@@ -11,6 +11,7 @@
 //! | [`gemm`] | the one matrix product (`matrixmultiply`'s single-threaded `sgemm`) |
 //! | [`batchnorm`] | the input batch norms (training and evaluation statistics) |
 //! | [`conv`] | im2col convolution, fused ReLU + max-pool, and their gradients |
+//! | [`fold`] | the image batch norm folded into the first convolution |
 //! | [`dense`] | dense layers and their gradients |
 //! | [`net`] | the whole network's forward and backward passes |
 //! | [`adam`] | Adam over flat buffers, as [`crate::adam`] |
@@ -24,6 +25,7 @@ pub mod arch;
 pub mod batchnorm;
 pub mod conv;
 pub mod dense;
+pub mod fold;
 pub mod gemm;
 pub mod net;
 pub mod step;

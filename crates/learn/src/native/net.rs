@@ -7,10 +7,10 @@
 //! gradient on the output rows. Everything runs on the calling thread in a fixed order, so the
 //! same inputs give bit-identical results.
 
-use super::arch::Arch;
+use super::arch::{Arch, ConvBlock};
 use super::batchnorm::{self, Mode};
 use super::gemm::{View, gemm};
-use super::{conv, dense};
+use super::{conv, dense, fold};
 
 /// Inputs that do not fit the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -21,13 +21,14 @@ pub struct BadInput(pub String);
 #[derive(Debug, Default)]
 pub struct Cache {
     rows: usize,
-    /// The image after its batch norm, channels-last, and `x̂`.
+    /// The image's `x̂`, channels-last (the first block's input, see [`super::fold`]), and the
+    /// first block's position-dependent bias `[S, S, C_out]`.
     img: Vec<f32>,
-    img_hat: Vec<f32>,
-    /// Per block: the repacked weight, the im2col rows, the convolution's output (without its
-    /// bias, which is added after pooling) and the pooled output.
+    border: Vec<f32>,
+    /// Per block: the repacked weight, the convolution's output (without its bias, which is
+    /// added after pooling) and the pooled output; im2col rows of one chunk of images.
     packed: Vec<Vec<f32>>,
-    cols: Vec<Vec<f32>>,
+    cols: Vec<f32>,
     conv_out: Vec<Vec<f32>>,
     pooled: Vec<Vec<f32>>,
     /// The vector's `x̂`; the vector branch's activations (`[0]`: after the batch norm).
@@ -51,6 +52,22 @@ fn sized<T: Copy + Default>(v: &mut Vec<T>, len: usize) -> &mut [T] {
 
 fn sized_list<T: Copy + Default>(v: &mut Vec<Vec<T>>, count: usize) {
     v.resize_with(count, Vec::new);
+}
+
+/// Floats of im2col rows per chunk of images: about 256 KiB, to stay in a core's L2 cache.
+const CHUNK_FLOATS: usize = 1 << 16;
+
+/// Calls `f(images, rows buffer)` for the batch's images in chunks of about [`CHUNK_FLOATS`]
+/// of `b`'s im2col rows (at least one image each), in order; the chunks depend only on the
+/// shapes.
+fn for_chunks(b: &ConvBlock, k: usize, rows: usize, cols: &mut Vec<f32>, mut f: impl FnMut(std::ops::Range<usize>, &mut [f32])) {
+    let per_image = b.side * b.side * k * k * b.c_in;
+    let step = (CHUNK_FLOATS / per_image).clamp(1, rows.max(1));
+    let buf = sized(cols, step * per_image);
+    for start in (0..rows).step_by(step) {
+        let imgs = start..(start + step).min(rows);
+        f(imgs.clone(), &mut buf[..imgs.len() * per_image]);
+    }
 }
 
 impl Arch {
@@ -80,14 +97,10 @@ impl Arch {
         c.rows = rows;
         let mut stats = stats;
         let n_img = rows * s * s;
-        // x̂ for the backward pass: only in training mode and with a batch norm.
-        let keep = matches!(stats, Mode::Batch(_)) && self.img_bn.is_some();
-        let img_hat = keep.then(|| sized(&mut c.img_hat, n_img * ch));
-        batchnorm::forward(self.img_bn.as_ref(), params, stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch), img_hat);
+        batchnorm::normalise(self.img_bn.as_ref(), stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch));
         // Image blocks.
         let nb = self.convs.len();
         sized_list(&mut c.packed, nb);
-        sized_list(&mut c.cols, nb);
         sized_list(&mut c.pooled, nb);
         sized_list(&mut c.conv_out, nb);
         let k = self.kernel;
@@ -95,17 +108,33 @@ impl Arch {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let packed = sized(&mut c.packed[l], b.c_out * kkc);
             conv::pack_weight(b, k, &params[b.weight..b.weight + b.c_out * kkc], packed);
-            let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
-            let cols = sized(&mut c.cols[l], p * kkc);
-            conv::im2col(b, k, rows, input, cols);
             let out = sized(&mut c.conv_out[l], p * b.c_out);
-            gemm(View::rows(cols, p, kkc), View::rows(packed, b.c_out, kkc).t(), 0.0, out);
-            let po = rows * b.out_side * b.out_side * b.c_out;
-            conv::relu_pool(b, self.pool, rows, out, &params[b.bias..b.bias + b.c_out], sized(&mut c.pooled[l], po));
+            let beta = match (l, &self.img_bn) {
+                (0, Some(bn)) => {
+                    let border = sized(&mut c.border, b.side * b.side * b.c_out);
+                    fold::forward(b, k, bn, params, packed, border);
+                    out.chunks_exact_mut(border.len()).for_each(|o| o.copy_from_slice(border));
+                    1.0
+                }
+                _ => 0.0,
+            };
+            let (pooled_all, inputs) = c.pooled.split_at_mut(l);
+            let input: &[f32] = if l == 0 { &c.img } else { &pooled_all[l - 1] };
+            let po = b.out_side * b.out_side * b.c_out;
+            let pooled = sized(&mut inputs[0], rows * po);
+            let bias = &params[b.bias..b.bias + b.c_out];
+            // A few images at a time, so that their im2col rows are still in cache when the
+            // product reads them.
+            for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
+                let (px, out) = (b.side * b.side, &mut out[imgs.start * b.side * b.side * b.c_out..imgs.end * b.side * b.side * b.c_out]);
+                conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
+                gemm(View::rows(cols, imgs.len() * px, kkc), View::rows(packed, b.c_out, kkc).t(), beta, out);
+                conv::relu_pool(b, self.pool, imgs.len(), out, bias, &mut pooled[imgs.start * po..imgs.end * po]);
+            });
         }
         // Vector branch.
         sized_list(&mut c.vec_acts, self.vec.len() + 1);
-        let vec_hat = (keep || matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
+        let vec_hat = (matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
         batchnorm::forward(self.vec_bn.as_ref(), params, stats, vectors, rows, vl, 1, sized(&mut c.vec_acts[0], rows * vl), vec_hat);
         for (l, d) in self.vec.iter().enumerate() {
             let (x, y) = c.vec_acts.split_at_mut(l + 1);
@@ -193,20 +222,33 @@ impl Arch {
             let dout = sized(&mut dout, p * b.c_out);
             conv::relu_pool_backward(b, self.pool, rows, &c.conv_out[l], &params[b.bias..b.bias + b.c_out], &c.pooled[l], &gp, dout);
             dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
-            let dv = View::rows(dout, p, b.c_out);
             let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
-            gemm(dv.t(), View::rows(&c.cols[l], p, kkc), 0.0, gpk);
-            conv::unpack_weight(b, k, gpk, &mut grads[b.weight..b.weight + b.c_out * kkc]);
-            if l == 0 && self.img_bn.is_none() {
+            let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
+            let (px, need_dx) = (b.side * b.side, l > 0);
+            let dx = sized(&mut gp, p * b.c_in);
+            // The forward pass's chunks again: im2col recomputed while cached, ∂W accumulated
+            // chunk by chunk (in a fixed order), ∂x of each chunk's images.
+            let (grad_cols, packed) = (&mut c.grad_cols, &c.packed[l]);
+            for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
+                let m = imgs.len() * px;
+                conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
+                let dv = View::rows(&dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out], m, b.c_out);
+                gemm(dv.t(), View::rows(cols, m, kkc), if imgs.start == 0 { 0.0 } else { 1.0 }, gpk);
+                if need_dx {
+                    let dcols = sized(grad_cols, m * kkc);
+                    gemm(dv, View::rows(packed, b.c_out, kkc), 0.0, dcols);
+                    conv::col2im(b, k, imgs.len(), dcols, &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in]);
+                }
+            });
+            if l == 0 {
+                // The image is data: no input gradient; the batch norm's come from the fold.
+                match &self.img_bn {
+                    Some(bn) => fold::backward(b, k, bn, params, rows, dout, gpk, grads),
+                    None => conv::unpack_weight(b, k, gpk, &mut grads[b.weight..b.weight + b.c_out * kkc]),
+                }
                 break;
             }
-            let dcols = sized(&mut c.grad_cols, p * kkc);
-            gemm(dv, View::rows(&c.packed[l], b.c_out, kkc), 0.0, dcols);
-            conv::col2im(b, k, rows, dcols, sized(&mut gp, p * b.c_in));
-        }
-        if let Some(bn) = &self.img_bn {
-            let s = self.shape.size;
-            batchnorm::backward(bn, &gp, &c.img_hat, rows * s * s, grads);
+            conv::unpack_weight(b, k, gpk, &mut grads[b.weight..b.weight + b.c_out * kkc]);
         }
         c.grad_out = dout;
         c.grad_a = g;

@@ -266,7 +266,7 @@ impl Learner {
                 }
             } else {
                 env.observe(obs)?;
-                greedy_team(self.cfg.method, &self.nets(), &self.input, env, obs, &mut actions);
+                self.act_greedy(env, obs, &mut actions);
             }
             let info = env.step(&actions)?;
             team_return += info.reward as f64;
@@ -352,6 +352,28 @@ impl Learner {
         };
         unit.adam.update(&unit.params, scale);
         (loss.double_value(&[]), q_mean)
+    }
+
+    /// The team's greedy actions for the observations `obs` of `env` ([`greedy_team`]); with
+    /// the native backend on the native network(s), whose online weights are the `QNetwork`s'
+    /// (one batched pass for a shared network, one per UAV for INDI), because a batch-1 pass
+    /// through libtorch costs more than the network's maths.
+    pub fn act_greedy(&mut self, env: &Env, obs: &Observations, actions: &mut [usize]) {
+        if self.units.iter().any(|u| u.native.is_none()) {
+            greedy_team(self.cfg.method, &self.nets(), &self.input, env, obs, actions);
+            return;
+        }
+        let shape = env.observation_shape();
+        let (il, vl) = (shape.image_len(), shape.vector_len);
+        // Shared network: all UAVs in one pass; INDI: unit `a` acts for UAV `a`.
+        let per_unit = if self.units.len() == 1 { env.agents() } else { 1 };
+        for (k, u) in self.units.iter_mut().enumerate() {
+            let uavs = k * per_unit..(k + 1) * per_unit;
+            let n = u.native.as_mut().expect("checked above");
+            n.vectors.clear();
+            self.input.fill(&obs.vectors[uavs.start * vl..uavs.end * vl], vl, &env.poses()[uavs.clone()], &mut n.vectors);
+            n.net.greedy(&obs.images[uavs.start * il..uavs.end * il], &n.vectors, per_unit, &mut actions[uavs]).expect("the env's observation fits the network");
+        }
     }
 
     /// Learner `k`'s gradient step on the native network ([`crate::native::step`]), the online

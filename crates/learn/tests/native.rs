@@ -255,3 +255,34 @@ fn native_backend_is_refused_where_it_cannot_train() {
     assert_eq!(TrainConfig::default().dqn.backend, Backend::Tch);
     assert!(TrainConfig::from_toml_str("[dqn]\nbackend = \"jax\"\n", std::path::Path::new("x.toml")).is_err());
 }
+
+#[test]
+fn native_acting_takes_the_libtorch_actions() {
+    let _g = common::lock();
+    // MSTA's copies, VDN's shared network over 3 UAVs, INDI's network per UAV: the native
+    // learner's greedy actions are those of greedy_team on the same (libtorch) weights.
+    for cfg in [common::tiny(UavKind::FixedWing), common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3), common::tiny_team(UavKind::FixedWing, Method::Indi, 2)] {
+        let mut cfg = cfg;
+        cfg.dqn.backend = Backend::Native;
+        cfg.validate().unwrap();
+        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+        let mut env = Env::new(cfg.env.clone()).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        l.play_episode(&mut env, 0, &mut obs).unwrap();
+        assert!(l.grad_steps > 0, "the native weights have moved from their initialisation");
+        let (mut native, mut libtorch) = (vec![0; env.agents()], vec![0; env.agents()]);
+        env.reset(5);
+        let mut rng = firefront_sim::seeds::stream(5, 42);
+        let mut decisions = 0;
+        while !env.is_over() {
+            env.observe(&mut obs).unwrap();
+            l.act_greedy(&env, &obs, &mut native);
+            firefront_learn::controller::greedy_team(cfg.method, &l.nets(), &l.input, &env, &obs, &mut libtorch);
+            assert_eq!(native, libtorch, "{} at step {}", cfg.method.name(), env.t());
+            decisions += native.len();
+            let a: Vec<usize> = (0..env.agents()).map(|_| rand::RngExt::random_range(&mut rng, 0..env.n_actions())).collect();
+            env.step(&a).unwrap();
+        }
+        assert!(decisions >= 40, "a whole (40-step) episode of decisions");
+    }
+}

@@ -177,4 +177,15 @@ impl NativeLearner {
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
         Ok((mean(loss), mean(q_sum)))
     }
+
+    /// Acting: each of `rows` inputs' first argmax under the online network in evaluation
+    /// mode, into `out` (libtorch's `argmax` also takes the first maximum).
+    pub fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) -> Result<(), BadInput> {
+        let na = self.arch.shape.n_actions;
+        let q = self.arch.forward(&self.online.params, Mode::Running(&self.online.stats), images, vectors, rows, &mut self.eval)?;
+        for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
+            *o = (1..na).fold(0, |k, j| if row[j] > row[k] { j } else { k });
+        }
+        Ok(())
+    }
 }

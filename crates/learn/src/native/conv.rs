@@ -38,9 +38,12 @@ pub(super) fn columns(x: usize, k: usize, pad: usize, side: usize) -> std::ops::
     pad.saturating_sub(x)..k.min(side + pad - x)
 }
 
-/// `dst.copy_from_slice(src)` for the short runs of im2col: in 4-float pieces (single moves)
-/// rather than a `memcpy` call each.
+/// `dst.copy_from_slice(src)` for the runs of im2col: short ones in 4-float pieces (single
+/// moves) rather than a `memcpy` call each.
 fn copy_short(dst: &mut [f32], src: &[f32]) {
+    if dst.len() >= 32 {
+        return dst.copy_from_slice(src); // long enough for memcpy's wide moves to pay
+    }
     let mut d = dst.chunks_exact_mut(4);
     let mut s = src.chunks_exact(4);
     for (d, s) in (&mut d).zip(&mut s) {

@@ -12,7 +12,6 @@
 use std::path::PathBuf;
 
 use firefront_learn::config::{Backend, TrainConfig};
-use firefront_learn::controller::greedy_team;
 use firefront_learn::dqn::Learner;
 use firefront_learn::native::{Arch, Weights};
 use firefront_learn::network::QNetwork;
@@ -61,7 +60,7 @@ impl Profile {
             }
             let t = cpu_now();
             self.env.observe(&mut self.obs)?;
-            greedy_team(cfg.method, &self.learner.nets(), &self.learner.input, &self.env, &self.obs, &mut self.actions);
+            self.learner.greedy(&self.env, &self.obs, &mut self.actions);
             self.times[1] += secs(t);
             let t = cpu_now();
             self.env.step(&self.actions)?;

@@ -265,7 +265,7 @@ impl Learner {
                 }
             } else {
                 env.observe(obs)?;
-                greedy_team(self.cfg.method, &self.nets(), &self.input, env, obs, &mut actions);
+                self.greedy(env, obs, &mut actions);
             }
             let info = env.step(&actions)?;
             team_return += info.reward as f64;
@@ -295,6 +295,27 @@ impl Learner {
             grad_steps: steps,
             epsilon: self.epsilon(),
         })
+    }
+
+    /// The greedy actions of every UAV of `env` from their observations `obs` under the online
+    /// network(s), as [`greedy_team`] computes them; with the native backend on the native
+    /// copies of those networks (the same weights, the same maths to fp32 rounding).
+    pub fn greedy(&mut self, env: &Env, obs: &Observations, out: &mut [usize]) {
+        if self.units[0].native.is_none() {
+            return greedy_team(self.cfg.method, &self.nets(), &self.input, env, obs, out);
+        }
+        let shape = env.observation_shape();
+        let (il, vl, agents) = (shape.image_len(), shape.vector_len, env.agents());
+        // One batch of all UAVs on the shared network, or UAV i on learner i (INDI).
+        let per_uav = self.cfg.method.parts().agents == Agents::PerUav;
+        let groups: Vec<(usize, std::ops::Range<usize>)> = if per_uav { (0..agents).map(|a| (a, a..a + 1)).collect() } else { vec![(0, 0..agents)] };
+        for (u, uavs) in groups {
+            let native = self.units[u].native.as_mut().expect("every unit is native or none");
+            native.vectors.clear();
+            self.input.fill(&obs.vectors[uavs.start * vl..uavs.end * vl], vl, &env.poses()[uavs.clone()], &mut native.vectors);
+            let images = &obs.images[uavs.start * il..uavs.end * il];
+            native.net.greedy(images, &native.vectors, uavs.len(), &mut out[uavs]).expect("observations fit the network of their own config");
+        }
     }
 
     /// One gradient step of every learner on a sampled batch each; returns the (Huber loss,

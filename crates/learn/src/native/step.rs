@@ -6,9 +6,9 @@
 //! `y = r + γ^k (1 − terminal) Σ_i Q_target(s'_i, a*_i)`, the mean Huber loss of
 //! `Σ_i Q(s_i, a_i) − y`, its backward pass, global gradient-norm clipping and Adam.
 //!
-//! A [`NativeLearner`] owns the online and target weights and Adam's moments between steps;
-//! the learner writes the online weights into its `QNetwork` after every step (acting,
-//! validation and files keep using libtorch) and reloads everything from libtorch after
+//! A [`NativeLearner`] owns the online and target weights and Adam's moments between steps and
+//! acts during training ([`NativeLearner::greedy`]); the learner writes the online weights into
+//! its `QNetwork` after every step (validation, deployment and files keep using libtorch) and reloads everything from libtorch after
 //! weights or moments were replaced there (checkpoint resume, `train.init_from`).
 
 use tch::Tensor;
@@ -124,6 +124,16 @@ impl NativeLearner {
         self.target.clone_from(&self.online);
     }
 
+    /// Each row's greedy action under the online network in evaluation mode (acting).
+    pub fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) -> Result<(), BadInput> {
+        let na = self.arch.shape.n_actions;
+        let q = self.arch.forward(&self.online.params, Mode::Running(&self.online.stats), images, vectors, rows, &mut self.eval)?;
+        for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
+            *o = first_argmax(row);
+        }
+        Ok(())
+    }
+
     /// One gradient step on `b` as Adam's `adam_step`-th update; returns the Huber loss and
     /// the mean of the (summed) Q(s, a).
     pub fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig, adam_step: i64) -> Result<(f64, f64), BadInput> {
@@ -145,7 +155,7 @@ impl NativeLearner {
         // a*: each next-state row's first argmax under the online network.
         let q_next = arch.forward(&self.online.params, Mode::Running(&self.online.stats), b.next_images, b.next_vectors, rows, &mut self.eval)?;
         self.best.clear();
-        self.best.extend(q_next.chunks_exact(na).map(|row| (1..na).fold(0, |k, j| if row[j] > row[k] { j } else { k })));
+        self.best.extend(q_next.chunks_exact(na).map(first_argmax));
         let q_target = arch.forward(&self.target.params, Mode::Running(&self.target.stats), b.next_images, b.next_vectors, rows, &mut self.eval)?;
         // Targets, loss and its gradient on the chosen Q-values.
         let delta = cfg.huber_delta as f32;
@@ -177,4 +187,9 @@ impl NativeLearner {
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
         Ok((mean(loss), mean(q_sum)))
     }
+}
+
+/// The index of the first maximum of `row` (libtorch's `argmax`).
+fn first_argmax(row: &[f32]) -> usize {
+    (1..row.len()).fold(0, |k, j| if row[j] > row[k] { j } else { k })
 }

@@ -60,7 +60,7 @@ impl Profile {
             }
             let t = cpu_now();
             self.env.observe(&mut self.obs)?;
-            self.learner.act_greedy(&self.env, &self.obs, &mut self.actions);
+            self.learner.greedy(&self.env, &self.obs, &mut self.actions);
             self.times[1] += secs(t);
             let t = cpu_now();
             self.env.step(&self.actions)?;

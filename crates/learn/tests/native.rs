@@ -257,32 +257,23 @@ fn native_backend_is_refused_where_it_cannot_train() {
 }
 
 #[test]
-fn native_acting_takes_the_libtorch_actions() {
+fn native_acting_equals_libtorch_acting() {
     let _g = common::lock();
-    // MSTA's copies, VDN's shared network over 3 UAVs, INDI's network per UAV: the native
-    // learner's greedy actions are those of greedy_team on the same (libtorch) weights.
-    for cfg in [common::tiny(UavKind::FixedWing), common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3), common::tiny_team(UavKind::FixedWing, Method::Indi, 2)] {
-        let mut cfg = cfg;
-        cfg.dqn.backend = Backend::Native;
-        cfg.validate().unwrap();
-        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
-        let mut env = Env::new(cfg.env.clone()).unwrap();
+    for cfg in [common::tiny(UavKind::FixedWing), common::tiny_team(UavKind::FixedWing, Method::Vdn, 3), common::tiny_team(UavKind::MultiCopter, Method::Indi, 2)] {
+        // A trained native learner, whose libtorch networks hold the same weights.
+        let (_, mut n, _, _) = stepped_pair(&cfg, 3);
+        let mut env = Env::new(n.cfg.env.clone()).unwrap();
         let mut obs = Observations::new(env.observation_shape(), env.agents());
-        l.play_episode(&mut env, 0, &mut obs).unwrap();
-        assert!(l.grad_steps > 0, "the native weights have moved from their initialisation");
-        let (mut native, mut libtorch) = (vec![0; env.agents()], vec![0; env.agents()]);
-        env.reset(5);
-        let mut rng = firefront_sim::seeds::stream(5, 42);
-        let mut decisions = 0;
-        while !env.is_over() {
+        let (mut a, mut b) = (vec![0; env.agents()], vec![0; env.agents()]);
+        env.reset(11);
+        let mut differ = 0;
+        for _ in 0..30 {
             env.observe(&mut obs).unwrap();
-            l.act_greedy(&env, &obs, &mut native);
-            firefront_learn::controller::greedy_team(cfg.method, &l.nets(), &l.input, &env, &obs, &mut libtorch);
-            assert_eq!(native, libtorch, "{} at step {}", cfg.method.name(), env.t());
-            decisions += native.len();
-            let a: Vec<usize> = (0..env.agents()).map(|_| rand::RngExt::random_range(&mut rng, 0..env.n_actions())).collect();
+            n.greedy(&env, &obs, &mut a);
+            firefront_learn::controller::greedy_team(n.cfg.method, &n.nets(), &n.input, &env, &obs, &mut b);
+            differ += usize::from(a != b);
             env.step(&a).unwrap();
         }
-        assert!(decisions >= 40, "a whole (40-step) episode of decisions");
+        assert_eq!(differ, 0, "{}: native and libtorch greedy actions differ", n.cfg.method.name());
     }
 }

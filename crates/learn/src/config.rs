@@ -100,9 +100,10 @@ pub struct DqnConfig {
     /// faster for small networks; the methods whose UAV values are taken as they are or summed
     /// — MSTA, INDI, VDN). A config asking for `"native"` with QMIX or JOINT is refused by
     /// validation, and a run of it on a CUDA device by `firefront train`; there is no silent
-    /// fallback. Acting, validation, checkpoints and model files are the same either way; the
-    /// two backends' steps agree to fp32 rounding, not bit for bit, so a run resumes only with
-    /// the backend it started with.
+    /// fallback. With `"native"` the acting during training runs on the native network too;
+    /// validation, deployment, checkpoints and model files are the same either way (libtorch).
+    /// The two backends agree to fp32 rounding, not bit for bit, so a run resumes only with the
+    /// backend it started with.
     pub backend: Backend,
 }
 

@@ -96,14 +96,14 @@ pub struct DqnConfig {
     /// Clip the gradient's global L2 norm to this value; 0 disables clipping (paper: none).
     pub grad_clip_norm: f64,
     /// What computes the gradient step: `"tch"` (libtorch, any device and method) or
-    /// `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, several times
-    /// faster for small networks; the methods whose UAV values are taken as they are or summed
-    /// — MSTA, INDI, VDN). A config asking for `"native"` with QMIX or JOINT is refused by
-    /// validation, and a run of it on a CUDA device by `firefront train`; there is no silent
-    /// fallback. With `"native"` the acting during training runs on the native network too;
-    /// validation, deployment, checkpoints and model files are the same either way (libtorch).
-    /// The two backends agree to fp32 rounding, not bit for bit, so a run resumes only with the
-    /// backend it started with.
+    /// `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, 1.3–1.5× faster
+    /// than libtorch on the CPU preset's network, docs/performance.md; for the methods whose UAV
+    /// values are taken as they are or summed — MSTA, INDI, VDN). `"native"` with QMIX, JOINT or
+    /// `train.freeze_batch_norm` is refused by validation, and on a CUDA device by
+    /// `firefront train`; there is no silent fallback. With `"native"` the acting during
+    /// training runs on the native network too; validation, deployment, checkpoints and model
+    /// files are the same either way (libtorch). The two backends agree to fp32 rounding, not
+    /// bit for bit, so a run resumes only with the backend it started with.
     pub backend: Backend,
 }
 

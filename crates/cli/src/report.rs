@@ -232,7 +232,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     if args.first_seed.checked_add(args.seeds as u64).is_none() {
         bail!("--first-seed {} + --seeds {} overflows", args.first_seed, args.seeds);
     }
-    if args.team_sizes.iter().any(|&n| n == 0) {
+    if args.team_sizes.contains(&0) {
         bail!("--team-sizes must be at least 1");
     }
     let threads = match args.threads {

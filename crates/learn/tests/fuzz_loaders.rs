@@ -459,7 +459,7 @@ fn outcome_text(r: &Result<(), LearnError>) -> String {
             why.split([':', '(', '`', '{', '[']).next().unwrap_or("").split_whitespace().take(5).collect::<Vec<_>>().join(" ")
         ),
         Err(LearnError::Torch(e)) => format!("Torch({})", e.to_string().chars().take(40).collect::<String>()),
-        Err(e) => format!("{}", e.to_string().split_whitespace().take(4).collect::<Vec<_>>().join(" ")),
+        Err(e) => e.to_string().split_whitespace().take(4).collect::<Vec<_>>().join(" "),
     }
 }
 

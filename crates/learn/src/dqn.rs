@@ -308,9 +308,9 @@ impl Learner {
         let shape = env.observation_shape();
         let (il, vl, agents) = (shape.image_len(), shape.vector_len, env.agents());
         // One batch of all UAVs on the shared network, or UAV i on learner i (INDI).
-        let per_uav = self.cfg.method.parts().agents == Agents::PerUav;
-        let groups: Vec<(usize, std::ops::Range<usize>)> = if per_uav { (0..agents).map(|a| (a, a..a + 1)).collect() } else { vec![(0, 0..agents)] };
-        for (u, uavs) in groups {
+        let per_unit = if self.cfg.method.parts().agents == Agents::PerUav { 1 } else { agents };
+        for u in 0..agents / per_unit {
+            let uavs = u * per_unit..(u + 1) * per_unit;
             let native = self.units[u].native.as_mut().expect("every unit is native or none");
             native.vectors.clear();
             self.input.fill(&obs.vectors[uavs.start * vl..uavs.end * vl], vl, &env.poses()[uavs.clone()], &mut native.vectors);

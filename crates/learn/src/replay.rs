@@ -403,8 +403,8 @@ impl ReplayMemory {
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
         if let (Some(shape), Some(out)) = (self.state, state) {
-            for (age, &s) in self.scratch.age.iter_mut().zip(&self.scratch.seen) {
-                *age = (now - s).min(MAX_AGE as i32) as u8;
+            for (c, age) in self.scratch.age.iter_mut().enumerate() {
+                *age = cells.age(c) as u8;
             }
             shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
         }

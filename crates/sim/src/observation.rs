@@ -120,12 +120,19 @@ impl<'a> SeenCells<'a> {
     }
 }
 
+impl SeenCells<'_> {
+    /// Steps since cell `c` was last measured, capped at [`MAX_AGE`] (as `BeliefMap::age`: a
+    /// corrupt future step wraps to a large age and is capped).
+    #[inline(always)]
+    pub fn age(&self, c: usize) -> u32 {
+        (self.now.wrapping_sub(self.seen[c]) as u32).min(MAX_AGE)
+    }
+}
+
 impl CellSource for SeenCells<'_> {
     #[inline(always)]
     fn cell(&self, c: usize) -> [f32; 2] {
-        // As `BeliefMap::age`: a (corrupt) future step wraps to a large age and is capped.
-        let age = (self.now.wrapping_sub(self.seen[c]) as u32).min(MAX_AGE) as usize;
-        [self.belief[c] as f32, self.lut[age]]
+        [self.belief[c] as f32, self.lut[self.age(c) as usize]]
     }
 }
 
@@ -151,15 +158,6 @@ impl Renderer {
         let lut = coverage_lut();
         for (c, g) in self.grid.iter_mut().enumerate() {
             *g = [map.belief()[c] as f32, lut[map.age(c) as usize]];
-        }
-    }
-
-    /// Like [`Self::prepare`], from a stored snapshot: belief (0/1) and coverage age (0–255)
-    /// per cell, row-major.
-    pub fn prepare_raw(&mut self, belief: &[u8], age: &[u8]) {
-        let lut = coverage_lut();
-        for ((g, &b), &a) in self.grid.iter_mut().zip(belief).zip(age) {
-            *g = [b as f32, lut[a as usize]];
         }
     }
 

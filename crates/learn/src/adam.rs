@@ -145,7 +145,7 @@ mod tests {
             b.update(&delayed, 1.0);
             assert_eq!(fresh[0].1.double_value(&[0]), delayed[0].1.double_value(&[0]));
         }
-        // A first Adam step is lr in size (here 1 → 0.9), not several lr.
+        // Early Adam steps are lr in size (four take 1 to 0.6), not several lr.
         assert!((fresh[0].1.double_value(&[0]) - 0.6).abs() < 1e-5);
     }
 }

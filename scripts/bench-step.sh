@@ -32,20 +32,10 @@ if [ -n "${FIREFRONT_BIN:-}" ]; then ff=("$FIREFRONT_BIN"); else ff=("$here/fire
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
 cfg="$work/config.toml"
 cp "$config" "$cfg"
-set_key() { # section key value: replace the key in its section, or add it after the header
-  awk -v sec="[$1]" -v key="$2" -v val="$3" '
-    /^\[/ { if (insec && !done) { print key " = " val; done = 1 } insec = ($0 == sec) }
-    insec && $1 == key { print key " = " val; done = 1; next }
-    { print }
-    END { if (!done) { if (!insec) print sec; print key " = " val } }' "$cfg" > "$cfg.new" && mv "$cfg.new" "$cfg"
-}
-set_key train eval_every 0
-set_key train threads 1
-for s in "${sets[@]}"; do
-  k="${s%%=*}"; v="${s#*=}"
-  [ "${k#*.}" != "$k" ] || { echo "bench-step: '$s' is not section.key=value" >&2; exit 2; }
-  set_key "${k%%.*}" "${k#*.}" "$v"
-done
+. "$here/toml-set.sh"
+toml_set "$cfg" train eval_every 0
+toml_set "$cfg" train threads 1
+toml_set_all "$cfg" bench-step "${sets[@]}"
 torch() { taskset -c "$core" "$root/.venv/bin/python" "$torch_script" 1 64 | awk '/pytorch eager/ { print $(NF-4) }'; }
 echo "bench-step: core $core, $(basename "$config") ${sets[*]:-}" >&2
 t1=$(torch)

@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # Trains one config with several training seeds (issue 11: the spread across training runs, which
 # the paper does not report), one run after another on one libtorch thread:
-#   scripts/train-seeds.sh CONFIG EPISODES SEED [SEED ...]
+#   scripts/train-seeds.sh CONFIG EPISODES SEED [SEED ...] [section.key=value ...]
 # writes runs/seeds/<config name>-seed<S>/ (train.csv, best-model/, checkpoint/) with the config's
-# `seed = ...` line replaced and train.episodes = EPISODES. A run that already has a checkpoint is
+# `seed = ...` line replaced, train.episodes = EPISODES and every `section.key=value` set (e.g.
+# dqn.backend='"native"', which changes the speed and the fp32 rounding, not the algorithm). A run that already has a checkpoint is
 # resumed, one that has finished is skipped, so the script can be rerun after an interruption.
 # `firefront report` reads runs/seeds/ for its training-seed table. FIREFRONT_BIN: a built binary
 # to use instead of building through scripts/firefront.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 if [ $# -lt 3 ]; then
-  echo "usage: scripts/train-seeds.sh CONFIG EPISODES SEED [SEED ...]" >&2
+  echo "usage: scripts/train-seeds.sh CONFIG EPISODES SEED [SEED ...] [section.key=value ...]" >&2
   exit 2
 fi
 config="$1"; episodes="$2"; shift 2
@@ -18,7 +19,10 @@ config="$1"; episodes="$2"; shift 2
 grep -q '^seed = ' "$config" || { echo "train-seeds: $config has no top-level 'seed = ' line" >&2; exit 1; }
 if [ -n "${FIREFRONT_BIN:-}" ]; then ff=("$FIREFRONT_BIN"); else ff=("$here/firefront"); fi
 name="$(basename "$config" .toml)"
-for seed in "$@"; do
+. "$here/toml-set.sh"
+seeds=(); sets=()
+for a in "$@"; do case "$a" in *=*) sets+=("$a") ;; *) seeds+=("$a") ;; esac; done
+for seed in "${seeds[@]}"; do
   case "$seed" in ''|*[!0-9]*) echo "train-seeds: seed '$seed' is not a non-negative integer" >&2; exit 2 ;; esac
   out="$(cd "$here/.." && pwd)/runs/seeds/$name-seed$seed"
   mkdir -p "$(dirname "$out")"
@@ -30,6 +34,7 @@ for seed in "$@"; do
   else
     tmp="$(mktemp --suffix=.toml)"
     sed "s/^seed = .*/seed = $seed/" "$config" > "$tmp"
+    toml_set_all "$tmp" train-seeds "${sets[@]}"
     echo "train-seeds: training $out (seed $seed, $episodes episodes)"
     "${ff[@]}" train --config "$tmp" --out "$out" --episodes "$episodes" --quiet
     rm -f "$tmp"

@@ -167,9 +167,10 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     let eval_agents = get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
     let seed = v.remove("seed").and_then(|s| s.as_integer());
     // Grouped by the effective config (every default filled in, so a key added to the config
-    // since a model was trained does not split a group), less the seed and the run's length:
-    // a training-seed run may be shorter than the shipped one (each network is its own run's
-    // best on validation seeds).
+    // since a model was trained does not split a group), less the seed, the run's length (a
+    // training-seed run may be shorter than the shipped one: each network is its own run's best
+    // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
+    // algorithm, other fp32 rounding and speed).
     let mut key = match firefront_learn::config::TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
         Ok(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
         Err(_) => v.clone(),
@@ -177,6 +178,10 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     key.remove("seed");
     if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
         train.remove("episodes");
+        train.remove("threads");
+    }
+    if let Some(dqn) = key.get_mut("dqn").and_then(|t| t.as_table_mut()) {
+        dqn.remove("backend");
     }
     let group_key = toml::to_string(&key).unwrap_or_default();
     let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };

@@ -120,11 +120,12 @@ fn report_on_a_tiny_config() {
     for f in ["config.toml", "model.safetensors", "train.csv"] {
         std::fs::copy(shipped_model().join(f), models.join("msta-a").join(f)).unwrap();
     }
-    // The same network as if trained with another seed in a shorter run, its config written by
-    // a later version (a section of defaults added): a training-seed row all the same.
+    // The same network as if trained with another seed in a shorter run on the native backend
+    // and two threads, its config written by a later version (a section of defaults added): a
+    // training-seed row all the same.
     std::fs::create_dir_all(models.join("msta-b")).unwrap();
     let cfg = std::fs::read_to_string(shipped_model().join("config.toml")).unwrap();
-    std::fs::write(models.join("msta-b/config.toml"), cfg.replace("seed = 1\n", "seed = 7\n").replace("episodes = 2400", "episodes = 1200") + "\n[mixer]\nembed = 32\n").unwrap();
+    std::fs::write(models.join("msta-b/config.toml"), cfg.replace("seed = 1\n", "seed = 7\n").replace("episodes = 2400", "episodes = 1200").replace("threads = 1\n", "threads = 2\n").replace("[dqn]\n", "[dqn]\nbackend = \"native\"\n") + "\n[mixer]\nembed = 32\n").unwrap();
     for f in ["model.safetensors", "train.csv"] {
         std::fs::copy(shipped_model().join(f), models.join("msta-b").join(f)).unwrap();
     }

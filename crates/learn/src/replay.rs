@@ -14,8 +14,9 @@
 //! the frames in between: a measured cell takes the measured bit and age 0, every other cell ages
 //! by one (capped at 255), which is exactly how [`firefront_sim::belief::BeliefMap`] evolves.
 //! The footprint is recomputed from the stored pose, so the measured set needs no storage. The
-//! image is then rendered straight from the rebuilt cells with [`Renderer::render_from`], so a
-//! sampled observation equals, bit for bit, the one the environment rendered at that step.
+//! image is then rendered from the rebuilt cells ([`Renderer::prepare_from`], the environment's
+//! conversion), so a sampled observation equals, bit for bit, the one the environment rendered at
+//! that step.
 //!
 //! With the paper preset and keyframes every 32 steps this is about 460 bytes per transition
 //! (≈ 370 MB for 800 000 transitions); see [`ReplayMemory::bytes_per_transition`]. A transition
@@ -398,8 +399,9 @@ impl ReplayMemory {
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
         let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        self.renderer.prepare_from(&cells);
         for (k, a) in rendered.enumerate() {
-            self.renderer.render_from(&cells, self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+            self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
         if let (Some(shape), Some(out)) = (self.state, state) {

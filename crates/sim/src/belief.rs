@@ -11,6 +11,8 @@
 pub const MAX_AGE: u32 = 255;
 const NEVER: i32 = i32::MIN / 2;
 
+use crate::observation::SeenCells;
+
 /// Shared belief and coverage of a grid.
 #[derive(Debug, Clone)]
 pub struct BeliefMap {
@@ -58,6 +60,11 @@ impl BeliefMap {
     #[inline]
     pub fn age(&self, c: usize) -> u32 {
         ((self.now - self.seen_at[c]) as u32).min(MAX_AGE)
+    }
+
+    /// The map as [`SeenCells`]: what [`crate::observation::Renderer::prepare`] converts.
+    pub fn cells(&self) -> SeenCells<'_> {
+        SeenCells::new(&self.belief, &self.seen_at, self.now)
     }
 
     /// Writes every cell's coverage age (0–255) into `out`, row-major: with [`Self::belief`],

@@ -16,9 +16,10 @@
 //! `[φ]`, then per other UAV `[d, Δβ, Δψ, φ_j]`, with Δβ the bearing of `j` relative to own
 //! heading and Δψ = ψ_j − ψ, both wrapped to `[−π, π)`. Lengths in cells, angles in radians.
 //!
-//! Rendering is the hot path of training: the team's belief and coverage are turned into a
-//! float grid once per step ([`Renderer::prepare`]), then every UAV's image is sampled from it
-//! into a caller-provided buffer, with no allocation.
+//! Rendering is the hot path of training: the team's belief and coverage are turned into two
+//! float planes once per step ([`Renderer::prepare`], or [`Renderer::prepare_from`] for the
+//! replay memory's rebuilt frames), then every UAV's image is sampled from them into a
+//! caller-provided buffer, with no allocation; on CPUs with AVX2 eight pixels at a time.
 
 use crate::belief::{BeliefMap, MAX_AGE};
 use crate::config::ObservationConfig;
@@ -76,39 +77,20 @@ fn max01(a: f32, b: f32) -> f32 {
     if b > a { b } else { a }
 }
 
-/// Coverage layer value of each age, `age / 255` rounded once.
-fn coverage_lut() -> [f32; MAX_AGE as usize + 1] {
-    std::array::from_fn(|a| a as f32 / MAX_AGE as f32)
-}
-
-/// Where a [`Renderer`] reads the cells it samples: each in-map cell's `[belief, coverage]`,
-/// by row-major index. The environment reads its per-step float grid ([`Renderer::prepare`]);
-/// the replay memory reads a rebuilt frame directly ([`SeenCells`]), which saves converting
-/// the whole grid for the few hundred to few thousand cells one observation samples.
-pub trait CellSource {
-    /// `[belief, coverage]` of the in-map cell `c` (row-major).
-    fn cell(&self, c: usize) -> [f32; 2];
-}
-
-/// The renderer's own float grid, as of the last [`Renderer::prepare`].
-struct Grid<'a>(&'a [[f32; 2]]);
-
-impl CellSource for Grid<'_> {
-    #[inline(always)]
-    fn cell(&self, c: usize) -> [f32; 2] {
-        self.0[c]
-    }
+/// Coverage layer value of an age (0–255): `age / 255`, rounded once.
+#[inline(always)]
+fn coverage(age: u32) -> f32 {
+    age as i32 as f32 / MAX_AGE as f32
 }
 
 /// A belief map held as belief bits and the step of each cell's last measurement (how
-/// [`BeliefMap`] and the replay memory's rebuilt frames hold it), read without conversion:
-/// coverage = `min(now − seen, 255) / 255`, exactly the value [`Renderer::prepare`] writes.
+/// [`BeliefMap`] and the replay memory's rebuilt frames hold it): coverage =
+/// `min(now − seen, 255) / 255`. [`Renderer::prepare_from`] converts it to the renderer's floats.
 #[derive(Debug, Clone)]
 pub struct SeenCells<'a> {
     belief: &'a [u8],
     seen: &'a [i32],
     now: i32,
-    lut: [f32; MAX_AGE as usize + 1],
 }
 
 impl<'a> SeenCells<'a> {
@@ -116,7 +98,7 @@ impl<'a> SeenCells<'a> {
     /// lengths; a never-measured cell has a `seen` at least 255 steps before `now`), at `now`.
     pub fn new(belief: &'a [u8], seen: &'a [i32], now: i32) -> Self {
         assert_eq!(belief.len(), seen.len(), "SeenCells: belief and seen have different lengths");
-        Self { belief, seen, now, lut: coverage_lut() }
+        Self { belief, seen, now }
     }
 }
 
@@ -129,60 +111,75 @@ impl SeenCells<'_> {
     }
 }
 
-impl CellSource for SeenCells<'_> {
-    #[inline(always)]
-    fn cell(&self, c: usize) -> [f32; 2] {
-        [self.belief[c] as f32, self.lut[self.age(c) as usize]]
-    }
-}
-
-/// Renders image observations from a belief map. Holds the per-step float grid.
+/// Renders image observations from a belief map. Holds the per-step float planes.
 #[derive(Debug, Clone)]
 pub struct Renderer {
     size: usize,
     scales: Vec<usize>,
     height: usize,
     width: usize,
-    /// `[belief, coverage]` per cell, row-major, as of the last [`Renderer::prepare`].
-    grid: Vec<[f32; 2]>,
+    /// Belief and coverage per cell, row-major, as of the last [`Renderer::prepare`].
+    belief: Vec<f32>,
+    cover: Vec<f32>,
+    /// Whether the rotated views are sampled with AVX2 gathers (8 pixels at a time, the same
+    /// values in the same order as the scalar loop).
+    simd: bool,
 }
 
 impl Renderer {
     /// A renderer for `cfg` over a `height × width` grid.
     pub fn new(cfg: &ObservationConfig, height: usize, width: usize) -> Self {
-        Self { size: cfg.size, scales: cfg.scales.clone(), height, width, grid: vec![OFF_MAP; height * width] }
+        let cells = height * width;
+        Self {
+            size: cfg.size,
+            scales: cfg.scales.clone(),
+            height,
+            width,
+            belief: vec![OFF_MAP[0]; cells],
+            cover: vec![OFF_MAP[1]; cells],
+            simd: simd::available(),
+        }
+    }
+
+    /// The same renderer with the AVX2 sampling on or off (off: the portable scalar loop; on
+    /// where the CPU lacks AVX2 changes nothing). For tests that compare the two.
+    pub fn with_simd(mut self, on: bool) -> Self {
+        self.simd = on && simd::available();
+        self
     }
 
     /// Converts the belief and coverage to floats; call once per step before [`Self::render`].
     pub fn prepare(&mut self, map: &BeliefMap) {
-        let lut = coverage_lut();
-        for (c, g) in self.grid.iter_mut().enumerate() {
-            *g = [map.belief()[c] as f32, lut[map.age(c) as usize]];
+        self.prepare_from(&map.cells());
+    }
+
+    /// [`Self::prepare`] from cells held as [`SeenCells`] (the replay memory's rebuilt frames).
+    pub fn prepare_from(&mut self, cells: &SeenCells) {
+        assert_eq!(cells.belief.len(), self.belief.len(), "Renderer::prepare_from: the map has another size");
+        for (b, &v) in self.belief.iter_mut().zip(cells.belief) {
+            *b = v as f32;
+        }
+        for (c, &seen) in self.cover.iter_mut().zip(cells.seen) {
+            *c = coverage((cells.now.wrapping_sub(seen) as u32).min(MAX_AGE));
         }
     }
 
     /// Writes the image of a UAV at `pose` into `out` (`2 · scales · size²` floats, layer-major)
-    /// from the grid of the last [`Self::prepare`].
+    /// from the planes of the last [`Self::prepare`].
     pub fn render(&self, kind: UavKind, pose: &Pose, out: &mut [f32]) {
-        self.render_from(&Grid(&self.grid), kind, pose, out);
-    }
-
-    /// [`Self::render`] reading the cells from `cells` (a `height × width` map) instead of
-    /// the prepared grid; the same image, bit for bit, as from a grid prepared from them.
-    pub fn render_from(&self, cells: &impl CellSource, kind: UavKind, pose: &Pose, out: &mut [f32]) {
         let n2 = self.size * self.size;
         debug_assert_eq!(out.len(), 2 * self.scales.len() * n2);
         for (v, &k) in self.scales.iter().enumerate() {
             let (belief, cover) = out[2 * v * n2..2 * (v + 1) * n2].split_at_mut(n2);
             match (kind, k) {
-                (UavKind::MultiCopter, 1) => self.render_axis_aligned(cells, pose, belief, cover),
-                _ => self.render_rotated(cells, kind, pose, k, belief, cover),
+                (UavKind::MultiCopter, 1) => self.render_axis_aligned(pose, belief, cover),
+                _ => self.render_rotated(kind, pose, k, belief, cover),
             }
         }
     }
 
     /// Multi-copter at full resolution: each image row is a run of one grid row.
-    fn render_axis_aligned(&self, cells: &impl CellSource, pose: &Pose, belief: &mut [f32], cover: &mut [f32]) {
+    fn render_axis_aligned(&self, pose: &Pose, belief: &mut [f32], cover: &mut [f32]) {
         let (n, h) = (self.size, (self.size / 2) as i64);
         let (i_uav, j_uav) = (floor_i64(pose.x), floor_i64(pose.y));
         let j_first = j_uav - h;
@@ -201,14 +198,14 @@ impl Renderer {
                 continue;
             }
             let first = i as usize * self.width + (j_first + c_lo as i64) as usize;
-            for (c, (b, cv)) in brow[c_lo..c_hi].iter_mut().zip(&mut crow[c_lo..c_hi]).enumerate() {
-                [*b, *cv] = cells.cell(first + c);
-            }
+            let len = c_hi - c_lo;
+            brow[c_lo..c_hi].copy_from_slice(&self.belief[first..first + len]);
+            crow[c_lo..c_hi].copy_from_slice(&self.cover[first..first + len]);
         }
     }
 
     /// Any frame and scale: nearest-neighbour sampling of the rotated window, pooled `k × k`.
-    fn render_rotated(&self, cells: &impl CellSource, kind: UavKind, pose: &Pose, k: usize, belief: &mut [f32], cover: &mut [f32]) {
+    fn render_rotated(&self, kind: UavKind, pose: &Pose, k: usize, belief: &mut [f32], cover: &mut [f32]) {
         let (fx, fy, sx, sy) = match kind {
             UavKind::FixedWing => {
                 let (s, c) = pose.psi.sin_cos();
@@ -224,6 +221,10 @@ impl Renderer {
         let (dx, dy) = (to_fixed(sx), to_fixed(sy));
         belief.fill(0.0);
         cover.fill(0.0);
+        // The pixels the AVX2 kernel takes, 8 at a time; the scalar loop does the rest. Its
+        // gathers pay only in the pooled views (k ≥ 4 samples per pixel and sample row):
+        // measured with `examples/render_profile`.
+        let wide = if self.simd && k >= simd::MIN_SAMPLES { n / simd::LANES * simd::LANES } else { 0 };
         // Sample row `rr` of the `n·k`-wide window feeds pixel row `rr / k`; each pixel takes
         // its k × k samples row by row, left to right (the order of the coverage sum).
         for (pr, (brow, crow)) in belief.chunks_exact_mut(n).zip(cover.chunks_exact_mut(n)).enumerate() {
@@ -231,7 +232,13 @@ impl Renderer {
                 let a = h - (pr * k + sub) as f64;
                 let (ox, oy) = (pose.x + a * fx, pose.y + a * fy);
                 let (qx, qy) = (to_fixed(ox - h * sx), to_fixed(oy - h * sy));
-                self.sample_row(cells, (qx, qy), (dx, dy), k, brow, crow);
+                if wide > 0 {
+                    // SAFETY: `simd` is set only where the CPU has AVX2.
+                    unsafe { simd::sample_row(self, (qx, qy), (dx, dy), k, &mut brow[..wide], &mut crow[..wide]) };
+                }
+                // The first sample of pixel `wide`: `wide · k` steps along the row.
+                let skip = (wide * k) as i64;
+                self.sample_row(((qx + skip * dx), (qy + skip * dy)), (dx, dy), k, &mut brow[wide..], &mut crow[wide..]);
             }
         }
         if k > 1 {
@@ -245,7 +252,10 @@ impl Renderer {
     /// Accumulates one row of `brow.len() · k` samples from the fixed-point point `q` in steps
     /// of `d` into the pixel row: belief by max, coverage by sum.
     #[inline(always)]
-    fn sample_row(&self, cells: &impl CellSource, q: (i64, i64), d: (i64, i64), k: usize, brow: &mut [f32], crow: &mut [f32]) {
+    fn sample_row(&self, q: (i64, i64), d: (i64, i64), k: usize, brow: &mut [f32], crow: &mut [f32]) {
+        if brow.is_empty() {
+            return;
+        }
         let ((mut qx, mut qy), (dx, dy)) = (q, d);
         let last = (brow.len() * k - 1) as i64;
         // The samples lie on a segment, so the row is inside the map when both ends are: then
@@ -255,11 +265,12 @@ impl Renderer {
             (a as u64) < lim as u64 && (b as u64) < lim as u64
         };
         let w = self.width;
+        let cell = |c: usize| [self.belief[c], self.cover[c]];
         if inside(qx, dx, self.height) && inside(qy, dy, w) {
             for (b, c) in brow.iter_mut().zip(crow.iter_mut()) {
                 let (mut bm, mut cs) = (*b, *c);
                 for _ in 0..k {
-                    let g = cells.cell((qx >> 32) as usize * w + (qy >> 32) as usize);
+                    let g = cell((qx >> 32) as usize * w + (qy >> 32) as usize);
                     bm = max01(bm, g[0]);
                     cs += g[1];
                     qx += dx;
@@ -272,11 +283,7 @@ impl Renderer {
                 let (mut bm, mut cs) = (*b, *c);
                 for _ in 0..k {
                     let (i, j) = (qx >> 32, qy >> 32);
-                    let g = if (i as u64) < self.height as u64 && (j as u64) < w as u64 {
-                        cells.cell(i as usize * w + j as usize)
-                    } else {
-                        OFF_MAP
-                    };
+                    let g = if (i as u64) < self.height as u64 && (j as u64) < w as u64 { cell(i as usize * w + j as usize) } else { OFF_MAP };
                     bm = max01(bm, g[0]);
                     cs += g[1];
                     qx += dx;
@@ -285,6 +292,98 @@ impl Renderer {
                 (*b, *c) = (bm, cs);
             }
         }
+    }
+}
+
+/// The rotated views' sampling with AVX2 gathers: the 8 lanes are 8 adjacent pixels of a pixel
+/// row, and lane `l` walks its pixel's `k` samples of the sample row in order, so every pixel
+/// takes the same cells in the same order as in [`Renderer::sample_row`] and the image is the
+/// same bit for bit (`max_ps(g, b)` is `if g > b { g } else { b }`; the adds are the same adds).
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{OFF_MAP, Renderer};
+    use std::arch::x86_64::*;
+
+    /// Pixels per call of the kernel.
+    pub const LANES: usize = 8;
+    /// The fewest samples per pixel and sample row for which the kernel is used.
+    pub const MIN_SAMPLES: usize = 4;
+
+    pub fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+
+    /// The high 32 bits (the integer part, `floor`) of eight 32.32 fixed-point values held as
+    /// two vectors of four `i64`, in lane order.
+    #[inline(always)]
+    fn hi32(a: __m256i, b: __m256i) -> __m256i {
+        // SAFETY: register-only AVX2 operations (`sample_row` enables AVX2).
+        unsafe {
+            let s = _mm256_shuffle_ps::<0b11_01_11_01>(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b));
+            _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_castps_si256(s))
+        }
+    }
+
+    /// [`Renderer::sample_row`] for `brow.len()` pixels, a multiple of [`LANES`].
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn sample_row(r: &Renderer, q: (i64, i64), d: (i64, i64), k: usize, brow: &mut [f32], crow: &mut [f32]) {
+        debug_assert!(brow.len() % LANES == 0 && brow.len() == crow.len());
+        let ((qx, qy), (dx, dy)) = (q, d);
+        let (h, w) = (_mm256_set1_epi32(r.height as i32), _mm256_set1_epi32(r.width as i32));
+        let (minus1, wv) = (_mm256_set1_epi32(-1), _mm256_set1_epi32(r.width as i32));
+        let (off_b, off_c) = (_mm256_set1_ps(OFF_MAP[0]), _mm256_set1_ps(OFF_MAP[1]));
+        let (dxv, dyv) = (_mm256_set1_epi64x(dx), _mm256_set1_epi64x(dy));
+        let (bp, cp) = (r.belief.as_ptr(), r.cover.as_ptr());
+        for (g, (bc, cc)) in brow.chunks_exact_mut(LANES).zip(crow.chunks_exact_mut(LANES)).enumerate() {
+            // Lane l starts at sample (8g + l)·k of the row.
+            let s0 = (g * LANES * k) as i64;
+            let at = |l: i64| (qx + (s0 + l * k as i64) * dx, qy + (s0 + l * k as i64) * dy);
+            let p: [(i64, i64); LANES] = std::array::from_fn(|l| at(l as i64));
+            let mut x = [_mm256_set_epi64x(p[3].0, p[2].0, p[1].0, p[0].0), _mm256_set_epi64x(p[7].0, p[6].0, p[5].0, p[4].0)];
+            let mut y = [_mm256_set_epi64x(p[3].1, p[2].1, p[1].1, p[0].1), _mm256_set_epi64x(p[7].1, p[6].1, p[5].1, p[4].1)];
+            // SAFETY: the chunks hold 8 floats each; unaligned loads and stores.
+            let (mut bm, mut cs) = unsafe { (_mm256_loadu_ps(bc.as_ptr()), _mm256_loadu_ps(cc.as_ptr())) };
+            for _ in 0..k {
+                let (i, j) = (hi32(x[0], x[1]), hi32(y[0], y[1]));
+                // 0 ≤ i < height and 0 ≤ j < width.
+                let inside = _mm256_and_si256(
+                    _mm256_and_si256(_mm256_cmpgt_epi32(i, minus1), _mm256_cmpgt_epi32(h, i)),
+                    _mm256_and_si256(_mm256_cmpgt_epi32(j, minus1), _mm256_cmpgt_epi32(w, j)),
+                );
+                let c = _mm256_add_epi32(_mm256_mullo_epi32(i, wv), j);
+                let m = _mm256_castsi256_ps(inside);
+                // SAFETY: only lanes whose cell lies inside the map (so inside the planes) are
+                // read; the others take the off-map value.
+                let (gb, gc) = unsafe { (_mm256_mask_i32gather_ps::<4>(off_b, bp, c, m), _mm256_mask_i32gather_ps::<4>(off_c, cp, c, m)) };
+                bm = _mm256_max_ps(gb, bm);
+                cs = _mm256_add_ps(cs, gc);
+                x = [_mm256_add_epi64(x[0], dxv), _mm256_add_epi64(x[1], dxv)];
+                y = [_mm256_add_epi64(y[0], dyv), _mm256_add_epi64(y[1], dyv)];
+            }
+            // SAFETY: as the loads.
+            unsafe {
+                _mm256_storeu_ps(bc.as_mut_ptr(), bm);
+                _mm256_storeu_ps(cc.as_mut_ptr(), cs);
+            }
+        }
+    }
+}
+
+/// No AVX2 off x86-64: the scalar loop renders everything.
+#[cfg(not(target_arch = "x86_64"))]
+mod simd {
+    pub const LANES: usize = 8;
+    pub const MIN_SAMPLES: usize = 4;
+
+    pub fn available() -> bool {
+        false
+    }
+
+    pub unsafe fn sample_row(_: &super::Renderer, _: (i64, i64), _: (i64, i64), _: usize, _: &mut [f32], _: &mut [f32]) {
+        unreachable!("simd is never on without AVX2")
     }
 }
 

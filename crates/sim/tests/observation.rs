@@ -238,3 +238,38 @@ fn observations_follow_the_steps() {
     let far = 100 * 100 + (50 + 11) * 100 + 50;
     assert_eq!(obs.images[far], 1.0 / 255.0);
 }
+
+/// The AVX2 sampling of the pooled views reads the same cells in the same order as the scalar
+/// loop, so the images are equal bit for bit (on a CPU without AVX2 both are the scalar loop).
+#[test]
+fn avx2_and_scalar_sampling_agree_bit_for_bit() {
+    use firefront_sim::belief::BeliefMap;
+    use firefront_sim::observation::Renderer;
+    use firefront_sim::ObservationConfig;
+    use rand::{RngExt, SeedableRng};
+    let (h, w) = (37, 53); // not a multiple of anything the kernel steps by
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut map = BeliefMap::new(h * w);
+    map.begin_step(300);
+    for c in 0..h * w {
+        map.set(c, rng.random_range(0..2), rng.random_range(0..300));
+    }
+    for (size, scales) in [(16, vec![2, 8]), (15, vec![3, 7]), (25, vec![1, 4]), (9, vec![4]), (17, vec![5, 6])] {
+        let cfg = ObservationConfig { size, scales };
+        let mut fast = Renderer::new(&cfg, h, w).with_simd(true);
+        let mut slow = Renderer::new(&cfg, h, w).with_simd(false);
+        fast.prepare(&map);
+        slow.prepare(&map);
+        let (mut a, mut b) = (vec![0.0f32; cfg.image_len()], vec![0.0f32; cfg.image_len()]);
+        for kind in [UavKind::FixedWing, UavKind::MultiCopter] {
+            for _ in 0..200 {
+                // Inside, on the edge of and far off the map, any heading.
+                let pose = Pose { x: rng.random_range(-40.0..80.0), y: rng.random_range(-40.0..90.0), psi: rng.random_range(-PI..PI), phi: 0.0 };
+                fast.render(kind, &pose, &mut a);
+                slow.render(kind, &pose, &mut b);
+                let (a_bits, b_bits): (Vec<u32>, Vec<u32>) = (a.iter().map(|v| v.to_bits()).collect(), b.iter().map(|v| v.to_bits()).collect());
+                assert_eq!(a_bits, b_bits, "{kind} size {size} scales {:?} at {pose:?}", cfg.scales);
+            }
+        }
+    }
+}

@@ -2,7 +2,9 @@
 //! [`crate::network::QNetwork`] on the CPU, and the double-DQN gradient step on it
 //! (`dqn.backend = "native"`). libtorch's eager CPU kernels spend most of a small network's
 //! time in per-op overhead; here a convolution is one matrix product over the whole batch
-//! (im2col), ReLU and max-pool are fused, and the buffers are reused from step to step.
+//! (im2col), or, for a block with few input channels (the first: im2col's rows are short and
+//! copying them costs more than the product), direct kernels that accumulate in registers;
+//! ReLU and max-pool are fused, and the buffers are reused from step to step.
 //!
 //! | file | what |
 //! |---|---|
@@ -11,6 +13,7 @@
 //! | [`gemm`] | the one matrix product (`matrixmultiply`'s single-threaded `sgemm`) |
 //! | [`batchnorm`] | the input batch norms (training and evaluation statistics) |
 //! | [`conv`] | im2col convolution, fused ReLU + max-pool, and their gradients |
+//! | [`direct`] | direct convolution kernels for 8/16/32/64 channels (no im2col), and their gradients |
 //! | [`fold`] | the image batch norm folded into the first convolution |
 //! | [`dense`] | dense layers and their gradients |
 //! | [`net`] | the whole network's forward and backward passes |
@@ -25,6 +28,7 @@ pub mod arch;
 pub mod batchnorm;
 pub mod conv;
 pub mod dense;
+pub mod direct;
 pub mod fold;
 pub mod gemm;
 pub mod net;

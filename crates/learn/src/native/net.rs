@@ -10,6 +10,7 @@
 use super::arch::{Arch, ConvBlock};
 use super::batchnorm::{self, Mode};
 use super::gemm::{View, gemm};
+use super::direct::{self, Pass};
 use super::{conv, dense, fold};
 
 /// Inputs that do not fit the network.
@@ -42,6 +43,14 @@ pub struct Cache {
     grad_cols: Vec<f32>,
     grad_packed: Vec<f32>,
     grad_out: Vec<f32>,
+    /// The direct kernels' blocks ([`Arch::direct`]): the zero-bordered input and the
+    /// taps-major weight per block; the weight gradient, the bordered output gradient and the
+    /// flipped weight of the backward pass.
+    padded: Vec<Vec<f32>>,
+    taps: Vec<Vec<f32>>,
+    grad_taps: Vec<f32>,
+    grad_padded: Vec<f32>,
+    flipped: Vec<f32>,
 }
 
 /// `v` resized to `len` (contents unspecified: every user overwrites it).
@@ -53,6 +62,9 @@ fn sized<T: Copy + Default>(v: &mut Vec<T>, len: usize) -> &mut [T] {
 fn sized_list<T: Copy + Default>(v: &mut Vec<Vec<T>>, count: usize) {
     v.resize_with(count, Vec::new);
 }
+
+/// The most input channels of a block on the direct kernels ([`Arch::direct`]).
+pub const DIRECT_MAX_C_IN: usize = 8;
 
 /// Floats of im2col rows per chunk of images: about 256 KiB, to stay in a core's L2 cache.
 const CHUNK_FLOATS: usize = 1 << 16;
@@ -71,6 +83,16 @@ fn for_chunks(b: &ConvBlock, k: usize, rows: usize, cols: &mut Vec<f32>, mut f: 
 }
 
 impl Arch {
+    /// Whether block `l` runs on the [`direct`] kernels rather than im2col and a matrix
+    /// product: where the kernels take its channel counts (the output's, and the input's for
+    /// the input gradient of every block but the first) and its input has at most
+    /// [`DIRECT_MAX_C_IN`] channels, where im2col's rows are short and their copying costs
+    /// more than the product (`examples/conv_profile`).
+    pub fn direct(&self, l: usize) -> bool {
+        let b = &self.convs[l];
+        self.kernel % 2 == 1 && b.c_in <= DIRECT_MAX_C_IN && direct::supports(b.c_out) && (l == 0 || direct::supports(b.c_in))
+    }
+
     /// Q-values `[rows, |A|]` of `rows` inputs. `Mode::Batch(stats)` is training mode (batch
     /// statistics normalise, the running statistics in `stats` are updated), `Mode::Running` is
     /// evaluation.
@@ -103,6 +125,8 @@ impl Arch {
         sized_list(&mut c.packed, nb);
         sized_list(&mut c.pooled, nb);
         sized_list(&mut c.conv_out, nb);
+        sized_list(&mut c.padded, nb);
+        sized_list(&mut c.taps, nb);
         let k = self.kernel;
         for (l, b) in self.convs.iter().enumerate() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
@@ -123,6 +147,16 @@ impl Arch {
             let po = b.out_side * b.out_side * b.c_out;
             let pooled = sized(&mut inputs[0], rows * po);
             let bias = &params[b.bias..b.bias + b.c_out];
+            if self.direct(l) {
+                let sp = b.side + 2 * (k / 2);
+                let xpad = sized(&mut c.padded[l], rows * sp * sp * b.c_in);
+                direct::pad(rows, b.side, b.c_in, k / 2, &input[..rows * b.side * b.side * b.c_in], xpad);
+                let taps = sized(&mut c.taps[l], b.c_out * kkc);
+                direct::taps_major(b.c_out, kkc, packed, taps);
+                direct::forward(Pass { n: rows, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
+                conv::relu_pool(b, self.pool, rows, out, bias, pooled);
+                continue;
+            }
             // A few images at a time, so that their im2col rows are still in cache when the
             // product reads them.
             for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
@@ -226,20 +260,35 @@ impl Arch {
             let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
             let (px, need_dx) = (b.side * b.side, l > 0);
             let dx = sized(&mut gp, p * b.c_in);
-            // The forward pass's chunks again: im2col recomputed while cached, ∂W accumulated
-            // chunk by chunk (in a fixed order), ∂x of each chunk's images.
-            let (grad_cols, packed) = (&mut c.grad_cols, &c.packed[l]);
-            for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
-                let m = imgs.len() * px;
-                conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
-                let dv = View::rows(&dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out], m, b.c_out);
-                gemm(dv.t(), View::rows(cols, m, kkc), if imgs.start == 0 { 0.0 } else { 1.0 }, gpk);
+            if self.direct(l) {
+                let pass = Pass { n: rows, side: b.side, k, c_in: b.c_in };
+                let gt = sized(&mut c.grad_taps, b.c_out * kkc);
+                direct::weight_grad(pass, &c.padded[l], dout, false, gt);
+                direct::packed_from_taps(b.c_out, kkc, gt, gpk);
                 if need_dx {
-                    let dcols = sized(grad_cols, m * kkc);
-                    gemm(dv, View::rows(packed, b.c_out, kkc), 0.0, dcols);
-                    conv::col2im(b, k, imgs.len(), dcols, &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in]);
+                    let sp = b.side + 2 * (k / 2);
+                    let dpad = sized(&mut c.grad_padded, rows * sp * sp * b.c_out);
+                    direct::pad(rows, b.side, b.c_out, k / 2, dout, dpad);
+                    let wf = sized(&mut c.flipped, b.c_out * kkc);
+                    direct::flip(k, b.c_in, b.c_out, &c.taps[l], wf);
+                    direct::forward(Pass { c_in: b.c_out, ..pass }, dpad, wf, false, dx);
                 }
-            });
+            } else {
+                // The forward pass's chunks again: im2col recomputed while cached, ∂W
+                // accumulated chunk by chunk (in a fixed order), ∂x of each chunk's images.
+                let (grad_cols, packed) = (&mut c.grad_cols, &c.packed[l]);
+                for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
+                    let m = imgs.len() * px;
+                    conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
+                    let dv = View::rows(&dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out], m, b.c_out);
+                    gemm(dv.t(), View::rows(cols, m, kkc), if imgs.start == 0 { 0.0 } else { 1.0 }, gpk);
+                    if need_dx {
+                        let dcols = sized(grad_cols, m * kkc);
+                        gemm(dv, View::rows(packed, b.c_out, kkc), 0.0, dcols);
+                        conv::col2im(b, k, imgs.len(), dcols, &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in]);
+                    }
+                });
+            }
             if l == 0 {
                 // The image is data: no input gradient; the batch norm's come from the fold.
                 match &self.img_bn {

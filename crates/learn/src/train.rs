@@ -20,7 +20,8 @@
 //! event file per session; the steps after the checkpoint appear twice there.
 //!
 //! Training episode `e` uses seed `train_seed(seed, e)` from the simulator's training range;
-//! validation uses the first `train.eval_episodes` validation seeds, greedy, with
+//! validation uses the first `train.eval_episodes` validation seeds, greedy (on the native
+//! copies of the networks with `dqn.backend = "native"`, as the acting), with
 //! `train.eval_agents` UAVs. Test seeds are never touched. A fresh run of a team method with
 //! `train.init_from` starts from that MSTA model ([`crate::curriculum`]).
 
@@ -100,6 +101,13 @@ pub fn train_seed(seed: u64, episode: u64) -> u64 {
 /// Validation scores of the greedy network(s) `nets` of a run of `cfg`: one episode per seed
 /// of the first `episodes` validation seeds, with a team of `agents`.
 pub fn validate(nets: &[&QNetwork], cfg: &TrainConfig, episodes: usize, agents: usize) -> crate::error::Result<Vec<f64>> {
+    let input = crate::features::VectorInput::new(cfg);
+    validate_by(cfg, episodes, agents, |env, obs, actions| greedy_team(cfg.method, nets, &input, env, obs, actions))
+}
+
+/// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
+/// on the native copies of the networks with `dqn.backend = "native"`).
+fn validate_by(cfg: &TrainConfig, episodes: usize, agents: usize, mut act: impl FnMut(&Env, &Observations, &mut [usize])) -> crate::error::Result<Vec<f64>> {
     let mut env_cfg = cfg.env.clone();
     env_cfg.uav.agents = agents;
     let mut env = Env::new(env_cfg)?;
@@ -107,12 +115,11 @@ pub fn validate(nets: &[&QNetwork], cfg: &TrainConfig, episodes: usize, agents: 
     let mut obs = Observations::new(shape, agents);
     let mut actions = vec![0usize; agents];
     let mut scores = Vec::with_capacity(episodes);
-    let input = crate::features::VectorInput::new(cfg);
     for k in 0..episodes {
         env.reset(VALIDATION_SEEDS.start + k as u64);
         while !env.is_over() {
             env.observe(&mut obs)?;
-            greedy_team(cfg.method, nets, &input, &env, &obs, &mut actions);
+            act(&env, &obs, &mut actions);
             env.step(&actions)?;
         }
         scores.push(env.score());
@@ -258,7 +265,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
 
         let mut val = None;
         if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
-            let scores = validate(&learner.nets(), &cfg, cfg.train.eval_episodes, cfg.train.eval_agents)?;
+            let scores = validate_by(&cfg, cfg.train.eval_episodes, cfg.train.eval_agents, |env, obs, a| learner.greedy(env, obs, a))?;
             let s = summarize(&scores);
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {

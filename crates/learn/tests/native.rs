@@ -265,18 +265,24 @@ fn native_acting_equals_libtorch_acting() {
     for cfg in [common::tiny(UavKind::FixedWing), common::tiny_team(UavKind::FixedWing, Method::Vdn, 3), common::tiny_team(UavKind::MultiCopter, Method::Indi, 2)] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);
-        let mut env = Env::new(n.cfg.env.clone()).unwrap();
-        let mut obs = Observations::new(env.observation_shape(), env.agents());
-        let (mut a, mut b) = (vec![0; env.agents()], vec![0; env.agents()]);
-        env.reset(11);
-        let mut differ = 0;
-        for _ in 0..30 {
-            env.observe(&mut obs).unwrap();
-            n.greedy(&env, &obs, &mut a);
-            firefront_learn::controller::greedy_team(n.cfg.method, &n.nets(), &n.input, &env, &obs, &mut b);
-            differ += usize::from(a != b);
-            env.step(&a).unwrap();
+        // The trained team; and for MSTA a team of 3 copies too, as its validation runs.
+        let teams = if n.cfg.method == Method::Msta { vec![1, 3] } else { vec![n.cfg.env.uav.agents] };
+        for agents in teams {
+            let mut env_cfg = n.cfg.env.clone();
+            env_cfg.uav.agents = agents;
+            let mut env = Env::new(env_cfg).unwrap();
+            let mut obs = Observations::new(env.observation_shape(), env.agents());
+            let (mut a, mut b) = (vec![0; env.agents()], vec![0; env.agents()]);
+            env.reset(11);
+            let mut differ = 0;
+            for _ in 0..30 {
+                env.observe(&mut obs).unwrap();
+                n.greedy(&env, &obs, &mut a);
+                firefront_learn::controller::greedy_team(n.cfg.method, &n.nets(), &n.input, &env, &obs, &mut b);
+                differ += usize::from(a != b);
+                env.step(&a).unwrap();
+            }
+            assert_eq!(differ, 0, "{} with {agents} UAVs: native and libtorch greedy actions differ", n.cfg.method.name());
         }
-        assert_eq!(differ, 0, "{}: native and libtorch greedy actions differ", n.cfg.method.name());
     }
 }

@@ -378,9 +378,10 @@ impl ReplayMemory {
             let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
-                for c in i * w + j0..=i * w + j1 {
-                    belief[c] = (bits[n / 8] >> (n % 8)) & 1;
-                    seen[c] = now;
+                let cells = i * w + j0..i * w + j1 + 1;
+                seen[cells.clone()].fill(now);
+                for b in &mut belief[cells] {
+                    *b = (bits[n / 8] >> (n % 8)) & 1;
                     n += 1;
                 }
             });

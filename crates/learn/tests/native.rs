@@ -80,6 +80,25 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
         assert_close(&format!("gradient of {name}"), g, &to_vec(&t.grad()), 1e-4);
     }
 
+    // A cache that keeps its repacked weights: the same Q-values; after the weights change (the
+    // gradient step's), the new network's, not the old one's.
+    let mut keep = Cache::reusing_weights();
+    let before = tch::no_grad(|| net.forward(&img, &vec, false));
+    let mut w0 = Weights::load(&arch, &net).unwrap();
+    for _ in 0..2 {
+        let q = arch.forward(&w0.params, Mode::Running(&w0.stats), &img_v, &vec_v, rows, &mut keep).unwrap();
+        assert_close("eval Q, weights kept", q, &to_vec(&before), 1e-4);
+    }
+    let (conv0, k0) = (arch.vars.iter().find(|v| v.name == "conv0.weight").unwrap().offset, arch.vars.iter().find(|v| v.name == "img_bn.weight").map(|v| v.offset));
+    w0.params[conv0] += 0.5;
+    if let Some(g) = k0 {
+        w0.params[g] *= 1.5;
+    }
+    let mut fresh = Cache::default();
+    let want = arch.forward(&w0.params, Mode::Running(&w0.stats), &img_v, &vec_v, rows, &mut fresh).unwrap().to_vec();
+    let q = arch.forward(&w0.params, Mode::Running(&w0.stats), &img_v, &vec_v, rows, &mut keep).unwrap();
+    assert_eq!(q, &want[..], "a kept cache after a weight change");
+
     // Storing back into a fresh network gives the same Q-values.
     let other = QNetwork::new(cfg, shape, Device::Cpu);
     w.store(&arch, &other).unwrap();
@@ -97,6 +116,9 @@ fn cpu_preset_matches_libtorch() {
     check(&presets::cpu_network(), cpu_shape(), 64, 1);
     // Multi-copter outputs, a team's rows.
     check(&presets::cpu_network(), NetShape { n_actions: 4, ..cpu_shape() }, 24, 2);
+    // As few rows as acting and validation pass (the dense layers' dot-product path).
+    check(&presets::cpu_network(), cpu_shape(), 3, 8);
+    check(&presets::cpu_network(), cpu_shape(), 2, 9);
 }
 
 #[test]

@@ -156,11 +156,11 @@ impl Renderer {
     /// [`Self::prepare`] from cells held as [`SeenCells`] (the replay memory's rebuilt frames).
     pub fn prepare_from(&mut self, cells: &SeenCells) {
         assert_eq!(cells.belief.len(), self.belief.len(), "Renderer::prepare_from: the map has another size");
-        for (b, &v) in self.belief.iter_mut().zip(cells.belief) {
-            *b = v as f32;
-        }
-        for (c, &seen) in self.cover.iter_mut().zip(cells.seen) {
-            *c = coverage((cells.now.wrapping_sub(seen) as u32).min(MAX_AGE));
+        if self.simd {
+            // SAFETY: `simd` is set only where the CPU has AVX2.
+            unsafe { simd::convert(cells, &mut self.belief, &mut self.cover) }
+        } else {
+            convert(cells, &mut self.belief, &mut self.cover)
         }
     }
 
@@ -295,6 +295,18 @@ impl Renderer {
     }
 }
 
+/// The float planes of `cells` (the same operations whatever the instruction set: the
+/// conversions and the division are exact or correctly rounded).
+#[inline(always)]
+fn convert(cells: &SeenCells, belief: &mut [f32], cover: &mut [f32]) {
+    for (b, &v) in belief.iter_mut().zip(cells.belief) {
+        *b = v as f32;
+    }
+    for (c, &seen) in cover.iter_mut().zip(cells.seen) {
+        *c = coverage((cells.now.wrapping_sub(seen) as u32).min(MAX_AGE));
+    }
+}
+
 /// The rotated views' sampling with AVX2 gathers: the 8 lanes are 8 adjacent pixels of a pixel
 /// row, and lane `l` walks its pixel's `k` samples of the sample row in order, so every pixel
 /// takes the same cells in the same order as in [`Renderer::sample_row`] and the image is the
@@ -311,6 +323,15 @@ mod simd {
 
     pub fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx2")
+    }
+
+    /// [`super::convert`] compiled for AVX2 (eight cells per instruction).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn convert(cells: &super::SeenCells, belief: &mut [f32], cover: &mut [f32]) {
+        super::convert(cells, belief, cover)
     }
 
     /// The high 32 bits (the integer part, `floor`) of eight 32.32 fixed-point values held as
@@ -383,6 +404,10 @@ mod simd {
     }
 
     pub unsafe fn sample_row(_: &super::Renderer, _: (i64, i64), _: (i64, i64), _: usize, _: &mut [f32], _: &mut [f32]) {
+        unreachable!("simd is never on without AVX2")
+    }
+
+    pub unsafe fn convert(_: &super::SeenCells, _: &mut [f32], _: &mut [f32]) {
         unreachable!("simd is never on without AVX2")
     }
 }

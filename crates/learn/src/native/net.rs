@@ -51,6 +51,21 @@ pub struct Cache {
     grad_taps: Vec<f32>,
     grad_padded: Vec<f32>,
     flipped: Vec<f32>,
+    /// A cache that keeps its repacked weights (`packed`, `taps`, `border`) from call to call
+    /// while the parameters stay the same ([`Cache::reusing_weights`]), and the parameters they
+    /// were made from.
+    reuse: bool,
+    packed_from: Vec<f32>,
+}
+
+impl Cache {
+    /// A cache for many forward passes with the same weights (acting, validation): the
+    /// convolutions' repacked weights and the folded batch norm are made again only when the
+    /// parameters differ from the last call's (compared in full, so a changed weight is never
+    /// missed).
+    pub fn reusing_weights() -> Self {
+        Self { reuse: true, ..Self::default() }
+    }
 }
 
 /// `v` resized to `len` (contents unspecified: every user overwrites it).
@@ -128,19 +143,31 @@ impl Arch {
         sized_list(&mut c.padded, nb);
         sized_list(&mut c.taps, nb);
         let k = self.kernel;
+        let repack = !(c.reuse && c.packed_from == params);
+        if c.reuse && repack {
+            c.packed_from.clear();
+            c.packed_from.extend_from_slice(params);
+        }
         for (l, b) in self.convs.iter().enumerate() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let packed = sized(&mut c.packed[l], b.c_out * kkc);
-            conv::pack_weight(b, k, &params[b.weight..b.weight + b.c_out * kkc], packed);
             let out = sized(&mut c.conv_out[l], p * b.c_out);
-            let beta = match (l, &self.img_bn) {
-                (0, Some(bn)) => {
-                    let border = sized(&mut c.border, b.side * b.side * b.c_out);
-                    fold::forward(b, k, bn, params, packed, border);
-                    out.chunks_exact_mut(border.len()).for_each(|o| o.copy_from_slice(border));
-                    1.0
+            let folded = l == 0 && self.img_bn.is_some();
+            if repack {
+                conv::pack_weight(b, k, &params[b.weight..b.weight + b.c_out * kkc], packed);
+                if let (true, Some(bn)) = (folded, &self.img_bn) {
+                    fold::forward(b, k, bn, params, packed, sized(&mut c.border, b.side * b.side * b.c_out));
                 }
-                _ => 0.0,
+                if self.direct(l) {
+                    direct::taps_major(b.c_out, kkc, packed, sized(&mut c.taps[l], b.c_out * kkc));
+                }
+            }
+            let beta = if folded {
+                let border = &c.border[..b.side * b.side * b.c_out];
+                out.chunks_exact_mut(border.len()).for_each(|o| o.copy_from_slice(border));
+                1.0
+            } else {
+                0.0
             };
             let (pooled_all, inputs) = c.pooled.split_at_mut(l);
             let input: &[f32] = if l == 0 { &c.img } else { &pooled_all[l - 1] };
@@ -151,9 +178,7 @@ impl Arch {
                 let sp = b.side + 2 * (k / 2);
                 let xpad = sized(&mut c.padded[l], rows * sp * sp * b.c_in);
                 direct::pad(rows, b.side, b.c_in, k / 2, &input[..rows * b.side * b.side * b.c_in], xpad);
-                let taps = sized(&mut c.taps[l], b.c_out * kkc);
-                direct::taps_major(b.c_out, kkc, packed, taps);
-                direct::forward(Pass { n: rows, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
+                direct::forward(Pass { n: rows, side: b.side, k, c_in: b.c_in }, xpad, &c.taps[l], beta != 0.0, out);
                 conv::relu_pool(b, self.pool, rows, out, bias, pooled);
                 continue;
             }

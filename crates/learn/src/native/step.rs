@@ -70,6 +70,8 @@ pub struct NativeLearner {
     grads: Vec<f32>,
     train: Cache,
     eval: Cache,
+    /// Acting's forward passes: many between two steps, with the same weights.
+    act: Cache,
     q: Vec<f32>,
     best: Vec<usize>,
     dq: Vec<f32>,
@@ -80,7 +82,7 @@ impl NativeLearner {
     pub fn new(arch: Arch) -> Self {
         let (online, target) = (Weights::zeros(&arch), Weights::zeros(&arch));
         let (m, v, grads) = (vec![0.0; arch.n_params], vec![0.0; arch.n_params], vec![0.0; arch.n_params]);
-        Self { arch, online, target, m, v, grads, train: Cache::default(), eval: Cache::default(), q: Vec::new(), best: Vec::new(), dq: Vec::new() }
+        Self { arch, online, target, m, v, grads, train: Cache::default(), eval: Cache::default(), act: Cache::reusing_weights(), q: Vec::new(), best: Vec::new(), dq: Vec::new() }
     }
 
     /// Reads the online and target weights from libtorch, and Adam's moments from `moments`
@@ -127,7 +129,7 @@ impl NativeLearner {
     /// Each row's greedy action under the online network in evaluation mode (acting).
     pub fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) -> Result<(), BadInput> {
         let na = self.arch.shape.n_actions;
-        let q = self.arch.forward(&self.online.params, Mode::Running(&self.online.stats), images, vectors, rows, &mut self.eval)?;
+        let q = self.arch.forward(&self.online.params, Mode::Running(&self.online.stats), images, vectors, rows, &mut self.act)?;
         for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
             *o = first_argmax(row);
         }

@@ -68,6 +68,13 @@ impl Cache {
     }
 }
 
+/// Whether `a` and `b` hold the same floats, bit for bit (one `memcmp`).
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    // SAFETY: an `f32` is 4 initialised bytes without padding; the views cover the slices.
+    let bytes = |v: &[f32]| unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) };
+    bytes(a) == bytes(b)
+}
+
 /// `v` resized to `len` (contents unspecified: every user overwrites it).
 fn sized<T: Copy + Default>(v: &mut Vec<T>, len: usize) -> &mut [T] {
     v.resize(len, T::default());
@@ -143,7 +150,7 @@ impl Arch {
         sized_list(&mut c.padded, nb);
         sized_list(&mut c.taps, nb);
         let k = self.kernel;
-        let repack = !(c.reuse && c.packed_from == params);
+        let repack = !(c.reuse && same_bits(&c.packed_from, params));
         if c.reuse && repack {
             c.packed_from.clear();
             c.packed_from.extend_from_slice(params);

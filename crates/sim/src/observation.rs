@@ -351,10 +351,10 @@ mod simd {
     /// The CPU must have AVX2 ([`available`]).
     #[target_feature(enable = "avx2")]
     pub unsafe fn sample_row(r: &Renderer, q: (i64, i64), d: (i64, i64), k: usize, brow: &mut [f32], crow: &mut [f32]) {
-        debug_assert!(brow.len() % LANES == 0 && brow.len() == crow.len());
+        debug_assert!(brow.len().is_multiple_of(LANES) && brow.len() == crow.len());
         let ((qx, qy), (dx, dy)) = (q, d);
         let (h, w) = (_mm256_set1_epi32(r.height as i32), _mm256_set1_epi32(r.width as i32));
-        let (minus1, wv) = (_mm256_set1_epi32(-1), _mm256_set1_epi32(r.width as i32));
+        let minus1 = _mm256_set1_epi32(-1);
         let (off_b, off_c) = (_mm256_set1_ps(OFF_MAP[0]), _mm256_set1_ps(OFF_MAP[1]));
         let (dxv, dyv) = (_mm256_set1_epi64x(dx), _mm256_set1_epi64x(dy));
         let (bp, cp) = (r.belief.as_ptr(), r.cover.as_ptr());
@@ -374,7 +374,7 @@ mod simd {
                     _mm256_and_si256(_mm256_cmpgt_epi32(i, minus1), _mm256_cmpgt_epi32(h, i)),
                     _mm256_and_si256(_mm256_cmpgt_epi32(j, minus1), _mm256_cmpgt_epi32(w, j)),
                 );
-                let c = _mm256_add_epi32(_mm256_mullo_epi32(i, wv), j);
+                let c = _mm256_add_epi32(_mm256_mullo_epi32(i, w), j);
                 let m = _mm256_castsi256_ps(inside);
                 // SAFETY: only lanes whose cell lies inside the map (so inside the planes) are
                 // read; the others take the off-map value.

@@ -63,12 +63,12 @@ mod tests {
             let total = joint_actions(a, n);
             let mut seen = vec![false; total];
             let mut acts = vec![0usize; n];
-            for j in 0..total {
+            for (j, seen_j) in seen.iter_mut().enumerate() {
                 decode(j, a, &mut acts);
                 assert!(acts.iter().all(|&x| x < a));
                 assert_eq!(encode(&acts, a), j);
-                assert!(!seen[j]);
-                seen[j] = true;
+                assert!(!*seen_j);
+                *seen_j = true;
             }
         }
         // UAV 0 is the least significant digit.

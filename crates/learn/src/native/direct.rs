@@ -295,7 +295,7 @@ mod tests {
     /// The convolution by its definition, in f64, and the gradients of `Σ out ⊙ dout` with
     /// respect to the weight and the input by the chain rule, term by term: `[n, s, s, co]`
     /// from unpadded `[n, s, s, ci]` and a taps-major weight.
-    #[allow(clippy::type_complexity)]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)] // the shapes, inputs and gradient
     fn reference(n: usize, s: usize, k: usize, ci: usize, co: usize, x: &[f32], w: &[f32], dout: &[f32]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let pad = k / 2;
         let (mut out, mut gw, mut gx) = (vec![0.0f64; n * s * s * co], vec![0.0f64; k * k * ci * co], vec![0.0f64; n * s * s * ci]);

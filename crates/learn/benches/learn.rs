@@ -5,7 +5,13 @@
 //! `cargo bench -p firefront-learn` runs the CPU preset; `FIREFRONT_BENCH_PAPER=1` adds the
 //! paper preset (about 1–2 s per gradient step on this class of CPU). Threads: libtorch uses
 //! `FIREFRONT_BENCH_THREADS` (default 1). The replay memories' bytes per (team) transition are
-//! printed.
+//! printed. The replays' render cache is off: a memory of a few fixed episodes sampled over and
+//! over would always copy (`scripts/bench-step.sh` times training, where it does not).
+//!
+//! Last, side by side in the same run: the CPU preset's native gradient step (batch 64, one
+//! thread, sampling included) and the PyTorch eager step of the same network,
+//! `../shared/bench/torch_cpu_step.py 1 64` with the project's `.venv` (skipped, with a line
+//! saying why, where either is missing).
 
 use std::time::Duration;
 
@@ -38,6 +44,7 @@ fn filled(cfg: &TrainConfig, episodes: u64) -> Learner {
     let mut cfg = cfg.clone();
     cfg.dqn.learning_starts = u64::MAX;
     cfg.replay.capacity = cfg.replay.capacity.min(50_000);
+    cfg.replay.cache_mib = 0;
     let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
     let mut env = Env::new(cfg.env.clone()).unwrap();
     let mut obs = Observations::new(env.observation_shape(), env.agents());
@@ -122,6 +129,45 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+    side_by_side();
+}
+
+/// The native gradient step beside PyTorch eager's, one after the other on this thread.
+fn side_by_side() {
+    let mut cfg = cpu_config();
+    cfg.dqn.backend = Backend::Native;
+    if let Err(e) = cfg.validate() {
+        return eprintln!("[side by side] skipped: {e}");
+    }
+    let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    let (python, script) = (root.join(".venv/bin/python"), root.join("../shared/bench/torch_cpu_step.py"));
+    if !python.exists() || !script.exists() {
+        return eprintln!("[side by side] skipped: needs {} and {}", python.display(), script.display());
+    }
+    let mut native = filled(&cfg, 4);
+    let steps = 100;
+    native.train_step().unwrap();
+    let t = std::time::Instant::now();
+    for _ in 0..steps {
+        native.train_step().unwrap();
+    }
+    let ours = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
+    let out = std::process::Command::new(&python).arg(&script).args(["1", &cfg.dqn.batch_size.to_string()]).output();
+    let torch = out.ok().and_then(|o| {
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        // "pytorch eager grad step (batch 64, 1 thread): 20.25 ms = 19.3 GFLOP/s"
+        let line = text.lines().find(|l| l.starts_with("pytorch eager"))?.to_string();
+        line.rsplit(": ").next()?.split_whitespace().next()?.parse::<f64>().ok()
+    });
+    println!("side by side, CPU preset, batch {}, one thread:", cfg.dqn.batch_size);
+    println!("  firefront native gradient step (sampling 64 transitions included) {ours:8.2} ms");
+    match torch {
+        Some(t) => {
+            println!("  PyTorch eager step (torch_cpu_step.py 1 {}, network only) {t:>15.2} ms", cfg.dqn.batch_size);
+            println!("  ratio PyTorch / firefront: {:.2}x", t / ours);
+        }
+        None => println!("  PyTorch eager step: torch_cpu_step.py gave no figure"),
+    }
 }
 
 criterion_group!(benches, bench);

@@ -7,7 +7,8 @@
 //! `dqn.backend`); `both` alternates the two learners step by step in one run and prints the
 //! ratio. The replay is first filled with 4 random episodes. Times are the thread's CPU time
 //! (`CLOCK_THREAD_CPUTIME_ID`), so another process on the same core does not inflate them;
-//! libtorch runs on this one thread.
+//! libtorch runs on this one thread. The replay's render cache is off: the profile stores no
+//! frames of its own, so every sampling would copy; `scripts/bench-step.sh` times training with it.
 
 use std::path::PathBuf;
 
@@ -119,6 +120,7 @@ fn main() -> anyhow::Result<()> {
     let mut cfg = TrainConfig::load(&PathBuf::from(&args[1]))?;
     cfg.dqn.learning_starts = u64::MAX;
     cfg.replay.capacity = cfg.replay.capacity.min(20_000);
+    cfg.replay.cache_mib = 0;
     tch::set_num_threads(1);
     let backends = match args.get(3).map(String::as_str) {
         None => vec![cfg.dqn.backend],

@@ -175,11 +175,19 @@ pub struct ReplayConfig {
     /// frames in between store only what their sensors measured. Larger is smaller and slower
     /// to sample.
     pub keyframe_every: usize,
+    /// Ours: memory (MiB) for keeping each frame's rendered observation once it has been
+    /// sampled, so that later samplings copy it instead of rebuilding and rendering the frame
+    /// again (bit-identical; a frame is sampled `2 · batch_size · replay_ratio` times on average
+    /// while it is held, 16 in the CPU configs). Used only where the whole capacity fits: `capacity ×
+    /// sampled UAVs × image floats × 4` bytes, plus QMIX's global state; the CPU presets' 16 × 16
+    /// images need 4 KiB per UAV and frame, the paper's 2 × 100 × 100 80 KiB (never fits). 0 turns
+    /// it off. Pages are taken as frames are first sampled, and the cache is not checkpointed.
+    pub cache_mib: usize,
 }
 
 impl Default for ReplayConfig {
     fn default() -> Self {
-        Self { capacity: 800_000, keyframe_every: 32 }
+        Self { capacity: 800_000, keyframe_every: 32, cache_mib: 4096 }
     }
 }
 

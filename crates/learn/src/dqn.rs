@@ -199,7 +199,8 @@ impl Learner {
                 Replays::Team => replay,
                 Replays::PerUav => replay.with_view(u),
                 Replays::TeamWithState => replay.with_state(state),
-            };
+            }
+            .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20));
             let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
             rng.set_stream(REPLAY_STREAM + u as u64);
             units.push(Unit { prefix, online, target, adam, params, replay, rng, batch: Batch::default(), native: None });
@@ -243,6 +244,11 @@ impl Learner {
     /// Bytes of all replay memories when full.
     pub fn replay_bytes(&self) -> usize {
         self.units.iter().map(|u| u.replay.bytes()).sum()
+    }
+
+    /// Bytes of all replay memories' render caches when full (0 without one).
+    pub fn replay_cache_bytes(&self) -> usize {
+        self.units.iter().map(|u| u.replay.cache_bytes()).sum()
     }
 
     /// Plays one training episode of `seed` in `env` (the training environment), storing every

@@ -35,6 +35,11 @@
 //! that renders only that UAV's observation. QMIX's memory also writes the **global state**
 //! ([`ReplayMemory::with_state`], [`crate::state`]) of both ends of each sampled transition,
 //! from the same rebuilt belief and ages.
+//!
+//! Where memory allows ([`ReplayMemory::with_cache`], [`crate::config::ReplayConfig::cache_mib`])
+//! a frame's render (its images, and its global state) is kept the first time the frame is
+//! sampled, so that later samplings of it copy instead of rebuilding and rendering: the same
+//! bits, since a frame always renders the same way.
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -132,8 +137,14 @@ pub struct ReplayMemory {
     kf_total: u64,
     renderer: Renderer,
     scratch: Scratch,
+    /// The logical frame whose belief and coverage the scratch buffers hold.
+    scratch_frame: Option<u64>,
     view: Option<usize>,
     state: Option<StateShape>,
+    /// Renders kept by slot, [`Self::entry_len`] floats each (empty: no cache).
+    cache: Vec<f32>,
+    /// The logical frame whose render each slot of `cache` holds (`u64::MAX`: none).
+    cache_frame: Vec<u64>,
 }
 
 /// Upper bound of the cells a disk of radius `r` covers on the grid.
@@ -186,8 +197,11 @@ impl ReplayMemory {
             kf_total: 0,
             renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
             scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells], last_actions: Vec::new() },
+            scratch_frame: None,
             view: None,
             state: None,
+            cache: Vec::new(),
+            cache_frame: Vec::new(),
         }
     }
 
@@ -202,6 +216,37 @@ impl ReplayMemory {
     pub fn with_state(mut self, shape: StateShape) -> Self {
         self.state = Some(shape);
         self
+    }
+
+    /// Keeps the render of every sampled frame if all `capacity` of them fit in `budget` bytes
+    /// (see the module docs); otherwise, and after [`Self::with_view`] or [`Self::with_state`]
+    /// change what a render is, call it again.
+    pub fn with_cache(mut self, budget: usize) -> Self {
+        let floats = self.cap.checked_mul(self.entry_len());
+        match floats.and_then(|f| f.checked_mul(4)) {
+            Some(bytes) if bytes <= budget && bytes > 0 => {
+                // Zeroed pages are only taken when first written.
+                self.cache = vec![0.0; floats.expect("checked")];
+                self.cache_frame = vec![u64::MAX; self.cap];
+            }
+            _ => (self.cache, self.cache_frame) = (Vec::new(), Vec::new()),
+        }
+        self
+    }
+
+    /// Whether sampled renders are kept.
+    pub fn caches(&self) -> bool {
+        !self.cache.is_empty()
+    }
+
+    /// Bytes the render cache takes when every frame has been sampled (0 without one).
+    pub fn cache_bytes(&self) -> usize {
+        self.cache.len() * 4 + self.cache_frame.len() * 8
+    }
+
+    /// Floats of one frame's render: the rendered UAVs' images, then the global state.
+    fn entry_len(&self) -> usize {
+        self.rendered().len() * self.shape.image_len() + self.state_len()
     }
 
     /// The UAVs whose observations are rendered: all, or the viewed one.
@@ -364,6 +409,7 @@ impl ReplayMemory {
         for f in kf + 1..=l {
             self.apply_delta(f);
         }
+        self.scratch_frame = Some(l);
     }
 
     /// Applies the measurements of logical frame `f` to the scratch belief.
@@ -388,28 +434,68 @@ impl ReplayMemory {
         }
     }
 
+    /// Writes the vector observation of every rendered UAV of logical frame `l`.
+    fn write_vectors(&mut self, l: u64, vectors: &mut [f32]) {
+        let (vl, rendered) = (self.shape.vector_len, self.rendered());
+        let slot = (l % self.cap as u64) as usize;
+        let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
+        let last = &mut self.scratch.last_actions;
+        last.clear();
+        last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
+        for (k, a) in rendered.enumerate() {
+            write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
+        }
+    }
+
     /// Renders the observation of every rendered UAV of logical frame `l` (whose belief is in
     /// the scratch buffers) into `images` and `vectors`, and its global state into `state`.
     fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32], state: Option<&mut [f32]>) {
+        self.write_vectors(l, vectors);
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
         let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
-        let rendered = self.rendered();
-        let last = &mut self.scratch.last_actions;
-        last.clear();
-        last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
-        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        let il = self.shape.image_len();
         self.renderer.prepare_from(&cells);
-        for (k, a) in rendered.enumerate() {
+        for (k, a) in self.rendered().enumerate() {
             self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
-            write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
         if let (Some(shape), Some(out)) = (self.state, state) {
             for (c, age) in self.scratch.age.iter_mut().enumerate() {
                 *age = cells.age(c) as u8;
             }
             shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
+        }
+    }
+
+    /// Writes logical frame `f`'s observations and global state into the slices: copied from
+    /// the cache when it holds them, else rebuilt (walking on from frame `from` of the same
+    /// episode when the scratch buffers hold it), rendered and kept in the cache.
+    fn frame_into(&mut self, f: u64, from: Option<u64>, images: &mut [f32], vectors: &mut [f32], state: &mut [f32]) {
+        let slot = (f % self.cap as u64) as usize;
+        let (el, il) = (self.entry_len(), images.len());
+        if self.cache_frame.get(slot) == Some(&f) {
+            let entry = &self.cache[slot * el..(slot + 1) * el];
+            images.copy_from_slice(&entry[..il]);
+            state.copy_from_slice(&entry[il..]);
+            self.write_vectors(f, vectors);
+            return;
+        }
+        match from {
+            Some(l) if self.scratch_frame == Some(l) => {
+                for g in l + 1..=f {
+                    self.apply_delta(g);
+                }
+                self.scratch_frame = Some(f);
+            }
+            _ => self.rebuild(f),
+        }
+        self.render(f, images, vectors, Some(state));
+        if self.caches() {
+            let entry = &mut self.cache[slot * el..(slot + 1) * el];
+            entry[..il].copy_from_slice(images);
+            entry[il..].copy_from_slice(state);
+            self.cache_frame[slot] = f;
         }
     }
 
@@ -484,14 +570,7 @@ impl ReplayMemory {
                 }
             };
             let slot = (l % self.cap as u64) as usize;
-            self.rebuild(l);
-            self.render(
-                l,
-                &mut images[b * n * il..(b + 1) * n * il],
-                &mut vectors[b * n * vl..(b + 1) * n * vl],
-                Some(&mut states[b * sl..(b + 1) * sl]),
-            );
-            // Walk to the next state: k steps, fewer if the episode ends first.
+            // The next state: k steps on, fewer if the episode ends first.
             let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
             loop {
                 let s = ((l + k) % self.cap as u64) as usize;
@@ -501,14 +580,10 @@ impl ReplayMemory {
                 ret += disc * self.rewards[s] as f64;
                 disc *= gamma;
                 k += 1;
-                self.apply_delta(l + k);
             }
-            self.render(
-                l + k,
-                &mut next_images[b * n * il..(b + 1) * n * il],
-                &mut next_vectors[b * n * vl..(b + 1) * n * vl],
-                Some(&mut next_states[b * sl..(b + 1) * sl]),
-            );
+            let (img, vec, st) = (b * n * il..(b + 1) * n * il, b * n * vl..(b + 1) * n * vl, b * sl..(b + 1) * sl);
+            self.frame_into(l, None, &mut images[img.clone()], &mut vectors[vec.clone()], &mut states[st.clone()]);
+            self.frame_into(l + k, Some(l), &mut next_images[img], &mut next_vectors[vec], &mut next_states[st]);
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
@@ -636,6 +711,8 @@ impl ReplayMemory {
         self.kf_age = kf_age;
         self.total = total;
         self.kf_total = kf_total;
+        self.scratch_frame = None;
+        self.cache_frame.fill(u64::MAX);
         Ok(())
     }
 }
@@ -782,6 +859,58 @@ mod tests {
             if l + 1 < seen.len() {
                 assert_eq!(&bt.next_states[b * sl..(b + 1) * sl], &seen[l + 1].2[..], "next state of frame {l}");
             }
+        }
+    }
+
+    #[test]
+    fn cached_renders_sample_the_same_bits() {
+        // A team with the global state, a view, n-step walks across keyframes, a wrapped ring
+        // and a checkpoint reload (which empties the cache): every batch equals the uncached
+        // memory's, and the cache is used.
+        let c = cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 8, scales: vec![1, 4] });
+        let state = StateShape { height: 100, width: 100, pool: 4, agents: 3, kind: UavKind::MultiCopter };
+        let mut env = Env::new(c.clone()).unwrap();
+        let plain = [ReplayMemory::new(&c, 500, 7).with_state(state), ReplayMemory::new(&c, 500, 7).with_view(2)];
+        let mut mems: Vec<[ReplayMemory; 2]> = plain.iter().map(|m| [m.clone(), m.clone().with_cache(1 << 30)]).collect();
+        assert!(mems.iter().all(|[a, b]| !a.caches() && b.caches()));
+        assert!(!plain[0].clone().with_cache(100 * 1024).caches(), "500 frames × 3 × 256 floats do not fit in 100 KiB");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let dir = tempfile::tempdir().unwrap();
+        for ep in 0..3u64 {
+            env.reset(40 + ep);
+            mems.iter_mut().flatten().for_each(|m| m.push_reset(&env));
+            while !env.is_over() {
+                let a: Vec<usize> = (0..3).map(|_| rng.random_range(0..env.n_actions())).collect();
+                let info = env.step(&a).unwrap();
+                mems.iter_mut().flatten().for_each(|m| m.push_step(&env, &a, info.reward as f32));
+                if env.t() % 40 == 0 {
+                    for [a, b] in &mut mems {
+                        if ep == 1 && env.t() == 160 {
+                            let p = dir.path().join("r.bin");
+                            b.save(&p).unwrap();
+                            b.load(&p).unwrap();
+                        }
+                        let (mut ra, mut rb) = (rng.clone(), rng.clone());
+                        let (mut ba, mut bb) = (Batch::default(), Batch::default());
+                        for n_step in [1, 5, 20] {
+                            assert!(a.sample(48, n_step, 0.9, &mut ra, &mut ba));
+                            assert!(b.sample(48, n_step, 0.9, &mut rb, &mut bb));
+                            assert_eq!(ba.frames, bb.frames);
+                            for (x, y) in [(&ba.images, &bb.images), (&ba.next_images, &bb.next_images), (&ba.vectors, &bb.vectors)]
+                                .into_iter()
+                                .chain([(&ba.next_vectors, &bb.next_vectors), (&ba.states, &bb.states), (&ba.next_states, &bb.next_states)])
+                            {
+                                assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "frames {:?}", ba.frames);
+                            }
+                            assert_eq!((&ba.rewards, &ba.discounts, &ba.actions), (&bb.rewards, &bb.discounts, &bb.actions));
+                        }
+                    }
+                }
+            }
+        }
+        for [_, b] in &mems {
+            let kept = b.cache_frame.iter().filter(|&&f| f != u64::MAX).count();
+            assert!(kept > 100, "{kept} renders kept");
         }
     }
 

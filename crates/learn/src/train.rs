@@ -221,7 +221,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let mut events = EventWriter::create(out)?;
 
     tracing::info!(
-        "training {} with {} UAVs on {:?}: {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB)",
+        "training {} with {} UAVs on {:?}: {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB; render cache {})",
         cfg.method.name(),
         cfg.env.uav.agents,
         device,
@@ -229,7 +229,11 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         learner.parameter_count(),
         cfg.replay.capacity,
         learner.replay_bytes_per_transition(),
-        learner.replay_bytes() as f64 / (1 << 20) as f64
+        learner.replay_bytes() as f64 / (1 << 20) as f64,
+        match learner.replay_cache_bytes() {
+            0 => "off".to_string(),
+            b => format!("up to {:.0} MiB", b as f64 / (1 << 20) as f64),
+        }
     );
     let bar = if args.quiet {
         ProgressBar::hidden()

@@ -91,12 +91,7 @@ pub fn forward(p: Pass, xpad: &[f32], w: &[f32], accumulate: bool, out: &mut [f3
     let c_out = w.len() / (p.k * p.k * p.c_in);
     assert!(supports(c_out) && w.len() == p.k * p.k * p.c_in * c_out, "direct::forward: {c_out} output channels");
     assert!(xpad.len() >= p.n * p.padded_side().pow(2) * p.c_in && out.len() >= p.n * p.side * p.side * c_out);
-    #[cfg(target_arch = "x86_64")]
-    if fma() {
-        // SAFETY: the CPU has AVX2 and FMA.
-        return unsafe { forward_fma(p, xpad, w, accumulate, out) };
-    }
-    forward_any::<false>(p, xpad, w, accumulate, out);
+    run(p, xpad, accumulate, Op::Forward { w, out });
 }
 
 /// `g` (`[k·k·c_in, C_out]`) = (or, with `accumulate`, +=) the weight gradient of [`forward`]
@@ -108,12 +103,23 @@ pub fn weight_grad(p: Pass, xpad: &[f32], dout: &[f32], accumulate: bool, g: &mu
     let c_out = g.len() / (p.k * p.k * p.c_in);
     assert!(supports(c_out) && g.len() == p.k * p.k * p.c_in * c_out, "direct::weight_grad: {c_out} output channels");
     assert!(xpad.len() >= p.n * p.padded_side().pow(2) * p.c_in && dout.len() >= p.n * p.side * p.side * c_out);
+    run(p, xpad, accumulate, Op::WeightGrad { dout, g });
+}
+
+/// What a pass computes, with its operands (checked by the caller).
+enum Op<'a> {
+    Forward { w: &'a [f32], out: &'a mut [f32] },
+    WeightGrad { dout: &'a [f32], g: &'a mut [f32] },
+}
+
+/// Runs `op` compiled for AVX2 + FMA where the CPU has them, else for the baseline.
+fn run(p: Pass, xpad: &[f32], accumulate: bool, op: Op) {
     #[cfg(target_arch = "x86_64")]
     if fma() {
         // SAFETY: the CPU has AVX2 and FMA.
-        return unsafe { weight_grad_fma(p, xpad, dout, accumulate, g) };
+        return unsafe { run_fma(p, xpad, accumulate, op) };
     }
-    weight_grad_any::<false>(p, xpad, dout, accumulate, g);
+    run_any::<false>(p, xpad, accumulate, op);
 }
 
 /// Whether the CPU has AVX2 and FMA (asked once).
@@ -125,14 +131,8 @@ fn fma() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn forward_fma(p: Pass, xpad: &[f32], w: &[f32], accumulate: bool, out: &mut [f32]) {
-    forward_any::<true>(p, xpad, w, accumulate, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn weight_grad_fma(p: Pass, xpad: &[f32], dout: &[f32], accumulate: bool, g: &mut [f32]) {
-    weight_grad_any::<true>(p, xpad, dout, accumulate, g);
+unsafe fn run_fma(p: Pass, xpad: &[f32], accumulate: bool, op: Op) {
+    run_any::<true>(p, xpad, accumulate, op);
 }
 
 /// `a · b + c`, fused where the caller is compiled for FMA.
@@ -141,25 +141,25 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
-// Pixels (forward) or input channels (weight gradient) per register tile: 64 accumulator
-// floats, 8 of the 16 AVX2 registers; the rest hold weights or gradients and broadcasts.
+// Register tiles of R pixels (forward) or R input channels (weight gradient) by C_out: 64
+// accumulator floats, 8 of the 16 AVX2 registers; the rest hold weights or gradients and
+// broadcasts.
 #[inline(always)]
-fn forward_any<const FMA: bool>(p: Pass, xpad: &[f32], w: &[f32], accumulate: bool, out: &mut [f32]) {
-    match w.len() / (p.k * p.k * p.c_in) {
-        8 => forward_co::<8, 8, FMA>(p, xpad, w, accumulate, out),
-        16 => forward_co::<16, 4, FMA>(p, xpad, w, accumulate, out),
-        32 => forward_co::<32, 2, FMA>(p, xpad, w, accumulate, out),
-        _ => forward_co::<64, 1, FMA>(p, xpad, w, accumulate, out),
+fn run_any<const FMA: bool>(p: Pass, xpad: &[f32], accumulate: bool, op: Op) {
+    macro_rules! by_width {
+        ($c_out:expr, $f:ident($($arg:expr),*)) => {
+            match $c_out {
+                8 => $f::<8, 8, FMA>($($arg),*),
+                16 => $f::<16, 4, FMA>($($arg),*),
+                32 => $f::<32, 2, FMA>($($arg),*),
+                _ => $f::<64, 1, FMA>($($arg),*),
+            }
+        };
     }
-}
-
-#[inline(always)]
-fn weight_grad_any<const FMA: bool>(p: Pass, xpad: &[f32], dout: &[f32], accumulate: bool, g: &mut [f32]) {
-    match g.len() / (p.k * p.k * p.c_in) {
-        8 => weight_grad_co::<8, 8, FMA>(p, xpad, dout, accumulate, g),
-        16 => weight_grad_co::<16, 4, FMA>(p, xpad, dout, accumulate, g),
-        32 => weight_grad_co::<32, 2, FMA>(p, xpad, dout, accumulate, g),
-        _ => weight_grad_co::<64, 1, FMA>(p, xpad, dout, accumulate, g),
+    let kkc = p.k * p.k * p.c_in;
+    match op {
+        Op::Forward { w, out } => by_width!(w.len() / kkc, forward_co(p, xpad, w, accumulate, out)),
+        Op::WeightGrad { dout, g } => by_width!(g.len() / kkc, weight_grad_co(p, xpad, dout, accumulate, g)),
     }
 }
 
@@ -263,19 +263,12 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(p: Pass, xpa
                     for (x, d) in di[y * s * CO..(y + 1) * s * CO].chunks_exact(CO).enumerate() {
                         let d: &[f32; CO] = d.try_into().expect("CO gradients");
                         let base = ((y + ky) * sp + x + kx) * ci + c0;
+                        // A full tile's slice has its length known when compiled, so the loop
+                        // over it unrolls; the last, partial tile is the same sum.
                         if r_here == R {
-                            let xs = &xi[base..base + R];
-                            for (a, &v) in acc.iter_mut().zip(xs) {
-                                for j in 0..CO {
-                                    a[j] = madd::<FMA>(d[j], v, a[j]);
-                                }
-                            }
+                            accumulate_outer::<CO, FMA>(&mut acc, &xi[base..base + R], d);
                         } else {
-                            for (a, &v) in acc.iter_mut().zip(&xi[base..base + r_here]) {
-                                for j in 0..CO {
-                                    a[j] = madd::<FMA>(d[j], v, a[j]);
-                                }
-                            }
+                            accumulate_outer::<CO, FMA>(&mut acc, &xi[base..base + r_here], d);
                         }
                     }
                 }
@@ -284,6 +277,16 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(p: Pass, xpa
                 g[(t * ci + c0 + r) * CO..(t * ci + c0 + r + 1) * CO].copy_from_slice(a);
             }
             c0 += r_here;
+        }
+    }
+}
+
+/// `acc[r] += xs[r] · d` for the `xs.len()` first rows of `acc`.
+#[inline(always)]
+fn accumulate_outer<const CO: usize, const FMA: bool>(acc: &mut [[f32; CO]], xs: &[f32], d: &[f32; CO]) {
+    for (a, &v) in acc.iter_mut().zip(xs) {
+        for j in 0..CO {
+            a[j] = madd::<FMA>(d[j], v, a[j]);
         }
     }
 }

@@ -27,40 +27,15 @@ pub fn col_sums(m: &[f32], out: &mut [f32]) {
     }
 }
 
-/// At most this many rows (acting, validation) are multiplied as dot products with the weight's
-/// rows, which saves the matrix product's packing of the whole weight on every call.
-const FEW_ROWS: usize = 4;
-
 /// `y ← relu?(x Wᵀ + b)` for `n` rows.
 pub fn forward(d: &Dense, params: &[f32], x: &[f32], n: usize, y: &mut [f32]) {
     let y = &mut y[..n * d.n_out];
     let (w, b) = (&params[d.weight..d.weight + d.n_out * d.n_in], &params[d.bias..d.bias + d.n_out]);
-    if n <= FEW_ROWS {
-        for (xr, yr) in x.chunks_exact(d.n_in).zip(y.chunks_exact_mut(d.n_out)) {
-            for ((yo, wo), &bo) in yr.iter_mut().zip(w.chunks_exact(d.n_in)).zip(b) {
-                *yo = bo + dot(xr, wo);
-            }
-        }
-    } else {
-        fill_rows(y, b);
-        gemm(View::rows(x, n, d.n_in), View::rows(w, d.n_out, d.n_in).t(), 1.0, y);
-    }
+    fill_rows(y, b);
+    gemm(View::rows(x, n, d.n_in), View::rows(w, d.n_out, d.n_in).t(), 1.0, y);
     if d.relu {
         y.iter_mut().for_each(|v| *v = v.max(0.0));
     }
-}
-
-/// `Σ a_i b_i` in eight interleaved partial sums (a fixed order that vectorises).
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in ca.zip(cb) {
-        for j in 0..8 {
-            acc[j] += x[j] * y[j];
-        }
-    }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
 /// Gradients of `d` from the output gradient `dy` (masked in place by the ReLU of the output

@@ -1,7 +1,10 @@
 //! The one matrix product of the native network: `C ← A · B + β C` on strided views of `f32`
 //! slices, checked against the slices' lengths and then handed to `matrixmultiply::sgemm`
-//! (single-threaded, so results do not depend on the thread count). Every convolution (as
-//! im2col), dense layer and their gradients go through [`gemm`].
+//! (single-threaded, so results do not depend on the thread count), or, for a product of a
+//! few rows whose operands both run contiguously along the inner dimension (the dense layers
+//! when acting and validating), computed as dot products, which saves sgemm's packing of the
+//! whole of `B` on every call. Every convolution (as im2col), dense layer and their gradients
+//! go through [`gemm`].
 
 /// A read-only `rows × cols` matrix view of a slice with arbitrary (non-negative) strides.
 #[derive(Debug, Clone, Copy)]
@@ -47,6 +50,16 @@ pub fn gemm(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32]) {
         c[..m * n].iter_mut().for_each(|x| *x *= beta);
         return;
     }
+    if m <= FEW_ROWS && a.cs == 1 && b.rs == 1 {
+        for (i, ci) in c[..m * n].chunks_exact_mut(n).enumerate() {
+            let ai = &a.data[i * a.rs..i * a.rs + k];
+            for (j, cij) in ci.iter_mut().enumerate() {
+                let v = dot(ai, &b.data[j * b.cs..j * b.cs + k]);
+                *cij = if beta == 0.0 { v } else { v + beta * *cij };
+            }
+        }
+        return;
+    }
     // SAFETY: the asserts above keep every element that sgemm reads (a, b) or writes (c, row
     // major with strides n and 1, which do not alias) inside its slice; `c` is borrowed
     // mutably, so it overlaps neither `a` nor `b`.
@@ -70,6 +83,22 @@ pub fn gemm(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32]) {
     }
 }
 
+/// At most this many rows of `A` are multiplied as dot products (see the module docs).
+const FEW_ROWS: usize = 4;
+
+/// `Σ a_i b_i` in eight interleaved partial sums (a fixed order that vectorises).
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            acc[j] += x[j] * y[j];
+        }
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -86,5 +115,21 @@ mod tests {
         let mut d = [1.0; 9];
         gemm(View::rows(&a, 2, 3).t(), View::rows(&a, 2, 3), 1.0, &mut d);
         assert_eq!(d, [18.0, 23.0, 28.0, 23.0, 30.0, 37.0, 28.0, 37.0, 46.0]);
+    }
+
+    #[test]
+    fn few_row_dot_products_agree_with_sgemm() {
+        // A = 3 × 20 rows, B = Wᵀ of a 7 × 20 row-major W: the dot-product path; the same
+        // product with A's rows strided (not contiguous along k) takes sgemm.
+        let a: Vec<f32> = (0..60).map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0).collect();
+        let w: Vec<f32> = (0..140).map(|i| ((i * 53 % 31) as f32 - 15.0) / 9.0).collect();
+        let at: Vec<f32> = (0..60).map(|i| a[(i % 3) * 20 + i / 3]).collect();
+        let (mut c1, mut c2) = (vec![0.5; 21], vec![0.5; 21]);
+        gemm(View::rows(&a, 3, 20), View::rows(&w, 7, 20).t(), 1.0, &mut c1);
+        gemm(View::rows(&at, 20, 3).t(), View::rows(&w, 7, 20).t(), 1.0, &mut c2);
+        for (i, (x, y)) in c1.iter().zip(&c2).enumerate() {
+            let want: f64 = 0.5 + (0..20).map(|t| a[(i / 7) * 20 + t] as f64 * w[(i % 7) * 20 + t] as f64).sum::<f64>();
+            assert!((*x as f64 - want).abs() < 1e-4 && (*y as f64 - want).abs() < 1e-4, "[{i}] {x} {y} {want}");
+        }
     }
 }

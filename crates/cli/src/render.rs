@@ -113,6 +113,7 @@ struct Canvas {
     top: usize,
     /// Rows of the panels.
     cells_h: usize,
+    cells_w: usize,
     /// Legend, laid out once: `(x, y, colour, label)`.
     legend: Vec<(usize, usize, u8, String)>,
 }
@@ -137,7 +138,7 @@ impl Canvas {
             x += need;
         }
         let h = if items.is_empty() { top + cells_h * scale } else { y + line };
-        Self { w, h, px: vec![FRAME; w * h], scale, zoom, title_lines, top, cells_h, legend: items }
+        Self { w, h, px: vec![FRAME; w * h], scale, zoom, title_lines, top, cells_h, cells_w, legend: items }
     }
 
     fn line_height(&self) -> usize {
@@ -152,7 +153,8 @@ impl Canvas {
     }
 
     /// The title bar (`lines`, wrapped to the width), panel captions and the legend.
-    fn decorate(&mut self, title: &[String], captions: &[&str], cells_w: usize) {
+    fn decorate(&mut self, title: &[String], captions: &[&str]) {
+        let cells_w = self.cells_w;
         let (z, lh) = (self.zoom, self.line_height());
         self.fill_rect(0, 0, self.w, self.top - lh, BAR);
         let mut lines: Vec<String> = title.iter().flat_map(|t| wrap(t, self.w.saturating_sub(4 * z), z)).collect();
@@ -175,7 +177,8 @@ impl Canvas {
     }
 
     /// Fills cell (i, j) of panel `p`; north (+i) is up.
-    fn cell(&mut self, panel: usize, cells_w: usize, cells_h: usize, i: usize, j: usize, colour: u8) {
+    fn cell(&mut self, panel: usize, i: usize, j: usize, colour: u8) {
+        let (cells_w, cells_h) = (self.cells_w, self.cells_h);
         let s = self.scale;
         let x0 = (panel * (cells_w + 1) + j) * s;
         let y0 = self.top + (cells_h - 1 - i) * s;
@@ -186,7 +189,8 @@ impl Canvas {
 
     /// Sets the pixels within `r` pixels (a square) of world point (x, y) of panel `p`, those
     /// inside the panel.
-    fn dot(&mut self, panel: usize, cells_w: usize, cells_h: usize, x: f64, y: f64, r: usize, colour: u8) {
+    fn dot(&mut self, panel: usize, x: f64, y: f64, r: usize, colour: u8) {
+        let (cells_w, cells_h) = (self.cells_w, self.cells_h);
         let s = self.scale as f64;
         let (px, py) = (y * s, (cells_h as f64 - x) * s);
         if px < 0.0 || py < 0.0 || px >= cells_w as f64 * s || py >= cells_h as f64 * s {
@@ -203,8 +207,8 @@ impl Canvas {
     }
 
     /// Sets the pixel at world point (x, y) of panel `p`, if inside it.
-    fn point(&mut self, panel: usize, cells_w: usize, cells_h: usize, x: f64, y: f64, colour: u8) {
-        self.dot(panel, cells_w, cells_h, x, y, 0, colour);
+    fn point(&mut self, panel: usize, x: f64, y: f64, colour: u8) {
+        self.dot(panel, x, y, 0, colour);
     }
 }
 
@@ -223,20 +227,20 @@ fn draw_truth(c: &mut Canvas, cfg: &EnvConfig, states: &[u8], fuel: &[u8]) {
                 s if s == CellState::BurntOut as u8 => BLACK,
                 _ => fuel_colour(fuel[k], cfg.fire.fuel_min, cfg.fire.fuel_max),
             };
-            c.cell(0, w, h, i, j, colour);
+            c.cell(0, i, j, colour);
         }
     }
 }
 
 fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecDeque<(f64, f64)>]) {
-    let (h, w, r) = (cfg.fire.height, cfg.fire.width, cfg.sensor.d_sight);
+    let r = cfg.sensor.d_sight;
     let trail_r = c.scale / 4;
     for trail in trails {
         for panel in 0..2 {
             for (a, b) in trail.iter().zip(trail.iter().skip(1)) {
                 for k in 0..4 {
                     let f = k as f64 / 4.0;
-                    c.dot(panel, w, h, a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1), trail_r, TRAIL_COLOUR);
+                    c.dot(panel, a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1), trail_r, TRAIL_COLOUR);
                 }
             }
         }
@@ -245,13 +249,13 @@ fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecDeque
         for panel in 0..2 {
             for k in 0..96 {
                 let a = k as f64 * std::f64::consts::TAU / 96.0;
-                c.point(panel, w, h, p.x + r * a.cos(), p.y + r * a.sin(), YELLOW);
+                c.point(panel, p.x + r * a.cos(), p.y + r * a.sin(), YELLOW);
             }
-            c.dot(panel, w, h, p.x, p.y, c.scale / 2, WHITE);
+            c.dot(panel, p.x, p.y, c.scale / 2, WHITE);
             // Heading tick.
             for k in 1..=4 {
                 let d = k as f64 * 0.5;
-                c.point(panel, w, h, p.x + d * p.psi.cos(), p.y + d * p.psi.sin(), WHITE);
+                c.point(panel, p.x + d * p.psi.cos(), p.y + d * p.psi.sin(), WHITE);
             }
         }
     }
@@ -265,7 +269,7 @@ fn draw_belief(c: &mut Canvas, env: &Env) {
         for j in 0..w {
             let k = i * w + j;
             let colour = if map.belief()[k] == 1 { ORANGE } else { GREYS + (map.age(k) * 15 / 255) as u8 };
-            c.cell(1, w, h, i, j, colour);
+            c.cell(1, i, j, colour);
         }
     }
 }
@@ -336,7 +340,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 tl.apply(k, &mut states);
             }
             let burning = states.iter().filter(|&&s| s == CellState::Burning as u8).count();
-            canvas.decorate(&fire_title(k, burning), &["truth"], w);
+            canvas.decorate(&fire_title(k, burning), &["truth"]);
             draw_truth(&mut canvas, &cfg, &states, tl.initial_fuel());
             emit(&mut enc, &canvas)?;
         }
@@ -353,7 +357,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             if env.t() % every == 0 || env.is_over() {
                 let miss = last_miss.map(|m| format!("{m:.5}")).unwrap_or_else(|| "-".into());
                 let title = episode_title(env.agents(), &policy.name(), env.t(), &miss, env.score());
-                canvas.decorate(&title, &["truth", "team belief"], w);
+                canvas.decorate(&title, &["truth", "team belief"]);
                 draw_truth(&mut canvas, &cfg, env.cell_states(), env.timeline().initial_fuel());
                 draw_belief(&mut canvas, &env);
                 draw_uavs(&mut canvas, &cfg, env.poses(), &trails);

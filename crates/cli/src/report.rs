@@ -408,9 +408,10 @@ impl Page<'_> {
         path.strip_prefix(base).unwrap_or(&path).display().to_string()
     }
 
-    /// Writes figure `fig{number}-{kind}.svg` and its subsection: heading, image, then `rows`
-    /// of a table under `header`.
-    fn figure_section(&self, md: &mut String, number: u8, kind: UavKind, panels: &[Panel], panel_size: (u32, u32), header: &[String], rows: &[String]) -> Result<()> {
+    /// Writes figure `fig{number}-{kind}.svg` and its subsection: heading, image, then the
+    /// `rows` of a table under `header`, `table = (header, rows)`.
+    fn figure_section(&self, md: &mut String, number: u8, kind: UavKind, panels: &[Panel], panel_size: (u32, u32), table: (&[String], &[String])) -> Result<()> {
+        let (header, rows) = table;
         let file = format!("fig{number}-{kind}.svg");
         std::fs::write(self.figures.join(&file), plot::svg(panels, panel_size)?).with_context(|| format!("cannot write {}", self.figures.join(&file).display()))?;
         writeln!(md, "### {kind}")?;
@@ -636,7 +637,7 @@ impl Page<'_> {
                     format!("| `{}` | {} | {} (episode {}, {}) | {} (episode {}) |", m.name, log.validation.len(), f3(best.2[0]), best.0, minutes(best.1), f3(last.2[0]), last.0)
                 })
                 .collect();
-            self.figure_section(md, 5, kind, &[by_episode, by_time], (640, 460), &header, &rows)?;
+            self.figure_section(md, 5, kind, &[by_episode, by_time], (640, 460), (&header, &rows))?;
         }
         Ok(())
     }
@@ -685,7 +686,7 @@ impl Page<'_> {
                 continue;
             }
             let header = ["policy", "score (Σ M_t)", "lowest M_t in the first half", "M_t at the last step"].map(String::from);
-            self.figure_section(md, 6, kind, &[panel], (820, 480), &header, &rows)?;
+            self.figure_section(md, 6, kind, &[panel], (820, 480), (&header, &rows))?;
         }
         Ok(())
     }
@@ -730,7 +731,7 @@ impl Page<'_> {
                 continue;
             }
             let rows: Vec<String> = table.into_iter().map(|row| format!("| {} |", row.join(" | "))).collect();
-            self.figure_section(md, 7, kind, &[panel], (820, 480), &header, &rows)?;
+            self.figure_section(md, 7, kind, &[panel], (820, 480), (&header, &rows))?;
         }
         Ok(())
     }

@@ -883,7 +883,7 @@ mod tests {
                 let a: Vec<usize> = (0..3).map(|_| rng.random_range(0..env.n_actions())).collect();
                 let info = env.step(&a).unwrap();
                 mems.iter_mut().flatten().for_each(|m| m.push_step(&env, &a, info.reward as f32));
-                if env.t() % 40 == 0 {
+                if env.t().is_multiple_of(40) {
                     for [a, b] in &mut mems {
                         if ep == 1 && env.t() == 160 {
                             let p = dir.path().join("r.bin");

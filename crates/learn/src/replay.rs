@@ -141,6 +141,8 @@ pub struct ReplayMemory {
     scratch_frame: Option<u64>,
     view: Option<usize>,
     state: Option<StateShape>,
+    /// Bytes the render cache may take ([`Self::with_cache`]; 0: none).
+    cache_budget: usize,
     /// Renders kept by slot, [`Self::entry_len`] floats each (empty: no cache).
     cache: Vec<f32>,
     /// The logical frame whose render each slot of `cache` holds (`u64::MAX`: none).
@@ -200,6 +202,7 @@ impl ReplayMemory {
             scratch_frame: None,
             view: None,
             state: None,
+            cache_budget: 0,
             cache: Vec::new(),
             cache_frame: Vec::new(),
         }
@@ -209,29 +212,36 @@ impl ReplayMemory {
     pub fn with_view(mut self, agent: usize) -> Self {
         assert!(agent < self.agents, "view of UAV {agent} in a team of {}", self.agents);
         self.view = Some(agent);
+        self.size_cache();
         self
     }
 
     /// Sampling also writes the global state of `shape` (QMIX).
     pub fn with_state(mut self, shape: StateShape) -> Self {
         self.state = Some(shape);
+        self.size_cache();
         self
     }
 
     /// Keeps the render of every sampled frame if all `capacity` of them fit in `budget` bytes
-    /// (see the module docs); otherwise, and after [`Self::with_view`] or [`Self::with_state`]
-    /// change what a render is, call it again.
+    /// (see the module docs), in any order with [`Self::with_view`] and [`Self::with_state`].
     pub fn with_cache(mut self, budget: usize) -> Self {
+        self.cache_budget = budget;
+        self.size_cache();
+        self
+    }
+
+    /// (Re)allocates the render cache for the budget and what a render now holds.
+    fn size_cache(&mut self) {
         let floats = self.cap.checked_mul(self.entry_len());
         match floats.and_then(|f| f.checked_mul(4)) {
-            Some(bytes) if bytes <= budget && bytes > 0 => {
+            Some(bytes) if bytes <= self.cache_budget && bytes > 0 => {
                 // Zeroed pages are only taken when first written.
                 self.cache = vec![0.0; floats.expect("checked")];
                 self.cache_frame = vec![u64::MAX; self.cap];
             }
             _ => (self.cache, self.cache_frame) = (Vec::new(), Vec::new()),
         }
-        self
     }
 
     /// Whether sampled renders are kept.
@@ -874,6 +884,9 @@ mod tests {
         let mut mems: Vec<[ReplayMemory; 2]> = plain.iter().map(|m| [m.clone(), m.clone().with_cache(1 << 30)]).collect();
         assert!(mems.iter().all(|[a, b]| !a.caches() && b.caches()));
         assert!(!plain[0].clone().with_cache(100 * 1024).caches(), "500 frames × 3 × 256 floats do not fit in 100 KiB");
+        // The budget holds whatever a render becomes: a view set after the cache shrinks it.
+        let late_view = ReplayMemory::new(&c, 500, 7).with_cache(1 << 30).with_view(2);
+        assert_eq!(late_view.cache_bytes(), mems[1][1].cache_bytes());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let dir = tempfile::tempdir().unwrap();
         for ep in 0..3u64 {

@@ -33,7 +33,8 @@ impl ScenarioArgs {
         let mut cfg = match &self.env_config {
             Some(path) => {
                 let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-                toml::from_str::<EnvConfig>(&text).with_context(|| format!("invalid environment config {}", path.display()))?
+                toml::from_str::<EnvConfig>(&text)
+                    .with_context(|| format!("invalid environment config {}", path.display()))?
             }
             None => EnvConfig::default(),
         };

@@ -76,7 +76,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     );
     let report = evaluate(&cfg, factory.as_ref(), &seeds, threads, args.observe, &|| bar.inc(1))?;
     let heuristic = if args.compare {
-        let scenario = ScenarioArgs { uav: Some(cfg.uav.kind), agents: Some(cfg.uav.agents), env_config: args.scenario.env_config.clone() };
+        let scenario = ScenarioArgs {
+            uav: Some(cfg.uav.kind),
+            agents: Some(cfg.uav.agents),
+            env_config: args.scenario.env_config.clone(),
+        };
         let Resolved { config, factory } = resolve_policy("heuristic", &scenario)?;
         bar.set_position(0);
         Some(evaluate(&config, factory.as_ref(), &seeds, threads, false, &|| bar.inc(1))?.summary)
@@ -103,7 +107,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         "policy {}, {} {} UAV(s), {} episode(s) from seed {}",
         report.policy, cfg.uav.agents, cfg.uav.kind, args.episodes, args.first_seed
     );
-    let row = |label: &str, r: [f64; 4], digits: usize| println!("{label:>16} {:>8.digits$} {:>8.digits$} {:>8.digits$} {:>8.digits$}", r[0], r[1], r[2], r[3]);
+    let row = |label: &str, r: [f64; 4], digits: usize| {
+        println!("{label:>16} {:>8.digits$} {:>8.digits$} {:>8.digits$} {:>8.digits$}", r[0], r[1], r[2], r[3])
+    };
     println!("{:>16} {:>8} {:>8} {:>8} {:>8}", "", "All", "Best", "Interm.", "Worst");
     row("score", [s.all, s.best, s.intermediate, s.worst], 3);
     if let Some(h) = heuristic {

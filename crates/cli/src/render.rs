@@ -120,7 +120,14 @@ struct Canvas {
 
 impl Canvas {
     /// A canvas whose title bar holds `sample_title` (the longest title of the episode), wrapped.
-    fn new(cells_h: usize, cells_w: usize, panels: usize, scale: usize, sample_title: &[String], legend: &[(u8, &str)]) -> Self {
+    fn new(
+        cells_h: usize,
+        cells_w: usize,
+        panels: usize,
+        scale: usize,
+        sample_title: &[String],
+        legend: &[(u8, &str)],
+    ) -> Self {
         let zoom = scale.div_ceil(3).clamp(1, 4);
         let line = (font::HEIGHT + 3) * zoom;
         let w = (cells_w * panels + panels - 1) * scale;
@@ -289,7 +296,8 @@ fn legend(fire_only: bool) -> Vec<(u8, &'static str)> {
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let Resolved { config: mut cfg, factory } = resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario)?;
+    let Resolved { config: mut cfg, factory } =
+        resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario)?;
     if args.no_wind {
         cfg.fire.wind_speed = Some(0.0);
     }
@@ -302,7 +310,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         Some(v) => format!("wind speed {v}"),
         None => "wind drawn per seed".to_string(),
     };
-    let fire_title = |k: usize, burning: usize| [format!("fire alone, seed {}, {wind}", args.seed), format!("fire step {k}/{fire_steps}, {burning} cells burning")];
+    let fire_title = |k: usize, burning: usize| {
+        [
+            format!("fire alone, seed {}, {wind}", args.seed),
+            format!("fire step {k}/{fire_steps}, {burning} cells burning"),
+        ]
+    };
     let episode_title = |agents: usize, policy: &str, t: usize, miss: &str, score: f64| {
         [
             format!("{agents} {} UAV(s), policy {policy}, seed {}", cfg.uav.kind, args.seed),

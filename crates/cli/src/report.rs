@@ -131,8 +131,13 @@ impl Model {
 }
 
 fn discover(dir: &Path, problems: &mut Vec<String>) -> Result<Vec<Model>> {
-    let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read the models directory {}", dir.display()))?;
-    let mut names: Vec<String> = entries.filter_map(|e| e.ok()).filter(|e| e.path().is_dir()).map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot read the models directory {}", dir.display()))?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
     names.sort();
     let mut models = Vec::new();
     for name in names {
@@ -164,7 +169,8 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
         None => UavKind::FixedWing,
     };
     let trained_agents = get(&v, &["env", "uav", "agents"]).and_then(|a| a.as_integer()).unwrap_or(1) as usize;
-    let eval_agents = get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
+    let eval_agents =
+        get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
     let seed = v.remove("seed").and_then(|s| s.as_integer());
     // Grouped by the effective config (every default filled in, so a key added to the config
     // since a model was trained does not split a group), less the seed, the run's length (a
@@ -188,11 +194,25 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
         Ok(t) => {
             let s: toml::Table = toml::from_str(&t).context("shipped.toml is not TOML")?;
-            Some((s.get("episode").and_then(|e| e.as_integer()).context("shipped.toml needs `episode = E`")? as f64, "shipped.toml"))
+            Some((
+                s.get("episode").and_then(|e| e.as_integer()).context("shipped.toml needs `episode = E`")? as f64,
+                "shipped.toml",
+            ))
         }
         Err(_) => log.as_ref().and_then(|l| l.best_validation()).map(|b| (b.0, "best validation")),
     };
-    Ok(Model { name: name.to_string(), path: path.to_path_buf(), method, kind, trained_agents, eval_agents, group_key, seed, log, shipped_episode })
+    Ok(Model {
+        name: name.to_string(),
+        path: path.to_path_buf(),
+        method,
+        kind,
+        trained_agents,
+        eval_agents,
+        group_key,
+        seed,
+        log,
+        shipped_episode,
+    })
 }
 
 /// What one evaluation runs.
@@ -279,9 +299,15 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         }
     }
     let jobs: Vec<Job> = jobs.into_iter().collect();
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some((jobs.len() * args.seeds) as u64), ProgressDrawTarget::stderr()) };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some((jobs.len() * args.seeds) as u64), ProgressDrawTarget::stderr())
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} report [{bar:30}] {pos}/{len} episodes, eta {eta} {msg}").expect("valid template").progress_chars("=> "),
+        ProgressStyle::with_template("{spinner} report [{bar:30}] {pos}/{len} episodes, eta {eta} {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
     let seeds: Vec<u64> = (0..args.seeds as u64).map(|k| args.first_seed + k).collect();
     let mut results: BTreeMap<Job, Outcome> = BTreeMap::new();
@@ -300,7 +326,13 @@ pub fn run(args: &ReportArgs) -> Result<()> {
                 let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
                 results.insert(
                     job.clone(),
-                    Outcome { summary: report.summary, interval, fire_miss_mean: report.fire_miss_mean, fire_miss_sd: report.fire_miss_sd, episodes: report.scores.len() },
+                    Outcome {
+                        summary: report.summary,
+                        interval,
+                        fire_miss_mean: report.fire_miss_mean,
+                        fire_miss_sd: report.fire_miss_sd,
+                        episodes: report.scores.len(),
+                    },
                 );
                 commands.push(command);
             }
@@ -313,7 +345,8 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     bar.finish_and_clear();
 
     std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
-    let page = Page { args, kinds: &kinds, sizes: &sizes, models: &models, reps: &reps, results: &results, figures: &figures };
+    let page =
+        Page { args, kinds: &kinds, sizes: &sizes, models: &models, reps: &reps, results: &results, figures: &figures };
     let mut md = String::new();
     page.write(&mut md, &commands, &problems)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -327,12 +360,22 @@ pub fn run(args: &ReportArgs) -> Result<()> {
 /// The command line of one evaluation, as `firefront eval` runs it.
 fn eval_command(policy: &str, kind: UavKind, agents: usize, args: &ReportArgs, with_uav: bool) -> String {
     let uav = if with_uav { format!(" --uav {kind}") } else { String::new() };
-    format!("firefront eval --policy {policy}{uav} --agents {agents} --episodes {} --first-seed {}", args.seeds, args.first_seed)
+    format!(
+        "firefront eval --policy {policy}{uav} --agents {agents} --episodes {} --first-seed {}",
+        args.seeds, args.first_seed
+    )
 }
 
 /// Runs one evaluation; a model that fails to load, refuses the team size or panics gives an
 /// error instead of a result.
-fn evaluate_job(policy: &str, kind: UavKind, agents: usize, seeds: &[u64], threads: usize, bar: &ProgressBar) -> Result<EvalReport> {
+fn evaluate_job(
+    policy: &str,
+    kind: UavKind,
+    agents: usize,
+    seeds: &[u64],
+    threads: usize,
+    bar: &ProgressBar,
+) -> Result<EvalReport> {
     let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None };
     let run = || -> Result<EvalReport> {
         let Resolved { config, factory } = resolve_policy(policy, &scenario)?;
@@ -341,7 +384,11 @@ fn evaluate_job(policy: &str, kind: UavKind, agents: usize, seeds: &[u64], threa
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
         Ok(r) => r,
         Err(p) => {
-            let msg = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
             bail!("the evaluation panicked: {msg}")
         }
     }
@@ -392,7 +439,9 @@ impl Page<'_> {
     /// Models of a kind in table order: method, then name.
     fn models_of(&self, kind: UavKind) -> Vec<usize> {
         let mut v: Vec<usize> = (0..self.models.len()).filter(|&i| self.models[i].kind == kind).collect();
-        v.sort_by_key(|&i| (method_rank(&self.models[i].method), self.models[i].method.clone(), self.models[i].name.clone()));
+        v.sort_by_key(|&i| {
+            (method_rank(&self.models[i].method), self.models[i].method.clone(), self.models[i].name.clone())
+        });
         v
     }
 
@@ -410,10 +459,19 @@ impl Page<'_> {
 
     /// Writes figure `fig{number}-{kind}.svg` and its subsection: heading, image, then the
     /// `rows` of a table under `header`, `table = (header, rows)`.
-    fn figure_section(&self, md: &mut String, number: u8, kind: UavKind, panels: &[Panel], panel_size: (u32, u32), table: (&[String], &[String])) -> Result<()> {
+    fn figure_section(
+        &self,
+        md: &mut String,
+        number: u8,
+        kind: UavKind,
+        panels: &[Panel],
+        panel_size: (u32, u32),
+        table: (&[String], &[String]),
+    ) -> Result<()> {
         let (header, rows) = table;
         let file = format!("fig{number}-{kind}.svg");
-        std::fs::write(self.figures.join(&file), plot::svg(panels, panel_size)?).with_context(|| format!("cannot write {}", self.figures.join(&file).display()))?;
+        std::fs::write(self.figures.join(&file), plot::svg(panels, panel_size)?)
+            .with_context(|| format!("cannot write {}", self.figures.join(&file).display()))?;
         writeln!(md, "### {kind}")?;
         writeln!(md)?;
         writeln!(md, "![Figure {number}, {kind}]({})", self.figure_link(&file))?;
@@ -454,7 +512,10 @@ impl Page<'_> {
         self.figure7(md)?;
         writeln!(md, "## Commands")?;
         writeln!(md)?;
-        writeln!(md, "The whole page: `{report_cmd}`. Each Table 5 row and each point of Figs. 6 and 7 is one of these evaluations (`firefront eval` prints the same All / Best / Interm. / Worst; `--json` adds the scores and the fire-miss curve):")?;
+        writeln!(
+            md,
+            "The whole page: `{report_cmd}`. Each Table 5 row and each point of Figs. 6 and 7 is one of these evaluations (`firefront eval` prints the same All / Best / Interm. / Worst; `--json` adds the scores and the fire-miss curve):"
+        )?;
         writeln!(md)?;
         writeln!(md, "```sh")?;
         for c in commands {
@@ -521,36 +582,71 @@ impl Page<'_> {
         for &kind in self.kinds {
             writeln!(md, "### {kind}")?;
             writeln!(md)?;
-            writeln!(md, "| method | policy | All | 95 % interval | Best | Interm. | Worst | paper All / Best / Interm. / Worst | training: shipped network / whole run |")?;
+            writeln!(
+                md,
+                "| method | policy | All | 95 % interval | Best | Interm. | Worst | paper All / Best / Interm. / Worst | training: shipped network / whole run |"
+            )?;
             writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
             let mut methods_shown = Vec::new();
             for i in self.models_of(kind) {
                 let m = &self.models[i];
                 let Some(o) = self.get(kind, Who::Model(i), n) else { continue };
                 methods_shown.push(m.method.clone());
-                let p = paper::table5(&m.method, kind).map(|r| r.map(|x| format!("{x:.2}")).join(" / ")).unwrap_or_else(|| "—".into());
+                let p = paper::table5(&m.method, kind)
+                    .map(|r| r.map(|x| format!("{x:.2}")).join(" / "))
+                    .unwrap_or_else(|| "—".into());
                 let wall = match m.wall_clock() {
-                    Some(((w, e), (we, ee))) => format!("{} (episode {e}, {}) / {} ({ee} episodes)", minutes(w), m.shipped_episode.map(|s| s.1).unwrap_or(""), minutes(we)),
+                    Some(((w, e), (we, ee))) => format!(
+                        "{} (episode {e}, {}) / {} ({ee} episodes)",
+                        minutes(w),
+                        m.shipped_episode.map(|s| s.1).unwrap_or(""),
+                        minutes(we)
+                    ),
                     None => "—".into(),
                 };
                 let [al, b, im, w] = row4(&o.summary);
-                let trained = if m.trained_agents == n || m.method == "msta" { String::new() } else { format!(", trained with {}", m.trained_agents) };
-                writeln!(md, "| {} | `{}`{trained} | {al} | [{}, {}] | {b} | {im} | {w} | {p} | {wall} |", method_label(&m.method), self.model_path(m), f3(o.interval.0), f3(o.interval.1))?;
+                let trained = if m.trained_agents == n || m.method == "msta" {
+                    String::new()
+                } else {
+                    format!(", trained with {}", m.trained_agents)
+                };
+                writeln!(
+                    md,
+                    "| {} | `{}`{trained} | {al} | [{}, {}] | {b} | {im} | {w} | {p} | {wall} |",
+                    method_label(&m.method),
+                    self.model_path(m),
+                    f3(o.interval.0),
+                    f3(o.interval.1)
+                )?;
             }
             self.seed_rows(md, kind)?;
             if let Some(o) = self.get(kind, Who::Heuristic, n) {
                 let [al, b, im, w] = row4(&o.summary);
-                writeln!(md, "| heuristic | `heuristic` | {al} | [{}, {}] | {b} | {im} | {w} | — | none (no learning) |", f3(o.interval.0), f3(o.interval.1))?;
+                writeln!(
+                    md,
+                    "| heuristic | `heuristic` | {al} | [{}, {}] | {b} | {im} | {w} | — | none (no learning) |",
+                    f3(o.interval.0),
+                    f3(o.interval.1)
+                )?;
             }
             for name in BASELINES {
                 if let Some(o) = self.get(kind, Who::Baseline(name), n) {
                     let [al, b, im, w] = row4(&o.summary);
-                    writeln!(md, "| baseline | `{name}` | {al} | [{}, {}] | {b} | {im} | {w} | — | none |", f3(o.interval.0), f3(o.interval.1))?;
+                    writeln!(
+                        md,
+                        "| baseline | `{name}` | {al} | [{}, {}] | {b} | {im} | {w} | — | none |",
+                        f3(o.interval.0),
+                        f3(o.interval.1)
+                    )?;
                 }
             }
             for (method, k, r) in paper::TABLE5.iter() {
                 if *k == kind && !methods_shown.iter().any(|m| m.eq_ignore_ascii_case(method)) {
-                    writeln!(md, "| {method} | no model yet | — | — | — | — | — | {} | — |", r.map(|x| format!("{x:.2}")).join(" / "))?;
+                    writeln!(
+                        md,
+                        "| {method} | no model yet | — | — | — | — | — | {} | — |",
+                        r.map(|x| format!("{x:.2}")).join(" / ")
+                    )?;
                 }
             }
             writeln!(md)?;
@@ -569,13 +665,24 @@ impl Page<'_> {
         }
         for members in groups.values().filter(|g| g.len() >= 2) {
             let col = |f: fn(&Summary) -> f64| {
-                let v: Vec<f64> = members.iter().map(|&i| f(&self.get(kind, Who::Model(i), n).expect("filtered").summary)).collect();
+                let v: Vec<f64> =
+                    members.iter().map(|&i| f(&self.get(kind, Who::Model(i), n).expect("filtered").summary)).collect();
                 format!("{} ± {}", f3(mean(&v)), f3(std_dev(&v)))
             };
-            let names: Vec<String> = members.iter().map(|&i| format!("`{}` (seed {})", self.models[i].name, self.models[i].seed.map(|s| s.to_string()).unwrap_or("?".into()))).collect();
+            let names: Vec<String> = members
+                .iter()
+                .map(|&i| {
+                    format!(
+                        "`{}` (seed {})",
+                        self.models[i].name,
+                        self.models[i].seed.map(|s| s.to_string()).unwrap_or("?".into())
+                    )
+                })
+                .collect();
             // Every run trains on one libtorch thread: the runs' wall-clock summed is their cost
             // in core-hours (an upper bound on a shared machine).
-            let runs: Vec<(f64, f64)> = members.iter().filter_map(|&i| self.models[i].wall_clock().map(|w| w.1)).collect();
+            let runs: Vec<(f64, f64)> =
+                members.iter().filter_map(|&i| self.models[i].wall_clock().map(|w| w.1)).collect();
             let cost = if runs.len() == members.len() {
                 let hours = runs.iter().map(|r| r.0).sum::<f64>() / 3600.0;
                 let eps: Vec<String> = runs.iter().map(|r| r.1.to_string()).collect();
@@ -610,23 +717,44 @@ impl Page<'_> {
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
-            let ids: Vec<usize> = self.models_of(kind).into_iter().filter(|&i| self.models[i].log.as_ref().is_some_and(|l| !l.validation.is_empty())).collect();
+            let ids: Vec<usize> = self
+                .models_of(kind)
+                .into_iter()
+                .filter(|&i| self.models[i].log.as_ref().is_some_and(|l| !l.validation.is_empty()))
+                .collect();
             if ids.is_empty() {
                 continue;
             }
-            let mut by_episode = Panel::new(format!("{kind}: validation All"), "training episode", "validation All (lower is better)");
-            let mut by_time = Panel::new(format!("{kind}: validation All"), "training wall-clock (hours)", "validation All (lower is better)");
+            let mut by_episode =
+                Panel::new(format!("{kind}: validation All"), "training episode", "validation All (lower is better)");
+            let mut by_time = Panel::new(
+                format!("{kind}: validation All"),
+                "training wall-clock (hours)",
+                "validation All (lower is better)",
+            );
             for (c, &i) in ids.iter().enumerate() {
                 let m = &self.models[i];
                 let log = m.log.as_ref().expect("filtered");
                 let label = format!("{} {} ({} UAVs)", method_label(&m.method), m.name, m.eval_agents);
-                by_episode.lines.push(Line { label: Some(label.clone()), points: log.validation.iter().map(|v| (v.0, v.2[0])).collect(), style: LineStyle::Markers, colour: c });
-                by_time.lines.push(Line { label: Some(label), points: log.validation.iter().map(|v| (v.1 / 3600.0, v.2[0])).collect(), style: LineStyle::Markers, colour: c });
+                by_episode.lines.push(Line {
+                    label: Some(label.clone()),
+                    points: log.validation.iter().map(|v| (v.0, v.2[0])).collect(),
+                    style: LineStyle::Markers,
+                    colour: c,
+                });
+                by_time.lines.push(Line {
+                    label: Some(label),
+                    points: log.validation.iter().map(|v| (v.1 / 3600.0, v.2[0])).collect(),
+                    style: LineStyle::Markers,
+                    colour: c,
+                });
             }
             let refs = self.references(kind);
             by_episode.references = refs.clone();
             by_time.references = refs;
-            let header = ["model", "validation runs", "best validation All (episode, wall-clock)", "last validation All"].map(String::from);
+            let header =
+                ["model", "validation runs", "best validation All (episode, wall-clock)", "last validation All"]
+                    .map(String::from);
             let rows: Vec<String> = ids
                 .iter()
                 .map(|&i| {
@@ -634,7 +762,16 @@ impl Page<'_> {
                     let log = m.log.as_ref().expect("filtered");
                     let best = log.best_validation().expect("has validation rows");
                     let last = log.validation.last().expect("has validation rows");
-                    format!("| `{}` | {} | {} (episode {}, {}) | {} (episode {}) |", m.name, log.validation.len(), f3(best.2[0]), best.0, minutes(best.1), f3(last.2[0]), last.0)
+                    format!(
+                        "| `{}` | {} | {} (episode {}, {}) | {} (episode {}) |",
+                        m.name,
+                        log.validation.len(),
+                        f3(best.2[0]),
+                        best.0,
+                        minutes(best.1),
+                        f3(last.2[0]),
+                        last.0
+                    )
                 })
                 .collect();
             self.figure_section(md, 5, kind, &[by_episode, by_time], (640, 460), (&header, &rows))?;
@@ -667,25 +804,49 @@ impl Page<'_> {
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
-            let mut panel = Panel::new(format!("{kind}: fire miss over time, {n} UAVs"), "UAV step t", "mean fire miss M_t");
+            let mut panel =
+                Panel::new(format!("{kind}: fire miss over time, {n} UAVs"), "UAV step t", "mean fire miss M_t");
             panel.legend = Corner::UpperLeft;
-            let mut whos: Vec<(Who, String)> = self.reps_of(kind).into_iter().map(|i| (Who::Model(i), format!("{} {}", method_label(&self.models[i].method), self.models[i].name))).collect();
+            let mut whos: Vec<(Who, String)> = self
+                .reps_of(kind)
+                .into_iter()
+                .map(|i| (Who::Model(i), format!("{} {}", method_label(&self.models[i].method), self.models[i].name)))
+                .collect();
             whos.push((Who::Heuristic, "heuristic".into()));
             let mut rows = Vec::new();
             for (c, (who, label)) in whos.into_iter().enumerate() {
                 let Some(o) = self.get(kind, who, n) else { continue };
                 let se = 1.96 / (o.episodes as f64).sqrt();
-                let pts = |sign: f64| -> Vec<(f64, f64)> { o.fire_miss_mean.iter().zip(&o.fire_miss_sd).enumerate().map(|(t, (m, s))| (t as f64, (m + sign * se * s).max(0.0))).collect() };
+                let pts = |sign: f64| -> Vec<(f64, f64)> {
+                    o.fire_miss_mean
+                        .iter()
+                        .zip(&o.fire_miss_sd)
+                        .enumerate()
+                        .map(|(t, (m, s))| (t as f64, (m + sign * se * s).max(0.0)))
+                        .collect()
+                };
                 panel.bands.push(Band { lower: pts(-1.0), upper: pts(1.0), colour: c });
-                panel.lines.push(Line { label: Some(label.clone()), points: pts(0.0), style: LineStyle::Solid, colour: c });
-                let (t_min, m_min) = o.fire_miss_mean.iter().copied().enumerate().take(o.fire_miss_mean.len() / 2).fold((0, f64::INFINITY), |a, (t, m)| if m < a.1 { (t, m) } else { a });
+                panel.lines.push(Line {
+                    label: Some(label.clone()),
+                    points: pts(0.0),
+                    style: LineStyle::Solid,
+                    colour: c,
+                });
+                let (t_min, m_min) = o
+                    .fire_miss_mean
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .take(o.fire_miss_mean.len() / 2)
+                    .fold((0, f64::INFINITY), |a, (t, m)| if m < a.1 { (t, m) } else { a });
                 let last = o.fire_miss_mean.last().copied().unwrap_or(f64::NAN);
                 rows.push(format!("| {label} | {} | {m_min:.5} (t = {t_min}) | {last:.5} |", f3(o.summary.all)));
             }
             if panel.lines.is_empty() {
                 continue;
             }
-            let header = ["policy", "score (Σ M_t)", "lowest M_t in the first half", "M_t at the last step"].map(String::from);
+            let header =
+                ["policy", "score (Σ M_t)", "lowest M_t in the first half", "M_t at the last step"].map(String::from);
             self.figure_section(md, 6, kind, &[panel], (820, 480), (&header, &rows))?;
         }
         Ok(())
@@ -708,24 +869,35 @@ impl Page<'_> {
                 .map(|i| (Who::Model(i), format!("{} `{}`", method_label(&self.models[i].method), self.models[i].name)))
                 .collect();
             whos.push((Who::Heuristic, "`heuristic`".into()));
-            let mut panel = Panel::new(format!("{kind}: score against team size"), "UAVs", "All (mean score, lower is better)");
+            let mut panel =
+                Panel::new(format!("{kind}: score against team size"), "UAVs", "All (mean score, lower is better)");
             let mut table: Vec<Vec<String>> = self.sizes.iter().map(|n| vec![n.to_string()]).collect();
             let mut header = vec!["UAVs".to_string()];
             for (c, (who, label)) in whos.iter().enumerate() {
-                let pts: Vec<(usize, &Outcome)> = self.sizes.iter().filter_map(|&n| self.get(kind, who.clone(), n).map(|o| (n, o))).collect();
+                let pts: Vec<(usize, &Outcome)> =
+                    self.sizes.iter().filter_map(|&n| self.get(kind, who.clone(), n).map(|o| (n, o))).collect();
                 if pts.is_empty() {
                     continue;
                 }
                 header.push(format!("{label} All / Best / Interm. / Worst"));
                 for (row, &n) in table.iter_mut().zip(self.sizes) {
-                    row.push(self.get(kind, who.clone(), n).map(|o| row4(&o.summary).join(" / ")).unwrap_or_else(|| "—".into()));
+                    row.push(
+                        self.get(kind, who.clone(), n)
+                            .map(|o| row4(&o.summary).join(" / "))
+                            .unwrap_or_else(|| "—".into()),
+                    );
                 }
                 panel.bands.push(Band {
                     lower: pts.iter().map(|(n, o)| (*n as f64, o.interval.0)).collect(),
                     upper: pts.iter().map(|(n, o)| (*n as f64, o.interval.1)).collect(),
                     colour: c,
                 });
-                panel.lines.push(Line { label: Some(label.replace('`', "")), points: pts.iter().map(|(n, o)| (*n as f64, o.summary.all)).collect(), style: LineStyle::Markers, colour: c });
+                panel.lines.push(Line {
+                    label: Some(label.replace('`', "")),
+                    points: pts.iter().map(|(n, o)| (*n as f64, o.summary.all)).collect(),
+                    style: LineStyle::Markers,
+                    colour: c,
+                });
             }
             if panel.lines.is_empty() {
                 continue;

@@ -25,7 +25,22 @@ fn a_closed_stdout_ends_eval_without_a_panic() {
 
 #[test]
 fn eval_json_has_the_documented_fields() {
-    let out = firefront(&["eval", "--policy", "heuristic", "--uav", "multi-copter", "--agents", "2", "--episodes", "4", "--first-seed", "5", "--json", "--threads", "2"]);
+    let out = firefront(&[
+        "eval",
+        "--policy",
+        "heuristic",
+        "--uav",
+        "multi-copter",
+        "--agents",
+        "2",
+        "--episodes",
+        "4",
+        "--first-seed",
+        "5",
+        "--json",
+        "--threads",
+        "2",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let scores = v["scores"].as_array().unwrap();
@@ -73,7 +88,8 @@ fn render_writes_gifs() {
     std::fs::create_dir_all(&dir).unwrap();
     let episode = dir.join("episode.gif");
     let fire = dir.join("fire.gif");
-    let out = firefront(&["render", "--seed", "3", "--every", "40", "--scale", "1", "--out", episode.to_str().unwrap()]);
+    let out =
+        firefront(&["render", "--seed", "3", "--every", "40", "--scale", "1", "--out", episode.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let out = firefront(&["render", "--fire-only", "--no-wind", "--scale", "1", "--out", fire.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -125,26 +141,64 @@ fn report_on_a_tiny_config() {
     // training-seed row all the same.
     std::fs::create_dir_all(models.join("msta-b")).unwrap();
     let cfg = std::fs::read_to_string(shipped_model().join("config.toml")).unwrap();
-    std::fs::write(models.join("msta-b/config.toml"), cfg.replace("seed = 1\n", "seed = 7\n").replace("episodes = 2400", "episodes = 1200").replace("threads = 1\n", "threads = 2\n").replace("[dqn]\n", "[dqn]\nbackend = \"native\"\n") + "\n[mixer]\nembed = 32\n").unwrap();
+    std::fs::write(
+        models.join("msta-b/config.toml"),
+        cfg.replace("seed = 1\n", "seed = 7\n")
+            .replace("episodes = 2400", "episodes = 1200")
+            .replace("threads = 1\n", "threads = 2\n")
+            .replace("[dqn]\n", "[dqn]\nbackend = \"native\"\n")
+            + "\n[mixer]\nembed = 32\n",
+    )
+    .unwrap();
     for f in ["model.safetensors", "train.csv"] {
         std::fs::copy(shipped_model().join(f), models.join("msta-b").join(f)).unwrap();
     }
     // A model that cannot be loaded gets no row, and the report goes on.
     std::fs::create_dir_all(models.join("indi-broken")).unwrap();
-    std::fs::write(models.join("indi-broken/config.toml"), "method = \"indi\"\n[env.uav]\nkind = \"fixed-wing\"\nagents = 3\n").unwrap();
+    std::fs::write(
+        models.join("indi-broken/config.toml"),
+        "method = \"indi\"\n[env.uav]\nkind = \"fixed-wing\"\nagents = 3\n",
+    )
+    .unwrap();
     std::fs::write(models.join("indi-broken/model.safetensors"), b"not a network").unwrap();
     let out_md = dir.join("out/results.md");
     let args = [
-        "report", "--models", models.to_str().unwrap(), "--seeds", "2", "--out", out_md.to_str().unwrap(),
-        "--uav", "fixed-wing", "--team-sizes", "1,3", "--resamples", "200", "--quiet",
+        "report",
+        "--models",
+        models.to_str().unwrap(),
+        "--seeds",
+        "2",
+        "--out",
+        out_md.to_str().unwrap(),
+        "--uav",
+        "fixed-wing",
+        "--team-sizes",
+        "1,3",
+        "--resamples",
+        "200",
+        "--quiet",
     ];
     let out = firefront(&args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let md = std::fs::read_to_string(&out_md).unwrap();
-    for needle in ["## Table 5: 3 UAVs", "### fixed-wing", "| MSTA | `", "| heuristic | `heuristic` |", "0.23 / 0.15 / 0.23 / 0.32", "| JOINT | no model yet |",
-        "## Figure 5", "## Figure 6", "## Figure 7", "## Commands", "firefront eval --policy heuristic --uav fixed-wing --agents 3 --episodes 2 --first-seed 1000000000",
-        "## Not evaluated", "indi-broken", "results/fig7-fixed-wing.svg",
-        "mean ± s.d. over 2 training seeds: `msta-a` (seed 1), `msta-b` (seed 7)", "core-hours (2400 / 2400 episodes)"] {
+    for needle in [
+        "## Table 5: 3 UAVs",
+        "### fixed-wing",
+        "| MSTA | `",
+        "| heuristic | `heuristic` |",
+        "0.23 / 0.15 / 0.23 / 0.32",
+        "| JOINT | no model yet |",
+        "## Figure 5",
+        "## Figure 6",
+        "## Figure 7",
+        "## Commands",
+        "firefront eval --policy heuristic --uav fixed-wing --agents 3 --episodes 2 --first-seed 1000000000",
+        "## Not evaluated",
+        "indi-broken",
+        "results/fig7-fixed-wing.svg",
+        "mean ± s.d. over 2 training seeds: `msta-a` (seed 1), `msta-b` (seed 7)",
+        "core-hours (2400 / 2400 episodes)",
+    ] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");
     }
     let figures = dir.join("out/results");
@@ -154,13 +208,18 @@ fn report_on_a_tiny_config() {
     assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     // Twice: the same bytes.
-    let first: Vec<Vec<u8>> = ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
-        .iter()
-        .map(|f| std::fs::read(dir.join("out").join(f)).unwrap())
-        .collect();
+    let first: Vec<Vec<u8>> =
+        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
+            .iter()
+            .map(|f| std::fs::read(dir.join("out").join(f)).unwrap())
+            .collect();
     let out = firefront(&args);
     assert!(out.status.success());
-    for (k, f) in ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"].iter().enumerate() {
+    for (k, f) in
+        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
+            .iter()
+            .enumerate()
+    {
         assert_eq!(first[k], std::fs::read(dir.join("out").join(f)).unwrap(), "{f} differs between two runs");
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -172,7 +231,17 @@ fn plot_draws_the_learning_curve() {
     std::fs::create_dir_all(&dir).unwrap();
     let svg = dir.join("curve.svg");
     let log = shipped_model().join("train.csv");
-    let out = firefront(&["plot", "--log", log.to_str().unwrap(), "--out", svg.to_str().unwrap(), "--reference", "heuristic=0.215", "--title", "t"]);
+    let out = firefront(&[
+        "plot",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+        "--reference",
+        "heuristic=0.215",
+        "--title",
+        "t",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = series(&std::fs::read_to_string(&svg).unwrap());
     assert_eq!(s.len(), 4, "{s:?}"); // training score, moving average, validation, one reference

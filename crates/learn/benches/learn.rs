@@ -35,8 +35,11 @@ fn presets_to_run() -> Vec<(&'static str, TrainConfig)> {
 
 fn cpu_config() -> TrainConfig {
     // Same as configs/msta-fixed-wing-cpu.toml where it matters for speed.
-    TrainConfig::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/msta-fixed-wing-cpu.toml")))
-        .unwrap_or_else(|_| presets::cpu(UavKind::FixedWing))
+    TrainConfig::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/msta-fixed-wing-cpu.toml"
+    )))
+    .unwrap_or_else(|_| presets::cpu(UavKind::FixedWing))
 }
 
 /// A learner whose replay holds `episodes` random episodes (no training yet).
@@ -75,7 +78,9 @@ fn bench(c: &mut Criterion) {
         let mut batch = Batch::default();
         let mut rng = learner.units[0].rng.clone();
         let (n_step, gamma) = (learner.cfg.dqn.n_step, learner.cfg.dqn.gamma);
-        g.bench_function(format!("replay_sample_{bsz}"), |b| b.iter(|| learner.units[0].replay.sample(bsz, n_step, gamma, &mut rng, &mut batch)));
+        g.bench_function(format!("replay_sample_{bsz}"), |b| {
+            b.iter(|| learner.units[0].replay.sample(bsz, n_step, gamma, &mut rng, &mut batch))
+        });
         g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
         // The same step on the native CPU network (dqn.backend = "native"), where it applies.
         let mut native_cfg = cfg.clone();
@@ -121,11 +126,15 @@ fn bench(c: &mut Criterion) {
             learner.replay_bytes_per_transition(),
             learner.parameter_count()
         );
-        g.bench_function(format!("{}_gradient_step_{}", method.name(), cfg.dqn.batch_size), |b| b.iter(|| learner.train_step().unwrap()));
+        g.bench_function(format!("{}_gradient_step_{}", method.name(), cfg.dqn.batch_size), |b| {
+            b.iter(|| learner.train_step().unwrap())
+        });
         cfg.dqn.backend = Backend::Native;
         if cfg.validate().is_ok() {
             let mut native = filled(&cfg, 2);
-            g.bench_function(format!("{}_gradient_step_{}_native", method.name(), cfg.dqn.batch_size), |b| b.iter(|| native.train_step().unwrap()));
+            g.bench_function(format!("{}_gradient_step_{}_native", method.name(), cfg.dqn.batch_size), |b| {
+                b.iter(|| native.train_step().unwrap())
+            });
         }
     }
     g.finish();

@@ -38,7 +38,8 @@ fn main() {
         let dout: Vec<f32> = (0..px * co).map(|i| ((i * 31) % 11) as f32 / 11.0 - 0.5).collect();
         let (mut cols, mut out, mut g, mut dcols, mut dx) =
             (vec![0.0; px * kkc], vec![0.0; px * co], vec![0.0; co * kkc], vec![0.0; px * kkc], vec![0.0; px * ci]);
-        let (mut xpad, mut taps, mut dpad, mut wf) = (vec![0.0; n * sp * sp * ci], vec![0.0; co * kkc], vec![0.0; n * sp * sp * co], vec![0.0; co * kkc]);
+        let (mut xpad, mut taps, mut dpad, mut wf) =
+            (vec![0.0; n * sp * sp * ci], vec![0.0; co * kkc], vec![0.0; n * sp * sp * co], vec![0.0; co * kkc]);
         let flop = 2.0 * (px * kkc * co) as f64 * 1e-9;
         let pass = Pass { n, side, k, c_in: ci };
         let rows: [(&str, f64, f64); 3] = [

@@ -148,7 +148,10 @@ fn main() -> anyhow::Result<()> {
             gflop / net_t * 1e3,
             gflop / net_n * 1e3
         );
-        println!("native write-back of the online weights into the QNetwork: {:.3} ms per step", store_ms(&cfg, &arch)?);
+        println!(
+            "native write-back of the online weights into the QNetwork: {:.3} ms per step",
+            store_ms(&cfg, &arch)?
+        );
     }
     Ok(())
 }

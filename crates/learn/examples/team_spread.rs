@@ -40,6 +40,10 @@ fn main() -> anyhow::Result<()> {
         close_sum += frac;
         score_sum += env.score();
     }
-    println!("mean: within one cell {:.0} % of steps, score {:.3}", 100.0 * close_sum / episodes as f64, score_sum / episodes as f64);
+    println!(
+        "mean: within one cell {:.0} % of steps, score {:.3}",
+        100.0 * close_sum / episodes as f64,
+        score_sum / episodes as f64
+    );
     Ok(())
 }

@@ -61,7 +61,9 @@ impl Adam {
     pub fn update(&mut self, params: &[(String, Tensor)], grad_scale: f64) {
         self.step += 1;
         tch::no_grad(|| {
-            for (((_, p), (m, v)), &delay) in params.iter().zip(self.m.iter_mut().zip(self.v.iter_mut())).zip(&self.delays) {
+            for (((_, p), (m, v)), &delay) in
+                params.iter().zip(self.m.iter_mut().zip(self.v.iter_mut())).zip(&self.delays)
+            {
                 let g = p.grad();
                 let t = self.step - delay;
                 if !g.defined() || t <= 0 {
@@ -99,7 +101,11 @@ impl Adam {
                 let key = format!("{prefix}.{n}");
                 let src = find(&key).ok_or_else(|| format!("optimiser state lacks `{key}`"))?;
                 if src.size() != dst.size() {
-                    return Err(format!("optimiser state `{key}` has shape {:?}, expected {:?}", src.size(), dst.size()));
+                    return Err(format!(
+                        "optimiser state `{key}` has shape {:?}, expected {:?}",
+                        src.size(),
+                        dst.size()
+                    ));
                 }
                 tch::no_grad(|| dst.copy_(src));
             }

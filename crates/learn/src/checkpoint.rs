@@ -167,11 +167,9 @@ pub fn load_vars(dst: Vec<(String, Tensor)>, path: &Path) -> Result<()> {
 
 fn copy_vars(dst_vars: Vec<(String, Tensor)>, tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
     for (name, mut dst) in dst_vars {
-        let src = tensors
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| t)
-            .ok_or_else(|| LearnError::corrupt(path, format!("variable `{name}` missing: the network config differs")))?;
+        let src = tensors.iter().find(|(n, _)| *n == name).map(|(_, t)| t).ok_or_else(|| {
+            LearnError::corrupt(path, format!("variable `{name}` missing: the network config differs"))
+        })?;
         if src.size() != dst.size() {
             return Err(LearnError::corrupt(
                 path,
@@ -200,7 +198,13 @@ pub fn exists(out: &Path) -> bool {
 }
 
 /// Writes a checkpoint of `learner` after `episode` episodes into `out/checkpoint/`.
-pub fn save(out: &Path, learner: &Learner, episode: u64, best_validation: Option<f64>, wall_seconds: f64) -> Result<()> {
+pub fn save(
+    out: &Path,
+    learner: &Learner,
+    episode: u64,
+    best_validation: Option<f64>,
+    wall_seconds: f64,
+) -> Result<()> {
     let (cur, tmp, old) = dirs(out);
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
@@ -277,7 +281,10 @@ pub fn read_state(out: &Path) -> Result<(PathBuf, TrainState)> {
         }
         let got = crc_of(&p)?;
         if got != crc {
-            return Err(LearnError::corrupt(&p, format!("CRC-32C {got:08x} does not match the recorded {crc:08x} (truncated or altered)")));
+            return Err(LearnError::corrupt(
+                &p,
+                format!("CRC-32C {got:08x} does not match the recorded {crc:08x} (truncated or altered)"),
+            ));
         }
     }
     Ok((dir, state))
@@ -305,11 +312,19 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     // Found by the fuzzer too: counters near u64::MAX overflowed in the next step. No run comes
     // near 2^53 frames or steps.
     const COUNTER_MAX: u64 = 1 << 53;
-    if state.frames > COUNTER_MAX || state.grad_steps > COUNTER_MAX || state.episode > COUNTER_MAX || !(0..1 << 53).contains(&state.adam_step) {
-        return Err(LearnError::corrupt(&state_path, "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]"));
+    if state.frames > COUNTER_MAX
+        || state.grad_steps > COUNTER_MAX
+        || state.episode > COUNTER_MAX
+        || !(0..1 << 53).contains(&state.adam_step)
+    {
+        return Err(LearnError::corrupt(
+            &state_path,
+            "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]",
+        ));
     }
     let adam = read_tensors(&adam_path)?;
-    let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
+    let first =
+        RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
     for (k, u) in learner.units.iter_mut().enumerate() {
         u.adam.load_state(&adam, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
         u.replay.load(&dir.join(replay_file(k)))?;

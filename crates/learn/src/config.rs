@@ -277,7 +277,18 @@ fn is_one(x: &f64) -> bool {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { episodes: 10_000, eval_every: 100, eval_episodes: 20, eval_agents: 3, checkpoint_every: 50, threads: 1, init_from: None, init_scale: 1.0, freeze_batch_norm: false, mixer_warmup_steps: 0 }
+        Self {
+            episodes: 10_000,
+            eval_every: 100,
+            eval_episodes: 20,
+            eval_agents: 3,
+            checkpoint_every: 50,
+            threads: 1,
+            init_from: None,
+            init_scale: 1.0,
+            freeze_batch_norm: false,
+            mixer_warmup_steps: 0,
+        }
     }
 }
 
@@ -396,7 +407,11 @@ impl TrainConfig {
         check(n.conv_channels.iter().all(|&c| (1..=1024).contains(&c)), "network.conv_channels", "each in [1, 1024]")?;
         check(n.vector_layers.iter().all(|&c| (1..=4096).contains(&c)), "network.vector_layers", "each in [1, 4096]")?;
         check(n.head_layers.iter().all(|&c| (1..=8192).contains(&c)), "network.head_layers", "each in [1, 8192]")?;
-        check(n.kernel % 2 == 1 && n.kernel <= 15, "network.kernel", format!("must be odd and ≤ 15, got {}", n.kernel))?;
+        check(
+            n.kernel % 2 == 1 && n.kernel <= 15,
+            "network.kernel",
+            format!("must be odd and ≤ 15, got {}", n.kernel),
+        )?;
         check((1..=8).contains(&n.pool), "network.pool", format!("must be in [1, 8], got {}", n.pool))?;
         let side = crate::network::feature_side(self.env.observation.size, n.pool, n.conv_channels.len());
         check(
@@ -423,26 +438,54 @@ impl TrainConfig {
         )?;
 
         let d = &self.dqn;
-        check(d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma), "dqn.gamma", format!("must be in [0, 1), got {}", d.gamma))?;
+        check(
+            d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma),
+            "dqn.gamma",
+            format!("must be in [0, 1), got {}", d.gamma),
+        )?;
         check((1..=320).contains(&d.n_step), "dqn.n_step", format!("must be in [1, 320], got {}", d.n_step))?;
         check(
             d.learning_rate.is_finite() && d.learning_rate > 0.0 && d.learning_rate < 1.0,
             "dqn.learning_rate",
             format!("must be in (0, 1), got {}", d.learning_rate),
         )?;
-        check((0.0..1.0).contains(&d.adam_beta1), "dqn.adam_beta1", format!("must be in [0, 1), got {}", d.adam_beta1))?;
-        check((0.0..1.0).contains(&d.adam_beta2), "dqn.adam_beta2", format!("must be in [0, 1), got {}", d.adam_beta2))?;
+        check(
+            (0.0..1.0).contains(&d.adam_beta1),
+            "dqn.adam_beta1",
+            format!("must be in [0, 1), got {}", d.adam_beta1),
+        )?;
+        check(
+            (0.0..1.0).contains(&d.adam_beta2),
+            "dqn.adam_beta2",
+            format!("must be in [0, 1), got {}", d.adam_beta2),
+        )?;
         check(d.adam_eps.is_finite() && d.adam_eps > 0.0, "dqn.adam_eps", format!("must be > 0, got {}", d.adam_eps))?;
-        check((2..=65_536).contains(&d.batch_size), "dqn.batch_size", format!("must be in [2, 65536], got {}", d.batch_size))?;
+        check(
+            (2..=65_536).contains(&d.batch_size),
+            "dqn.batch_size",
+            format!("must be in [2, 65536], got {}", d.batch_size),
+        )?;
         check(d.target_update_every >= 1, "dqn.target_update_every", "must be ≥ 1")?;
         check(
             d.replay_ratio.is_finite() && d.replay_ratio > 0.0 && d.replay_ratio <= 64.0,
             "dqn.replay_ratio",
             format!("must be in (0, 64], got {}", d.replay_ratio),
         )?;
-        check(d.huber_delta.is_finite() && d.huber_delta > 0.0, "dqn.huber_delta", format!("must be > 0, got {}", d.huber_delta))?;
-        check(d.reward_scale.is_finite() && d.reward_scale > 0.0, "dqn.reward_scale", format!("must be > 0, got {}", d.reward_scale))?;
-        check(d.grad_clip_norm.is_finite() && d.grad_clip_norm >= 0.0, "dqn.grad_clip_norm", "must be ≥ 0 (0 disables)")?;
+        check(
+            d.huber_delta.is_finite() && d.huber_delta > 0.0,
+            "dqn.huber_delta",
+            format!("must be > 0, got {}", d.huber_delta),
+        )?;
+        check(
+            d.reward_scale.is_finite() && d.reward_scale > 0.0,
+            "dqn.reward_scale",
+            format!("must be > 0, got {}", d.reward_scale),
+        )?;
+        check(
+            d.grad_clip_norm.is_finite() && d.grad_clip_norm >= 0.0,
+            "dqn.grad_clip_norm",
+            "must be ≥ 0 (0 disables)",
+        )?;
 
         let x = &self.exploration;
         unit(x.start, "exploration.start")?;
@@ -452,14 +495,26 @@ impl TrainConfig {
         check(x.mid_frames <= x.end_frames, "exploration.mid_frames", "must be ≤ exploration.end_frames")?;
 
         let r = &self.replay;
-        check(r.capacity >= d.batch_size, "replay.capacity", format!("must hold at least one batch ({})", d.batch_size))?;
+        check(
+            r.capacity >= d.batch_size,
+            "replay.capacity",
+            format!("must hold at least one batch ({})", d.batch_size),
+        )?;
         check(r.capacity <= 100_000_000, "replay.capacity", "at most 100 000 000")?;
         check((1..=1024).contains(&r.keyframe_every), "replay.keyframe_every", "must be in [1, 1024]")?;
 
         let t = &self.train;
         check(t.episodes >= 1, "train.episodes", "at least one episode")?;
-        check(t.eval_every == 0 || t.eval_episodes >= 1, "train.eval_episodes", "at least one episode when validating")?;
-        check((1..=64).contains(&t.eval_agents), "train.eval_agents", format!("must be in [1, 64], got {}", t.eval_agents))?;
+        check(
+            t.eval_every == 0 || t.eval_episodes >= 1,
+            "train.eval_episodes",
+            "at least one episode when validating",
+        )?;
+        check(
+            (1..=64).contains(&t.eval_agents),
+            "train.eval_agents",
+            format!("must be in [1, 64], got {}", t.eval_agents),
+        )?;
         check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;
         check(t.threads <= 256, "train.threads", "at most 256")?;
         if !self.method.parts().any_team_size {
@@ -481,7 +536,11 @@ impl TrainConfig {
                 format!(
                     "starts the per-UAV network(s) of vdn, qmix or indi from an MSTA model; {} has {}",
                     self.method.name(),
-                    if self.method == Method::Joint { "one network over the joint observation" } else { "nothing to start from" }
+                    if self.method == Method::Joint {
+                        "one network over the joint observation"
+                    } else {
+                        "nothing to start from"
+                    }
                 ),
             )?;
         }
@@ -502,8 +561,16 @@ impl TrainConfig {
         )?;
         let m = &self.mixer;
         check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
-        check((1..=4096).contains(&m.hyper_hidden), "mixer.hyper_hidden", format!("must be in [1, 4096], got {}", m.hyper_hidden))?;
-        check((1..=64).contains(&m.state_pool), "mixer.state_pool", format!("must be in [1, 64], got {}", m.state_pool))?;
+        check(
+            (1..=4096).contains(&m.hyper_hidden),
+            "mixer.hyper_hidden",
+            format!("must be in [1, 4096], got {}", m.hyper_hidden),
+        )?;
+        check(
+            (1..=64).contains(&m.state_pool),
+            "mixer.state_pool",
+            format!("must be in [1, 64], got {}", m.state_pool),
+        )?;
         if d.backend == Backend::Native {
             self.native_arch()?;
         }
@@ -515,7 +582,8 @@ impl TrainConfig {
     pub fn native_arch(&self) -> Result<crate::native::Arch> {
         let parts = self.method.parts();
         check(
-            matches!(parts.mixer, crate::method::Mixer::None | crate::method::Mixer::Sum) && parts.agents != crate::method::Agents::Joint,
+            matches!(parts.mixer, crate::method::Mixer::None | crate::method::Mixer::Sum)
+                && parts.agents != crate::method::Agents::Joint,
             "dqn.backend",
             format!("\"native\" trains msta, indi and vdn; {} needs backend = \"tch\"", self.method.name()),
         )?;
@@ -525,7 +593,8 @@ impl TrainConfig {
             "\"native\" trains batch norm in training mode only; train.freeze_batch_norm needs backend = \"tch\"",
         )?;
         let shape = crate::network::NetShape::of_run(self, &crate::features::VectorInput::new(self));
-        crate::native::Arch::new(&self.network, shape).map_err(|e| LearnError::config("dqn.backend", format!("{e}; use backend = \"tch\"")))
+        crate::native::Arch::new(&self.network, shape)
+            .map_err(|e| LearnError::config("dqn.backend", format!("{e}; use backend = \"tch\"")))
     }
 }
 
@@ -574,14 +643,23 @@ mod tests {
             let ok = format!("method = \"{m}\"\n[env.uav]\nagents = 3\n");
             TrainConfig::from_toml_str(&ok, Path::new("x.toml")).unwrap();
         }
-        let e = TrainConfig::from_toml_str("method = \"indi\"\n[env.uav]\nagents = 3\n[train]\neval_agents = 2\n", Path::new("x.toml"))
-            .unwrap_err();
+        let e = TrainConfig::from_toml_str(
+            "method = \"indi\"\n[env.uav]\nagents = 3\n[train]\neval_agents = 2\n",
+            Path::new("x.toml"),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("train.eval_agents"), "{e}");
-        let e = TrainConfig::from_toml_str("method = \"joint\"\n[env.uav]\nagents = 3\n[train]\ninit_from = \"m\"\n", Path::new("x.toml"))
-            .unwrap_err();
+        let e = TrainConfig::from_toml_str(
+            "method = \"joint\"\n[env.uav]\nagents = 3\n[train]\ninit_from = \"m\"\n",
+            Path::new("x.toml"),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("train.init_from"), "{e}");
-        let e = TrainConfig::from_toml_str("method = \"joint\"\n[env.uav]\nagents = 7\nkind = \"multi-copter\"\n", Path::new("x.toml"))
-            .unwrap_err();
+        let e = TrainConfig::from_toml_str(
+            "method = \"joint\"\n[env.uav]\nagents = 7\nkind = \"multi-copter\"\n",
+            Path::new("x.toml"),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("16384"), "{e}");
     }
 }

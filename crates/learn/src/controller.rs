@@ -58,7 +58,14 @@ impl NetInputs {
 
 /// Greedy actions of every UAV of `env` from their rendered observations `obs`, for `method`
 /// with its networks `nets` (one, or one per UAV for INDI); batch norms in inference mode.
-pub fn greedy_team(method: Method, nets: &[&QNetwork], input: &VectorInput, env: &Env, obs: &Observations, out: &mut [usize]) {
+pub fn greedy_team(
+    method: Method,
+    nets: &[&QNetwork],
+    input: &VectorInput,
+    env: &Env,
+    obs: &Observations,
+    out: &mut [usize],
+) {
     let agents = env.agents();
     let shape = env.observation_shape();
     let (il, vl) = (shape.image_len(), shape.vector_len);
@@ -102,7 +109,14 @@ fn argmax_rows(net: &QNetwork, x: &NetInputs) -> Vec<i64> {
 
 /// The actions of `batch` transitions of `agents` UAVs (`[batch · agents]`, UAV-minor) as the
 /// network's output indices `[rows, 1]`: per UAV, or one joint action per transition.
-pub fn action_indices(joint: bool, actions: &[i64], batch: usize, agents: usize, n_actions: usize, device: Device) -> Tensor {
+pub fn action_indices(
+    joint: bool,
+    actions: &[i64],
+    batch: usize,
+    agents: usize,
+    n_actions: usize,
+    device: Device,
+) -> Tensor {
     let idx: Vec<i64> = if joint {
         actions[..batch * agents]
             .chunks_exact(agents)

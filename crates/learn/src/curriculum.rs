@@ -28,7 +28,10 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     let mismatch = |what: &str| {
         LearnError::config(
             "train.init_from",
-            format!("{} was trained with another {what} than this run's; the curriculum needs the same", path.display()),
+            format!(
+                "{} was trained with another {what} than this run's; the curriculum needs the same",
+                path.display()
+            ),
         )
     };
     if mcfg.method != Method::Msta {
@@ -82,7 +85,10 @@ fn copy_widening(src: &QNetwork, dst: &mut QNetwork, path: &Path) -> Result<()> 
         let k = ss.len();
         let widened = k == ds.len() && k >= 1 && ss[..k - 1] == ds[..k - 1] && ss[k - 1] < ds[k - 1];
         if !widened {
-            return Err(LearnError::corrupt(path, format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}")));
+            return Err(LearnError::corrupt(
+                path,
+                format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}"),
+            ));
         }
         tch::no_grad(|| {
             // A weight matrix reads the new inputs with zeros; a vector (batch norm) keeps its

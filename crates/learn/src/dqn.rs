@@ -166,7 +166,9 @@ impl Learner {
         if cfg.dqn.backend == Backend::Native && device != Device::Cpu {
             return Err(LearnError::config(
                 "dqn.backend",
-                format!("\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"),
+                format!(
+                    "\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"
+                ),
             ));
         }
         tch::manual_seed(cfg.seed as i64);
@@ -175,7 +177,13 @@ impl Learner {
         let agents = env.uav.agents;
         let input = VectorInput::new(cfg);
         let shape = NetShape::of_run(cfg, &input);
-        let state = StateShape { height: env.fire.height, width: env.fire.width, pool: cfg.mixer.state_pool, agents, kind: env.uav.kind };
+        let state = StateShape {
+            height: env.fire.height,
+            width: env.fire.width,
+            pool: cfg.mixer.state_pool,
+            agents,
+            kind: env.uav.kind,
+        };
         let mixer = TeamMixer::new(parts.mixer, &cfg.mixer, agents, state.len(), device);
         let mut target_mixer = TeamMixer::new(parts.mixer, &cfg.mixer, agents, state.len(), device);
         target_mixer.copy_from(&mixer)?;
@@ -203,7 +211,17 @@ impl Learner {
             .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20));
             let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
             rng.set_stream(REPLAY_STREAM + u as u64);
-            units.push(Unit { prefix, online, target, adam, params, replay, rng, batch: Batch::default(), native: None });
+            units.push(Unit {
+                prefix,
+                online,
+                target,
+                adam,
+                params,
+                replay,
+                rng,
+                batch: Batch::default(),
+                native: None,
+            });
         }
         if d.backend == Backend::Native {
             let arch = cfg.native_arch()?;
@@ -319,9 +337,17 @@ impl Learner {
             let uavs = u * per_unit..(u + 1) * per_unit;
             let native = self.units[u].native.as_mut().expect("every unit is native or none");
             native.vectors.clear();
-            self.input.fill(&obs.vectors[uavs.start * vl..uavs.end * vl], vl, &env.poses()[uavs.clone()], &mut native.vectors);
+            self.input.fill(
+                &obs.vectors[uavs.start * vl..uavs.end * vl],
+                vl,
+                &env.poses()[uavs.clone()],
+                &mut native.vectors,
+            );
             let images = &obs.images[uavs.start * il..uavs.end * il];
-            native.net.greedy(images, &native.vectors, uavs.len(), &mut out[uavs]).expect("observations fit the network of their own config");
+            native
+                .net
+                .greedy(images, &native.vectors, uavs.len(), &mut out[uavs])
+                .expect("observations fit the network of their own config");
         }
     }
 
@@ -415,7 +441,11 @@ impl Learner {
         unit.adam.step += 1;
         // The batch comes from the learner's own replay and the network from its own config.
         let out = native.net.step(&batch, &cfg, unit.adam.step).expect("the sampled batch fits the network");
-        native.net.online.store(&native.net.arch, &unit.online).expect("the native and libtorch networks share one config");
+        native
+            .net
+            .online
+            .store(&native.net.arch, &unit.online)
+            .expect("the native and libtorch networks share one config");
         out
     }
 
@@ -431,7 +461,8 @@ impl Learner {
         let nq = if joint { 1 } else { n as i64 };
         let to = |v: &[f32], dims: &[i64]| Tensor::from_slice(v).view(dims).to_device(self.device);
         let x = NetInputs::new(&self.input, joint, bs, n, &b.images, &b.vectors, vl, &b.poses, &unit.online);
-        let x_next = NetInputs::new(&self.input, joint, bs, n, &b.next_images, &b.next_vectors, vl, &b.next_poses, &unit.online);
+        let x_next =
+            NetInputs::new(&self.input, joint, bs, n, &b.next_images, &b.next_vectors, vl, &b.next_poses, &unit.online);
         let actions = action_indices(joint, &b.actions, bs, n, self.cfg.env.uav.kind.n_actions(), self.device);
         let rewards = to(&b.rewards, &[bs as i64]);
         let terminal = to(&b.terminal, &[bs as i64]);
@@ -455,7 +486,16 @@ impl Learner {
         let y = tch::no_grad(|| {
             let q_next_online = unit.online.forward(&x_next.images, &x_next.vectors, false);
             let q_next_target = unit.target.forward(&x_next.images, &x_next.vectors, false);
-            double_dqn_targets(&self.target_mixer, &q_next_online, &q_next_target, next_state.as_ref(), &rewards, &terminal, &discounts, nq)
+            double_dqn_targets(
+                &self.target_mixer,
+                &q_next_online,
+                &q_next_target,
+                next_state.as_ref(),
+                &rewards,
+                &terminal,
+                &discounts,
+                nq,
+            )
         });
         let loss = q_sa.huber_loss(&y, Reduction::Mean, self.cfg.dqn.huber_delta);
         let q_mean = q_sa.detach().mean(Kind::Float).double_value(&[]);
@@ -521,7 +561,7 @@ mod tests {
         // Two transitions of three UAVs, two actions; rows are UAV-minor.
         #[rustfmt::skip]
         let online = [1.0f32, 2.0,   3.0, 0.0,   0.5, 0.6,     // transition 0: argmax 1, 0, 1
-                      9.0, 1.0,   0.0, 4.0,   2.0, 2.5];     // transition 1: argmax 0, 1, 1
+                      9.0, 1.0,   0.0, 4.0,   2.0, 2.5]; // transition 1: argmax 0, 1, 1
         #[rustfmt::skip]
         let target = [10.0f32, 20.0,   30.0, 40.0,   50.0, 60.0,
                       1.0, 2.0,   3.0, 4.0,   5.0, 6.0];

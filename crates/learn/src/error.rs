@@ -50,7 +50,9 @@ pub enum LearnError {
     #[error("device `{0}` is not available: libtorch sees no CUDA GPU (use --device cpu)")]
     NoDevice(String),
     /// Another process holds the run directory's lock ([`crate::lock`]).
-    #[error("{path} is locked by another `firefront train` writing to this directory ({holder}): wait for it to finish or stop it, or choose another --out")]
+    #[error(
+        "{path} is locked by another `firefront train` writing to this directory ({holder}): wait for it to finish or stop it, or choose another --out"
+    )]
     Locked {
         /// The lock file.
         path: PathBuf,

@@ -27,8 +27,8 @@
 //! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
 //! the team network's, which the curriculum ([`crate::curriculum`]) relies on.
 
-use firefront_sim::{Pose, UavKind};
 use firefront_sim::uav::wrap_angle;
+use firefront_sim::{Pose, UavKind};
 
 use crate::config::TrainConfig;
 
@@ -96,7 +96,12 @@ impl VectorInput {
             };
             if self.pose_input {
                 let (s, c) = heading.sin_cos();
-                out.extend_from_slice(&[(p.x / self.height - 0.5) as f32, (p.y / self.width - 0.5) as f32, c as f32, s as f32]);
+                out.extend_from_slice(&[
+                    (p.x / self.height - 0.5) as f32,
+                    (p.y / self.width - 0.5) as f32,
+                    c as f32,
+                    s as f32,
+                ]);
             }
             if self.centre_input {
                 let (dx, dy) = (self.height / 2.0 - p.x, self.width / 2.0 - p.y);
@@ -141,7 +146,10 @@ mod tests {
         assert_eq!(input.others, 0, "MSTA sees no other UAV");
         // Two UAVs of a 3-UAV team (env vectors of 1 + 4·2 = 9 floats): only [φ] is kept.
         let env_vec: Vec<f32> = (0..18).map(|v| v as f32).collect();
-        let poses = [Pose { x: 50.0, y: 25.0, psi: 0.0, phi: 0.1 }, Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 }];
+        let poses = [
+            Pose { x: 50.0, y: 25.0, psi: 0.0, phi: 0.1 },
+            Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 },
+        ];
         let mut out = Vec::new();
         input.fill(&env_vec, 9, &poses, &mut out);
         let want = [0.0, 0.0, -0.25, 1.0, 0.0, 9.0, -0.5, 0.5, 0.0, 1.0];

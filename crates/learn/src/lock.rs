@@ -32,7 +32,13 @@ impl RunLock {
     /// the lock file and its holder when another process holds it.
     pub fn acquire(dir: &Path) -> Result<Self> {
         let path = dir.join(LOCK_FILE);
-        let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(LearnError::io(&path))?;
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(LearnError::io(&path))?;
         match fs4::FileExt::try_lock(&file) {
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
@@ -47,13 +53,15 @@ impl RunLock {
                     std::thread::sleep(std::time::Duration::from_millis(50));
                 }
                 let holder = holder.trim();
-                let holder = if holder.is_empty() { "a process that is just starting".to_string() } else { holder.to_string() };
+                let holder =
+                    if holder.is_empty() { "a process that is just starting".to_string() } else { holder.to_string() };
                 return Err(LearnError::Locked { path, holder });
             }
             Err(fs4::TryLockError::Error(e)) => return Err(LearnError::Io { path, source: e }),
         }
         let since = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default();
+        let host =
+            std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default();
         let line = format!(
             "pid {}{}, started {} by `firefront train`\n",
             std::process::id(),

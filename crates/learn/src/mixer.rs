@@ -62,8 +62,8 @@ impl QmixNet {
             for (name, mut t) in self.vs.variables() {
                 let fill = match name.as_str() {
                     "hyper_w1.1.bias" | "hyper_w2.1.bias" => unit,
-                    "hyper_w1.1.weight" | "hyper_w2.1.weight" | "hyper_b1.weight" | "hyper_b1.bias" | "value.1.weight"
-                    | "value.1.bias" => 0.0,
+                    "hyper_w1.1.weight" | "hyper_w2.1.weight" | "hyper_b1.weight" | "hyper_b1.bias"
+                    | "value.1.weight" | "value.1.bias" => 0.0,
                     _ => continue,
                 };
                 let _ = t.fill_(fill);

@@ -187,7 +187,8 @@ mod tests {
         let shape = NetShape::new(obs, vlen, kind);
         let net = QNetwork::new(cfg, shape, Device::Cpu);
         let b = 3;
-        let img = Tensor::rand([b, obs.channels() as i64, obs.size as i64, obs.size as i64], (Kind::Float, Device::Cpu));
+        let img =
+            Tensor::rand([b, obs.channels() as i64, obs.size as i64, obs.size as i64], (Kind::Float, Device::Cpu));
         let vec = Tensor::rand([b, vlen as i64], (Kind::Float, Device::Cpu));
         for train in [true, false] {
             let q = tch::no_grad(|| net.forward(&img, &vec, train));

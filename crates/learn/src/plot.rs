@@ -101,12 +101,21 @@ pub struct Panel {
 impl Panel {
     /// An empty chart with a caption and axis labels, legend top right.
     pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
-        Self { title: title.into(), x_label: x_label.into(), y_label: y_label.into(), lines: vec![], bands: vec![], references: vec![], legend: Corner::UpperRight }
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            lines: vec![],
+            bands: vec![],
+            references: vec![],
+            legend: Corner::UpperRight,
+        }
     }
 
     /// The series drawn (lines and references), as listed in the SVG's `<desc>`.
     pub fn series_names(&self) -> Vec<String> {
-        let lines = self.lines.iter().enumerate().map(|(k, l)| l.label.clone().unwrap_or_else(|| format!("(unlabelled {k})")));
+        let lines =
+            self.lines.iter().enumerate().map(|(k, l)| l.label.clone().unwrap_or_else(|| format!("(unlabelled {k})")));
         lines.chain(self.references.iter().map(|(l, v)| format!("{l} {v}"))).collect()
     }
 }
@@ -162,11 +171,18 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>
 where
     DB::ErrorType: 'static,
 {
-    let xs = panel.lines.iter().flat_map(|l| l.points.iter()).chain(panel.bands.iter().flat_map(|b| b.lower.iter())).map(|p| p.0);
+    let xs = panel
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter())
+        .chain(panel.bands.iter().flat_map(|b| b.lower.iter()))
+        .map(|p| p.0);
     let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     let (x0, x1) = if x0.is_finite() { (x0, if x1 > x0 { x1 } else { x0 + 1.0 }) } else { (0.0, 1.0) };
     let ys = panel.lines.iter().flat_map(|l| l.points.iter().map(|p| p.1));
-    let ys = ys.chain(panel.bands.iter().flat_map(|b| b.upper.iter().map(|p| p.1))).chain(panel.references.iter().map(|r| r.1));
+    let ys = ys
+        .chain(panel.bands.iter().flat_map(|b| b.upper.iter().map(|p| p.1)))
+        .chain(panel.references.iter().map(|r| r.1));
     let y_max = ys.filter(|y| y.is_finite()).fold(0.0f64, f64::max);
     let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
     let mut chart = ChartBuilder::on(area)
@@ -200,12 +216,17 @@ where
             _ => c.stroke_width(2),
         };
         let ann = match l.style {
-            LineStyle::Dashed => chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(err)?,
-            LineStyle::Markers => chart.draw_series(LineSeries::new(l.points.iter().copied(), style).point_size(3)).map_err(err)?,
+            LineStyle::Dashed => {
+                chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(err)?
+            }
+            LineStyle::Markers => {
+                chart.draw_series(LineSeries::new(l.points.iter().copied(), style).point_size(3)).map_err(err)?
+            }
             _ => chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(err)?,
         };
         if let Some(label) = &l.label {
-            let legend_style = if l.style == LineStyle::Faint { c.mix(0.35).stroke_width(3) } else { c.stroke_width(3) };
+            let legend_style =
+                if l.style == LineStyle::Faint { c.mix(0.35).stroke_width(3) } else { c.stroke_width(3) };
             ann.label(label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], legend_style));
         }
     }
@@ -265,8 +286,11 @@ impl TrainLog {
     pub fn read(path: &std::path::Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().with_context(|| format!("{} is empty", path.display()))?.split(',').collect();
-        let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("{} has no `{name}` column", path.display()));
+        let header: Vec<&str> =
+            lines.next().with_context(|| format!("{} is empty", path.display()))?.split(',').collect();
+        let col = |name: &str| {
+            header.iter().position(|h| *h == name).with_context(|| format!("{} has no `{name}` column", path.display()))
+        };
         let (ce, cw, cs) = (col("episode")?, col("wall_s")?, col("score")?);
         let cv = [col("val_all")?, col("val_best")?, col("val_intermediate")?, col("val_worst")?];
         let mut log = Self::default();
@@ -317,7 +341,8 @@ pub fn moving_average(v: &[f64], w: usize) -> Vec<f64> {
 pub fn parse_references(refs: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
     refs.iter()
         .map(|r| {
-            let (label, value) = r.split_once('=').with_context(|| format!("--reference `{r}`: expected LABEL=VALUE"))?;
+            let (label, value) =
+                r.split_once('=').with_context(|| format!("--reference `{r}`: expected LABEL=VALUE"))?;
             Ok((label.to_string(), value.parse::<f64>().with_context(|| format!("--reference `{r}`: bad value"))?))
         })
         .collect()
@@ -330,12 +355,27 @@ pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
     let mut panel = Panel::new(args.title.clone(), "training episode", "score (fire miss, lower is better)");
     panel.references = parse_references(&args.reference)?;
     let zip = |ys: &[f64]| log.episode.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
-    panel.lines.push(Line { label: Some("training score (ε-greedy)".into()), points: zip(&log.score), style: LineStyle::Faint, colour: 0 });
+    panel.lines.push(Line {
+        label: Some("training score (ε-greedy)".into()),
+        points: zip(&log.score),
+        style: LineStyle::Faint,
+        colour: 0,
+    });
     let avg = moving_average(&log.score, args.window);
-    panel.lines.push(Line { label: Some(format!("moving average over {} episodes", args.window.max(1))), points: zip(&avg), style: LineStyle::Solid, colour: 0 });
+    panel.lines.push(Line {
+        label: Some(format!("moving average over {} episodes", args.window.max(1))),
+        points: zip(&avg),
+        style: LineStyle::Solid,
+        colour: 0,
+    });
     if !log.validation.is_empty() {
         let pts = log.validation.iter().map(|v| (v.0, v.2[0])).collect();
-        panel.lines.push(Line { label: Some("validation All (greedy)".into()), points: pts, style: LineStyle::Markers, colour: 1 });
+        panel.lines.push(Line {
+            label: Some("validation All (greedy)".into()),
+            points: pts,
+            style: LineStyle::Markers,
+            colour: 1,
+        });
     }
     svg(&[panel], (820, 500))
 }
@@ -354,7 +394,12 @@ mod tests {
     #[test]
     fn svg_lists_its_series_and_is_deterministic() {
         let mut p = Panel::new("t", "x", "y");
-        p.lines.push(Line { label: Some("a & b".into()), points: vec![(0.0, 0.5), (1.0, 0.25)], style: LineStyle::Markers, colour: 0 });
+        p.lines.push(Line {
+            label: Some("a & b".into()),
+            points: vec![(0.0, 0.5), (1.0, 0.25)],
+            style: LineStyle::Markers,
+            colour: 0,
+        });
         p.lines.push(Line { label: None, points: vec![(0.0, 0.1), (1.0, 0.2)], style: LineStyle::Dashed, colour: 1 });
         p.bands.push(Band { lower: vec![(0.0, 0.1), (1.0, 0.1)], upper: vec![(0.0, 0.3), (1.0, 0.3)], colour: 0 });
         p.references.push(("paper".into(), 0.23));
@@ -367,7 +412,10 @@ mod tests {
     #[test]
     fn moving_average_and_best_validation() {
         assert_eq!(moving_average(&[1.0, 3.0, 5.0], 2), vec![1.0, 2.0, 4.0]);
-        let log = TrainLog { validation: vec![(1.0, 1.0, [0.5; 4]), (2.0, 2.0, [0.3; 4]), (3.0, 3.0, [0.3; 4])], ..Default::default() };
+        let log = TrainLog {
+            validation: vec![(1.0, 1.0, [0.5; 4]), (2.0, 2.0, [0.3; 4]), (3.0, 3.0, [0.3; 4])],
+            ..Default::default()
+        };
         assert_eq!(log.best_validation().unwrap().0, 2.0);
     }
 }

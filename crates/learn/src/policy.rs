@@ -116,7 +116,9 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
     if !cfg_path.is_file() || !weights.is_file() {
         return Err(LearnError::corrupt(
             &dir,
-            format!("a model directory needs `{CONFIG_FILE}` and `{MODEL_FILE}` (as written by `firefront train` in OUT/model/)"),
+            format!(
+                "a model directory needs `{CONFIG_FILE}` and `{MODEL_FILE}` (as written by `firefront train` in OUT/model/)"
+            ),
         ));
     }
     let cfg = TrainConfig::load(&cfg_path)?;

@@ -38,7 +38,13 @@ pub fn cpu_network() -> NetworkConfig {
 
 /// A tiny network for tests (on an 8-pixel observation).
 pub fn tiny_network() -> NetworkConfig {
-    NetworkConfig { conv_channels: vec![4, 4], head_layers: vec![16], vector_layers: vec![8], pose_input: true, ..NetworkConfig::default() }
+    NetworkConfig {
+        conv_channels: vec![4, 4],
+        head_layers: vec![16],
+        vector_layers: vec![8],
+        pose_input: true,
+        ..NetworkConfig::default()
+    }
 }
 
 /// The CPU preset for MSTA with `kind` (the run length and schedule are in the config files).

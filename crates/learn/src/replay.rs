@@ -198,7 +198,12 @@ impl ReplayMemory {
             total: 0,
             kf_total: 0,
             renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
-            scratch: Scratch { belief: vec![0; cells], seen: vec![NEVER; cells], age: vec![0; cells], last_actions: Vec::new() },
+            scratch: Scratch {
+                belief: vec![0; cells],
+                seen: vec![NEVER; cells],
+                age: vec![0; cells],
+                last_actions: Vec::new(),
+            },
             scratch_frame: None,
             view: None,
             state: None,
@@ -541,7 +546,14 @@ impl ReplayMemory {
     /// Samples `size` transitions uniformly (with replacement) into `batch`, each spanning up
     /// to `n_step` steps discounted by `gamma` (1: the one-step transitions of the paper).
     /// Returns `false` (and samples nothing) when no transition is stored yet.
-    pub fn sample(&mut self, size: usize, n_step: usize, gamma: f64, rng: &mut impl rand::Rng, batch: &mut Batch) -> bool {
+    pub fn sample(
+        &mut self,
+        size: usize,
+        n_step: usize,
+        gamma: f64,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+    ) -> bool {
         let lo = self.oldest();
         if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
             return false;
@@ -655,7 +667,10 @@ impl ReplayMemory {
         put(&self.kf_belief)?;
         put(&self.kf_age)?;
         w.flush().map_err(LearnError::io(path))?;
-        w.into_inner().map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?.sync_all().map_err(LearnError::io(path))
+        w.into_inner()
+            .map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?
+            .sync_all()
+            .map_err(LearnError::io(path))
     }
 
     /// Reads a memory written by [`Self::save`] into this one, which must have been created
@@ -734,7 +749,7 @@ fn get_more(r: &mut impl Read, buf: &mut [u8]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use firefront_sim::{Observations, ObservationConfig};
+    use firefront_sim::{ObservationConfig, Observations};
     use rand::SeedableRng;
 
     fn cfg(kind: UavKind, agents: usize, obs: ObservationConfig) -> EnvConfig {
@@ -881,7 +896,8 @@ mod tests {
         let state = StateShape { height: 100, width: 100, pool: 4, agents: 3, kind: UavKind::MultiCopter };
         let mut env = Env::new(c.clone()).unwrap();
         let plain = [ReplayMemory::new(&c, 500, 7).with_state(state), ReplayMemory::new(&c, 500, 7).with_view(2)];
-        let mut mems: Vec<[ReplayMemory; 2]> = plain.iter().map(|m| [m.clone(), m.clone().with_cache(1 << 30)]).collect();
+        let mut mems: Vec<[ReplayMemory; 2]> =
+            plain.iter().map(|m| [m.clone(), m.clone().with_cache(1 << 30)]).collect();
         assert!(mems.iter().all(|[a, b]| !a.caches() && b.caches()));
         assert!(!plain[0].clone().with_cache(100 * 1024).caches(), "500 frames × 3 × 256 floats do not fit in 100 KiB");
         // The budget holds whatever a render becomes: a view set after the cache shrinks it.
@@ -909,13 +925,27 @@ mod tests {
                             assert!(a.sample(48, n_step, 0.9, &mut ra, &mut ba));
                             assert!(b.sample(48, n_step, 0.9, &mut rb, &mut bb));
                             assert_eq!(ba.frames, bb.frames);
-                            for (x, y) in [(&ba.images, &bb.images), (&ba.next_images, &bb.next_images), (&ba.vectors, &bb.vectors)]
-                                .into_iter()
-                                .chain([(&ba.next_vectors, &bb.next_vectors), (&ba.states, &bb.states), (&ba.next_states, &bb.next_states)])
-                            {
-                                assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "frames {:?}", ba.frames);
+                            for (x, y) in [
+                                (&ba.images, &bb.images),
+                                (&ba.next_images, &bb.next_images),
+                                (&ba.vectors, &bb.vectors),
+                            ]
+                            .into_iter()
+                            .chain([
+                                (&ba.next_vectors, &bb.next_vectors),
+                                (&ba.states, &bb.states),
+                                (&ba.next_states, &bb.next_states),
+                            ]) {
+                                assert!(
+                                    x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),
+                                    "frames {:?}",
+                                    ba.frames
+                                );
                             }
-                            assert_eq!((&ba.rewards, &ba.discounts, &ba.actions), (&bb.rewards, &bb.discounts, &bb.actions));
+                            assert_eq!(
+                                (&ba.rewards, &ba.discounts, &ba.actions),
+                                (&bb.rewards, &bb.discounts, &bb.actions)
+                            );
                         }
                     }
                 }

@@ -78,7 +78,11 @@ pub fn parse_device(name: &str) -> crate::error::Result<Device> {
         "cuda" | "gpu" if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
         n if n.starts_with("cuda:") && tch::Cuda::is_available() => {
             let k: usize = n[5..].parse().map_err(|_| crate::error::LearnError::NoDevice(n.into()))?;
-            if (k as i64) < tch::Cuda::device_count() { Ok(Device::Cuda(k)) } else { Err(crate::error::LearnError::NoDevice(n.into())) }
+            if (k as i64) < tch::Cuda::device_count() {
+                Ok(Device::Cuda(k))
+            } else {
+                Err(crate::error::LearnError::NoDevice(n.into()))
+            }
         }
         n => Err(crate::error::LearnError::NoDevice(n.into())),
     }
@@ -100,14 +104,24 @@ pub fn train_seed(seed: u64, episode: u64) -> u64 {
 
 /// Validation scores of the greedy network(s) `nets` of a run of `cfg`: one episode per seed
 /// of the first `episodes` validation seeds, with a team of `agents`.
-pub fn validate(nets: &[&QNetwork], cfg: &TrainConfig, episodes: usize, agents: usize) -> crate::error::Result<Vec<f64>> {
+pub fn validate(
+    nets: &[&QNetwork],
+    cfg: &TrainConfig,
+    episodes: usize,
+    agents: usize,
+) -> crate::error::Result<Vec<f64>> {
     let input = crate::features::VectorInput::new(cfg);
     validate_by(cfg, episodes, agents, |env, obs, actions| greedy_team(cfg.method, nets, &input, env, obs, actions))
 }
 
 /// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
 /// on the native copies of the networks with `dqn.backend = "native"`).
-fn validate_by(cfg: &TrainConfig, episodes: usize, agents: usize, mut act: impl FnMut(&Env, &Observations, &mut [usize])) -> crate::error::Result<Vec<f64>> {
+fn validate_by(
+    cfg: &TrainConfig,
+    episodes: usize,
+    agents: usize,
+    mut act: impl FnMut(&Env, &Observations, &mut [usize]),
+) -> crate::error::Result<Vec<f64>> {
     let mut env_cfg = cfg.env.clone();
     env_cfg.uav.agents = agents;
     let mut env = Env::new(env_cfg)?;
@@ -166,7 +180,9 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
     ];
     for (name, same) in sections {
         if !same {
-            bail!("--resume: `{name}` in the config differs from the checkpoint's; only [train] may change when resuming");
+            bail!(
+                "--resume: `{name}` in the config differs from the checkpoint's; only [train] may change when resuming"
+            );
         }
     }
     Ok(())
@@ -198,11 +214,17 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         best = state.best_validation;
         wall_before = state.wall_seconds;
         truncate_csv(&out.join("train.csv"), episode)?;
-        tracing::info!("resumed {} at episode {episode} ({} frames, {} gradient steps)", out.display(), learner.frames, learner.grad_steps);
+        tracing::info!(
+            "resumed {} at episode {episode} ({} frames, {} gradient steps)",
+            out.display(),
+            learner.frames,
+            learner.grad_steps
+        );
     } else if checkpoint::exists(out) {
         bail!("{} already holds a training run: pass --resume to continue it, or choose another --out", out.display());
     } else if let Some(from) = &cfg.train.init_from {
-        crate::curriculum::init_from(&mut learner, from).with_context(|| format!("train.init_from = {}", from.display()))?;
+        crate::curriculum::init_from(&mut learner, from)
+            .with_context(|| format!("train.init_from = {}", from.display()))?;
         tracing::info!("agent network(s) start from the MSTA model {}", from.display());
     }
     checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
@@ -269,7 +291,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
 
         let mut val = None;
         if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
-            let scores = validate_by(&cfg, cfg.train.eval_episodes, cfg.train.eval_agents, |env, obs, a| learner.greedy(env, obs, a))?;
+            let scores = validate_by(&cfg, cfg.train.eval_episodes, cfg.train.eval_agents, |env, obs, a| {
+                learner.greedy(env, obs, a)
+            })?;
             let s = summarize(&scores);
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {

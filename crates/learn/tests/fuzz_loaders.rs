@@ -174,7 +174,8 @@ fn read_input(dir: &Path) -> Input {
 /// The seed corpus of `target`: every sub-directory (or file) of `tests/fuzz-corpus/<target>/`.
 fn corpus(target: &str) -> Vec<Input> {
     let dir = crate_dir().join("tests/fuzz-corpus").join(target);
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir).map(|d| d.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+    let mut paths: Vec<PathBuf> =
+        std::fs::read_dir(&dir).map(|d| d.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
     paths.sort();
     paths.iter().map(|p| read_input(p)).filter(|i| !i.is_empty()).collect()
 }
@@ -197,15 +198,77 @@ fn tiny() -> TrainConfig {
 
 /// Values that tend to break parsers and size computations.
 const INTERESTING_NUMBERS: &[&str] = &[
-    "0", "1", "-1", "2", "3", "7", "8", "15", "16", "255", "256", "1024", "65536", "4294967295", "4294967296",
-    "9223372036854775807", "-9223372036854775808", "18446744073709551615", "1e308", "1e400", "-0.0", "0.5",
-    "1.0000001", "nan", "inf", "-inf", "100000000", "99999999999", "1e-320",
+    "0",
+    "1",
+    "-1",
+    "2",
+    "3",
+    "7",
+    "8",
+    "15",
+    "16",
+    "255",
+    "256",
+    "1024",
+    "65536",
+    "4294967295",
+    "4294967296",
+    "9223372036854775807",
+    "-9223372036854775808",
+    "18446744073709551615",
+    "1e308",
+    "1e400",
+    "-0.0",
+    "0.5",
+    "1.0000001",
+    "nan",
+    "inf",
+    "-inf",
+    "100000000",
+    "99999999999",
+    "1e-320",
 ];
 const TOML_TOKENS: &[&str] = &[
-    "[", "]", "[[", "]]", "=", "\"", "'", "'''", "\"\"\"", ",", ".", "{", "}", "#", "\n", "\\u", "\\", "true", "false",
-    "[env]", "[env.fire]", "[env.uav]", "[env.observation]", "[env.episode]", "[network]", "[dqn]", "[train]", "[replay]",
-    "[exploration]", "method = \"msta\"", "method = \"vdn\"", "kind = \"multi-copter\"", "scales = []", "scales = [1, 0]",
-    "conv_channels = []", "size = 0", "= []", "= {}", "= [[]]", "1979-05-27T07:32:00Z",
+    "[",
+    "]",
+    "[[",
+    "]]",
+    "=",
+    "\"",
+    "'",
+    "'''",
+    "\"\"\"",
+    ",",
+    ".",
+    "{",
+    "}",
+    "#",
+    "\n",
+    "\\u",
+    "\\",
+    "true",
+    "false",
+    "[env]",
+    "[env.fire]",
+    "[env.uav]",
+    "[env.observation]",
+    "[env.episode]",
+    "[network]",
+    "[dqn]",
+    "[train]",
+    "[replay]",
+    "[exploration]",
+    "method = \"msta\"",
+    "method = \"vdn\"",
+    "kind = \"multi-copter\"",
+    "scales = []",
+    "scales = [1, 0]",
+    "conv_channels = []",
+    "size = 0",
+    "= []",
+    "= {}",
+    "= [[]]",
+    "1979-05-27T07:32:00Z",
 ];
 
 fn pick<'a, T>(rng: &mut ChaCha8Rng, xs: &'a [T]) -> &'a T {
@@ -238,7 +301,8 @@ fn mutate_bytes(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, pool: &[Vec<u8>]) {
         4 if n >= 8 => {
             // An interesting little-endian integer at a random (often aligned) offset.
             let i = if rng.random_bool(0.5) { rng.random_range(0..n / 8) * 8 } else { rng.random_range(0..=n - 8) };
-            let v: u64 = *pick(rng, &[0, 1, u64::MAX, u64::MAX / 2, 1 << 32, 1 << 40, 1 << 62, 0x8000_0000, 255, 65_535]);
+            let v: u64 =
+                *pick(rng, &[0, 1, u64::MAX, u64::MAX / 2, 1 << 32, 1 << 40, 1 << 62, 0x8000_0000, 255, 65_535]);
             b[i..i + 8].copy_from_slice(&v.to_le_bytes());
         }
         5 if n > 0 => b.truncate(rng.random_range(0..n)),
@@ -356,7 +420,14 @@ fn mutate_json_value(rng: &mut ChaCha8Rng, v: &mut serde_json::Value, toml_keys:
                 mutate_toml(rng, &mut b, toml_keys, &[]);
             } else {
                 match rng.random_range(0..4) {
-                    0 => b = pick(rng, &["", "é", "aé", "zz", "0", "-1", "340282366920938463463374607431768211456", "ffé0"]).as_bytes().to_vec(),
+                    0 => {
+                        b = pick(
+                            rng,
+                            &["", "é", "aé", "zz", "0", "-1", "340282366920938463463374607431768211456", "ffé0"],
+                        )
+                        .as_bytes()
+                        .to_vec()
+                    }
                     1 => {
                         let i = rng.random_range(0..=b.len());
                         b.splice(i..i, pick(rng, &["é", "€", "0", "g", "😀"]).bytes());
@@ -385,7 +456,8 @@ fn mutate_json_value(rng: &mut ChaCha8Rng, v: &mut serde_json::Value, toml_keys:
 /// Structure-aware mutation of a safetensors file: its JSON header's dtypes, shapes and
 /// offsets, with a consistent length prefix; or raw bytes.
 fn mutate_safetensors(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, pool: &[Vec<u8>]) {
-    let header = (b.len() >= 8).then(|| u64::from_le_bytes(b[..8].try_into().unwrap()) as usize).filter(|&h| h <= b.len() - 8);
+    let header =
+        (b.len() >= 8).then(|| u64::from_le_bytes(b[..8].try_into().unwrap()) as usize).filter(|&h| h <= b.len() - 8);
     let parsed = header.and_then(|h| serde_json::from_slice::<serde_json::Value>(&b[8..8 + h]).ok().map(|v| (h, v)));
     match (parsed, rng.random_range(0..3)) {
         (Some((h, mut v)), 0 | 1) => {
@@ -395,20 +467,41 @@ fn mutate_safetensors(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, pool: &[Vec<u8>]) {
                     let t = m.get_mut(name).unwrap();
                     if !t.is_object() {
                         mutate_json_value(rng, t, &[]);
-                    } else { match rng.random_range(0..5) {
-                        0 => t["dtype"] = pick(rng, &["F16", "BF16", "F64", "I64", "I32", "U8", "I8", "BOOL", "F8_E4M3", "U64", "C64", "X"]).to_string().into(),
-                        1 => {
-                            let dims = rng.random_range(0..5);
-                            t["shape"] = (0..dims).map(|_| *pick(rng, &[0u64, 1, 2, 3, 8, 1 << 31, 1 << 62, u64::MAX])).collect::<Vec<u64>>().into()
+                    } else {
+                        match rng.random_range(0..5) {
+                            0 => {
+                                t["dtype"] = pick(
+                                    rng,
+                                    &[
+                                        "F16", "BF16", "F64", "I64", "I32", "U8", "I8", "BOOL", "F8_E4M3", "U64",
+                                        "C64", "X",
+                                    ],
+                                )
+                                .to_string()
+                                .into()
+                            }
+                            1 => {
+                                let dims = rng.random_range(0..5);
+                                t["shape"] = (0..dims)
+                                    .map(|_| *pick(rng, &[0u64, 1, 2, 3, 8, 1 << 31, 1 << 62, u64::MAX]))
+                                    .collect::<Vec<u64>>()
+                                    .into()
+                            }
+                            2 => {
+                                t["data_offsets"] = vec![
+                                    *pick(rng, &[0u64, 4, 1 << 40, u64::MAX]),
+                                    *pick(rng, &[0u64, 16, 1 << 40, u64::MAX]),
+                                ]
+                                .into()
+                            }
+                            3 => {
+                                let new = format!("{name}.x");
+                                let val = m.remove(name).unwrap();
+                                m.insert(if rng.random_bool(0.5) { new } else { pick(rng, &names).clone() + "_" }, val);
+                            }
+                            _ => mutate_json_value(rng, t, &[]),
                         }
-                        2 => t["data_offsets"] = vec![*pick(rng, &[0u64, 4, 1 << 40, u64::MAX]), *pick(rng, &[0u64, 16, 1 << 40, u64::MAX])].into(),
-                        3 => {
-                            let new = format!("{name}.x");
-                            let val = m.remove(name).unwrap();
-                            m.insert(if rng.random_bool(0.5) { new } else { pick(rng, &names).clone() + "_" }, val);
-                        }
-                        _ => mutate_json_value(rng, t, &[]),
-                    } }
+                    }
                 }
             }
             let json = serde_json::to_vec(&v).unwrap();
@@ -426,7 +519,19 @@ fn mutate_replay(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, pool: &[Vec<u8>]) {
     if b.len() >= 72 && rng.random_bool(0.4) {
         let field = rng.random_range(0..8);
         let old = u64::from_le_bytes(b[8 + 8 * field..16 + 8 * field].try_into().unwrap());
-        let v = *pick(rng, &[0, 1, old.wrapping_add(1), old.wrapping_sub(1), old.wrapping_mul(2), u64::MAX, 1 << 40, old.wrapping_mul(1000)]);
+        let v = *pick(
+            rng,
+            &[
+                0,
+                1,
+                old.wrapping_add(1),
+                old.wrapping_sub(1),
+                old.wrapping_mul(2),
+                u64::MAX,
+                1 << 40,
+                old.wrapping_mul(1000),
+            ],
+        );
         b[8 + 8 * field..16 + 8 * field].copy_from_slice(&v.to_le_bytes());
     } else {
         mutate_bytes(rng, b, pool)
@@ -450,13 +555,22 @@ fn outcome_text(r: &Result<(), LearnError>) -> String {
         Err(LearnError::ConfigParse { why, .. }) => {
             // The parser's message is its last line (after the location and the excerpt).
             let last = why.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim();
-            format!("ConfigParse({})", last.split(['`', '\'', '"']).next().unwrap_or("").chars().take(40).collect::<String>())
+            format!(
+                "ConfigParse({})",
+                last.split(['`', '\'', '"']).next().unwrap_or("").chars().take(40).collect::<String>()
+            )
         }
         Err(LearnError::Io { path, source }) => format!("Io({}: {:?})", known_name(path), source.kind()),
         Err(LearnError::Corrupt { path, why }) => format!(
             "Corrupt({}: {})",
             known_name(path),
-            why.split([':', '(', '`', '{', '[']).next().unwrap_or("").split_whitespace().take(5).collect::<Vec<_>>().join(" ")
+            why.split([':', '(', '`', '{', '['])
+                .next()
+                .unwrap_or("")
+                .split_whitespace()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join(" ")
         ),
         Err(LearnError::Torch(e)) => format!("Torch({})", e.to_string().chars().take(40).collect::<String>()),
         Err(e) => e.to_string().split_whitespace().take(4).collect::<Vec<_>>().join(" "),
@@ -467,7 +581,11 @@ fn outcome_text(r: &Result<(), LearnError>) -> String {
 /// would make every name a new outcome).
 fn known_name(path: &Path) -> String {
     let name = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
-    if CHECKPOINT_FILES.contains(&name.as_str()) || name == CONFIG_FILE || name == MODEL_FILE { name } else { "other".into() }
+    if CHECKPOINT_FILES.contains(&name.as_str()) || name == CONFIG_FILE || name == MODEL_FILE {
+        name
+    } else {
+        "other".into()
+    }
 }
 
 /// Completes partial corpus inputs with the files of `full` (a corpus entry holds only the files
@@ -529,25 +647,27 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
     let mut execs = 0u64;
     // One input per outcome: the first that gave it.
     let mut firsts: Vec<(String, Input)> = Vec::new();
-    let mut record = |input: &Input, r: Result<String, String>, pool: &mut Vec<Input>, outcomes: &mut BTreeMap<String, u64>| match r {
-        Ok(o) => {
-            let n = outcomes.entry(o.clone()).or_insert(0);
-            if *n == 0 {
-                pool.push(input.clone());
-                firsts.push((o, input.clone()));
+    let mut record =
+        |input: &Input, r: Result<String, String>, pool: &mut Vec<Input>, outcomes: &mut BTreeMap<String, u64>| match r
+        {
+            Ok(o) => {
+                let n = outcomes.entry(o.clone()).or_insert(0);
+                if *n == 0 {
+                    pool.push(input.clone());
+                    firsts.push((o, input.clone()));
+                }
+                *n += 1;
             }
-            *n += 1;
-        }
-        Err(p) => {
-            let key: String = p.lines().next().unwrap_or("").chars().take(120).collect();
-            if !findings.contains_key(&key) {
-                let dir = art.join(format!("panic-{}", findings.len()));
-                write_input(&dir, input);
-                eprintln!("fuzz finding in {target}: panic `{key}`; input saved in {}", dir.display());
-                findings.insert(key, dir);
+            Err(p) => {
+                let key: String = p.lines().next().unwrap_or("").chars().take(120).collect();
+                if !findings.contains_key(&key) {
+                    let dir = art.join(format!("panic-{}", findings.len()));
+                    write_input(&dir, input);
+                    eprintln!("fuzz finding in {target}: panic `{key}`; input saved in {}", dir.display());
+                    findings.insert(key, dir);
+                }
             }
-        }
-    };
+        };
     // The seeds themselves first (the corpus doubles as regression tests).
     for s in &seeds {
         let r = attempt(s);
@@ -557,7 +677,8 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
     pool.extend(seeds.iter().cloned());
     while start.elapsed().as_secs_f64() < secs {
         let mut input = pick(&mut rng, &pool).clone();
-        let others: Vec<Vec<u8>> = (0..2).flat_map(|_| pick(&mut rng, &pool).values().cloned().collect::<Vec<_>>()).collect();
+        let others: Vec<Vec<u8>> =
+            (0..2).flat_map(|_| pick(&mut rng, &pool).values().cloned().collect::<Vec<_>>()).collect();
         for _ in 0..rng.random_range(1..=4) {
             mutate(&mut rng, &mut input, &others);
         }
@@ -677,7 +798,8 @@ fn fuzz_model_dir() {
 // ---------------------------------------------------------------------------------------------
 // (c) The checkpoint.
 
-const CHECKPOINT_FILES: [&str; 5] = ["state.json", "online.safetensors", "target.safetensors", "adam.safetensors", "replay.bin"];
+const CHECKPOINT_FILES: [&str; 5] =
+    ["state.json", "online.safetensors", "target.safetensors", "adam.safetensors", "replay.bin"];
 
 /// A checkpoint of the tiny setup after two episodes (the replay memory has wrapped).
 fn checkpoint_seed() -> Input {

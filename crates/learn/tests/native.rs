@@ -44,7 +44,12 @@ fn assert_close(what: &str, a: &[f32], b: &[f32], tol: f32) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
     let scale = b.iter().fold(1e-3f32, |m, x| m.max(x.abs()));
     let err = a.iter().zip(b).fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
-    assert!(err <= tol * scale, "{what}: max error {err} against scale {scale}\nnative {:?}\ntorch  {:?}", &a[..a.len().min(8)], &b[..b.len().min(8)]);
+    assert!(
+        err <= tol * scale,
+        "{what}: max error {err} against scale {scale}\nnative {:?}\ntorch  {:?}",
+        &a[..a.len().min(8)],
+        &b[..b.len().min(8)]
+    );
 }
 
 /// Checks outputs, running statistics and gradients of `cfg` on `rows` random inputs.
@@ -89,7 +94,10 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
         let q = arch.forward(&w0.params, Mode::Running(&w0.stats), &img_v, &vec_v, rows, &mut keep).unwrap();
         assert_close("eval Q, weights kept", q, &to_vec(&before), 1e-4);
     }
-    let (conv0, k0) = (arch.vars.iter().find(|v| v.name == "conv0.weight").unwrap().offset, arch.vars.iter().find(|v| v.name == "img_bn.weight").map(|v| v.offset));
+    let (conv0, k0) = (
+        arch.vars.iter().find(|v| v.name == "conv0.weight").unwrap().offset,
+        arch.vars.iter().find(|v| v.name == "img_bn.weight").map(|v| v.offset),
+    );
     w0.params[conv0] += 0.5;
     if let Some(g) = k0 {
         w0.params[g] *= 1.5;
@@ -131,10 +139,18 @@ fn without_batch_norm_matches_libtorch() {
 fn other_members_of_the_family_match_libtorch() {
     // 5 × 5 kernels, 3 × 3 pooling on an image that does not divide (10 → 3 → 1), no vector
     // layers, two head layers.
-    let cfg = NetworkConfig { kernel: 5, pool: 3, conv_channels: vec![6, 5], vector_layers: vec![], head_layers: vec![12, 7], ..presets::cpu_network() };
+    let cfg = NetworkConfig {
+        kernel: 5,
+        pool: 3,
+        conv_channels: vec![6, 5],
+        vector_layers: vec![],
+        head_layers: vec![12, 7],
+        ..presets::cpu_network()
+    };
     check(&cfg, NetShape { channels: 3, size: 10, vector_len: 5, n_actions: 3 }, 7, 4);
     // No pooling, 1 × 1 kernels, no head layer; and the tiny test network.
-    let cfg = NetworkConfig { kernel: 1, pool: 1, conv_channels: vec![3], head_layers: vec![], ..presets::cpu_network() };
+    let cfg =
+        NetworkConfig { kernel: 1, pool: 1, conv_channels: vec![3], head_layers: vec![], ..presets::cpu_network() };
     check(&cfg, NetShape { channels: 2, size: 5, vector_len: 3, n_actions: 4 }, 5, 5);
     check(&presets::tiny_network(), NetShape { channels: 2, size: 8, vector_len: 5, n_actions: 2 }, 16, 6);
     // Two blocks on the direct kernels (the second with its input gradient), one on im2col.
@@ -199,11 +215,17 @@ fn stepped_pair(cfg: &TrainConfig, steps: usize) -> Pair {
 }
 
 fn assert_same_learners(a: &Learner, b: &Learner, tol: f32) {
-    let flat = |vars: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> { vars.into_iter().map(|(n, t)| (n, to_vec(&t))).collect() };
+    let flat = |vars: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> {
+        vars.into_iter().map(|(n, t)| (n, to_vec(&t))).collect()
+    };
     for (which, va, vb) in [
         ("online", flat(a.online_variables()), flat(b.online_variables())),
         ("target", flat(a.target_variables()), flat(b.target_variables())),
-        ("adam", flat(a.units.iter().flat_map(|u| u.adam_state()).collect()), flat(b.units.iter().flat_map(|u| u.adam_state()).collect())),
+        (
+            "adam",
+            flat(a.units.iter().flat_map(|u| u.adam_state()).collect()),
+            flat(b.units.iter().flat_map(|u| u.adam_state()).collect()),
+        ),
     ] {
         assert_eq!(va.len(), vb.len());
         for ((na, xa), (nb, xb)) in va.iter().zip(&vb) {
@@ -220,7 +242,10 @@ fn check_step(cfg: &TrainConfig) {
     // One step: the same loss, Q and updated weights, moments, running statistics.
     let (t, n, out_t, out_n) = stepped_pair(cfg, 1);
     let ((lt, qt), (ln, qn)) = (out_t[0], out_n[0]);
-    assert!((lt - ln).abs() <= 1e-5 * lt.abs().max(1.0) && (qt - qn).abs() <= 1e-5 * qt.abs().max(1.0), "{out_t:?} vs {out_n:?}");
+    assert!(
+        (lt - ln).abs() <= 1e-5 * lt.abs().max(1.0) && (qt - qn).abs() <= 1e-5 * qt.abs().max(1.0),
+        "{out_t:?} vs {out_n:?}"
+    );
     assert_same_learners(&t, &n, 1e-4);
     // A few more, with target copies: still together (fp32 rounding grows a little).
     let (t, n, out_t, out_n) = stepped_pair(cfg, 5);
@@ -284,7 +309,11 @@ fn native_backend_is_refused_where_it_cannot_train() {
 #[test]
 fn native_acting_equals_libtorch_acting() {
     let _g = common::lock();
-    for cfg in [common::tiny(UavKind::FixedWing), common::tiny_team(UavKind::FixedWing, Method::Vdn, 3), common::tiny_team(UavKind::MultiCopter, Method::Indi, 2)] {
+    for cfg in [
+        common::tiny(UavKind::FixedWing),
+        common::tiny_team(UavKind::FixedWing, Method::Vdn, 3),
+        common::tiny_team(UavKind::MultiCopter, Method::Indi, 2),
+    ] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);
         // The trained team; and for MSTA a team of 3 copies too, as its validation runs.
@@ -304,7 +333,12 @@ fn native_acting_equals_libtorch_acting() {
                 differ += usize::from(a != b);
                 env.step(&a).unwrap();
             }
-            assert_eq!(differ, 0, "{} with {agents} UAVs: native and libtorch greedy actions differ", n.cfg.method.name());
+            assert_eq!(
+                differ,
+                0,
+                "{} with {agents} UAVs: native and libtorch greedy actions differ",
+                n.cfg.method.name()
+            );
         }
     }
 }

@@ -65,8 +65,15 @@ fn every_team_method_trains_and_deploys() {
                 model_serves(&model, 5).unwrap();
                 let mut five = env_cfg.clone();
                 five.uav.agents = 5;
-                let r = firefront_sim::evaluation::evaluate(&five, &|| load_policy(&model, Device::Cpu).unwrap().0, &[7], 1, false, &|| {})
-                    .unwrap();
+                let r = firefront_sim::evaluation::evaluate(
+                    &five,
+                    &|| load_policy(&model, Device::Cpu).unwrap().0,
+                    &[7],
+                    1,
+                    false,
+                    &|| {},
+                )
+                .unwrap();
                 assert!((0.0..=1.0).contains(&r.summary.all));
             }
             _ => {
@@ -176,10 +183,12 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         let v_msta = Tensor::randn([5, msta_in.len() as i64], (Kind::Float, Device::Cpu));
         let extra = Tensor::randn([5, (team_in.len() - msta_in.len()) as i64], (Kind::Float, Device::Cpu)) * 30.0;
         let v_team = Tensor::cat(&[&v_msta, &extra], 1);
-        let want: Vec<f32> = Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
+        let want: Vec<f32> =
+            Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
         for u in &team.units {
             for net in [&u.online, &u.target] {
-                let got: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
+                let got: Vec<f32> =
+                    Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
                 for (g, w) in got.iter().zip(&want) {
                     assert!((g - w).abs() <= 1e-5 * (1.0 + w.abs()), "{method:?}: {got:?} vs {want:?}");
                 }
@@ -198,7 +207,16 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let s = msta_net.shape();
     let img = Tensor::rand([4, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
     let v_msta = Tensor::randn([4, VectorInput::new(&msta_cfg).len() as i64], (Kind::Float, Device::Cpu));
-    let v_team = Tensor::cat(&[&v_msta, &Tensor::zeros([4, (VectorInput::new(&cfg).len() - VectorInput::new(&msta_cfg).len()) as i64], (Kind::Float, Device::Cpu))], 1);
+    let v_team = Tensor::cat(
+        &[
+            &v_msta,
+            &Tensor::zeros(
+                [4, (VectorInput::new(&cfg).len() - VectorInput::new(&msta_cfg).len()) as i64],
+                (Kind::Float, Device::Cpu),
+            ),
+        ],
+        1,
+    );
     let want: Vec<f32> = Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
     for net in [&team.units[0].online, &team.units[0].target] {
         let got: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
@@ -224,7 +242,10 @@ fn frozen_batch_norm_keeps_the_running_statistics() {
     let _g = lock();
     let running = |l: &Learner| -> Vec<Vec<f32>> {
         let vars = l.units[0].online.named_variables();
-        vars.into_iter().filter(|(n, _)| n.contains("running")).map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap()).collect()
+        vars.into_iter()
+            .filter(|(n, _)| n.contains("running"))
+            .map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap())
+            .collect()
     };
     for freeze in [false, true] {
         let mut cfg = tiny(UavKind::FixedWing);

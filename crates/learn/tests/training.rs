@@ -33,7 +33,13 @@ fn tiny_training_run_end_to_end() {
     assert_eq!(last[2], "240"); // frames
     assert!(last[3].parse::<u64>().unwrap() > 50, "gradient steps taken: {}", last[3]);
     assert!(!last[12].is_empty(), "validation at the last episode");
-    assert!(std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("events.out.tfevents.")));
+    assert!(
+        std::fs::read_dir(&out).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with("events.out.tfevents."))
+    );
     for d in ["model", "best-model", "checkpoint"] {
         assert!(out.join(d).is_dir(), "{d}");
     }
@@ -93,12 +99,19 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
     assert!(learner.grad_steps > 0);
     checkpoint::save(dir.path(), &learner, 3, Some(0.5), 1.0).unwrap();
     let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
-    assert_ne!(probe_q(&restored.units[0].online), probe_q(&learner.units[0].online), "a fresh learner differs after training");
+    assert_ne!(
+        probe_q(&restored.units[0].online),
+        probe_q(&learner.units[0].online),
+        "a fresh learner differs after training"
+    );
     let state = checkpoint::load(dir.path(), &mut restored).unwrap();
     assert_eq!(state.episode, 3);
     assert_eq!(probe_q(&restored.units[0].online), probe_q(&learner.units[0].online));
     assert_eq!(probe_q(&restored.units[0].target), probe_q(&learner.units[0].target));
-    assert_eq!((restored.frames, restored.grad_steps, restored.units[0].adam.step), (learner.frames, learner.grad_steps, learner.units[0].adam.step));
+    assert_eq!(
+        (restored.frames, restored.grad_steps, restored.units[0].adam.step),
+        (learner.frames, learner.grad_steps, learner.units[0].adam.step)
+    );
     // Model directory round trip, and greedy actions through the policy path.
     save_model(&dir.path().join("m"), &cfg, &learner.nets()).unwrap();
     let (cfg2, net2) = load_model(&dir.path().join("m"), Device::Cpu).unwrap();

@@ -60,13 +60,9 @@ impl Batch {
     /// Builds `num_envs ≥ 1` environments of `config_json` (overrides of the paper preset).
     #[new]
     fn new(config_json: &str, num_envs: usize, threads: usize) -> PyResult<Self> {
-        let batch =
-            EnvBatch::new(config::parse(config_json)?, num_envs, threads).map_err(value_error)?;
+        let batch = EnvBatch::new(config::parse(config_json)?, num_envs, threads).map_err(value_error)?;
         let (s, n) = (batch.observation_shape(), batch.agents());
-        let obs = ObsPool::new(
-            [num_envs, n, s.channels, s.size, s.size],
-            [num_envs, n, s.vector_len],
-        );
+        let obs = ObsPool::new([num_envs, n, s.channels, s.size, s.size], [num_envs, n, s.vector_len]);
         Ok(Self { batch, obs })
     }
 
@@ -98,11 +94,7 @@ impl Batch {
         self.observe_fresh(py, |batch, is, vs| {
             batch.reset(&seeds)?;
             let n = batch.len();
-            for (e, (img, vec)) in is
-                .chunks_mut(is.len() / n)
-                .zip(vs.chunks_mut(vs.len() / n))
-                .enumerate()
-            {
+            for (e, (img, vec)) in is.chunks_mut(is.len() / n).zip(vs.chunks_mut(vs.len() / n)).enumerate() {
                 batch.env_mut(e).observe_slices(img, vec)?;
             }
             Ok(())
@@ -110,21 +102,14 @@ impl Batch {
     }
 
     /// One UAV step in every environment; `actions` as in the module docs.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: PyReadonlyArray1<'py, i64>,
-    ) -> PyResult<BatchStepOut<'py>> {
+    fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray1<'py, i64>) -> PyResult<BatchStepOut<'py>> {
         let a = self.batch.agents();
         let kind = self.batch.envs()[0].kind();
         let flat: Vec<i64> = actions.as_array().iter().copied().collect();
-        let actions = actions_from(&flat, kind, |i| {
-            format!("UAV {} of environment {}", i % a, i / a)
-        })?;
+        let actions = actions_from(&flat, kind, |i| format!("UAV {} of environment {}", i % a, i / a))?;
         let mut infos = Vec::with_capacity(self.batch.len());
-        let (images, vectors) = self.observe_fresh(py, |batch, is, vs| {
-            batch.step_slices(&actions, Some((is, vs)), &mut infos)
-        })?;
+        let (images, vectors) =
+            self.observe_fresh(py, |batch, is, vs| batch.step_slices(&actions, Some((is, vs)), &mut infos))?;
         let column = |f: fn(&StepInfo) -> f64| PyArray1::from_iter(py, infos.iter().map(f));
         let scores = PyArray1::from_iter(py, self.batch.envs().iter().map(|e| e.score()));
         Ok((

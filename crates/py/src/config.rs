@@ -15,27 +15,22 @@ use crate::value_error;
 
 /// Parses overrides `{section: {field: value}}` into a validated config.
 pub fn parse(overrides_json: &str) -> PyResult<EnvConfig> {
-    let overrides: Value = serde_json::from_str(overrides_json)
-        .map_err(|e| value_error(format!("config is not valid JSON: {e}")))?;
+    let overrides: Value =
+        serde_json::from_str(overrides_json).map_err(|e| value_error(format!("config is not valid JSON: {e}")))?;
     let Value::Object(sections) = &overrides else {
         return Err(value_error("config must be an object of sections"));
     };
     for (section, fields) in sections {
         let Value::Object(fields) = fields else {
-            return Err(value_error(format!(
-                "config section `{section}` must be an object of fields"
-            )));
+            return Err(value_error(format!("config section `{section}` must be an object of fields")));
         };
         for (field, value) in fields {
             let single = Value::Object(Map::from_iter([(
                 section.clone(),
                 Value::Object(Map::from_iter([(field.clone(), value.clone())])),
             )]));
-            serde_json::from_value::<EnvConfig>(single).map_err(|e| {
-                value_error(format!(
-                    "invalid value {value} for `{field}` ({section}.{field}): {e}"
-                ))
-            })?;
+            serde_json::from_value::<EnvConfig>(single)
+                .map_err(|e| value_error(format!("invalid value {value} for `{field}` ({section}.{field}): {e}")))?;
         }
     }
     let cfg: EnvConfig = serde_json::from_value(overrides).map_err(value_error)?;

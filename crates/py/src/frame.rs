@@ -33,11 +33,7 @@ pub fn state(env: &Env) -> Vec<f32> {
     let mut out = Vec::with_capacity(2 * map.len() + 4 * env.agents());
     out.extend(map.belief().iter().map(|&b| b as f32));
     out.extend((0..map.len()).map(|c| map.age(c) as f32 * inv));
-    out.extend(
-        env.poses()
-            .iter()
-            .flat_map(|p| [p.x as f32, p.y as f32, p.psi as f32, p.phi as f32]),
-    );
+    out.extend(env.poses().iter().flat_map(|p| [p.x as f32, p.y as f32, p.psi as f32, p.phi as f32]));
     out
 }
 
@@ -56,11 +52,7 @@ pub fn rgb(env: &Env, scale: usize) -> Vec<u8> {
             s if s == CellState::BurntOut as u8 => BURNT,
             _ => {
                 let fresh = 1.0 - map.age(c) as f32 / MAX_AGE as f32;
-                [
-                    20 + (40.0 * fresh) as u8,
-                    90 + (110.0 * fresh) as u8,
-                    20 + (40.0 * fresh) as u8,
-                ]
+                [20 + (40.0 * fresh) as u8, 90 + (110.0 * fresh) as u8, 20 + (40.0 * fresh) as u8]
             }
         })
         .collect();

@@ -25,20 +25,13 @@ struct ArrayPool<D: Dimension> {
 
 impl<D: Dimension> ArrayPool<D> {
     fn new(dims: D) -> Self {
-        Self {
-            dims,
-            arrays: Vec::with_capacity(CAPACITY),
-            next: 0,
-        }
+        Self { dims, arrays: Vec::with_capacity(CAPACITY), next: 0 }
     }
 
     /// An array to which nothing but the pool refers: a recycled one, or a new zeroed one.
     fn take<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray<f32, D>> {
         // SAFETY: the pointers are live objects, read with the interpreter attached.
-        let unreferenced = self
-            .arrays
-            .iter()
-            .find(|a| unsafe { pyo3::ffi::Py_REFCNT(a.as_ptr()) } == 1);
+        let unreferenced = self.arrays.iter().find(|a| unsafe { pyo3::ffi::Py_REFCNT(a.as_ptr()) } == 1);
         if let Some(a) = unreferenced {
             return a.bind(py).clone();
         }
@@ -54,11 +47,7 @@ impl<D: Dimension> ArrayPool<D> {
 }
 
 /// Filled images and vectors arrays, and what the filling returned.
-pub type Filled<'py, DI, DV, R> = (
-    Bound<'py, PyArray<f32, DI>>,
-    Bound<'py, PyArray<f32, DV>>,
-    R,
-);
+pub type Filled<'py, DI, DV, R> = (Bound<'py, PyArray<f32, DI>>, Bound<'py, PyArray<f32, DV>>, R);
 
 /// The two arrays of each observation, images and vectors.
 pub struct ObsPool<DI: Dimension, DV: Dimension> {
@@ -68,10 +57,7 @@ pub struct ObsPool<DI: Dimension, DV: Dimension> {
 
 impl<DI: Dimension, DV: Dimension> ObsPool<DI, DV> {
     /// Arrays of these shapes.
-    pub fn new(
-        image_dims: impl IntoDimension<Dim = DI>,
-        vector_dims: impl IntoDimension<Dim = DV>,
-    ) -> Self {
+    pub fn new(image_dims: impl IntoDimension<Dim = DI>, vector_dims: impl IntoDimension<Dim = DV>) -> Self {
         Self {
             images: ArrayPool::new(image_dims.into_dimension()),
             vectors: ArrayPool::new(vector_dims.into_dimension()),
@@ -91,9 +77,7 @@ impl<DI: Dimension, DV: Dimension> ObsPool<DI, DV> {
         // borrowed mutably for this call: these slices are the only access to that memory.
         let out = unsafe {
             let is = images.as_slice_mut().expect("a pooled array is contiguous");
-            let vs = vectors
-                .as_slice_mut()
-                .expect("a pooled array is contiguous");
+            let vs = vectors.as_slice_mut().expect("a pooled array is contiguous");
             py.detach(|| fill(is, vs))
         };
         (images, vectors, out)

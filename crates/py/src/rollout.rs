@@ -24,23 +24,15 @@ struct Trace {
 }
 
 /// The environment of `config_json` and a joint-action table `steps × agents` as indices.
-fn env_and_actions(
-    config_json: &str,
-    actions: &PyReadonlyArray2<'_, i64>,
-) -> PyResult<(Env, Vec<usize>)> {
+fn env_and_actions(config_json: &str, actions: &PyReadonlyArray2<'_, i64>) -> PyResult<(Env, Vec<usize>)> {
     let env = Env::new(config::parse(config_json)?).map_err(value_error)?;
     let cols = actions.shape()[1];
     if cols != env.agents() {
-        return Err(value_error(format!(
-            "actions must have one column per UAV ({}), got {cols}",
-            env.agents()
-        )));
+        return Err(value_error(format!("actions must have one column per UAV ({}), got {cols}", env.agents())));
     }
     let flat: Vec<i64> = actions.as_array().iter().copied().collect();
     let a = env.agents();
-    let actions = actions_from(&flat, env.kind(), |i| {
-        format!("UAV {} at step {}", i % a, i / a)
-    })?;
+    let actions = actions_from(&flat, env.kind(), |i| format!("UAV {} at step {}", i % a, i / a))?;
     Ok((env, actions))
 }
 
@@ -51,37 +43,16 @@ fn result_dict<'py>(py: Python<'py>, env: &mut Env, trace: Trace) -> PyResult<Bo
     let s = env.observation_shape();
     let n = env.agents();
     let d = PyDict::new(py);
-    d.set_item(
-        "rewards",
-        PyArray1::from_iter(py, trace.infos.iter().map(|i| i.reward as f64)),
-    )?;
-    d.set_item(
-        "fire_miss",
-        PyArray1::from_iter(py, trace.infos.iter().map(|i| i.fire_miss)),
-    )?;
-    d.set_item(
-        "burning",
-        PyArray1::from_iter(py, trace.infos.iter().map(|i| i.burning)),
-    )?;
-    d.set_item(
-        "missed",
-        PyArray1::from_iter(py, trace.infos.iter().map(|i| i.missed)),
-    )?;
+    d.set_item("rewards", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.reward as f64)))?;
+    d.set_item("fire_miss", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.fire_miss)))?;
+    d.set_item("burning", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.burning)))?;
+    d.set_item("missed", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.missed)))?;
     d.set_item("score", env.score())?;
-    d.set_item(
-        "images",
-        PyArray1::from_vec(py, obs.images).reshape([n, s.channels, s.size, s.size])?,
-    )?;
-    d.set_item(
-        "vectors",
-        PyArray1::from_vec(py, obs.vectors).reshape([n, s.vector_len])?,
-    )?;
+    d.set_item("images", PyArray1::from_vec(py, obs.images).reshape([n, s.channels, s.size, s.size])?)?;
+    d.set_item("vectors", PyArray1::from_vec(py, obs.vectors).reshape([n, s.vector_len])?)?;
     if !trace.actions.is_empty() {
         let steps = trace.infos.len();
-        d.set_item(
-            "actions",
-            PyArray1::from_iter(py, trace.actions.iter().map(|&a| a as i64)).reshape([steps, n])?,
-        )?;
+        d.set_item("actions", PyArray1::from_iter(py, trace.actions.iter().map(|&a| a as i64)).reshape([steps, n])?)?;
     }
     Ok(d)
 }
@@ -120,10 +91,7 @@ pub fn policy_rollout<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut env = Env::new(config::parse(config_json)?).map_err(value_error)?;
     let mut pol = policy::builtin(policy).ok_or_else(|| {
-        value_error(format!(
-            "unknown policy `{policy}`: expected one of {}",
-            policy::BUILTIN.join(", ")
-        ))
+        value_error(format!("unknown policy `{policy}`: expected one of {}", policy::BUILTIN.join(", ")))
     })?;
     let mut trace = Trace::default();
     py.detach(|| {
@@ -153,12 +121,7 @@ pub fn policy_rollout<'py>(
 /// `seed` and observe, then per row of `actions` one step and its observations, resetting (seed
 /// + 1, + 2, …) and observing whenever the episode ends.
 #[pyfunction]
-pub fn bench_env(
-    py: Python<'_>,
-    config_json: &str,
-    seed: u64,
-    actions: PyReadonlyArray2<'_, i64>,
-) -> PyResult<f64> {
+pub fn bench_env(py: Python<'_>, config_json: &str, seed: u64, actions: PyReadonlyArray2<'_, i64>) -> PyResult<f64> {
     let (mut env, actions) = env_and_actions(config_json, &actions)?;
     let a = env.agents();
     py.detach(|| {
@@ -205,25 +168,18 @@ pub fn bench_batch(
     let a = batch.agents();
     let kind = batch.envs()[0].kind();
     let flat: Vec<i64> = actions.as_array().iter().copied().collect();
-    let actions = actions_from(&flat, kind, |i| {
-        format!("UAV {} of environment {}", i % a, (i / a) % num_envs)
-    })?;
+    let actions = actions_from(&flat, kind, |i| format!("UAV {} of environment {}", i % a, (i / a) % num_envs))?;
     py.detach(|| {
         let mut obs = batch.observation_buffers();
         let mut infos = Vec::new();
-        let seeds_of = |k: u64| {
-            (0..num_envs as u64)
-                .map(|e| seed + k * num_envs as u64 + e)
-                .collect::<Vec<_>>()
-        };
+        let seeds_of = |k: u64| (0..num_envs as u64).map(|e| seed + k * num_envs as u64 + e).collect::<Vec<_>>();
         let observe_all = |batch: &mut EnvBatch, obs: &mut Observations| {
             let n = batch.len();
             let (il, vl) = (obs.images.len() / n, obs.vectors.len() / n);
             for e in 0..n {
-                batch.env_mut(e).observe_slices(
-                    &mut obs.images[e * il..(e + 1) * il],
-                    &mut obs.vectors[e * vl..(e + 1) * vl],
-                )?;
+                batch
+                    .env_mut(e)
+                    .observe_slices(&mut obs.images[e * il..(e + 1) * il], &mut obs.vectors[e * vl..(e + 1) * vl])?;
             }
             Ok::<_, EnvError>(())
         };

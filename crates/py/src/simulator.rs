@@ -19,34 +19,19 @@ pub type Obs<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>);
 
 /// What `Simulator.step` returns: images, vectors, then `t`, team reward, `burning_t`,
 /// `missed_t`, fire miss `M_t`, truncated, and the score so far.
-pub type StepOut<'py> = (
-    Bound<'py, PyArray4<f32>>,
-    Bound<'py, PyArray2<f32>>,
-    usize,
-    u32,
-    u32,
-    u32,
-    f64,
-    bool,
-    f64,
-);
+pub type StepOut<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64);
 
 /// Converts Python action integers to indices, rejecting those out of range with the
 /// simulator's wording; `what(i)` names the UAV of entry `i`.
-pub fn actions_from(
-    raw: &[i64],
-    kind: UavKind,
-    what: impl Fn(usize) -> String,
-) -> PyResult<Vec<usize>> {
+pub fn actions_from(raw: &[i64], kind: UavKind, what: impl Fn(usize) -> String) -> PyResult<Vec<usize>> {
     let n = kind.n_actions();
     raw.iter()
         .enumerate()
         .map(|(i, &a)| match usize::try_from(a) {
             Ok(a) if a < n => Ok(a),
-            _ => Err(value_error(format!(
-                "action {a} of {} is out of range: a {kind} UAV has actions 0..{n}",
-                what(i)
-            ))),
+            _ => {
+                Err(value_error(format!("action {a} of {} is out of range: a {kind} UAV has actions 0..{n}", what(i))))
+            }
         })
         .collect()
 }
@@ -80,10 +65,7 @@ impl Simulator {
     fn new(config_json: &str) -> PyResult<Self> {
         let env = Env::new(config::parse(config_json)?).map_err(value_error)?;
         let (s, n) = (env.observation_shape(), env.agents());
-        Ok(Self {
-            env,
-            obs: ObsPool::new([n, s.channels, s.size, s.size], [n, s.vector_len]),
-        })
+        Ok(Self { env, obs: ObsPool::new([n, s.channels, s.size, s.size], [n, s.vector_len]) })
     }
 
     /// The full config in use, as JSON `{section: {field: value}}`.
@@ -160,8 +142,7 @@ impl Simulator {
 
     /// The observations of the current state, freshly rendered.
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Obs<'py>> {
-        let (images, vectors, ()) =
-            self.observe_fresh(py, |env, is, vs| env.observe_slices(is, vs))?;
+        let (images, vectors, ()) = self.observe_fresh(py, |env, is, vs| env.observe_slices(is, vs))?;
         Ok((images, vectors))
     }
 
@@ -173,27 +154,16 @@ impl Simulator {
 
     /// UAV poses, one row `[x, y, psi, phi]` per UAV (cells, radians).
     fn poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self
-            .env
-            .poses()
-            .iter()
-            .flat_map(|p| [p.x, p.y, p.psi, p.phi])
-            .collect();
-        PyArray1::from_vec(py, flat)
-            .reshape([self.env.agents(), 4])
-            .expect("agents × 4 values")
+        let flat: Vec<f64> = self.env.poses().iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).collect();
+        PyArray1::from_vec(py, flat).reshape([self.env.agents(), 4]).expect("agents × 4 values")
     }
 
     /// An RGB picture of the scenario, `scale` pixels per cell (see `frame::rgb`).
     fn render<'py>(&self, py: Python<'py>, scale: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         if !(1..=16).contains(&scale) {
-            return Err(value_error(format!(
-                "render scale must be in 1..=16 pixels per cell, got {scale}"
-            )));
+            return Err(value_error(format!("render scale must be in 1..=16 pixels per cell, got {scale}")));
         }
         let (h, w) = (self.env.config().fire.height, self.env.config().fire.width);
-        PyArray1::from_vec(py, frame::rgb(&self.env, scale))
-            .reshape([h * scale, w * scale, 3])
-            .map_err(value_error)
+        PyArray1::from_vec(py, frame::rgb(&self.env, scale)).reshape([h * scale, w * scale, 3]).map_err(value_error)
     }
 }

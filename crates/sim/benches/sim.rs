@@ -19,7 +19,11 @@ fn fire(c: &mut Criterion) {
     }
     let mut g = c.benchmark_group("fire");
     g.bench_function("step_at_40_burning_ring", |b| {
-        b.iter_batched_ref(|| (f.clone(), rng.clone()), |(f, r)| black_box(f.step(r).0.len()), criterion::BatchSize::SmallInput)
+        b.iter_batched_ref(
+            || (f.clone(), rng.clone()),
+            |(f, r)| black_box(f.step(r).0.len()),
+            criterion::BatchSize::SmallInput,
+        )
     });
     g.bench_function("episode_timeline_76_steps", |b| {
         b.iter(|| black_box(FireTimeline::simulate(&cfg.fire, black_box(3), FireTimeline::steps_for(&cfg)).steps()))
@@ -47,7 +51,11 @@ fn env_steps(c: &mut Criterion) {
                             seed += 1;
                             env.reset(seed);
                         }
-                        let a = [rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions()), rng.random_range(0..kind.n_actions())];
+                        let a = [
+                            rng.random_range(0..kind.n_actions()),
+                            rng.random_range(0..kind.n_actions()),
+                            rng.random_range(0..kind.n_actions()),
+                        ];
                         let start = std::time::Instant::now();
                         black_box(env.step(&a).unwrap());
                         if observe {

@@ -81,14 +81,24 @@ impl EnvBatch {
 
     /// Steps every environment with its block of `actions`; renders observations into `obs`
     /// when given. Checks every input before stepping any environment.
-    pub fn step(&mut self, actions: &[usize], obs: Option<&mut Observations>, infos: &mut Vec<StepInfo>) -> Result<(), EnvError> {
+    pub fn step(
+        &mut self,
+        actions: &[usize],
+        obs: Option<&mut Observations>,
+        infos: &mut Vec<StepInfo>,
+    ) -> Result<(), EnvError> {
         self.step_slices(actions, obs.map(|o| (&mut o.images[..], &mut o.vectors[..])), infos)
     }
 
     /// [`Self::step`] rendering into any `(images, vectors)` buffers laid out as
     /// [`Observations`] (e.g. memory owned by NumPy arrays, so that the Python package renders
     /// without a copy).
-    pub fn step_slices(&mut self, actions: &[usize], obs: Option<(&mut [f32], &mut [f32])>, infos: &mut Vec<StepInfo>) -> Result<(), EnvError> {
+    pub fn step_slices(
+        &mut self,
+        actions: &[usize],
+        obs: Option<(&mut [f32], &mut [f32])>,
+        infos: &mut Vec<StepInfo>,
+    ) -> Result<(), EnvError> {
         let a = self.agents();
         if actions.len() != a * self.envs.len() {
             return Err(EnvError::ActionCount { expected: a * self.envs.len(), got: actions.len() });
@@ -108,7 +118,10 @@ impl EnvBatch {
             }
         }
         infos.clear();
-        infos.resize(self.envs.len(), StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, truncated: false });
+        infos.resize(
+            self.envs.len(),
+            StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, truncated: false },
+        );
         let envs = &mut self.envs;
         self.pool.install(|| match obs {
             Some((images, vectors)) => envs
@@ -120,9 +133,11 @@ impl EnvBatch {
                     *info = env.step(act).expect("actions checked above");
                     env.observe_into(img, vec);
                 }),
-            None => envs.par_iter_mut().zip(actions.par_chunks(a)).zip(infos.par_iter_mut()).for_each(|((env, act), info)| {
-                *info = env.step(act).expect("actions checked above");
-            }),
+            None => envs.par_iter_mut().zip(actions.par_chunks(a)).zip(infos.par_iter_mut()).for_each(
+                |((env, act), info)| {
+                    *info = env.step(act).expect("actions checked above");
+                },
+            ),
         });
         Ok(())
     }

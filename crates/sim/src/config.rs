@@ -216,12 +216,20 @@ impl EnvConfig {
             ),
         )?;
         check(f.fuel_min <= f.fuel_max, "fire.fuel_min", format!("must be ≤ fire.fuel_max ({})", f.fuel_max))?;
-        check(f.wind_max.is_finite() && f.wind_max >= 0.0, "fire.wind_max", format!("must be ≥ 0, got {}", f.wind_max))?;
+        check(
+            f.wind_max.is_finite() && f.wind_max >= 0.0,
+            "fire.wind_max",
+            format!("must be ≥ 0, got {}", f.wind_max),
+        )?;
         if let Some(v) = f.wind_speed {
             check(v.is_finite() && v >= 0.0, "fire.wind_speed", format!("must be ≥ 0, got {v}"))?;
         }
         check(f.kappa.is_finite() && f.kappa >= 0.0, "fire.kappa", format!("must be ≥ 0, got {}", f.kappa))?;
-        check(f.d_max.is_finite() && f.d_max > 1.0 && f.d_max <= 16.0, "fire.d_max", format!("must be in (1, 16], got {}", f.d_max))?;
+        check(
+            f.d_max.is_finite() && f.d_max > 1.0 && f.d_max <= 16.0,
+            "fire.d_max",
+            format!("must be in (1, 16], got {}", f.d_max),
+        )?;
 
         let u = &self.uav;
         check(u.agents >= 1, "uav.agents", "the team needs at least one UAV")?;

@@ -64,7 +64,13 @@ pub struct EpisodeResult {
 
 /// Runs one episode of `seed` to its time limit. Renders observations every step when
 /// `observe` is set or the policy needs them.
-pub fn run_episode(env: &mut Env, policy: &mut dyn Policy, seed: u64, observe: bool, obs: &mut Observations) -> Result<EpisodeResult, EnvError> {
+pub fn run_episode(
+    env: &mut Env,
+    policy: &mut dyn Policy,
+    seed: u64,
+    observe: bool,
+    obs: &mut Observations,
+) -> Result<EpisodeResult, EnvError> {
     let render = observe || policy.needs_observations();
     env.reset(seed);
     policy.reset(env);
@@ -178,7 +184,13 @@ pub fn evaluate(
         }
     }
     let fire_miss_sd: Vec<f64> = (0..len)
-        .map(|t| if results.len() < 2 { 0.0 } else { ((fire_miss_sq[t] - n * fire_miss_mean[t] * fire_miss_mean[t]) / (n - 1.0)).max(0.0).sqrt() })
+        .map(|t| {
+            if results.len() < 2 {
+                0.0
+            } else {
+                ((fire_miss_sq[t] - n * fire_miss_mean[t] * fire_miss_mean[t]) / (n - 1.0)).max(0.0).sqrt()
+            }
+        })
         .collect();
     let scores: Vec<f64> = results.iter().map(|r| r.score).collect();
     Ok(EvalReport {

@@ -238,7 +238,13 @@ impl Renderer {
                 }
                 // The first sample of pixel `wide`: `wide · k` steps along the row.
                 let skip = (wide * k) as i64;
-                self.sample_row(((qx + skip * dx), (qy + skip * dy)), (dx, dy), k, &mut brow[wide..], &mut crow[wide..]);
+                self.sample_row(
+                    ((qx + skip * dx), (qy + skip * dy)),
+                    (dx, dy),
+                    k,
+                    &mut brow[wide..],
+                    &mut crow[wide..],
+                );
             }
         }
         if k > 1 {
@@ -283,7 +289,11 @@ impl Renderer {
                 let (mut bm, mut cs) = (*b, *c);
                 for _ in 0..k {
                     let (i, j) = (qx >> 32, qy >> 32);
-                    let g = if (i as u64) < self.height as u64 && (j as u64) < w as u64 { cell(i as usize * w + j as usize) } else { OFF_MAP };
+                    let g = if (i as u64) < self.height as u64 && (j as u64) < w as u64 {
+                        cell(i as usize * w + j as usize)
+                    } else {
+                        OFF_MAP
+                    };
                     bm = max01(bm, g[0]);
                     cs += g[1];
                     qx += dx;
@@ -363,8 +373,10 @@ mod simd {
             let s0 = (g * LANES * k) as i64;
             let at = |l: i64| (qx + (s0 + l * k as i64) * dx, qy + (s0 + l * k as i64) * dy);
             let p: [(i64, i64); LANES] = std::array::from_fn(|l| at(l as i64));
-            let mut x = [_mm256_set_epi64x(p[3].0, p[2].0, p[1].0, p[0].0), _mm256_set_epi64x(p[7].0, p[6].0, p[5].0, p[4].0)];
-            let mut y = [_mm256_set_epi64x(p[3].1, p[2].1, p[1].1, p[0].1), _mm256_set_epi64x(p[7].1, p[6].1, p[5].1, p[4].1)];
+            let mut x =
+                [_mm256_set_epi64x(p[3].0, p[2].0, p[1].0, p[0].0), _mm256_set_epi64x(p[7].0, p[6].0, p[5].0, p[4].0)];
+            let mut y =
+                [_mm256_set_epi64x(p[3].1, p[2].1, p[1].1, p[0].1), _mm256_set_epi64x(p[7].1, p[6].1, p[5].1, p[4].1)];
             // SAFETY: the chunks hold 8 floats each; unaligned loads and stores.
             let (mut bm, mut cs) = unsafe { (_mm256_loadu_ps(bc.as_ptr()), _mm256_loadu_ps(cc.as_ptr())) };
             for _ in 0..k {
@@ -378,7 +390,9 @@ mod simd {
                 let m = _mm256_castsi256_ps(inside);
                 // SAFETY: only lanes whose cell lies inside the map (so inside the planes) are
                 // read; the others take the off-map value.
-                let (gb, gc) = unsafe { (_mm256_mask_i32gather_ps::<4>(off_b, bp, c, m), _mm256_mask_i32gather_ps::<4>(off_c, cp, c, m)) };
+                let (gb, gc) = unsafe {
+                    (_mm256_mask_i32gather_ps::<4>(off_b, bp, c, m), _mm256_mask_i32gather_ps::<4>(off_c, cp, c, m))
+                };
                 bm = _mm256_max_ps(gb, bm);
                 cs = _mm256_add_ps(cs, gc);
                 x = [_mm256_add_epi64(x[0], dxv), _mm256_add_epi64(x[1], dxv)];
@@ -403,7 +417,14 @@ mod simd {
         false
     }
 
-    pub unsafe fn sample_row(_: &super::Renderer, _: (i64, i64), _: (i64, i64), _: usize, _: &mut [f32], _: &mut [f32]) {
+    pub unsafe fn sample_row(
+        _: &super::Renderer,
+        _: (i64, i64),
+        _: (i64, i64),
+        _: usize,
+        _: &mut [f32],
+        _: &mut [f32],
+    ) {
         unreachable!("simd is never on without AVX2")
     }
 
@@ -435,9 +456,7 @@ pub fn write_vector(kind: UavKind, poses: &[Pose], last_actions: &[i32], agent: 
         let d = dx.hypot(dy);
         let v = match kind {
             UavKind::MultiCopter => [dx, dy, d, last_actions[j] as f64],
-            UavKind::FixedWing => {
-                [d, wrap_angle(dy.atan2(dx) - me.psi), wrap_angle(other.psi - me.psi), other.phi]
-            }
+            UavKind::FixedWing => [d, wrap_angle(dy.atan2(dx) - me.psi), wrap_angle(other.psi - me.psi), other.phi],
         };
         for (slot, x) in out[o..o + 4].iter_mut().zip(v) {
             *slot = x as f32;

@@ -41,9 +41,8 @@ pub fn bootstrap_mean_interval(sample: &[f64], resamples: usize, level: f64, see
         return (f64::NAN, f64::NAN);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut means: Vec<f64> = (0..resamples)
-        .map(|_| (0..n).map(|_| sample[rng.random_range(0..n)]).sum::<f64>() / n as f64)
-        .collect();
+    let mut means: Vec<f64> =
+        (0..resamples).map(|_| (0..n).map(|_| sample[rng.random_range(0..n)]).sum::<f64>() / n as f64).collect();
     means.sort_by(f64::total_cmp);
     let alpha = ((1.0 - level) / 2.0).clamp(0.0, 0.5);
     let lo = ((alpha * resamples as f64).floor() as usize).min(resamples - 1);
@@ -71,7 +70,8 @@ mod tests {
         // Independently: draw all indices first, then average resample by resample.
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let idx: Vec<usize> = (0..b * sample.len()).map(|_| rng.random_range(0..sample.len())).collect();
-        let mut means: Vec<f64> = idx.chunks(sample.len()).map(|c| c.iter().map(|&i| sample[i]).sum::<f64>() / c.len() as f64).collect();
+        let mut means: Vec<f64> =
+            idx.chunks(sample.len()).map(|c| c.iter().map(|&i| sample[i]).sum::<f64>() / c.len() as f64).collect();
         means.sort_by(|a, b| a.partial_cmp(b).unwrap());
         let expected = (means[50], means[1949]); // ⌊0.025 · 2000⌋ = 50, 2000 − 1 − 50
         assert_eq!(bootstrap_mean_interval(&sample, b, level, seed), expected);

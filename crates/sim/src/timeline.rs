@@ -56,7 +56,16 @@ impl FireTimeline {
             extinctions.push(ext.to_vec());
             burning_counts.push(fire.burning_count() as u32);
         }
-        Self { height: cfg.height, width: cfg.width, wind: fire.wind(), initial_fuel, initial_burning, ignitions, extinctions, burning_counts }
+        Self {
+            height: cfg.height,
+            width: cfg.width,
+            wind: fire.wind(),
+            initial_fuel,
+            initial_burning,
+            ignitions,
+            extinctions,
+            burning_counts,
+        }
     }
 
     /// Fire steps an episode of this config needs: the pre-burn plus one every

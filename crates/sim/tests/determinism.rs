@@ -15,7 +15,12 @@ fn episode(kind: UavKind, seed: u64) -> (Vec<StepInfo>, Vec<u64>) {
     let (mut infos, mut hashes) = (Vec::new(), Vec::new());
     while !env.is_over() {
         env.observe(&mut obs).unwrap();
-        hashes.push(obs.images.iter().chain(&obs.vectors).fold(0xcbf29ce484222325u64, |h, v| (h ^ v.to_bits() as u64).wrapping_mul(0x100000001b3)));
+        hashes.push(
+            obs.images
+                .iter()
+                .chain(&obs.vectors)
+                .fold(0xcbf29ce484222325u64, |h, v| (h ^ v.to_bits() as u64).wrapping_mul(0x100000001b3)),
+        );
         let a: Vec<usize> = (0..3).map(|_| rng.random_range(0..kind.n_actions())).collect();
         infos.push(env.step(&a).unwrap());
     }

@@ -41,7 +41,12 @@ fn first_step_ignitions_match_the_formula() {
 }
 
 fn first_step_case(d_max: f64, speed: f64) {
-    let cfg = FireConfig { wind_speed: Some(speed), wind_direction: Some(firefront_sim::fire::Cardinal::East), d_max, ..FireConfig::default() };
+    let cfg = FireConfig {
+        wind_speed: Some(speed),
+        wind_direction: Some(firefront_sim::fire::Cardinal::East),
+        d_max,
+        ..FireConfig::default()
+    };
     let block = |k: i64, l: i64| (48..=52).contains(&k) && (48..=52).contains(&l);
     let (mut mean, mut var) = (0.0, 0.0);
     for n in 40..60 {
@@ -83,7 +88,9 @@ fn reference_fire(s: usize, steps: usize, rng: &mut impl rand::Rng) -> Vec<(usiz
     let mut counts = Vec::new();
     for _ in 0..steps {
         let old = burning.clone();
-        let at = |k: i64, l: i64| k >= 0 && l >= 0 && (k as usize) < s && (l as usize) < s && old[k as usize * s + l as usize];
+        let at = |k: i64, l: i64| {
+            k >= 0 && l >= 0 && (k as usize) < s && (l as usize) < s && old[k as usize * s + l as usize]
+        };
         for n in 0..s {
             for m in 0..s {
                 let c = n * s + m;
@@ -133,11 +140,17 @@ fn burning_and_burnt_out_counts_match_a_naive_reference() {
     }
     for k in [5, 11, 17, 23, 35] {
         for (what, pick) in [("burning", 0usize), ("burnt-out", 1)] {
-            let get = |v: &Vec<(usize, usize)>| v.iter().map(|c| if pick == 0 { c.0 as f64 } else { c.1 as f64 }).collect::<Vec<_>>();
+            let get = |v: &Vec<(usize, usize)>| {
+                v.iter().map(|c| if pick == 0 { c.0 as f64 } else { c.1 as f64 }).collect::<Vec<_>>()
+            };
             let (ma, sa) = mean_sd(&get(&ours[k]));
             let (mb, sb) = mean_sd(&get(&theirs[k]));
             let se = ((sa * sa + sb * sb) / runs as f64).sqrt();
-            assert!((ma - mb).abs() < 4.0 * se.max(1e-9), "step {}: {what} mean {ma:.1} vs reference {mb:.1} (se {se:.2})", k + 1);
+            assert!(
+                (ma - mb).abs() < 4.0 * se.max(1e-9),
+                "step {}: {what} mean {ma:.1} vs reference {mb:.1} (se {se:.2})",
+                k + 1
+            );
             if sb > 1.0 {
                 let ratio = sa / sb;
                 assert!((0.8..1.25).contains(&ratio), "step {}: {what} spread {sa:.1} vs reference {sb:.1}", k + 1);

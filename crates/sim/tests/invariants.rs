@@ -154,7 +154,14 @@ fn upwind_neighbour_never_ignites_directly() {
         assert!((1.0 - down.survive - 0.1).abs() < 1e-12);
 
         // And in the simulation: a lone burning cell, 2000 seeds, never ignites that neighbour.
-        let cfg = FireConfig { initial_fire_size: 1, height: 9, width: 9, wind_speed: Some(1.0), wind_direction: Some(dir), ..FireConfig::default() };
+        let cfg = FireConfig {
+            initial_fire_size: 1,
+            height: 9,
+            width: 9,
+            wind_speed: Some(1.0),
+            wind_direction: Some(dir),
+            ..FireConfig::default()
+        };
         let (ci, cj) = (4i32, 4i32);
         let up_cell = ((ci - wi as i32) * 9 + (cj - wj as i32)) as usize;
         let down_cell = ((ci + wi as i32) * 9 + (cj + wj as i32)) as usize;

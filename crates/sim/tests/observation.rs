@@ -111,7 +111,8 @@ fn vector_observations() {
     let mut cfg = EnvConfig::paper(UavKind::FixedWing, 2);
     cfg.observation.size = 4;
     let mut e = Env::new(cfg).unwrap();
-    e.set_poses(&[Pose { x: 10.0, y: 10.0, psi: 0.0, phi: 0.1 }, Pose { x: 10.0, y: 11.0, psi: FRAC_PI_2, phi: -0.2 }]).unwrap();
+    e.set_poses(&[Pose { x: 10.0, y: 10.0, psi: 0.0, phi: 0.1 }, Pose { x: 10.0, y: 11.0, psi: FRAC_PI_2, phi: -0.2 }])
+        .unwrap();
     let mut obs = Observations::new(e.observation_shape(), 2);
     e.observe(&mut obs).unwrap();
     let f = |v: f64| v as f32;
@@ -162,7 +163,11 @@ fn rotated_path_agrees_with_axis_aligned_path() {
         }
         let mut a = Observations::new(mc.observation_shape(), 1);
         let mut b = Observations::new(fw.observation_shape(), 1);
-        for pose in [Pose { x: 47.5, y: 41.5, psi: 0.0, phi: 0.0 }, Pose { x: 3.5, y: 97.5, psi: 0.0, phi: 0.0 }, Pose { x: -20.5, y: 120.5, psi: 0.0, phi: 0.0 }] {
+        for pose in [
+            Pose { x: 47.5, y: 41.5, psi: 0.0, phi: 0.0 },
+            Pose { x: 3.5, y: 97.5, psi: 0.0, phi: 0.0 },
+            Pose { x: -20.5, y: 120.5, psi: 0.0, phi: 0.0 },
+        ] {
             mc.set_poses(&[pose]).unwrap();
             fw.set_poses(&[pose]).unwrap();
             mc.observe(&mut a).unwrap();
@@ -243,9 +248,9 @@ fn observations_follow_the_steps() {
 /// loop, so the images are equal bit for bit (on a CPU without AVX2 both are the scalar loop).
 #[test]
 fn avx2_and_scalar_sampling_agree_bit_for_bit() {
+    use firefront_sim::ObservationConfig;
     use firefront_sim::belief::BeliefMap;
     use firefront_sim::observation::Renderer;
-    use firefront_sim::ObservationConfig;
     use rand::{RngExt, SeedableRng};
     let (h, w) = (37, 53); // not a multiple of anything the kernel steps by
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -264,10 +269,16 @@ fn avx2_and_scalar_sampling_agree_bit_for_bit() {
         for kind in [UavKind::FixedWing, UavKind::MultiCopter] {
             for _ in 0..200 {
                 // Inside, on the edge of and far off the map, any heading.
-                let pose = Pose { x: rng.random_range(-40.0..80.0), y: rng.random_range(-40.0..90.0), psi: rng.random_range(-PI..PI), phi: 0.0 };
+                let pose = Pose {
+                    x: rng.random_range(-40.0..80.0),
+                    y: rng.random_range(-40.0..90.0),
+                    psi: rng.random_range(-PI..PI),
+                    phi: 0.0,
+                };
                 fast.render(kind, &pose, &mut a);
                 slow.render(kind, &pose, &mut b);
-                let (a_bits, b_bits): (Vec<u32>, Vec<u32>) = (a.iter().map(|v| v.to_bits()).collect(), b.iter().map(|v| v.to_bits()).collect());
+                let (a_bits, b_bits): (Vec<u32>, Vec<u32>) =
+                    (a.iter().map(|v| v.to_bits()).collect(), b.iter().map(|v| v.to_bits()).collect());
                 assert_eq!(a_bits, b_bits, "{kind} size {size} scales {:?} at {pose:?}", cfg.scales);
             }
         }

@@ -9,5 +9,10 @@
 use super::{Agents, Mixer, Parts, Replays};
 
 /// INDI's pieces.
-pub const PARTS: Parts =
-    Parts { trains_alone: false, agents: Agents::PerUav, mixer: Mixer::None, replays: Replays::PerUav, any_team_size: false };
+pub const PARTS: Parts = Parts {
+    trains_alone: false,
+    agents: Agents::PerUav,
+    mixer: Mixer::None,
+    replays: Replays::PerUav,
+    any_team_size: false,
+};

@@ -12,8 +12,13 @@ use super::{Agents, Mixer, Parts, Replays};
 use crate::error::{LearnError, Result};
 
 /// JOINT's pieces.
-pub const PARTS: Parts =
-    Parts { trains_alone: false, agents: Agents::Joint, mixer: Mixer::None, replays: Replays::Team, any_team_size: false };
+pub const PARTS: Parts = Parts {
+    trains_alone: false,
+    agents: Agents::Joint,
+    mixer: Mixer::None,
+    replays: Replays::Team,
+    any_team_size: false,
+};
 
 /// Largest joint action space JOINT accepts: 4096 outputs (12 fixed-wings with 2 actions each,
 /// 6 multi-copters with 4). Beyond it the output layer outgrows the rest of the network and
@@ -34,7 +39,9 @@ pub fn check_team(kind: UavKind, agents: usize) -> Result<()> {
         let shown = if n == usize::MAX { format!("{a}^{agents}") } else { format!("{a}^{agents} = {n}") };
         return Err(LearnError::config(
             "env.uav.agents",
-            format!("JOINT with {agents} {kind} UAVs would need {shown} joint actions (network outputs); the limit is {MAX_JOINT_ACTIONS}"),
+            format!(
+                "JOINT with {agents} {kind} UAVs would need {shown} joint actions (network outputs); the limit is {MAX_JOINT_ACTIONS}"
+            ),
         ));
     }
     Ok(())

@@ -132,7 +132,10 @@ impl Method {
         if n < 2 {
             return Err(LearnError::config(
                 "env.uav.agents",
-                format!("{} trains the team together: needs at least 2 UAVs, got {n} (use msta for one UAV)", self.name()),
+                format!(
+                    "{} trains the team together: needs at least 2 UAVs, got {n} (use msta for one UAV)",
+                    self.name()
+                ),
             ));
         }
         if self == Method::Joint {
@@ -159,7 +162,11 @@ impl Method {
                  ({} has {})",
                 self.name(),
                 if self == Method::Indi { "INDI" } else { "JOINT" },
-                if self == Method::Indi { "one network per UAV" } else { "one output per joint action of the trained team" },
+                if self == Method::Indi {
+                    "one network per UAV"
+                } else {
+                    "one output per joint action of the trained team"
+                },
             ),
         ))
     }

@@ -6,5 +6,10 @@
 use super::{Agents, Mixer, Parts, Replays};
 
 /// MSTA's pieces.
-pub const PARTS: Parts =
-    Parts { trains_alone: true, agents: Agents::Shared, mixer: Mixer::None, replays: Replays::Team, any_team_size: true };
+pub const PARTS: Parts = Parts {
+    trains_alone: true,
+    agents: Agents::Shared,
+    mixer: Mixer::None,
+    replays: Replays::Team,
+    any_team_size: true,
+};

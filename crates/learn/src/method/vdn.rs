@@ -9,5 +9,10 @@
 use super::{Agents, Mixer, Parts, Replays};
 
 /// VDN's pieces.
-pub const PARTS: Parts =
-    Parts { trains_alone: false, agents: Agents::Shared, mixer: Mixer::Sum, replays: Replays::Team, any_team_size: true };
+pub const PARTS: Parts = Parts {
+    trains_alone: false,
+    agents: Agents::Shared,
+    mixer: Mixer::Sum,
+    replays: Replays::Team,
+    any_team_size: true,
+};

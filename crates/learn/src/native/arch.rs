@@ -130,7 +130,13 @@ impl Arch {
             return bad(format!("empty input or output ({shape:?})"));
         }
         if feature_side(shape.size, cfg.pool, cfg.conv_channels.len()) == 0 {
-            return bad(format!("{} blocks of {}×{} pooling shrink a {}-pixel image to nothing", cfg.conv_channels.len(), cfg.pool, cfg.pool, shape.size));
+            return bad(format!(
+                "{} blocks of {}×{} pooling shrink a {}-pixel image to nothing",
+                cfg.conv_channels.len(),
+                cfg.pool,
+                cfg.pool,
+                shape.size
+            ));
         }
         if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers].iter().any(|w| w.contains(&0)) {
             return bad("a layer of width 0".into());
@@ -154,14 +160,15 @@ impl Arch {
             c_in = c;
         }
         let side = feature_side(shape.size, cfg.pool, cfg.conv_channels.len());
-        let dense_specs = |prefix: &str, widths: &[usize], mut n_in: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
-            for (i, &w) in widths.iter().enumerate() {
-                specs.push((format!("{prefix}{i}.weight"), vec![w, n_in], true));
-                specs.push((format!("{prefix}{i}.bias"), vec![w], true));
-                n_in = w;
-            }
-            n_in
-        };
+        let dense_specs =
+            |prefix: &str, widths: &[usize], mut n_in: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
+                for (i, &w) in widths.iter().enumerate() {
+                    specs.push((format!("{prefix}{i}.weight"), vec![w, n_in], true));
+                    specs.push((format!("{prefix}{i}.bias"), vec![w], true));
+                    n_in = w;
+                }
+                n_in
+            };
         let v_out = dense_specs("vec", &cfg.vector_layers, shape.vector_len, &mut specs);
         let h_out = dense_specs("head", &cfg.head_layers, c_in * side * side + v_out, &mut specs);
         specs.push(("out.weight".into(), vec![shape.n_actions, h_out], true));
@@ -177,7 +184,9 @@ impl Arch {
                 Var { name, shape, offset, trainable }
             })
             .collect();
-        let at = |name: String| vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("every layer's variables were listed");
+        let at = |name: String| {
+            vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("every layer's variables were listed")
+        };
         let batch_norm = |name: &str, n: usize| BatchNorm {
             n,
             weight: at(format!("{name}.weight")),
@@ -193,7 +202,14 @@ impl Arch {
         let (mut convs, mut c_in, mut s) = (Vec::new(), shape.channels, shape.size);
         for (i, &c) in cfg.conv_channels.iter().enumerate() {
             let out_side = s / cfg.pool;
-            convs.push(ConvBlock { c_in, c_out: c, side: s, out_side, weight: at(format!("conv{i}.weight")), bias: at(format!("conv{i}.bias")) });
+            convs.push(ConvBlock {
+                c_in,
+                c_out: c,
+                side: s,
+                out_side,
+                weight: at(format!("conv{i}.weight")),
+                bias: at(format!("conv{i}.bias")),
+            });
             (c_in, s) = (c, out_side);
         }
         let dense = |prefix: &str, widths: &[usize], mut n_in: usize| -> Vec<Dense> {
@@ -201,7 +217,13 @@ impl Arch {
                 .iter()
                 .enumerate()
                 .map(|(i, &w)| {
-                    let d = Dense { n_in, n_out: w, weight: at(format!("{prefix}{i}.weight")), bias: at(format!("{prefix}{i}.bias")), relu: true };
+                    let d = Dense {
+                        n_in,
+                        n_out: w,
+                        weight: at(format!("{prefix}{i}.weight")),
+                        bias: at(format!("{prefix}{i}.bias")),
+                        relu: true,
+                    };
                     n_in = w;
                     d
                 })
@@ -209,7 +231,13 @@ impl Arch {
         };
         let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
         let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out);
-        head.push(Dense { n_in: h_out, n_out: shape.n_actions, weight: at("out.weight".into()), bias: at("out.bias".into()), relu: false });
+        head.push(Dense {
+            n_in: h_out,
+            n_out: shape.n_actions,
+            weight: at("out.weight".into()),
+            bias: at("out.bias".into()),
+            relu: false,
+        });
         Ok(Self { shape, kernel: k, pool: cfg.pool, img_bn, vec_bn, convs, vec, head, vars, n_params, n_stats })
     }
 
@@ -231,7 +259,8 @@ impl Arch {
 
     /// Multiply-adds of one forward pass per input row (convolutions and dense layers).
     pub fn macs_per_row(&self) -> usize {
-        let conv: usize = self.convs.iter().map(|c| c.side * c.side * c.c_out * c.c_in * self.kernel * self.kernel).sum();
+        let conv: usize =
+            self.convs.iter().map(|c| c.side * c.side * c.c_out * c.c_in * self.kernel * self.kernel).sum();
         let dense: usize = self.vec.iter().chain(&self.head).map(|d| d.n_in * d.n_out).sum();
         conv + dense
     }

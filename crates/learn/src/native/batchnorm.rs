@@ -48,12 +48,22 @@ impl Mode<'_> {
 /// Mean and `1/σ` of channel `ch` of `x` (`[n, c, hw]`) under `mode`; in training mode the
 /// running averages move (towards the unbiased variance). Without a batch norm: `(0, 1)`.
 #[allow(clippy::too_many_arguments)] // the layer, its statistics and the input's dimensions
-fn moments(bn: Option<&BatchNorm>, mode: &mut Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, ch: usize) -> (f32, f32) {
+fn moments(
+    bn: Option<&BatchNorm>,
+    mode: &mut Mode<'_>,
+    x: &[f32],
+    n: usize,
+    c: usize,
+    hw: usize,
+    ch: usize,
+) -> (f32, f32) {
     let count = n * hw;
     let plane = |b: usize| &x[(b * c + ch) * hw..(b * c + ch + 1) * hw];
     let (mean, invstd) = match (bn, mode) {
         (None, _) => (0.0, 1.0),
-        (Some(bn), Mode::Running(stats)) => (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt()),
+        (Some(bn), Mode::Running(stats)) => {
+            (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt())
+        }
         (Some(bn), Mode::Batch(stats)) => {
             let sum: f64 = (0..n).map(|b| plane(b).iter().map(|&v| v as f64).sum::<f64>()).sum();
             let mean = sum / count as f64;
@@ -74,7 +84,15 @@ fn moments(bn: Option<&BatchNorm>, mode: &mut Mode<'_>, x: &[f32], n: usize, c: 
 /// part (the image's γ and β are folded into the first convolution, see
 /// [`super::fold`]); `bn = None` only transposes.
 #[allow(clippy::too_many_arguments)] // the layer, its statistics, the input's dimensions, the output
-pub fn normalise(bn: Option<&BatchNorm>, mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, xhat: &mut [f32]) {
+pub fn normalise(
+    bn: Option<&BatchNorm>,
+    mut mode: Mode<'_>,
+    x: &[f32],
+    n: usize,
+    c: usize,
+    hw: usize,
+    xhat: &mut [f32],
+) {
     for ch in 0..c {
         let (mean, invstd) = moments(bn, &mut mode, x, n, c, hw, ch);
         for b in 0..n {
@@ -88,7 +106,17 @@ pub fn normalise(bn: Option<&BatchNorm>, mut mode: Mode<'_>, x: &[f32], n: usize
 /// Normalises `x` (`[n, c, hw]`) into `y = γ x̂ + β` and keeps `x̂` in `xhat` if given (both
 /// `[n, hw, c]`); `bn = None` only transposes.
 #[allow(clippy::too_many_arguments)] // the layer, its statistics, the input's dimensions, the outputs
-pub fn forward(bn: Option<&BatchNorm>, params: &[f32], mut mode: Mode<'_>, x: &[f32], n: usize, c: usize, hw: usize, y: &mut [f32], mut xhat: Option<&mut [f32]>) {
+pub fn forward(
+    bn: Option<&BatchNorm>,
+    params: &[f32],
+    mut mode: Mode<'_>,
+    x: &[f32],
+    n: usize,
+    c: usize,
+    hw: usize,
+    y: &mut [f32],
+    mut xhat: Option<&mut [f32]>,
+) {
     for ch in 0..c {
         let (mean, invstd) = moments(bn, &mut mode, x, n, c, hw, ch);
         let (gamma, beta) = bn.map_or((1.0, 0.0), |bn| (params[bn.weight + ch], params[bn.bias + ch]));

@@ -144,7 +144,16 @@ pub fn relu_pool(b: &ConvBlock, p: usize, n: usize, out: &[f32], bias: &[f32], p
 /// gradient goes to its first maximum of `out + bias` (libtorch's argmax), found again here,
 /// where the pooled value is positive (else the ReLU stops it).
 #[allow(clippy::too_many_arguments)] // the block, its forward values, gradients in and out
-pub fn relu_pool_backward(b: &ConvBlock, p: usize, n: usize, out: &[f32], bias: &[f32], pooled: &[f32], dpooled: &[f32], dout: &mut [f32]) {
+pub fn relu_pool_backward(
+    b: &ConvBlock,
+    p: usize,
+    n: usize,
+    out: &[f32],
+    bias: &[f32],
+    pooled: &[f32],
+    dpooled: &[f32],
+    dout: &mut [f32],
+) {
     let (s, so, c) = (b.side, b.out_side, b.c_out);
     let dout = &mut dout[..n * s * s * c];
     if s % p != 0 {

@@ -41,7 +41,16 @@ pub fn forward(d: &Dense, params: &[f32], x: &[f32], n: usize, y: &mut [f32]) {
 /// Gradients of `d` from the output gradient `dy` (masked in place by the ReLU of the output
 /// `y`): `∂W`, `∂b` into `grads`, and `∂x` into `dx` when asked.
 #[allow(clippy::too_many_arguments)] // the layer, its forward values, gradients in and out
-pub fn backward(d: &Dense, params: &[f32], x: &[f32], y: &[f32], dy: &mut [f32], n: usize, grads: &mut [f32], dx: Option<&mut [f32]>) {
+pub fn backward(
+    d: &Dense,
+    params: &[f32],
+    x: &[f32],
+    y: &[f32],
+    dy: &mut [f32],
+    n: usize,
+    grads: &mut [f32],
+    dx: Option<&mut [f32]>,
+) {
     let dy = &mut dy[..n * d.n_out];
     if d.relu {
         for (g, &v) in dy.iter_mut().zip(y) {

@@ -164,7 +164,13 @@ fn run_any<const FMA: bool>(p: Pass, xpad: &[f32], accumulate: bool, op: Op) {
 }
 
 #[inline(always)]
-fn forward_co<const CO: usize, const R: usize, const FMA: bool>(p: Pass, xpad: &[f32], w: &[f32], accumulate: bool, out: &mut [f32]) {
+fn forward_co<const CO: usize, const R: usize, const FMA: bool>(
+    p: Pass,
+    xpad: &[f32],
+    w: &[f32],
+    accumulate: bool,
+    out: &mut [f32],
+) {
     // The first block's shape (3 × 3 over 4 channels) with its loops known, so the compiler
     // unrolls them; any other shape with its loops counted at run time.
     if (p.k, p.c_in) == (3, 4) {
@@ -242,7 +248,13 @@ fn forward_tile<const CO: usize, const R: usize, const FMA: bool, const K: usize
 }
 
 #[inline(always)]
-fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(p: Pass, xpad: &[f32], dout: &[f32], accumulate: bool, g: &mut [f32]) {
+fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
+    p: Pass,
+    xpad: &[f32],
+    dout: &[f32],
+    accumulate: bool,
+    g: &mut [f32],
+) {
     let (k, s, sp, ci) = (p.k, p.side, p.padded_side(), p.c_in);
     // R input channels of one tap at a time, over every pixel of every image.
     for t in 0..k * k {
@@ -299,9 +311,19 @@ mod tests {
     /// respect to the weight and the input by the chain rule, term by term: `[n, s, s, co]`
     /// from unpadded `[n, s, s, ci]` and a taps-major weight.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)] // the shapes, inputs and gradient
-    fn reference(n: usize, s: usize, k: usize, ci: usize, co: usize, x: &[f32], w: &[f32], dout: &[f32]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn reference(
+        n: usize,
+        s: usize,
+        k: usize,
+        ci: usize,
+        co: usize,
+        x: &[f32],
+        w: &[f32],
+        dout: &[f32],
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let pad = k / 2;
-        let (mut out, mut gw, mut gx) = (vec![0.0f64; n * s * s * co], vec![0.0f64; k * k * ci * co], vec![0.0f64; n * s * s * ci]);
+        let (mut out, mut gw, mut gx) =
+            (vec![0.0f64; n * s * s * co], vec![0.0f64; k * k * ci * co], vec![0.0f64; n * s * s * ci]);
         for img in 0..n {
             for y in 0..s {
                 for xx in 0..s {
@@ -314,7 +336,8 @@ mod tests {
                             for c in 0..ci {
                                 let xi = ((img * s + iy as usize) * s + ix as usize) * ci + c;
                                 for o in 0..co {
-                                    let (oi, wi) = (((img * s + y) * s + xx) * co + o, ((ky * k + kx) * ci + c) * co + o);
+                                    let (oi, wi) =
+                                        (((img * s + y) * s + xx) * co + o, ((ky * k + kx) * ci + c) * co + o);
                                     out[oi] += x[xi] as f64 * w[wi] as f64;
                                     gw[wi] += x[xi] as f64 * dout[oi] as f64;
                                     gx[xi] += w[wi] as f64 * dout[oi] as f64;
@@ -341,7 +364,9 @@ mod tests {
 
     #[test]
     fn forward_weight_and_input_gradients_match_the_definition() {
-        for (n, s, k, ci, co) in [(2, 16, 3, 4, 16), (3, 8, 3, 16, 32), (1, 5, 5, 3, 8), (2, 7, 3, 32, 64), (1, 4, 1, 2, 16)] {
+        for (n, s, k, ci, co) in
+            [(2, 16, 3, 4, 16), (3, 8, 3, 16, 32), (1, 5, 5, 3, 8), (2, 7, 3, 32, 64), (1, 4, 1, 2, 16)]
+        {
             let pad = k / 2;
             let sp = s + 2 * pad;
             let (x, w) = (data(n * s * s * ci, 1), data(k * k * ci * co, 2));
@@ -353,7 +378,10 @@ mod tests {
             let (want, want_gw, want_gx) = reference(n, s, k, ci, co, &x, &w, &dout);
             let close = |what: &str, got: &[f32], want: &[f64]| {
                 for (i, (a, b)) in got.iter().zip(want).enumerate() {
-                    assert!((*a as f64 - b).abs() < 1e-3 * (1.0 + b.abs()), "{what} n {n} side {s} k {k} ci {ci} co {co} [{i}]: {a} vs {b}");
+                    assert!(
+                        (*a as f64 - b).abs() < 1e-3 * (1.0 + b.abs()),
+                        "{what} n {n} side {s} k {k} ci {ci} co {co} [{i}]: {a} vs {b}"
+                    );
                 }
             };
             let mut out = vec![0.0; n * s * s * co];

@@ -47,7 +47,16 @@ fn rows(y: usize, k: usize, pad: usize, s: usize) -> std::ops::Range<usize> {
 /// from the output gradient `dout` (`[n, side, side, C_out]`, bias excluded) and
 /// `g = ∂outᵀ · cols(x̂)` (packed layout).
 #[allow(clippy::too_many_arguments)] // the block, the batch norm, their parameters and gradients
-pub fn backward(b: &ConvBlock, k: usize, bn: &BatchNorm, params: &[f32], n: usize, dout: &[f32], g: &[f32], grads: &mut [f32]) {
+pub fn backward(
+    b: &ConvBlock,
+    k: usize,
+    bn: &BatchNorm,
+    params: &[f32],
+    n: usize,
+    dout: &[f32],
+    g: &[f32],
+    grads: &mut [f32],
+) {
     let (s, ci_n, co_n, pad, kk) = (b.side, b.c_in, b.c_out, k / 2, k * k);
     // r[y, x, co] = Σ_images ∂out, then m[co, tap] over the pixels where the tap is inside.
     let mut r = vec![0.0f64; s * s * co_n];

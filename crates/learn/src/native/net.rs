@@ -9,8 +9,8 @@
 
 use super::arch::{Arch, ConvBlock};
 use super::batchnorm::{self, Mode};
-use super::gemm::{View, gemm};
 use super::direct::{self, Pass};
+use super::gemm::{View, gemm};
 use super::{conv, dense, fold};
 
 /// Inputs that do not fit the network.
@@ -94,7 +94,13 @@ const CHUNK_FLOATS: usize = 1 << 16;
 /// Calls `f(images, rows buffer)` for the batch's images in chunks of about [`CHUNK_FLOATS`]
 /// of `b`'s im2col rows (at least one image each), in order; the chunks depend only on the
 /// shapes.
-fn for_chunks(b: &ConvBlock, k: usize, rows: usize, cols: &mut Vec<f32>, mut f: impl FnMut(std::ops::Range<usize>, &mut [f32])) {
+fn for_chunks(
+    b: &ConvBlock,
+    k: usize,
+    rows: usize,
+    cols: &mut Vec<f32>,
+    mut f: impl FnMut(std::ops::Range<usize>, &mut [f32]),
+) {
     let per_image = b.side * b.side * k * k * b.c_in;
     let step = (CHUNK_FLOATS / per_image).clamp(1, rows.max(1));
     let buf = sized(cols, step * per_image);
@@ -112,13 +118,24 @@ impl Arch {
     /// more than the product (`examples/conv_profile`).
     pub fn direct(&self, l: usize) -> bool {
         let b = &self.convs[l];
-        self.kernel % 2 == 1 && b.c_in <= DIRECT_MAX_C_IN && direct::supports(b.c_out) && (l == 0 || direct::supports(b.c_in))
+        self.kernel % 2 == 1
+            && b.c_in <= DIRECT_MAX_C_IN
+            && direct::supports(b.c_out)
+            && (l == 0 || direct::supports(b.c_in))
     }
 
     /// Q-values `[rows, |A|]` of `rows` inputs. `Mode::Batch(stats)` is training mode (batch
     /// statistics normalise, the running statistics in `stats` are updated), `Mode::Running` is
     /// evaluation.
-    pub fn forward<'c>(&self, params: &[f32], stats: Mode<'_>, images: &[f32], vectors: &[f32], rows: usize, c: &'c mut Cache) -> Result<&'c [f32], BadInput> {
+    pub fn forward<'c>(
+        &self,
+        params: &[f32],
+        stats: Mode<'_>,
+        images: &[f32],
+        vectors: &[f32],
+        rows: usize,
+        c: &'c mut Cache,
+    ) -> Result<&'c [f32], BadInput> {
         let (ch, s, vl) = (self.shape.channels, self.shape.size, self.shape.vector_len);
         if params.len() != self.n_params {
             return Err(BadInput(format!("{} parameters, the network has {}", params.len(), self.n_params)));
@@ -141,7 +158,15 @@ impl Arch {
         c.rows = rows;
         let mut stats = stats;
         let n_img = rows * s * s;
-        batchnorm::normalise(self.img_bn.as_ref(), stats.reborrow(), images, rows, ch, s * s, sized(&mut c.img, n_img * ch));
+        batchnorm::normalise(
+            self.img_bn.as_ref(),
+            stats.reborrow(),
+            images,
+            rows,
+            ch,
+            s * s,
+            sized(&mut c.img, n_img * ch),
+        );
         // Image blocks.
         let nb = self.convs.len();
         sized_list(&mut c.packed, nb);
@@ -192,7 +217,10 @@ impl Arch {
             // A few images at a time, so that their im2col rows are still in cache when the
             // product reads them.
             for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
-                let (px, out) = (b.side * b.side, &mut out[imgs.start * b.side * b.side * b.c_out..imgs.end * b.side * b.side * b.c_out]);
+                let (px, out) = (
+                    b.side * b.side,
+                    &mut out[imgs.start * b.side * b.side * b.c_out..imgs.end * b.side * b.side * b.c_out],
+                );
                 conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
                 gemm(View::rows(cols, imgs.len() * px, kkc), View::rows(packed, b.c_out, kkc).t(), beta, out);
                 conv::relu_pool(b, self.pool, imgs.len(), out, bias, &mut pooled[imgs.start * po..imgs.end * po]);
@@ -200,8 +228,19 @@ impl Arch {
         }
         // Vector branch.
         sized_list(&mut c.vec_acts, self.vec.len() + 1);
-        let vec_hat = (matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
-        batchnorm::forward(self.vec_bn.as_ref(), params, stats, vectors, rows, vl, 1, sized(&mut c.vec_acts[0], rows * vl), vec_hat);
+        let vec_hat =
+            (matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
+        batchnorm::forward(
+            self.vec_bn.as_ref(),
+            params,
+            stats,
+            vectors,
+            rows,
+            vl,
+            1,
+            sized(&mut c.vec_acts[0], rows * vl),
+            vec_hat,
+        );
         for (l, d) in self.vec.iter().enumerate() {
             let (x, y) = c.vec_acts.split_at_mut(l + 1);
             dense::forward(d, params, &x[l], rows, sized(&mut y[0], rows * d.n_out));
@@ -233,7 +272,10 @@ impl Arch {
     /// last forward pass's output is `dq` (`[rows, |A|]`).
     pub fn backward(&self, params: &[f32], c: &mut Cache, dq: &[f32], grads: &mut [f32]) -> Result<(), BadInput> {
         let rows = c.rows;
-        if dq.len() != rows * self.shape.n_actions || grads.len() != self.n_params || c.head_acts.len() != self.head.len() + 1 {
+        if dq.len() != rows * self.shape.n_actions
+            || grads.len() != self.n_params
+            || c.head_acts.len() != self.head.len() + 1
+        {
             return Err(BadInput(format!(
                 "backward needs a gradient of {} Q-values after a forward pass and {} gradient slots, got {} and {}",
                 rows * self.shape.n_actions,
@@ -286,7 +328,16 @@ impl Arch {
         for (l, b) in self.convs.iter().enumerate().rev() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let dout = sized(&mut dout, p * b.c_out);
-            conv::relu_pool_backward(b, self.pool, rows, &c.conv_out[l], &params[b.bias..b.bias + b.c_out], &c.pooled[l], &gp, dout);
+            conv::relu_pool_backward(
+                b,
+                self.pool,
+                rows,
+                &c.conv_out[l],
+                &params[b.bias..b.bias + b.c_out],
+                &c.pooled[l],
+                &gp,
+                dout,
+            );
             dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
             let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
             let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
@@ -317,7 +368,13 @@ impl Arch {
                     if need_dx {
                         let dcols = sized(grad_cols, m * kkc);
                         gemm(dv, View::rows(packed, b.c_out, kkc), 0.0, dcols);
-                        conv::col2im(b, k, imgs.len(), dcols, &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in]);
+                        conv::col2im(
+                            b,
+                            k,
+                            imgs.len(),
+                            dcols,
+                            &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in],
+                        );
                     }
                 });
             }

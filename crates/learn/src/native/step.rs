@@ -82,12 +82,31 @@ impl NativeLearner {
     pub fn new(arch: Arch) -> Self {
         let (online, target) = (Weights::zeros(&arch), Weights::zeros(&arch));
         let (m, v, grads) = (vec![0.0; arch.n_params], vec![0.0; arch.n_params], vec![0.0; arch.n_params]);
-        Self { arch, online, target, m, v, grads, train: Cache::default(), eval: Cache::default(), act: Cache::reusing_weights(), q: Vec::new(), best: Vec::new(), dq: Vec::new() }
+        Self {
+            arch,
+            online,
+            target,
+            m,
+            v,
+            grads,
+            train: Cache::default(),
+            eval: Cache::default(),
+            act: Cache::reusing_weights(),
+            q: Vec::new(),
+            best: Vec::new(),
+            dq: Vec::new(),
+        }
     }
 
     /// Reads the online and target weights from libtorch, and Adam's moments from `moments`
     /// (named `m.<prefix><variable>`, `v.<prefix><variable>`, as [`crate::adam::Adam::state`]).
-    pub fn reload(&mut self, online: &QNetwork, target: &QNetwork, moments: &[(String, Tensor)], prefix: &str) -> Result<(), Unsupported> {
+    pub fn reload(
+        &mut self,
+        online: &QNetwork,
+        target: &QNetwork,
+        moments: &[(String, Tensor)],
+        prefix: &str,
+    ) -> Result<(), Unsupported> {
         self.online.load_from(&self.arch, online)?;
         self.target.load_from(&self.arch, target)?;
         for var in self.arch.vars.iter().filter(|v| v.trainable) {
@@ -129,7 +148,14 @@ impl NativeLearner {
     /// Each row's greedy action under the online network in evaluation mode (acting).
     pub fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) -> Result<(), BadInput> {
         let na = self.arch.shape.n_actions;
-        let q = self.arch.forward(&self.online.params, Mode::Running(&self.online.stats), images, vectors, rows, &mut self.act)?;
+        let q = self.arch.forward(
+            &self.online.params,
+            Mode::Running(&self.online.stats),
+            images,
+            vectors,
+            rows,
+            &mut self.act,
+        )?;
         for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
             *o = first_argmax(row);
         }
@@ -144,21 +170,44 @@ impl NativeLearner {
         let rows = transitions * n;
         let na = self.arch.shape.n_actions;
         if b.actions.len() != rows || b.terminal.len() != transitions || b.discounts.len() != transitions {
-            return Err(BadInput(format!("a batch of {transitions} transitions of {n} rows needs {rows} actions and {transitions} flags and discounts")));
+            return Err(BadInput(format!(
+                "a batch of {transitions} transitions of {n} rows needs {rows} actions and {transitions} flags and discounts"
+            )));
         }
         if let Some(&a) = b.actions.iter().find(|&&a| a < 0 || a as usize >= na) {
             return Err(BadInput(format!("action {a} is not one of the network's {na}")));
         }
         let arch = &self.arch;
         // Q(s, ·) in training mode (moves the online running statistics first).
-        let q = arch.forward(&self.online.params, Mode::Batch(&mut self.online.stats), b.images, b.vectors, rows, &mut self.train)?;
+        let q = arch.forward(
+            &self.online.params,
+            Mode::Batch(&mut self.online.stats),
+            b.images,
+            b.vectors,
+            rows,
+            &mut self.train,
+        )?;
         self.q.clear();
         self.q.extend_from_slice(q);
         // a*: each next-state row's first argmax under the online network.
-        let q_next = arch.forward(&self.online.params, Mode::Running(&self.online.stats), b.next_images, b.next_vectors, rows, &mut self.eval)?;
+        let q_next = arch.forward(
+            &self.online.params,
+            Mode::Running(&self.online.stats),
+            b.next_images,
+            b.next_vectors,
+            rows,
+            &mut self.eval,
+        )?;
         self.best.clear();
         self.best.extend(q_next.chunks_exact(na).map(first_argmax));
-        let q_target = arch.forward(&self.target.params, Mode::Running(&self.target.stats), b.next_images, b.next_vectors, rows, &mut self.eval)?;
+        let q_target = arch.forward(
+            &self.target.params,
+            Mode::Running(&self.target.stats),
+            b.next_images,
+            b.next_vectors,
+            rows,
+            &mut self.eval,
+        )?;
         // Targets, loss and its gradient on the chosen Q-values.
         let delta = cfg.huber_delta as f32;
         self.dq.clear();

@@ -51,7 +51,9 @@ impl Weights {
         tch::no_grad(|| {
             for (var, mut t) in arch.vars.iter().zip(tensors) {
                 let shape: Vec<i64> = var.shape.iter().map(|&d| d as i64).collect();
-                let src = all[usize::from(!var.trainable)].narrow(0, var.offset as i64, var.len() as i64).view(shape.as_slice());
+                let src = all[usize::from(!var.trainable)]
+                    .narrow(0, var.offset as i64, var.len() as i64)
+                    .view(shape.as_slice());
                 t.copy_(&src);
             }
         });

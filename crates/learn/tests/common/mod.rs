@@ -40,9 +40,14 @@ pub fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
 /// Q-values of `net`-holding learners on a fixed input.
 pub fn probe_q(net: &firefront_learn::network::QNetwork) -> Vec<f32> {
     let s = net.shape();
-    let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu))
-        .view([4, s.channels as i64, s.size as i64, s.size as i64]);
-    let vec = Tensor::linspace(-1.0, 1.0, (4 * s.vector_len) as i64, (Kind::Float, Device::Cpu)).view([4, s.vector_len as i64]);
+    let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu)).view([
+        4,
+        s.channels as i64,
+        s.size as i64,
+        s.size as i64,
+    ]);
+    let vec = Tensor::linspace(-1.0, 1.0, (4 * s.vector_len) as i64, (Kind::Float, Device::Cpu))
+        .view([4, s.vector_len as i64]);
     let q = tch::no_grad(|| net.forward(&img, &vec, false));
     Vec::try_from(q.flatten(0, -1)).unwrap()
 }

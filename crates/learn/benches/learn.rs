@@ -60,7 +60,8 @@ fn filled(cfg: &TrainConfig, episodes: u64) -> Learner {
 fn bench(c: &mut Criterion) {
     let threads: i32 = std::env::var("FIREFRONT_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(1);
     tch::set_num_threads(threads);
-    for (name, cfg) in presets_to_run() {
+    for (name, mut cfg) in presets_to_run() {
+        cfg.dqn.backend = Backend::Tch;
         let mut learner = filled(&cfg, 4);
         let full = firefront_learn::replay::ReplayMemory::new(&cfg.env, cfg.replay.capacity, cfg.replay.keyframe_every);
         eprintln!(
@@ -94,10 +95,11 @@ fn bench(c: &mut Criterion) {
         env.reset(7);
         let mut obs = Observations::new(env.observation_shape(), 1);
         let mut act = [0usize];
+        let net = learner.network_of(0, false);
         g.bench_function("inference_one_uav_decision", |b| {
             b.iter(|| {
                 env.observe(&mut obs).unwrap();
-                greedy_actions(&learner.units[0].online, &learner.input, &env, &obs, &mut act);
+                greedy_actions(&net, &learner.input, &env, &obs, &mut act);
             })
         });
         g.bench_function("env_step_with_render", |b| {
@@ -119,6 +121,7 @@ fn bench(c: &mut Criterion) {
         cfg.method = method;
         cfg.env.uav.agents = 3;
         cfg.train.eval_agents = 3;
+        cfg.dqn.backend = Backend::Tch;
         let mut learner = filled(&cfg, 2);
         eprintln!(
             "[team3 {}] replay: {:.0} bytes per team transition (all memories); {} parameters",

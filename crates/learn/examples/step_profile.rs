@@ -14,8 +14,6 @@ use std::path::PathBuf;
 
 use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
-use firefront_learn::native::{Arch, Weights};
-use firefront_learn::network::QNetwork;
 use firefront_learn::replay::Batch;
 use firefront_sim::{Env, Observations};
 use rand_chacha::ChaCha8Rng;
@@ -123,7 +121,7 @@ fn main() -> anyhow::Result<()> {
     cfg.replay.cache_mib = 0;
     tch::set_num_threads(1);
     let backends = match args.get(3).map(String::as_str) {
-        None => vec![cfg.dqn.backend],
+        None => vec![cfg.backend_on(Device::Cpu)?],
         Some("tch") => vec![Backend::Tch],
         Some("native") => vec![Backend::Native],
         Some("both") => vec![Backend::Tch, Backend::Native],
@@ -137,7 +135,7 @@ fn main() -> anyhow::Result<()> {
     }
     let figures: Vec<(f64, f64)> = profiles.iter().map(|p| p.report(steps)).collect();
     if let [(net_t, total_t), (net_n, total_n)] = figures[..] {
-        let arch = cfg.native_arch()?;
+        let arch = cfg.arch()?;
         // Network rows per gradient step: transitions × UAV rows, over every learner.
         let p = &profiles[1];
         let rows = p.batch.size * p.batch.agents * p.learner.units.len();
@@ -148,23 +146,8 @@ fn main() -> anyhow::Result<()> {
             gflop / net_t * 1e3,
             gflop / net_n * 1e3
         );
-        println!(
-            "native write-back of the online weights into the QNetwork: {:.3} ms per step",
-            store_ms(&cfg, &arch)?
-        );
     }
     Ok(())
-}
-
-/// Time of one `Weights::store` into a QNetwork of `cfg` (what each native step adds).
-fn store_ms(cfg: &TrainConfig, arch: &Arch) -> anyhow::Result<f64> {
-    let net = QNetwork::new(&cfg.network, arch.shape, Device::Cpu);
-    let w = Weights::load(arch, &net)?;
-    let t = cpu_now();
-    for _ in 0..200 {
-        w.store(arch, &net)?;
-    }
-    Ok((cpu_now() - t) * 1000.0 / 200.0)
 }
 
 /// CPU time of the calling thread, in seconds.

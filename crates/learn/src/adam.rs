@@ -17,8 +17,6 @@ pub struct Adam {
     /// Updates taken.
     pub step: i64,
     names: Vec<String>,
-    /// Updates each parameter sits out before its own step count `t` starts ([`Self::delay`]).
-    delays: Vec<i64>,
     m: Vec<Tensor>,
     v: Vec<Tensor>,
 }
@@ -29,20 +27,7 @@ impl Adam {
         let names = params.iter().map(|(n, _)| n.clone()).collect();
         let m = params.iter().map(|(_, p)| p.zeros_like().detach()).collect();
         let v = params.iter().map(|(_, p)| p.zeros_like().detach()).collect();
-        let delays = vec![0; params.len()];
-        Self { lr, beta1, beta2, eps, step: 0, names, delays, m, v }
-    }
-
-    /// The parameters whose name `pick`s are left alone by the first `updates` updates, and
-    /// then start as if fresh: their bias correction counts from their own first update (a
-    /// shared count would correct a young second moment as an old one and take steps several
-    /// times `lr`). Part of the configuration, not of the state: set it again after a resume.
-    pub fn delay(&mut self, pick: impl Fn(&str) -> bool, updates: i64) {
-        for (d, n) in self.delays.iter_mut().zip(&self.names) {
-            if pick(n) {
-                *d = updates;
-            }
-        }
+        Self { lr, beta1, beta2, eps, step: 0, names, m, v }
     }
 
     /// Global L2 norm of the gradients of `params`.
@@ -61,15 +46,12 @@ impl Adam {
     pub fn update(&mut self, params: &[(String, Tensor)], grad_scale: f64) {
         self.step += 1;
         tch::no_grad(|| {
-            for (((_, p), (m, v)), &delay) in
-                params.iter().zip(self.m.iter_mut().zip(self.v.iter_mut())).zip(&self.delays)
-            {
+            let t = self.step.min(i32::MAX as i64) as i32;
+            for ((_, p), (m, v)) in params.iter().zip(self.m.iter_mut().zip(self.v.iter_mut())) {
                 let g = p.grad();
-                let t = self.step - delay;
-                if !g.defined() || t <= 0 {
+                if !g.defined() {
                     continue;
                 }
-                let t = t.min(i32::MAX as i64) as i32;
                 let (bc1, bc2) = (1.0 - self.beta1.powi(t), 1.0 - self.beta2.powi(t));
                 let g = if grad_scale != 1.0 { g * grad_scale } else { g };
                 let _ = m.g_mul_scalar_(self.beta1);
@@ -119,39 +101,5 @@ impl Adam {
         for (_, p) in params.iter_mut() {
             p.zero_grad();
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_delayed_parameter_starts_as_if_fresh() {
-        let p = |x: f32| (String::from("p"), Tensor::from_slice(&[x]).set_requires_grad(true));
-        let (fresh, delayed) = (vec![p(1.0)], vec![p(1.0)]);
-        let mut a = Adam::new(&fresh, 0.1, 0.9, 0.999, 1e-8);
-        let mut b = Adam::new(&delayed, 0.1, 0.9, 0.999, 1e-8);
-        b.delay(|n| n == "p", 3);
-        let grad = |params: &[(String, Tensor)]| {
-            for (_, t) in params {
-                t.shallow_clone().zero_grad();
-                (t * 2.0).sum(Kind::Float).backward();
-            }
-        };
-        for _ in 0..3 {
-            grad(&delayed);
-            b.update(&delayed, 1.0);
-        }
-        assert_eq!(delayed[0].1.double_value(&[0]), 1.0, "left alone while delayed");
-        for _ in 0..4 {
-            grad(&fresh);
-            a.update(&fresh, 1.0);
-            grad(&delayed);
-            b.update(&delayed, 1.0);
-            assert_eq!(fresh[0].1.double_value(&[0]), delayed[0].1.double_value(&[0]));
-        }
-        // Early Adam steps are lr in size (four take 1 to 0.6), not several lr.
-        assert!((fresh[0].1.double_value(&[0]) - 0.6).abs() < 1e-5);
     }
 }

@@ -33,9 +33,9 @@ use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
 use crate::config::TrainConfig;
+use crate::backend::{Buffer, UnitState};
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
-use crate::network::QNetwork;
 
 /// Version of the checkpoint layout.
 pub const VERSION: u32 = 1;
@@ -111,18 +111,6 @@ impl RngState {
     }
 }
 
-/// The variables of a team's networks under their file names: one network's as they are,
-/// several (INDI's, one per UAV) prefixed `agent<i>.`.
-pub fn prefixed_variables(nets: &[&QNetwork]) -> Vec<(String, Tensor)> {
-    if let [net] = nets {
-        return net.named_variables();
-    }
-    nets.iter()
-        .enumerate()
-        .flat_map(|(i, n)| n.named_variables().into_iter().map(move |(name, t)| (format!("agent{i}.{name}"), t)))
-        .collect()
-}
-
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
@@ -132,53 +120,41 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(LearnError::io(path))
 }
 
-/// Saves every variable of `net` as safetensors (atomically).
-pub fn save_weights(net: &QNetwork, path: &Path) -> Result<()> {
-    save_tensors(&net.named_variables(), path)
-}
-
-/// Saves named tensors as safetensors (atomically).
-pub fn save_tensors(tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
+/// Saves named buffers as safetensors (atomically).
+pub fn save_buffers(buffers: &[Buffer], path: &Path) -> Result<()> {
     let tmp = path.with_extension("safetensors.tmp");
-    let cpu: Vec<(String, Tensor)> = tensors.iter().map(|(n, t)| (n.clone(), t.to_device(tch::Device::Cpu))).collect();
-    Tensor::write_safetensors(&cpu, &tmp)?;
+    let tensors: Vec<(String, Tensor)> = buffers
+        .iter()
+        .map(|b| {
+            let dims: Vec<i64> = b.shape.iter().map(|&d| d as i64).collect();
+            (b.name.clone(), Tensor::from_slice(&b.data).view(dims.as_slice()))
+        })
+        .collect();
+    Tensor::write_safetensors(&tensors, &tmp)?;
     std::fs::rename(&tmp, path).map_err(LearnError::io(path))
 }
 
-fn read_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
+/// Reads every tensor of a safetensors file as `f32` buffers; `Err` names the file (missing,
+/// unreadable, or a tensor that is not `f32`).
+pub fn read_buffers(path: &Path) -> Result<Vec<Buffer>> {
     if !path.is_file() {
         return Err(LearnError::corrupt(path, "file missing"));
     }
-    Tensor::read_safetensors(path).map_err(|e| LearnError::corrupt(path, format!("unreadable safetensors file: {e}")))
-}
-
-/// Loads safetensors weights into `net`; every variable must be present with its shape.
-pub fn load_weights(net: &mut QNetwork, path: &Path) -> Result<()> {
-    let tensors = read_tensors(path)?;
-    copy_vars(net.named_variables(), &tensors, path)
-}
-
-/// Loads safetensors weights into the variables `dst` (handles of a network's or mixer's
-/// tensors, named as in the file); every one must be present with its shape.
-pub fn load_vars(dst: Vec<(String, Tensor)>, path: &Path) -> Result<()> {
-    let tensors = read_tensors(path)?;
-    copy_vars(dst, &tensors, path)
-}
-
-fn copy_vars(dst_vars: Vec<(String, Tensor)>, tensors: &[(String, Tensor)], path: &Path) -> Result<()> {
-    for (name, mut dst) in dst_vars {
-        let src = tensors.iter().find(|(n, _)| *n == name).map(|(_, t)| t).ok_or_else(|| {
-            LearnError::corrupt(path, format!("variable `{name}` missing: the network config differs"))
-        })?;
-        if src.size() != dst.size() {
-            return Err(LearnError::corrupt(
-                path,
-                format!("variable `{name}` has shape {:?}, the network expects {:?}", src.size(), dst.size()),
-            ));
-        }
-        tch::no_grad(|| dst.copy_(&src.to_device(dst.device())));
-    }
-    Ok(())
+    let tensors = Tensor::read_safetensors(path)
+        .map_err(|e| LearnError::corrupt(path, format!("unreadable safetensors file: {e}")))?;
+    tensors
+        .into_iter()
+        .map(|(name, t)| {
+            if t.kind() != tch::Kind::Float {
+                return Err(LearnError::corrupt(path, format!("variable `{name}` is {:?}, not f32", t.kind())));
+            }
+            let t = t.contiguous();
+            let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
+            let mut data = vec![0.0f32; shape.iter().product()];
+            t.copy_data(&mut data, data.len());
+            Ok(Buffer { name, shape, data })
+        })
+        .collect()
 }
 
 fn crc_of(path: &Path) -> Result<u32> {
@@ -210,10 +186,11 @@ pub fn save(
         std::fs::remove_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
     }
     std::fs::create_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
-    save_tensors(&learner.online_variables(), &tmp.join("online.safetensors"))?;
-    save_tensors(&learner.target_variables(), &tmp.join("target.safetensors"))?;
-    let adam: Vec<(String, Tensor)> = learner.units.iter().flat_map(|u| u.adam_state()).collect();
-    save_tensors(&adam, &tmp.join("adam.safetensors"))?;
+    let states = learner.states();
+    let all = |part: fn(&UnitState) -> &Vec<Buffer>| -> Vec<Buffer> { states.iter().flat_map(|s| part(s).clone()).collect() };
+    save_buffers(&all(|s| &s.online), &tmp.join("online.safetensors"))?;
+    save_buffers(&all(|s| &s.target), &tmp.join("target.safetensors"))?;
+    save_buffers(&all(|s| &s.moments), &tmp.join("adam.safetensors"))?;
     let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
     for (k, u) in learner.units.iter().enumerate() {
         let name = replay_file(k);
@@ -232,7 +209,7 @@ pub fn save(
         frames: learner.frames,
         grad_steps: learner.grad_steps,
         credit: learner.credit,
-        adam_step: learner.units[0].adam.step,
+        adam_step: states[0].adam_step,
         rng_seed: rng.seed,
         rng_stream: rng.stream,
         rng_word_pos: rng.word_pos,
@@ -301,8 +278,6 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
             format!("{} replay generators for {} learners", state.more_rngs.len() + 1, learner.units.len()),
         ));
     }
-    load_vars(learner.online_variables(), &dir.join("online.safetensors"))?;
-    load_vars(learner.target_variables(), &dir.join("target.safetensors"))?;
     let adam_path = dir.join("adam.safetensors");
     // Found by tests/fuzz_loaders.rs: a huge credit hung the next episode's gradient-step loop;
     // a non-ASCII rng seed panicked in the hex slicing (RngState::restore checks it).
@@ -317,23 +292,23 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
         || state.episode > COUNTER_MAX
         || !(0..1 << 53).contains(&state.adam_step)
     {
-        return Err(LearnError::corrupt(
-            &state_path,
-            "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]",
-        ));
+        return Err(LearnError::corrupt(&state_path, "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]"));
     }
-    let adam = read_tensors(&adam_path)?;
-    let first =
-        RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
+    let files = UnitState {
+        online: read_buffers(&dir.join("online.safetensors"))?,
+        target: read_buffers(&dir.join("target.safetensors"))?,
+        moments: read_buffers(&adam_path)?,
+        adam_step: state.adam_step,
+    };
+    let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
     for (k, u) in learner.units.iter_mut().enumerate() {
-        u.adam.load_state(&adam, state.adam_step).map_err(|e| LearnError::corrupt(&adam_path, e))?;
+        u.set_state(&files).map_err(|e| LearnError::corrupt(&dir, format!("{e}: the checkpoint is not of this network config")))?;
         u.replay.load(&dir.join(replay_file(k)))?;
         u.rng = if k == 0 { &first } else { &state.more_rngs[k - 1] }.restore(&state_path)?;
     }
     learner.frames = state.frames;
     learner.grad_steps = state.grad_steps;
     learner.credit = state.credit;
-    learner.refresh_params()?;
     Ok(state)
 }
 

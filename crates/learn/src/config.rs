@@ -95,24 +95,24 @@ pub struct DqnConfig {
     pub reward_scale: f64,
     /// Clip the gradient's global L2 norm to this value; 0 disables clipping (paper: none).
     pub grad_clip_norm: f64,
-    /// What computes the gradient step: `"tch"` (libtorch, any device and method) or
-    /// `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, 1.3–1.5× faster
-    /// than libtorch on the CPU preset's network, docs/performance.md; for the methods whose UAV
-    /// values are taken as they are or summed — MSTA, INDI, VDN). `"native"` with QMIX, JOINT or
-    /// `train.freeze_batch_norm` is refused by validation, and on a CUDA device by
-    /// `firefront train`; there is no silent fallback. With `"native"` the acting during
-    /// training runs on the native network too; validation, deployment, checkpoints and model
-    /// files are the same either way (libtorch). The two backends agree to fp32 rounding, not
-    /// bit for bit, so a run resumes only with the backend it started with.
+    /// What computes the learner's networks ([`crate::backend`]): `"auto"` (the default: the
+    /// native CPU network on the CPU, libtorch on a CUDA device), `"tch"` (libtorch, any device)
+    /// or `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, for every
+    /// method; refused on a CUDA device and with `train.freeze_batch_norm`, with no silent
+    /// fallback). The backends agree to fp32 rounding, not bit for bit: a shipped config names
+    /// the backend its model was trained with, so that it reproduces exactly. Checkpoints and
+    /// model files are the same on both, so a run may resume on the other backend.
     pub backend: Backend,
 }
 
-/// Which implementation computes the gradient step (`dqn.backend`).
+/// Which implementation computes the learner's networks (`dqn.backend`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// libtorch through tch.
+    /// Native on the CPU, libtorch on CUDA.
     #[default]
+    Auto,
+    /// libtorch through tch.
     Tch,
     /// The native CPU network of [`crate::native`].
     Native,
@@ -134,7 +134,7 @@ impl Default for DqnConfig {
             huber_delta: 1.0,
             reward_scale: 1.0,
             grad_clip_norm: 0.0,
-            backend: Backend::Tch,
+            backend: Backend::Auto,
         }
     }
 }
@@ -206,8 +206,8 @@ pub struct MixerConfig {
     /// with biases that make `|W₁| = |w₂| = 1/√E`, `b₁ = 0` and `V = 0` in every state, so the
     /// first mixed value is `Σ_i Q_i` wherever the hidden pre-activations are positive (ELU is
     /// the identity there; the agents' values of an MSTA start are). A random mixer (false,
-    /// PyMARL's) puts the first team values far from the started agents' (1 300 against 40
-    /// for the multi-copter) and its TD errors undo the MSTA start.
+    /// PyMARL's) puts the first team values far from the started agents' and its TD errors
+    /// undo the MSTA start (docs/learning.md).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub start_as_sum: bool,
 }
@@ -246,29 +246,16 @@ pub struct RunConfig {
     pub init_from: Option<std::path::PathBuf>,
     /// With `init_from`: multiplies the loaded network's output layer (weights and bias), so
     /// every Q-value, by this factor; greedy actions are unchanged. An MSTA network estimates
-    /// one UAV's return, and VDN's `Σ_i Q_i` of N copies over-estimates the team's (about 2× for
-    /// 3 fixed-wings, measured from the first VDN run's `q_mean`): 0.5 starts the sum near the
-    /// team value (the TD errors then measure what the team adds, not the scale). 1: unchanged.
+    /// one UAV's return, and VDN's `Σ_i Q_i` of N copies over-estimates the team's
+    /// (docs/learning.md): a factor below 1 starts the sum nearer the team value. 1: unchanged.
     #[serde(skip_serializing_if = "is_one")]
     pub init_scale: f64,
     /// Batch norm normalises with its running statistics in the training pass too and never
-    /// updates them (as when deployed). For fine-tuning (`init_from`): the running statistics
-    /// of the solo MSTA data drift towards the team's within a few hundred gradient steps and
-    /// by themselves cost a third of the started policy's lead (validation 0.146 → 0.18, 0.16
-    /// with the MSTA statistics put back). No effect without `network.batch_norm`.
+    /// updates them (as when deployed): for fine-tuning (`init_from`), where the running
+    /// statistics of the solo MSTA data would drift towards the team's (docs/learning.md). No
+    /// effect without `network.batch_norm`; libtorch only (`dqn.backend = "tch"`).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub freeze_batch_norm: bool,
-    /// QMIX with `init_from`: the first this many gradient steps train only the mixer, with the
-    /// agent network frozen (its batch-norm statistics too), so that the randomly initialised
-    /// mixing network learns the scale of the started agents' values before its TD errors
-    /// reach them (without it the QMIX fixed-wing run from MSTA fell from 0.25 to 0.41 on
-    /// validation). The agents' Adam then starts as if fresh. 0: no warm-up.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub mixer_warmup_steps: u64,
-}
-
-fn is_zero(x: &u64) -> bool {
-    *x == 0
 }
 
 fn is_one(x: &f64) -> bool {
@@ -287,7 +274,6 @@ impl Default for RunConfig {
             init_from: None,
             init_scale: 1.0,
             freeze_batch_norm: false,
-            mixer_warmup_steps: 0,
         }
     }
 }
@@ -349,31 +335,25 @@ fn unit(v: f64, key: &str) -> Result<()> {
 pub const MAX_PARAMETERS: u128 = 1 << 27;
 
 impl TrainConfig {
-    /// About how many parameters the network of this config has (exact for the convolutions
-    /// and the head; the vector input is bounded by 64 values), without building it.
-    pub fn parameter_estimate(&self) -> u128 {
-        let n = &self.network;
-        let dense = |widths: &[usize], mut input: u128| -> (u128, u128) {
-            let mut sum = 0;
-            for &w in widths {
-                sum += (input + 1) * w as u128;
-                input = w as u128;
+    /// The layer description of this run's agent network ([`crate::native::Arch`]: layers,
+    /// shapes, parameter offsets and counts), or why the network cannot be built.
+    pub fn arch(&self) -> Result<crate::native::Arch> {
+        let shape = crate::network::NetShape::of_run(self, &crate::features::VectorInput::new(self));
+        crate::native::Arch::new(&self.network, shape)
+    }
+
+    /// The exact number of trainable scalars of this run: every agent network (INDI: one per
+    /// UAV) and QMIX's mixer.
+    pub fn parameter_count(&self) -> Result<u128> {
+        let nets = self.method.networks(self.env.uav.agents) as u128;
+        let mixer = match self.method.parts().mixer {
+            crate::method::Mixer::Qmix => {
+                let state = crate::state::StateShape::of_run(self).len();
+                crate::native::MixerArch::new(&self.mixer, self.env.uav.agents, state).n_params as u128
             }
-            (sum, input)
+            _ => 0,
         };
-        let (kind, agents) = (self.env.uav.kind, self.env.uav.agents);
-        // JOINT's network stacks the team's images and has |A|^N outputs; INDI has N networks.
-        let (channels, _, n_actions) = self.method.network_io(kind, agents, self.env.observation.channels(), 64);
-        let nets = if self.method.parts().agents == crate::method::Agents::PerUav { agents as u128 } else { 1 };
-        let (k2, mut c_in, mut conv) = ((n.kernel * n.kernel) as u128, channels as u128, 0);
-        for &c in &n.conv_channels {
-            conv += (c_in * k2 + 1) * c as u128;
-            c_in = c as u128;
-        }
-        let side = crate::network::feature_side(self.env.observation.size, n.pool, n.conv_channels.len()) as u128;
-        let (vector, v_out) = dense(&n.vector_layers, 64);
-        let (head, h_out) = dense(&n.head_layers, c_in * side * side + v_out);
-        nets * (conv + vector + head + (h_out + 1) * n_actions as u128)
+        Ok(nets * self.arch()?.n_params as u128 + mixer)
     }
 
     /// Parses a TOML document and validates it. `origin` names the source in errors.
@@ -403,37 +383,21 @@ impl TrainConfig {
         self.method.check_env(&self.env)?;
 
         let n = &self.network;
-        check(!n.conv_channels.is_empty(), "network.conv_channels", "at least one convolution block")?;
-        check(n.conv_channels.iter().all(|&c| (1..=1024).contains(&c)), "network.conv_channels", "each in [1, 1024]")?;
-        check(n.vector_layers.iter().all(|&c| (1..=4096).contains(&c)), "network.vector_layers", "each in [1, 4096]")?;
-        check(n.head_layers.iter().all(|&c| (1..=8192).contains(&c)), "network.head_layers", "each in [1, 8192]")?;
-        check(
-            n.kernel % 2 == 1 && n.kernel <= 15,
-            "network.kernel",
-            format!("must be odd and ≤ 15, got {}", n.kernel),
-        )?;
-        check((1..=8).contains(&n.pool), "network.pool", format!("must be in [1, 8], got {}", n.pool))?;
-        let side = crate::network::feature_side(self.env.observation.size, n.pool, n.conv_channels.len());
-        check(
-            side >= 1,
-            "network.conv_channels",
-            format!(
-                "{} blocks of {}×{} max-pooling shrink a {}-pixel image to nothing: use fewer blocks or a larger env.observation.size",
-                n.conv_channels.len(),
-                n.pool,
-                n.pool,
-                self.env.observation.size
-            ),
-        )?;
-
+        check(n.conv_channels.iter().all(|&c| c <= 1024), "network.conv_channels", "each at most 1024")?;
+        check(n.vector_layers.iter().all(|&c| c <= 4096), "network.vector_layers", "each at most 4096")?;
+        check(n.head_layers.iter().all(|&c| c <= 8192), "network.head_layers", "each at most 8192")?;
+        check(n.kernel <= 15, "network.kernel", format!("at most 15, got {}", n.kernel))?;
+        check(n.pool <= 8, "network.pool", format!("at most 8, got {}", n.pool))?;
         // Found by tests/fuzz_loaders.rs: a model's config.toml asking for a network of 10¹³
-        // parameters made libtorch's allocation fail inside QNetwork::new, a panic.
-        let params = self.parameter_estimate();
+        // parameters made libtorch's allocation fail inside QNetwork::new, a panic. The
+        // structural checks (odd kernel, blocks that leave a feature map, …) are the
+        // description's ([`crate::native::Arch::new`]).
+        let params = self.parameter_count()?;
         check(
             params <= MAX_PARAMETERS,
             "network",
             format!(
-                "the network would have about {params} parameters, more than {MAX_PARAMETERS}: use fewer or narrower layers, more pooling or a smaller env.observation.size"
+                "the network would have {params} parameters, more than {MAX_PARAMETERS}: use fewer or narrower layers, more pooling or a smaller env.observation.size"
             ),
         )?;
 
@@ -554,11 +518,6 @@ impl TrainConfig {
             "train.init_scale",
             "scales the network loaded by train.init_from; set train.init_from too (or leave init_scale out)",
         )?;
-        check(
-            t.mixer_warmup_steps == 0 || self.method.parts().mixer == crate::method::Mixer::Qmix,
-            "train.mixer_warmup_steps",
-            format!("trains QMIX's mixing network alone first; {} has no trainable mixer", self.method.name()),
-        )?;
         let m = &self.mixer;
         check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
         check(
@@ -571,30 +530,28 @@ impl TrainConfig {
             "mixer.state_pool",
             format!("must be in [1, 64], got {}", m.state_pool),
         )?;
-        if d.backend == Backend::Native {
-            self.native_arch()?;
-        }
-        Ok(())
-    }
-
-    /// The native architecture of this run's agent network (`dqn.backend = "native"`), or why
-    /// the native backend cannot train this config.
-    pub fn native_arch(&self) -> Result<crate::native::Arch> {
-        let parts = self.method.parts();
         check(
-            matches!(parts.mixer, crate::method::Mixer::None | crate::method::Mixer::Sum)
-                && parts.agents != crate::method::Agents::Joint,
-            "dqn.backend",
-            format!("\"native\" trains msta, indi and vdn; {} needs backend = \"tch\"", self.method.name()),
-        )?;
-        check(
-            !self.train.freeze_batch_norm,
+            !(d.backend == Backend::Native && t.freeze_batch_norm),
             "dqn.backend",
             "\"native\" trains batch norm in training mode only; train.freeze_batch_norm needs backend = \"tch\"",
         )?;
-        let shape = crate::network::NetShape::of_run(self, &crate::features::VectorInput::new(self));
-        crate::native::Arch::new(&self.network, shape)
-            .map_err(|e| LearnError::config("dqn.backend", format!("{e}; use backend = \"tch\"")))
+        Ok(())
+    }
+
+    /// The backend that computes this run's networks on `device`: `dqn.backend`, with `"auto"`
+    /// resolved (native on the CPU unless `train.freeze_batch_norm` asks for libtorch, libtorch
+    /// on CUDA); `Err` for `"native"` on a CUDA device.
+    pub fn backend_on(&self, device: tch::Device) -> Result<Backend> {
+        let cpu = device == tch::Device::Cpu;
+        match self.dqn.backend {
+            Backend::Native if !cpu => Err(LearnError::config(
+                "dqn.backend",
+                format!("\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"),
+            )),
+            Backend::Auto if cpu && !self.train.freeze_batch_norm => Ok(Backend::Native),
+            Backend::Auto => Ok(Backend::Tch),
+            b => Ok(b),
+        }
     }
 }
 
@@ -628,7 +585,9 @@ mod tests {
 
     #[test]
     fn networks_too_large_to_allocate_are_refused() {
-        let paper = TrainConfig::default().parameter_estimate();
+        // The paper's network: about 0.34 M parameters (tests/native.rs checks every preset's
+        // count against libtorch's).
+        let paper = TrainConfig::default().parameter_count().unwrap();
         assert!((300_000..400_000).contains(&paper), "{paper}");
         let huge = "[env.uav]\nagents = 1\n[env.observation]\nsize = 1024\n[network]\nconv_channels = [1024]\nkernel = 15\npool = 1\nhead_layers = [8192]\n";
         let e = TrainConfig::from_toml_str(huge, Path::new("x.toml")).unwrap_err();

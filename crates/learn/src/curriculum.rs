@@ -15,10 +15,10 @@
 
 use std::path::Path;
 
+use crate::backend::Buffer;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
 use crate::method::Method;
-use crate::network::QNetwork;
 use crate::policy::load_model;
 
 /// Starts `learner`'s agent network(s) from the MSTA model directory at `path`.
@@ -49,55 +49,53 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     if mcfg.network != cfg.network {
         return Err(mismatch("network config ([network])"));
     }
-    let src = &nets[0];
+    let src = crate::backend::torch::network_buffers(&nets[0]);
     let scale = cfg.train.init_scale;
     for u in &mut learner.units {
-        copy_widening(src, &mut u.online, path)?;
-        if scale != 1.0 {
-            for (name, mut t) in u.online.named_variables() {
-                if name.starts_with("out.") {
-                    tch::no_grad(|| {
-                        let _ = t.g_mul_scalar_(scale);
-                    });
-                }
+        let mut state = u.q.export();
+        let n_online = state.online.len();
+        for dst in state.online.iter_mut().filter(|b| !b.name.starts_with("mixer.")) {
+            widen_into(&src, dst, path)?;
+            if scale != 1.0 && dst.name.starts_with("out.") {
+                // As libtorch's in-place multiplication by a scalar: in f32.
+                dst.data.iter_mut().for_each(|x| *x *= scale as f32);
             }
         }
-        u.target.copy_from(&u.online)?;
+        // The targets start as copies; the mixer keeps its initialisation.
+        for k in 0..n_online {
+            state.target[k] = state.online[k].clone();
+        }
+        u.q.import(&state).map_err(|e| LearnError::config("train.init_from", e))?;
     }
-    learner.refresh_params()
+    Ok(())
 }
 
-/// Copies `src` into `dst`, whose variables are the same or longer in their last dimension.
-fn copy_widening(src: &QNetwork, dst: &mut QNetwork, path: &Path) -> Result<()> {
-    let from = src.named_variables();
-    for (name, mut d) in dst.named_variables() {
-        let s = from
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| t)
-            .ok_or_else(|| LearnError::corrupt(path, format!("variable `{name}` missing")))?;
-        let (ss, ds) = (s.size(), d.size());
-        let s = s.to_device(d.device());
-        if ss == ds {
-            tch::no_grad(|| d.copy_(&s));
-            continue;
+/// Copies the variable of `src` named as `dst` into `dst`, whose shape is the same or longer in
+/// its last dimension.
+fn widen_into(src: &[Buffer], dst: &mut Buffer, path: &Path) -> Result<()> {
+    let name = &dst.name;
+    let s = src
+        .iter()
+        .find(|b| b.name == *name)
+        .ok_or_else(|| LearnError::corrupt(path, format!("variable `{name}` missing")))?;
+    let (ss, ds) = (&s.shape, &dst.shape);
+    if ss == ds {
+        dst.data.copy_from_slice(&s.data);
+        return Ok(());
+    }
+    let k = ss.len();
+    let widened = k == ds.len() && k >= 1 && ss[..k - 1] == ds[..k - 1] && ss[k - 1] < ds[k - 1];
+    if !widened {
+        return Err(LearnError::corrupt(path, format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}")));
+    }
+    // A weight matrix reads the new inputs with zeros; a vector (batch norm) keeps its initial
+    // values for them.
+    let (src_w, dst_w) = (ss[k - 1], ds[k - 1]);
+    for (d, s) in dst.data.chunks_exact_mut(dst_w).zip(s.data.chunks_exact(src_w)) {
+        if k == 2 {
+            d.fill(0.0);
         }
-        let k = ss.len();
-        let widened = k == ds.len() && k >= 1 && ss[..k - 1] == ds[..k - 1] && ss[k - 1] < ds[k - 1];
-        if !widened {
-            return Err(LearnError::corrupt(
-                path,
-                format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}"),
-            ));
-        }
-        tch::no_grad(|| {
-            // A weight matrix reads the new inputs with zeros; a vector (batch norm) keeps its
-            // initial values for them.
-            if k == 2 {
-                let _ = d.zero_();
-            }
-            d.narrow((k - 1) as i64, 0, ss[k - 1]).copy_(&s);
-        });
+        d[..src_w].copy_from_slice(s);
     }
     Ok(())
 }

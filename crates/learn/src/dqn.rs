@@ -22,23 +22,22 @@
 //! ([`crate::method`]): whose observations a network sees and how (the agent controller,
 //! [`crate::controller`]: per UAV, or the joint observation with joint actions), how the UAVs'
 //! values are mixed ([`crate::mixer`]: none, sum, QMIX), and how many learners and replay
-//! memories there are (INDI: one per UAV).
+//! memories there are (INDI: one per UAV). The networks, the mixer and the optimiser of each
+//! learner are a [`QLearner`] ([`crate::backend`]: libtorch or native, chosen once here), which
+//! takes the gradient step on the batch this file prepares.
 
 use firefront_sim::seeds::{self, EXPLORATION_STREAM};
 use firefront_sim::{Env, Observations};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tch::{Device, Kind, Reduction, Tensor};
+use tch::Device;
 
-use crate::adam::Adam;
-use crate::config::{Backend, TrainConfig};
-use crate::controller::{NetInputs, action_indices, greedy_team};
-use crate::error::{LearnError, Result};
+use crate::backend::{self, Buffer, QLearner, StepBatch, StepConfig, UnitState};
+use crate::config::TrainConfig;
+use crate::controller::{greedy_team, output_actions, team_inputs};
+use crate::error::Result;
 use crate::features::VectorInput;
 use crate::method::{Agents, Replays};
-use crate::mixer::TeamMixer;
-use crate::native::{NativeLearner, StepBatch, StepConfig, adam::Hyper};
-use crate::network::{NetShape, QNetwork};
 use crate::replay::{Batch, ReplayMemory};
 use crate::schedule;
 use crate::state::StateShape;
@@ -64,81 +63,61 @@ pub struct EpisodeStats {
     pub epsilon: f64,
 }
 
-/// Double-DQN targets `y = r + γ^k (1 − terminal) · mix(Q_target(s'_i, argmax_a Q_online(s'_i, a)))`
-/// for `B` transitions of `n` Q-values each (UAVs, or 1 for one UAV or a joint action): the Q
-/// tables are `[B · n, A]` (UAV-minor), rewards, discounts `γ^k` (`k` steps to `s'`: 1 in the
-/// paper, see `n_step`) and terminal flags `[B]`, the result `[B]`. Each UAV's next action is
-/// its own argmax under the online network (double Q-learning); `mixer` (the target copy)
-/// combines the UAVs' values, with the next global state for QMIX.
-#[allow(clippy::too_many_arguments)]
-pub fn double_dqn_targets(
-    mixer: &TeamMixer,
-    q_next_online: &Tensor,
-    q_next_target: &Tensor,
-    next_state: Option<&Tensor>,
-    rewards: &Tensor,
-    terminal: &Tensor,
-    discounts: &Tensor,
-    n: i64,
-) -> Tensor {
-    let a_star = q_next_online.argmax(1, true);
-    let q_next = mixer.mix(&q_next_target.gather(1, &a_star, false).view([-1, n]), next_state);
-    rewards + (1.0 - terminal) * q_next * discounts
-}
-
-/// One learner: a network with its target, optimiser, replay memory and sampler. INDI has one
-/// per UAV; the other methods one (whose optimiser also trains QMIX's mixer).
+/// One learner: its networks, mixer and optimiser ([`QLearner`]), replay memory and sampler.
+/// INDI has one per UAV; the other methods one.
 #[derive(Debug)]
 pub struct Unit {
     /// Prefix of this learner's variables in files: `""`, or `agent{i}.` for INDI.
     pub prefix: String,
-    /// The online network (the one acting and being trained).
-    pub online: QNetwork,
-    /// The target network.
-    pub target: QNetwork,
-    /// Adam state.
-    pub adam: Adam,
-    params: Vec<(String, Tensor)>,
+    /// The networks, mixer and optimiser.
+    pub q: Box<dyn QLearner>,
     /// The replay memory.
     pub replay: ReplayMemory,
     /// Generator of replay sampling.
     pub rng: ChaCha8Rng,
     batch: Batch,
-    /// With `dqn.backend = "native"`: the native copy of the networks and of Adam's moments,
-    /// which the gradient steps run on.
-    native: Option<Box<NativeUnit>>,
-}
-
-/// A unit's native learner and the buffers of its vector inputs.
-#[derive(Debug)]
-struct NativeUnit {
-    net: NativeLearner,
+    /// The sampled batch's network inputs: vectors, next vectors, output indices of the actions.
     vectors: Vec<f32>,
     next_vectors: Vec<f32>,
+    actions: Vec<i64>,
 }
 
 impl Unit {
-    /// Adam's moments as checkpoint tensors (`m.<param>`, `v.<param>`), from whichever backend
-    /// holds them.
-    pub fn adam_state(&self) -> Vec<(String, Tensor)> {
-        match &self.native {
-            Some(n) => n.net.moments(&self.prefix),
-            None => self.adam.state(),
+    /// The unit's state under its file names (`prefix` applied; moments `m.<prefix><name>`).
+    pub fn state(&self) -> UnitState {
+        let mut s = self.q.export();
+        for b in s.online.iter_mut().chain(&mut s.target) {
+            b.name.insert_str(0, &self.prefix);
         }
+        for b in &mut s.moments {
+            b.name.insert_str(2, &self.prefix);
+        }
+        s
     }
 
-    /// Reloads the native learner (if any) from the libtorch networks and Adam.
-    fn reload_native(&mut self) -> Result<()> {
-        if let Some(n) = &mut self.native {
-            n.net
-                .reload(&self.online, &self.target, &self.adam.state(), &self.prefix)
-                .map_err(|e| LearnError::config("dqn.backend", e.to_string()))?;
-        }
-        Ok(())
+    /// Replaces the unit's state by `s`, named as [`Self::state`] names it.
+    pub fn set_state(&mut self, s: &UnitState) -> std::result::Result<(), String> {
+        let strip = |bufs: &[Buffer], at: usize| -> Vec<Buffer> {
+            bufs.iter()
+                .filter(|b| b.name[at.min(b.name.len())..].starts_with(&self.prefix))
+                .map(|b| {
+                    let mut b = b.clone();
+                    b.name.replace_range(at..at + self.prefix.len(), "");
+                    b
+                })
+                .collect()
+        };
+        let mine = UnitState {
+            online: strip(&s.online, 0),
+            target: strip(&s.target, 0),
+            moments: strip(&s.moments, 2),
+            adam_step: s.adam_step,
+        };
+        self.q.import(&mine)
     }
 }
 
-/// The learner: its unit(s), the mixer, counters.
+/// The learner: its unit(s) and counters.
 #[derive(Debug)]
 pub struct Learner {
     /// The run's config.
@@ -148,10 +127,6 @@ pub struct Learner {
     pub input: VectorInput,
     /// The learners: one, or one per UAV (INDI).
     pub units: Vec<Unit>,
-    /// The online mixer (QMIX's network, VDN's sum, or none).
-    pub mixer: TeamMixer,
-    /// The target mixer.
-    pub target_mixer: TeamMixer,
     /// Frames (environment steps) played.
     pub frames: u64,
     /// Gradient steps taken (per learner: INDI's learners step together).
@@ -161,77 +136,32 @@ pub struct Learner {
 }
 
 impl Learner {
-    /// A fresh learner for a validated `cfg`. Seeds libtorch with the run seed.
+    /// A fresh learner for a validated `cfg`, its networks on the backend that `dqn.backend`
+    /// gives for `device`, initialised from the run seed.
     pub fn new(cfg: &TrainConfig, device: Device) -> Result<Self> {
-        if cfg.dqn.backend == Backend::Native && device != Device::Cpu {
-            return Err(LearnError::config(
-                "dqn.backend",
-                format!(
-                    "\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"
-                ),
-            ));
-        }
-        tch::manual_seed(cfg.seed as i64);
         let env = &cfg.env;
         let parts = cfg.method.parts();
-        let agents = env.uav.agents;
-        let input = VectorInput::new(cfg);
-        let shape = NetShape::of_run(cfg, &input);
-        let state = StateShape {
-            height: env.fire.height,
-            width: env.fire.width,
-            pool: cfg.mixer.state_pool,
-            agents,
-            kind: env.uav.kind,
-        };
-        let mixer = TeamMixer::new(parts.mixer, &cfg.mixer, agents, state.len(), device);
-        let mut target_mixer = TeamMixer::new(parts.mixer, &cfg.mixer, agents, state.len(), device);
-        target_mixer.copy_from(&mixer)?;
-        let n_units = if parts.agents == Agents::PerUav { agents } else { 1 };
-        let d = &cfg.dqn;
-        let mut units = Vec::with_capacity(n_units);
-        for u in 0..n_units {
-            let online = QNetwork::new(&cfg.network, shape, device);
-            let mut target = QNetwork::new(&cfg.network, shape, device);
-            target.copy_from(&online)?;
-            let prefix = if n_units > 1 { format!("agent{u}.") } else { String::new() };
-            let mut params: Vec<(String, Tensor)> =
-                online.named_parameters().into_iter().map(|(n, t)| (format!("{prefix}{n}"), t)).collect();
-            if u == 0 {
-                params.extend(mixer.named_variables().into_iter().filter(|(_, t)| t.requires_grad()));
-            }
-            let mut adam = Adam::new(&params, d.learning_rate, d.adam_beta1, d.adam_beta2, d.adam_eps);
-            adam.delay(|n| !n.starts_with("mixer."), cfg.train.mixer_warmup_steps as i64);
-            let mut replay = ReplayMemory::new(env, cfg.replay.capacity, cfg.replay.keyframe_every);
-            replay = match parts.replays {
-                Replays::Team => replay,
-                Replays::PerUav => replay.with_view(u),
-                Replays::TeamWithState => replay.with_state(state),
-            }
-            .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20));
-            let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-            rng.set_stream(REPLAY_STREAM + u as u64);
-            units.push(Unit {
-                prefix,
-                online,
-                target,
-                adam,
-                params,
-                replay,
-                rng,
-                batch: Batch::default(),
-                native: None,
-            });
-        }
-        if d.backend == Backend::Native {
-            let arch = cfg.native_arch()?;
-            for u in &mut units {
-                let net = NativeLearner::new(arch.clone());
-                u.native = Some(Box::new(NativeUnit { net, vectors: Vec::new(), next_vectors: Vec::new() }));
-                u.reload_native()?;
-            }
-        }
-        Ok(Self { cfg: cfg.clone(), device, input, units, mixer, target_mixer, frames: 0, grad_steps: 0, credit: 0.0 })
+        let nets = backend::build(cfg, device)?;
+        let n_units = nets.len();
+        let units = nets
+            .into_iter()
+            .enumerate()
+            .map(|(u, q)| {
+                let replay = ReplayMemory::new(env, cfg.replay.capacity, cfg.replay.keyframe_every);
+                let replay = match parts.replays {
+                    Replays::Team => replay,
+                    Replays::PerUav => replay.with_view(u),
+                    Replays::TeamWithState => replay.with_state(StateShape::of_run(cfg)),
+                }
+                .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20));
+                let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+                rng.set_stream(REPLAY_STREAM + u as u64);
+                let prefix = if n_units > 1 { format!("agent{u}.") } else { String::new() };
+                let (vectors, next_vectors, actions) = (Vec::new(), Vec::new(), Vec::new());
+                Unit { prefix, q, replay, rng, batch: Batch::default(), vectors, next_vectors, actions }
+            })
+            .collect();
+        Ok(Self { cfg: cfg.clone(), device, input: VectorInput::new(cfg), units, frames: 0, grad_steps: 0, credit: 0.0 })
     }
 
     /// The device of the networks.
@@ -244,14 +174,9 @@ impl Learner {
         schedule::epsilon(&self.cfg.exploration, self.frames)
     }
 
-    /// The online agent network(s), as a deployed team uses them.
-    pub fn nets(&self) -> Vec<&QNetwork> {
-        self.units.iter().map(|u| &u.online).collect()
-    }
-
     /// Trainable scalars of the networks and the mixer.
     pub fn parameter_count(&self) -> i64 {
-        self.units.iter().map(|u| u.params.iter().map(|(_, t)| t.numel() as i64).sum::<i64>()).sum()
+        self.units.iter().map(|u| u.q.parameter_count() as i64).sum()
     }
 
     /// Bytes of all replay memories per stored team step.
@@ -323,32 +248,12 @@ impl Learner {
     }
 
     /// The greedy actions of every UAV of `env` from their observations `obs` under the online
-    /// network(s), as [`greedy_team`] computes them; with the native backend on the native
-    /// copies of those networks (the same weights, the same maths to fp32 rounding).
+    /// network(s), as [`greedy_team`] computes them.
     pub fn greedy(&mut self, env: &Env, obs: &Observations, out: &mut [usize]) {
-        if self.units[0].native.is_none() {
-            return greedy_team(self.cfg.method, &self.nets(), &self.input, env, obs, out);
-        }
-        let shape = env.observation_shape();
-        let (il, vl, agents) = (shape.image_len(), shape.vector_len, env.agents());
-        // One batch of all UAVs on the shared network, or UAV i on learner i (INDI).
-        let per_unit = if self.cfg.method.parts().agents == Agents::PerUav { 1 } else { agents };
-        for u in 0..agents / per_unit {
-            let uavs = u * per_unit..(u + 1) * per_unit;
-            let native = self.units[u].native.as_mut().expect("every unit is native or none");
-            native.vectors.clear();
-            self.input.fill(
-                &obs.vectors[uavs.start * vl..uavs.end * vl],
-                vl,
-                &env.poses()[uavs.clone()],
-                &mut native.vectors,
-            );
-            let images = &obs.images[uavs.start * il..uavs.end * il];
-            native
-                .net
-                .greedy(images, &native.vectors, uavs.len(), &mut out[uavs])
-                .expect("observations fit the network of their own config");
-        }
+        let units = &mut self.units;
+        greedy_team(self.cfg.method, &self.input, env, obs, out, |k, images, vectors, rows, best| {
+            units[k].q.greedy(images, vectors, rows, best)
+        });
     }
 
     /// One gradient step of every learner on a sampled batch each; returns the (Huber loss,
@@ -361,222 +266,72 @@ impl Learner {
                 return None;
             }
         }
+        let step = StepConfig::of(&self.cfg);
+        let joint = self.cfg.method.parts().agents == Agents::Joint;
+        let n_actions = self.cfg.env.uav.kind.n_actions();
         let (mut loss_sum, mut q_sum) = (0.0, 0.0);
-        for k in 0..self.units.len() {
-            let (loss, q_mean) = if self.units[k].native.is_some() { self.native_step(k) } else { self.tch_step(k) };
-            loss_sum += loss;
-            q_sum += q_mean;
+        for u in &mut self.units {
+            let b = &u.batch;
+            let (bs, n) = (b.size, b.agents);
+            let rows = bs * n;
+            let vl = u.replay.observation_shape().vector_len;
+            let il = u.replay.observation_shape().image_len();
+            let sl = u.replay.state_len();
+            u.vectors.clear();
+            team_inputs(&self.input, bs, n, &b.vectors, vl, &b.poses, &mut u.vectors);
+            u.next_vectors.clear();
+            team_inputs(&self.input, bs, n, &b.next_vectors, vl, &b.next_poses, &mut u.next_vectors);
+            u.actions.clear();
+            output_actions(joint, &b.actions, bs, n, n_actions, &mut u.actions);
+            let batch = StepBatch {
+                per_transition: if joint { 1 } else { n },
+                images: &b.images[..rows * il],
+                vectors: &u.vectors,
+                next_images: &b.next_images[..rows * il],
+                next_vectors: &u.next_vectors,
+                actions: &u.actions,
+                rewards: &b.rewards[..bs],
+                terminal: &b.terminal[..bs],
+                discounts: &b.discounts[..bs],
+                states: &b.states[..bs * sl],
+                next_states: &b.next_states[..bs * sl],
+            };
+            let s = u.q.step(&batch, &step);
+            loss_sum += s.loss;
+            q_sum += s.q_mean;
         }
         self.grad_steps += 1;
         if self.grad_steps.is_multiple_of(self.cfg.dqn.target_update_every) {
             for u in &mut self.units {
-                u.target.copy_from(&u.online).expect("online and target share one config");
-                if let Some(n) = &mut u.native {
-                    n.net.update_target();
-                }
+                u.q.sync_target();
             }
-            self.target_mixer.copy_from(&self.mixer).expect("online and target mixers share one config");
         }
         let n = self.units.len() as f64;
         Some((loss_sum / n, q_sum / n))
     }
 
-    /// Learner `k`'s gradient step on libtorch; returns the Huber loss and the mean mixed Q(s, a).
-    fn tch_step(&mut self, k: usize) -> (f64, f64) {
-        let (loss, q_mean) = self.loss_on_batch(k);
-        let unit = &mut self.units[k];
-        Adam::zero_grad(&mut unit.params);
-        loss.backward();
-        if self.grad_steps < self.cfg.train.mixer_warmup_steps {
-            // Mixer warm-up: Adam leaves the agent network alone (`Adam::delay`); without its
-            // gradients the clipping norm is the mixer's.
-            for (name, p) in &unit.params {
-                if !name.starts_with("mixer.") {
-                    let _ = p.grad().zero_();
-                }
-            }
-        }
-        let clip = self.cfg.dqn.grad_clip_norm;
-        let scale = if clip > 0.0 {
-            let norm = Adam::grad_norm(&unit.params);
-            if norm > clip { clip / norm } else { 1.0 }
-        } else {
-            1.0
-        };
-        unit.adam.update(&unit.params, scale);
-        (loss.double_value(&[]), q_mean)
+    /// Every unit's state under its file names (INDI's networks prefixed `agent{i}.`, QMIX's
+    /// mixer `mixer.`), in unit order.
+    pub fn states(&self) -> Vec<UnitState> {
+        self.units.iter().map(Unit::state).collect()
     }
 
-    /// Learner `k`'s gradient step on the native network ([`crate::native::step`]), the online
-    /// weights then written into its `QNetwork`; returns what [`Self::tch_step`] does.
-    fn native_step(&mut self, k: usize) -> (f64, f64) {
-        let d = &self.cfg.dqn;
-        let cfg = StepConfig {
-            adam: Hyper { lr: self.units[k].adam.lr, beta1: d.adam_beta1, beta2: d.adam_beta2, eps: d.adam_eps },
-            huber_delta: d.huber_delta,
-            grad_clip_norm: d.grad_clip_norm,
-        };
-        let unit = &mut self.units[k];
-        let b = &unit.batch;
-        let (bs, n) = (b.size, b.agents);
-        let rows = bs * n;
-        let vl = unit.replay.observation_shape().vector_len;
-        let il = unit.online.shape().channels * unit.online.shape().size * unit.online.shape().size;
-        let native = unit.native.as_mut().expect("native_step runs on native units");
-        native.vectors.clear();
-        self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], &mut native.vectors);
-        native.next_vectors.clear();
-        self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], &mut native.next_vectors);
-        let batch = StepBatch {
-            per_transition: n,
-            images: &b.images[..rows * il],
-            vectors: &native.vectors,
-            next_images: &b.next_images[..rows * il],
-            next_vectors: &native.next_vectors,
-            actions: &b.actions[..rows],
-            rewards: &b.rewards[..bs],
-            terminal: &b.terminal[..bs],
-            discounts: &b.discounts[..bs],
-        };
-        unit.adam.step += 1;
-        // The batch comes from the learner's own replay and the network from its own config.
-        let out = native.net.step(&batch, &cfg, unit.adam.step).expect("the sampled batch fits the network");
-        native
-            .net
-            .online
-            .store(&native.net.arch, &unit.online)
-            .expect("the native and libtorch networks share one config");
-        out
+    /// The online agent network variables, as a model directory holds them (the mixer is only
+    /// for training).
+    pub fn model_variables(&self) -> Vec<Buffer> {
+        self.states().into_iter().flat_map(|s| s.online).filter(|b| !b.name.starts_with("mixer.")).collect()
     }
 
-    /// The Huber loss of learner `k`'s current batch (with the graph for backpropagation) and
-    /// the mean mixed Q(s, a).
-    fn loss_on_batch(&self, k: usize) -> (Tensor, f64) {
-        let unit = &self.units[k];
-        let b = &unit.batch;
-        let joint = self.cfg.method.parts().agents == Agents::Joint;
-        let vl = unit.replay.observation_shape().vector_len;
-        let (bs, n) = (b.size, b.agents);
-        // Q-values per transition: one per UAV, or one for the joint action.
-        let nq = if joint { 1 } else { n as i64 };
-        let to = |v: &[f32], dims: &[i64]| Tensor::from_slice(v).view(dims).to_device(self.device);
-        let x = NetInputs::new(&self.input, joint, bs, n, &b.images, &b.vectors, vl, &b.poses, &unit.online);
-        let x_next =
-            NetInputs::new(&self.input, joint, bs, n, &b.next_images, &b.next_vectors, vl, &b.next_poses, &unit.online);
-        let actions = action_indices(joint, &b.actions, bs, n, self.cfg.env.uav.kind.n_actions(), self.device);
-        let rewards = to(&b.rewards, &[bs as i64]);
-        let terminal = to(&b.terminal, &[bs as i64]);
-        let discounts = to(&b.discounts, &[bs as i64]);
-        let sl = unit.replay.state_len() as i64;
-        let (state, next_state) = if sl > 0 {
-            (Some(to(&b.states, &[bs as i64, sl])), Some(to(&b.next_states, &[bs as i64, sl])))
-        } else {
-            (None, None)
-        };
-
-        // Q(s, a) of each UAV's own action (or of the joint action), mixed into the value being
-        // learnt: [B].
-        // Batch norm in training mode (batch statistics, running ones updated) unless frozen,
-        // as during QMIX's mixer warm-up, when the agent network must not change at all.
-        let warming_up = self.grad_steps < self.cfg.train.mixer_warmup_steps;
-        let q = unit.online.forward(&x.images, &x.vectors, !(self.cfg.train.freeze_batch_norm || warming_up));
-        let q_chosen = q.gather(1, &actions, false).view([bs as i64, nq]);
-        let q_sa = self.mixer.mix(&q_chosen, state.as_ref());
-        // Targets, without gradient. Each UAV's next action is its own argmax (double Q).
-        let y = tch::no_grad(|| {
-            let q_next_online = unit.online.forward(&x_next.images, &x_next.vectors, false);
-            let q_next_target = unit.target.forward(&x_next.images, &x_next.vectors, false);
-            double_dqn_targets(
-                &self.target_mixer,
-                &q_next_online,
-                &q_next_target,
-                next_state.as_ref(),
-                &rewards,
-                &terminal,
-                &discounts,
-                nq,
-            )
-        });
-        let loss = q_sa.huber_loss(&y, Reduction::Mean, self.cfg.dqn.huber_delta);
-        let q_mean = q_sa.detach().mean(Kind::Float).double_value(&[]);
-        (loss, q_mean)
+    /// The online agent network(s) as libtorch networks on the CPU, as a deployed team uses them.
+    pub fn networks(&self) -> Vec<crate::network::QNetwork> {
+        (0..self.units.len()).map(|k| self.network_of(k, false)).collect()
     }
 
-    /// Every online variable of the learner under its file name (INDI's networks prefixed
-    /// `agent{i}.`, QMIX's mixer `mixer.`).
-    pub fn online_variables(&self) -> Vec<(String, Tensor)> {
-        let mut v = crate::checkpoint::prefixed_variables(&self.nets());
-        v.extend(self.mixer.named_variables());
-        v
-    }
-
-    /// Every target variable, named like [`Self::online_variables`].
-    pub fn target_variables(&self) -> Vec<(String, Tensor)> {
-        let nets: Vec<&QNetwork> = self.units.iter().map(|u| &u.target).collect();
-        let mut v = crate::checkpoint::prefixed_variables(&nets);
-        v.extend(self.target_mixer.named_variables());
-        v
-    }
-
-    /// Re-collects the parameter handles and reloads the native learners (after the online
-    /// weights, the targets or Adam's moments were replaced in place).
-    pub fn refresh_params(&mut self) -> Result<()> {
-        for (k, u) in self.units.iter_mut().enumerate() {
-            let mut params: Vec<(String, Tensor)> =
-                u.online.named_parameters().into_iter().map(|(n, t)| (format!("{}{n}", u.prefix), t)).collect();
-            if k == 0 {
-                params.extend(self.mixer.named_variables().into_iter().filter(|(_, t)| t.requires_grad()));
-            }
-            u.params = params;
-            u.reload_native()?;
-        }
-        Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn double_dqn_target_by_hand() {
-        // Two transitions, three actions.
-        let q_online = Tensor::from_slice(&[1.0f32, 5.0, 2.0, 0.5, 0.1, 0.9]).view([2, 3]);
-        let q_target = Tensor::from_slice(&[10.0f32, 20.0, 30.0, 40.0, 50.0, 60.0]).view([2, 3]);
-        let rewards = Tensor::from_slice(&[1.0f32, 2.0]);
-        let terminal = Tensor::from_slice(&[0.0f32, 1.0]);
-        let discounts = Tensor::from_slice(&[0.9f32, 0.9]);
-        let y = double_dqn_targets(&TeamMixer::None, &q_online, &q_target, None, &rewards, &terminal, &discounts, 1);
-        let y: Vec<f32> = Vec::try_from(y).unwrap();
-        // Row 0: online argmax = action 1 → target 20 → 1 + 0.9 · 20 = 19.
-        // Row 1: terminal → 2. (A truncated step has terminal = 0 and bootstraps like row 0.)
-        assert!((y[0] - 19.0).abs() < 1e-5, "{y:?}");
-        assert!((y[1] - 2.0).abs() < 1e-6, "{y:?}");
-        // Not the vanilla max over the target (which would be 30 → 28).
-        assert!((y[0] - 28.0).abs() > 1.0);
-    }
-
-    #[test]
-    fn vdn_target_is_the_sum_of_per_uav_double_q_targets() {
-        // Two transitions of three UAVs, two actions; rows are UAV-minor.
-        #[rustfmt::skip]
-        let online = [1.0f32, 2.0,   3.0, 0.0,   0.5, 0.6,     // transition 0: argmax 1, 0, 1
-                      9.0, 1.0,   0.0, 4.0,   2.0, 2.5]; // transition 1: argmax 0, 1, 1
-        #[rustfmt::skip]
-        let target = [10.0f32, 20.0,   30.0, 40.0,   50.0, 60.0,
-                      1.0, 2.0,   3.0, 4.0,   5.0, 6.0];
-        let q_online = Tensor::from_slice(&online).view([6, 2]);
-        let q_target = Tensor::from_slice(&target).view([6, 2]);
-        let rewards = Tensor::from_slice(&[1.0f32, -1.0]);
-        let terminal = Tensor::from_slice(&[0.0f32, 0.0]);
-        let discounts = Tensor::from_slice(&[0.5f32, 0.25]);
-        let y = double_dqn_targets(&TeamMixer::Sum, &q_online, &q_target, None, &rewards, &terminal, &discounts, 3);
-        let y: Vec<f32> = Vec::try_from(y).unwrap();
-        // Per UAV: online argmax, its target value; summed over the UAVs, then discounted.
-        let want0 = 1.0 + 0.5 * (20.0 + 30.0 + 60.0);
-        let want1 = -1.0 + 0.25 * (1.0 + 4.0 + 6.0);
-        assert!((y[0] - want0).abs() < 1e-4 && (y[1] - want1).abs() < 1e-4, "{y:?}");
-        // Not the sum of per-UAV maxima of the target (vanilla DQN): 20 + 40 + 60.
-        assert!((y[0] - (1.0 + 0.5 * 120.0)).abs() > 1.0);
+    /// Unit `k`'s online (or target) agent network as a libtorch network on the CPU.
+    pub fn network_of(&self, k: usize, target: bool) -> crate::network::QNetwork {
+        let net = crate::network::QNetwork::of(&self.cfg.arch().expect("a validated config"), Device::Cpu);
+        let s = self.units[k].q.export();
+        crate::backend::torch::load_network(&net, if target { &s.target } else { &s.online }).expect("its own network");
+        net
     }
 }

@@ -32,6 +32,7 @@
 //! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.
 
 pub mod adam;
+pub mod backend;
 pub mod checkpoint;
 pub mod config;
 pub mod controller;

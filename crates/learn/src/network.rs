@@ -18,42 +18,9 @@ use tch::nn::{self, ModuleT};
 use tch::{Device, Tensor};
 
 use crate::config::NetworkConfig;
+use crate::native::arch::{Arch, Dense};
 
-/// Side of the feature map after `blocks` blocks of same-padded convolution and `pool × pool`
-/// max-pooling (floor) on a `size`-pixel image.
-pub fn feature_side(size: usize, pool: usize, blocks: usize) -> usize {
-    (0..blocks).fold(size, |s, _| s / pool.max(1))
-}
-
-/// Input and output sizes of a Q-network.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct NetShape {
-    /// Image channels.
-    pub channels: usize,
-    /// Image side in pixels.
-    pub size: usize,
-    /// Vector input length.
-    pub vector_len: usize,
-    /// Outputs: one Q-value per action.
-    pub n_actions: usize,
-}
-
-impl NetShape {
-    /// The shape for one UAV of `kind` whose network sees a vector of `vector_len` and the
-    /// image of `obs`.
-    pub fn new(obs: &firefront_sim::ObservationConfig, vector_len: usize, kind: UavKind) -> Self {
-        Self { channels: obs.channels(), size: obs.size, vector_len, n_actions: kind.n_actions() }
-    }
-
-    /// The shape of a run's agent network(s): one UAV's observation, or for JOINT the team's
-    /// stacked (`N · C` channels, `N · V` vector, `|A|^N` outputs).
-    pub fn of_run(cfg: &crate::config::TrainConfig, input: &crate::features::VectorInput) -> Self {
-        let (env, kind) = (&cfg.env, cfg.env.uav.kind);
-        let (channels, vector_len, n_actions) =
-            cfg.method.network_io(kind, env.uav.agents, env.observation.channels(), input.len());
-        Self { channels, size: env.observation.size, vector_len, n_actions }
-    }
-}
+pub use crate::native::arch::{NetShape, feature_side};
 
 /// A Q-network and the variables it owns.
 #[derive(Debug)]
@@ -70,36 +37,31 @@ pub struct QNetwork {
 }
 
 impl QNetwork {
-    /// A freshly initialised network (libtorch's default initialisation, from its global seed).
+    /// A freshly initialised network of `cfg` for `shape` (libtorch's default initialisation,
+    /// from its global seed); the config must be valid ([`crate::config::TrainConfig::validate`]).
     pub fn new(cfg: &NetworkConfig, shape: NetShape, device: Device) -> Self {
+        Self::of(&Arch::new(cfg, shape).expect("a validated network config"), device)
+    }
+
+    /// A freshly initialised network of the description `arch`: its layers in order (batch
+    /// norms, blocks, vector branch, head, output), which is the order of libtorch's draws.
+    pub fn of(arch: &Arch, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
         let bn = nn::BatchNormConfig::default();
-        let img_bn = cfg.batch_norm.then(|| nn::batch_norm2d(&root / "img_bn", shape.channels as i64, bn));
-        let vec_bn = cfg.batch_norm.then(|| nn::batch_norm1d(&root / "vec_bn", shape.vector_len as i64, bn));
-        let conv_cfg = nn::ConvConfig { padding: (cfg.kernel / 2) as i64, ..Default::default() };
-        let mut convs = Vec::new();
-        let mut c_in = shape.channels as i64;
-        for (k, &c) in cfg.conv_channels.iter().enumerate() {
-            convs.push(nn::conv2d(&root / format!("conv{k}"), c_in, c as i64, cfg.kernel as i64, conv_cfg));
-            c_in = c as i64;
-        }
-        let side = feature_side(shape.size, cfg.pool, cfg.conv_channels.len()) as i64;
-        let img_features = c_in * side * side;
-        let mut vec_layers = Vec::new();
-        let mut v_in = shape.vector_len as i64;
-        for (k, &w) in cfg.vector_layers.iter().enumerate() {
-            vec_layers.push(nn::linear(&root / format!("vec{k}"), v_in, w as i64, Default::default()));
-            v_in = w as i64;
-        }
-        let mut head = Vec::new();
-        let mut h_in = img_features + v_in;
-        for (k, &w) in cfg.head_layers.iter().enumerate() {
-            head.push(nn::linear(&root / format!("head{k}"), h_in, w as i64, Default::default()));
-            h_in = w as i64;
-        }
-        let out = nn::linear(&root / "out", h_in, shape.n_actions as i64, Default::default());
-        Self { vs, shape, pool: cfg.pool as i64, img_bn, vec_bn, convs, vec_layers, head, out }
+        let img_bn = arch.img_bn.map(|b| nn::batch_norm2d(&root / "img_bn", b.n as i64, bn));
+        let vec_bn = arch.vec_bn.map(|b| nn::batch_norm1d(&root / "vec_bn", b.n as i64, bn));
+        let k = arch.kernel as i64;
+        let conv_cfg = nn::ConvConfig { padding: k / 2, ..Default::default() };
+        let convs = (arch.convs.iter().enumerate())
+            .map(|(i, b)| nn::conv2d(&root / format!("conv{i}"), b.c_in as i64, b.c_out as i64, k, conv_cfg))
+            .collect();
+        let linear = |name: String, d: &Dense| nn::linear(&root / name, d.n_in as i64, d.n_out as i64, Default::default());
+        let vec_layers = arch.vec.iter().enumerate().map(|(i, d)| linear(format!("vec{i}"), d)).collect();
+        let (out, head) = arch.head.split_last().expect("the output layer");
+        let head = head.iter().enumerate().map(|(i, d)| linear(format!("head{i}"), d)).collect();
+        let out = linear("out".into(), out);
+        Self { vs, shape: arch.shape, pool: arch.pool as i64, img_bn, vec_bn, convs, vec_layers, head, out }
     }
 
     /// Q-values `[B, n_actions]` of images `[B, C, S, S]` and vectors `[B, V]`. `train` selects
@@ -132,6 +94,35 @@ impl QNetwork {
             h = h.apply(l).relu();
         }
         h.apply(&self.out)
+    }
+
+    /// Images `[rows, C, S, S]` and vectors `[rows, V]` (row-major floats, at least `rows`
+    /// rows each) as tensors on the network's device.
+    pub fn input_tensors(&self, images: &[f32], vectors: &[f32], rows: usize) -> (Tensor, Tensor) {
+        let s = self.shape;
+        let il = s.channels * s.size * s.size;
+        let dims = [rows as i64, s.channels as i64, s.size as i64, s.size as i64];
+        let images = Tensor::from_slice(&images[..rows * il]).view(dims).to_device(self.device());
+        let vectors = Tensor::from_slice(&vectors[..rows * s.vector_len]).view([rows as i64, s.vector_len as i64]);
+        (images, vectors.to_device(self.device()))
+    }
+
+    /// Each row's Q-values `[rows, n_actions]` (row-major) in evaluation mode.
+    pub fn q_values(&self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
+        let (x, v) = self.input_tensors(images, vectors, rows);
+        let q = tch::no_grad(|| self.forward(&x, &v, false)).to_device(Device::Cpu).flatten(0, -1);
+        Vec::try_from(q).expect("Q-values are f32")
+    }
+
+    /// Each row's greedy output (libtorch's argmax: the first maximum) into `out[..rows]`, in
+    /// evaluation mode.
+    pub fn greedy(&self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) {
+        let (x, v) = self.input_tensors(images, vectors, rows);
+        let q = tch::no_grad(|| self.forward(&x, &v, false));
+        let best: Vec<i64> = Vec::try_from(q.argmax(1, false).to_device(Device::Cpu)).expect("argmax is int64");
+        for (o, b) in out.iter_mut().zip(best) {
+            *o = b as usize;
+        }
     }
 
     /// Input and output sizes.

@@ -20,12 +20,13 @@ use firefront_sim::policy::Policy;
 use firefront_sim::{Env, EnvConfig, Observations, UavKind};
 use tch::Device;
 
+use crate::backend::Buffer;
 use crate::config::TrainConfig;
 use crate::controller::greedy_team;
 use crate::error::{LearnError, Result};
 use crate::features::VectorInput;
-use crate::method::{Agents, Method};
-use crate::network::{NetShape, QNetwork};
+use crate::method::Method;
+use crate::network::QNetwork;
 
 /// File of the network variables in a model directory.
 pub const MODEL_FILE: &str = "model.safetensors";
@@ -35,7 +36,9 @@ pub const CONFIG_FILE: &str = "config.toml";
 /// Greedy actions of every UAV of `env` from one shared network (MSTA, VDN, QMIX): one batched
 /// forward pass over the team, batch norms in inference mode; `input` builds each UAV's vector.
 pub fn greedy_actions(net: &QNetwork, input: &VectorInput, env: &Env, obs: &Observations, out: &mut [usize]) {
-    greedy_team(Method::Msta, &[net], input, env, obs, out);
+    greedy_team(Method::Msta, input, env, obs, out, |_, images, vectors, rows, best| {
+        net.greedy(images, vectors, rows, best)
+    });
 }
 
 /// A trained team: the network(s) of a model directory deployed on every UAV.
@@ -97,8 +100,10 @@ impl Policy for QPolicy {
 
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {
         let obs = obs.expect("QPolicy::needs_observations is true: the caller renders observations");
-        let nets: Vec<&QNetwork> = self.nets.iter().collect();
-        greedy_team(self.method, &nets, &self.input, env, obs, actions);
+        let nets = &self.nets;
+        greedy_team(self.method, &self.input, env, obs, actions, |k, images, vectors, rows, best| {
+            nets[k].greedy(images, vectors, rows, best)
+        });
     }
 }
 
@@ -122,19 +127,30 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
         ));
     }
     let cfg = TrainConfig::load(&cfg_path)?;
-    let shape = NetShape::of_run(&cfg, &VectorInput::new(&cfg));
-    let n = if cfg.method.parts().agents == Agents::PerUav { cfg.env.uav.agents } else { 1 };
-    let nets: Vec<QNetwork> = (0..n).map(|_| QNetwork::new(&cfg.network, shape, device)).collect();
-    let refs: Vec<&QNetwork> = nets.iter().collect();
-    crate::checkpoint::load_vars(crate::checkpoint::prefixed_variables(&refs), &weights)?;
+    let arch = cfg.arch()?;
+    let n = cfg.method.networks(cfg.env.uav.agents);
+    let vars = crate::checkpoint::read_buffers(&weights)?;
+    let nets = (0..n)
+        .map(|k| {
+            let net = QNetwork::of(&arch, device);
+            let prefix = if n > 1 { format!("agent{k}.") } else { String::new() };
+            let mine: Vec<Buffer> = (vars.iter())
+                .filter_map(|b| b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() }))
+                .collect();
+            crate::backend::torch::load_network(&net, &mine)
+                .map_err(|e| LearnError::corrupt(&weights, format!("{e}: the network config differs")))?;
+            Ok(net)
+        })
+        .collect::<Result<Vec<_>>>()?;
     Ok((cfg, nets))
 }
 
-/// Writes a model directory: the variables of the network(s) and the config they were trained
-/// with. Each file is written to a temporary name and renamed into place.
-pub fn save_model(dir: &Path, cfg: &TrainConfig, nets: &[&QNetwork]) -> Result<()> {
+/// Writes a model directory: the variables of the network(s) (INDI's prefixed `agent<i>.`, as
+/// [`crate::dqn::Learner::model_variables`] names them) and the config they were trained with.
+/// Each file is written to a temporary name and renamed into place.
+pub fn save_model(dir: &Path, cfg: &TrainConfig, vars: &[Buffer]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(LearnError::io(dir))?;
-    crate::checkpoint::save_tensors(&crate::checkpoint::prefixed_variables(nets), &dir.join(MODEL_FILE))?;
+    crate::checkpoint::save_buffers(vars, &dir.join(MODEL_FILE))?;
     crate::checkpoint::write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml().as_bytes())
 }
 

@@ -30,6 +30,18 @@ pub struct StateShape {
 }
 
 impl StateShape {
+    /// The global state of a run of `cfg`: its forest, `mixer.state_pool` and trained team.
+    pub fn of_run(cfg: &crate::config::TrainConfig) -> Self {
+        let env = &cfg.env;
+        Self {
+            height: env.fire.height,
+            width: env.fire.width,
+            pool: cfg.mixer.state_pool,
+            agents: env.uav.agents,
+            kind: env.uav.kind,
+        }
+    }
+
     /// Pooled rows and columns.
     pub fn side(&self) -> (usize, usize) {
         (self.height.div_ceil(self.pool), self.width.div_ceil(self.pool))

@@ -111,7 +111,11 @@ pub fn validate(
     agents: usize,
 ) -> crate::error::Result<Vec<f64>> {
     let input = crate::features::VectorInput::new(cfg);
-    validate_by(cfg, episodes, agents, |env, obs, actions| greedy_team(cfg.method, nets, &input, env, obs, actions))
+    validate_by(cfg, episodes, agents, |env, obs, actions| {
+        greedy_team(cfg.method, &input, env, obs, actions, |k, images, vectors, rows, best| {
+            nets[k].greedy(images, vectors, rows, best)
+        })
+    })
 }
 
 /// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
@@ -174,7 +178,8 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
         ("env", old.env == new.env),
         ("network", old.network == new.network),
         ("mixer", old.mixer == new.mixer),
-        ("dqn", old.dqn == new.dqn),
+        // The backend may change: both compute the same algorithm and read the same checkpoint.
+        ("dqn", crate::config::DqnConfig { backend: new.dqn.backend, ..old.dqn.clone() } == new.dqn),
         ("exploration", old.exploration == new.exploration),
         ("replay", old.replay == new.replay),
     ];
@@ -243,10 +248,11 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let mut events = EventWriter::create(out)?;
 
     tracing::info!(
-        "training {} with {} UAVs on {:?}: {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB; render cache {})",
+        "training {} with {} UAVs on {:?} ({:?} backend): {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB; render cache {})",
         cfg.method.name(),
         cfg.env.uav.agents,
         device,
+        cfg.backend_on(device)?,
         cfg.train.episodes,
         learner.parameter_count(),
         cfg.replay.capacity,
@@ -298,7 +304,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {
                 best = Some(s.all);
-                save_model(&out.join("best-model"), &cfg, &learner.nets())?;
+                save_model(&out.join("best-model"), &cfg, &learner.model_variables())?;
             }
             tracing::info!(
                 "episode {episode}: validation All {:.4} (best {:.4}) with {} UAVs; recent training score {recent_mean:.4}, ε {:.3}, {:.0} frames, {} gradient steps",
@@ -354,7 +360,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if episode % cfg.train.checkpoint_every == 0 || episode == cfg.train.episodes {
             csv.flush()?;
             events.flush()?;
-            save_model(&out.join("model"), &cfg, &learner.nets())?;
+            save_model(&out.join("model"), &cfg, &learner.model_variables())?;
             checkpoint::save(out, &learner, episode, best, wall)?;
             tracing::debug!("checkpoint at episode {episode}");
         }

@@ -750,7 +750,7 @@ fn model_seed() -> Input {
     let cfg = tiny();
     tch::manual_seed(1);
     let learner = Learner::new(&cfg, Device::Cpu).unwrap();
-    save_model(dir.path(), &cfg, &learner.nets()).unwrap();
+    save_model(dir.path(), &cfg, &learner.model_variables()).unwrap();
     read_input(dir.path())
 }
 

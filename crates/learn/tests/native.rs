@@ -1,11 +1,14 @@
 //! The native CPU network against libtorch: on random weights and inputs, the Q-values (training
 //! and evaluation mode), the running statistics after a training-mode pass and every
 //! parameter's gradient equal those of `QNetwork` and autograd to fp32 tolerance, for the CPU
-//! preset and other members of the family; unsupported networks are an error.
+//! preset and other members of the family; unsupported networks are an error. Then the whole
+//! gradient step of every method (QMIX's mixer and JOINT's head included) on both backends, a
+//! step against the scalar reference of `backend::td`, checkpoints across backends, and acting.
 
 mod common;
 
 use firefront_learn::config::NetworkConfig;
+use firefront_learn::backend::torch::{load_network, network_buffers};
 use firefront_learn::native::{Arch, Cache, Mode, Weights};
 use firefront_learn::network::{NetShape, QNetwork};
 use firefront_learn::presets;
@@ -57,7 +60,7 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
     let _g = common::lock();
     let net = random_net(cfg, shape, seed);
     let arch = Arch::new(cfg, shape).unwrap();
-    let mut w = Weights::load(&arch, &net).unwrap();
+    let mut w = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     let (c, s, r) = (shape.channels as i64, shape.size as i64, rows as i64);
     let img = Tensor::rand([r, c, s, s], (Kind::Float, Device::Cpu)) * 2.0 - 0.5;
     let vec = Tensor::randn([r, shape.vector_len as i64], (Kind::Float, Device::Cpu)) * 1.5 + 0.3;
@@ -77,7 +80,7 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
     assert_close("train Q", &q, &to_vec(&q_train), 1e-4);
     let mut grads = vec![0.0; arch.n_params];
     arch.backward(&w.params, &mut cache, &to_vec(&dq), &mut grads).unwrap();
-    let after = Weights::load(&arch, &net).unwrap();
+    let after = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     assert_close("running statistics", &w.stats, &after.stats, 1e-5);
     for (var, (name, t)) in arch.vars.iter().filter(|v| v.trainable).zip(net.named_parameters()) {
         assert_eq!(var.name, name);
@@ -89,7 +92,7 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
     // gradient step's), the new network's, not the old one's.
     let mut keep = Cache::reusing_weights();
     let before = tch::no_grad(|| net.forward(&img, &vec, false));
-    let mut w0 = Weights::load(&arch, &net).unwrap();
+    let mut w0 = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     for _ in 0..2 {
         let q = arch.forward(&w0.params, Mode::Running(&w0.stats), &img_v, &vec_v, rows, &mut keep).unwrap();
         assert_close("eval Q, weights kept", q, &to_vec(&before), 1e-4);
@@ -109,7 +112,7 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
 
     // Storing back into a fresh network gives the same Q-values.
     let other = QNetwork::new(cfg, shape, Device::Cpu);
-    w.store(&arch, &other).unwrap();
+    load_network(&other, &w.to_buffers(&arch)).unwrap();
     let a = tch::no_grad(|| other.forward(&img, &vec, false));
     let q = arch.forward(&w.params, Mode::Running(&w.stats), &img_v, &vec_v, rows, &mut cache).unwrap();
     assert_close("stored network", q, &to_vec(&a), 1e-4);
@@ -162,16 +165,16 @@ fn other_members_of_the_family_match_libtorch() {
 fn unsupported_networks_are_errors() {
     let even = NetworkConfig { kernel: 4, ..presets::cpu_network() };
     let e = Arch::new(&even, cpu_shape()).unwrap_err();
-    assert!(e.to_string().contains("kernel 4"), "{e}");
+    assert!(e.to_string().contains("network.kernel") && e.to_string().contains("odd"), "{e}");
     let shrunk = NetworkConfig { conv_channels: vec![8; 5], ..presets::cpu_network() };
     assert!(Arch::new(&shrunk, cpu_shape()).is_err());
     // Weights of another network of the family do not load.
     let _g = common::lock();
     let arch = Arch::new(&presets::cpu_network(), cpu_shape()).unwrap();
     let other = QNetwork::new(&presets::tiny_network(), NetShape { size: 8, ..cpu_shape() }, Device::Cpu);
-    assert!(Weights::load(&arch, &other).is_err());
+    assert!(Weights::from_buffers(&arch, &network_buffers(&other)).is_err());
     let no_bn = QNetwork::new(&NetworkConfig { batch_norm: false, ..presets::cpu_network() }, cpu_shape(), Device::Cpu);
-    assert!(Weights::load(&arch, &no_bn).is_err());
+    assert!(Weights::from_buffers(&arch, &network_buffers(&no_bn)).is_err());
     // Inputs of the wrong length.
     let w = Weights::zeros(&arch);
     let mut cache = Cache::default();
@@ -215,26 +218,18 @@ fn stepped_pair(cfg: &TrainConfig, steps: usize) -> Pair {
 }
 
 fn assert_same_learners(a: &Learner, b: &Learner, tol: f32) {
-    let flat = |vars: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> {
-        vars.into_iter().map(|(n, t)| (n, to_vec(&t))).collect()
-    };
-    for (which, va, vb) in [
-        ("online", flat(a.online_variables()), flat(b.online_variables())),
-        ("target", flat(a.target_variables()), flat(b.target_variables())),
-        (
-            "adam",
-            flat(a.units.iter().flat_map(|u| u.adam_state()).collect()),
-            flat(b.units.iter().flat_map(|u| u.adam_state()).collect()),
-        ),
-    ] {
-        assert_eq!(va.len(), vb.len());
-        for ((na, xa), (nb, xb)) in va.iter().zip(&vb) {
-            assert_eq!(na, nb);
-            assert_close(&format!("{which} {na}"), xb, xa, tol);
+    let (sa, sb) = (a.states(), b.states());
+    assert_eq!(sa.len(), sb.len());
+    for (ua, ub) in sa.iter().zip(&sb) {
+        for (which, va, vb) in [("online", &ua.online, &ub.online), ("target", &ua.target, &ub.target), ("adam", &ua.moments, &ub.moments)] {
+            assert_eq!(va.len(), vb.len(), "{which}");
+            for (xa, xb) in va.iter().zip(vb) {
+                assert_eq!((&xa.name, &xa.shape), (&xb.name, &xb.shape));
+                assert_close(&format!("{which} {}", xa.name), &xb.data, &xa.data, tol);
+            }
         }
+        assert_eq!(ua.adam_step, ub.adam_step);
     }
-    let steps = |l: &Learner| l.units.iter().map(|u| u.adam.step).collect::<Vec<_>>();
-    assert_eq!(steps(a), steps(b));
 }
 
 fn check_step(cfg: &TrainConfig) {
@@ -273,6 +268,21 @@ fn native_team_steps_equal_the_libtorch_steps() {
 }
 
 #[test]
+fn native_qmix_and_joint_steps_equal_the_libtorch_steps() {
+    // QMIX: the mixer's forward and backward (hypernetworks, |·|, ELU) and its target copy,
+    // from a random mixer and from one that starts as the sum; clipping active.
+    let mut cfg = common::tiny_team(UavKind::FixedWing, Method::Qmix, 3);
+    cfg.dqn.grad_clip_norm = 0.5;
+    check_step(&cfg);
+    cfg.mixer.start_as_sum = true;
+    check_step(&cfg);
+    check_step(&common::tiny_team(UavKind::MultiCopter, Method::Qmix, 2));
+    // JOINT: one row per transition of the stacked team, |A|^N outputs.
+    check_step(&common::tiny_team(UavKind::FixedWing, Method::Joint, 3));
+    check_step(&common::tiny_team(UavKind::MultiCopter, Method::Joint, 2));
+}
+
+#[test]
 fn native_training_resumes_exactly() {
     let _g = common::lock();
     let mut cfg = common::tiny(UavKind::FixedWing);
@@ -288,22 +298,121 @@ fn native_training_resumes_exactly() {
 }
 
 #[test]
-fn native_backend_is_refused_where_it_cannot_train() {
-    for m in [Method::Qmix, Method::Joint] {
-        let mut cfg = common::tiny_team(UavKind::FixedWing, m, 2);
-        cfg.dqn.backend = Backend::Native;
-        let e = cfg.validate().unwrap_err().to_string();
-        assert!(e.contains("dqn.backend") && e.contains(m.name()), "{e}");
-    }
+fn backends_are_chosen_once_and_refused_where_they_cannot_run() {
     let mut cfg = common::tiny(UavKind::FixedWing);
     cfg.dqn.backend = Backend::Native;
     let e = Learner::new(&cfg, Device::Cuda(0)).unwrap_err().to_string();
     assert!(e.contains("dqn.backend") && e.contains("CPU"), "{e}");
-    // The key parses, and the default stays libtorch.
+    cfg.train.freeze_batch_norm = true;
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("dqn.backend") && e.contains("freeze_batch_norm"), "{e}");
+    // "auto", the default: native on the CPU (libtorch where native cannot train), libtorch on CUDA.
+    assert_eq!(TrainConfig::default().dqn.backend, Backend::Auto);
+    cfg.dqn.backend = Backend::Auto;
+    assert_eq!(cfg.backend_on(Device::Cpu).unwrap(), Backend::Tch);
+    cfg.train.freeze_batch_norm = false;
+    assert_eq!(cfg.backend_on(Device::Cpu).unwrap(), Backend::Native);
+    assert_eq!(cfg.backend_on(Device::Cuda(0)).unwrap(), Backend::Tch);
     let c = TrainConfig::from_toml_str("[dqn]\nbackend = \"native\"\n", std::path::Path::new("x.toml")).unwrap();
     assert_eq!(c.dqn.backend, Backend::Native);
-    assert_eq!(TrainConfig::default().dqn.backend, Backend::Tch);
     assert!(TrainConfig::from_toml_str("[dqn]\nbackend = \"jax\"\n", std::path::Path::new("x.toml")).is_err());
+}
+
+#[test]
+fn every_network_has_the_parameters_its_description_counts() {
+    let _g = common::lock();
+    for kind in [UavKind::FixedWing, UavKind::MultiCopter] {
+        let mut cfgs = vec![presets::cpu(kind), common::tiny(kind)];
+        for m in [Method::Indi, Method::Joint, Method::Vdn, Method::Qmix] {
+            cfgs.push(common::tiny_team(kind, m, 2));
+        }
+        for mut cfg in cfgs {
+            cfg.dqn.backend = Backend::Tch;
+            cfg.replay.capacity = cfg.dqn.batch_size;
+            let l = Learner::new(&cfg, Device::Cpu).unwrap();
+            assert_eq!(cfg.parameter_count().unwrap(), l.parameter_count() as u128, "{} {kind}", cfg.method.name());
+            cfg.dqn.backend = Backend::Native;
+            assert_eq!(Learner::new(&cfg, Device::Cpu).unwrap().parameter_count(), l.parameter_count());
+        }
+    }
+}
+
+/// A learner whose state is `from`'s (any backend): checkpoints cross backends.
+#[test]
+fn checkpoints_written_by_one_backend_resume_on_the_other() {
+    let _g = common::lock();
+    for (cfg, steps) in [
+        (common::tiny(UavKind::FixedWing), 3),
+        (common::tiny_team(UavKind::FixedWing, Method::Qmix, 2), 3),
+        (common::tiny_team(UavKind::MultiCopter, Method::Indi, 2), 2),
+    ] {
+        let (t, n, _, _) = stepped_pair(&cfg, steps);
+        for (from, to) in [(&t, Backend::Native), (&n, Backend::Tch)] {
+            let dir = tempfile::tempdir().unwrap();
+            firefront_learn::checkpoint::save(dir.path(), from, 2, None, 0.0).unwrap();
+            let mut c = from.cfg.clone();
+            c.dqn.backend = to;
+            let mut other = Learner::new(&c, Device::Cpu).unwrap();
+            firefront_learn::checkpoint::load(dir.path(), &mut other).unwrap();
+            assert_eq!(other.states(), from.states(), "{} into {to:?}", cfg.method.name());
+            assert_eq!((other.frames, other.grad_steps), (from.frames, from.grad_steps));
+        }
+    }
+}
+
+/// One gradient step against the scalar reference of `backend::td` on a hand-made batch: no
+/// batch norm (so the training pass is the evaluation pass the reference reads), VDN's sum of
+/// 2 UAVs, target = online at the start.
+#[test]
+fn each_backends_step_equals_the_scalar_reference() {
+    use firefront_learn::backend::{StepBatch, StepConfig, td};
+    let _g = common::lock();
+    let mut cfg = common::tiny_team(UavKind::FixedWing, Method::Vdn, 2);
+    cfg.network.batch_norm = false;
+    cfg.dqn.huber_delta = 0.3;
+    let shape = cfg.arch().unwrap().shape;
+    let (t, n) = (4usize, 2usize);
+    let rows = t * n;
+    let il = shape.channels * shape.size * shape.size;
+    let wave = |len: usize, k: f32| -> Vec<f32> { (0..len).map(|i| ((i as f32) * k).sin()).collect() };
+    let (images, next_images) = (wave(rows * il, 0.37), wave(rows * il, 0.11));
+    let (vectors, next_vectors) = (wave(rows * shape.vector_len, 0.7), wave(rows * shape.vector_len, 1.3));
+    let actions: Vec<i64> = (0..rows as i64).map(|r| r % 2).collect();
+    let (rewards, terminal, discounts) = (vec![1.0, -2.0, 0.5, 3.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.9, 0.9, 0.81, 0.9]);
+    let batch = StepBatch {
+        per_transition: n,
+        images: &images,
+        vectors: &vectors,
+        next_images: &next_images,
+        next_vectors: &next_vectors,
+        actions: &actions,
+        rewards: &rewards,
+        terminal: &terminal,
+        discounts: &discounts,
+        states: &[],
+        next_states: &[],
+    };
+    let step = StepConfig::of(&cfg);
+    for backend in [Backend::Tch, Backend::Native] {
+        cfg.dqn.backend = backend;
+        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+        let q = &mut l.units[0].q;
+        let na = shape.n_actions;
+        let (qs, qn) = (q.q_values(&images, &vectors, rows), q.q_values(&next_images, &next_vectors, rows));
+        let (mut loss, mut q_mean) = (0.0f64, 0.0f64);
+        for k in 0..t {
+            let rws = k * n..(k + 1) * n;
+            let q_sa: f32 = rws.clone().map(|r| qs[r * na + actions[r] as usize]).sum();
+            let next: f32 = rws.map(|r| qn[r * na + td::first_argmax(&qn[r * na..(r + 1) * na])]).sum();
+            let y = td::target(rewards[k], terminal[k], discounts[k], next);
+            loss += td::huber(q_sa - y, step.huber_delta as f32) as f64 / t as f64;
+            q_mean += q_sa as f64 / t as f64;
+        }
+        let got = q.step(&batch, &step);
+        assert!((got.loss - loss).abs() <= 1e-5 * loss.max(1.0), "{backend:?}: loss {} vs reference {loss}", got.loss);
+        assert!((got.q_mean - q_mean).abs() <= 1e-5 * q_mean.abs().max(1.0), "{backend:?}: Q {} vs {q_mean}", got.q_mean);
+        assert!(loss > 0.01, "a batch with something to learn");
+    }
 }
 
 #[test]
@@ -313,6 +422,8 @@ fn native_acting_equals_libtorch_acting() {
         common::tiny(UavKind::FixedWing),
         common::tiny_team(UavKind::FixedWing, Method::Vdn, 3),
         common::tiny_team(UavKind::MultiCopter, Method::Indi, 2),
+        common::tiny_team(UavKind::FixedWing, Method::Qmix, 2),
+        common::tiny_team(UavKind::MultiCopter, Method::Joint, 2),
     ] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);
@@ -329,7 +440,10 @@ fn native_acting_equals_libtorch_acting() {
             for _ in 0..30 {
                 env.observe(&mut obs).unwrap();
                 n.greedy(&env, &obs, &mut a);
-                firefront_learn::controller::greedy_team(n.cfg.method, &n.nets(), &n.input, &env, &obs, &mut b);
+                let nets = n.networks();
+                firefront_learn::controller::greedy_team(n.cfg.method, &n.input, &env, &obs, &mut b, |k, i, v, r, o| {
+                    nets[k].greedy(i, v, r, o)
+                });
                 differ += usize::from(a != b);
                 env.step(&a).unwrap();
             }

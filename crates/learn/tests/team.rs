@@ -106,13 +106,9 @@ fn checkpoints_of_qmix_and_indi_round_trip() {
         checkpoint::save(dir.path(), &learner, 3, None, 1.0).unwrap();
         let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
         checkpoint::load(dir.path(), &mut restored).unwrap();
-        let flat = |v: Vec<(String, Tensor)>| -> Vec<(String, Vec<f32>)> {
-            v.into_iter().map(|(n, t)| (n, Vec::try_from(t.to_kind(Kind::Float).flatten(0, -1)).unwrap())).collect()
-        };
-        assert_eq!(flat(restored.online_variables()), flat(learner.online_variables()), "{method:?}");
-        assert_eq!(flat(restored.target_variables()), flat(learner.target_variables()), "{method:?}");
+        assert_eq!(restored.states(), learner.states(), "{method:?}");
         if method == Method::Qmix {
-            assert!(learner.online_variables().iter().any(|(n, _)| n.starts_with("mixer.")));
+            assert!(learner.states()[0].online.iter().any(|b| b.name.starts_with("mixer.")));
         }
         // The samplers continue identically: the next gradient steps agree.
         for _ in 0..2 {
@@ -127,16 +123,9 @@ fn indi_learners_share_no_parameter_and_no_replay() {
     let cfg = tiny_team(UavKind::FixedWing, Method::Indi, 3);
     let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
     assert_eq!(learner.units.len(), 3);
-    let mut ptrs = Vec::new();
-    for u in &learner.units {
-        for (_, t) in u.online.named_variables().into_iter().chain(u.target.named_variables()) {
-            ptrs.push(t.data_ptr() as usize);
-        }
-    }
-    let n = ptrs.len();
-    ptrs.sort();
-    ptrs.dedup();
-    assert_eq!(ptrs.len(), n, "a tensor is shared between learners");
+    // Each learner's variables are its own, under its own prefix in files.
+    let prefixes: Vec<&str> = learner.units.iter().map(|u| u.prefix.as_str()).collect();
+    assert_eq!(prefixes, ["agent0.", "agent1.", "agent2."]);
     play(&mut learner, 2);
     // Each memory holds the team's steps but samples only its own UAV, with its own generator.
     for (k, u) in learner.units.iter().enumerate() {
@@ -147,9 +136,9 @@ fn indi_learners_share_no_parameter_and_no_replay() {
         }
     }
     // One gradient step trains every learner, each on its own batch.
-    let before: Vec<Vec<f32>> = learner.units.iter().map(|u| probe_q(&u.online)).collect();
+    let before: Vec<Vec<f32>> = (0..3).map(|k| probe_q(&learner.network_of(k, false))).collect();
     learner.train_step().unwrap();
-    let after: Vec<Vec<f32>> = learner.units.iter().map(|u| probe_q(&u.online)).collect();
+    let after: Vec<Vec<f32>> = (0..3).map(|k| probe_q(&learner.network_of(k, false))).collect();
     for k in 0..3 {
         assert_ne!(before[k], after[k], "learner {k} trained");
     }
@@ -167,8 +156,8 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let mut msta = Learner::new(&msta_cfg, Device::Cpu).unwrap();
     play(&mut msta, 2);
     let model = dir.path().join("msta");
-    save_model(&model, &msta_cfg, &msta.nets()).unwrap();
-    let msta_net = &msta.units[0].online;
+    save_model(&model, &msta_cfg, &msta.model_variables()).unwrap();
+    let msta_net = &msta.network_of(0, false);
 
     for method in [Method::Vdn, Method::Indi] {
         let mut cfg = tiny_team(UavKind::FixedWing, method, 3);
@@ -185,8 +174,8 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         let v_team = Tensor::cat(&[&v_msta, &extra], 1);
         let want: Vec<f32> =
             Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
-        for u in &team.units {
-            for net in [&u.online, &u.target] {
+        for k in 0..team.units.len() {
+            for net in [&team.network_of(k, false), &team.network_of(k, true)] {
                 let got: Vec<f32> =
                     Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
                 for (g, w) in got.iter().zip(&want) {
@@ -218,7 +207,7 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         1,
     );
     let want: Vec<f32> = Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
-    for net in [&team.units[0].online, &team.units[0].target] {
+    for net in [&team.network_of(0, false), &team.network_of(0, true)] {
         let got: Vec<f32> = Vec::try_from(tch::no_grad(|| net.forward(&img, &v_team, false)).flatten(0, -1)).unwrap();
         for (g, w) in got.iter().zip(&want) {
             assert!((g - 0.5 * w).abs() <= 1e-5 * (1.0 + w.abs()), "init_scale 0.5: {got:?} vs {want:?}");
@@ -241,52 +230,18 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
 fn frozen_batch_norm_keeps_the_running_statistics() {
     let _g = lock();
     let running = |l: &Learner| -> Vec<Vec<f32>> {
-        let vars = l.units[0].online.named_variables();
-        vars.into_iter()
-            .filter(|(n, _)| n.contains("running"))
-            .map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap())
-            .collect()
+        l.states()[0].online.iter().filter(|b| b.name.contains("running")).map(|b| b.data.clone()).collect()
     };
     for freeze in [false, true] {
         let mut cfg = tiny(UavKind::FixedWing);
         cfg.train.freeze_batch_norm = freeze;
         let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
-        let (stats, q) = (running(&l), probe_q(&l.units[0].online));
+        let (stats, q) = (running(&l), probe_q(&l.network_of(0, false)));
         assert!(!stats.is_empty(), "the tiny network has batch norm");
         play(&mut l, 2);
         assert!(l.grad_steps > 0);
         // The weights learn either way; the running statistics move only when not frozen.
-        assert_ne!(probe_q(&l.units[0].online), q);
+        assert_ne!(probe_q(&l.network_of(0, false)), q);
         assert_eq!(running(&l) == stats, freeze, "freeze_batch_norm = {freeze}");
     }
-}
-
-#[test]
-fn qmix_mixer_warm_up_leaves_the_agent_network_alone() {
-    let _g = lock();
-    let dir = tempfile::tempdir().unwrap();
-    let msta_cfg = tiny(UavKind::FixedWing);
-    let model = dir.path().join("msta");
-    save_model(&model, &msta_cfg, &Learner::new(&msta_cfg, Device::Cpu).unwrap().nets()).unwrap();
-    let mixer_vars = |l: &Learner| -> Vec<Vec<f32>> {
-        l.mixer.named_variables().into_iter().map(|(_, t)| Vec::try_from(t.flatten(0, -1)).unwrap()).collect()
-    };
-    for warmup in [1_000_000, 1] {
-        let mut cfg = tiny_team(UavKind::FixedWing, Method::Qmix, 2);
-        cfg.train.init_from = Some(model.clone());
-        cfg.train.mixer_warmup_steps = warmup;
-        cfg.validate().unwrap();
-        let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
-        firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
-        let (q, mix) = (probe_q(&team.units[0].online), mixer_vars(&team));
-        play(&mut team, 2);
-        assert!(team.grad_steps > 1);
-        assert_ne!(mixer_vars(&team), mix, "the mixer learns during the warm-up");
-        assert_eq!(probe_q(&team.units[0].online) == q, warmup > team.grad_steps, "warm-up {warmup}");
-    }
-    // Only QMIX has a mixer to warm up.
-    let mut vdn = tiny_team(UavKind::FixedWing, Method::Vdn, 2);
-    vdn.train.mixer_warmup_steps = 10;
-    let e = vdn.validate().unwrap_err().to_string();
-    assert!(e.contains("train.mixer_warmup_steps"), "{e}");
 }

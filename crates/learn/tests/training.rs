@@ -100,27 +100,27 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
     checkpoint::save(dir.path(), &learner, 3, Some(0.5), 1.0).unwrap();
     let mut restored = Learner::new(&cfg, Device::Cpu).unwrap();
     assert_ne!(
-        probe_q(&restored.units[0].online),
-        probe_q(&learner.units[0].online),
+        probe_q(&restored.network_of(0, false)),
+        probe_q(&learner.network_of(0, false)),
         "a fresh learner differs after training"
     );
     let state = checkpoint::load(dir.path(), &mut restored).unwrap();
     assert_eq!(state.episode, 3);
-    assert_eq!(probe_q(&restored.units[0].online), probe_q(&learner.units[0].online));
-    assert_eq!(probe_q(&restored.units[0].target), probe_q(&learner.units[0].target));
+    assert_eq!(probe_q(&restored.network_of(0, false)), probe_q(&learner.network_of(0, false)));
+    assert_eq!(probe_q(&restored.network_of(0, true)), probe_q(&learner.network_of(0, true)));
     assert_eq!(
-        (restored.frames, restored.grad_steps, restored.units[0].adam.step),
-        (learner.frames, learner.grad_steps, learner.units[0].adam.step)
+        (restored.frames, restored.grad_steps, restored.states()[0].adam_step),
+        (learner.frames, learner.grad_steps, learner.states()[0].adam_step)
     );
     // Model directory round trip, and greedy actions through the policy path.
-    save_model(&dir.path().join("m"), &cfg, &learner.nets()).unwrap();
+    save_model(&dir.path().join("m"), &cfg, &learner.model_variables()).unwrap();
     let (cfg2, net2) = load_model(&dir.path().join("m"), Device::Cpu).unwrap();
     assert_eq!(cfg2, cfg);
-    assert_eq!(probe_q(&net2[0]), probe_q(&learner.units[0].online));
+    assert_eq!(probe_q(&net2[0]), probe_q(&learner.network_of(0, false)));
     env.reset(9);
     env.observe(&mut obs).unwrap();
     let (mut a1, mut a2) = ([0usize], [0usize]);
-    greedy_actions(&learner.units[0].online, &learner.input, &env, &obs, &mut a1);
+    greedy_actions(&learner.network_of(0, false), &learner.input, &env, &obs, &mut a1);
     greedy_actions(&net2[0], &firefront_learn::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
     assert_eq!(a1, a2);
 }
@@ -179,7 +179,7 @@ fn corrupt_or_truncated_checkpoints_give_clear_errors() {
 
     // A truncated model file.
     let m = dir.path().join("model");
-    save_model(&m, &cfg, &learner.nets()).unwrap();
+    save_model(&m, &cfg, &learner.model_variables()).unwrap();
     let mb = std::fs::read(m.join("model.safetensors")).unwrap();
     std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
     let e = load_policy(&m, Device::Cpu).err().expect("truncated model is refused").to_string();

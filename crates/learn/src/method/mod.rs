@@ -144,6 +144,11 @@ impl Method {
         Ok(())
     }
 
+    /// Agent networks of a model trained with `agents` UAVs: one per UAV for INDI, else one.
+    pub fn networks(self, agents: usize) -> usize {
+        if self.parts().agents == Agents::PerUav { agents } else { 1 }
+    }
+
     /// Other UAVs whose part of the vector observation the network sees: none for MSTA (it was
     /// trained alone), the rest of the trained team for the team methods.
     pub fn other_uavs_seen(self, agents: usize) -> usize {

@@ -2,9 +2,9 @@
 //! [`crate::adam::Adam::update`] (`torch.optim.Adam` without weight decay):
 //! `m ← β₁ m + (1 − β₁) g`, `v ← β₂ v + (1 − β₂) g²`,
 //! `p ← p − (lr / (1 − β₁ᵗ)) · m / (√(v / (1 − β₂ᵗ)) + ε)`, with `g` the gradient times the
-//! clipping scale; and the gradient's global L2 norm as the clipping reads it.
+//! clipping scale; and the sum of squares that the gradient's global L2 norm is taken of.
 
-use super::arch::Arch;
+use super::arch::Var;
 
 /// Adam's hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,14 +37,11 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
     }
 }
 
-/// The global L2 norm of `grads` (each variable's sum of squares in `f64`, then their sum, as
-/// [`crate::adam::Adam::grad_norm`]).
-pub fn grad_norm(arch: &Arch, grads: &[f32]) -> f64 {
-    let total: f64 = arch
-        .vars
-        .iter()
+/// The sum of squares of the trainable variables' gradients, each variable's in `f64` and
+/// then their sum, as [`crate::adam::Adam::grad_norm`] adds them up before its square root.
+pub fn sum_squares(vars: &[Var], grads: &[f32]) -> f64 {
+    vars.iter()
         .filter(|v| v.trainable)
         .map(|v| grads[v.offset..v.offset + v.len()].iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>())
-        .sum();
-    total.sqrt()
+        .sum()
 }

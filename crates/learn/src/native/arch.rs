@@ -1,17 +1,51 @@
-//! The architecture of a native Q-network: the layer geometry that a [`NetworkConfig`] and a
-//! [`NetShape`] give (the same as [`crate::network::QNetwork`] builds), and where each of its
-//! variables lives in two flat buffers — the trainable parameters (what Adam updates) and the
+//! The one description of the Q-network (SPEC §6): the layer list that a [`NetworkConfig`] and a
+//! [`NetShape`] give, with every structural check of a network config, the shapes, the exact
+//! parameter count, and where each variable lives in two flat buffers — the trainable parameters (what Adam updates) and the
 //! batch-norm running statistics. Variables carry `QNetwork`'s names and shapes (`img_bn.weight`,
 //! `conv0.weight [C_out, C_in, k, k]`, `vec1.bias`, `head0.weight`, `out.weight`, …) and sit in
-//! the buffers in sorted-name order, the order of `QNetwork::named_parameters`.
+//! the buffers in sorted-name order, the order of `QNetwork::named_parameters`. Config
+//! validation counts parameters with it, [`crate::network::QNetwork::new`] builds libtorch's
+//! layers from it and the native network runs on it.
 
 use crate::config::NetworkConfig;
-use crate::network::{NetShape, feature_side};
+use crate::error::{LearnError, Result};
+use firefront_sim::UavKind;
 
-/// Why a network cannot run natively (the caller can fall back to libtorch).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("the native CPU network does not support this network: {0}")]
-pub struct Unsupported(pub String);
+/// Side of the feature map after `blocks` blocks of same-padded convolution and `pool × pool`
+/// max-pooling (floor) on a `size`-pixel image.
+pub fn feature_side(size: usize, pool: usize, blocks: usize) -> usize {
+    (0..blocks).fold(size, |s, _| s / pool.max(1))
+}
+
+/// Input and output sizes of a Q-network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NetShape {
+    /// Image channels.
+    pub channels: usize,
+    /// Image side in pixels.
+    pub size: usize,
+    /// Vector input length.
+    pub vector_len: usize,
+    /// Outputs: one Q-value per action.
+    pub n_actions: usize,
+}
+
+impl NetShape {
+    /// The shape for one UAV of `kind` whose network sees a vector of `vector_len` and the
+    /// image of `obs`.
+    pub fn new(obs: &firefront_sim::ObservationConfig, vector_len: usize, kind: UavKind) -> Self {
+        Self { channels: obs.channels(), size: obs.size, vector_len, n_actions: kind.n_actions() }
+    }
+
+    /// The shape of a run's agent network(s): one UAV's observation, or for JOINT the team's
+    /// stacked (`N · C` channels, `N · V` vector, `|A|^N` outputs).
+    pub fn of_run(cfg: &crate::config::TrainConfig, input: &crate::features::VectorInput) -> Self {
+        let (env, kind) = (&cfg.env, cfg.env.uav.kind);
+        let (channels, vector_len, n_actions) =
+            cfg.method.network_io(kind, env.uav.agents, env.observation.channels(), input.len());
+        Self { channels, size: env.observation.size, vector_len, n_actions }
+    }
+}
 
 /// One variable: its `QNetwork` name and shape, and its offset in its buffer.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -114,32 +148,36 @@ pub struct Arch {
 }
 
 impl Arch {
-    /// The architecture of `QNetwork::new(cfg, shape, _)`, or why it cannot run natively.
-    pub fn new(cfg: &NetworkConfig, shape: NetShape) -> Result<Self, Unsupported> {
-        let bad = |why: String| Err(Unsupported(why));
+    /// The network that `cfg` describes for inputs and outputs `shape`, or why there is none
+    /// (the error names the config key): the structural checks of a network config live here.
+    pub fn new(cfg: &NetworkConfig, shape: NetShape) -> Result<Self> {
+        let bad = |key: &str, why: String| Err(LearnError::config(key, why));
         if cfg.kernel.is_multiple_of(2) {
-            return bad(format!("kernel {} is even (same padding needs an odd kernel)", cfg.kernel));
+            return bad("network.kernel", format!("must be odd (same padding), got {}", cfg.kernel));
         }
         if cfg.pool == 0 {
-            return bad("pool 0".into());
+            return bad("network.pool", "must be at least 1 (1: no pooling)".into());
         }
         if cfg.conv_channels.is_empty() {
-            return bad("no convolution block".into());
-        }
-        if shape.channels == 0 || shape.vector_len == 0 || shape.n_actions == 0 {
-            return bad(format!("empty input or output ({shape:?})"));
-        }
-        if feature_side(shape.size, cfg.pool, cfg.conv_channels.len()) == 0 {
-            return bad(format!(
-                "{} blocks of {}×{} pooling shrink a {}-pixel image to nothing",
-                cfg.conv_channels.len(),
-                cfg.pool,
-                cfg.pool,
-                shape.size
-            ));
+            return bad("network.conv_channels", "at least one convolution block".into());
         }
         if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers].iter().any(|w| w.contains(&0)) {
-            return bad("a layer of width 0".into());
+            return bad("network", "a layer of width 0".into());
+        }
+        if shape.channels == 0 || shape.vector_len == 0 || shape.n_actions == 0 {
+            return bad("network", format!("empty input or output ({shape:?})"));
+        }
+        if feature_side(shape.size, cfg.pool, cfg.conv_channels.len()) == 0 {
+            return bad(
+                "network.conv_channels",
+                format!(
+                    "{} blocks of {}×{} max-pooling shrink a {}-pixel image to nothing: use fewer blocks or a larger env.observation.size",
+                    cfg.conv_channels.len(),
+                    cfg.pool,
+                    cfg.pool,
+                    shape.size
+                ),
+            );
         }
         // Shapes by name, then offsets in sorted-name order.
         let k = cfg.kernel;

@@ -8,8 +8,8 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | [`arch`] | the layer geometry of a config and where each variable lives in flat buffers |
-//! | [`weights`] | the flat buffers, loaded from and stored into a `QNetwork` |
+//! | [`arch`] | the network's one description: layers, shapes, checks, where each variable lives in flat buffers |
+//! | [`weights`] | the flat buffers, read from named [`crate::backend::Buffer`]s |
 //! | [`gemm`] | the one matrix product (`matrixmultiply`'s single-threaded `sgemm`) |
 //! | [`batchnorm`] | the input batch norms (training and evaluation statistics) |
 //! | [`conv`] | im2col convolution, fused ReLU + max-pool, and their gradients |
@@ -17,11 +17,12 @@
 //! | [`fold`] | the image batch norm folded into the first convolution |
 //! | [`dense`] | dense layers and their gradients |
 //! | [`net`] | the whole network's forward and backward passes |
+//! | [`mixer`] | QMIX's mixing network and its gradients |
 //! | [`adam`] | Adam over flat buffers, as [`crate::adam`] |
-//! | [`step`] | the double-DQN gradient step (mixer none or sum) |
+//! | [`step`] | the native [`crate::backend::QLearner`]: the double-DQN gradient step (every mixer) |
 //!
-//! The weights keep libtorch's variable names, shapes and memory layouts, so a native network
-//! exchanges weights with a `QNetwork` of the same config by plain copies.
+//! The weights keep libtorch's variable names, shapes and memory layouts, so a native learner
+//! exchanges its state with a libtorch one of the same config by plain copies.
 
 pub mod adam;
 pub mod arch;
@@ -31,12 +32,14 @@ pub mod dense;
 pub mod direct;
 pub mod fold;
 pub mod gemm;
+pub mod mixer;
 pub mod net;
 pub mod step;
 pub mod weights;
 
-pub use arch::{Arch, Unsupported};
+pub use arch::Arch;
 pub use batchnorm::Mode;
 pub use net::{BadInput, Cache};
-pub use step::{NativeLearner, StepBatch, StepConfig};
+pub use mixer::MixerArch;
+pub use step::NativeLearner;
 pub use weights::Weights;

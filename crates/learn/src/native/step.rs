@@ -1,60 +1,39 @@
-//! The double-DQN gradient step of [`crate::dqn::Learner::train_step`] on the native network,
-//! for learners whose UAVs' values are taken as they are or summed (mixer none or VDN's sum):
-//! a training-mode pass on the states (which also moves the batch-norm running statistics, as
-//! libtorch's does, before the target passes read them), each next-state row's argmax under
-//! the online network in evaluation mode, the target network's value of it, the targets
-//! `y = r + γ^k (1 − terminal) Σ_i Q_target(s'_i, a*_i)`, the mean Huber loss of
-//! `Σ_i Q(s_i, a_i) − y`, its backward pass, global gradient-norm clipping and Adam.
-//!
-//! A [`NativeLearner`] owns the online and target weights and Adam's moments between steps and
-//! acts during training ([`NativeLearner::greedy`]); the learner writes the online weights into
-//! its `QNetwork` after every step (validation, deployment and files keep using libtorch) and reloads everything from libtorch after
-//! weights or moments were replaced there (checkpoint resume, `train.init_from`).
-
-use tch::Tensor;
+//! The native backend of [`crate::backend::QLearner`]: one learner unit's networks, QMIX's
+//! mixer (if any) and Adam's moments as flat `f32` buffers, and the double-DQN gradient step of
+//! [`crate::dqn`] on them: a training-mode pass on the states (which also moves the batch-norm
+//! running statistics, as libtorch's does, before the target passes read them), each next-state
+//! row's argmax under the online network in evaluation mode, the target network's value of it,
+//! the mixed targets `y = r + γ^k (1 − terminal) · mix_target(Q_target(s'_i, a*_i))`
+//! ([`td::target`]), the mean Huber loss of `mix(Q(s_i, a_i)) − y`, its backward pass through
+//! the mixer ([`super::mixer`]: none, VDN's sum, QMIX) and the network, global gradient-norm
+//! clipping and Adam. It needs no tch type: it exchanges its state as
+//! [`crate::backend::Buffer`]s.
 
 use super::adam::{self, Hyper};
-use super::arch::{Arch, Unsupported};
+use super::arch::{Arch, Var};
 use super::batchnorm::Mode;
-use super::net::{BadInput, Cache};
-use super::weights::Weights;
-use crate::network::QNetwork;
+use super::mixer::{MixerArch, MixerCache};
+use super::net::Cache;
+use super::weights::{Weights, buffers};
+use crate::backend::{Buffer, QLearner, StepBatch, StepConfig, StepStats, UnitState, td};
+use crate::config::TrainConfig;
+use crate::error::Result;
+use crate::method::Mixer;
 
-/// One learner's batch as network inputs: `rows = transitions · per_transition` rows.
-#[derive(Debug, Clone, Copy)]
-pub struct StepBatch<'a> {
-    /// Q-values summed per transition (UAVs; 1 without a mixer).
-    pub per_transition: usize,
-    /// State images `[rows, C, S, S]` and vectors `[rows, V]` (the network's vector input).
-    pub images: &'a [f32],
-    /// State vectors.
-    pub vectors: &'a [f32],
-    /// Next-state images.
-    pub next_images: &'a [f32],
-    /// Next-state vectors.
-    pub next_vectors: &'a [f32],
-    /// Each row's action `[rows]`.
-    pub actions: &'a [i64],
-    /// Rewards `[transitions]`.
-    pub rewards: &'a [f32],
-    /// Terminal flags `[transitions]`.
-    pub terminal: &'a [f32],
-    /// Discounts `γ^k` `[transitions]`.
-    pub discounts: &'a [f32],
+/// QMIX's mixer on flat buffers: online and target parameters, Adam's moments, gradients.
+#[derive(Debug)]
+struct NativeMixer {
+    arch: MixerArch,
+    online: Vec<f32>,
+    target: Vec<f32>,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    grads: Vec<f32>,
+    train: MixerCache,
+    eval: MixerCache,
 }
 
-/// What a step uses besides the batch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepConfig {
-    /// Adam.
-    pub adam: Hyper,
-    /// Huber δ.
-    pub huber_delta: f64,
-    /// Global gradient-norm clip (0: none).
-    pub grad_clip_norm: f64,
-}
-
-/// A learner's networks and optimiser state on the native network.
+/// A learner unit's networks, mixer and optimiser state on the native network.
 #[derive(Debug)]
 pub struct NativeLearner {
     /// The architecture.
@@ -67,6 +46,8 @@ pub struct NativeLearner {
     pub m: Vec<f32>,
     /// Adam's second moments.
     pub v: Vec<f32>,
+    mixer: Option<NativeMixer>,
+    adam_step: i64,
     grads: Vec<f32>,
     train: Cache,
     eval: Cache,
@@ -78,16 +59,32 @@ pub struct NativeLearner {
 }
 
 impl NativeLearner {
-    /// A learner on `arch` with zero weights and moments (load them with [`Self::reload`]).
-    pub fn new(arch: Arch) -> Self {
+    /// A learner on `arch` (and QMIX's `mixer`) with zero weights and moments (load them with
+    /// [`QLearner::import`]).
+    pub fn new(arch: Arch, mixer: Option<MixerArch>) -> Self {
         let (online, target) = (Weights::zeros(&arch), Weights::zeros(&arch));
         let (m, v, grads) = (vec![0.0; arch.n_params], vec![0.0; arch.n_params], vec![0.0; arch.n_params]);
+        let mixer = mixer.map(|arch| {
+            let z = vec![0.0; arch.n_params];
+            NativeMixer {
+                online: z.clone(),
+                target: z.clone(),
+                m: z.clone(),
+                v: z.clone(),
+                grads: z,
+                arch,
+                train: MixerCache::default(),
+                eval: MixerCache::default(),
+            }
+        });
         Self {
             arch,
             online,
             target,
             m,
             v,
+            mixer,
+            adam_step: 0,
             grads,
             train: Cache::default(),
             eval: Cache::default(),
@@ -98,149 +95,185 @@ impl NativeLearner {
         }
     }
 
-    /// Reads the online and target weights from libtorch, and Adam's moments from `moments`
-    /// (named `m.<prefix><variable>`, `v.<prefix><variable>`, as [`crate::adam::Adam::state`]).
-    pub fn reload(
-        &mut self,
-        online: &QNetwork,
-        target: &QNetwork,
-        moments: &[(String, Tensor)],
-        prefix: &str,
-    ) -> Result<(), Unsupported> {
-        self.online.load_from(&self.arch, online)?;
-        self.target.load_from(&self.arch, target)?;
-        for var in self.arch.vars.iter().filter(|v| v.trainable) {
-            for (kind, dst) in [("m", &mut self.m), ("v", &mut self.v)] {
-                let key = format!("{kind}.{prefix}{}", var.name);
-                let t = moments
-                    .iter()
-                    .find(|(n, _)| *n == key)
-                    .map(|(_, t)| t.to_device(tch::Device::Cpu).contiguous())
-                    .ok_or_else(|| Unsupported(format!("optimiser state lacks `{key}`")))?;
-                if t.numel() != var.len() || t.kind() != tch::Kind::Float {
-                    return Err(Unsupported(format!("optimiser state `{key}` does not fit `{}`", var.name)));
-                }
-                t.copy_data(&mut dst[var.offset..var.offset + var.len()], var.len());
-            }
+    /// A learner unit of a run of `cfg`, or why the native backend cannot train it.
+    pub fn for_run(cfg: &TrainConfig) -> Result<Self> {
+        let mixer = (cfg.method.parts().mixer == Mixer::Qmix).then(|| {
+            MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::state::StateShape::of_run(cfg).len())
+        });
+        Ok(Self::new(cfg.arch()?, mixer))
+    }
+}
+
+/// Adam's moments of the trainable `vars`, `m.<name>` and `v.<name>` in turn.
+fn export_moments(vars: &[Var], m: &[f32], v: &[f32], out: &mut Vec<Buffer>) {
+    for var in vars.iter().filter(|v| v.trainable) {
+        for (kind, src) in [("m", m), ("v", v)] {
+            let data = src[var.offset..var.offset + var.len()].to_vec();
+            out.push(Buffer { name: format!("{kind}.{}", var.name), shape: var.shape.clone(), data });
         }
-        Ok(())
+    }
+}
+
+/// Copies the buffer `name` of `from` into `dst`, checking its shape.
+fn import_one(from: &[Buffer], name: &str, var: &Var, dst: &mut [f32]) -> std::result::Result<(), String> {
+    let b = from.iter().find(|b| b.name == name).ok_or_else(|| format!("`{name}` missing"))?;
+    if b.shape != var.shape {
+        return Err(format!("`{name}` has shape {:?}, expected {:?}", b.shape, var.shape));
+    }
+    dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
+    Ok(())
+}
+
+fn import_vars(vars: &[Var], from: &[Buffer], params: &mut [f32], stats: &mut [f32]) -> std::result::Result<(), String> {
+    for var in vars {
+        import_one(from, &var.name, var, if var.trainable { &mut *params } else { &mut *stats })?;
+    }
+    Ok(())
+}
+
+fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -> std::result::Result<(), String> {
+    for var in vars.iter().filter(|v| v.trainable) {
+        import_one(from, &format!("m.{}", var.name), var, m)?;
+        import_one(from, &format!("v.{}", var.name), var, v)?;
+    }
+    Ok(())
+}
+
+impl QLearner for NativeLearner {
+    fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
+        let stats = Mode::Running(&self.online.stats);
+        let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
+        q.expect("observations fit the network of their own config").to_vec()
     }
 
-    /// Adam's moments as named tensors (`m.<prefix><variable>`, `v.<prefix><variable>`), in
-    /// the order of [`crate::adam::Adam::state`].
-    pub fn moments(&self, prefix: &str) -> Vec<(String, Tensor)> {
-        let mut out = Vec::new();
-        for var in self.arch.vars.iter().filter(|v| v.trainable) {
-            let shape: Vec<i64> = var.shape.iter().map(|&d| d as i64).collect();
-            for (kind, src) in [("m", &self.m), ("v", &self.v)] {
-                let t = Tensor::from_slice(&src[var.offset..var.offset + var.len()]).view(shape.as_slice());
-                out.push((format!("{kind}.{prefix}{}", var.name), t));
-            }
-        }
-        out
-    }
-
-    /// The target network becomes a copy of the online one.
-    pub fn update_target(&mut self) {
-        self.target.clone_from(&self.online);
-    }
-
-    /// Each row's greedy action under the online network in evaluation mode (acting).
-    pub fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) -> Result<(), BadInput> {
+    fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) {
         let na = self.arch.shape.n_actions;
-        let q = self.arch.forward(
-            &self.online.params,
-            Mode::Running(&self.online.stats),
-            images,
-            vectors,
-            rows,
-            &mut self.act,
-        )?;
+        let stats = Mode::Running(&self.online.stats);
+        let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
+        let q = q.expect("observations fit the network of their own config");
         for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
-            *o = first_argmax(row);
+            *o = td::first_argmax(row);
         }
-        Ok(())
     }
 
-    /// One gradient step on `b` as Adam's `adam_step`-th update; returns the Huber loss and
-    /// the mean of the (summed) Q(s, a).
-    pub fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig, adam_step: i64) -> Result<(f64, f64), BadInput> {
+    fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
         let n = b.per_transition.max(1);
         let transitions = b.rewards.len();
         let rows = transitions * n;
         let na = self.arch.shape.n_actions;
-        if b.actions.len() != rows || b.terminal.len() != transitions || b.discounts.len() != transitions {
-            return Err(BadInput(format!(
-                "a batch of {transitions} transitions of {n} rows needs {rows} actions and {transitions} flags and discounts"
-            )));
-        }
-        if let Some(&a) = b.actions.iter().find(|&&a| a < 0 || a as usize >= na) {
-            return Err(BadInput(format!("action {a} is not one of the network's {na}")));
-        }
+        assert!(
+            b.actions.len() == rows && b.terminal.len() == transitions && b.discounts.len() == transitions,
+            "a batch of {transitions} transitions of {n} rows needs {rows} actions and {transitions} flags and discounts"
+        );
+        assert!(b.actions.iter().all(|&a| (0..na as i64).contains(&a)), "actions are outputs of the network");
+        assert!(!cfg.freeze_batch_norm, "the native backend trains batch norm in training mode (config validation)");
         let arch = &self.arch;
+        let fits = "the sampled batch fits the network of its own config";
         // Q(s, ·) in training mode (moves the online running statistics first).
-        let q = arch.forward(
-            &self.online.params,
-            Mode::Batch(&mut self.online.stats),
-            b.images,
-            b.vectors,
-            rows,
-            &mut self.train,
-        )?;
+        let q = arch.forward(&self.online.params, Mode::Batch(&mut self.online.stats), b.images, b.vectors, rows, &mut self.train);
         self.q.clear();
-        self.q.extend_from_slice(q);
+        self.q.extend_from_slice(q.expect(fits));
         // a*: each next-state row's first argmax under the online network.
-        let q_next = arch.forward(
-            &self.online.params,
-            Mode::Running(&self.online.stats),
-            b.next_images,
-            b.next_vectors,
-            rows,
-            &mut self.eval,
-        )?;
+        let stats = Mode::Running(&self.online.stats);
+        let q_next = arch.forward(&self.online.params, stats, b.next_images, b.next_vectors, rows, &mut self.eval);
         self.best.clear();
-        self.best.extend(q_next.chunks_exact(na).map(first_argmax));
-        let q_target = arch.forward(
-            &self.target.params,
-            Mode::Running(&self.target.stats),
-            b.next_images,
-            b.next_vectors,
-            rows,
-            &mut self.eval,
-        )?;
-        // Targets, loss and its gradient on the chosen Q-values.
+        self.best.extend(q_next.expect(fits).chunks_exact(na).map(td::first_argmax));
+        let stats = Mode::Running(&self.target.stats);
+        let q_target = arch.forward(&self.target.params, stats, b.next_images, b.next_vectors, rows, &mut self.eval);
+        let q_target = q_target.expect(fits);
+        // The mixed values of the chosen actions and of the next greedy actions, per transition.
+        let chosen = |r: usize| self.q[r * na + b.actions[r] as usize];
+        let next_value = |r: usize| q_target[r * na + self.best[r]];
+        let (q_sa, next): (Vec<f32>, Vec<f32>) = match &mut self.mixer {
+            None => (0..transitions)
+                .map(|t| {
+                    let rws = t * n..(t + 1) * n;
+                    (rws.clone().map(chosen).sum(), rws.map(next_value).sum())
+                })
+                .unzip(),
+            Some(mx) => {
+                let (qc, qn): (Vec<f32>, Vec<f32>) = (0..rows).map(|r| (chosen(r), next_value(r))).unzip();
+                let next = mx.arch.forward(&mx.target, &qn, b.next_states, transitions, &mut mx.eval).to_vec();
+                (mx.arch.forward(&mx.online, &qc, b.states, transitions, &mut mx.train).to_vec(), next)
+            }
+        };
+        // Targets, loss and its gradient on the mixed values.
         let delta = cfg.huber_delta as f32;
+        let (mut loss, mut q_sum) = (0.0f64, 0.0f64);
+        let mut dy = vec![0.0f32; transitions];
+        for t in 0..transitions {
+            let y = td::target(b.rewards[t], b.terminal[t], b.discounts[t], next[t]);
+            let d = q_sa[t] - y;
+            loss += td::huber(d, delta) as f64;
+            q_sum += q_sa[t] as f64;
+            dy[t] = td::huber_grad(d, delta) / transitions as f32;
+        }
+        // The gradient on each row's chosen Q-value: the transition's, or QMIX's ∂y/∂q_i times it.
+        let dq_rows = match &mut self.mixer {
+            None => (0..rows).map(|r| dy[r / n]).collect::<Vec<f32>>(),
+            Some(mx) => {
+                let mut dq = vec![0.0f32; rows];
+                mx.arch.backward(&mx.online, &mut mx.train, &dy, &mut mx.grads, &mut dq);
+                dq
+            }
+        };
         self.dq.clear();
         self.dq.resize(rows * na, 0.0);
-        let (mut loss, mut q_sum) = (0.0f64, 0.0f64);
-        for t in 0..transitions {
-            let rws = t * n..(t + 1) * n;
-            let next: f32 = rws.clone().map(|r| q_target[r * na + self.best[r]]).sum();
-            let y = b.rewards[t] + (1.0 - b.terminal[t]) * next * b.discounts[t];
-            let q_sa: f32 = rws.clone().map(|r| self.q[r * na + b.actions[r] as usize]).sum();
-            let d = q_sa - y;
-            loss += if d.abs() < delta { 0.5 * d * d } else { delta * (d.abs() - 0.5 * delta) } as f64;
-            q_sum += q_sa as f64;
-            let g = d.clamp(-delta, delta) / transitions as f32;
-            for r in rws {
-                self.dq[r * na + b.actions[r] as usize] += g;
-            }
+        for (r, g) in dq_rows.into_iter().enumerate() {
+            self.dq[r * na + b.actions[r] as usize] += g;
         }
-        arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads)?;
-        let clip = cfg.grad_clip_norm;
-        let scale = if clip > 0.0 {
-            let norm = adam::grad_norm(arch, &self.grads);
-            if norm > clip { clip / norm } else { 1.0 }
-        } else {
-            1.0
-        };
-        adam::update(&cfg.adam, adam_step, &mut self.online.params, &self.grads, &mut self.m, &mut self.v, scale);
+        arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads).expect(fits);
+        // Global norm over the network's gradients, then the mixer's (libtorch's order).
+        let mut sum_sq = adam::sum_squares(&arch.vars, &self.grads);
+        if let Some(mx) = &self.mixer {
+            sum_sq += adam::sum_squares(&mx.arch.vars, &mx.grads);
+        }
+        let scale = td::clip_scale(sum_sq.sqrt(), cfg.grad_clip_norm);
+        let h = Hyper { lr: cfg.lr, beta1: cfg.beta1, beta2: cfg.beta2, eps: cfg.eps };
+        self.adam_step += 1;
+        adam::update(&h, self.adam_step, &mut self.online.params, &self.grads, &mut self.m, &mut self.v, scale);
+        if let Some(mx) = &mut self.mixer {
+            adam::update(&h, self.adam_step, &mut mx.online, &mx.grads, &mut mx.m, &mut mx.v, scale);
+        }
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
-        Ok((mean(loss), mean(q_sum)))
+        StepStats { loss: mean(loss), q_mean: mean(q_sum) }
     }
-}
 
-/// The index of the first maximum of `row` (libtorch's `argmax`).
-fn first_argmax(row: &[f32]) -> usize {
-    (1..row.len()).fold(0, |k, j| if row[j] > row[k] { j } else { k })
+    fn sync_target(&mut self) {
+        self.target.clone_from(&self.online);
+        if let Some(mx) = &mut self.mixer {
+            mx.target.clone_from(&mx.online);
+        }
+    }
+
+    fn export(&self) -> UnitState {
+        let (mut online, mut target, mut moments) = (Vec::new(), Vec::new(), Vec::new());
+        online.extend(self.online.to_buffers(&self.arch));
+        target.extend(self.target.to_buffers(&self.arch));
+        export_moments(&self.arch.vars, &self.m, &self.v, &mut moments);
+        if let Some(mx) = &self.mixer {
+            online.extend(buffers(&mx.arch.vars, &mx.online, &[]));
+            target.extend(buffers(&mx.arch.vars, &mx.target, &[]));
+            export_moments(&mx.arch.vars, &mx.m, &mx.v, &mut moments);
+        }
+        UnitState { online, target, moments, adam_step: self.adam_step }
+    }
+
+    fn import(&mut self, s: &UnitState) -> std::result::Result<(), String> {
+        let vars = &self.arch.vars;
+        import_vars(vars, &s.online, &mut self.online.params, &mut self.online.stats)?;
+        import_vars(vars, &s.target, &mut self.target.params, &mut self.target.stats)?;
+        import_moments(vars, &s.moments, &mut self.m, &mut self.v)?;
+        if let Some(mx) = &mut self.mixer {
+            import_vars(&mx.arch.vars, &s.online, &mut mx.online, &mut [])?;
+            import_vars(&mx.arch.vars, &s.target, &mut mx.target, &mut [])?;
+            import_moments(&mx.arch.vars, &s.moments, &mut mx.m, &mut mx.v)?;
+        }
+        self.adam_step = s.adam_step;
+        Ok(())
+    }
+
+    fn parameter_count(&self) -> usize {
+        self.arch.n_params + self.mixer.as_ref().map_or(0, |m| m.arch.n_params)
+    }
 }

@@ -1,14 +1,9 @@
-//! A native network's variables as two flat `f32` buffers laid out by an [`Arch`] — the
-//! trainable parameters and the batch-norm running statistics — and their exchange with a
-//! libtorch [`QNetwork`] of the same config, which keeps serving acting, evaluation, rendering,
-//! files and CUDA: [`Weights::load`] reads every variable from it, [`Weights::store`] writes
-//! every variable back (without gradient tracking, in place, so the network's tensors and any
-//! handles to them stay valid).
+//! A native network's variables as two flat `f32` buffers laid out by an [`Arch`]: the
+//! trainable parameters and the batch-norm running statistics, and their exchange with named
+//! [`Buffer`]s (what [`crate::backend::QLearner::export`] gives and checkpoints hold).
 
-use tch::{Device, Kind, Tensor};
-
-use super::arch::{Arch, Unsupported};
-use crate::network::QNetwork;
+use super::arch::{Arch, Var};
+use crate::backend::Buffer;
 
 /// Parameters and running statistics of one network.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,64 +20,34 @@ impl Weights {
         Self { params: vec![0.0; arch.n_params], stats: vec![0.0; arch.n_stats] }
     }
 
-    /// Copies of `net`'s variables; `Err` if `net` is not of `arch` (a variable missing, extra
-    /// or misshapen, or not `f32`).
-    pub fn load(arch: &Arch, net: &QNetwork) -> Result<Self, Unsupported> {
+    /// The variables of `arch` as named buffers, in [`Arch::vars`] order.
+    pub fn to_buffers(&self, arch: &Arch) -> Vec<Buffer> {
+        buffers(&arch.vars, &self.params, &self.stats)
+    }
+
+    /// The variables of `arch` read from `buffers` by name (extra buffers are ignored); `Err`
+    /// names the first variable that is missing or misshapen.
+    pub fn from_buffers(arch: &Arch, buffers: &[Buffer]) -> Result<Self, String> {
         let mut w = Self::zeros(arch);
-        w.load_from(arch, net)?;
-        Ok(w)
-    }
-
-    /// [`Self::load`] into these buffers.
-    pub fn load_from(&mut self, arch: &Arch, net: &QNetwork) -> Result<(), Unsupported> {
-        let tensors = matching(arch, net)?;
-        for (var, t) in arch.vars.iter().zip(tensors) {
-            let dst = if var.trainable { &mut self.params } else { &mut self.stats };
-            let t = t.to_device(Device::Cpu).contiguous();
-            t.copy_data(&mut dst[var.offset..var.offset + var.len()], var.len());
-        }
-        Ok(())
-    }
-
-    /// Writes every variable into `net` (of `arch`) in place.
-    pub fn store(&self, arch: &Arch, net: &QNetwork) -> Result<(), Unsupported> {
-        let tensors = matching(arch, net)?;
-        let all = [Tensor::from_slice(&self.params), Tensor::from_slice(&self.stats)];
-        tch::no_grad(|| {
-            for (var, mut t) in arch.vars.iter().zip(tensors) {
-                let shape: Vec<i64> = var.shape.iter().map(|&d| d as i64).collect();
-                let src = all[usize::from(!var.trainable)]
-                    .narrow(0, var.offset as i64, var.len() as i64)
-                    .view(shape.as_slice());
-                t.copy_(&src);
+        for var in &arch.vars {
+            let b = buffers.iter().find(|b| b.name == var.name).ok_or_else(|| format!("`{}` missing", var.name))?;
+            if b.shape != var.shape {
+                return Err(format!("`{}` has shape {:?}, expected {:?}", var.name, b.shape, var.shape));
             }
-        });
-        Ok(())
+            let dst = if var.trainable { &mut w.params } else { &mut w.stats };
+            dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
+        }
+        Ok(w)
     }
 }
 
-/// `net`'s tensors in `arch.vars` order, after checking names, shapes and kind.
-fn matching(arch: &Arch, net: &QNetwork) -> Result<Vec<Tensor>, Unsupported> {
-    let named = net.named_variables();
-    let names: Vec<&str> = named.iter().map(|(n, _)| n.as_str()).collect();
-    let want: Vec<&str> = arch.vars.iter().map(|v| v.name.as_str()).collect();
-    if names != want {
-        return Err(Unsupported(format!("the network's variables {names:?} are not the architecture's {want:?}")));
-    }
-    let mut out = Vec::with_capacity(named.len());
-    for ((name, t), var) in named.into_iter().zip(&arch.vars) {
-        let size: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
-        if size != var.shape || t.kind() != Kind::Float || t.requires_grad() != var.trainable {
-            return Err(Unsupported(format!(
-                "variable `{name}` is {:?} {:?} (trainable: {}), the architecture expects f32 {:?} (trainable: {})",
-                t.kind(),
-                size,
-                t.requires_grad(),
-                var.shape,
-                var.trainable
-            )));
-        }
-        out.push(t);
-    }
-    Ok(out)
+/// The variables `vars` (of a network or a mixer) as named buffers, from their parameter and
+/// statistics buffers.
+pub fn buffers(vars: &[Var], params: &[f32], stats: &[f32]) -> Vec<Buffer> {
+    vars.iter()
+        .map(|var| {
+            let src = if var.trainable { params } else { stats };
+            Buffer { name: var.name.clone(), shape: var.shape.clone(), data: src[var.offset..var.offset + var.len()].to_vec() }
+        })
+        .collect()
 }

@@ -1,0 +1,176 @@
+//! The one interface between the double-DQN algorithm ([`crate::dqn`]) and the code that
+//! computes it: a [`QLearner`] is one learner unit's online and target Q-networks, its mixer
+//! (QMIX's network and its target copy, or nothing) and its optimiser state, on one backend.
+//! The algorithm prepares batches of network inputs and calls it; it never sees a tensor.
+//!
+//! | file | backend | what |
+//! |---|---|---|
+//! | [`torch`] | libtorch (tch) | [`crate::network::QNetwork`], [`crate::mixer`] and [`crate::adam`]: CPU or CUDA, the paper preset |
+//! | [`crate::native`] | native Rust | flat `f32` buffers, [`crate::native::NativeLearner`]: CPU, no tch type |
+//! | [`td`] | both | the DQN target, Huber loss and gradient-clip scale as scalar functions, the reference both backends are tested against |
+//!
+//! The backend is chosen once, when the learner is built ([`build`]); the two exchange their
+//! whole state as named `f32` [`Buffer`]s ([`UnitState`]), which is what checkpoints and model
+//! directories hold, so a checkpoint written by one resumes on the other.
+
+pub mod td;
+pub mod torch;
+
+use crate::config::{Backend, TrainConfig};
+use crate::error::{LearnError, Result};
+
+/// A named `f32` buffer: one variable of a network or mixer (weights, batch-norm running
+/// statistics) or one optimiser moment, with libtorch's name, shape and row-major layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Buffer {
+    /// Name as in files: `conv0.weight`, `agent1.out.bias`, `mixer.hyper_w1.0.weight`,
+    /// `m.conv0.weight` (Adam's first moment of `conv0.weight`).
+    pub name: String,
+    /// Shape, as libtorch's.
+    pub shape: Vec<usize>,
+    /// The values, row-major.
+    pub data: Vec<f32>,
+}
+
+impl Buffer {
+    /// Number of scalars.
+    pub fn len(&self) -> usize {
+        self.data.len()
+    }
+
+    /// Whether the buffer holds no scalar.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+}
+
+/// Everything a learner unit holds between gradient steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitState {
+    /// The online network's variables (sorted by name), then the online mixer's (`mixer.…`).
+    pub online: Vec<Buffer>,
+    /// The target copies, named like `online`.
+    pub target: Vec<Buffer>,
+    /// Adam's moments, `m.<param>` and `v.<param>` for each trainable variable of `online` in
+    /// its order.
+    pub moments: Vec<Buffer>,
+    /// Adam updates taken.
+    pub adam_step: i64,
+}
+
+/// One learner unit's batch as network inputs: `rows = transitions · per_transition` rows.
+#[derive(Debug, Clone, Copy)]
+pub struct StepBatch<'a> {
+    /// Q-values mixed per transition: the UAVs, or 1 (one UAV, INDI's view, a joint action).
+    pub per_transition: usize,
+    /// State images `[rows, C, S, S]`.
+    pub images: &'a [f32],
+    /// State vectors `[rows, V]` (the network's vector input, [`crate::features`]).
+    pub vectors: &'a [f32],
+    /// Next-state images.
+    pub next_images: &'a [f32],
+    /// Next-state vectors.
+    pub next_vectors: &'a [f32],
+    /// Each row's action as the network's output index `[rows]` (JOINT: the joint action).
+    pub actions: &'a [i64],
+    /// Rewards `[transitions]`.
+    pub rewards: &'a [f32],
+    /// Terminal flags `[transitions]`.
+    pub terminal: &'a [f32],
+    /// Discounts `γ^k` `[transitions]` (`k` steps to the next state).
+    pub discounts: &'a [f32],
+    /// QMIX's global states `[transitions, S]` ([`crate::state`]); empty for the other mixers.
+    pub states: &'a [f32],
+    /// Next global states.
+    pub next_states: &'a [f32],
+}
+
+/// What a gradient step uses besides the batch (from `[dqn]` and `[train]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepConfig {
+    /// Adam's learning rate.
+    pub lr: f64,
+    /// Adam's β₁.
+    pub beta1: f64,
+    /// Adam's β₂.
+    pub beta2: f64,
+    /// Adam's ε.
+    pub eps: f64,
+    /// Huber δ.
+    pub huber_delta: f64,
+    /// Global gradient-norm clip (0: none).
+    pub grad_clip_norm: f64,
+    /// Batch norm in evaluation mode while training (libtorch only).
+    pub freeze_batch_norm: bool,
+}
+
+impl StepConfig {
+    /// The step settings of `cfg`.
+    pub fn of(cfg: &TrainConfig) -> Self {
+        let d = &cfg.dqn;
+        Self {
+            lr: d.learning_rate,
+            beta1: d.adam_beta1,
+            beta2: d.adam_beta2,
+            eps: d.adam_eps,
+            huber_delta: d.huber_delta,
+            grad_clip_norm: d.grad_clip_norm,
+            freeze_batch_norm: cfg.train.freeze_batch_norm,
+        }
+    }
+}
+
+/// What one gradient step measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepStats {
+    /// The mean Huber loss of the batch.
+    pub loss: f64,
+    /// The mean mixed Q(s, a) of the batch.
+    pub q_mean: f64,
+}
+
+/// One learner unit's networks, mixer and optimiser on one backend.
+pub trait QLearner: std::fmt::Debug {
+    /// Each row's Q-values under the online network, batch norms in evaluation mode:
+    /// `[rows, outputs]` from images `[rows, C, S, S]` and vectors `[rows, V]`.
+    fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32>;
+
+    /// Each row's greedy output (the first maximum of its Q-values) into `out[..rows]`.
+    fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]);
+
+    /// One gradient step on `batch`: double-DQN targets from the target copies, the mean Huber
+    /// loss of the mixed Q(s, a), its gradient clipped by global norm, one Adam update.
+    fn step(&mut self, batch: &StepBatch<'_>, cfg: &StepConfig) -> StepStats;
+
+    /// The target network and mixer become copies of the online ones.
+    fn sync_target(&mut self);
+
+    /// The whole state, names without a unit prefix.
+    fn export(&self) -> UnitState;
+
+    /// Replaces the whole state by `state` (as [`Self::export`] gives it: every buffer present,
+    /// each of its shape); `Err` names the first that is missing or misshapen.
+    fn import(&mut self, state: &UnitState) -> std::result::Result<(), String>;
+
+    /// Trainable scalars of the network and the mixer.
+    fn parameter_count(&self) -> usize;
+}
+
+/// The learner units of a run of `cfg` (one, or one per UAV for INDI), on the backend that
+/// `dqn.backend` gives for `device` ([`TrainConfig::backend_on`]). Every unit starts from
+/// libtorch's default initialisation drawn from the run seed (mixers first, then each unit's
+/// online and target network), so both backends start from the same weights.
+pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLearner>>> {
+    let torch = torch::TorchLearner::build_all(cfg, device);
+    if cfg.backend_on(device)? == Backend::Tch {
+        return Ok(torch.into_iter().map(|u| Box::new(u) as Box<dyn QLearner>).collect());
+    }
+    torch
+        .into_iter()
+        .map(|u| {
+            let mut n = crate::native::NativeLearner::for_run(cfg)?;
+            n.import(&u.export()).map_err(|e| LearnError::config("dqn.backend", e))?;
+            Ok(Box::new(n) as Box<dyn QLearner>)
+        })
+        .collect()
+}

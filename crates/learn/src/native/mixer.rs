@@ -1,0 +1,201 @@
+//! QMIX's mixing network on flat buffers ([`crate::mixer::QmixNet`]'s maths, variables and
+//! names): for chosen Q-values `q [T, N]` and global states `s [T, S]`,
+//!
+//! ```text
+//! W₁ = |hyper_w1(s)| [N, E]   b₁ = hyper_b1(s) [E]   w₂ = |hyper_w2(s)| [E]   V = value(s)
+//! y  = ELU(q · W₁ + b₁) · w₂ + V
+//! ```
+//!
+//! with `hyper_w1`, `hyper_w2` two-layer ReLU networks (hidden `mixer.hyper_hidden`), `hyper_b1`
+//! one layer and `value` two layers of width `E = mixer.embed`. The backward pass gives the
+//! gradient of every mixer parameter and of `q` (which flows into the agent network); the state
+//! is data. [`MixerArch`] lays the variables out in one flat buffer in sorted-name order, as
+//! [`crate::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
+
+use super::arch::{Dense, Var};
+use super::dense;
+use crate::config::MixerConfig;
+
+/// The layout of a QMIX mixer for `agents` UAVs and states of `state_len` floats.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MixerArch {
+    /// UAVs mixed (`N`).
+    pub agents: usize,
+    /// Width of the ELU layer (`E`).
+    pub embed: usize,
+    /// State length (`S`).
+    pub state_len: usize,
+    /// `hyper_w1`'s two layers (`S → H → N·E`).
+    pub w1: [Dense; 2],
+    /// `hyper_b1` (`S → E`).
+    pub b1: Dense,
+    /// `hyper_w2`'s two layers (`S → H → E`).
+    pub w2: [Dense; 2],
+    /// `value`'s two layers (`S → E → 1`).
+    pub value: [Dense; 2],
+    /// Every variable, named `mixer.…`, sorted by name.
+    pub vars: Vec<Var>,
+    /// Scalars (all trainable).
+    pub n_params: usize,
+}
+
+impl MixerArch {
+    /// The layout of `QmixNet::new(cfg, agents, state_len, _)`.
+    pub fn new(cfg: &MixerConfig, agents: usize, state_len: usize) -> Self {
+        let (s, h, e) = (state_len, cfg.hyper_hidden, cfg.embed);
+        // (layer name, inputs, outputs, ReLU after it)
+        let layers = [
+            ("hyper_b1", s, e, false),
+            ("hyper_w1.0", s, h, true),
+            ("hyper_w1.1", h, agents * e, false),
+            ("hyper_w2.0", s, h, true),
+            ("hyper_w2.1", h, e, false),
+            ("value.0", s, e, true),
+            ("value.1", e, 1, false),
+        ];
+        let mut specs: Vec<(String, Vec<usize>)> = Vec::new();
+        for (name, n_in, n_out, _) in layers {
+            specs.push((format!("mixer.{name}.weight"), vec![n_out, n_in]));
+            specs.push((format!("mixer.{name}.bias"), vec![n_out]));
+        }
+        specs.sort();
+        let mut n_params = 0;
+        let vars: Vec<Var> = specs
+            .into_iter()
+            .map(|(name, shape)| {
+                let offset = n_params;
+                n_params += shape.iter().product::<usize>();
+                Var { name, shape, offset, trainable: true }
+            })
+            .collect();
+        let at = |name: String| vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("listed above");
+        let dense = |k: usize| {
+            let (name, n_in, n_out, relu) = layers[k];
+            Dense {
+                n_in,
+                n_out,
+                weight: at(format!("mixer.{name}.weight")),
+                bias: at(format!("mixer.{name}.bias")),
+                relu,
+            }
+        };
+        Self {
+            agents,
+            embed: e,
+            state_len,
+            b1: dense(0),
+            w1: [dense(1), dense(2)],
+            w2: [dense(3), dense(4)],
+            value: [dense(5), dense(6)],
+            vars,
+            n_params,
+        }
+    }
+
+    /// `y [T]` of `q [T, N]` in states `s [T, S]` under `params`; `c` keeps what
+    /// [`Self::backward`] needs.
+    pub fn forward<'c>(&self, params: &[f32], q: &[f32], s: &[f32], t: usize, c: &'c mut MixerCache) -> &'c [f32] {
+        let (n, e) = (self.agents, self.embed);
+        c.t = t;
+        c.q.clear();
+        c.q.extend_from_slice(&q[..t * n]);
+        let layer = |d: &Dense, x: &[f32], y: &mut Vec<f32>| {
+            y.resize(t * d.n_out, 0.0);
+            dense::forward(d, params, x, t, y);
+        };
+        let s = &s[..t * self.state_len];
+        c.s.clear();
+        c.s.extend_from_slice(s);
+        layer(&self.w1[0], s, &mut c.h1);
+        layer(&self.w1[1], &c.h1, &mut c.w1);
+        layer(&self.b1, s, &mut c.b1);
+        layer(&self.w2[0], s, &mut c.h2);
+        layer(&self.w2[1], &c.h2, &mut c.w2);
+        layer(&self.value[0], s, &mut c.hv);
+        layer(&self.value[1], &c.hv, &mut c.v);
+        c.pre.resize(t * e, 0.0);
+        c.hidden.resize(t * e, 0.0);
+        c.y.resize(t, 0.0);
+        for b in 0..t {
+            let (w1, qb) = (&c.w1[b * n * e..(b + 1) * n * e], &q[b * n..(b + 1) * n]);
+            let mut y = 0.0f32;
+            for k in 0..e {
+                let mut pre = 0.0f32;
+                for i in 0..n {
+                    pre += qb[i] * w1[i * e + k].abs();
+                }
+                pre += c.b1[b * e + k];
+                let h = if pre > 0.0 { pre } else { pre.exp_m1() };
+                c.pre[b * e + k] = pre;
+                c.hidden[b * e + k] = h;
+                y += h * c.w2[b * e + k].abs();
+            }
+            c.y[b] = y + c.v[b];
+        }
+        &c.y[..t]
+    }
+
+    /// Every mixer parameter's gradient (into `grads`, overwritten) and the gradient of the
+    /// chosen Q-values (into `dq [T, N]`) for the gradient `dy [T]` on the last forward pass's
+    /// output.
+    pub fn backward(&self, params: &[f32], c: &mut MixerCache, dy: &[f32], grads: &mut [f32], dq: &mut [f32]) {
+        let (t, n, e) = (c.t, self.agents, self.embed);
+        let sign = |x: f32| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        let (mut dw1, mut dw2, mut db1) = (vec![0.0f32; t * n * e], vec![0.0f32; t * e], vec![0.0f32; t * e]);
+        for b in 0..t {
+            let g = dy[b];
+            for k in 0..e {
+                let j = b * e + k;
+                dw2[j] = g * c.hidden[j] * sign(c.w2[j]);
+                let dpre = g * c.w2[j].abs() * if c.pre[j] > 0.0 { 1.0 } else { c.pre[j].exp() };
+                db1[j] = dpre;
+                for i in 0..n {
+                    let w = c.w1[(b * n + i) * e + k];
+                    dw1[(b * n + i) * e + k] = c.q[b * n + i] * dpre * sign(w);
+                }
+            }
+            for i in 0..n {
+                let w1 = &c.w1[(b * n + i) * e..(b * n + i + 1) * e];
+                dq[b * n + i] = (0..e).map(|k| w1[k].abs() * db1[b * e + k]).sum();
+            }
+        }
+        let mut dv: Vec<f32> = dy[..t].to_vec();
+        let s = &c.s;
+        let two = |l: &[Dense; 2], h: &[f32], out: &[f32], d_out: &mut [f32], grads: &mut [f32]| {
+            let mut dh = vec![0.0f32; t * l[0].n_out];
+            dense::backward(&l[1], params, h, out, d_out, t, grads, Some(&mut dh));
+            dense::backward(&l[0], params, s, h, &mut dh, t, grads, None);
+        };
+        two(&self.w1, &c.h1, &c.w1, &mut dw1, grads);
+        two(&self.w2, &c.h2, &c.w2, &mut dw2, grads);
+        two(&self.value, &c.hv, &c.v, &mut dv, grads);
+        dense::backward(&self.b1, params, s, &c.b1, &mut db1, t, grads, None);
+    }
+}
+
+/// The buffers of a mixer's passes.
+#[derive(Debug, Default)]
+pub struct MixerCache {
+    t: usize,
+    q: Vec<f32>,
+    /// The states of the last forward pass (for the weight gradients).
+    s: Vec<f32>,
+    h1: Vec<f32>,
+    w1: Vec<f32>,
+    b1: Vec<f32>,
+    h2: Vec<f32>,
+    w2: Vec<f32>,
+    hv: Vec<f32>,
+    v: Vec<f32>,
+    pre: Vec<f32>,
+    hidden: Vec<f32>,
+    y: Vec<f32>,
+}

@@ -73,7 +73,7 @@ fn second_writer_is_refused_and_a_killed_runs_lock_does_not_block_resume() {
     assert!(winner.try_wait().unwrap().is_none(), "the first writer proceeds");
 
     // Kill the writer with SIGKILL once it has checkpointed; its lock file stays behind.
-    wait_until("the first checkpoint", Duration::from_secs(300), || firefront_learn::checkpoint::exists(&out));
+    wait_until("the first checkpoint", Duration::from_secs(300), || firefront_learn::train::checkpoint::exists(&out));
     winner.kill().unwrap();
     let (status, _) = stderr_of(winner);
     assert!(!status.success());
@@ -81,7 +81,7 @@ fn second_writer_is_refused_and_a_killed_runs_lock_does_not_block_resume() {
     assert!(std::fs::read_to_string(&lock).unwrap().starts_with("pid "));
 
     // The stale lock does not block --resume; the resumed run holds the lock in turn.
-    let (_, done) = firefront_learn::checkpoint::read_state(&out).unwrap();
+    let (_, done) = firefront_learn::train::checkpoint::read_state(&out).unwrap();
     let episodes = (done.episode + 1).to_string();
     let resumed = train(&config, &out, &["--resume", "--episodes", &episodes]).spawn().unwrap();
     let pid = resumed.id();

@@ -5,10 +5,10 @@
 //! path and on the direct kernels, and the GFLOP/s of each (the direct input gradient needs
 //! 8, 16, 32 or 64 input channels: the first block's row is left out).
 
-use firefront_learn::native::arch::ConvBlock;
-use firefront_learn::native::conv;
-use firefront_learn::native::direct::{self, Pass};
-use firefront_learn::native::gemm::{View, gemm};
+use firefront_learn::net::arch::ConvBlock;
+use firefront_learn::net::native::conv;
+use firefront_learn::net::native::direct::{self, Pass};
+use firefront_learn::net::native::gemm::{View, gemm};
 use std::time::Instant;
 
 /// Seconds per call: the best of 7 rounds of `reps` calls (the machine is shared and its

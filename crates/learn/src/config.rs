@@ -35,11 +35,11 @@ pub struct NetworkConfig {
     /// a linear layer with one output per action follows.
     pub head_layers: Vec<usize>,
     /// Append the UAV's own normalised position and heading (`x/H − ½, y/W − ½, cos ψ, sin ψ`)
-    /// to the vector input (ours, not in the paper: see [`crate::features`]). Paper: false.
+    /// to the vector input (ours, not in the paper: see [`crate::net::features`]). Paper: false.
     pub pose_input: bool,
     /// Append the forest centre's distance and bearing in the UAV's own frame
     /// (`d / max(H, W), cos Δβ, sin Δβ`) to the vector input (ours, not in the paper: see
-    /// [`crate::features`]). Paper: false.
+    /// [`crate::net::features`]). Paper: false.
     pub centre_input: bool,
 }
 
@@ -97,7 +97,7 @@ pub struct DqnConfig {
     pub grad_clip_norm: f64,
     /// What computes the learner's networks ([`crate::backend`]): `"auto"` (the default: the
     /// native CPU network on the CPU, libtorch on a CUDA device), `"tch"` (libtorch, any device)
-    /// or `"native"` (ours: [`crate::native`], the same maths in Rust on the CPU, for every
+    /// or `"native"` (ours: [`crate::net::native`], the same maths in Rust on the CPU, for every
     /// method; refused on a CUDA device and with `train.freeze_batch_norm`, with no silent
     /// fallback). The backends agree to fp32 rounding, not bit for bit: a shipped config names
     /// the backend its model was trained with, so that it reproduces exactly. Checkpoints and
@@ -114,7 +114,7 @@ pub enum Backend {
     Auto,
     /// libtorch through tch.
     Tch,
-    /// The native CPU network of [`crate::native`].
+    /// The native CPU network of [`crate::net::native`].
     Native,
 }
 
@@ -191,7 +191,7 @@ impl Default for ReplayConfig {
     }
 }
 
-/// QMIX's mixing network ([`crate::mixer`]); ignored by the other methods.
+/// QMIX's mixing network ([`crate::net::torch::mixer`]); ignored by the other methods.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MixerConfig {
@@ -200,7 +200,7 @@ pub struct MixerConfig {
     /// Hidden width of the hypernetworks that generate the mixing weights (PyMARL: 64).
     pub hyper_hidden: usize,
     /// Cells per side of one pixel of the global state's belief and coverage maps: 4 gives
-    /// 2 × 25 × 25 for the 100 × 100 forest ([`crate::state`]).
+    /// 2 × 25 × 25 for the 100 × 100 forest ([`crate::method::state`]).
     pub state_pool: usize,
     /// Ours: QMIX starts as VDN. The hypernetworks' output layers start with zero weights and
     /// with biases that make `|W₁| = |w₂| = 1/√E`, `b₁ = 0` and `V = 0` in every state, so the
@@ -335,11 +335,11 @@ fn unit(v: f64, key: &str) -> Result<()> {
 pub const MAX_PARAMETERS: u128 = 1 << 27;
 
 impl TrainConfig {
-    /// The layer description of this run's agent network ([`crate::native::Arch`]: layers,
+    /// The layer description of this run's agent network ([`crate::net::arch::Arch`]: layers,
     /// shapes, parameter offsets and counts), or why the network cannot be built.
-    pub fn arch(&self) -> Result<crate::native::Arch> {
-        let shape = crate::network::NetShape::of_run(self, &crate::features::VectorInput::new(self));
-        crate::native::Arch::new(&self.network, shape)
+    pub fn arch(&self) -> Result<crate::net::arch::Arch> {
+        let shape = crate::net::torch::NetShape::of_run(self, &crate::net::features::VectorInput::new(self));
+        crate::net::arch::Arch::new(&self.network, shape)
     }
 
     /// The exact number of trainable scalars of this run: every agent network (INDI: one per
@@ -348,8 +348,8 @@ impl TrainConfig {
         let nets = self.method.networks(self.env.uav.agents) as u128;
         let mixer = match self.method.parts().mixer {
             crate::method::Mixer::Qmix => {
-                let state = crate::state::StateShape::of_run(self).len();
-                crate::native::MixerArch::new(&self.mixer, self.env.uav.agents, state).n_params as u128
+                let state = crate::method::state::StateShape::of_run(self).len();
+                crate::net::native::MixerArch::new(&self.mixer, self.env.uav.agents, state).n_params as u128
             }
             _ => 0,
         };
@@ -391,7 +391,7 @@ impl TrainConfig {
         // Found by tests/fuzz_loaders.rs: a model's config.toml asking for a network of 10¹³
         // parameters made libtorch's allocation fail inside QNetwork::new, a panic. The
         // structural checks (odd kernel, blocks that leave a feature map, …) are the
-        // description's ([`crate::native::Arch::new`]).
+        // description's ([`crate::net::arch::Arch::new`]).
         let params = self.parameter_count()?;
         check(
             params <= MAX_PARAMETERS,
@@ -546,7 +546,9 @@ impl TrainConfig {
         match self.dqn.backend {
             Backend::Native if !cpu => Err(LearnError::config(
                 "dqn.backend",
-                format!("\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"),
+                format!(
+                    "\"native\" computes on the CPU; training on {device:?} needs backend = \"tch\" (or --device cpu)"
+                ),
             )),
             Backend::Auto if cpu && !self.train.freeze_batch_norm => Ok(Backend::Native),
             Backend::Auto => Ok(Backend::Tch),

@@ -20,8 +20,8 @@
 //!
 //! What differs between the methods of paper Table 3 is delegated to their pieces
 //! ([`crate::method`]): whose observations a network sees and how (the agent controller,
-//! [`crate::controller`]: per UAV, or the joint observation with joint actions), how the UAVs'
-//! values are mixed ([`crate::mixer`]: none, sum, QMIX), and how many learners and replay
+//! [`crate::method::controller`]: per UAV, or the joint observation with joint actions), how the UAVs'
+//! values are mixed ([`crate::net::torch::mixer`]: none, sum, QMIX), and how many learners and replay
 //! memories there are (INDI: one per UAV). The networks, the mixer and the optimiser of each
 //! learner are a [`QLearner`] ([`crate::backend`]: libtorch or native, chosen once here), which
 //! takes the gradient step on the batch this file prepares.
@@ -34,13 +34,13 @@ use tch::Device;
 
 use crate::backend::{self, Buffer, QLearner, StepBatch, StepConfig, UnitState};
 use crate::config::TrainConfig;
-use crate::controller::{greedy_team, output_actions, team_inputs};
 use crate::error::Result;
-use crate::features::VectorInput;
+use crate::method::controller::{greedy_team, output_actions, team_inputs};
+use crate::method::state::StateShape;
 use crate::method::{Agents, Replays};
+use crate::net::features::VectorInput;
 use crate::replay::{Batch, ReplayMemory};
-use crate::schedule;
-use crate::state::StateShape;
+use crate::train::schedule;
 
 /// Stream of the replay sampler's generator (seeded by the run seed); learner `u` of INDI
 /// uses `REPLAY_STREAM + u`.
@@ -161,7 +161,15 @@ impl Learner {
                 Unit { prefix, q, replay, rng, batch: Batch::default(), vectors, next_vectors, actions }
             })
             .collect();
-        Ok(Self { cfg: cfg.clone(), device, input: VectorInput::new(cfg), units, frames: 0, grad_steps: 0, credit: 0.0 })
+        Ok(Self {
+            cfg: cfg.clone(),
+            device,
+            input: VectorInput::new(cfg),
+            units,
+            frames: 0,
+            grad_steps: 0,
+            credit: 0.0,
+        })
     }
 
     /// The device of the networks.
@@ -323,13 +331,13 @@ impl Learner {
     }
 
     /// The online agent network(s) as libtorch networks on the CPU, as a deployed team uses them.
-    pub fn networks(&self) -> Vec<crate::network::QNetwork> {
+    pub fn networks(&self) -> Vec<crate::net::torch::QNetwork> {
         (0..self.units.len()).map(|k| self.network_of(k, false)).collect()
     }
 
     /// Unit `k`'s online (or target) agent network as a libtorch network on the CPU.
-    pub fn network_of(&self, k: usize, target: bool) -> crate::network::QNetwork {
-        let net = crate::network::QNetwork::of(&self.cfg.arch().expect("a validated config"), Device::Cpu);
+    pub fn network_of(&self, k: usize, target: bool) -> crate::net::torch::QNetwork {
+        let net = crate::net::torch::QNetwork::of(&self.cfg.arch().expect("a validated config"), Device::Cpu);
         let s = self.units[k].q.export();
         crate::backend::torch::load_network(&net, if target { &s.target } else { &s.online }).expect("its own network");
         net

@@ -49,7 +49,7 @@ pub enum LearnError {
     /// The requested device is not available.
     #[error("device `{0}` is not available: libtorch sees no CUDA GPU (use --device cpu)")]
     NoDevice(String),
-    /// Another process holds the run directory's lock ([`crate::lock`]).
+    /// Another process holds the run directory's lock ([`crate::train::lock`]).
     #[error(
         "{path} is locked by another `firefront train` writing to this directory ({holder}): wait for it to finish or stop it, or choose another --out"
     )]

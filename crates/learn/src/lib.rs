@@ -5,53 +5,30 @@
 //! logs, validation and checkpoints; the methods of paper Table 3 — MSTA (train one UAV alone,
 //! deploy N copies), INDI, JOINT and VDN — and QMIX, as small pieces on that one learner.
 //!
-//! | module | what |
+//! | room | what |
 //! |---|---|
-//! | [`config`] | the TOML training config (paper preset as default) |
-//! | [`presets`] | paper / cpu / tiny presets as config values |
-//! | [`method`] | the methods of Table 3 and where they differ, one file each |
-//! | [`features`] | what the network's vector input holds |
-//! | [`network`] | the Q-network |
-//! | [`controller`] | how a method's network(s) see the team and act (per UAV, joint) |
-//! | [`mixer`] | how the UAVs' Q-values are combined (none, VDN's sum, QMIX) |
-//! | [`native`] | a native CPU forward/backward of the Q-network and the gradient step on it |
-//! | [`state`] | the global state QMIX's mixer sees |
-//! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
-//! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
-//! | [`schedule`] | the ε schedule |
-//! | [`adam`] | Adam with checkpointable state |
 //! | [`dqn`] | the double-DQN algorithm, top to bottom |
-//! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
-//! | [`lock`] | the run directory's single-writer lock |
+//! | [`method`] | the methods of Table 3, one file each; the agent controller; QMIX's global state |
+//! | [`net`] | the Q-network: one description, libtorch's and the native implementation |
+//! | [`backend`] | the one interface to a learner unit's networks and optimiser, on libtorch or native |
+//! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
+//! | [`train`] | `firefront train`'s loop: checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
-//! | [`train`] | `firefront train` |
-//! | [`tfevents`] | TensorBoard event files |
-//! | [`plot`] | figures as SVG (plotters): `firefront plot`'s learning curve and the charts of `firefront report` |
+//! | [`config`], [`presets`], [`error`] | the TOML training config (paper preset as default), its presets, errors |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
 //! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.
 
-pub mod adam;
 pub mod backend;
-pub mod checkpoint;
 pub mod config;
-pub mod controller;
-pub mod curriculum;
 pub mod dqn;
 pub mod error;
-pub mod features;
-pub mod lock;
 pub mod method;
-pub mod mixer;
-pub mod native;
-pub mod network;
+pub mod net;
 pub mod plot;
 pub mod policy;
 pub mod presets;
 pub mod replay;
-pub mod schedule;
-pub mod state;
-pub mod tfevents;
 pub mod train;
 
 pub use config::TrainConfig;

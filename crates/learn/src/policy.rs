@@ -12,7 +12,7 @@
 //! any team size; INDI (one network per UAV) and JOINT (one output per joint action) serve only
 //! the team they were trained with ([`crate::method::Method::check_serves`]). Each UAV sees its
 //! own image (rendered from the team's shared belief) and the vector input of
-//! [`crate::features`]. QMIX's mixer is needed only for training and is not part of a model.
+//! [`crate::net::features`]. QMIX's mixer is needed only for training and is not part of a model.
 
 use std::path::{Path, PathBuf};
 
@@ -22,11 +22,11 @@ use tch::Device;
 
 use crate::backend::Buffer;
 use crate::config::TrainConfig;
-use crate::controller::greedy_team;
 use crate::error::{LearnError, Result};
-use crate::features::VectorInput;
 use crate::method::Method;
-use crate::network::QNetwork;
+use crate::method::controller::greedy_team;
+use crate::net::features::VectorInput;
+use crate::net::torch::QNetwork;
 
 /// File of the network variables in a model directory.
 pub const MODEL_FILE: &str = "model.safetensors";
@@ -129,7 +129,7 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
     let cfg = TrainConfig::load(&cfg_path)?;
     let arch = cfg.arch()?;
     let n = cfg.method.networks(cfg.env.uav.agents);
-    let vars = crate::checkpoint::read_buffers(&weights)?;
+    let vars = crate::train::checkpoint::read_buffers(&weights)?;
     let nets = (0..n)
         .map(|k| {
             let net = QNetwork::of(&arch, device);
@@ -150,8 +150,8 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
 /// Each file is written to a temporary name and renamed into place.
 pub fn save_model(dir: &Path, cfg: &TrainConfig, vars: &[Buffer]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(LearnError::io(dir))?;
-    crate::checkpoint::save_buffers(vars, &dir.join(MODEL_FILE))?;
-    crate::checkpoint::write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml().as_bytes())
+    crate::train::checkpoint::save_buffers(vars, &dir.join(MODEL_FILE))?;
+    crate::train::checkpoint::write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml().as_bytes())
 }
 
 /// Loads a trained model for deployment, e.g. by `firefront eval --policy PATH --agents N`.

@@ -25,7 +25,7 @@ pub fn cpu_observation() -> ObservationConfig {
 }
 
 /// Network of the CPU preset: the paper's structure, narrower and with three blocks, with the
-/// pose features of [`crate::features`].
+/// pose features of [`crate::net::features`].
 pub fn cpu_network() -> NetworkConfig {
     NetworkConfig {
         conv_channels: vec![16, 32, 32],

@@ -33,7 +33,7 @@
 //! team reward, so sampling renders all N observations of a transition (VDN, QMIX, JOINT).
 //! INDI gives each UAV's learner a memory of its own with a **view** ([`ReplayMemory::with_view`])
 //! that renders only that UAV's observation. QMIX's memory also writes the **global state**
-//! ([`ReplayMemory::with_state`], [`crate::state`]) of both ends of each sampled transition,
+//! ([`ReplayMemory::with_state`], [`crate::method::state`]) of both ends of each sampled transition,
 //! from the same rebuilt belief and ages.
 //!
 //! Where memory allows ([`ReplayMemory::with_cache`], [`crate::config::ReplayConfig::cache_mib`])
@@ -51,7 +51,7 @@ use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 use rand::RngExt;
 
 use crate::error::{LearnError, Result};
-use crate::state::StateShape;
+use crate::method::state::StateShape;
 
 const NEVER: i32 = i32::MIN / 2;
 const MAGIC: &[u8; 8] = b"FFRPLY01";

@@ -31,11 +31,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, Once};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use firefront_learn::checkpoint;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
-use firefront_learn::network::QNetwork;
+use firefront_learn::net::torch::QNetwork;
 use firefront_learn::policy::{CONFIG_FILE, MODEL_FILE, load_model, load_policy, save_model};
+use firefront_learn::train::checkpoint;
 use firefront_learn::{LearnError, presets};
 use firefront_sim::{Env, Observations, UavKind};
 use rand::{RngExt, SeedableRng};

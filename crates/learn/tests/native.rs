@@ -7,10 +7,10 @@
 
 mod common;
 
-use firefront_learn::config::NetworkConfig;
 use firefront_learn::backend::torch::{load_network, network_buffers};
-use firefront_learn::native::{Arch, Cache, Mode, Weights};
-use firefront_learn::network::{NetShape, QNetwork};
+use firefront_learn::config::NetworkConfig;
+use firefront_learn::net::native::{Arch, Cache, Mode, Weights};
+use firefront_learn::net::torch::{NetShape, QNetwork};
 use firefront_learn::presets;
 use tch::{Device, Kind, Tensor};
 
@@ -221,7 +221,9 @@ fn assert_same_learners(a: &Learner, b: &Learner, tol: f32) {
     let (sa, sb) = (a.states(), b.states());
     assert_eq!(sa.len(), sb.len());
     for (ua, ub) in sa.iter().zip(&sb) {
-        for (which, va, vb) in [("online", &ua.online, &ub.online), ("target", &ua.target, &ub.target), ("adam", &ua.moments, &ub.moments)] {
+        for (which, va, vb) in
+            [("online", &ua.online, &ub.online), ("target", &ua.target, &ub.target), ("adam", &ua.moments, &ub.moments)]
+        {
             assert_eq!(va.len(), vb.len(), "{which}");
             for (xa, xb) in va.iter().zip(vb) {
                 assert_eq!((&xa.name, &xa.shape), (&xb.name, &xb.shape));
@@ -349,11 +351,11 @@ fn checkpoints_written_by_one_backend_resume_on_the_other() {
         let (t, n, _, _) = stepped_pair(&cfg, steps);
         for (from, to) in [(&t, Backend::Native), (&n, Backend::Tch)] {
             let dir = tempfile::tempdir().unwrap();
-            firefront_learn::checkpoint::save(dir.path(), from, 2, None, 0.0).unwrap();
+            firefront_learn::train::checkpoint::save(dir.path(), from, 2, None, 0.0).unwrap();
             let mut c = from.cfg.clone();
             c.dqn.backend = to;
             let mut other = Learner::new(&c, Device::Cpu).unwrap();
-            firefront_learn::checkpoint::load(dir.path(), &mut other).unwrap();
+            firefront_learn::train::checkpoint::load(dir.path(), &mut other).unwrap();
             assert_eq!(other.states(), from.states(), "{} into {to:?}", cfg.method.name());
             assert_eq!((other.frames, other.grad_steps), (from.frames, from.grad_steps));
         }
@@ -378,7 +380,8 @@ fn each_backends_step_equals_the_scalar_reference() {
     let (images, next_images) = (wave(rows * il, 0.37), wave(rows * il, 0.11));
     let (vectors, next_vectors) = (wave(rows * shape.vector_len, 0.7), wave(rows * shape.vector_len, 1.3));
     let actions: Vec<i64> = (0..rows as i64).map(|r| r % 2).collect();
-    let (rewards, terminal, discounts) = (vec![1.0, -2.0, 0.5, 3.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.9, 0.9, 0.81, 0.9]);
+    let (rewards, terminal, discounts) =
+        (vec![1.0, -2.0, 0.5, 3.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.9, 0.9, 0.81, 0.9]);
     let batch = StepBatch {
         per_transition: n,
         images: &images,
@@ -410,7 +413,11 @@ fn each_backends_step_equals_the_scalar_reference() {
         }
         let got = q.step(&batch, &step);
         assert!((got.loss - loss).abs() <= 1e-5 * loss.max(1.0), "{backend:?}: loss {} vs reference {loss}", got.loss);
-        assert!((got.q_mean - q_mean).abs() <= 1e-5 * q_mean.abs().max(1.0), "{backend:?}: Q {} vs {q_mean}", got.q_mean);
+        assert!(
+            (got.q_mean - q_mean).abs() <= 1e-5 * q_mean.abs().max(1.0),
+            "{backend:?}: Q {} vs {q_mean}",
+            got.q_mean
+        );
         assert!(loss > 0.01, "a batch with something to learn");
     }
 }
@@ -441,9 +448,14 @@ fn native_acting_equals_libtorch_acting() {
                 env.observe(&mut obs).unwrap();
                 n.greedy(&env, &obs, &mut a);
                 let nets = n.networks();
-                firefront_learn::controller::greedy_team(n.cfg.method, &n.input, &env, &obs, &mut b, |k, i, v, r, o| {
-                    nets[k].greedy(i, v, r, o)
-                });
+                firefront_learn::method::controller::greedy_team(
+                    n.cfg.method,
+                    &n.input,
+                    &env,
+                    &obs,
+                    &mut b,
+                    |k, i, v, r, o| nets[k].greedy(i, v, r, o),
+                );
                 differ += usize::from(a != b);
                 env.step(&a).unwrap();
             }

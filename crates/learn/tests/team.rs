@@ -6,10 +6,10 @@
 mod common;
 
 use common::{args, assert_resume_exact, lock, probe_q, tiny, tiny_team, write_config};
-use firefront_learn::checkpoint;
 use firefront_learn::dqn::Learner;
-use firefront_learn::features::VectorInput;
+use firefront_learn::net::features::VectorInput;
 use firefront_learn::policy::{load_model, save_model};
+use firefront_learn::train::checkpoint;
 use firefront_learn::{Method, load_policy, model_serves};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::{Device, Kind, Tensor};
@@ -163,7 +163,7 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         let mut cfg = tiny_team(UavKind::FixedWing, method, 3);
         cfg.train.init_from = Some(model.clone());
         let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
-        firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
+        firefront_learn::train::curriculum::init_from(&mut team, &model).unwrap();
         let (msta_in, team_in) = (VectorInput::new(&msta_cfg), VectorInput::new(&cfg));
         assert!(team_in.len() > msta_in.len());
         // Inputs whose first entries are the MSTA network's, and anything in the team part.
@@ -192,7 +192,7 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     cfg.train.init_from = Some(model.clone());
     cfg.train.init_scale = 0.5;
     let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
-    firefront_learn::curriculum::init_from(&mut team, &model).unwrap();
+    firefront_learn::train::curriculum::init_from(&mut team, &model).unwrap();
     let s = msta_net.shape();
     let img = Tensor::rand([4, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
     let v_msta = Tensor::randn([4, VectorInput::new(&msta_cfg).len() as i64], (Kind::Float, Device::Cpu));
@@ -222,7 +222,7 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
     cfg.network.head_layers = vec![8];
     let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
-    let e = firefront_learn::curriculum::init_from(&mut team, &model).unwrap_err().to_string();
+    let e = firefront_learn::train::curriculum::init_from(&mut team, &model).unwrap_err().to_string();
     assert!(e.contains("train.init_from") && e.contains("[network]"), "{e}");
 }
 

@@ -10,10 +10,10 @@ use std::path::Path;
 
 use common::{args, assert_resume_exact, lock, probe_q, tiny, write_config};
 
-use firefront_learn::checkpoint;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::{greedy_actions, load_model, save_model};
+use firefront_learn::train::checkpoint;
 use firefront_learn::{load_policy, presets};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::Device;
@@ -121,7 +121,7 @@ fn checkpoint_and_model_round_trip_give_identical_q_values() {
     env.observe(&mut obs).unwrap();
     let (mut a1, mut a2) = ([0usize], [0usize]);
     greedy_actions(&learner.network_of(0, false), &learner.input, &env, &obs, &mut a1);
-    greedy_actions(&net2[0], &firefront_learn::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
+    greedy_actions(&net2[0], &firefront_learn::net::features::VectorInput::new(&cfg2), &env, &obs, &mut a2);
     assert_eq!(a1, a2);
 }
 

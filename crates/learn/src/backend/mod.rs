@@ -5,14 +5,16 @@
 //!
 //! | file | backend | what |
 //! |---|---|---|
-//! | [`torch`] | libtorch (tch) | [`crate::network::QNetwork`], [`crate::mixer`] and [`crate::adam`]: CPU or CUDA, the paper preset |
-//! | [`crate::native`] | native Rust | flat `f32` buffers, [`crate::native::NativeLearner`]: CPU, no tch type |
+//! | [`torch`] | libtorch (tch) | [`crate::net::torch::QNetwork`], [`crate::net::torch::mixer`] and [`crate::backend::adam`]: CPU or CUDA, the paper preset |
+//! | [`crate::net::native`] | native Rust | flat `f32` buffers, [`crate::backend::native::NativeLearner`]: CPU, no tch type |
 //! | [`td`] | both | the DQN target, Huber loss and gradient-clip scale as scalar functions, the reference both backends are tested against |
 //!
 //! The backend is chosen once, when the learner is built ([`build`]); the two exchange their
 //! whole state as named `f32` [`Buffer`]s ([`UnitState`]), which is what checkpoints and model
 //! directories hold, so a checkpoint written by one resumes on the other.
 
+pub mod adam;
+pub mod native;
 pub mod td;
 pub mod torch;
 
@@ -65,7 +67,7 @@ pub struct StepBatch<'a> {
     pub per_transition: usize,
     /// State images `[rows, C, S, S]`.
     pub images: &'a [f32],
-    /// State vectors `[rows, V]` (the network's vector input, [`crate::features`]).
+    /// State vectors `[rows, V]` (the network's vector input, [`crate::net::features`]).
     pub vectors: &'a [f32],
     /// Next-state images.
     pub next_images: &'a [f32],
@@ -79,7 +81,7 @@ pub struct StepBatch<'a> {
     pub terminal: &'a [f32],
     /// Discounts `γ^k` `[transitions]` (`k` steps to the next state).
     pub discounts: &'a [f32],
-    /// QMIX's global states `[transitions, S]` ([`crate::state`]); empty for the other mixers.
+    /// QMIX's global states `[transitions, S]` ([`crate::method::state`]); empty for the other mixers.
     pub states: &'a [f32],
     /// Next global states.
     pub next_states: &'a [f32],
@@ -168,7 +170,7 @@ pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLear
     torch
         .into_iter()
         .map(|u| {
-            let mut n = crate::native::NativeLearner::for_run(cfg)?;
+            let mut n = crate::backend::native::NativeLearner::for_run(cfg)?;
             n.import(&u.export()).map_err(|e| LearnError::config("dqn.backend", e))?;
             Ok(Box::new(n) as Box<dyn QLearner>)
         })

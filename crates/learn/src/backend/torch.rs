@@ -7,12 +7,12 @@
 use tch::{Device, Kind, Reduction, Tensor};
 
 use super::{Buffer, QLearner, StepBatch, StepConfig, StepStats, UnitState, td};
-use crate::adam::Adam;
+use crate::backend::adam::Adam;
 use crate::config::TrainConfig;
-use crate::features::VectorInput;
-use crate::mixer::TeamMixer;
-use crate::network::{NetShape, QNetwork};
-use crate::state::StateShape;
+use crate::method::state::StateShape;
+use crate::net::features::VectorInput;
+use crate::net::torch::mixer::TeamMixer;
+use crate::net::torch::{NetShape, QNetwork};
 
 /// Double-DQN targets `y = r + γ^k (1 − terminal) · mix(Q_target(s'_i, argmax_a Q_online(s'_i, a)))`
 /// for `B` transitions of `n` Q-values each (UAVs, or 1 for one UAV or a joint action): the Q
@@ -180,7 +180,16 @@ impl QLearner for TorchLearner {
             let q_next_online = self.online.forward(&x_next, &v_next, false);
             let q_next_target = self.target.forward(&x_next, &v_next, false);
             let nt = &next_state;
-            double_dqn_targets(&self.target_mixer, &q_next_online, &q_next_target, nt.as_ref(), &rewards, &terminal, &discounts, n as i64)
+            double_dqn_targets(
+                &self.target_mixer,
+                &q_next_online,
+                &q_next_target,
+                nt.as_ref(),
+                &rewards,
+                &terminal,
+                &discounts,
+                n as i64,
+            )
         });
         let loss = q_sa.huber_loss(&y, Reduction::Mean, cfg.huber_delta);
         let q_mean = q_sa.detach().mean(Kind::Float).double_value(&[]);
@@ -253,7 +262,7 @@ mod tests {
         // Two transitions of three UAVs, two actions; rows are UAV-minor.
         #[rustfmt::skip]
         let online = [1.0f32, 2.0,   3.0, 0.0,   0.5, 0.6,     // transition 0: argmax 1, 0, 1
-                      9.0, 1.0,   0.0, 4.0,   2.0, 2.5];     // transition 1: argmax 0, 1, 1
+                      9.0, 1.0,   0.0, 4.0,   2.0, 2.5]; // transition 1: argmax 0, 1, 1
         #[rustfmt::skip]
         let target = [10.0f32, 20.0,   30.0, 40.0,   50.0, 60.0,
                       1.0, 2.0,   3.0, 4.0,   5.0, 6.0];

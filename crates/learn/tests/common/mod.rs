@@ -38,7 +38,7 @@ pub fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
 }
 
 /// Q-values of `net`-holding learners on a fixed input.
-pub fn probe_q(net: &firefront_learn::network::QNetwork) -> Vec<f32> {
+pub fn probe_q(net: &firefront_learn::net::torch::QNetwork) -> Vec<f32> {
     let s = net.shape();
     let img = Tensor::linspace(0.0, 1.0, (4 * s.channels * s.size * s.size) as i64, (Kind::Float, Device::Cpu)).view([
         4,

@@ -9,16 +9,16 @@
 //! clipping and Adam. It needs no tch type: it exchanges its state as
 //! [`crate::backend::Buffer`]s.
 
-use super::adam::{self, Hyper};
-use super::arch::{Arch, Var};
-use super::batchnorm::Mode;
-use super::mixer::{MixerArch, MixerCache};
-use super::net::Cache;
-use super::weights::{Weights, buffers};
 use crate::backend::{Buffer, QLearner, StepBatch, StepConfig, StepStats, UnitState, td};
 use crate::config::TrainConfig;
 use crate::error::Result;
 use crate::method::Mixer;
+use crate::net::arch::{Arch, Var};
+use crate::net::native::adam::{self, Hyper};
+use crate::net::native::batchnorm::Mode;
+use crate::net::native::mixer::{MixerArch, MixerCache};
+use crate::net::native::net::Cache;
+use crate::net::native::weights::{Weights, buffers};
 
 /// QMIX's mixer on flat buffers: online and target parameters, Adam's moments, gradients.
 #[derive(Debug)]
@@ -98,7 +98,7 @@ impl NativeLearner {
     /// A learner unit of a run of `cfg`, or why the native backend cannot train it.
     pub fn for_run(cfg: &TrainConfig) -> Result<Self> {
         let mixer = (cfg.method.parts().mixer == Mixer::Qmix).then(|| {
-            MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::state::StateShape::of_run(cfg).len())
+            MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::method::state::StateShape::of_run(cfg).len())
         });
         Ok(Self::new(cfg.arch()?, mixer))
     }
@@ -124,7 +124,12 @@ fn import_one(from: &[Buffer], name: &str, var: &Var, dst: &mut [f32]) -> std::r
     Ok(())
 }
 
-fn import_vars(vars: &[Var], from: &[Buffer], params: &mut [f32], stats: &mut [f32]) -> std::result::Result<(), String> {
+fn import_vars(
+    vars: &[Var],
+    from: &[Buffer],
+    params: &mut [f32],
+    stats: &mut [f32],
+) -> std::result::Result<(), String> {
     for var in vars {
         import_one(from, &var.name, var, if var.trainable { &mut *params } else { &mut *stats })?;
     }
@@ -170,7 +175,14 @@ impl QLearner for NativeLearner {
         let arch = &self.arch;
         let fits = "the sampled batch fits the network of its own config";
         // Q(s, ·) in training mode (moves the online running statistics first).
-        let q = arch.forward(&self.online.params, Mode::Batch(&mut self.online.stats), b.images, b.vectors, rows, &mut self.train);
+        let q = arch.forward(
+            &self.online.params,
+            Mode::Batch(&mut self.online.stats),
+            b.images,
+            b.vectors,
+            rows,
+            &mut self.train,
+        );
         self.q.clear();
         self.q.extend_from_slice(q.expect(fits));
         // a*: each next-state row's first argmax under the online network.

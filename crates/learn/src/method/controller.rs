@@ -13,15 +13,23 @@
 
 use firefront_sim::{Env, Observations, Pose};
 
-use crate::features::VectorInput;
 use crate::method::{Agents, Method, joint};
+use crate::net::features::VectorInput;
 
 /// Appends the network vector inputs of `batch` team observations of `agents` UAVs each to
 /// `out`: `env_vectors` holds `batch · agents` environment vectors of `env_len` floats,
 /// `poses` as many poses. Per UAV, or (JOINT) one row of the team's inputs concatenated per
 /// observation; the images need no conversion, since the stacked layout is the per-UAV layout
 /// read with N times wider rows.
-pub fn team_inputs(input: &VectorInput, batch: usize, agents: usize, env_vectors: &[f32], env_len: usize, poses: &[Pose], out: &mut Vec<f32>) {
+pub fn team_inputs(
+    input: &VectorInput,
+    batch: usize,
+    agents: usize,
+    env_vectors: &[f32],
+    env_len: usize,
+    poses: &[Pose],
+    out: &mut Vec<f32>,
+) {
     input.fill(&env_vectors[..batch * agents * env_len], env_len, &poses[..batch * agents], out);
 }
 

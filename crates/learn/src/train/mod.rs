@@ -6,10 +6,10 @@
 //! | path | what |
 //! |---|---|
 //! | `config.toml` | the effective config |
-//! | `.lock` | the single-writer lock, held while a run writes here ([`crate::lock`]) |
+//! | `.lock` | the single-writer lock, held while a run writes here ([`crate::train::lock`]) |
 //! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
-//! | `checkpoint/` | the latest checkpoint ([`crate::checkpoint`]), every `train.checkpoint_every` episodes |
+//! | `checkpoint/` | the latest checkpoint ([`crate::train::checkpoint`]), every `train.checkpoint_every` episodes |
 //! | `model/` | the latest online network as a model directory ([`crate::policy`]) |
 //! | `best-model/` | the network with the best validation score so far |
 //!
@@ -23,7 +23,22 @@
 //! validation uses the first `train.eval_episodes` validation seeds, greedy (on the native
 //! copies of the networks with `dqn.backend = "native"`, as the acting), with
 //! `train.eval_agents` UAVs. Test seeds are never touched. A fresh run of a team method with
-//! `train.init_from` starts from that MSTA model ([`crate::curriculum`]).
+//! `train.init_from` starts from that MSTA model ([`crate::train::curriculum`]).
+
+//!
+//! | file | what |
+//! |---|---|
+//! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
+//! | [`lock`] | the run directory's single-writer lock |
+//! | [`schedule`] | the ε schedule |
+//! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
+//! | [`tfevents`] | TensorBoard event files |
+
+pub mod checkpoint;
+pub mod curriculum;
+pub mod lock;
+pub mod schedule;
+pub mod tfevents;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -36,13 +51,13 @@ use firefront_sim::{Env, Observations};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tch::Device;
 
-use crate::checkpoint;
 use crate::config::TrainConfig;
-use crate::controller::greedy_team;
 use crate::dqn::Learner;
-use crate::network::QNetwork;
+use crate::method::controller::greedy_team;
+use crate::net::torch::QNetwork;
 use crate::policy::save_model;
-use crate::tfevents::EventWriter;
+use crate::train::checkpoint;
+use crate::train::tfevents::EventWriter;
 
 /// Arguments of `firefront train`.
 #[derive(clap::Args, Debug, Clone)]
@@ -110,7 +125,7 @@ pub fn validate(
     episodes: usize,
     agents: usize,
 ) -> crate::error::Result<Vec<f64>> {
-    let input = crate::features::VectorInput::new(cfg);
+    let input = crate::net::features::VectorInput::new(cfg);
     validate_by(cfg, episodes, agents, |env, obs, actions| {
         greedy_team(cfg.method, &input, env, obs, actions, |k, images, vectors, rows, best| {
             nets[k].greedy(images, vectors, rows, best)
@@ -208,7 +223,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     // One writer per run directory, for the whole run (released when the process ends).
-    let _lock = crate::lock::RunLock::acquire(out)?;
+    let _lock = crate::train::lock::RunLock::acquire(out)?;
     let mut learner = Learner::new(&cfg, device)?;
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     if args.resume {
@@ -228,7 +243,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     } else if checkpoint::exists(out) {
         bail!("{} already holds a training run: pass --resume to continue it, or choose another --out", out.display());
     } else if let Some(from) = &cfg.train.init_from {
-        crate::curriculum::init_from(&mut learner, from)
+        crate::train::curriculum::init_from(&mut learner, from)
             .with_context(|| format!("train.init_from = {}", from.display()))?;
         tracing::info!("agent network(s) start from the MSTA model {}", from.display());
     }

@@ -1,4 +1,4 @@
-//! QMIX's mixing network on flat buffers ([`crate::mixer::QmixNet`]'s maths, variables and
+//! QMIX's mixing network on flat buffers ([`crate::net::torch::mixer::QmixNet`]'s maths, variables and
 //! names): for chosen Q-values `q [T, N]` and global states `s [T, S]`,
 //!
 //! ```text
@@ -10,11 +10,11 @@
 //! one layer and `value` two layers of width `E = mixer.embed`. The backward pass gives the
 //! gradient of every mixer parameter and of `q` (which flows into the agent network); the state
 //! is data. [`MixerArch`] lays the variables out in one flat buffer in sorted-name order, as
-//! [`crate::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
+//! [`crate::net::torch::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
 
-use super::arch::{Dense, Var};
 use super::dense;
 use crate::config::MixerConfig;
+use crate::net::arch::{Dense, Var};
 
 /// The layout of a QMIX mixer for `agents` UAVs and states of `state_len` floats.
 #[derive(Debug, Clone, PartialEq, Eq)]

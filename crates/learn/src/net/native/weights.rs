@@ -2,8 +2,8 @@
 //! trainable parameters and the batch-norm running statistics, and their exchange with named
 //! [`Buffer`]s (what [`crate::backend::QLearner::export`] gives and checkpoints hold).
 
-use super::arch::{Arch, Var};
 use crate::backend::Buffer;
+use crate::net::arch::{Arch, Var};
 
 /// Parameters and running statistics of one network.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,7 +47,11 @@ pub fn buffers(vars: &[Var], params: &[f32], stats: &[f32]) -> Vec<Buffer> {
     vars.iter()
         .map(|var| {
             let src = if var.trainable { params } else { stats };
-            Buffer { name: var.name.clone(), shape: var.shape.clone(), data: src[var.offset..var.offset + var.len()].to_vec() }
+            Buffer {
+                name: var.name.clone(),
+                shape: var.shape.clone(),
+                data: src[var.offset..var.offset + var.len()].to_vec(),
+            }
         })
         .collect()
 }

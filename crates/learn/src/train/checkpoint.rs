@@ -32,8 +32,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
-use crate::config::TrainConfig;
 use crate::backend::{Buffer, UnitState};
+use crate::config::TrainConfig;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
 
@@ -187,7 +187,8 @@ pub fn save(
     }
     std::fs::create_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
     let states = learner.states();
-    let all = |part: fn(&UnitState) -> &Vec<Buffer>| -> Vec<Buffer> { states.iter().flat_map(|s| part(s).clone()).collect() };
+    let all =
+        |part: fn(&UnitState) -> &Vec<Buffer>| -> Vec<Buffer> { states.iter().flat_map(|s| part(s).clone()).collect() };
     save_buffers(&all(|s| &s.online), &tmp.join("online.safetensors"))?;
     save_buffers(&all(|s| &s.target), &tmp.join("target.safetensors"))?;
     save_buffers(&all(|s| &s.moments), &tmp.join("adam.safetensors"))?;
@@ -292,7 +293,10 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
         || state.episode > COUNTER_MAX
         || !(0..1 << 53).contains(&state.adam_step)
     {
-        return Err(LearnError::corrupt(&state_path, "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]"));
+        return Err(LearnError::corrupt(
+            &state_path,
+            "episode, frame, gradient-step and Adam-step counters must be in [0, 2^53]",
+        ));
     }
     let files = UnitState {
         online: read_buffers(&dir.join("online.safetensors"))?,
@@ -300,9 +304,11 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
         moments: read_buffers(&adam_path)?,
         adam_step: state.adam_step,
     };
-    let first = RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
+    let first =
+        RngState { seed: state.rng_seed.clone(), stream: state.rng_stream, word_pos: state.rng_word_pos.clone() };
     for (k, u) in learner.units.iter_mut().enumerate() {
-        u.set_state(&files).map_err(|e| LearnError::corrupt(&dir, format!("{e}: the checkpoint is not of this network config")))?;
+        u.set_state(&files)
+            .map_err(|e| LearnError::corrupt(&dir, format!("{e}: the checkpoint is not of this network config")))?;
         u.replay.load(&dir.join(replay_file(k)))?;
         u.rng = if k == 0 { &first } else { &state.more_rngs[k - 1] }.restore(&state_path)?;
     }

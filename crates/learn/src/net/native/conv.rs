@@ -7,7 +7,7 @@
 //! convolution output and routes the pooled gradient to it where the pooled value is positive; the convolution's
 //! gradients are `∂W = ∂outᵀ · cols` and `∂cols = ∂out · W`, scattered back by col2im.
 
-use super::arch::ConvBlock;
+use crate::net::arch::ConvBlock;
 
 /// libtorch's `[C_out, C_in, k, k]` weight as `[C_out, k · k · C_in]` (the im2col order).
 pub fn pack_weight(b: &ConvBlock, k: usize, w: &[f32], packed: &mut [f32]) {

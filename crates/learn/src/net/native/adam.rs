@@ -1,10 +1,10 @@
 //! Adam over flat `f32` buffers, the same maths, in the same `f32` operations and order, as
-//! [`crate::adam::Adam::update`] (`torch.optim.Adam` without weight decay):
+//! [`crate::backend::adam::Adam::update`] (`torch.optim.Adam` without weight decay):
 //! `m ← β₁ m + (1 − β₁) g`, `v ← β₂ v + (1 − β₂) g²`,
 //! `p ← p − (lr / (1 − β₁ᵗ)) · m / (√(v / (1 − β₂ᵗ)) + ε)`, with `g` the gradient times the
 //! clipping scale; and the sum of squares that the gradient's global L2 norm is taken of.
 
-use super::arch::Var;
+use crate::net::arch::Var;
 
 /// Adam's hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,7 +38,7 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
 }
 
 /// The sum of squares of the trainable variables' gradients, each variable's in `f64` and
-/// then their sum, as [`crate::adam::Adam::grad_norm`] adds them up before its square root.
+/// then their sum, as [`crate::backend::adam::Adam::grad_norm`] adds them up before its square root.
 pub fn sum_squares(vars: &[Var], grads: &[f32]) -> f64 {
     vars.iter()
         .filter(|v| v.trainable)

@@ -25,7 +25,7 @@
 //! The paper orders them by UAV index, which for a network shared by every UAV carries no
 //! meaning; nearest first keeps the same numbers and lets one shared network serve any team
 //! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
-//! the team network's, which the curriculum ([`crate::curriculum`]) relies on.
+//! the team network's, which the curriculum ([`crate::train::curriculum`]) relies on.
 
 use firefront_sim::uav::wrap_angle;
 use firefront_sim::{Pose, UavKind};

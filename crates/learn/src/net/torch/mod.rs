@@ -1,4 +1,5 @@
-//! The Q-network of SPEC §6 (paper §V-D, Fig. 4), built from a [`NetworkConfig`].
+//! The Q-network of SPEC §6 (paper §V-D, Fig. 4) on libtorch, built from its description
+//! ([`crate::net::arch::Arch`]); QMIX's mixing network is in [`mixer`].
 //!
 //! ```text
 //! vector [B, V] ─ batch-norm ─ dense 50 ─ ReLU ─ dense 50 ─ ReLU ─ dense 50 ─ ReLU ──┐
@@ -17,10 +18,12 @@ use firefront_sim::UavKind;
 use tch::nn::{self, ModuleT};
 use tch::{Device, Tensor};
 
-use crate::config::NetworkConfig;
-use crate::native::arch::{Arch, Dense};
+pub mod mixer;
 
-pub use crate::native::arch::{NetShape, feature_side};
+use crate::config::NetworkConfig;
+use crate::net::arch::{Arch, Dense};
+
+pub use crate::net::arch::{NetShape, feature_side};
 
 /// A Q-network and the variables it owns.
 #[derive(Debug)]
@@ -56,7 +59,8 @@ impl QNetwork {
         let convs = (arch.convs.iter().enumerate())
             .map(|(i, b)| nn::conv2d(&root / format!("conv{i}"), b.c_in as i64, b.c_out as i64, k, conv_cfg))
             .collect();
-        let linear = |name: String, d: &Dense| nn::linear(&root / name, d.n_in as i64, d.n_out as i64, Default::default());
+        let linear =
+            |name: String, d: &Dense| nn::linear(&root / name, d.n_in as i64, d.n_out as i64, Default::default());
         let vec_layers = arch.vec.iter().enumerate().map(|(i, d)| linear(format!("vec{i}"), d)).collect();
         let (out, head) = arch.head.split_last().expect("the output layer");
         let head = head.iter().enumerate().map(|(i, d)| linear(format!("head{i}"), d)).collect();

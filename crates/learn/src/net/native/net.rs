@@ -1,5 +1,5 @@
 //! The native Q-network's forward and backward passes over a batch, on an [`Arch`] and its
-//! [`Weights`]. Inputs are what [`crate::controller::NetInputs`] feeds `QNetwork::forward`: NCHW
+//! [`Weights`]. Inputs are what [`crate::method::controller::NetInputs`] feeds `QNetwork::forward`: NCHW
 //! `f32` images `[rows, C, S, S]` and vector rows `[rows, V]`; the output is the Q-values
 //! `[rows, |A|]`. Internally the image is channels-last. A [`Cache`] holds every buffer (reused
 //! from call to call) and what the backward pass needs from the last forward pass; the
@@ -7,11 +7,11 @@
 //! gradient on the output rows. Everything runs on the calling thread in a fixed order, so the
 //! same inputs give bit-identical results.
 
-use super::arch::{Arch, ConvBlock};
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
 use super::gemm::{View, gemm};
 use super::{conv, dense, fold};
+use crate::net::arch::{Arch, ConvBlock};
 
 /// Inputs that do not fit the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

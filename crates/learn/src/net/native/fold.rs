@@ -8,8 +8,8 @@
 //! gradient of the first convolution (a matrix product and col2im) that the batch norm's
 //! parameters would otherwise need, and a pass over the image.
 
-use super::arch::{BatchNorm, ConvBlock};
 use super::conv;
+use crate::net::arch::{BatchNorm, ConvBlock};
 
 /// Scales the packed weight (`[C_out, k · k · C_in]`, im2col order) by `γ` per input channel
 /// and writes the position-dependent bias `[side, side, C_out]` into `border`.

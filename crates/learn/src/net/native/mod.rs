@@ -1,5 +1,6 @@
-//! A native Rust forward and backward pass for the Q-network family of
-//! [`crate::network::QNetwork`] on the CPU, and the double-DQN gradient step on it
+//! The native Rust Q-network on the CPU: forward and backward passes of the network that
+//! [`crate::net::arch`] describes, and of QMIX's mixer, over flat `f32` buffers, in the same
+//! maths as libtorch's ([`crate::net::torch`]); [`crate::backend::native`] trains on them
 //! (`dqn.backend = "native"`). libtorch's eager CPU kernels spend most of a small network's
 //! time in per-op overhead; here a convolution is one matrix product over the whole batch
 //! (im2col), or, for a block with few input channels (the first: im2col's rows are short and
@@ -8,7 +9,6 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | [`arch`] | the network's one description: layers, shapes, checks, where each variable lives in flat buffers |
 //! | [`weights`] | the flat buffers, read from named [`crate::backend::Buffer`]s |
 //! | [`gemm`] | the one matrix product (`matrixmultiply`'s single-threaded `sgemm`) |
 //! | [`batchnorm`] | the input batch norms (training and evaluation statistics) |
@@ -18,14 +18,12 @@
 //! | [`dense`] | dense layers and their gradients |
 //! | [`net`] | the whole network's forward and backward passes |
 //! | [`mixer`] | QMIX's mixing network and its gradients |
-//! | [`adam`] | Adam over flat buffers, as [`crate::adam`] |
-//! | [`step`] | the native [`crate::backend::QLearner`]: the double-DQN gradient step (every mixer) |
+//! | [`adam`] | Adam over flat buffers, as [`crate::backend::adam`] |
 //!
 //! The weights keep libtorch's variable names, shapes and memory layouts, so a native learner
 //! exchanges its state with a libtorch one of the same config by plain copies.
 
 pub mod adam;
-pub mod arch;
 pub mod batchnorm;
 pub mod conv;
 pub mod dense;
@@ -34,12 +32,9 @@ pub mod fold;
 pub mod gemm;
 pub mod mixer;
 pub mod net;
-pub mod step;
 pub mod weights;
 
-pub use arch::Arch;
 pub use batchnorm::Mode;
-pub use net::{BadInput, Cache};
 pub use mixer::MixerArch;
-pub use step::NativeLearner;
+pub use net::{BadInput, Cache};
 pub use weights::Weights;

@@ -6,7 +6,7 @@
 //! `[n, V]` with `hw = 1`) and written channels-last (`[n, hw, C]`), the native layout. Only the
 //! affine parameters need gradients here (the inputs are data): `∂γ = Σ ∂y · x̂`, `∂β = Σ ∂y`.
 
-use super::arch::BatchNorm;
+use crate::net::arch::BatchNorm;
 
 /// tch's `BatchNormConfig::default().momentum`.
 pub const MOMENTUM: f64 = 0.1;

@@ -4,7 +4,7 @@
 //! batch-norm running statistics. Variables carry `QNetwork`'s names and shapes (`img_bn.weight`,
 //! `conv0.weight [C_out, C_in, k, k]`, `vec1.bias`, `head0.weight`, `out.weight`, …) and sit in
 //! the buffers in sorted-name order, the order of `QNetwork::named_parameters`. Config
-//! validation counts parameters with it, [`crate::network::QNetwork::new`] builds libtorch's
+//! validation counts parameters with it, [`crate::net::torch::QNetwork::new`] builds libtorch's
 //! layers from it and the native network runs on it.
 
 use crate::config::NetworkConfig;
@@ -39,7 +39,7 @@ impl NetShape {
 
     /// The shape of a run's agent network(s): one UAV's observation, or for JOINT the team's
     /// stacked (`N · C` channels, `N · V` vector, `|A|^N` outputs).
-    pub fn of_run(cfg: &crate::config::TrainConfig, input: &crate::features::VectorInput) -> Self {
+    pub fn of_run(cfg: &crate::config::TrainConfig, input: &crate::net::features::VectorInput) -> Self {
         let (env, kind) = (&cfg.env, cfg.env.uav.kind);
         let (channels, vector_len, n_actions) =
             cfg.method.network_io(kind, env.uav.agents, env.observation.channels(), input.len());

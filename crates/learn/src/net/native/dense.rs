@@ -4,8 +4,8 @@
 //! share: broadcasting a bias into every row and summing columns (in `f64`, in row order, so
 //! the result does not depend on anything but the data).
 
-use super::arch::Dense;
 use super::gemm::{View, gemm};
+use crate::net::arch::Dense;
 
 /// Every row of `y` (`[rows, bias.len()]`) set to `bias`.
 pub fn fill_rows(y: &mut [f32], bias: &[f32]) {

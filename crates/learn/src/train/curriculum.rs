@@ -2,7 +2,7 @@
 //! model instead of a random initialisation (`train.init_from`), single UAV → team.
 //!
 //! The team network's vector input is the MSTA network's followed by the other UAVs' part
-//! ([`crate::features`]), so every variable is either the same shape and copied, or longer in
+//! ([`crate::net::features`]), so every variable is either the same shape and copied, or longer in
 //! its input dimension: the vector batch-norm's statistics and affine parameters are copied for
 //! the MSTA inputs and keep their identity initialisation for the new ones, and the first layer
 //! that reads the vector gets the MSTA columns and **zero** columns for the new inputs. Its
@@ -86,7 +86,10 @@ fn widen_into(src: &[Buffer], dst: &mut Buffer, path: &Path) -> Result<()> {
     let k = ss.len();
     let widened = k == ds.len() && k >= 1 && ss[..k - 1] == ds[..k - 1] && ss[k - 1] < ds[k - 1];
     if !widened {
-        return Err(LearnError::corrupt(path, format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}")));
+        return Err(LearnError::corrupt(
+            path,
+            format!("variable `{name}` has shape {ss:?}, which does not widen into {ds:?}"),
+        ));
     }
     // A weight matrix reads the new inputs with zeros; a vector (batch norm) keeps its initial
     // values for them.

@@ -5,10 +5,14 @@
 
 mod common;
 mod eval;
+mod figure;
 mod font;
 mod paper;
+mod plot;
 mod render;
 mod report;
+mod train;
+mod train_log;
 
 use clap::{Parser, Subcommand};
 
@@ -27,9 +31,9 @@ enum Command {
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),
     /// Train a method (msta, vdn, qmix, indi, joint) from a TOML config; checkpoints, logs and --resume.
-    Train(firefront_learn::TrainArgs),
+    Train(train::TrainArgs),
     /// Draw a run's learning curve (train.csv) as an SVG figure.
-    Plot(firefront_learn::PlotArgs),
+    Plot(plot::PlotArgs),
     /// Evaluate every shipped model and the heuristic; write the results page (Table 5, Figs. 5–7).
     Report(report::ReportArgs),
 }
@@ -50,8 +54,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
-        Command::Train(args) => firefront_learn::train(&args),
-        Command::Plot(args) => firefront_learn::plot(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Plot(args) => plot::run(&args),
         Command::Report(args) => report::run(&args),
     };
     match result {

@@ -25,7 +25,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use firefront_learn::plot::{self, Band, Corner, Line, LineStyle, Panel, TrainLog};
 use firefront_sim::UavKind;
 use firefront_sim::evaluation::{EvalReport, Summary, evaluate};
 use firefront_sim::seeds::TEST_SEEDS;
@@ -33,7 +32,9 @@ use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, bootstrap_mean_i
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
 use crate::paper;
+use crate::train_log::TrainLog;
 
 /// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
 /// learning curves, the fire miss over time and the scalability figure, and the commands that
@@ -470,7 +471,7 @@ impl Page<'_> {
     ) -> Result<()> {
         let (header, rows) = table;
         let file = format!("fig{number}-{kind}.svg");
-        std::fs::write(self.figures.join(&file), plot::svg(panels, panel_size)?)
+        std::fs::write(self.figures.join(&file), figure::svg(panels, panel_size)?)
             .with_context(|| format!("cannot write {}", self.figures.join(&file).display()))?;
         writeln!(md, "### {kind}")?;
         writeln!(md)?;

@@ -24,9 +24,8 @@
 //! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
 //! | [`lock`] | the run directory's single-writer lock |
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
-//! | [`train`] | `firefront train` |
+//! | [`train`] | a training run, as `firefront train` runs it: [`TrainOptions`] in, [`Progress`] out |
 //! | [`tfevents`] | TensorBoard event files |
-//! | [`plot`] | figures as SVG (plotters): `firefront plot`'s learning curve and the charts of `firefront report` |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
 //! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.
@@ -44,7 +43,6 @@ pub mod method;
 pub mod mixer;
 pub mod native;
 pub mod network;
-pub mod plot;
 pub mod policy;
 pub mod presets;
 pub mod replay;
@@ -56,7 +54,6 @@ pub mod train;
 pub use config::TrainConfig;
 pub use error::LearnError;
 pub use method::Method;
-pub use plot::{PlotArgs, plot};
 pub use policy::{QPolicy, load_policy, model_serves};
 pub use tch::Device;
-pub use train::{TrainArgs, parse_device, set_threads, train};
+pub use train::{NoProgress, Progress, TrainOptions, parse_device, set_threads, train};

@@ -33,7 +33,6 @@ use anyhow::{Context, bail};
 use firefront_sim::evaluation::summarize;
 use firefront_sim::seeds::{TRAIN_SEEDS, VALIDATION_SEEDS};
 use firefront_sim::{Env, Observations};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tch::Device;
 
 use crate::checkpoint;
@@ -44,30 +43,44 @@ use crate::network::QNetwork;
 use crate::policy::save_model;
 use crate::tfevents::EventWriter;
 
-/// Arguments of `firefront train`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct TrainArgs {
-    /// Training config (TOML); every key is documented in crates/learn/src/config.rs, examples in configs/.
-    #[arg(long)]
+/// What a training run reads, where it writes and what it runs on (`firefront train`'s options
+/// less those of the command line itself).
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Training config (TOML); every key is documented in [`crate::config`].
     pub config: PathBuf,
-    /// Output directory (created): train.csv, TensorBoard event file, checkpoint/, model/, best-model/.
-    #[arg(long)]
+    /// Output directory, created if missing; the module documentation lists what it holds.
     pub out: PathBuf,
-    /// Continue the run in OUT from its last checkpoint.
-    #[arg(long)]
+    /// Continue the run in `out` from its last checkpoint.
     pub resume: bool,
-    /// Device: cpu, cuda (fails when libtorch sees no GPU) or auto (cuda when available).
-    #[arg(long, default_value = "cpu")]
+    /// Device name: `cpu`, `cuda`, `cuda:N` or `auto` (cuda when available), as [`parse_device`] reads it.
     pub device: String,
-    /// libtorch intra-op threads [default: train.threads of the config].
-    #[arg(long)]
+    /// libtorch intra-op threads; `None` keeps `train.threads` of the config.
     pub threads: Option<usize>,
-    /// Override train.episodes of the config (e.g. to extend a resumed run).
-    #[arg(long)]
+    /// Replaces `train.episodes` of the config (e.g. to extend a resumed run).
     pub episodes: Option<u64>,
-    /// No progress bar (log lines only).
-    #[arg(long)]
-    pub quiet: bool,
+}
+
+/// How a run tells its caller how far it is: `firefront train` draws a progress bar with it.
+/// Log lines go through `tracing` as well, whatever the implementation.
+pub trait Progress {
+    /// The run begins with `done` of its `total` episodes behind it (more than 0 when resumed).
+    fn start(&mut self, done: u64, total: u64);
+    /// Episode `done` of `total` has ended; `status` sums it up on one line (ε, score and its
+    /// recent average, the latest validation All, throughput).
+    fn episode(&mut self, done: u64, total: u64, status: &str);
+    /// All episodes are done (not called when the run fails).
+    fn finish(&mut self);
+}
+
+/// Reports nothing: runs from tests and programs that only want the output directory.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn start(&mut self, _done: u64, _total: u64) {}
+    fn episode(&mut self, _done: u64, _total: u64, _status: &str) {}
+    fn finish(&mut self) {}
 }
 
 /// Parses `cpu`, `cuda`, `cuda:N` or `auto`.
@@ -188,8 +201,8 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs `firefront train`.
-pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
+/// Runs a whole training run, reporting each episode to `progress`.
+pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result<()> {
     let mut cfg = TrainConfig::load(&args.config)?;
     if let Some(e) = args.episodes {
         cfg.train.episodes = e;
@@ -257,18 +270,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             b => format!("up to {:.0} MiB", b as f64 / (1 << 20) as f64),
         }
     );
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::with_draw_target(Some(cfg.train.episodes), ProgressDrawTarget::stderr_with_hz(2));
-        b.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} episodes (eta {eta}) {msg}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b
-    };
-    bar.set_position(episode);
+    progress.start(episode, cfg.train.episodes);
 
     let mut env = Env::new(cfg.env.clone())?;
     let mut obs = Observations::new(env.observation_shape(), env.agents());
@@ -346,11 +348,14 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             scalars.push(("validation/worst", s.worst as f32));
         }
         events.scalars(episode as i64, &scalars)?;
-        bar.set_position(episode);
-        bar.set_message(format!(
-            "ε {:.3} score {:.3} (avg50 {recent_mean:.3}) val {:.3} | {sps:.0} steps/s {gps:.1} grad/s",
-            stats.epsilon, stats.score, last_val
-        ));
+        progress.episode(
+            episode,
+            cfg.train.episodes,
+            &format!(
+                "ε {:.3} score {:.3} (avg50 {recent_mean:.3}) val {:.3} | {sps:.0} steps/s {gps:.1} grad/s",
+                stats.epsilon, stats.score, last_val
+            ),
+        );
         if episode % cfg.train.checkpoint_every == 0 || episode == cfg.train.episodes {
             csv.flush()?;
             events.flush()?;
@@ -359,7 +364,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             tracing::debug!("checkpoint at episode {episode}");
         }
     }
-    bar.finish();
+    progress.finish();
     csv.flush()?;
     events.flush()?;
     tracing::info!(

@@ -183,9 +183,9 @@ fn unsupported_networks_are_errors() {
 
 // ---- The native gradient step (dqn.backend = "native") against libtorch's. ----
 
-use firefront_learn::Method;
 use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
+use firefront_learn::{Method, NoProgress};
 use firefront_sim::{Env, Observations, UavKind};
 
 /// Two learners of `cfg` (libtorch, native) from the same seed and replay, after `steps`
@@ -281,7 +281,11 @@ fn native_training_resumes_exactly() {
     common::assert_resume_exact(&cfg, dir.path());
     // Deterministic: the same run twice gives the same model.
     let again = tempfile::tempdir().unwrap();
-    firefront_learn::train(&common::args(common::write_config(again.path(), &cfg), again.path().join("full"))).unwrap();
+    firefront_learn::train(
+        &common::args(common::write_config(again.path(), &cfg), again.path().join("full")),
+        &mut NoProgress,
+    )
+    .unwrap();
     let (_, a) = firefront_learn::policy::load_model(&dir.path().join("full/model"), Device::Cpu).unwrap();
     let (_, b) = firefront_learn::policy::load_model(&again.path().join("full/model"), Device::Cpu).unwrap();
     assert_eq!(common::probe_q(&a[0]), common::probe_q(&b[0]));

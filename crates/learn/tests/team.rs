@@ -10,7 +10,7 @@ use firefront_learn::checkpoint;
 use firefront_learn::dqn::Learner;
 use firefront_learn::features::VectorInput;
 use firefront_learn::policy::{load_model, save_model};
-use firefront_learn::{Method, load_policy, model_serves};
+use firefront_learn::{Method, NoProgress, load_policy, model_serves};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::{Device, Kind, Tensor};
 
@@ -34,7 +34,7 @@ fn every_team_method_trains_and_deploys() {
     ] {
         let cfg = tiny_team(kind, method, 3);
         let out = dir.path().join(method.name());
-        firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap();
+        firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone()), &mut NoProgress).unwrap();
         let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
         let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
         assert_eq!(last[2], "240", "{method:?}: frames");

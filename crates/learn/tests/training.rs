@@ -14,7 +14,7 @@ use firefront_learn::checkpoint;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
 use firefront_learn::policy::{greedy_actions, load_model, save_model};
-use firefront_learn::{load_policy, presets};
+use firefront_learn::{NoProgress, load_policy, presets};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::Device;
 
@@ -24,7 +24,7 @@ fn tiny_training_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(UavKind::FixedWing);
     let out = dir.path().join("run");
-    firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap();
+    firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone()), &mut NoProgress).unwrap();
     let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 1 + 6, "{csv}");
@@ -44,19 +44,8 @@ fn tiny_training_run_end_to_end() {
         assert!(out.join(d).is_dir(), "{d}");
     }
     // A second run into the same directory without --resume is refused.
-    let e = firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone())).unwrap_err();
+    let e = firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone()), &mut NoProgress).unwrap_err();
     assert!(e.to_string().contains("--resume"), "{e}");
-    // The learning curve plot.
-    let svg = out.join("curve.svg");
-    firefront_learn::plot(&firefront_learn::PlotArgs {
-        log: out.join("train.csv"),
-        out: svg.clone(),
-        window: 3,
-        reference: vec!["heuristic=0.5".into()],
-        title: "t".into(),
-    })
-    .unwrap();
-    assert!(std::fs::read_to_string(svg).unwrap().contains("<svg"));
 
     // Deploy N = 3 copies: one batched forward pass per step over the 3 UAVs.
     let (mut policy, mut env_cfg) = load_policy(&out.join("model"), Device::Cpu).unwrap();
@@ -139,7 +128,7 @@ fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     other.dqn.gamma = 0.5;
     let mut r = args(write_config(dir.path(), &other), part.clone());
     r.resume = true;
-    let e = firefront_learn::train(&r).unwrap_err();
+    let e = firefront_learn::train(&r, &mut NoProgress).unwrap_err();
     assert!(e.to_string().contains("`dqn`"), "{e}");
 }
 

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 
 use firefront_learn::config::TrainConfig;
 use firefront_learn::policy::load_model;
-use firefront_learn::{TrainArgs, presets};
+use firefront_learn::{NoProgress, TrainOptions, presets};
 use firefront_sim::UavKind;
 use tch::{Device, Kind, Tensor};
 
@@ -33,8 +33,8 @@ pub fn write_config(dir: &Path, cfg: &TrainConfig) -> PathBuf {
     p
 }
 
-pub fn args(config: PathBuf, out: PathBuf) -> TrainArgs {
-    TrainArgs { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None, quiet: true }
+pub fn args(config: PathBuf, out: PathBuf) -> TrainOptions {
+    TrainOptions { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None }
 }
 
 /// Q-values of `net`-holding learners on a fixed input.
@@ -73,12 +73,12 @@ pub fn assert_resume_exact(cfg: &TrainConfig, dir: &Path) -> PathBuf {
     let config = write_config(dir, cfg);
     // Uninterrupted: 6 episodes.
     let full = dir.join("full");
-    firefront_learn::train(&args(config.clone(), full.clone())).unwrap();
+    firefront_learn::train(&args(config.clone(), full.clone()), &mut NoProgress).unwrap();
     // Interrupted after the checkpoint at episode 4 (as if killed during episode 5), resumed.
     let part = dir.join("part");
     let mut a = args(config.clone(), part.clone());
     a.episodes = Some(4);
-    firefront_learn::train(&a).unwrap();
+    firefront_learn::train(&a, &mut NoProgress).unwrap();
     // Simulate the kill: rows for an episode after the checkpoint that was never checkpointed.
     let csv = part.join("train.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
@@ -86,7 +86,7 @@ pub fn assert_resume_exact(cfg: &TrainConfig, dir: &Path) -> PathBuf {
     std::fs::write(&csv, text).unwrap();
     let mut r = args(config, part.clone());
     r.resume = true;
-    firefront_learn::train(&r).unwrap();
+    firefront_learn::train(&r, &mut NoProgress).unwrap();
 
     let (_, net_full) = load_model(&full.join("model"), Device::Cpu).unwrap();
     let (_, net_part) = load_model(&part.join("model"), Device::Cpu).unwrap();

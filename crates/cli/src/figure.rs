@@ -1,5 +1,6 @@
-//! Figures as SVG with plotters: `firefront plot` (a run's learning curve, paper Fig. 5) and
-//! the line charts of `firefront report` (learning curves, fire miss over time, scalability).
+//! Figures as SVG with plotters: the charts of `firefront plot` (a run's learning curve, paper
+//! Fig. 5, [`crate::plot`]) and of `firefront report` (learning curves, fire miss over time,
+//! scalability).
 //!
 //! [`Panel`] describes one chart — lines, shaded bands, dashed horizontal reference lines, axis
 //! labels — and [`svg`] lays one or more panels side by side into a self-contained SVG. Only
@@ -8,30 +9,8 @@
 //! series, one per line, which the tests read. Output depends only on the data: the same
 //! inputs give the same bytes.
 
-use std::path::PathBuf;
-
-use anyhow::{Context, anyhow, bail};
+use anyhow::{anyhow, bail};
 use plotters::prelude::*;
-
-/// Arguments of `firefront plot`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct PlotArgs {
-    /// The run's train.csv.
-    #[arg(long)]
-    pub log: PathBuf,
-    /// Output SVG file.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Episodes in the moving average of the training score.
-    #[arg(long, default_value_t = 50)]
-    pub window: usize,
-    /// Horizontal reference lines `LABEL=VALUE`, e.g. `--reference heuristic=0.35 --reference paper=0.23`.
-    #[arg(long)]
-    pub reference: Vec<String>,
-    /// Figure title.
-    #[arg(long, default_value = "Learning curve")]
-    pub title: String,
-}
 
 /// How a line is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +22,9 @@ pub enum LineStyle {
     /// A solid line with a dot at each point.
     Markers,
     /// A dashed line.
+    // No figure draws one today (reference lines are dashed by their own code); kept, and
+    // tested, so that a figure can: in the library crate it was public API, here it is dead code.
+    #[allow(dead_code)]
     Dashed,
 }
 
@@ -268,125 +250,6 @@ fn xml(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// One run's log: per-episode columns of train.csv.
-#[derive(Debug, Clone, Default)]
-pub struct TrainLog {
-    /// Episode numbers.
-    pub episode: Vec<f64>,
-    /// Wall-clock seconds of training at the end of the episode.
-    pub wall_s: Vec<f64>,
-    /// Training score per episode.
-    pub score: Vec<f64>,
-    /// Validation rows `(episode, wall_s, [all, best, intermediate, worst])`.
-    pub validation: Vec<(f64, f64, [f64; 4])>,
-}
-
-impl TrainLog {
-    /// Reads a `train.csv` as written by `firefront train`.
-    pub fn read(path: &std::path::Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut lines = text.lines();
-        let header: Vec<&str> =
-            lines.next().with_context(|| format!("{} is empty", path.display()))?.split(',').collect();
-        let col = |name: &str| {
-            header.iter().position(|h| *h == name).with_context(|| format!("{} has no `{name}` column", path.display()))
-        };
-        let (ce, cw, cs) = (col("episode")?, col("wall_s")?, col("score")?);
-        let cv = [col("val_all")?, col("val_best")?, col("val_intermediate")?, col("val_worst")?];
-        let mut log = Self::default();
-        for line in lines {
-            let f: Vec<&str> = line.split(',').collect();
-            let get = |c: usize| f.get(c).and_then(|v| v.parse::<f64>().ok());
-            if let (Some(e), Some(w), Some(s)) = (get(ce), get(cw), get(cs)) {
-                log.episode.push(e);
-                log.wall_s.push(w);
-                log.score.push(s);
-                if let [Some(a), Some(b), Some(i), Some(wo)] = cv.map(get) {
-                    log.validation.push((e, w, [a, b, i, wo]));
-                }
-            }
-        }
-        if log.episode.is_empty() {
-            bail!("{} has no episodes", path.display());
-        }
-        Ok(log)
-    }
-
-    /// The validation row with the lowest All (the first of equals): the network a run keeps
-    /// in `best-model/`.
-    pub fn best_validation(&self) -> Option<(f64, f64, [f64; 4])> {
-        self.validation.iter().copied().fold(None, |best: Option<(f64, f64, [f64; 4])>, v| match best {
-            Some(b) if b.2[0] <= v.2[0] => Some(b),
-            _ => Some(v),
-        })
-    }
-}
-
-/// Moving average over the last `w` values (fewer at the start).
-pub fn moving_average(v: &[f64], w: usize) -> Vec<f64> {
-    let w = w.max(1);
-    let mut out = Vec::with_capacity(v.len());
-    let mut sum = 0.0;
-    for i in 0..v.len() {
-        sum += v[i];
-        if i >= w {
-            sum -= v[i - w];
-        }
-        out.push(sum / (i + 1).min(w) as f64);
-    }
-    out
-}
-
-/// Parses `--reference LABEL=VALUE` options.
-pub fn parse_references(refs: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
-    refs.iter()
-        .map(|r| {
-            let (label, value) =
-                r.split_once('=').with_context(|| format!("--reference `{r}`: expected LABEL=VALUE"))?;
-            Ok((label.to_string(), value.parse::<f64>().with_context(|| format!("--reference `{r}`: bad value"))?))
-        })
-        .collect()
-}
-
-/// Renders the SVG of `firefront plot`: training score (faint), its moving average, validation
-/// All (dots), and the reference lines.
-pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
-    let log = TrainLog::read(&args.log)?;
-    let mut panel = Panel::new(args.title.clone(), "training episode", "score (fire miss, lower is better)");
-    panel.references = parse_references(&args.reference)?;
-    let zip = |ys: &[f64]| log.episode.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
-    panel.lines.push(Line {
-        label: Some("training score (ε-greedy)".into()),
-        points: zip(&log.score),
-        style: LineStyle::Faint,
-        colour: 0,
-    });
-    let avg = moving_average(&log.score, args.window);
-    panel.lines.push(Line {
-        label: Some(format!("moving average over {} episodes", args.window.max(1))),
-        points: zip(&avg),
-        style: LineStyle::Solid,
-        colour: 0,
-    });
-    if !log.validation.is_empty() {
-        let pts = log.validation.iter().map(|v| (v.0, v.2[0])).collect();
-        panel.lines.push(Line {
-            label: Some("validation All (greedy)".into()),
-            points: pts,
-            style: LineStyle::Markers,
-            colour: 1,
-        });
-    }
-    svg(&[panel], (820, 500))
-}
-
-/// Runs `firefront plot`.
-pub fn plot(args: &PlotArgs) -> anyhow::Result<()> {
-    let svg = render_svg(args)?;
-    std::fs::write(&args.out, svg).with_context(|| format!("writing {}", args.out.display()))?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -407,15 +270,5 @@ mod tests {
         assert!(a.starts_with("<svg") && a.trim_end().ends_with("</svg>"));
         assert!(a.contains("<desc>series:\na &amp; b\n(unlabelled 1)\npaper 0.23\na &amp; b\n"), "{}", &a[..300]);
         assert_eq!(a, svg(&[p.clone(), p], (300, 200)).unwrap());
-    }
-
-    #[test]
-    fn moving_average_and_best_validation() {
-        assert_eq!(moving_average(&[1.0, 3.0, 5.0], 2), vec![1.0, 2.0, 4.0]);
-        let log = TrainLog {
-            validation: vec![(1.0, 1.0, [0.5; 4]), (2.0, 2.0, [0.3; 4]), (3.0, 3.0, [0.3; 4])],
-            ..Default::default()
-        };
-        assert_eq!(log.best_validation().unwrap().0, 2.0);
     }
 }

@@ -1,89 +1,25 @@
-//! `firefront report`: evaluates every shipped model and the heuristic on the test seeds and
-//! writes the results page (docs/results.md) with its figures — paper Table 5, Fig. 5
-//! (learning curves), Fig. 6 (fire miss over time) and Fig. 7 (scalability).
-//!
-//! Models are the directories under `--models` holding `config.toml` and `model.safetensors`;
-//! their `config.toml` names the method (`method = "msta"`, `"vdn"`, …), the UAV type and the
-//! team they were trained with. MSTA, VDN and QMIX serve any team size; INDI and JOINT (and a
-//! method this command does not know) only the size they were trained with. A model that cannot
-//! be loaded or evaluated gets no row or point and is listed under "Not evaluated". The
-//! built-in `random` and `still` policies appear in Table 5 as lower baselines.
-//!
-//! One model per method and UAV type represents the method in Figs. 6 and 7: the one with the
-//! lowest best-validation All in its `train.csv` (validation seeds, never the test seeds).
-//! Training wall-clock comes from `train.csv` (`wall_s`) at the shipped network's episode —
-//! the best-validation row, unless the model directory's optional `shipped.toml` says
-//! `episode = E` — and at the run's last row.
-//!
-//! The page is deterministic: evaluations depend only on their seeds, the bootstrap intervals
-//! use a fixed resampling seed, rows are sorted, and nothing about the report run itself (time,
-//! speed, paths outside the arguments) is written.
+//! The results page of `firefront report` as Markdown: Table 5 (with the training-seed rows),
+//! Figs. 5–7 (each an SVG drawn by [`crate::figure`] and a table beside it), the commands that
+//! reproduce every number, and what could not be evaluated.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use anyhow::{Context, Result, bail};
-use clap::Args;
+use anyhow::{Context, Result};
 use firefront_sim::UavKind;
-use firefront_sim::evaluation::{EvalReport, Summary, evaluate};
+use firefront_sim::evaluation::Summary;
 use firefront_sim::seeds::TEST_SEEDS;
-use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, bootstrap_mean_interval, mean, std_dev};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, mean, std_dev};
 
-use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use super::discovery::{Model, serves_any_size};
+use super::jobs::{BASELINES, Job, Outcome, Who};
+use super::{ReportArgs, kind_rank};
 use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
 use crate::paper;
-use crate::train_log::TrainLog;
-
-/// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
-/// learning curves, the fire miss over time and the scalability figure, and the commands that
-/// reproduce each number.
-#[derive(Args, Debug)]
-pub struct ReportArgs {
-    /// Directory of model directories (each with config.toml and model.safetensors).
-    #[arg(long, value_name = "DIR", default_value = "models")]
-    pub models: PathBuf,
-    /// Test episodes per evaluation (seeds --first-seed … --first-seed + N − 1).
-    #[arg(long, value_name = "N", default_value_t = 100)]
-    pub seeds: usize,
-    /// Seed of the first episode; the default is the first test seed, never used in training.
-    #[arg(long, default_value_t = TEST_SEEDS.start)]
-    pub first_seed: u64,
-    /// The Markdown page to write.
-    #[arg(long, value_name = "FILE", default_value = "docs/results.md")]
-    pub out: PathBuf,
-    /// Directory of the figures [default: --out without its extension, e.g. docs/results/].
-    #[arg(long, value_name = "DIR")]
-    pub figures: Option<PathBuf>,
-    /// UAV types to report, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "fixed-wing,multi-copter", value_parser = parse_kind)]
-    pub uav: Vec<UavKind>,
-    /// Team sizes of the scalability figure (Fig. 7), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3,5,7,9")]
-    pub team_sizes: Vec<usize>,
-    /// Bootstrap resamples of the 95 % interval of All.
-    #[arg(long, default_value_t = BOOTSTRAP_RESAMPLES)]
-    pub resamples: usize,
-    /// Worker threads [default: one per core].
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-}
-
-fn parse_kind(s: &str) -> Result<UavKind, String> {
-    s.parse()
-}
 
 /// Methods in the order of the tables; unknown methods come after them, by name.
 const METHOD_ORDER: [&str; 5] = ["msta", "vdn", "qmix", "indi", "joint"];
-
-/// Whether a method's network serves any team size (one network per UAV, shared or copied).
-fn serves_any_size(method: &str) -> bool {
-    matches!(method, "msta" | "vdn" | "qmix")
-}
 
 fn method_rank(method: &str) -> usize {
     METHOD_ORDER.iter().position(|m| *m == method).unwrap_or(METHOD_ORDER.len())
@@ -93,331 +29,16 @@ fn method_label(method: &str) -> String {
     method.to_uppercase()
 }
 
-/// A model directory as found under `--models`.
-#[derive(Debug, Clone)]
-struct Model {
-    name: String,
-    /// The path as given to `eval --policy`.
-    path: PathBuf,
-    method: String,
-    kind: UavKind,
-    trained_agents: usize,
-    eval_agents: usize,
-    /// The config without its seed and run length: models with equal keys differ only in the
-    /// training seed.
-    group_key: String,
-    seed: Option<i64>,
-    log: Option<TrainLog>,
-    /// Episode of the shipped network and where that comes from.
-    shipped_episode: Option<(f64, &'static str)>,
-}
-
-impl Model {
-    fn serves(&self, agents: usize) -> bool {
-        serves_any_size(&self.method) || agents == self.trained_agents
-    }
-
-    fn best_validation_all(&self) -> f64 {
-        self.log.as_ref().and_then(|l| l.best_validation()).map(|v| v.2[0]).unwrap_or(f64::INFINITY)
-    }
-
-    /// `(wall seconds, episode)` at the shipped network and at the run's end.
-    fn wall_clock(&self) -> Option<((f64, f64), (f64, f64))> {
-        let log = self.log.as_ref()?;
-        let end = (*log.wall_s.last()?, *log.episode.last()?);
-        let (e, _) = self.shipped_episode?;
-        let k = log.episode.iter().position(|&x| x == e)?;
-        Some(((log.wall_s[k], e), end))
-    }
-}
-
-fn discover(dir: &Path, problems: &mut Vec<String>) -> Result<Vec<Model>> {
-    let entries =
-        std::fs::read_dir(dir).with_context(|| format!("cannot read the models directory {}", dir.display()))?;
-    let mut names: Vec<String> = entries
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().is_dir())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    let mut models = Vec::new();
-    for name in names {
-        let path = dir.join(&name);
-        if !path.join("config.toml").is_file() || !path.join("model.safetensors").is_file() {
-            continue;
-        }
-        match read_model(&name, &path) {
-            Ok(m) => models.push(m),
-            Err(e) => problems.push(format!("`{}`: {e:#}", path.display())),
-        }
-    }
-    Ok(models)
-}
-
-fn read_model(name: &str, path: &Path) -> Result<Model> {
-    let text = std::fs::read_to_string(path.join("config.toml"))?;
-    let mut v: toml::Table = toml::from_str(&text).context("config.toml is not TOML")?;
-    let get = |v: &toml::Table, keys: &[&str]| -> Option<toml::Value> {
-        let mut cur = v.get(keys[0])?.clone();
-        for k in &keys[1..] {
-            cur = cur.get(k)?.clone();
-        }
-        Some(cur)
-    };
-    let method = get(&v, &["method"]).and_then(|m| m.as_str().map(str::to_lowercase)).unwrap_or_else(|| "msta".into());
-    let kind: UavKind = match get(&v, &["env", "uav", "kind"]) {
-        Some(k) => k.as_str().context("env.uav.kind is not a string")?.parse().map_err(anyhow::Error::msg)?,
-        None => UavKind::FixedWing,
-    };
-    let trained_agents = get(&v, &["env", "uav", "agents"]).and_then(|a| a.as_integer()).unwrap_or(1) as usize;
-    let eval_agents =
-        get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
-    let seed = v.remove("seed").and_then(|s| s.as_integer());
-    // Grouped by the effective config (every default filled in, so a key added to the config
-    // since a model was trained does not split a group), less the seed, the run's length (a
-    // training-seed run may be shorter than the shipped one: each network is its own run's best
-    // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
-    // algorithm, other fp32 rounding and speed).
-    let mut key = match firefront_learn::config::TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
-        Ok(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
-        Err(_) => v.clone(),
-    };
-    key.remove("seed");
-    if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
-        train.remove("episodes");
-        train.remove("threads");
-    }
-    if let Some(dqn) = key.get_mut("dqn").and_then(|t| t.as_table_mut()) {
-        dqn.remove("backend");
-    }
-    let group_key = toml::to_string(&key).unwrap_or_default();
-    let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };
-    let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
-        Ok(t) => {
-            let s: toml::Table = toml::from_str(&t).context("shipped.toml is not TOML")?;
-            Some((
-                s.get("episode").and_then(|e| e.as_integer()).context("shipped.toml needs `episode = E`")? as f64,
-                "shipped.toml",
-            ))
-        }
-        Err(_) => log.as_ref().and_then(|l| l.best_validation()).map(|b| (b.0, "best validation")),
-    };
-    Ok(Model {
-        name: name.to_string(),
-        path: path.to_path_buf(),
-        method,
-        kind,
-        trained_agents,
-        eval_agents,
-        group_key,
-        seed,
-        log,
-        shipped_episode,
-    })
-}
-
-/// What one evaluation runs.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-enum Who {
-    Heuristic,
-    /// A built-in baseline of Table 5 only: `random` or `still`.
-    Baseline(&'static str),
-    Model(usize),
-}
-
-/// The built-in baselines below the heuristic in Table 5.
-const BASELINES: [&str; 2] = ["random", "still"];
-
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-struct Job {
-    kind_rank: usize,
-    who: Who,
-    agents: usize,
-}
-
-struct Outcome {
-    summary: Summary,
-    interval: (f64, f64),
-    fire_miss_mean: Vec<f64>,
-    fire_miss_sd: Vec<f64>,
-    episodes: usize,
-}
-
-fn kind_rank(kind: UavKind) -> usize {
-    match kind {
-        UavKind::FixedWing => 0,
-        UavKind::MultiCopter => 1,
-    }
-}
-
-/// Runs `firefront report`.
-pub fn run(args: &ReportArgs) -> Result<()> {
-    if args.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
-    if args.first_seed.checked_add(args.seeds as u64).is_none() {
-        bail!("--first-seed {} + --seeds {} overflows", args.first_seed, args.seeds);
-    }
-    if args.team_sizes.contains(&0) {
-        bail!("--team-sizes must be at least 1");
-    }
-    let threads = match args.threads {
-        Some(0) => bail!("--threads must be at least 1"),
-        Some(t) => t,
-        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
-    };
-    let mut kinds = args.uav.clone();
-    kinds.sort_by_key(|k| kind_rank(*k));
-    kinds.dedup();
-    let mut sizes = args.team_sizes.clone();
-    sizes.sort();
-    sizes.dedup();
-    let figures = args.figures.clone().unwrap_or_else(|| args.out.with_extension(""));
-    let mut problems = Vec::new();
-    let models = discover(&args.models, &mut problems)?;
-    let reps = representatives(&models);
-
-    // Every evaluation the page needs, once each.
-    let mut jobs = std::collections::BTreeSet::new();
-    for &kind in &kinds {
-        let kr = kind_rank(kind);
-        jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: paper::TABLE5_AGENTS });
-        for b in BASELINES {
-            jobs.insert(Job { kind_rank: kr, who: Who::Baseline(b), agents: paper::TABLE5_AGENTS });
-        }
-        for &n in &sizes {
-            jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: n });
-        }
-        for (i, m) in models.iter().enumerate().filter(|(_, m)| m.kind == kind) {
-            if m.serves(paper::TABLE5_AGENTS) {
-                jobs.insert(Job { kind_rank: kr, who: Who::Model(i), agents: paper::TABLE5_AGENTS });
-            }
-            if reps.contains(&i) && serves_any_size(&m.method) {
-                for &n in &sizes {
-                    jobs.insert(Job { kind_rank: kr, who: Who::Model(i), agents: n });
-                }
-            }
-        }
-    }
-    let jobs: Vec<Job> = jobs.into_iter().collect();
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some((jobs.len() * args.seeds) as u64), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} report [{bar:30}] {pos}/{len} episodes, eta {eta} {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    let seeds: Vec<u64> = (0..args.seeds as u64).map(|k| args.first_seed + k).collect();
-    let mut results: BTreeMap<Job, Outcome> = BTreeMap::new();
-    let mut commands: Vec<String> = Vec::new();
-    for job in &jobs {
-        let kind = kinds.iter().copied().find(|k| kind_rank(*k) == job.kind_rank).expect("a listed kind");
-        let (policy, label) = match &job.who {
-            Who::Heuristic => ("heuristic".to_string(), "heuristic".to_string()),
-            Who::Baseline(b) => (b.to_string(), b.to_string()),
-            Who::Model(i) => (models[*i].path.display().to_string(), models[*i].name.clone()),
-        };
-        bar.set_message(format!("{label}, {} {kind}", job.agents));
-        let command = eval_command(&policy, kind, job.agents, args, !matches!(job.who, Who::Model(_)));
-        match evaluate_job(&policy, kind, job.agents, &seeds, threads, &bar) {
-            Ok(report) => {
-                let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
-                results.insert(
-                    job.clone(),
-                    Outcome {
-                        summary: report.summary,
-                        interval,
-                        fire_miss_mean: report.fire_miss_mean,
-                        fire_miss_sd: report.fire_miss_sd,
-                        episodes: report.scores.len(),
-                    },
-                );
-                commands.push(command);
-            }
-            Err(e) => {
-                bar.inc(args.seeds as u64);
-                problems.push(format!("`{policy}` with {} {kind} UAVs: {e:#}", job.agents));
-            }
-        }
-    }
-    bar.finish_and_clear();
-
-    std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
-    let page =
-        Page { args, kinds: &kinds, sizes: &sizes, models: &models, reps: &reps, results: &results, figures: &figures };
-    let mut md = String::new();
-    page.write(&mut md, &commands, &problems)?;
-    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
-    }
-    std::fs::write(&args.out, md).with_context(|| format!("cannot write {}", args.out.display()))?;
-    eprintln!("wrote {} and its figures in {}", args.out.display(), figures.display());
-    Ok(())
-}
-
-/// The command line of one evaluation, as `firefront eval` runs it.
-fn eval_command(policy: &str, kind: UavKind, agents: usize, args: &ReportArgs, with_uav: bool) -> String {
-    let uav = if with_uav { format!(" --uav {kind}") } else { String::new() };
-    format!(
-        "firefront eval --policy {policy}{uav} --agents {agents} --episodes {} --first-seed {}",
-        args.seeds, args.first_seed
-    )
-}
-
-/// Runs one evaluation; a model that fails to load, refuses the team size or panics gives an
-/// error instead of a result.
-fn evaluate_job(
-    policy: &str,
-    kind: UavKind,
-    agents: usize,
-    seeds: &[u64],
-    threads: usize,
-    bar: &ProgressBar,
-) -> Result<EvalReport> {
-    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None };
-    let run = || -> Result<EvalReport> {
-        let Resolved { config, factory } = resolve_policy(policy, &scenario)?;
-        Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)
-    };
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
-        Ok(r) => r,
-        Err(p) => {
-            let msg = p
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_default();
-            bail!("the evaluation panicked: {msg}")
-        }
-    }
-}
-
-/// Per method and UAV type, the model with the lowest best-validation All (then by name).
-fn representatives(models: &[Model]) -> Vec<usize> {
-    let mut best: BTreeMap<(String, usize), usize> = BTreeMap::new();
-    for (i, m) in models.iter().enumerate() {
-        let key = (m.method.clone(), kind_rank(m.kind));
-        match best.get(&key) {
-            Some(&j) if models[j].best_validation_all() <= m.best_validation_all() => {}
-            _ => {
-                best.insert(key, i);
-            }
-        }
-    }
-    best.into_values().collect()
-}
-
-struct Page<'a> {
-    args: &'a ReportArgs,
-    kinds: &'a [UavKind],
-    sizes: &'a [usize],
-    models: &'a [Model],
-    reps: &'a [usize],
-    results: &'a BTreeMap<Job, Outcome>,
-    figures: &'a Path,
+/// What the page is written from: the report's arguments, the UAV types and team sizes it
+/// covers, the models and their representatives, and the outcome of every evaluation.
+pub struct Page<'a> {
+    pub args: &'a ReportArgs,
+    pub kinds: &'a [UavKind],
+    pub sizes: &'a [usize],
+    pub models: &'a [Model],
+    pub reps: &'a [usize],
+    pub results: &'a BTreeMap<Job, Outcome>,
+    pub figures: &'a Path,
 }
 
 fn f3(x: f64) -> String {
@@ -490,7 +111,7 @@ impl Page<'_> {
         m.path.display().to_string()
     }
 
-    fn write(&self, md: &mut String, commands: &[String], problems: &[String]) -> Result<()> {
+    pub fn write(&self, md: &mut String, commands: &[String], problems: &[String]) -> Result<()> {
         let a = self.args;
         let report_cmd = self.report_command();
         writeln!(md, "# Results")?;

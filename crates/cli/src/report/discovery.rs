@@ -1,0 +1,157 @@
+//! The models of `firefront report`: the model directories under `--models`, what each one's
+//! `config.toml` says (method, UAV type, trained and evaluated team, training seed, and the
+//! config less its seed and run length, which groups runs that differ only in their seed), its
+//! `train.csv` and the episode of its shipped network; and, per method and UAV type, the model
+//! that represents the method in Figs. 6 and 7.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use firefront_sim::UavKind;
+
+use super::kind_rank;
+use crate::train_log::TrainLog;
+
+/// Whether a method's network serves any team size (one network per UAV, shared or copied).
+pub fn serves_any_size(method: &str) -> bool {
+    matches!(method, "msta" | "vdn" | "qmix")
+}
+
+/// A model directory as found under `--models`.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub name: String,
+    /// The path as given to `eval --policy`.
+    pub path: PathBuf,
+    pub method: String,
+    pub kind: UavKind,
+    pub trained_agents: usize,
+    pub eval_agents: usize,
+    /// The config without its seed and run length: models with equal keys differ only in the
+    /// training seed.
+    pub group_key: String,
+    pub seed: Option<i64>,
+    pub log: Option<TrainLog>,
+    /// Episode of the shipped network and where that comes from.
+    pub shipped_episode: Option<(f64, &'static str)>,
+}
+
+impl Model {
+    pub fn serves(&self, agents: usize) -> bool {
+        serves_any_size(&self.method) || agents == self.trained_agents
+    }
+
+    fn best_validation_all(&self) -> f64 {
+        self.log.as_ref().and_then(|l| l.best_validation()).map(|v| v.2[0]).unwrap_or(f64::INFINITY)
+    }
+
+    /// `(wall seconds, episode)` at the shipped network and at the run's end.
+    pub fn wall_clock(&self) -> Option<((f64, f64), (f64, f64))> {
+        let log = self.log.as_ref()?;
+        let end = (*log.wall_s.last()?, *log.episode.last()?);
+        let (e, _) = self.shipped_episode?;
+        let k = log.episode.iter().position(|&x| x == e)?;
+        Some(((log.wall_s[k], e), end))
+    }
+}
+
+pub fn discover(dir: &Path, problems: &mut Vec<String>) -> Result<Vec<Model>> {
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot read the models directory {}", dir.display()))?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut models = Vec::new();
+    for name in names {
+        let path = dir.join(&name);
+        if !path.join("config.toml").is_file() || !path.join("model.safetensors").is_file() {
+            continue;
+        }
+        match read_model(&name, &path) {
+            Ok(m) => models.push(m),
+            Err(e) => problems.push(format!("`{}`: {e:#}", path.display())),
+        }
+    }
+    Ok(models)
+}
+
+fn read_model(name: &str, path: &Path) -> Result<Model> {
+    let text = std::fs::read_to_string(path.join("config.toml"))?;
+    let mut v: toml::Table = toml::from_str(&text).context("config.toml is not TOML")?;
+    let get = |v: &toml::Table, keys: &[&str]| -> Option<toml::Value> {
+        let mut cur = v.get(keys[0])?.clone();
+        for k in &keys[1..] {
+            cur = cur.get(k)?.clone();
+        }
+        Some(cur)
+    };
+    let method = get(&v, &["method"]).and_then(|m| m.as_str().map(str::to_lowercase)).unwrap_or_else(|| "msta".into());
+    let kind: UavKind = match get(&v, &["env", "uav", "kind"]) {
+        Some(k) => k.as_str().context("env.uav.kind is not a string")?.parse().map_err(anyhow::Error::msg)?,
+        None => UavKind::FixedWing,
+    };
+    let trained_agents = get(&v, &["env", "uav", "agents"]).and_then(|a| a.as_integer()).unwrap_or(1) as usize;
+    let eval_agents =
+        get(&v, &["train", "eval_agents"]).and_then(|a| a.as_integer()).unwrap_or(trained_agents as i64) as usize;
+    let seed = v.remove("seed").and_then(|s| s.as_integer());
+    // Grouped by the effective config (every default filled in, so a key added to the config
+    // since a model was trained does not split a group), less the seed, the run's length (a
+    // training-seed run may be shorter than the shipped one: each network is its own run's best
+    // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
+    // algorithm, other fp32 rounding and speed).
+    let mut key = match firefront_learn::config::TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
+        Ok(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
+        Err(_) => v.clone(),
+    };
+    key.remove("seed");
+    if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
+        train.remove("episodes");
+        train.remove("threads");
+    }
+    if let Some(dqn) = key.get_mut("dqn").and_then(|t| t.as_table_mut()) {
+        dqn.remove("backend");
+    }
+    let group_key = toml::to_string(&key).unwrap_or_default();
+    let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };
+    let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
+        Ok(t) => {
+            let s: toml::Table = toml::from_str(&t).context("shipped.toml is not TOML")?;
+            Some((
+                s.get("episode").and_then(|e| e.as_integer()).context("shipped.toml needs `episode = E`")? as f64,
+                "shipped.toml",
+            ))
+        }
+        Err(_) => log.as_ref().and_then(|l| l.best_validation()).map(|b| (b.0, "best validation")),
+    };
+    Ok(Model {
+        name: name.to_string(),
+        path: path.to_path_buf(),
+        method,
+        kind,
+        trained_agents,
+        eval_agents,
+        group_key,
+        seed,
+        log,
+        shipped_episode,
+    })
+}
+
+/// Per method and UAV type, the model with the lowest best-validation All (then by name).
+pub fn representatives(models: &[Model]) -> Vec<usize> {
+    let mut best: BTreeMap<(String, usize), usize> = BTreeMap::new();
+    for (i, m) in models.iter().enumerate() {
+        let key = (m.method.clone(), kind_rank(m.kind));
+        match best.get(&key) {
+            Some(&j) if models[j].best_validation_all() <= m.best_validation_all() => {}
+            _ => {
+                best.insert(key, i);
+            }
+        }
+    }
+    best.into_values().collect()
+}

@@ -1,0 +1,133 @@
+//! `firefront report`: evaluates every shipped model and the heuristic on the test seeds and
+//! writes the results page (docs/results.md) with its figures — paper Table 5, Fig. 5
+//! (learning curves), Fig. 6 (fire miss over time) and Fig. 7 (scalability).
+//!
+//! Models are the directories under `--models` holding `config.toml` and `model.safetensors`;
+//! their `config.toml` names the method (`method = "msta"`, `"vdn"`, …), the UAV type and the
+//! team they were trained with. MSTA, VDN and QMIX serve any team size; INDI and JOINT (and a
+//! method this command does not know) only the size they were trained with. A model that cannot
+//! be loaded or evaluated gets no row or point and is listed under "Not evaluated". The
+//! built-in `random` and `still` policies appear in Table 5 as lower baselines.
+//!
+//! One model per method and UAV type represents the method in Figs. 6 and 7: the one with the
+//! lowest best-validation All in its `train.csv` (validation seeds, never the test seeds).
+//! Training wall-clock comes from `train.csv` (`wall_s`) at the shipped network's episode —
+//! the best-validation row, unless the model directory's optional `shipped.toml` says
+//! `episode = E` — and at the run's last row.
+//!
+//! The page is deterministic: evaluations depend only on their seeds, the bootstrap intervals
+//! use a fixed resampling seed, rows are sorted, and nothing about the report run itself (time,
+//! speed, paths outside the arguments) is written.
+//!
+//! | file | what |
+//! |---|---|
+//! | [`discovery`] | the model directories under `--models`, and the model that represents each method |
+//! | [`jobs`] | the evaluations the page needs, each run once, and the `firefront eval` command of each |
+//! | [`page`] | the Markdown page and its figures |
+
+mod discovery;
+mod jobs;
+mod page;
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use firefront_sim::UavKind;
+use firefront_sim::seeds::TEST_SEEDS;
+use firefront_sim::stats::BOOTSTRAP_RESAMPLES;
+
+use self::discovery::{discover, representatives};
+use self::page::Page;
+
+/// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
+/// learning curves, the fire miss over time and the scalability figure, and the commands that
+/// reproduce each number.
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Directory of model directories (each with config.toml and model.safetensors).
+    #[arg(long, value_name = "DIR", default_value = "models")]
+    pub models: PathBuf,
+    /// Test episodes per evaluation (seeds --first-seed … --first-seed + N − 1).
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub seeds: usize,
+    /// Seed of the first episode; the default is the first test seed, never used in training.
+    #[arg(long, default_value_t = TEST_SEEDS.start)]
+    pub first_seed: u64,
+    /// The Markdown page to write.
+    #[arg(long, value_name = "FILE", default_value = "docs/results.md")]
+    pub out: PathBuf,
+    /// Directory of the figures [default: --out without its extension, e.g. docs/results/].
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// UAV types to report, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "fixed-wing,multi-copter", value_parser = parse_kind)]
+    pub uav: Vec<UavKind>,
+    /// Team sizes of the scalability figure (Fig. 7), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,5,7,9")]
+    pub team_sizes: Vec<usize>,
+    /// Bootstrap resamples of the 95 % interval of All.
+    #[arg(long, default_value_t = BOOTSTRAP_RESAMPLES)]
+    pub resamples: usize,
+    /// Worker threads [default: one per core].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn parse_kind(s: &str) -> Result<UavKind, String> {
+    s.parse()
+}
+
+/// The order of the UAV types in the jobs and on the page.
+fn kind_rank(kind: UavKind) -> usize {
+    match kind {
+        UavKind::FixedWing => 0,
+        UavKind::MultiCopter => 1,
+    }
+}
+
+/// Runs `firefront report`.
+pub fn run(args: &ReportArgs) -> Result<()> {
+    if args.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    if args.first_seed.checked_add(args.seeds as u64).is_none() {
+        bail!("--first-seed {} + --seeds {} overflows", args.first_seed, args.seeds);
+    }
+    if args.team_sizes.contains(&0) {
+        bail!("--team-sizes must be at least 1");
+    }
+    let threads = match args.threads {
+        Some(0) => bail!("--threads must be at least 1"),
+        Some(t) => t,
+        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    };
+    let mut kinds = args.uav.clone();
+    kinds.sort_by_key(|k| kind_rank(*k));
+    kinds.dedup();
+    let mut sizes = args.team_sizes.clone();
+    sizes.sort();
+    sizes.dedup();
+    let figures = args.figures.clone().unwrap_or_else(|| args.out.with_extension(""));
+    let mut problems = Vec::new();
+    let models = discover(&args.models, &mut problems)?;
+    let reps = representatives(&models);
+
+    let jobs = jobs::plan(&kinds, &sizes, &models, &reps);
+    let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, &mut problems);
+
+    std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
+    let page =
+        Page { args, kinds: &kinds, sizes: &sizes, models: &models, reps: &reps, results: &results, figures: &figures };
+    let mut md = String::new();
+    page.write(&mut md, &commands, &problems)?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+    }
+    std::fs::write(&args.out, md).with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!("wrote {} and its figures in {}", args.out.display(), figures.display());
+    Ok(())
+}

@@ -23,7 +23,8 @@ pub struct ScenarioArgs {
     pub env_config: Option<PathBuf>,
 }
 
-fn parse_kind(s: &str) -> Result<UavKind, String> {
+/// Parses a UAV type (`fixed-wing`, `multi-copter`) as clap's `value_parser` wants it.
+pub fn parse_kind(s: &str) -> Result<UavKind, String> {
     s.parse()
 }
 

@@ -8,14 +8,22 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use firefront_learn::Method;
+use firefront_learn::config::TrainConfig;
 use firefront_sim::UavKind;
 
 use super::kind_rank;
 use crate::train_log::TrainLog;
 
-/// Whether a method's network serves any team size (one network per UAV, shared or copied).
+/// The method a config names, if this build knows it (a model directory may come from another).
+pub fn known_method(name: &str) -> Option<Method> {
+    Method::ALL.into_iter().find(|m| m.name() == name)
+}
+
+/// Whether a method's network serves any team size (one network per UAV, shared or copied);
+/// a method this build does not know is taken to serve only the team it was trained with.
 pub fn serves_any_size(method: &str) -> bool {
-    matches!(method, "msta" | "vdn" | "qmix")
+    known_method(method).is_some_and(|m| m.parts().any_team_size)
 }
 
 /// A model directory as found under `--models`.
@@ -89,7 +97,10 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
         }
         Some(cur)
     };
-    let method = get(&v, &["method"]).and_then(|m| m.as_str().map(str::to_lowercase)).unwrap_or_else(|| "msta".into());
+    // A config without `method` trains the default config's (serde fills in every missing key).
+    let method = get(&v, &["method"])
+        .and_then(|m| m.as_str().map(str::to_lowercase))
+        .unwrap_or_else(|| TrainConfig::default().method.name().into());
     let kind: UavKind = match get(&v, &["env", "uav", "kind"]) {
         Some(k) => k.as_str().context("env.uav.kind is not a string")?.parse().map_err(anyhow::Error::msg)?,
         None => UavKind::FixedWing,
@@ -103,7 +114,7 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     // training-seed run may be shorter than the shipped one: each network is its own run's best
     // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
     // algorithm, other fp32 rounding and speed).
-    let mut key = match firefront_learn::config::TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
+    let mut key = match TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
         Ok(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
         Err(_) => v.clone(),
     };

@@ -39,6 +39,13 @@ use firefront_sim::stats::BOOTSTRAP_RESAMPLES;
 
 use self::discovery::{discover, representatives};
 use self::page::Page;
+use crate::common::parse_kind;
+
+/// `--uav`'s default; the page's command line leaves out a `--uav` equal to it.
+const DEFAULT_UAV: &str = "fixed-wing,multi-copter";
+
+/// `--team-sizes`' default; the page's command line leaves out `--team-sizes` equal to it.
+const DEFAULT_TEAM_SIZES: &str = "1,2,3,5,7,9";
 
 /// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
 /// learning curves, the fire miss over time and the scalability figure, and the commands that
@@ -61,10 +68,10 @@ pub struct ReportArgs {
     #[arg(long, value_name = "DIR")]
     pub figures: Option<PathBuf>,
     /// UAV types to report, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "fixed-wing,multi-copter", value_parser = parse_kind)]
+    #[arg(long, value_delimiter = ',', default_value = DEFAULT_UAV, value_parser = parse_kind)]
     pub uav: Vec<UavKind>,
     /// Team sizes of the scalability figure (Fig. 7), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3,5,7,9")]
+    #[arg(long, value_delimiter = ',', default_value = DEFAULT_TEAM_SIZES)]
     pub team_sizes: Vec<usize>,
     /// Bootstrap resamples of the 95 % interval of All.
     #[arg(long, default_value_t = BOOTSTRAP_RESAMPLES)]
@@ -75,10 +82,6 @@ pub struct ReportArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-}
-
-fn parse_kind(s: &str) -> Result<UavKind, String> {
-    s.parse()
 }
 
 /// The order of the UAV types in the jobs and on the page.

@@ -7,22 +7,26 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use firefront_learn::Method;
 use firefront_sim::UavKind;
 use firefront_sim::evaluation::Summary;
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, mean, std_dev};
 
-use super::discovery::{Model, serves_any_size};
+use super::discovery::{Model, known_method, serves_any_size};
 use super::jobs::{BASELINES, Job, Outcome, Who};
-use super::{ReportArgs, kind_rank};
+use super::{DEFAULT_TEAM_SIZES, DEFAULT_UAV, ReportArgs, kind_rank};
 use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
 use crate::paper;
 
-/// Methods in the order of the tables; unknown methods come after them, by name.
-const METHOD_ORDER: [&str; 5] = ["msta", "vdn", "qmix", "indi", "joint"];
+/// Methods in the order of the tables; unknown methods come after them, by name. Not
+/// [`Method::ALL`]'s order (Table 3's, then QMIX) on purpose: MSTA, then the team methods
+/// whose network serves any team size (those of Fig. 7), then those bound to their trained
+/// team. Kept as data so that the page keeps its row order; the names come from the table.
+const METHOD_ORDER: [Method; 5] = [Method::Msta, Method::Vdn, Method::Qmix, Method::Indi, Method::Joint];
 
 fn method_rank(method: &str) -> usize {
-    METHOD_ORDER.iter().position(|m| *m == method).unwrap_or(METHOD_ORDER.len())
+    METHOD_ORDER.iter().position(|m| m.name() == method).unwrap_or(METHOD_ORDER.len())
 }
 
 fn method_label(method: &str) -> String {
@@ -175,11 +179,11 @@ impl Page<'_> {
             let _ = write!(c, " --figures {}", f.display());
         }
         let kinds: Vec<String> = self.kinds.iter().map(|k| k.to_string()).collect();
-        if kinds != ["fixed-wing", "multi-copter"] {
+        if kinds.join(",") != DEFAULT_UAV {
             let _ = write!(c, " --uav {}", kinds.join(","));
         }
         let sizes: Vec<String> = self.sizes.iter().map(|n| n.to_string()).collect();
-        if sizes != ["1", "2", "3", "5", "7", "9"] {
+        if sizes.join(",") != DEFAULT_TEAM_SIZES {
             let _ = write!(c, " --team-sizes {}", sizes.join(","));
         }
         if a.resamples != BOOTSTRAP_RESAMPLES {
@@ -197,8 +201,8 @@ impl Page<'_> {
             "All / Best (mean of the best 10 %) / Interm. (middle 80 %) / Worst (worst 10 %) of the score, with the 95 % \
              bootstrap interval of All, the paper's Table 5 row of the method, and the training wall-clock to the shipped \
              network and of the whole run, read from the model's `train.csv` (the paper: {} for MSTA, {} for the team methods).",
-            paper::training_time("msta"),
-            paper::training_time("vdn")
+            paper::training_time(Method::Msta.name()),
+            paper::training_time(Method::Vdn.name())
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
@@ -227,7 +231,9 @@ impl Page<'_> {
                     None => "—".into(),
                 };
                 let [al, b, im, w] = row4(&o.summary);
-                let trained = if m.trained_agents == n || m.method == "msta" {
+                // A method that trains one UAV alone deploys N copies of it: no "trained with" note.
+                let alone = known_method(&m.method).is_some_and(|k| k.parts().trains_alone);
+                let trained = if m.trained_agents == n || alone {
                     String::new()
                 } else {
                     format!(", trained with {}", m.trained_agents)
@@ -408,7 +414,7 @@ impl Page<'_> {
             refs.push(("heuristic".to_string(), (o.summary.all * 1000.0).round() / 1000.0));
         }
         for (method, k, r) in paper::TABLE5.iter() {
-            if *k == kind && matches!(*method, "MSTA" | "VDN") {
+            if *k == kind && [Method::Msta, Method::Vdn].iter().any(|m| method.eq_ignore_ascii_case(m.name())) {
                 refs.push((format!("paper {method}"), r[0]));
             }
         }
@@ -528,5 +534,17 @@ impl Page<'_> {
             self.figure_section(md, 7, kind, &[panel], (820, 480), (&header, &rows))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_order_ranks_every_method_once() {
+        let mut ranks: Vec<usize> = Method::ALL.iter().map(|m| method_rank(m.name())).collect();
+        ranks.sort();
+        assert_eq!(ranks, (0..Method::ALL.len()).collect::<Vec<_>>());
     }
 }

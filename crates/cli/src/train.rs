@@ -1,8 +1,8 @@
 //! `firefront train`: the command line of a training run, and its progress bar on stderr.
 //!
 //! The run itself — config, output directory, checkpoints, logs, `--resume` — is
-//! [`firefront_learn::train`], whose module documents what it writes; this file only turns the
-//! command line into its [`TrainOptions`] and draws its [`Progress`] with indicatif.
+//! [`firefront_learn::train()`], whose module documents what it writes; this file only turns
+//! the command line into its [`TrainOptions`] and draws its [`Progress`] with indicatif.
 
 use std::path::PathBuf;
 

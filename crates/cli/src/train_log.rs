@@ -1,5 +1,5 @@
 //! A run's log as `firefront plot` and `firefront report` read it: the per-episode columns of
-//! the `train.csv` that [`firefront_learn::train`] writes (episode, wall-clock, training score,
+//! the `train.csv` that [`firefront_learn::train()`] writes (episode, wall-clock, training score,
 //! validation All / Best / Intermediate / Worst), and the run's best validation row.
 
 use anyhow::{Context, bail};

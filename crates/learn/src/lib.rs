@@ -24,7 +24,7 @@
 //! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
 //! | [`lock`] | the run directory's single-writer lock |
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
-//! | [`train`] | a training run, as `firefront train` runs it: [`TrainOptions`] in, [`Progress`] out |
+//! | [`mod@train`] | a training run, as `firefront train` runs it: [`TrainOptions`] in, [`Progress`] out |
 //! | [`tfevents`] | TensorBoard event files |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with

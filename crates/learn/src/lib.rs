@@ -12,8 +12,8 @@
 //! | [`net`] | the Q-network: one description, libtorch's and the native implementation |
 //! | [`backend`] | the one interface to a learner unit's networks and optimiser, on libtorch or native |
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
-//! | [`train`] | `firefront train`'s loop: checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
+//! | [`mod@train`] | a training run, as `firefront train` runs it ([`TrainOptions`] in, [`Progress`] out): checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`config`], [`presets`], [`error`] | the TOML training config (paper preset as default), its presets, errors |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
@@ -25,7 +25,6 @@ pub mod dqn;
 pub mod error;
 pub mod method;
 pub mod net;
-pub mod plot;
 pub mod policy;
 pub mod presets;
 pub mod replay;
@@ -34,7 +33,6 @@ pub mod train;
 pub use config::TrainConfig;
 pub use error::LearnError;
 pub use method::Method;
-pub use plot::{PlotArgs, plot};
 pub use policy::{QPolicy, load_policy, model_serves};
 pub use tch::Device;
-pub use train::{TrainArgs, parse_device, set_threads, train};
+pub use train::{NoProgress, Progress, TrainOptions, parse_device, set_threads, train};

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what Firefront needs beyond Rust into a project-local virtual environment `.venv`:
 # PyTorch 2.13.0 (whose libtorch the learner links through tch 0.26; newer wheels break tch 0.26),
-# the Python test tools, and the training libraries whose recipes docs/python.md gives and
+# the Python build and test tools (maturin, pytest, and ruff, pinned because its findings change
+# between versions), and the training libraries whose recipes docs/python.md gives and
 # python/tests runs (Stable-Baselines3, SuperSuit, Ray with RLlib; Ray also runs the sweeps of
 # `python -m firefront.sweep`). Every install after torch's goes through scripts/constraints.txt,
 # so pip never replaces torch, Gymnasium or PettingZoo. Idempotent: a second run only checks.
@@ -19,9 +20,12 @@ if [ "${have_torch%%+*}" != "2.13.0" ]; then
   echo "setup: installing torch==2.13.0 into $venv (about 2.8 GB, once)" >&2
   "$venv/bin/pip" install --quiet "torch==2.13.0"
 fi
-if ! "$venv/bin/python" -c 'import maturin, pytest, pettingzoo, gymnasium, numpy' 2>/dev/null; then
+ruff_version=0.17.5
+if ! "$venv/bin/python" -c 'import maturin, pytest, pettingzoo, gymnasium, numpy' 2>/dev/null ||
+  [ "$("$venv/bin/ruff" --version 2>/dev/null)" != "ruff $ruff_version" ]; then
   echo "setup: installing the Python build and test tools into $venv" >&2
-  "$venv/bin/pip" install --quiet -c "$root/scripts/constraints.txt" "maturin>=1.9,<2" "pytest>=8" "numpy>=1.26" "pettingzoo==1.27.*" "gymnasium==1.4.*"
+  "$venv/bin/pip" install --quiet -c "$root/scripts/constraints.txt" "maturin>=1.9,<2" "pytest>=8" "ruff==$ruff_version" \
+    "numpy>=1.26" "pettingzoo==1.27.*" "gymnasium==1.4.*"
 fi
 # ray[rllib] pins gymnasium==1.2.2, which the package's gymnasium 1.4 rules out: install Ray with
 # its Tune extra and RLlib's other requirements (those of ray 2.61.0's `rllib` extra) by name.

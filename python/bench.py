@@ -78,8 +78,14 @@ def main() -> None:
     cfg = config_json(uav="fixed-wing", agents=3)
 
     single = rng.integers(0, 2, size=(args.steps, 3))
-    py, rust = fastest(args.repeat, lambda: parallel_seconds(args.steps, args.seed, single), lambda: _firefront.bench_env(cfg, args.seed, single))
-    print(f"parallel_env  : {args.steps / py:9.0f} steps/s   Rust Env     : {args.steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}")
+    py, rust = fastest(
+        args.repeat,
+        lambda: parallel_seconds(args.steps, args.seed, single),
+        lambda: _firefront.bench_env(cfg, args.seed, single),
+    )
+    print(
+        f"parallel_env  : {args.steps / py:9.0f} steps/s   Rust Env     : {args.steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}"
+    )
 
     batch = rng.integers(0, 2, size=(args.batch_steps, args.envs, 3))
     flat = batch.reshape(args.batch_steps, -1)
@@ -89,7 +95,9 @@ def main() -> None:
         lambda: _firefront.bench_batch(cfg, args.envs, args.threads, args.seed, flat),
     )
     team_steps = args.batch_steps * args.envs
-    print(f"vector_env({args.envs}) : {team_steps / py:9.0f} steps/s   Rust EnvBatch: {team_steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}")
+    print(
+        f"vector_env({args.envs}) : {team_steps / py:9.0f} steps/s   Rust EnvBatch: {team_steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}"
+    )
 
 
 if __name__ == "__main__":

@@ -57,7 +57,9 @@ def gym_env(uav: str = "fixed-wing", **config: Any) -> FirefrontEnv:
     return FirefrontEnv(uav=uav, **config)
 
 
-def vector_env(num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, **config: Any) -> FirefrontVectorEnv:
+def vector_env(
+    num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, **config: Any
+) -> FirefrontVectorEnv:
     """``num_envs`` environments as a Gymnasium ``VectorEnv``, stepped in parallel in Rust."""
     return FirefrontVectorEnv(num_envs=num_envs, uav=uav, agents=agents, threads=threads, **config)
 

@@ -44,7 +44,15 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
 
     metadata = {"render_modes": ["rgb_array"], "name": "firefront_v0", "is_parallelizable": True, "render_fps": 2}
 
-    def __init__(self, uav: str = "fixed-wing", agents: int = 3, render_mode: str | None = None, render_scale: int = 4, obs_format: str = "dict", **config: Any):
+    def __init__(
+        self,
+        uav: str = "fixed-wing",
+        agents: int = 3,
+        render_mode: str | None = None,
+        render_scale: int = 4,
+        obs_format: str = "dict",
+        **config: Any,
+    ):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self._config_json = config_json(uav=uav, agents=agents, **config)
@@ -115,7 +123,9 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
             except TypeError:
                 raise ValueError(f"the action of {a} must be an integer, got {value!r}") from None
             if not 0 <= action < self._n_actions:
-                raise ValueError(f"action {action} of {a} is out of range: a {self.kind} UAV has actions 0..{self._n_actions}")
+                raise ValueError(
+                    f"action {action} of {a} is out of range: a {self.kind} UAV has actions 0..{self._n_actions}"
+                )
             joint.append(action)
         return joint
 
@@ -130,7 +140,9 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         rewards = dict.fromkeys(agents, float(reward))
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, truncated)
-        infos = {a: {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed} for a in agents}
+        infos = {
+            a: {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed} for a in agents
+        }
         if truncated:
             self.agents = []
         return observations, rewards, terminations, truncations, infos

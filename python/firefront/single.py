@@ -33,9 +33,18 @@ class FirefrontEnv(Replayable, gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, uav: str = "fixed-wing", render_mode: str | None = None, render_scale: int = 4, obs_format: str = "dict", **config: Any):
+    def __init__(
+        self,
+        uav: str = "fixed-wing",
+        render_mode: str | None = None,
+        render_scale: int = 4,
+        obs_format: str = "dict",
+        **config: Any,
+    ):
         if config.get("agents", 1) != 1:
-            raise ValueError(f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams")
+            raise ValueError(
+                f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams"
+            )
         config.pop("agents", None)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")

@@ -40,6 +40,7 @@ from gymnasium import spaces
 #: The accepted values of the ``obs_format`` keyword, the default first.
 OBS_FORMATS = ("dict", "flat", "image")
 
+
 def _reach(cfg: dict[str, Any]) -> tuple[float, float]:
     """Lowest and highest coordinate offset a UAV can reach outside the grid, in cells."""
     u, e = cfg["uav"], cfg["episode"]
@@ -76,7 +77,9 @@ def observation_space(cfg: dict[str, Any], lead: tuple[int, ...] = ()) -> spaces
     return spaces.Dict(
         {
             "image": spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, channels, size, size), np.float32),
-            "vector": spaces.Box(np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32),
+            "vector": spaces.Box(
+                np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32
+            ),
         }
     )
 
@@ -101,7 +104,9 @@ class Layout:
 
     def __init__(self, cfg: dict[str, Any], obs_format: str = "dict", lead: tuple[int, ...] = ()):
         if obs_format not in OBS_FORMATS:
-            raise ValueError(f"unknown obs_format {obs_format!r}; accepted: {', '.join(map(repr, OBS_FORMATS))} (default 'dict')")
+            raise ValueError(
+                f"unknown obs_format {obs_format!r}; accepted: {', '.join(map(repr, OBS_FORMATS))} (default 'dict')"
+            )
         self.name = obs_format
         o = cfg["observation"]
         self._channels, self._size = 2 * len(o["scales"]), o["size"]
@@ -116,7 +121,9 @@ class Layout:
             low = np.concatenate([np.zeros(c * s * s, np.float32), self._low])
             high = np.concatenate([np.ones(c * s * s, np.float32), high])
             shape = (*lead, low.size)
-            self.space = spaces.Box(np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32)
+            self.space = spaces.Box(
+                np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32
+            )
         else:
             self.space = spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, s, s, c + v), np.float32)
 

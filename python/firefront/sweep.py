@@ -189,9 +189,13 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         try:
             name = pattern.format(**point)
         except (KeyError, IndexError, ValueError) as e:
-            raise SweepError(f"`name` {pattern!r} is not a pattern of {{method}}, {{uav}}, {{agents}}, {{seed}}: {e}") from None
+            raise SweepError(
+                f"`name` {pattern!r} is not a pattern of {{method}}, {{uav}}, {{agents}}, {{seed}}: {e}"
+            ) from None
         if name in names or not re.fullmatch(r"[A-Za-z0-9_.=+-]+", name):
-            raise SweepError(f"`name` {pattern!r} gives {'the same name twice' if name in names else 'a bad folder name'}: {name!r}")
+            raise SweepError(
+                f"`name` {pattern!r} gives {'the same name twice' if name in names else 'a bad folder name'}: {name!r}"
+            )
         names.add(name)
         cfg = json.loads(json.dumps(base))  # a deep copy
         cfg["method"], cfg["seed"] = point["method"], point["seed"]
@@ -203,7 +207,11 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     bad = set(ev) - {"episodes", "first_seed", "threads"}
     if bad:
         raise SweepError(f"{sweep_path}: unknown eval key(s) {sorted(bad)}; valid: episodes, first_seed, threads")
-    settings = {"episodes": ev.get("episodes", 100), "first_seed": ev.get("first_seed", FIRST_TEST_SEED), "threads": ev.get("threads")}
+    settings = {
+        "episodes": ev.get("episodes", 100),
+        "first_seed": ev.get("first_seed", FIRST_TEST_SEED),
+        "threads": ev.get("threads"),
+    }
     for key, least in (("episodes", 1), ("first_seed", 0), ("threads", 1)):
         v = settings[key]
         if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < least):
@@ -235,7 +243,7 @@ def _parent_death_signal() -> Any:
 
 
 def _run_logged(cmd: list[str], log: Path, stdout: Path | None = None) -> int:
-    with open(log, "a") as err, (open(stdout, "w") if stdout else open(os.devnull, "w")) as out:
+    with open(log, "a") as err, open(stdout, "w") if stdout else open(os.devnull, "w") as out:
         err.write(f"$ {' '.join(cmd)}\n")
         err.flush()
         env = {**os.environ, "NO_COLOR": "1"}  # plain log files, no terminal colours
@@ -272,13 +280,32 @@ def run_one(run: dict[str, Any], settings: dict[str, Any], out: str, firefront: 
         return {**row, "status": f"failed: firefront train exited with {code} (see {folder / 'train.log'})"}
     model = folder / ("best-model" if (folder / "best-model").is_dir() else "model")
     threads = settings["threads"] or threads_of(run)
-    cmd = [firefront, "eval", "--policy", str(model), "--agents", str(run["agents"]), "--env-config", str(folder / "env.toml")]
-    cmd += ["--episodes", str(settings["episodes"]), "--first-seed", str(settings["first_seed"]), "--threads", str(threads), "--json"]
+    cmd = [
+        firefront,
+        "eval",
+        "--policy",
+        str(model),
+        "--agents",
+        str(run["agents"]),
+        "--env-config",
+        str(folder / "env.toml"),
+    ]
+    cmd += [
+        "--episodes",
+        str(settings["episodes"]),
+        "--first-seed",
+        str(settings["first_seed"]),
+        "--threads",
+        str(threads),
+        "--json",
+    ]
     code = _run_logged(cmd, folder / "eval.log", stdout=folder / "test.json")
     if code != 0:
         return {**row, "status": f"failed: firefront eval exited with {code} (see {folder / 'eval.log'})"}
     summary = json.loads((folder / "test.json").read_text())["summary"]
-    row.update({f"test_{k}": summary[k] for k in ("all", "best", "intermediate", "worst")}, model=model.name, status="done")
+    row.update(
+        {f"test_{k}": summary[k] for k in ("all", "best", "intermediate", "worst")}, model=model.name, status="done"
+    )
     tmp = folder / "result.json.tmp"
     tmp.write_text(json.dumps(row, indent=1))
     tmp.replace(folder / "result.json")  # atomic: a run with result.json is finished
@@ -302,7 +329,20 @@ def write_summary(out: Path, rows: list[dict[str, Any]]) -> None:
             return "–" if math.isnan(v) else f"{v:.3f}"
         return "–" if v is None else str(v)
 
-    head = ["run", "method", "UAV", "UAVs", "seed", "episodes", "validation All", "test All", "Best", "Interm.", "Worst", "status"]
+    head = [
+        "run",
+        "method",
+        "UAV",
+        "UAVs",
+        "seed",
+        "episodes",
+        "validation All",
+        "test All",
+        "Best",
+        "Interm.",
+        "Worst",
+        "status",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(cell(r.get(c)) for c in COLUMNS) + " |" for r in rows]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
@@ -317,17 +357,31 @@ def _find_firefront(given: str | None) -> str:
             return str(Path(candidate).resolve())
     if given:
         raise SweepError(f"--firefront {given}: no such executable")
-    raise SweepError("cannot find the firefront binary: build it (scripts/firefront --version) and pass --firefront target/release/firefront, or set $FIREFRONT")
+    raise SweepError(
+        "cannot find the firefront binary: build it (scripts/firefront --version) and pass --firefront target/release/firefront, or set $FIREFRONT"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m firefront.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--config", required=True, type=Path, help="the sweep config (TOML): base training config, grid, override, eval")
+    p = argparse.ArgumentParser(
+        prog="python -m firefront.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--config", required=True, type=Path, help="the sweep config (TOML): base training config, grid, override, eval"
+    )
     p.add_argument("--out", required=True, type=Path, help="output folder: one folder per run, summary.md, summary.csv")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in OUT: skip finished runs, resume the others")
-    p.add_argument("--address", help="Ray cluster to run on (e.g. 10.0.0.1:6379, or 'auto'); default: a local Ray started for the sweep")
+    p.add_argument(
+        "--resume", action="store_true", help="continue the sweep in OUT: skip finished runs, resume the others"
+    )
+    p.add_argument(
+        "--address",
+        help="Ray cluster to run on (e.g. 10.0.0.1:6379, or 'auto'); default: a local Ray started for the sweep",
+    )
     p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray [default: all cores]; ignored with --address")
-    p.add_argument("--firefront", help="the firefront binary [default: $FIREFRONT, then firefront on PATH, then target/release/firefront]")
+    p.add_argument(
+        "--firefront",
+        help="the firefront binary [default: $FIREFRONT, then firefront on PATH, then target/release/firefront]",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the runs and their CPUs, run nothing")
     args = p.parse_args(argv)
     try:
@@ -337,11 +391,15 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out.resolve()
         taken = [r["name"] for r in runs if (out / r["name"]).exists()]
         if taken and not args.resume:
-            raise SweepError(f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): pass --resume to continue it, or choose another --out")
+            raise SweepError(
+                f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): pass --resume to continue it, or choose another --out"
+            )
         for r in runs:  # a run already started must keep its config
             old = out / r["name"] / "run.toml"
             if old.is_file() and old.read_text() != to_toml(r["config"]):
-                raise SweepError(f"the config of run {r['name']} differs from the one it was started with ({old}): use the same sweep config, or another --out")
+                raise SweepError(
+                    f"the config of run {r['name']} differs from the one it was started with ({old}): use the same sweep config, or another --out"
+                )
         if args.dry_run:
             for r in runs:
                 print(f"{r['name']}: {threads_of(r)} CPU(s)")
@@ -367,15 +425,23 @@ def main(argv: list[str] | None = None) -> int:
         else:
             ray.init(num_cpus=args.num_cpus, include_dashboard=False)
         task = ray.remote(run_one)
-        pending = {task.options(num_cpus=threads_of(r), max_retries=1).remote(r, settings, str(out), firefront): r for r in todo}
+        pending = {
+            task.options(num_cpus=threads_of(r), max_retries=1).remote(r, settings, str(out), firefront): r
+            for r in todo
+        }
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             r = pending.pop(ready[0])
             try:
                 results[r["name"]] = ray.get(ready[0])
             except Exception as e:  # a task that Ray could not run: the row says why
-                results[r["name"]] = {k: r[k] for k in ("name", *AXES)} | {"status": f"failed: {type(e).__name__}: {e}".splitlines()[0]}
-            print(f"sweep: {r['name']}: {results[r['name']]['status']} ({len(runs) - len(pending)}/{len(runs)})", file=sys.stderr)
+                results[r["name"]] = {k: r[k] for k in ("name", *AXES)} | {
+                    "status": f"failed: {type(e).__name__}: {e}".splitlines()[0]
+                }
+            print(
+                f"sweep: {r['name']}: {results[r['name']]['status']} ({len(runs) - len(pending)}/{len(runs)})",
+                file=sys.stderr,
+            )
             write_summary(out, [results[x["name"]] for x in runs if x["name"] in results])
     rows = [results[r["name"]] for r in runs]
     write_summary(out, rows)

@@ -58,7 +58,16 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
     _core = "_batch"
 
-    def __init__(self, num_envs: int = 8, uav: str = "fixed-wing", agents: int = 1, threads: int = 0, render_mode: str | None = None, obs_format: str = "dict", **config: Any):
+    def __init__(
+        self,
+        num_envs: int = 8,
+        uav: str = "fixed-wing",
+        agents: int = 1,
+        threads: int = 0,
+        render_mode: str | None = None,
+        obs_format: str = "dict",
+        **config: Any,
+    ):
         if render_mode is not None:
             raise ValueError(f"the vector environment does not render (render_mode must be None, got {render_mode!r})")
         self.num_envs = _count("num_envs", num_envs, 1)
@@ -134,12 +143,16 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
             return observations, np.zeros(self.num_envs), zeros, zeros.copy(), infos
         a = np.asarray(actions)
         if a.shape != self.action_space.shape:
-            raise ValueError(f"actions must have shape {self.action_space.shape} (sub-environments{'' if self.team == 1 else ' × UAVs'}), got {a.shape}")
+            raise ValueError(
+                f"actions must have shape {self.action_space.shape} (sub-environments{'' if self.team == 1 else ' × UAVs'}), got {a.shape}"
+            )
         if not np.issubdtype(a.dtype, np.integer):
             raise ValueError(f"actions must be integers, got dtype {a.dtype}")
         flat = np.array(a, dtype=np.int64).reshape(-1)  # a copy: the log must not alias the caller's array
         images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t = self._batch.step(flat)
         self._log.append(flat)
         self._autoreset = bool(truncated.all())
-        infos = self._infos(t=np.full(self.num_envs, t), fire_miss=fire_miss, score=scores, burning=burning, missed=missed)
+        infos = self._infos(
+            t=np.full(self.num_envs, t), fire_miss=fire_miss, score=scores, burning=burning, missed=missed
+        )
         return self._observations(images, vectors), rewards, np.zeros(self.num_envs, dtype=np.bool_), truncated, infos

@@ -78,11 +78,21 @@ def play_aec(env, rng, steps):
 
 def play_gym(env, rng, steps):
     # `_over`: truncated, so the next call is an (unseeded) reset.
-    return [env.reset() if env.unwrapped._over else env.step(int(rng.integers(env.action_space.n))) for _ in range(steps)]
+    return [
+        env.reset() if env.unwrapped._over else env.step(int(rng.integers(env.action_space.n))) for _ in range(steps)
+    ]
 
 
 def play_vector(env, rng, steps):
-    return [env.step(rng.integers(env.single_action_space.n if env.team == 1 else env.single_action_space.nvec, size=env.action_space.shape)) for _ in range(steps)]
+    return [
+        env.step(
+            rng.integers(
+                env.single_action_space.n if env.team == 1 else env.single_action_space.nvec,
+                size=env.action_space.shape,
+            )
+        )
+        for _ in range(steps)
+    ]
 
 
 # After the reset: 5 steps (mid-episode), 7 (to the truncation), 20 (across unseeded resets).
@@ -111,7 +121,10 @@ def test_aec_env_copies(copier):
 @pytest.mark.parametrize("copier", COPIERS)
 @pytest.mark.parametrize("obs_format", ["dict", "image"])
 def test_gym_env_copies(copier, obs_format):
-    for env in (firefront.gym_env(obs_format=obs_format, **TINY), gymnasium.make(firefront.ENV_ID, obs_format=obs_format, **TINY)):
+    for env in (
+        firefront.gym_env(obs_format=obs_format, **TINY),
+        gymnasium.make(firefront.ENV_ID, obs_format=obs_format, **TINY),
+    ):
         twin = COPIERS[copier](env)
         assert_same(env.reset(seed=5), twin.reset(seed=5))
         check_copies(env, copier, play_gym, SEGMENTS)

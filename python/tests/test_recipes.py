@@ -62,9 +62,19 @@ def assert_trained(steps, want_steps, losses):
 def test_sb3_dqn_single_uav(obs_format, policy):
     torch.set_num_threads(1)
     # docs: "Stable-Baselines3, one UAV (MSTA)"
-    model = DQN(policy, firefront.gym_env(uav="fixed-wing", obs_format=obs_format, **TINY),
-                gamma=0.9, learning_rate=3e-4, batch_size=16, buffer_size=1000, learning_starts=100,
-                target_update_interval=50, exploration_fraction=0.25, exploration_final_eps=0.0, seed=0)
+    model = DQN(
+        policy,
+        firefront.gym_env(uav="fixed-wing", obs_format=obs_format, **TINY),
+        gamma=0.9,
+        learning_rate=3e-4,
+        batch_size=16,
+        buffer_size=1000,
+        learning_starts=100,
+        target_update_interval=50,
+        exploration_fraction=0.25,
+        exploration_final_eps=0.0,
+        seed=0,
+    )
     losses = Losses()
     model.learn(total_timesteps=300, callback=losses)
     assert_trained(model.num_timesteps, 300, losses.values)

@@ -31,7 +31,10 @@ def run_parallel(env, seed, actions):
     return np.array(rewards), np.array(fire_miss), infos["uav_0"]["score"], obs
 
 
-@pytest.mark.parametrize("uav,agents,seed", [("fixed-wing", 3, 0), ("fixed-wing", 3, 1_000_000_007), ("multi-copter", 3, 5), ("fixed-wing", 1, 11)])
+@pytest.mark.parametrize(
+    "uav,agents,seed",
+    [("fixed-wing", 3, 0), ("fixed-wing", 3, 1_000_000_007), ("multi-copter", 3, 5), ("fixed-wing", 1, 11)],
+)
 def test_parallel_env_equals_rust_rollout(uav, agents, seed):
     env = firefront.parallel_env(uav=uav, agents=agents)
     actions = np.random.default_rng(seed).integers(0, env.action_space("uav_0").n, size=(320, agents))
@@ -112,7 +115,9 @@ def cli_binary():
 def test_still_policy_matches_rust(uav):
     env = firefront.parallel_env(uav=uav)
     for seed in (1_000_000_000, 1_000_000_001):
-        assert still_policy_episode(env, seed) == _firefront.policy_rollout(config_json(uav=uav), seed, "still")["score"]
+        assert (
+            still_policy_episode(env, seed) == _firefront.policy_rollout(config_json(uav=uav), seed, "still")["score"]
+        )
 
 
 @pytest.mark.parametrize("uav", ["fixed-wing", "multi-copter"])
@@ -120,7 +125,23 @@ def test_still_policy_matches_cli_eval(uav):
     binary = cli_binary()
     if binary is None:
         pytest.skip("the firefront CLI is not built (cargo build -p firefront-cli)")
-    cmd = [str(binary), "eval", "--policy", "still", "--json", "--uav", uav, "--agents", "3", "--episodes", "3", "--first-seed", "77", "--threads", "1"]
+    cmd = [
+        str(binary),
+        "eval",
+        "--policy",
+        "still",
+        "--json",
+        "--uav",
+        uav,
+        "--agents",
+        "3",
+        "--episodes",
+        "3",
+        "--first-seed",
+        "77",
+        "--threads",
+        "1",
+    ]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if run.returncode != 0:
         pytest.skip(f"`{' '.join(cmd[1:])}` is not supported by this CLI build: {run.stderr.strip()[-300:]}")

@@ -90,14 +90,20 @@ def write_sweep(tmp_path: Path, grid: str = GRID) -> Path:
 
 
 def test_plan_expands_the_grid(tmp_path):
-    runs, settings = sweep.plan(write_sweep(tmp_path, GRID.replace('agents = [2]', 'agents = [2, 4]\nmethod = ["msta", "vdn"]')))
+    runs, settings = sweep.plan(
+        write_sweep(tmp_path, GRID.replace("agents = [2]", 'agents = [2, 4]\nmethod = ["msta", "vdn"]'))
+    )
     assert len(runs) == 2 * 2 * 2 * 2 and settings == {"episodes": 3, "first_seed": 1_000_000_000, "threads": None}
     by_name = {r["name"]: r["config"] for r in runs}
     msta, vdn = by_name["msta-multi-copter-n4-s2"], by_name["vdn-multi-copter-n4-s2"]
     # MSTA trains one UAV and deploys N copies; a team method trains the team of N.
     assert (msta["env"]["uav"]["agents"], msta["train"]["eval_agents"]) == (1, 4)
     assert (vdn["env"]["uav"]["agents"], vdn["train"]["eval_agents"]) == (4, 4)
-    assert msta["seed"] == 2 and msta["env"]["uav"]["kind"] == "multi-copter" and msta["network"]["conv_channels"] == [4, 4]
+    assert (
+        msta["seed"] == 2
+        and msta["env"]["uav"]["kind"] == "multi-copter"
+        and msta["network"]["conv_channels"] == [4, 4]
+    )
     assert sweep.threads_of(runs[0]) == 1
     # The written TOML reads back as the same config.
     assert sweep.tomllib.loads(sweep.to_toml(msta)) == msta
@@ -153,7 +159,20 @@ def trainers_of(out: Path) -> list[int]:
 
 
 def sweep_cmd(cfg: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "firefront.sweep", "--config", str(cfg), "--out", str(out), "--num-cpus", "2", "--firefront", str(FIREFRONT), *extra]
+    return [
+        sys.executable,
+        "-m",
+        "firefront.sweep",
+        "--config",
+        str(cfg),
+        "--out",
+        str(out),
+        "--num-cpus",
+        "2",
+        "--firefront",
+        str(FIREFRONT),
+        *extra,
+    ]
 
 
 def run_sweep(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
@@ -168,7 +187,10 @@ def run_sweep(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
-needs_cli = pytest.mark.skipif(not FIREFRONT.is_file(), reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)")
+needs_cli = pytest.mark.skipif(
+    not FIREFRONT.is_file(),
+    reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)",
+)
 
 
 @needs_cli
@@ -189,7 +211,9 @@ def test_sweep_killed_then_resumed(tmp_path):
     try:
         # Kill the whole sweep (driver, Ray, trainers) once some run has a checkpoint but no result.
         deadline = time.monotonic() + 600
-        while not any((out / n / "checkpoint" / "state.json").is_file() and not (out / n / "result.json").exists() for n in names):
+        while not any(
+            (out / n / "checkpoint" / "state.json").is_file() and not (out / n / "result.json").exists() for n in names
+        ):
             assert first.poll() is None, (tmp_path / "first.log").read_text()
             assert time.monotonic() < deadline, "no checkpoint within 600 s"
             time.sleep(0.1)

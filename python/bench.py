@@ -11,7 +11,8 @@ that no policy is timed, are played
 
 Both sides reset whenever the episodes end (every 320 steps) and render every observation.
 Each measurement is repeated, Python and Rust runs interleaved, and the fastest run of each
-kept (the numbers are meant for a quiet machine; on a loaded one they vary from run to run). Overhead = Python time / Rust time − 1.
+kept (the numbers are meant for a quiet machine; on a loaded one they vary from run to run).
+Overhead = Python time / Rust time − 1.
 
     .venv/bin/python python/bench.py [--steps 3200] [--envs 8] [--threads 0] [--repeat 5]
 """
@@ -84,7 +85,8 @@ def main() -> None:
         lambda: _firefront.bench_env(cfg, args.seed, single),
     )
     print(
-        f"parallel_env  : {args.steps / py:9.0f} steps/s   Rust Env     : {args.steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}"
+        f"parallel_env  : {args.steps / py:9.0f} steps/s   Rust Env     : {args.steps / rust:9.0f} steps/s   "
+        f"overhead {py / rust - 1:+.1%}"
     )
 
     batch = rng.integers(0, 2, size=(args.batch_steps, args.envs, 3))
@@ -96,7 +98,8 @@ def main() -> None:
     )
     team_steps = args.batch_steps * args.envs
     print(
-        f"vector_env({args.envs}) : {team_steps / py:9.0f} steps/s   Rust EnvBatch: {team_steps / rust:9.0f} steps/s   overhead {py / rust - 1:+.1%}"
+        f"vector_env({args.envs}) : {team_steps / py:9.0f} steps/s   Rust EnvBatch: {team_steps / rust:9.0f} steps/s   "
+        f"overhead {py / rust - 1:+.1%}"
     )
 
 

@@ -43,7 +43,8 @@ class FirefrontEnv(Replayable, gymnasium.Env):
     ):
         if config.get("agents", 1) != 1:
             raise ValueError(
-                f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams"
+                f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; "
+                "use parallel_env or vector_env(agents=...) for teams"
             )
         config.pop("agents", None)
         if render_mode not in (None, *self.metadata["render_modes"]):

@@ -358,7 +358,8 @@ def _find_firefront(given: str | None) -> str:
     if given:
         raise SweepError(f"--firefront {given}: no such executable")
     raise SweepError(
-        "cannot find the firefront binary: build it (scripts/firefront --version) and pass --firefront target/release/firefront, or set $FIREFRONT"
+        "cannot find the firefront binary: build it (scripts/firefront --version) and pass "
+        "--firefront target/release/firefront, or set $FIREFRONT"
     )
 
 
@@ -392,13 +393,15 @@ def main(argv: list[str] | None = None) -> int:
         taken = [r["name"] for r in runs if (out / r["name"]).exists()]
         if taken and not args.resume:
             raise SweepError(
-                f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): pass --resume to continue it, or choose another --out"
+                f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): "
+                "pass --resume to continue it, or choose another --out"
             )
         for r in runs:  # a run already started must keep its config
             old = out / r["name"] / "run.toml"
             if old.is_file() and old.read_text() != to_toml(r["config"]):
                 raise SweepError(
-                    f"the config of run {r['name']} differs from the one it was started with ({old}): use the same sweep config, or another --out"
+                    f"the config of run {r['name']} differs from the one it was started with ({old}): "
+                    "use the same sweep config, or another --out"
                 )
         if args.dry_run:
             for r in runs:

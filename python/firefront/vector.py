@@ -144,7 +144,8 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
         a = np.asarray(actions)
         if a.shape != self.action_space.shape:
             raise ValueError(
-                f"actions must have shape {self.action_space.shape} (sub-environments{'' if self.team == 1 else ' × UAVs'}), got {a.shape}"
+                f"actions must have shape {self.action_space.shape} "
+                f"(sub-environments{'' if self.team == 1 else ' × UAVs'}), got {a.shape}"
             )
         if not np.issubdtype(a.dtype, np.integer):
             raise ValueError(f"actions must be integers, got dtype {a.dtype}")

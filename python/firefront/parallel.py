@@ -68,7 +68,7 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._n_actions = self._sim.n_actions
-        self._layout = Layout(self.config, obs_format)
+        self._layout = Layout(self.config, self._sim.observation_shape, obs_format)
         self.observation_spaces = {a: self._layout.space for a in self.possible_agents}
         self.action_spaces = {a: gymnasium.spaces.Discrete(self._n_actions) for a in self.possible_agents}
         self.state_space = state_space(self.config)

@@ -58,7 +58,7 @@ class FirefrontEnv(Replayable, gymnasium.Env):
         self.render_scale = render_scale
         self.config: dict[str, Any] = json.loads(self._sim.config_json())
         self.kind: str = self.config["uav"]["kind"]
-        self._layout = Layout(self.config, obs_format)
+        self._layout = Layout(self.config, self._sim.observation_shape, obs_format)
         self.observation_space = self._layout.space
         self.action_space = gymnasium.spaces.Discrete(self._sim.n_actions)
         self._over = True

@@ -1,9 +1,11 @@
-"""Gymnasium spaces of the Firefront environments, derived from a resolved config.
+"""Gymnasium spaces of the Firefront environments, derived from a resolved config and the
+image shape the Rust core reports (``observation_shape`` of ``_firefront.Simulator`` and
+``_firefront.Batch``).
 
 One UAV observes (SPEC §5):
 
-- ``image``: ``Box(0, 1, (channels, size, size), float32)``, ``channels = 2 · len(scales)``
-  (per view a belief layer and a coverage layer);
+- ``image``: ``Box(0, 1, (channels, size, size), float32)``, per view scale a belief layer and a
+  coverage layer;
 - ``vector``: ``Box(low, high, (vector_len,), float32)``. Multi-copter: own ``[x, y]``, then per
   other UAV ``[Δx, Δy, d, last action]`` (``vector_len = 2 + 4 (N − 1)``). Fixed-wing: own
   ``[φ]``, then per other UAV ``[d, Δβ, Δψ, φ_j]`` (``vector_len = 1 + 4 (N − 1)``). Lengths in
@@ -68,17 +70,17 @@ def vector_bounds(cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def observation_space(cfg: dict[str, Any], lead: tuple[int, ...] = ()) -> spaces.Dict:
-    """The ``{"image", "vector"}`` space of one UAV, with ``lead`` extra leading dimensions."""
-    o = cfg["observation"]
-    channels, size = 2 * len(o["scales"]), o["size"]
+def observation_space(cfg: dict[str, Any], shape: tuple[int, int, int], lead: tuple[int, ...] = ()) -> spaces.Dict:
+    """The ``{"image", "vector"}`` space of one UAV, with ``lead`` extra leading dimensions;
+    ``shape`` is the core's ``observation_shape``, ``(channels, size, vector_len)``."""
+    channels, size = shape[:2]
     low, high = vector_bounds(cfg)
-    shape = (*lead, low.size)
+    vector_shape = (*lead, low.size)
     return spaces.Dict(
         {
             "image": spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, channels, size, size), np.float32),
             "vector": spaces.Box(
-                np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32
+                np.broadcast_to(low, vector_shape).copy(), np.broadcast_to(high, vector_shape).copy(), dtype=np.float32
             ),
         }
     )
@@ -100,29 +102,31 @@ def state_space(cfg: dict[str, Any]) -> spaces.Box:
 class Layout:
     """One UAV's observation in the layout ``obs_format`` (one of :data:`OBS_FORMATS`), with
     ``lead`` extra leading dimensions in its space (a team axis): ``space``, and ``encode``,
-    which turns the simulator's arrays into that layout."""
+    which turns the simulator's arrays into that layout. ``shape`` as for
+    :func:`observation_space`."""
 
-    def __init__(self, cfg: dict[str, Any], obs_format: str = "dict", lead: tuple[int, ...] = ()):
+    def __init__(
+        self, cfg: dict[str, Any], shape: tuple[int, int, int], obs_format: str = "dict", lead: tuple[int, ...] = ()
+    ):
         if obs_format not in OBS_FORMATS:
             raise ValueError(
                 f"unknown obs_format {obs_format!r}; accepted: {', '.join(map(repr, OBS_FORMATS))} (default 'dict')"
             )
         self.name = obs_format
-        o = cfg["observation"]
-        self._channels, self._size = 2 * len(o["scales"]), o["size"]
+        self._channels, self._size = shape[:2]
         self._low, high = vector_bounds(cfg)
         width = high - self._low
         # A component whose bounds coincide carries no information: its plane is 0.
         self._inv_width = np.divide(1.0, width, out=np.zeros_like(width), where=width > 0).astype(np.float32)
         c, s, v = self._channels, self._size, self._low.size
         if obs_format == "dict":
-            self.space: spaces.Space = observation_space(cfg, lead)
+            self.space: spaces.Space = observation_space(cfg, shape, lead)
         elif obs_format == "flat":
             low = np.concatenate([np.zeros(c * s * s, np.float32), self._low])
             high = np.concatenate([np.ones(c * s * s, np.float32), high])
-            shape = (*lead, low.size)
+            flat_shape = (*lead, low.size)
             self.space = spaces.Box(
-                np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy(), dtype=np.float32
+                np.broadcast_to(low, flat_shape).copy(), np.broadcast_to(high, flat_shape).copy(), dtype=np.float32
             )
         else:
             self.space = spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, s, s, c + v), np.float32)

@@ -82,7 +82,7 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
         self.kind: str = self.config["uav"]["kind"]
         self.team = team
         n_actions = self._batch.n_actions
-        self._layout = Layout(self.config, obs_format, () if team == 1 else (team,))
+        self._layout = Layout(self.config, self._batch.observation_shape, obs_format, () if team == 1 else (team,))
         self.single_observation_space = self._layout.space
         if team == 1:
             self.single_action_space = gymnasium.spaces.Discrete(n_actions)

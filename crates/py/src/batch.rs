@@ -84,6 +84,13 @@ impl Batch {
         self.batch.envs()[0].n_actions()
     }
 
+    /// `(channels, size, vector_len)` of one UAV's observation.
+    #[getter]
+    fn observation_shape(&self) -> (usize, usize, usize) {
+        let s = self.batch.observation_shape();
+        (s.channels, s.size, s.vector_len)
+    }
+
     /// The full config in use, as JSON `{section: {field: value}}`.
     fn config_json(&self) -> String {
         serde_json::to_string(self.batch.envs()[0].config()).expect("a config serialises")

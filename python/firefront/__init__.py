@@ -9,6 +9,11 @@ Every config value of the simulator is a keyword argument, with the paper preset
 (see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
 ``pettingzoo.make("parallel" | "aec", ...)`` and with ``gymnasium.make`` /
 ``gymnasium.make_vec``. See docs/python.md.
+
+The episode seed ranges of the Rust side (``firefront_sim::seeds``), which keep training,
+validation and test episodes apart, are Python ``range`` objects: :data:`TRAIN_SEEDS` (what the
+learner trains on), :data:`VALIDATION_SEEDS` (its periodic greedy evaluation) and
+:data:`TEST_SEEDS` (the test set; ``firefront eval`` starts at ``TEST_SEEDS.start`` by default).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from pettingzoo.utils import parallel_to_aec
 
 from ._config import KEYS as CONFIG_KEYS
 from ._config import PAPER_PRESET
+from ._firefront import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 from .parallel import FirefrontParallelEnv
 from .single import FirefrontEnv
 from .vector import FirefrontVectorEnv
@@ -29,6 +35,9 @@ __all__ = [
     "CONFIG_KEYS",
     "ENV_ID",
     "PAPER_PRESET",
+    "TEST_SEEDS",
+    "TRAIN_SEEDS",
+    "VALIDATION_SEEDS",
     "FirefrontEnv",
     "FirefrontParallelEnv",
     "FirefrontVectorEnv",

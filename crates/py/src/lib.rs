@@ -11,6 +11,7 @@
 //! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
 //! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
+//! | `TRAIN_SEEDS`, `VALIDATION_SEEDS`, `TEST_SEEDS` | the episode seed ranges of `firefront_sim::seeds`, as Python `range`s |
 //!
 //! Observations are written straight into NumPy arrays (no intermediate buffer, no copy), with
 //! the GIL released while the simulator steps and renders; [`pool`] recycles the arrays Python
@@ -44,4 +45,21 @@ mod _firefront {
     use crate::rollout::{bench_batch, bench_env, policy_rollout, rollout};
     #[pymodule_export]
     use crate::simulator::Simulator;
+    use pyo3::prelude::*;
+    use pyo3::types::PyRange;
+
+    /// Adds the seed ranges, so that Python tools (`firefront.sweep`) split seeds as the Rust
+    /// side does instead of restating the numbers.
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        use firefront_sim::seeds::{TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS};
+        for (name, seeds) in
+            [("TRAIN_SEEDS", TRAIN_SEEDS), ("VALIDATION_SEEDS", VALIDATION_SEEDS), ("TEST_SEEDS", TEST_SEEDS)]
+        {
+            // Through the type rather than `PyRange::new`, whose isize bounds would not hold the
+            // u64 seeds on a 32-bit target.
+            m.add(name, m.py().get_type::<PyRange>().call1((seeds.start, seeds.end))?)?;
+        }
+        Ok(())
+    }
 }

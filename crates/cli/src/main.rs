@@ -6,6 +6,7 @@
 mod common;
 mod eval;
 mod font;
+mod info;
 mod paper;
 mod render;
 mod report;
@@ -32,6 +33,8 @@ enum Command {
     Plot(firefront_learn::PlotArgs),
     /// Evaluate every shipped model and the heuristic; write the results page (Table 5, Figs. 5–7).
     Report(report::ReportArgs),
+    // No doc comment here: clap would let it replace the doc of `InfoArgs`, which holds the long help.
+    Info(info::InfoArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => firefront_learn::train(&args),
         Command::Plot(args) => firefront_learn::plot(&args),
         Command::Report(args) => report::run(&args),
+        Command::Info(args) => info::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

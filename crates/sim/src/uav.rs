@@ -29,6 +29,9 @@ pub enum UavKind {
 }
 
 impl UavKind {
+    /// Every UAV type.
+    pub const ALL: [UavKind; 2] = [UavKind::FixedWing, UavKind::MultiCopter];
+
     /// Number of discrete actions.
     pub fn n_actions(self) -> usize {
         match self {

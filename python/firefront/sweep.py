@@ -24,12 +24,13 @@ Sweep config (TOML; paths relative to the file)::
 
     [eval]                  # optional: the test evaluation of each run
     episodes = 100          # test episodes, seeds first_seed … first_seed + episodes − 1
-    first_seed = 1000000000 # the first test seed (default)
     threads = 1             # default: the run's train.threads
+    # first_seed: the first test seed, by default firefront.TEST_SEEDS.start
 
-Team size: ``msta`` trains one UAV alone (``env.uav.agents = 1``) and deploys ``agents`` copies
-(``train.eval_agents``); every other method trains the team itself (``env.uav.agents =
-train.eval_agents = agents``).
+Team size: a method that trains one UAV alone (``msta``) trains with ``env.uav.agents = 1`` and
+deploys ``agents`` copies (``train.eval_agents``); every other method trains the team itself
+(``env.uav.agents = train.eval_agents = agents``). Which methods train alone, and which methods
+and UAV types there are, the sweep asks the binary it runs (``firefront info --json``), once.
 
 Output ``DIR/``: one folder per run (``run.toml``, the config given to ``firefront train``; what
 ``firefront train`` writes there; ``env.toml``, the environment of the test evaluation;
@@ -59,18 +60,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import TEST_SEEDS
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
-#: Methods that train one UAV alone and deploy copies of its network (paper Table 3).
-SOLO_METHODS = frozenset({"msta"})
 #: The grid axes, in run-name order.
 AXES = ("method", "uav", "agents", "seed")
 DEFAULT_NAME = "{method}-{uav}-n{agents}-s{seed}"
-#: The first test seed (firefront_sim::seeds::TEST_SEEDS).
-FIRST_TEST_SEED = 1_000_000_000
 #: The sections of the environment config (`firefront eval --env-config`).
 ENV_SECTIONS = ("fire", "uav", "sensor", "episode", "observation")
 
@@ -150,10 +149,22 @@ def _axis(grid: dict[str, Any], name: str, default: Any, kind: type) -> list[Any
     return values
 
 
-def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def cli_info(firefront: str) -> dict[str, Any]:
+    """What ``firefront info --json`` says of the binary ``firefront``: its ``methods`` (each
+    ``name``, ``trains_alone``, ``any_team_size``), ``uav_kinds`` and ``seeds``."""
+    try:
+        out = subprocess.run([firefront, "info", "--json"], capture_output=True, text=True, check=True).stdout
+        return json.loads(out)
+    except (OSError, subprocess.CalledProcessError, json.JSONDecodeError) as e:
+        raise SweepError(f"cannot read `{firefront} info --json` (a firefront older than this package?): {e}") from None
+
+
+def plan(sweep_path: Path, info: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The runs of the sweep config at ``sweep_path``: a list of ``{"name", "method", "uav",
     "agents", "seed", "config"}`` (``config``: the training config as a dict), and the
-    evaluation settings. Raises :class:`SweepError` on bad input."""
+    evaluation settings. ``info`` is :func:`cli_info` of the binary that will run them. Raises
+    :class:`SweepError` on bad input."""
+    alone = {m["name"] for m in info["methods"] if m["trains_alone"]}
     try:
         sweep = tomllib.loads(sweep_path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
@@ -175,13 +186,18 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         raise SweepError(f"{sweep_path}: unknown grid axis {sorted(bad)}; the axes are {', '.join(AXES)}")
     uav_base = base.get("env", {}).get("uav", {})
     method0 = base.get("method", "msta")
-    agents0 = base.get("train", {}).get("eval_agents", 3) if method0 in SOLO_METHODS else uav_base.get("agents", 3)
+    agents0 = base.get("train", {}).get("eval_agents", 3) if method0 in alone else uav_base.get("agents", 3)
     axes = {
         "method": _axis(grid, "method", method0, str),
         "uav": _axis(grid, "uav", uav_base.get("kind", "fixed-wing"), str),
         "agents": _axis(grid, "agents", agents0, int),
         "seed": _axis(grid, "seed", base.get("seed", 0), int),
     }
+    for axis, what, known in (("method", "method", info["methods"]), ("uav", "UAV type", info["uav_kinds"])):
+        valid = [k["name"] for k in known]
+        for v in axes[axis]:
+            if v not in valid:
+                raise SweepError(f"{axis} {v!r} is not a {what} of this firefront; known: {', '.join(valid)}")
     pattern = sweep.get("name", DEFAULT_NAME)
     runs, names = [], set()
     for values in itertools.product(*(axes[a] for a in AXES)):
@@ -200,7 +216,7 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         cfg = json.loads(json.dumps(base))  # a deep copy
         cfg["method"], cfg["seed"] = point["method"], point["seed"]
         _table(cfg, "env", "uav")["kind"] = point["uav"]
-        _table(cfg, "env", "uav")["agents"] = 1 if point["method"] in SOLO_METHODS else point["agents"]
+        _table(cfg, "env", "uav")["agents"] = 1 if point["method"] in alone else point["agents"]
         _table(cfg, "train")["eval_agents"] = point["agents"]
         runs.append({"name": name, **point, "config": cfg})
     ev = sweep.get("eval", {})
@@ -209,7 +225,7 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         raise SweepError(f"{sweep_path}: unknown eval key(s) {sorted(bad)}; valid: episodes, first_seed, threads")
     settings = {
         "episodes": ev.get("episodes", 100),
-        "first_seed": ev.get("first_seed", FIRST_TEST_SEED),
+        "first_seed": ev.get("first_seed", TEST_SEEDS.start),
         "threads": ev.get("threads"),
     }
     for key, least in (("episodes", 1), ("first_seed", 0), ("threads", 1)):
@@ -383,12 +399,17 @@ def main(argv: list[str] | None = None) -> int:
         "--firefront",
         help="the firefront binary [default: $FIREFRONT, then firefront on PATH, then target/release/firefront]",
     )
-    p.add_argument("--dry-run", action="store_true", help="print the runs and their CPUs, run nothing")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the runs and their CPUs, run nothing (the binary is still needed: `firefront info`)",
+    )
     args = p.parse_args(argv)
     try:
         if args.num_cpus is not None and args.num_cpus < 1:
             raise SweepError(f"--num-cpus must be at least 1, got {args.num_cpus}")
-        runs, settings = plan(args.config)
+        firefront = _find_firefront(args.firefront)
+        runs, settings = plan(args.config, cli_info(firefront))
         out = args.out.resolve()
         taken = [r["name"] for r in runs if (out / r["name"]).exists()]
         if taken and not args.resume:
@@ -407,7 +428,6 @@ def main(argv: list[str] | None = None) -> int:
             for r in runs:
                 print(f"{r['name']}: {threads_of(r)} CPU(s)")
             return 0
-        firefront = _find_firefront(args.firefront)
     except SweepError as e:
         print(f"sweep: error: {e}", file=sys.stderr)
         return 2

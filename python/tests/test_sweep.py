@@ -1,6 +1,7 @@
-"""``python -m firefront.sweep``: the grid expansion (both kinds of team size, bad input), and a
-2 × 2 sweep of tiny training configs on a local Ray that is killed mid-way, resumed to the end
-(with a summary of validation and test scores for every run), and then found finished.
+"""``python -m firefront.sweep``: the grid expansion (both kinds of team size, bad input, with
+the method table the binary reports), and a 2 × 2 sweep of tiny training configs on a local Ray
+that is killed mid-way, resumed to the end (with a summary of validation and test scores for
+every run), and then found finished.
 
 The sweep runs the CLI: ``$FIREFRONT`` (scripts/test.sh sets it to the binary its ``cargo test``
 has just built), else ``target/release/firefront``, else ``target/debug/firefront``."""
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+import firefront
 from firefront import sweep
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,9 +91,21 @@ def write_sweep(tmp_path: Path, grid: str = GRID) -> Path:
     return tmp_path / "sweep.toml"
 
 
-def test_plan_expands_the_grid(tmp_path):
+NO_CLI = f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)"
+needs_cli = pytest.mark.skipif(not FIREFRONT.is_file(), reason=NO_CLI)
+
+
+@pytest.fixture(scope="module")
+def info():
+    """``firefront info --json`` of the CLI under test, read once as the sweep reads it."""
+    if not FIREFRONT.is_file():
+        pytest.skip(NO_CLI)
+    return sweep.cli_info(str(FIREFRONT))
+
+
+def test_plan_expands_the_grid(tmp_path, info):
     runs, settings = sweep.plan(
-        write_sweep(tmp_path, GRID.replace("agents = [2]", 'agents = [2, 4]\nmethod = ["msta", "vdn"]'))
+        write_sweep(tmp_path, GRID.replace("agents = [2]", 'agents = [2, 4]\nmethod = ["msta", "vdn"]')), info
     )
     assert len(runs) == 2 * 2 * 2 * 2 and settings == {"episodes": 3, "first_seed": 1_000_000_000, "threads": None}
     by_name = {r["name"]: r["config"] for r in runs}
@@ -109,8 +123,14 @@ def test_plan_expands_the_grid(tmp_path):
     assert sweep.tomllib.loads(sweep.to_toml(msta)) == msta
 
 
-def test_shipped_sweep_config_plans():
-    runs, _ = sweep.plan(ROOT / "configs" / "sweep-msta-cpu-nstep5.toml")
+def test_seed_ranges_are_the_binarys(info):
+    # The package's ranges (crates/py) and the binary's (crates/cli) are firefront_sim::seeds both.
+    ranges = {"train": firefront.TRAIN_SEEDS, "validation": firefront.VALIDATION_SEEDS, "test": firefront.TEST_SEEDS}
+    assert {k: [r.start, r.stop] for k, r in ranges.items()} == info["seeds"]
+
+
+def test_shipped_sweep_config_plans(info):
+    runs, _ = sweep.plan(ROOT / "configs" / "sweep-msta-cpu-nstep5.toml", info)
     assert len(runs) == 6 and {r["uav"] for r in runs} == {"fixed-wing", "multi-copter"}
     assert all(r["config"]["env"]["uav"]["agents"] == 1 and r["config"]["train"]["eval_agents"] == 3 for r in runs)
 
@@ -125,24 +145,41 @@ def test_shipped_sweep_config_plans():
         (GRID + "\n[extra]\n", "unknown key(s) ['extra']"),
         (GRID.replace("episodes = 3", "episodes = 0"), "eval.episodes must be an integer ≥ 1"),
         ('name = "same"\n' + GRID, "gives the same name twice"),
+        (
+            GRID.replace("agents = [2]", 'agents = [2]\nmethod = ["mst"]'),
+            "method 'mst' is not a method of this firefront; known: msta, indi,",
+        ),
+        (GRID.replace('"multi-copter"', '"helicopter"'), "uav 'helicopter' is not a UAV type of this firefront"),
     ],
 )
-def test_bad_sweep_configs_are_named(tmp_path, grid, message):
+def test_bad_sweep_configs_are_named(tmp_path, info, grid, message):
     with pytest.raises(sweep.SweepError) as e:
-        sweep.plan(write_sweep(tmp_path, grid))
+        sweep.plan(write_sweep(tmp_path, grid), info)
     assert message in str(e.value)
 
 
+@needs_cli
 def test_dry_run_and_refusals(tmp_path, capsys):
     cfg = write_sweep(tmp_path)
-    assert sweep.main(["--config", str(cfg), "--out", str(tmp_path / "out"), "--dry-run"]) == 0
+    args = ["--config", str(cfg), "--out", str(tmp_path / "out"), "--firefront", str(FIREFRONT), "--dry-run"]
+    assert sweep.main(args) == 0
     assert capsys.readouterr().out.splitlines()[0] == "msta-fixed-wing-n2-s1: 1 CPU(s)"
     (tmp_path / "out" / "msta-fixed-wing-n2-s1").mkdir(parents=True)
-    assert sweep.main(["--config", str(cfg), "--out", str(tmp_path / "out"), "--dry-run"]) == 2
+    assert sweep.main(args) == 2
     assert "pass --resume" in capsys.readouterr().err
     (tmp_path / "out" / "msta-fixed-wing-n2-s1" / "run.toml").write_text("seed = 9\n")
-    assert sweep.main(["--config", str(cfg), "--out", str(tmp_path / "out"), "--resume", "--dry-run"]) == 2
+    assert sweep.main([*args, "--resume"]) == 2
     assert "differs from the one it was started with" in capsys.readouterr().err
+
+
+def test_a_binary_without_info_is_refused(tmp_path, capsys):
+    cfg, fake = write_sweep(tmp_path), tmp_path / "firefront"
+    fake.write_text("#!/bin/sh\necho \"error: unrecognized subcommand '$1'\" >&2\nexit 2\n")
+    fake.chmod(0o755)
+    assert (
+        sweep.main(["--config", str(cfg), "--out", str(tmp_path / "out"), "--firefront", str(fake), "--dry-run"]) == 2
+    )
+    assert "cannot read" in capsys.readouterr().err
 
 
 def trainers_of(out: Path) -> list[int]:
@@ -187,25 +224,17 @@ def run_sweep(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
-needs_cli = pytest.mark.skipif(
-    not FIREFRONT.is_file(),
-    reason=f"the CLI {FIREFRONT} is not built (scripts/test.sh builds it: cargo test --workspace)",
-)
-
-
-@needs_cli
-def test_a_failing_run_is_reported_not_finished(tmp_path):
-    runs, settings = sweep.plan(write_sweep(tmp_path, GRID + "\n[override]\ndqn = { gamma = 1.5 }\n"))
+def test_a_failing_run_is_reported_not_finished(tmp_path, info):
+    runs, settings = sweep.plan(write_sweep(tmp_path, GRID + "\n[override]\ndqn = { gamma = 1.5 }\n"), info)
     row = sweep.run_one(runs[0], settings, str(tmp_path / "out"), str(FIREFRONT))  # no Ray needed
     assert row["status"].startswith("failed: firefront train exited with 1"), row
     folder = tmp_path / "out" / runs[0]["name"]
     assert "dqn.gamma" in (folder / "train.log").read_text() and not (folder / "result.json").exists()
 
 
-@needs_cli
-def test_sweep_killed_then_resumed(tmp_path):
+def test_sweep_killed_then_resumed(tmp_path, info):
     cfg, out = write_sweep(tmp_path), tmp_path / "out"
-    names = [r["name"] for r in sweep.plan(cfg)[0]]
+    names = [r["name"] for r in sweep.plan(cfg, info)[0]]
     log = open(tmp_path / "first.log", "w")
     first = subprocess.Popen(sweep_cmd(cfg, out), stdout=log, stderr=log, start_new_session=True)
     try:

@@ -6,6 +6,7 @@ Python, and of the scores ``firefront eval --json`` prints when the CLI binary i
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -104,6 +105,9 @@ def still_policy_episode(env, seed):
 
 
 def cli_binary():
+    # $FIREFRONT first, as test_sweep.py: scripts/test.sh points it at the binary it has just built.
+    if os.environ.get("FIREFRONT"):
+        return Path(os.environ["FIREFRONT"])
     for profile in ("release", "debug"):
         path = ROOT / "target" / profile / "firefront"
         if path.is_file():

@@ -33,9 +33,19 @@ class FirefrontEnv(Replayable, gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, uav: str = "fixed-wing", render_mode: str | None = None, render_scale: int = 4, obs_format: str = "dict", **config: Any):
+    def __init__(
+        self,
+        uav: str = "fixed-wing",
+        render_mode: str | None = None,
+        render_scale: int = 4,
+        obs_format: str = "dict",
+        **config: Any,
+    ):
         if config.get("agents", 1) != 1:
-            raise ValueError(f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; use parallel_env or vector_env(agents=...) for teams")
+            raise ValueError(
+                f"gym_env is the single-UAV environment (agents=1), got agents={config['agents']}; "
+                "use parallel_env or vector_env(agents=...) for teams"
+            )
         config.pop("agents", None)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
@@ -48,7 +58,7 @@ class FirefrontEnv(Replayable, gymnasium.Env):
         self.render_scale = render_scale
         self.config: dict[str, Any] = json.loads(self._sim.config_json())
         self.kind: str = self.config["uav"]["kind"]
-        self._layout = Layout(self.config, obs_format)
+        self._layout = Layout(self.config, self._sim.observation_shape, obs_format)
         self.observation_space = self._layout.space
         self.action_space = gymnasium.spaces.Discrete(self._sim.n_actions)
         self._over = True

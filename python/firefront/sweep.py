@@ -24,12 +24,13 @@ Sweep config (TOML; paths relative to the file)::
 
     [eval]                  # optional: the test evaluation of each run
     episodes = 100          # test episodes, seeds first_seed … first_seed + episodes − 1
-    first_seed = 1000000000 # the first test seed (default)
     threads = 1             # default: the run's train.threads
+    # first_seed: the first test seed, by default firefront.TEST_SEEDS.start
 
-Team size: ``msta`` trains one UAV alone (``env.uav.agents = 1``) and deploys ``agents`` copies
-(``train.eval_agents``); every other method trains the team itself (``env.uav.agents =
-train.eval_agents = agents``).
+Team size: a method that trains one UAV alone (``msta``) trains with ``env.uav.agents = 1`` and
+deploys ``agents`` copies (``train.eval_agents``); every other method trains the team itself
+(``env.uav.agents = train.eval_agents = agents``). Which methods train alone, and which methods
+and UAV types there are, the sweep asks the binary it runs (``firefront info --json``), once.
 
 Output ``DIR/``: one folder per run (``run.toml``, the config given to ``firefront train``; what
 ``firefront train`` writes there; ``env.toml``, the environment of the test evaluation;
@@ -59,18 +60,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import TEST_SEEDS
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
-#: Methods that train one UAV alone and deploy copies of its network (paper Table 3).
-SOLO_METHODS = frozenset({"msta"})
 #: The grid axes, in run-name order.
 AXES = ("method", "uav", "agents", "seed")
 DEFAULT_NAME = "{method}-{uav}-n{agents}-s{seed}"
-#: The first test seed (firefront_sim::seeds::TEST_SEEDS).
-FIRST_TEST_SEED = 1_000_000_000
 #: The sections of the environment config (`firefront eval --env-config`).
 ENV_SECTIONS = ("fire", "uav", "sensor", "episode", "observation")
 
@@ -150,10 +149,22 @@ def _axis(grid: dict[str, Any], name: str, default: Any, kind: type) -> list[Any
     return values
 
 
-def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def cli_info(firefront: str) -> dict[str, Any]:
+    """What ``firefront info --json`` says of the binary ``firefront``: its ``methods`` (each
+    ``name``, ``trains_alone``, ``any_team_size``), ``uav_kinds`` and ``seeds``."""
+    try:
+        out = subprocess.run([firefront, "info", "--json"], capture_output=True, text=True, check=True).stdout
+        return json.loads(out)
+    except (OSError, subprocess.CalledProcessError, json.JSONDecodeError) as e:
+        raise SweepError(f"cannot read `{firefront} info --json` (a firefront older than this package?): {e}") from None
+
+
+def plan(sweep_path: Path, info: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The runs of the sweep config at ``sweep_path``: a list of ``{"name", "method", "uav",
     "agents", "seed", "config"}`` (``config``: the training config as a dict), and the
-    evaluation settings. Raises :class:`SweepError` on bad input."""
+    evaluation settings. ``info`` is :func:`cli_info` of the binary that will run them. Raises
+    :class:`SweepError` on bad input."""
+    alone = {m["name"] for m in info["methods"] if m["trains_alone"]}
     try:
         sweep = tomllib.loads(sweep_path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
@@ -175,13 +186,18 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         raise SweepError(f"{sweep_path}: unknown grid axis {sorted(bad)}; the axes are {', '.join(AXES)}")
     uav_base = base.get("env", {}).get("uav", {})
     method0 = base.get("method", "msta")
-    agents0 = base.get("train", {}).get("eval_agents", 3) if method0 in SOLO_METHODS else uav_base.get("agents", 3)
+    agents0 = base.get("train", {}).get("eval_agents", 3) if method0 in alone else uav_base.get("agents", 3)
     axes = {
         "method": _axis(grid, "method", method0, str),
         "uav": _axis(grid, "uav", uav_base.get("kind", "fixed-wing"), str),
         "agents": _axis(grid, "agents", agents0, int),
         "seed": _axis(grid, "seed", base.get("seed", 0), int),
     }
+    for axis, what, known in (("method", "method", info["methods"]), ("uav", "UAV type", info["uav_kinds"])):
+        valid = [k["name"] for k in known]
+        for v in axes[axis]:
+            if v not in valid:
+                raise SweepError(f"{axis} {v!r} is not a {what} of this firefront; known: {', '.join(valid)}")
     pattern = sweep.get("name", DEFAULT_NAME)
     runs, names = [], set()
     for values in itertools.product(*(axes[a] for a in AXES)):
@@ -189,21 +205,29 @@ def plan(sweep_path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         try:
             name = pattern.format(**point)
         except (KeyError, IndexError, ValueError) as e:
-            raise SweepError(f"`name` {pattern!r} is not a pattern of {{method}}, {{uav}}, {{agents}}, {{seed}}: {e}") from None
+            raise SweepError(
+                f"`name` {pattern!r} is not a pattern of {{method}}, {{uav}}, {{agents}}, {{seed}}: {e}"
+            ) from None
         if name in names or not re.fullmatch(r"[A-Za-z0-9_.=+-]+", name):
-            raise SweepError(f"`name` {pattern!r} gives {'the same name twice' if name in names else 'a bad folder name'}: {name!r}")
+            raise SweepError(
+                f"`name` {pattern!r} gives {'the same name twice' if name in names else 'a bad folder name'}: {name!r}"
+            )
         names.add(name)
         cfg = json.loads(json.dumps(base))  # a deep copy
         cfg["method"], cfg["seed"] = point["method"], point["seed"]
         _table(cfg, "env", "uav")["kind"] = point["uav"]
-        _table(cfg, "env", "uav")["agents"] = 1 if point["method"] in SOLO_METHODS else point["agents"]
+        _table(cfg, "env", "uav")["agents"] = 1 if point["method"] in alone else point["agents"]
         _table(cfg, "train")["eval_agents"] = point["agents"]
         runs.append({"name": name, **point, "config": cfg})
     ev = sweep.get("eval", {})
     bad = set(ev) - {"episodes", "first_seed", "threads"}
     if bad:
         raise SweepError(f"{sweep_path}: unknown eval key(s) {sorted(bad)}; valid: episodes, first_seed, threads")
-    settings = {"episodes": ev.get("episodes", 100), "first_seed": ev.get("first_seed", FIRST_TEST_SEED), "threads": ev.get("threads")}
+    settings = {
+        "episodes": ev.get("episodes", 100),
+        "first_seed": ev.get("first_seed", TEST_SEEDS.start),
+        "threads": ev.get("threads"),
+    }
     for key, least in (("episodes", 1), ("first_seed", 0), ("threads", 1)):
         v = settings[key]
         if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < least):
@@ -235,7 +259,7 @@ def _parent_death_signal() -> Any:
 
 
 def _run_logged(cmd: list[str], log: Path, stdout: Path | None = None) -> int:
-    with open(log, "a") as err, (open(stdout, "w") if stdout else open(os.devnull, "w")) as out:
+    with open(log, "a") as err, open(stdout, "w") if stdout else open(os.devnull, "w") as out:
         err.write(f"$ {' '.join(cmd)}\n")
         err.flush()
         env = {**os.environ, "NO_COLOR": "1"}  # plain log files, no terminal colours
@@ -272,13 +296,32 @@ def run_one(run: dict[str, Any], settings: dict[str, Any], out: str, firefront: 
         return {**row, "status": f"failed: firefront train exited with {code} (see {folder / 'train.log'})"}
     model = folder / ("best-model" if (folder / "best-model").is_dir() else "model")
     threads = settings["threads"] or threads_of(run)
-    cmd = [firefront, "eval", "--policy", str(model), "--agents", str(run["agents"]), "--env-config", str(folder / "env.toml")]
-    cmd += ["--episodes", str(settings["episodes"]), "--first-seed", str(settings["first_seed"]), "--threads", str(threads), "--json"]
+    cmd = [
+        firefront,
+        "eval",
+        "--policy",
+        str(model),
+        "--agents",
+        str(run["agents"]),
+        "--env-config",
+        str(folder / "env.toml"),
+    ]
+    cmd += [
+        "--episodes",
+        str(settings["episodes"]),
+        "--first-seed",
+        str(settings["first_seed"]),
+        "--threads",
+        str(threads),
+        "--json",
+    ]
     code = _run_logged(cmd, folder / "eval.log", stdout=folder / "test.json")
     if code != 0:
         return {**row, "status": f"failed: firefront eval exited with {code} (see {folder / 'eval.log'})"}
     summary = json.loads((folder / "test.json").read_text())["summary"]
-    row.update({f"test_{k}": summary[k] for k in ("all", "best", "intermediate", "worst")}, model=model.name, status="done")
+    row.update(
+        {f"test_{k}": summary[k] for k in ("all", "best", "intermediate", "worst")}, model=model.name, status="done"
+    )
     tmp = folder / "result.json.tmp"
     tmp.write_text(json.dumps(row, indent=1))
     tmp.replace(folder / "result.json")  # atomic: a run with result.json is finished
@@ -302,7 +345,20 @@ def write_summary(out: Path, rows: list[dict[str, Any]]) -> None:
             return "–" if math.isnan(v) else f"{v:.3f}"
         return "–" if v is None else str(v)
 
-    head = ["run", "method", "UAV", "UAVs", "seed", "episodes", "validation All", "test All", "Best", "Interm.", "Worst", "status"]
+    head = [
+        "run",
+        "method",
+        "UAV",
+        "UAVs",
+        "seed",
+        "episodes",
+        "validation All",
+        "test All",
+        "Best",
+        "Interm.",
+        "Worst",
+        "status",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(cell(r.get(c)) for c in COLUMNS) + " |" for r in rows]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
@@ -317,36 +373,61 @@ def _find_firefront(given: str | None) -> str:
             return str(Path(candidate).resolve())
     if given:
         raise SweepError(f"--firefront {given}: no such executable")
-    raise SweepError("cannot find the firefront binary: build it (scripts/firefront --version) and pass --firefront target/release/firefront, or set $FIREFRONT")
+    raise SweepError(
+        "cannot find the firefront binary: build it (scripts/firefront --version) and pass "
+        "--firefront target/release/firefront, or set $FIREFRONT"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m firefront.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--config", required=True, type=Path, help="the sweep config (TOML): base training config, grid, override, eval")
+    p = argparse.ArgumentParser(
+        prog="python -m firefront.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--config", required=True, type=Path, help="the sweep config (TOML): base training config, grid, override, eval"
+    )
     p.add_argument("--out", required=True, type=Path, help="output folder: one folder per run, summary.md, summary.csv")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in OUT: skip finished runs, resume the others")
-    p.add_argument("--address", help="Ray cluster to run on (e.g. 10.0.0.1:6379, or 'auto'); default: a local Ray started for the sweep")
+    p.add_argument(
+        "--resume", action="store_true", help="continue the sweep in OUT: skip finished runs, resume the others"
+    )
+    p.add_argument(
+        "--address",
+        help="Ray cluster to run on (e.g. 10.0.0.1:6379, or 'auto'); default: a local Ray started for the sweep",
+    )
     p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray [default: all cores]; ignored with --address")
-    p.add_argument("--firefront", help="the firefront binary [default: $FIREFRONT, then firefront on PATH, then target/release/firefront]")
-    p.add_argument("--dry-run", action="store_true", help="print the runs and their CPUs, run nothing")
+    p.add_argument(
+        "--firefront",
+        help="the firefront binary [default: $FIREFRONT, then firefront on PATH, then target/release/firefront]",
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the runs and their CPUs, run nothing (the binary is still needed: `firefront info`)",
+    )
     args = p.parse_args(argv)
     try:
         if args.num_cpus is not None and args.num_cpus < 1:
             raise SweepError(f"--num-cpus must be at least 1, got {args.num_cpus}")
-        runs, settings = plan(args.config)
+        firefront = _find_firefront(args.firefront)
+        runs, settings = plan(args.config, cli_info(firefront))
         out = args.out.resolve()
         taken = [r["name"] for r in runs if (out / r["name"]).exists()]
         if taken and not args.resume:
-            raise SweepError(f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): pass --resume to continue it, or choose another --out")
+            raise SweepError(
+                f"{out} already holds runs of a sweep ({', '.join(taken[:3])}…): "
+                "pass --resume to continue it, or choose another --out"
+            )
         for r in runs:  # a run already started must keep its config
             old = out / r["name"] / "run.toml"
             if old.is_file() and old.read_text() != to_toml(r["config"]):
-                raise SweepError(f"the config of run {r['name']} differs from the one it was started with ({old}): use the same sweep config, or another --out")
+                raise SweepError(
+                    f"the config of run {r['name']} differs from the one it was started with ({old}): "
+                    "use the same sweep config, or another --out"
+                )
         if args.dry_run:
             for r in runs:
                 print(f"{r['name']}: {threads_of(r)} CPU(s)")
             return 0
-        firefront = _find_firefront(args.firefront)
     except SweepError as e:
         print(f"sweep: error: {e}", file=sys.stderr)
         return 2
@@ -367,15 +448,23 @@ def main(argv: list[str] | None = None) -> int:
         else:
             ray.init(num_cpus=args.num_cpus, include_dashboard=False)
         task = ray.remote(run_one)
-        pending = {task.options(num_cpus=threads_of(r), max_retries=1).remote(r, settings, str(out), firefront): r for r in todo}
+        pending = {
+            task.options(num_cpus=threads_of(r), max_retries=1).remote(r, settings, str(out), firefront): r
+            for r in todo
+        }
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             r = pending.pop(ready[0])
             try:
                 results[r["name"]] = ray.get(ready[0])
             except Exception as e:  # a task that Ray could not run: the row says why
-                results[r["name"]] = {k: r[k] for k in ("name", *AXES)} | {"status": f"failed: {type(e).__name__}: {e}".splitlines()[0]}
-            print(f"sweep: {r['name']}: {results[r['name']]['status']} ({len(runs) - len(pending)}/{len(runs)})", file=sys.stderr)
+                results[r["name"]] = {k: r[k] for k in ("name", *AXES)} | {
+                    "status": f"failed: {type(e).__name__}: {e}".splitlines()[0]
+                }
+            print(
+                f"sweep: {r['name']}: {results[r['name']]['status']} ({len(runs) - len(pending)}/{len(runs)})",
+                file=sys.stderr,
+            )
             write_summary(out, [results[x["name"]] for x in runs if x["name"] in results])
     rows = [results[r["name"]] for r in runs]
     write_summary(out, rows)

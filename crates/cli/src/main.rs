@@ -7,6 +7,7 @@ mod common;
 mod eval;
 mod figure;
 mod font;
+mod info;
 mod paper;
 mod plot;
 mod render;
@@ -36,6 +37,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Evaluate every shipped model and the heuristic; write the results page (Table 5, Figs. 5–7).
     Report(report::ReportArgs),
+    // No doc comment here: clap would let it replace the doc of `InfoArgs`, which holds the long help.
+    Info(info::InfoArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -57,6 +60,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => train::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Info(args) => info::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -45,7 +45,7 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 use firefront_sim::belief::MAX_AGE;
-use firefront_sim::observation::{Renderer, SeenCells, vector_len, write_vector};
+use firefront_sim::observation::{Renderer, SeenCells, write_vector};
 use firefront_sim::sensing::for_each_span;
 use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 use rand::RngExt;
@@ -167,11 +167,7 @@ impl ReplayMemory {
         let kf_cap = capacity.div_ceil(key_every) + capacity.div_ceil(frames_per_episode) + 2;
         let meas_bytes = footprint_bound(env_cfg.sensor.d_sight).div_ceil(8);
         let belief_bytes = cells.div_ceil(8);
-        let shape = ObservationShape {
-            channels: env_cfg.observation.channels(),
-            size: env_cfg.observation.size,
-            vector_len: vector_len(kind, agents),
-        };
+        let shape = ObservationShape::of(env_cfg);
         Self {
             cap: capacity,
             key_every,

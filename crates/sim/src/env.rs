@@ -20,7 +20,7 @@
 use crate::belief::BeliefMap;
 use crate::config::EnvConfig;
 use crate::error::EnvError;
-use crate::observation::{ObservationShape, Renderer, vector_len, write_vector};
+use crate::observation::{ObservationShape, Renderer, write_vector};
 use crate::seeds;
 use crate::sensing::for_each_span;
 use crate::timeline::{CellState, FireTimeline};
@@ -90,11 +90,7 @@ impl Env {
     pub fn new(cfg: EnvConfig) -> Result<Self, EnvError> {
         cfg.validate()?;
         let cells = cfg.fire.height * cfg.fire.width;
-        let shape = ObservationShape {
-            channels: cfg.observation.channels(),
-            size: cfg.observation.size,
-            vector_len: vector_len(cfg.uav.kind, cfg.uav.agents),
-        };
+        let shape = ObservationShape::of(&cfg);
         let mut env = Self {
             dynamics: Dynamics::new(&cfg.uav, &cfg.fire),
             shape,

@@ -22,7 +22,7 @@
 //! caller-provided buffer, with no allocation; on CPUs with AVX2 eight pixels at a time.
 
 use crate::belief::{BeliefMap, MAX_AGE};
-use crate::config::ObservationConfig;
+use crate::config::{EnvConfig, ObservationConfig};
 use crate::uav::{Pose, UavKind, wrap_angle};
 
 /// Shapes of one UAV's observation.
@@ -37,6 +37,16 @@ pub struct ObservationShape {
 }
 
 impl ObservationShape {
+    /// The shape of one UAV's observation in environments of `cfg`: the environment renders
+    /// it, and the replay memory re-renders it.
+    pub fn of(cfg: &EnvConfig) -> Self {
+        Self {
+            channels: cfg.observation.channels(),
+            size: cfg.observation.size,
+            vector_len: vector_len(cfg.uav.kind, cfg.uav.agents),
+        }
+    }
+
     /// Floats in one image.
     pub fn image_len(&self) -> usize {
         self.channels * self.size * self.size

@@ -1,0 +1,135 @@
+//! The on-disk format of a replay memory (a checkpoint's `replay.bin`): a magic, the layout and
+//! the counters, then the rings of `store.rs` as little-endian arrays. The scratch maps and the
+//! render cache are not saved: they are rebuilt from the rings. Checkpoints already written must
+//! keep loading, so the order and widths here change only with a new magic (now `FFRPLY01`).
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use firefront_sim::Pose;
+
+use super::store::ReplayMemory;
+use crate::error::{LearnError, Result};
+
+const MAGIC: &[u8; 8] = b"FFRPLY01";
+
+impl ReplayMemory {
+    /// Writes the whole memory to `path` (part of a checkpoint, so that a resumed run samples
+    /// exactly what an uninterrupted one would).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let file = std::fs::File::create(path).map_err(LearnError::io(path))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        let mut put = |bytes: &[u8]| w.write_all(bytes).map_err(LearnError::io(path));
+        put(MAGIC)?;
+        for v in [
+            self.cap as u64,
+            self.key_every as u64,
+            self.agents as u64,
+            self.scratch.belief.len() as u64,
+            self.kf_cap as u64,
+            self.meas_bytes as u64,
+            self.total,
+            self.kf_total,
+        ] {
+            put(&v.to_le_bytes())?;
+        }
+        let mut buf = Vec::with_capacity(self.cap * 8);
+        buf.extend(self.t.iter().flat_map(|v| v.to_le_bytes()));
+        buf.extend(self.key.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        buf.clear();
+        buf.extend(self.poses.iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        buf.clear();
+        buf.extend(self.last_actions.iter().map(|&v| v as u8));
+        put(&buf)?;
+        put(&self.meas)?;
+        put(&self.actions)?;
+        buf.clear();
+        buf.extend(self.rewards.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        put(&self.has_next)?;
+        buf.clear();
+        buf.extend(self.kf_frame.iter().flat_map(|v| v.to_le_bytes()));
+        put(&buf)?;
+        put(&self.kf_belief)?;
+        put(&self.kf_age)?;
+        w.flush().map_err(LearnError::io(path))?;
+        w.into_inner()
+            .map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?
+            .sync_all()
+            .map_err(LearnError::io(path))
+    }
+
+    /// Reads a memory written by [`Self::save`] into this one, which must have been created
+    /// with the same config; a truncated or mismatched file is a [`LearnError::Corrupt`].
+    pub fn load(&mut self, path: &Path) -> Result<()> {
+        let file = std::fs::File::open(path).map_err(LearnError::io(path))?;
+        let mut r = std::io::BufReader::with_capacity(1 << 20, file);
+        let corrupt = |why: String| LearnError::corrupt(path, why);
+        let mut get = |n: usize| -> Result<Vec<u8>> {
+            let mut b = vec![0u8; n];
+            r.read_exact(&mut b).map_err(|e| LearnError::corrupt(path, format!("replay file truncated ({e})")))?;
+            Ok(b)
+        };
+        if get(8)? != MAGIC {
+            return Err(corrupt("not a Firefront replay file (bad magic)".into()));
+        }
+        let mut header = [0u64; 8];
+        for h in header.iter_mut() {
+            *h = u64::from_le_bytes(get(8)?.try_into().expect("8 bytes"));
+        }
+        let expect = [
+            self.cap as u64,
+            self.key_every as u64,
+            self.agents as u64,
+            self.scratch.belief.len() as u64,
+            self.kf_cap as u64,
+            self.meas_bytes as u64,
+        ];
+        if header[..6] != expect {
+            return Err(corrupt(format!("replay layout {:?} does not match the config's {:?}", &header[..6], expect)));
+        }
+        let (total, kf_total) = (header[6], header[7]);
+        // Found by the loaders' fuzzer: counters near u64::MAX overflowed at the next push.
+        if total > 1 << 53 || kf_total > total {
+            return Err(corrupt(format!("replay counters {total} frames / {kf_total} keyframes are impossible")));
+        }
+        let t = get(self.cap * 2)?;
+        let key = get(self.cap * 8)?;
+        let poses = get(self.poses.len() * 32)?;
+        let last = get(self.last_actions.len())?;
+        let meas = get(self.meas.len())?;
+        let actions = get(self.actions.len())?;
+        let rewards = get(self.rewards.len() * 4)?;
+        let has_next = get(self.has_next.len())?;
+        let kf_frame = get(self.kf_cap * 8)?;
+        let kf_belief = get(self.kf_belief.len())?;
+        let kf_age = get(self.kf_age.len())?;
+        let mut extra = [0u8; 1];
+        if get_more(&mut r, &mut extra) {
+            return Err(corrupt("replay file has trailing bytes".into()));
+        }
+        self.t = t.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+        self.key = key.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
+        let f: Vec<f64> = poses.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
+        self.poses = f.chunks_exact(4).map(|p| Pose { x: p[0], y: p[1], psi: p[2], phi: p[3] }).collect();
+        self.last_actions = last.into_iter().map(|v| v as i8).collect();
+        self.meas = meas;
+        self.actions = actions;
+        self.rewards = rewards.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4"))).collect();
+        self.has_next = has_next;
+        self.kf_frame = kf_frame.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
+        self.kf_belief = kf_belief;
+        self.kf_age = kf_age;
+        self.total = total;
+        self.kf_total = kf_total;
+        self.scratch_frame = None;
+        self.cache_frame.fill(u64::MAX);
+        Ok(())
+    }
+}
+
+fn get_more(r: &mut impl Read, buf: &mut [u8]) -> bool {
+    matches!(r.read(buf), Ok(n) if n > 0)
+}

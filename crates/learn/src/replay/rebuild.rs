@@ -1,0 +1,60 @@
+//! Keyframes and deltas → a frame's maps: the belief and coverage of a stored frame, rebuilt in
+//! the scratch buffers from its keyframe by replaying the measurements of the frames in between,
+//! as [`firefront_sim::belief::BeliefMap`] evolved them (`render.rs` then draws the observations
+//! from the rebuilt maps).
+
+use firefront_sim::belief::MAX_AGE;
+use firefront_sim::sensing::for_each_span;
+
+use super::store::{NEVER, ReplayMemory};
+
+impl ReplayMemory {
+    /// Rebuilds the belief and coverage of logical frame `l` into the scratch buffers.
+    pub(super) fn rebuild(&mut self, l: u64) {
+        let slot = (l % self.cap as u64) as usize;
+        let k = (self.key[slot] % self.kf_cap as u64) as usize;
+        let kf = self.kf_frame[k];
+        let tk = self.t[(kf % self.cap as u64) as usize] as i32;
+        let cells = self.scratch.belief.len();
+        let bits = &self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
+        let ages = &self.kf_age[k * cells..(k + 1) * cells];
+        // Eight cells per packed byte, then the ages in a loop the compiler vectorises.
+        let (whole, rest) = self.scratch.belief.as_chunks_mut::<8>();
+        for (out, &byte) in whole.iter_mut().zip(bits) {
+            *out = std::array::from_fn(|i| (byte >> i) & 1);
+        }
+        let tail = whole.len() * 8;
+        for (i, out) in rest.iter_mut().enumerate() {
+            *out = (bits[(tail + i) / 8] >> ((tail + i) % 8)) & 1;
+        }
+        for (seen, &a) in self.scratch.seen.iter_mut().zip(ages) {
+            *seen = if a as u32 >= MAX_AGE { NEVER } else { tk - 1 - a as i32 };
+        }
+        for f in kf + 1..=l {
+            self.apply_delta(f);
+        }
+        self.scratch_frame = Some(l);
+    }
+
+    /// Applies the measurements of logical frame `f` to the scratch belief.
+    pub(super) fn apply_delta(&mut self, f: u64) {
+        let slot = (f % self.cap as u64) as usize;
+        let now = self.t[slot] as i32 - 1;
+        let (h, w, r) = (self.height, self.width, self.d_sight);
+        for a in 0..self.agents {
+            let pose = self.poses[slot * self.agents + a];
+            let off = (slot * self.agents + a) * self.meas_bytes;
+            let bits = &self.meas[off..off + self.meas_bytes];
+            let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
+            let mut n = 0usize;
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                let cells = i * w + j0..i * w + j1 + 1;
+                seen[cells.clone()].fill(now);
+                for b in &mut belief[cells] {
+                    *b = (bits[n / 8] >> (n % 8)) & 1;
+                    n += 1;
+                }
+            });
+        }
+    }
+}

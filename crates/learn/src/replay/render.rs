@@ -1,0 +1,96 @@
+//! What a frame renders, and the rendering: every UAV's observation or, with a view, one UAV's
+//! (an INDI learner's), and the global state (QMIX's), drawn from the maps that `rebuild.rs`
+//! left in the scratch buffers the way the environment draws them, so bit for bit the same.
+
+use firefront_sim::observation::{SeenCells, write_vector};
+
+use super::store::ReplayMemory;
+use crate::state::StateShape;
+
+impl ReplayMemory {
+    /// This memory renders only UAV `agent`'s observation, action and pose (an INDI learner's).
+    pub fn with_view(mut self, agent: usize) -> Self {
+        assert!(agent < self.agents, "view of UAV {agent} in a team of {}", self.agents);
+        self.view = Some(agent);
+        self.size_cache();
+        self
+    }
+
+    /// Sampling also writes the global state of `shape` (QMIX).
+    pub fn with_state(mut self, shape: StateShape) -> Self {
+        self.state = Some(shape);
+        self.size_cache();
+        self
+    }
+
+    /// The UAVs whose observations are rendered: all, or the viewed one.
+    pub(super) fn rendered(&self) -> std::ops::Range<usize> {
+        match self.view {
+            Some(a) => a..a + 1,
+            None => 0..self.agents,
+        }
+    }
+
+    /// UAVs per sampled transition: the team, or 1 with a view.
+    pub fn sampled_agents(&self) -> usize {
+        self.rendered().len()
+    }
+
+    /// Length of a sampled global state (0 without one).
+    pub fn state_len(&self) -> usize {
+        self.state.map_or(0, |s| s.len())
+    }
+
+    /// Writes the vector observation of every rendered UAV of logical frame `l`.
+    pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32]) {
+        let (vl, rendered) = (self.shape.vector_len, self.rendered());
+        let slot = (l % self.cap as u64) as usize;
+        let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
+        let last = &mut self.scratch.last_actions;
+        last.clear();
+        last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
+        for (k, a) in rendered.enumerate() {
+            write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
+        }
+    }
+
+    /// Renders the observation of every rendered UAV of logical frame `l` (whose belief is in
+    /// the scratch buffers) into `images` and `vectors`, and its global state into `state`.
+    pub(super) fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32], state: Option<&mut [f32]>) {
+        self.write_vectors(l, vectors);
+        let slot = (l % self.cap as u64) as usize;
+        let now = self.t[slot] as i32 - 1;
+        let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
+        let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
+        let il = self.shape.image_len();
+        self.renderer.prepare_from(&cells);
+        for (k, a) in self.rendered().enumerate() {
+            self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+        }
+        if let (Some(shape), Some(out)) = (self.state, state) {
+            for (c, age) in self.scratch.age.iter_mut().enumerate() {
+                *age = cells.age(c) as u8;
+            }
+            shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
+        }
+    }
+
+    /// Renders the observations of logical frame `l` (any stored frame whose keyframe is still
+    /// held) into buffers of `agents × image_len` and `agents × vector_len` floats (one UAV's
+    /// with a view).
+    pub fn observation(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32]) -> bool {
+        if l < self.oldest() || l >= self.total {
+            return false;
+        }
+        let slot = (l % self.cap as u64) as usize;
+        let k = self.key[slot];
+        if k < self.kf_total.saturating_sub(self.kf_cap as u64)
+            || self.kf_frame[(k % self.kf_cap as u64) as usize] < self.oldest()
+        {
+            return false;
+        }
+        self.rebuild(l);
+        self.render(l, images, vectors, None);
+        true
+    }
+}

@@ -1,0 +1,133 @@
+//! n-step sampling into a [`Batch`]: transitions drawn uniformly from those stored, their
+//! discounted rewards summed over up to `n_step` steps of the episode, and both ends rendered
+//! through `cache.rs`.
+
+use firefront_sim::Pose;
+use rand::RngExt;
+
+use super::store::ReplayMemory;
+
+/// Sampled transitions, as flat buffers ready to become tensors.
+#[derive(Debug, Clone, Default)]
+pub struct Batch {
+    /// Transitions in the batch.
+    pub size: usize,
+    /// UAVs per transition.
+    pub agents: usize,
+    /// State images, `[size, agents, channels, S, S]` flattened.
+    pub images: Vec<f32>,
+    /// State vectors, `[size, agents, vector_len]` flattened.
+    pub vectors: Vec<f32>,
+    /// Next-state images.
+    pub next_images: Vec<f32>,
+    /// Next-state vectors.
+    pub next_vectors: Vec<f32>,
+    /// UAV poses of the state, `[size, agents]`.
+    pub poses: Vec<Pose>,
+    /// UAV poses of the next state.
+    pub next_poses: Vec<Pose>,
+    /// Actions taken, `[size, agents]`.
+    pub actions: Vec<i64>,
+    /// Team rewards, `[size]`: with n-step returns the discounted sum
+    /// `r_l + γ r_{l+1} + … + γ^{k−1} r_{l+k−1}` over the `k` steps to the next state.
+    pub rewards: Vec<f32>,
+    /// Discount of each next state's value, `γ^k`, `[size]`.
+    pub discounts: Vec<f32>,
+    /// Steps `k` from each state to its next state (`n_step`, fewer where the episode ends
+    /// first), `[size]`.
+    pub steps: Vec<u32>,
+    /// 1 where the next state is terminal (never in this environment: the episode end is a
+    /// time limit, whose target bootstraps), `[size]`.
+    pub terminal: Vec<f32>,
+    /// Logical frame index of each transition's state (for tests and debugging).
+    pub frames: Vec<u64>,
+    /// Global states `[size, state_len]` (QMIX's memory only, else empty).
+    pub states: Vec<f32>,
+    /// Global states of the next states.
+    pub next_states: Vec<f32>,
+}
+
+impl ReplayMemory {
+    /// Samples `size` transitions uniformly (with replacement) into `batch`, each spanning up
+    /// to `n_step` steps discounted by `gamma` (1: the one-step transitions of the paper).
+    /// Returns `false` (and samples nothing) when no transition is stored yet.
+    pub fn sample(
+        &mut self,
+        size: usize,
+        n_step: usize,
+        gamma: f64,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+    ) -> bool {
+        let lo = self.oldest();
+        if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
+            return false;
+        }
+        let (il, vl, n) = (self.shape.image_len(), self.shape.vector_len, self.sampled_agents());
+        let (team, first) = (self.agents, self.rendered().start);
+        let sl = self.state_len();
+        batch.states.resize(size * sl, 0.0);
+        batch.next_states.resize(size * sl, 0.0);
+        batch.size = size;
+        batch.agents = n;
+        batch.images.resize(size * n * il, 0.0);
+        batch.next_images.resize(size * n * il, 0.0);
+        batch.vectors.resize(size * n * vl, 0.0);
+        batch.next_vectors.resize(size * n * vl, 0.0);
+        batch.actions.resize(size * n, 0);
+        batch.poses.resize(size * n, Pose::default());
+        batch.next_poses.resize(size * n, Pose::default());
+        batch.rewards.resize(size, 0.0);
+        batch.discounts.resize(size, 0.0);
+        batch.steps.resize(size, 0);
+        batch.terminal.clear();
+        batch.terminal.resize(size, 0.0);
+        batch.frames.resize(size, 0);
+        let mut images = std::mem::take(&mut batch.images);
+        let mut next_images = std::mem::take(&mut batch.next_images);
+        let mut vectors = std::mem::take(&mut batch.vectors);
+        let mut next_vectors = std::mem::take(&mut batch.next_vectors);
+        let mut states = std::mem::take(&mut batch.states);
+        let mut next_states = std::mem::take(&mut batch.next_states);
+        for b in 0..size {
+            let l = loop {
+                let l = rng.random_range(lo..self.total);
+                if self.valid(l) {
+                    break l;
+                }
+            };
+            let slot = (l % self.cap as u64) as usize;
+            // The next state: k steps on, fewer if the episode ends first.
+            let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
+            loop {
+                let s = ((l + k) % self.cap as u64) as usize;
+                if k >= n_step.max(1) as u64 || self.has_next[s] == 0 {
+                    break;
+                }
+                ret += disc * self.rewards[s] as f64;
+                disc *= gamma;
+                k += 1;
+            }
+            let (img, vec, st) = (b * n * il..(b + 1) * n * il, b * n * vl..(b + 1) * n * vl, b * sl..(b + 1) * sl);
+            self.frame_into(l, None, &mut images[img.clone()], &mut vectors[vec.clone()], &mut states[st.clone()]);
+            self.frame_into(l + k, Some(l), &mut next_images[img], &mut next_vectors[vec], &mut next_states[st]);
+            let next = ((l + k) % self.cap as u64) as usize;
+            for a in 0..n {
+                batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
+                batch.poses[b * n + a] = self.poses[slot * team + first + a];
+                batch.next_poses[b * n + a] = self.poses[next * team + first + a];
+            }
+            batch.rewards[b] = ret as f32;
+            batch.discounts[b] = disc as f32;
+            batch.steps[b] = k as u32;
+            batch.frames[b] = l;
+        }
+        batch.images = images;
+        batch.next_images = next_images;
+        batch.vectors = vectors;
+        batch.next_vectors = next_vectors;
+        batch.states = states;
+        batch.next_states = next_states;
+        true
+    }
+}

@@ -1,0 +1,257 @@
+//! The ring of compact team steps: the [`ReplayMemory`] itself, the frames and keyframes that
+//! [`ReplayMemory::push_reset`] and [`ReplayMemory::push_step`] write into its rings, and which
+//! of the stored transitions are still whole (their keyframe not yet overwritten) and can be
+//! sampled. The struct also holds the other files' buffers (the scratch maps of `rebuild.rs`,
+//! the renderer and view of `render.rs`, the cache of `cache.rs`) so that every file of
+//! [`super`] is an `impl` block of the one memory.
+
+use firefront_sim::observation::Renderer;
+use firefront_sim::sensing::for_each_span;
+use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
+
+use crate::state::StateShape;
+
+/// `seen` of a cell never measured: far enough in the past that its age saturates.
+pub(super) const NEVER: i32 = i32::MIN / 2;
+
+/// Belief and coverage of one frame, being rebuilt (`rebuild.rs`).
+#[derive(Debug, Clone)]
+pub(super) struct Scratch {
+    pub(super) belief: Vec<u8>,
+    pub(super) seen: Vec<i32>,
+    /// Coverage ages, for the global state only.
+    pub(super) age: Vec<u8>,
+    pub(super) last_actions: Vec<i32>,
+}
+
+/// The compact replay memory. See the module docs.
+#[derive(Debug, Clone)]
+pub struct ReplayMemory {
+    pub(super) cap: usize,
+    pub(super) key_every: usize,
+    pub(super) agents: usize,
+    pub(super) kind: UavKind,
+    pub(super) height: usize,
+    pub(super) width: usize,
+    pub(super) d_sight: f64,
+    pub(super) shape: ObservationShape,
+    pub(super) meas_bytes: usize,
+    pub(super) belief_bytes: usize,
+    // per frame, ring of `cap`
+    pub(super) t: Vec<u16>,
+    pub(super) key: Vec<u64>,
+    pub(super) poses: Vec<Pose>,
+    pub(super) last_actions: Vec<i8>,
+    pub(super) meas: Vec<u8>,
+    pub(super) actions: Vec<u8>,
+    pub(super) rewards: Vec<f32>,
+    pub(super) has_next: Vec<u8>,
+    // keyframes, ring of `kf_cap`
+    pub(super) kf_cap: usize,
+    pub(super) kf_frame: Vec<u64>,
+    pub(super) kf_belief: Vec<u8>,
+    pub(super) kf_age: Vec<u8>,
+    pub(super) total: u64,
+    pub(super) kf_total: u64,
+    pub(super) renderer: Renderer,
+    pub(super) scratch: Scratch,
+    /// The logical frame whose belief and coverage the scratch buffers hold.
+    pub(super) scratch_frame: Option<u64>,
+    pub(super) view: Option<usize>,
+    pub(super) state: Option<StateShape>,
+    /// Bytes the render cache may take ([`Self::with_cache`]; 0: none).
+    pub(super) cache_budget: usize,
+    /// Renders kept by slot, [`Self::entry_len`] floats each (empty: no cache).
+    pub(super) cache: Vec<f32>,
+    /// The logical frame whose render each slot of `cache` holds (`u64::MAX`: none).
+    pub(super) cache_frame: Vec<u64>,
+}
+
+/// Upper bound of the cells a disk of radius `r` covers on the grid.
+fn footprint_bound(r: f64) -> usize {
+    let side = (2.0 * r).floor() as usize + 2;
+    side * side
+}
+
+impl ReplayMemory {
+    /// An empty memory of `capacity` frames for environments of `env_cfg`, with a keyframe
+    /// every `keyframe_every` steps.
+    pub fn new(env_cfg: &EnvConfig, capacity: usize, keyframe_every: usize) -> Self {
+        let cells = env_cfg.fire.height * env_cfg.fire.width;
+        let agents = env_cfg.uav.agents;
+        let kind = env_cfg.uav.kind;
+        let key_every = keyframe_every.max(1);
+        let frames_per_episode = env_cfg.episode.length + 1;
+        let kf_cap = capacity.div_ceil(key_every) + capacity.div_ceil(frames_per_episode) + 2;
+        let meas_bytes = footprint_bound(env_cfg.sensor.d_sight).div_ceil(8);
+        let belief_bytes = cells.div_ceil(8);
+        let shape = ObservationShape::of(env_cfg);
+        Self {
+            cap: capacity,
+            key_every,
+            agents,
+            kind,
+            height: env_cfg.fire.height,
+            width: env_cfg.fire.width,
+            d_sight: env_cfg.sensor.d_sight,
+            shape,
+            meas_bytes,
+            belief_bytes,
+            t: vec![0; capacity],
+            key: vec![0; capacity],
+            poses: vec![Pose::default(); capacity * agents],
+            last_actions: vec![0; capacity * agents],
+            meas: vec![0; capacity * agents * meas_bytes],
+            actions: vec![0; capacity * agents],
+            rewards: vec![0.0; capacity],
+            has_next: vec![0; capacity],
+            kf_cap,
+            kf_frame: vec![0; kf_cap],
+            kf_belief: vec![0; kf_cap * belief_bytes],
+            kf_age: vec![0; kf_cap * cells],
+            total: 0,
+            kf_total: 0,
+            renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
+            scratch: Scratch {
+                belief: vec![0; cells],
+                seen: vec![NEVER; cells],
+                age: vec![0; cells],
+                last_actions: Vec::new(),
+            },
+            scratch_frame: None,
+            view: None,
+            state: None,
+            cache_budget: 0,
+            cache: Vec::new(),
+            cache_frame: Vec::new(),
+        }
+    }
+
+    /// Frames that can be stored.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    /// Frames stored so far (capped at the capacity).
+    pub fn len(&self) -> usize {
+        self.total.min(self.cap as u64) as usize
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// Frames ever pushed.
+    pub fn total_frames(&self) -> u64 {
+        self.total
+    }
+
+    /// Shape of one UAV's observation as sampled.
+    pub fn observation_shape(&self) -> ObservationShape {
+        self.shape
+    }
+
+    /// Bytes the memory holds when full (all of it is allocated up front).
+    pub fn bytes(&self) -> usize {
+        self.t.len() * 2
+            + self.key.len() * 8
+            + self.poses.len() * std::mem::size_of::<Pose>()
+            + self.last_actions.len()
+            + self.meas.len()
+            + self.actions.len()
+            + self.rewards.len() * 4
+            + self.has_next.len()
+            + self.kf_frame.len() * 8
+            + self.kf_belief.len()
+            + self.kf_age.len()
+    }
+
+    /// [`Self::bytes`] per stored transition.
+    pub fn bytes_per_transition(&self) -> f64 {
+        self.bytes() as f64 / self.cap as f64
+    }
+
+    pub(super) fn oldest(&self) -> u64 {
+        self.total.saturating_sub(self.cap as u64)
+    }
+
+    /// Stores the first frame of an episode (right after `env.reset`).
+    pub fn push_reset(&mut self, env: &Env) {
+        debug_assert_eq!(env.t(), 0);
+        self.write_frame(env);
+    }
+
+    /// Stores the step just taken: `actions` and `reward` complete the previous frame's
+    /// transition, and the environment's new state becomes the next frame.
+    pub fn push_step(&mut self, env: &Env, actions: &[usize], reward: f32) {
+        assert!(self.total > 0, "push_step before push_reset");
+        let prev = ((self.total - 1) % self.cap as u64) as usize;
+        for (a, &act) in actions.iter().enumerate() {
+            self.actions[prev * self.agents + a] = act as u8;
+        }
+        self.rewards[prev] = reward;
+        self.has_next[prev] = 1;
+        self.write_frame(env);
+    }
+
+    fn write_frame(&mut self, env: &Env) {
+        let slot = (self.total % self.cap as u64) as usize;
+        let t = env.t();
+        let map = env.belief_map();
+        let belief = map.belief();
+        if t.is_multiple_of(self.key_every) {
+            let k = (self.kf_total % self.kf_cap as u64) as usize;
+            self.kf_frame[k] = self.total;
+            let bits = &mut self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
+            bits.fill(0);
+            for (c, &b) in belief.iter().enumerate() {
+                bits[c / 8] |= (b & 1) << (c % 8);
+            }
+            let cells = belief.len();
+            map.ages_into(&mut self.kf_age[k * cells..(k + 1) * cells]);
+            self.kf_total += 1;
+        }
+        self.key[slot] = self.kf_total - 1;
+        self.t[slot] = t as u16;
+        self.has_next[slot] = 0;
+        self.rewards[slot] = 0.0;
+        let (h, w, r) = (self.height, self.width, self.d_sight);
+        for (a, (pose, &last)) in env.poses().iter().zip(env.last_actions()).enumerate() {
+            self.poses[slot * self.agents + a] = *pose;
+            self.last_actions[slot * self.agents + a] = last as i8;
+            self.actions[slot * self.agents + a] = 0;
+            let off = (slot * self.agents + a) * self.meas_bytes;
+            let bits = &mut self.meas[off..off + self.meas_bytes];
+            bits.fill(0);
+            let mut n = 0usize;
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                for &b in &belief[i * w + j0..=i * w + j1] {
+                    bits[n / 8] |= (b & 1) << (n % 8);
+                    n += 1;
+                }
+            });
+            debug_assert!(n <= self.meas_bytes * 8);
+        }
+        self.total += 1;
+    }
+
+    /// Whether the transition starting at logical frame `l` can be sampled.
+    pub(super) fn valid(&self, l: u64) -> bool {
+        if l < self.oldest() || l + 1 >= self.total {
+            return false;
+        }
+        let slot = (l % self.cap as u64) as usize;
+        if self.has_next[slot] == 0 {
+            return false;
+        }
+        let k = self.key[slot];
+        k >= self.kf_total.saturating_sub(self.kf_cap as u64)
+            && self.kf_frame[(k % self.kf_cap as u64) as usize] >= self.oldest()
+    }
+
+    /// Transitions that can be sampled now (O(capacity); for tests and reports).
+    pub fn transitions(&self) -> usize {
+        (self.oldest()..self.total).filter(|&l| self.valid(l)).count()
+    }
+}

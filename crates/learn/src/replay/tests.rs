@@ -1,0 +1,244 @@
+//! Tests of the replay memory ([`super`]): every stored frame and sampled transition renders,
+//! bit for bit, as the environment rendered it, with views, global states, n-step spans, the
+//! render cache and the file round trip; and the paper's memory fits its budget.
+
+use firefront_sim::{Env, EnvConfig, ObservationConfig, Observations, UavKind};
+use rand::{RngExt, SeedableRng};
+
+use super::{Batch, ReplayMemory};
+use crate::state::StateShape;
+
+fn cfg(kind: UavKind, agents: usize, obs: ObservationConfig) -> EnvConfig {
+    let mut c = EnvConfig::paper(kind, agents);
+    c.observation = obs;
+    c
+}
+
+/// Plays `episodes` random episodes, storing frames, and checks that every stored frame
+/// renders exactly like the environment did.
+fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize) {
+    let mut env = Env::new(env_cfg.clone()).unwrap();
+    let mut mem = ReplayMemory::new(&env_cfg, cap, key_every);
+    let shape = env.observation_shape();
+    let n = env.agents();
+    let mut obs = Observations::new(shape, n);
+    let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>)> = Vec::new();
+    // Reward of the transition leaving each frame; None for an episode's last frame.
+    let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut actions = vec![0usize; n];
+    for ep in 0..episodes {
+        env.reset(100 + ep as u64);
+        mem.push_reset(&env);
+        env.observe(&mut obs).unwrap();
+        rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+        while !env.is_over() {
+            for a in actions.iter_mut() {
+                *a = rng.random_range(0..env.n_actions());
+            }
+            let info = env.step(&actions).unwrap();
+            rewards.push((mem.total_frames() - 1, Some(info.reward as f32)));
+            mem.push_step(&env, &actions, info.reward as f32);
+            env.observe(&mut obs).unwrap();
+            rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+        }
+        rewards.push((mem.total_frames() - 1, None));
+    }
+    let mut img = vec![0.0; n * shape.image_len()];
+    let mut vec = vec![0.0; n * shape.vector_len];
+    let mut checked = 0;
+    for (l, want_img, want_vec) in &rendered {
+        if mem.observation(*l, &mut img, &mut vec) {
+            assert_eq!(&img, want_img, "image of frame {l}");
+            assert_eq!(&vec, want_vec, "vector of frame {l}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= cap.min(rendered.len()) / 2, "checked only {checked}");
+    // Sampled transitions: state and next state are the environment's renders, rewards
+    // and discounts the n-step sums over the recorded rewards, cut at the episode's end.
+    let (il, vl) = (shape.image_len(), shape.vector_len);
+    let gamma = 0.9f64;
+    for n_step in [1usize, 5, 400] {
+        let mut batch = Batch::default();
+        assert!(mem.sample(64, n_step, gamma, &mut rng, &mut batch));
+        for b in 0..batch.size {
+            let l = batch.frames[b];
+            let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
+            while k < n_step as u64 {
+                match rewards.iter().find(|r| r.0 == l + k).unwrap().1 {
+                    Some(r) => ret += disc * r as f64,
+                    None => break,
+                }
+                disc *= gamma;
+                k += 1;
+            }
+            assert!(k >= 1);
+            assert_eq!(batch.steps[b] as u64, k, "frame {l}, n_step {n_step}");
+            assert!((batch.rewards[b] as f64 - ret).abs() < 1e-4 * (1.0 + ret), "frame {l}");
+            assert!((batch.discounts[b] as f64 - disc).abs() < 1e-6, "frame {l}");
+            let s = rendered.iter().find(|r| r.0 == l).unwrap();
+            let s2 = rendered.iter().find(|r| r.0 == l + k).unwrap();
+            assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
+            assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
+            assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
+            assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
+            assert_eq!(batch.terminal[b], 0.0);
+        }
+    }
+}
+
+#[test]
+fn round_trip_fixed_wing_paper_observation() {
+    round_trip(cfg(UavKind::FixedWing, 1, ObservationConfig::default()), 500, 32, 2);
+}
+
+#[test]
+fn round_trip_multi_copter_team_multiscale_wrapping() {
+    // Capacity smaller than an episode: the ring wraps and frames lose their keyframe.
+    round_trip(cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 16, scales: vec![1, 4] }), 700, 7, 3);
+}
+
+#[test]
+fn views_and_global_states_are_the_envs() {
+    // An INDI learner's view samples one UAV of the team; QMIX's memory the state too.
+    let c = cfg(UavKind::FixedWing, 3, ObservationConfig { size: 8, scales: vec![2] });
+    let state = StateShape { height: 100, width: 100, pool: 4, agents: 3, kind: UavKind::FixedWing };
+    let mut env = Env::new(c.clone()).unwrap();
+    let mut view = ReplayMemory::new(&c, 200, 8).with_view(1);
+    let mut team = ReplayMemory::new(&c, 200, 8).with_state(state);
+    let shape = env.observation_shape();
+    let mut obs = Observations::new(shape, 3);
+    let mut seen: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> = Vec::new();
+    let mut s = vec![0.0; state.len()];
+    env.reset(11);
+    view.push_reset(&env);
+    team.push_reset(&env);
+    for k in 0..60usize {
+        env.observe(&mut obs).unwrap();
+        state.of_env(&env, &mut s);
+        seen.push((obs.images.clone(), obs.vectors.clone(), s.clone()));
+        let a = [k % 2, (k / 3) % 2, 1];
+        let info = env.step(&a).unwrap();
+        view.push_step(&env, &a, info.reward as f32);
+        team.push_step(&env, &a, info.reward as f32);
+    }
+    let (il, vl) = (shape.image_len(), shape.vector_len);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let (mut bv, mut bt) = (Batch::default(), Batch::default());
+    assert!(view.sample(16, 1, 0.9, &mut rng, &mut bv));
+    assert!(team.sample(16, 1, 0.9, &mut rng, &mut bt));
+    assert_eq!((bv.agents, bt.agents, bv.states.len()), (1, 3, 0));
+    for b in 0..16 {
+        let l = bv.frames[b] as usize;
+        assert_eq!(&bv.images[b * il..(b + 1) * il], &seen[l].0[il..2 * il], "UAV 1's image");
+        assert_eq!(&bv.vectors[b * vl..(b + 1) * vl], &seen[l].1[vl..2 * vl], "UAV 1's vector");
+        let l = bt.frames[b] as usize;
+        assert_eq!(&bt.images[b * 3 * il..(b + 1) * 3 * il], &seen[l].0[..]);
+        let sl = state.len();
+        assert_eq!(&bt.states[b * sl..(b + 1) * sl], &seen[l].2[..], "state of frame {l}");
+        if l + 1 < seen.len() {
+            assert_eq!(&bt.next_states[b * sl..(b + 1) * sl], &seen[l + 1].2[..], "next state of frame {l}");
+        }
+    }
+}
+
+#[test]
+fn cached_renders_sample_the_same_bits() {
+    // A team with the global state, a view, n-step walks across keyframes, a wrapped ring
+    // and a checkpoint reload (which empties the cache): every batch equals the uncached
+    // memory's, and the cache is used.
+    let c = cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 8, scales: vec![1, 4] });
+    let state = StateShape { height: 100, width: 100, pool: 4, agents: 3, kind: UavKind::MultiCopter };
+    let mut env = Env::new(c.clone()).unwrap();
+    let plain = [ReplayMemory::new(&c, 500, 7).with_state(state), ReplayMemory::new(&c, 500, 7).with_view(2)];
+    let mut mems: Vec<[ReplayMemory; 2]> = plain.iter().map(|m| [m.clone(), m.clone().with_cache(1 << 30)]).collect();
+    assert!(mems.iter().all(|[a, b]| !a.caches() && b.caches()));
+    assert!(!plain[0].clone().with_cache(100 * 1024).caches(), "500 frames × 3 × 256 floats do not fit in 100 KiB");
+    // The budget holds whatever a render becomes: a view set after the cache shrinks it.
+    let late_view = ReplayMemory::new(&c, 500, 7).with_cache(1 << 30).with_view(2);
+    assert_eq!(late_view.cache_bytes(), mems[1][1].cache_bytes());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let dir = tempfile::tempdir().unwrap();
+    for ep in 0..3u64 {
+        env.reset(40 + ep);
+        mems.iter_mut().flatten().for_each(|m| m.push_reset(&env));
+        while !env.is_over() {
+            let a: Vec<usize> = (0..3).map(|_| rng.random_range(0..env.n_actions())).collect();
+            let info = env.step(&a).unwrap();
+            mems.iter_mut().flatten().for_each(|m| m.push_step(&env, &a, info.reward as f32));
+            if env.t().is_multiple_of(40) {
+                for [a, b] in &mut mems {
+                    if ep == 1 && env.t() == 160 {
+                        let p = dir.path().join("r.bin");
+                        b.save(&p).unwrap();
+                        b.load(&p).unwrap();
+                    }
+                    let (mut ra, mut rb) = (rng.clone(), rng.clone());
+                    let (mut ba, mut bb) = (Batch::default(), Batch::default());
+                    for n_step in [1, 5, 20] {
+                        assert!(a.sample(48, n_step, 0.9, &mut ra, &mut ba));
+                        assert!(b.sample(48, n_step, 0.9, &mut rb, &mut bb));
+                        assert_eq!(ba.frames, bb.frames);
+                        for (x, y) in
+                            [(&ba.images, &bb.images), (&ba.next_images, &bb.next_images), (&ba.vectors, &bb.vectors)]
+                                .into_iter()
+                                .chain([
+                                    (&ba.next_vectors, &bb.next_vectors),
+                                    (&ba.states, &bb.states),
+                                    (&ba.next_states, &bb.next_states),
+                                ])
+                        {
+                            assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "frames {:?}", ba.frames);
+                        }
+                        assert_eq!(
+                            (&ba.rewards, &ba.discounts, &ba.actions),
+                            (&bb.rewards, &bb.discounts, &bb.actions)
+                        );
+                    }
+                }
+            }
+        }
+    }
+    for [_, b] in &mems {
+        let kept = b.cache_frame.iter().filter(|&&f| f != u64::MAX).count();
+        assert!(kept > 100, "{kept} renders kept");
+    }
+}
+
+#[test]
+fn paper_memory_fits_in_4_gib() {
+    let mem = ReplayMemory::new(&cfg(UavKind::FixedWing, 1, ObservationConfig::default()), 800_000, 32);
+    let gib = mem.bytes() as f64 / (1u64 << 30) as f64;
+    assert!(gib <= 4.0, "{gib} GiB");
+    assert!(mem.bytes_per_transition() < 600.0, "{} B", mem.bytes_per_transition());
+}
+
+#[test]
+fn save_load_and_truncation() {
+    let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
+    let mut env = Env::new(c.clone()).unwrap();
+    let mut mem = ReplayMemory::new(&c, 400, 16);
+    env.reset(3);
+    mem.push_reset(&env);
+    for k in 0..100 {
+        let info = env.step(&[k % 2]).unwrap();
+        mem.push_step(&env, &[k % 2], info.reward as f32);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("replay.bin");
+    mem.save(&p).unwrap();
+    let mut back = ReplayMemory::new(&c, 400, 16);
+    back.load(&p).unwrap();
+    let mut r1 = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut r2 = r1.clone();
+    let (mut b1, mut b2) = (Batch::default(), Batch::default());
+    assert!(mem.sample(16, 3, 0.9, &mut r1, &mut b1));
+    assert!(back.sample(16, 3, 0.9, &mut r2, &mut b2));
+    assert_eq!(b1.images, b2.images);
+    assert_eq!(b1.rewards, b2.rewards);
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() - 10]).unwrap();
+    let e = ReplayMemory::new(&c, 400, 16).load(&p).unwrap_err();
+    assert!(e.to_string().contains("truncated"), "{e}");
+}

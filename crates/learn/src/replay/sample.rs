@@ -31,16 +31,12 @@ pub struct Batch {
     /// Team rewards, `[size]`: with n-step returns the discounted sum
     /// `r_l + γ r_{l+1} + … + γ^{k−1} r_{l+k−1}` over the `k` steps to the next state.
     pub rewards: Vec<f32>,
-    /// Discount of each next state's value, `γ^k`, `[size]`.
+    /// Discount of each next state's value, `γ^k`, `k` the steps to it (`n_step`, fewer where
+    /// the episode ends first), `[size]`.
     pub discounts: Vec<f32>,
-    /// Steps `k` from each state to its next state (`n_step`, fewer where the episode ends
-    /// first), `[size]`.
-    pub steps: Vec<u32>,
     /// 1 where the next state is terminal (never in this environment: the episode end is a
     /// time limit, whose target bootstraps), `[size]`.
     pub terminal: Vec<f32>,
-    /// Logical frame index of each transition's state (for tests and debugging).
-    pub frames: Vec<u64>,
     /// Global states `[size, state_len]` (QMIX's memory only, else empty).
     pub states: Vec<f32>,
     /// Global states of the next states.
@@ -58,6 +54,21 @@ impl ReplayMemory {
         gamma: f64,
         rng: &mut impl rand::Rng,
         batch: &mut Batch,
+    ) -> bool {
+        self.sample_spans(size, n_step, gamma, rng, batch, |_, _| {})
+    }
+
+    /// [`Self::sample`], telling `span` the first frame `l` and the steps `k` of each sampled
+    /// transition in batch order, which a batch does not carry: the tests check them against
+    /// the environment's record, training needs only the rewards and discounts.
+    pub(super) fn sample_spans(
+        &mut self,
+        size: usize,
+        n_step: usize,
+        gamma: f64,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+        mut span: impl FnMut(u64, u64),
     ) -> bool {
         let lo = self.oldest();
         if self.total < 2 || !(lo..self.total).any(|l| self.valid(l)) {
@@ -79,10 +90,8 @@ impl ReplayMemory {
         batch.next_poses.resize(size * n, Pose::default());
         batch.rewards.resize(size, 0.0);
         batch.discounts.resize(size, 0.0);
-        batch.steps.resize(size, 0);
         batch.terminal.clear();
         batch.terminal.resize(size, 0.0);
-        batch.frames.resize(size, 0);
         let mut images = std::mem::take(&mut batch.images);
         let mut next_images = std::mem::take(&mut batch.next_images);
         let mut vectors = std::mem::take(&mut batch.vectors);
@@ -119,8 +128,7 @@ impl ReplayMemory {
             }
             batch.rewards[b] = ret as f32;
             batch.discounts[b] = disc as f32;
-            batch.steps[b] = k as u32;
-            batch.frames[b] = l;
+            span(l, k);
         }
         batch.images = images;
         batch.next_images = next_images;

@@ -60,10 +60,10 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let gamma = 0.9f64;
     for n_step in [1usize, 5, 400] {
-        let mut batch = Batch::default();
-        assert!(mem.sample(64, n_step, gamma, &mut rng, &mut batch));
-        for b in 0..batch.size {
-            let l = batch.frames[b];
+        let (mut batch, mut spans) = (Batch::default(), Vec::new());
+        assert!(mem.sample_spans(64, n_step, gamma, &mut rng, &mut batch, |l, k| spans.push((l, k))));
+        assert_eq!(spans.len(), batch.size);
+        for (b, &(l, steps)) in spans.iter().enumerate() {
             let (mut k, mut ret, mut disc) = (0u64, 0.0f64, 1.0f64);
             while k < n_step as u64 {
                 match rewards.iter().find(|r| r.0 == l + k).unwrap().1 {
@@ -74,7 +74,7 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
                 k += 1;
             }
             assert!(k >= 1);
-            assert_eq!(batch.steps[b] as u64, k, "frame {l}, n_step {n_step}");
+            assert_eq!(steps, k, "frame {l}, n_step {n_step}");
             assert!((batch.rewards[b] as f64 - ret).abs() < 1e-4 * (1.0 + ret), "frame {l}");
             assert!((batch.discounts[b] as f64 - disc).abs() < 1e-6, "frame {l}");
             let s = rendered.iter().find(|r| r.0 == l).unwrap();
@@ -126,14 +126,15 @@ fn views_and_global_states_are_the_envs() {
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
     let (mut bv, mut bt) = (Batch::default(), Batch::default());
-    assert!(view.sample(16, 1, 0.9, &mut rng, &mut bv));
-    assert!(team.sample(16, 1, 0.9, &mut rng, &mut bt));
+    let (mut fv, mut ft) = (Vec::new(), Vec::new());
+    assert!(view.sample_spans(16, 1, 0.9, &mut rng, &mut bv, |l, _| fv.push(l as usize)));
+    assert!(team.sample_spans(16, 1, 0.9, &mut rng, &mut bt, |l, _| ft.push(l as usize)));
     assert_eq!((bv.agents, bt.agents, bv.states.len()), (1, 3, 0));
     for b in 0..16 {
-        let l = bv.frames[b] as usize;
+        let l = fv[b];
         assert_eq!(&bv.images[b * il..(b + 1) * il], &seen[l].0[il..2 * il], "UAV 1's image");
         assert_eq!(&bv.vectors[b * vl..(b + 1) * vl], &seen[l].1[vl..2 * vl], "UAV 1's vector");
-        let l = bt.frames[b] as usize;
+        let l = ft[b];
         assert_eq!(&bt.images[b * 3 * il..(b + 1) * 3 * il], &seen[l].0[..]);
         let sl = state.len();
         assert_eq!(&bt.states[b * sl..(b + 1) * sl], &seen[l].2[..], "state of frame {l}");
@@ -177,9 +178,10 @@ fn cached_renders_sample_the_same_bits() {
                     let (mut ra, mut rb) = (rng.clone(), rng.clone());
                     let (mut ba, mut bb) = (Batch::default(), Batch::default());
                     for n_step in [1, 5, 20] {
-                        assert!(a.sample(48, n_step, 0.9, &mut ra, &mut ba));
-                        assert!(b.sample(48, n_step, 0.9, &mut rb, &mut bb));
-                        assert_eq!(ba.frames, bb.frames);
+                        let (mut sa, mut sb) = (Vec::new(), Vec::new());
+                        assert!(a.sample_spans(48, n_step, 0.9, &mut ra, &mut ba, |l, k| sa.push((l, k))));
+                        assert!(b.sample_spans(48, n_step, 0.9, &mut rb, &mut bb, |l, k| sb.push((l, k))));
+                        assert_eq!(sa, sb);
                         for (x, y) in
                             [(&ba.images, &bb.images), (&ba.next_images, &bb.next_images), (&ba.vectors, &bb.vectors)]
                                 .into_iter()
@@ -189,7 +191,7 @@ fn cached_renders_sample_the_same_bits() {
                                     (&ba.next_states, &bb.next_states),
                                 ])
                         {
-                            assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "frames {:?}", ba.frames);
+                            assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()), "spans {sa:?}");
                         }
                         assert_eq!(
                             (&ba.rewards, &ba.discounts, &ba.actions),

@@ -10,7 +10,7 @@ use firefront_learn::dqn::Learner;
 use firefront_learn::net::features::VectorInput;
 use firefront_learn::policy::{load_model, save_model};
 use firefront_learn::train::checkpoint;
-use firefront_learn::{NoProgress, Method, load_policy, model_serves};
+use firefront_learn::{Method, NoProgress, load_policy, model_serves};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::{Device, Kind, Tensor};
 

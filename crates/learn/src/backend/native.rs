@@ -200,7 +200,7 @@ impl QLearner for NativeLearner {
             None => (0..transitions)
                 .map(|t| {
                     let rws = t * n..(t + 1) * n;
-                    (rws.clone().map(chosen).sum(), rws.map(next_value).sum())
+                    (rws.clone().map(chosen).sum::<f32>(), rws.map(next_value).sum::<f32>())
                 })
                 .unzip(),
             Some(mx) => {

@@ -105,8 +105,9 @@ fn buffers(vars: Vec<(String, Tensor)>) -> Vec<Buffer> {
         .map(|(name, t)| {
             let t = t.to_device(Device::Cpu).contiguous();
             let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
-            let mut data = vec![0.0f32; shape.iter().product()];
-            t.copy_data(&mut data, data.len());
+            let n = shape.iter().product();
+            let mut data = vec![0.0f32; n];
+            t.copy_data(&mut data, n);
             Buffer { name, shape, data }
         })
         .collect()

@@ -150,8 +150,9 @@ pub fn read_buffers(path: &Path) -> Result<Vec<Buffer>> {
             }
             let t = t.contiguous();
             let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
-            let mut data = vec![0.0f32; shape.iter().product()];
-            t.copy_data(&mut data, data.len());
+            let n = shape.iter().product();
+            let mut data = vec![0.0f32; n];
+            t.copy_data(&mut data, n);
             Ok(Buffer { name, shape, data })
         })
         .collect()

@@ -14,7 +14,6 @@
 //! (`img_bn`, `conv0`, `vec1`, `head0`, `out`, …) so that two networks of one config exchange
 //! weights by name (target copies, safetensors files).
 
-use firefront_sim::UavKind;
 use tch::nn::{self, ModuleT};
 use tch::{Device, Tensor};
 

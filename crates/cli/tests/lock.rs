@@ -1,4 +1,4 @@
-//! End-to-end tests of the run directory's single-writer lock (crates/learn/src/lock.rs) through
+//! End-to-end tests of the run directory's single-writer lock (crates/learn/src/train/lock.rs) through
 //! the `firefront` binary: two `firefront train` started together on one `--out` (one proceeds,
 //! the other is refused naming the lock and its holder), and a run killed with SIGKILL whose
 //! stale `.lock` does not block `--resume`.

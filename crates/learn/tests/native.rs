@@ -9,7 +9,8 @@ mod common;
 
 use firefront_learn::backend::torch::{load_network, network_buffers};
 use firefront_learn::config::NetworkConfig;
-use firefront_learn::net::native::{Arch, Cache, Mode, Weights};
+use firefront_learn::net::arch::Arch;
+use firefront_learn::net::native::{Cache, Mode, Weights};
 use firefront_learn::net::torch::{NetShape, QNetwork};
 use firefront_learn::presets;
 use tch::{Device, Kind, Tensor};

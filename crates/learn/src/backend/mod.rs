@@ -163,8 +163,9 @@ pub trait QLearner: std::fmt::Debug {
 /// libtorch's default initialisation drawn from the run seed (mixers first, then each unit's
 /// online and target network), so both backends start from the same weights.
 pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLearner>>> {
+    let backend = cfg.backend_on(device)?;
     let torch = torch::TorchLearner::build_all(cfg, device);
-    if cfg.backend_on(device)? == Backend::Tch {
+    if backend == Backend::Tch {
         return Ok(torch.into_iter().map(|u| Box::new(u) as Box<dyn QLearner>).collect());
     }
     torch

@@ -55,7 +55,6 @@ use crate::dqn::Learner;
 use crate::method::controller::greedy_team;
 use crate::net::torch::QNetwork;
 use crate::policy::save_model;
-use crate::train::checkpoint;
 use crate::train::tfevents::EventWriter;
 
 /// What a training run reads, where it writes and what it runs on (`firefront train`'s options

@@ -71,8 +71,8 @@ impl QNetwork {
     /// batch statistics (and updates the running averages) in the batch norms.
     pub fn forward(&self, images: &Tensor, vectors: &Tensor, train: bool) -> Tensor {
         // Channels-last strides (NHWC in memory, NCHW in shape): libtorch's CPU convolution and
-        // max-pool kernels are much faster on it for these small images (1.3–1.8× per gradient
-        // step, see docs/performance.md), and every later op keeps the layout.
+        // max-pool kernels are much faster on it for these small images (docs/performance.md),
+        // and every later op keeps the layout.
         let images = images.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2]);
         let mut x = match &self.img_bn {
             Some(bn) => bn.forward_t(&images, train),
@@ -175,6 +175,7 @@ impl QNetwork {
 mod tests {
     use super::*;
     use firefront_sim::ObservationConfig;
+    use firefront_sim::UavKind;
     use tch::Kind;
 
     fn check_shape(cfg: &NetworkConfig, obs: &ObservationConfig, kind: UavKind, vlen: usize) {

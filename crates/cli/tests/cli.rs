@@ -146,7 +146,7 @@ fn report_on_a_tiny_config() {
         cfg.replace("seed = 1\n", "seed = 7\n")
             .replace("episodes = 2400", "episodes = 1200")
             .replace("threads = 1\n", "threads = 2\n")
-            .replace("[dqn]\n", "[dqn]\nbackend = \"native\"\n")
+            .replace("backend = \"tch\"", "backend = \"native\"")
             + "\n[mixer]\nembed = 32\n",
     )
     .unwrap();

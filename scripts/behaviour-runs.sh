@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Short training runs of every shipped CPU config on each backend, reduced to a manifest of
 # checksums, to prove that a refactor leaves behaviour unchanged (issue 17):
-#   scripts/behaviour-runs.sh OUT [CONFIG ...]         (default: every configs/*-cpu*.toml)
+#   scripts/behaviour-runs.sh OUT [CONFIG ...]   (default: every configs/*-cpu*.toml but the sweeps)
 # For each config and each backend (tch, native) it trains BEHAVIOUR_EPISODES (default 8)
 # episodes with learning from frame 640, a target update every 50 gradient steps, validation on
 # 2 seeds every 4 episodes and a checkpoint every 4, into OUT/<config>.<backend>/, and writes
@@ -16,7 +16,11 @@ root="$(cd "$here/.." && pwd)"
 [ $# -ge 1 ] || { echo "usage: scripts/behaviour-runs.sh OUT [CONFIG ...]" >&2; exit 2; }
 out="$1"; shift
 configs=("$@")
-[ ${#configs[@]} -gt 0 ] || configs=("$root"/configs/*-cpu*.toml)
+if [ ${#configs[@]} -eq 0 ]; then
+  for c in "$root"/configs/*-cpu*.toml; do
+    case "$(basename "$c")" in sweep-*) ;; *) configs+=("$c") ;; esac   # a sweep grid is not a run
+  done
+fi
 ff="${FIREFRONT_BIN:-$root/target/release/firefront}"
 [ -x "$ff" ] || { echo "behaviour-runs: no binary $ff (build with scripts/firefront --help)" >&2; exit 1; }
 . "$here/toml-set.sh"

@@ -6,7 +6,8 @@
 //! the time per image of each (the per-step `prepare` included) and an FNV-1a hash of every
 //! image's bits. An optimisation of the renderer that changes no maths keeps the hashes.
 
-use firefront_sim::observation::{Renderer, SeenCells};
+use firefront_sim::belief::SeenCells;
+use firefront_sim::observation::Renderer;
 use firefront_sim::{Env, EnvConfig, ObservationConfig, UavKind, seeds};
 use rand::RngExt;
 use std::time::{Duration, Instant};

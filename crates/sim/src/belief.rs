@@ -11,8 +11,6 @@
 pub const MAX_AGE: u32 = 255;
 const NEVER: i32 = i32::MIN / 2;
 
-use crate::observation::SeenCells;
-
 /// Shared belief and coverage of a grid.
 #[derive(Debug, Clone)]
 pub struct BeliefMap {
@@ -89,5 +87,33 @@ impl BeliefMap {
     /// Whether the map has no cells.
     pub fn is_empty(&self) -> bool {
         self.belief.is_empty()
+    }
+}
+
+/// A belief map held as belief bits and the step of each cell's last measurement (how
+/// [`BeliefMap`] and the replay memory's rebuilt frames hold it): coverage =
+/// `min(now − seen, 255) / 255`. [`crate::observation::Renderer::prepare_from`] converts it to the renderer's floats.
+#[derive(Debug, Clone)]
+pub struct SeenCells<'a> {
+    pub(crate) belief: &'a [u8],
+    pub(crate) seen: &'a [i32],
+    pub(crate) now: i32,
+}
+
+impl<'a> SeenCells<'a> {
+    /// Cells with belief `belief` (0/1) last measured at steps `seen` (row-major, equal
+    /// lengths; a never-measured cell has a `seen` at least 255 steps before `now`), at `now`.
+    pub fn new(belief: &'a [u8], seen: &'a [i32], now: i32) -> Self {
+        assert_eq!(belief.len(), seen.len(), "SeenCells: belief and seen have different lengths");
+        Self { belief, seen, now }
+    }
+}
+
+impl SeenCells<'_> {
+    /// Steps since cell `c` was last measured, capped at [`MAX_AGE`] (as `BeliefMap::age`: a
+    /// corrupt future step wraps to a large age and is capped).
+    #[inline(always)]
+    pub fn age(&self, c: usize) -> u32 {
+        (self.now.wrapping_sub(self.seen[c]) as u32).min(MAX_AGE)
     }
 }

@@ -21,7 +21,7 @@
 //! replay memory's rebuilt frames), then every UAV's image is sampled from them into a
 //! caller-provided buffer, with no allocation; on CPUs with AVX2 eight pixels at a time.
 
-use crate::belief::{BeliefMap, MAX_AGE};
+use crate::belief::{BeliefMap, MAX_AGE, SeenCells};
 use crate::config::{EnvConfig, ObservationConfig};
 use crate::uav::{Pose, UavKind, wrap_angle};
 
@@ -91,34 +91,6 @@ fn max01(a: f32, b: f32) -> f32 {
 #[inline(always)]
 fn coverage(age: u32) -> f32 {
     age as i32 as f32 / MAX_AGE as f32
-}
-
-/// A belief map held as belief bits and the step of each cell's last measurement (how
-/// [`BeliefMap`] and the replay memory's rebuilt frames hold it): coverage =
-/// `min(now − seen, 255) / 255`. [`Renderer::prepare_from`] converts it to the renderer's floats.
-#[derive(Debug, Clone)]
-pub struct SeenCells<'a> {
-    belief: &'a [u8],
-    seen: &'a [i32],
-    now: i32,
-}
-
-impl<'a> SeenCells<'a> {
-    /// Cells with belief `belief` (0/1) last measured at steps `seen` (row-major, equal
-    /// lengths; a never-measured cell has a `seen` at least 255 steps before `now`), at `now`.
-    pub fn new(belief: &'a [u8], seen: &'a [i32], now: i32) -> Self {
-        assert_eq!(belief.len(), seen.len(), "SeenCells: belief and seen have different lengths");
-        Self { belief, seen, now }
-    }
-}
-
-impl SeenCells<'_> {
-    /// Steps since cell `c` was last measured, capped at [`MAX_AGE`] (as `BeliefMap::age`: a
-    /// corrupt future step wraps to a large age and is capped).
-    #[inline(always)]
-    pub fn age(&self, c: usize) -> u32 {
-        (self.now.wrapping_sub(self.seen[c]) as u32).min(MAX_AGE)
-    }
 }
 
 /// Renders image observations from a belief map. Holds the per-step float planes.

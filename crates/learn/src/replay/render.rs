@@ -2,7 +2,8 @@
 //! (an INDI learner's), and the global state (QMIX's), drawn from the maps that `rebuild.rs`
 //! left in the scratch buffers the way the environment draws them, so bit for bit the same.
 
-use firefront_sim::observation::{SeenCells, write_vector};
+use firefront_sim::belief::SeenCells;
+use firefront_sim::observation::write_vector;
 
 use super::store::ReplayMemory;
 use crate::method::state::StateShape;

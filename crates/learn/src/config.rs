@@ -388,6 +388,20 @@ impl TrainConfig {
         check(n.head_layers.iter().all(|&c| c <= 8192), "network.head_layers", "each at most 8192")?;
         check(n.kernel <= 15, "network.kernel", format!("at most 15, got {}", n.kernel))?;
         check(n.pool <= 8, "network.pool", format!("at most 8, got {}", n.pool))?;
+        // Before the parameter count, which lays out QMIX's mixer (found by the fuzzer: an
+        // unchecked mixer.embed overflowed it).
+        let m = &self.mixer;
+        check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
+        check(
+            (1..=4096).contains(&m.hyper_hidden),
+            "mixer.hyper_hidden",
+            format!("must be in [1, 4096], got {}", m.hyper_hidden),
+        )?;
+        check(
+            (1..=64).contains(&m.state_pool),
+            "mixer.state_pool",
+            format!("must be in [1, 64], got {}", m.state_pool),
+        )?;
         // Found by tests/fuzz_loaders.rs: a model's config.toml asking for a network of 10¹³
         // parameters made libtorch's allocation fail inside QNetwork::new, a panic. The
         // structural checks (odd kernel, blocks that leave a feature map, …) are the
@@ -517,18 +531,6 @@ impl TrainConfig {
             t.init_scale == 1.0 || t.init_from.is_some(),
             "train.init_scale",
             "scales the network loaded by train.init_from; set train.init_from too (or leave init_scale out)",
-        )?;
-        let m = &self.mixer;
-        check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
-        check(
-            (1..=4096).contains(&m.hyper_hidden),
-            "mixer.hyper_hidden",
-            format!("must be in [1, 4096], got {}", m.hyper_hidden),
-        )?;
-        check(
-            (1..=64).contains(&m.state_pool),
-            "mixer.state_pool",
-            format!("must be in [1, 64], got {}", m.state_pool),
         )?;
         check(
             !(d.backend == Backend::Native && t.freeze_batch_norm),

@@ -35,7 +35,7 @@ use tch::Device;
 use crate::backend::{self, Buffer, QLearner, StepBatch, StepConfig, UnitState};
 use crate::config::TrainConfig;
 use crate::error::Result;
-use crate::method::controller::{greedy_team, output_actions, team_inputs};
+use crate::method::controller::{greedy_team, output_actions};
 use crate::method::state::StateShape;
 use crate::method::{Agents, Replays};
 use crate::net::features::VectorInput;
@@ -286,9 +286,9 @@ impl Learner {
             let il = u.replay.observation_shape().image_len();
             let sl = u.replay.state_len();
             u.vectors.clear();
-            team_inputs(&self.input, bs, n, &b.vectors, vl, &b.poses, &mut u.vectors);
+            self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], &mut u.vectors);
             u.next_vectors.clear();
-            team_inputs(&self.input, bs, n, &b.next_vectors, vl, &b.next_poses, &mut u.next_vectors);
+            self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], &mut u.next_vectors);
             u.actions.clear();
             output_actions(joint, &b.actions, bs, n, n_actions, &mut u.actions);
             let batch = StepBatch {

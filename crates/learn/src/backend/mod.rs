@@ -44,6 +44,16 @@ impl Buffer {
     pub fn is_empty(&self) -> bool {
         self.data.is_empty()
     }
+
+    /// The buffer named `name` in `from`, checked to have `shape`; `Err` says which is missing
+    /// or misshapen (what every import reports).
+    pub fn find<'a>(from: &'a [Buffer], name: &str, shape: &[usize]) -> Result<&'a Buffer, String> {
+        let b = from.iter().find(|b| b.name == name).ok_or_else(|| format!("`{name}` missing"))?;
+        if b.shape != shape {
+            return Err(format!("`{name}` has shape {:?}, expected {shape:?}", b.shape));
+        }
+        Ok(b)
+    }
 }
 
 /// Everything a learner unit holds between gradient steps.

@@ -116,10 +116,7 @@ fn export_moments(vars: &[Var], m: &[f32], v: &[f32], out: &mut Vec<Buffer>) {
 
 /// Copies the buffer `name` of `from` into `dst`, checking its shape.
 fn import_one(from: &[Buffer], name: &str, var: &Var, dst: &mut [f32]) -> std::result::Result<(), String> {
-    let b = from.iter().find(|b| b.name == name).ok_or_else(|| format!("`{name}` missing"))?;
-    if b.shape != var.shape {
-        return Err(format!("`{name}` has shape {:?}, expected {:?}", b.shape, var.shape));
-    }
+    let b = Buffer::find(from, name, &var.shape)?;
     dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
     Ok(())
 }
@@ -221,18 +218,21 @@ impl QLearner for NativeLearner {
             dy[t] = td::huber_grad(d, delta) / transitions as f32;
         }
         // The gradient on each row's chosen Q-value: the transition's, or QMIX's ∂y/∂q_i times it.
-        let dq_rows = match &mut self.mixer {
-            None => (0..rows).map(|r| dy[r / n]).collect::<Vec<f32>>(),
-            Some(mx) => {
-                let mut dq = vec![0.0f32; rows];
-                mx.arch.backward(&mx.online, &mut mx.train, &dy, &mut mx.grads, &mut dq);
-                dq
-            }
-        };
         self.dq.clear();
         self.dq.resize(rows * na, 0.0);
-        for (r, g) in dq_rows.into_iter().enumerate() {
-            self.dq[r * na + b.actions[r] as usize] += g;
+        match &mut self.mixer {
+            None => {
+                for r in 0..rows {
+                    self.dq[r * na + b.actions[r] as usize] += dy[r / n];
+                }
+            }
+            Some(mx) => {
+                let mut dq = vec![0.0f32; rows];
+                mx.arch.backward(&mx.online, &mut mx.train, b.states, &dy, &mut mx.grads, &mut dq);
+                for (r, g) in dq.into_iter().enumerate() {
+                    self.dq[r * na + b.actions[r] as usize] += g;
+                }
+            }
         }
         arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads).expect(fits);
         // Global norm over the network's gradients, then the mixer's (libtorch's order).

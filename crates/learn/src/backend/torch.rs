@@ -115,12 +115,8 @@ fn buffers(vars: Vec<(String, Tensor)>) -> Vec<Buffer> {
 
 /// The buffer named `name` of `from`, checked against the shape of `like`.
 fn find<'a>(from: &'a [Buffer], name: &str, like: &Tensor) -> Result<&'a Buffer, String> {
-    let b = from.iter().find(|b| b.name == name).ok_or_else(|| format!("`{name}` missing"))?;
-    let want: Vec<usize> = like.size().iter().map(|&d| d as usize).collect();
-    if b.shape != want {
-        return Err(format!("`{name}` has shape {:?}, expected {want:?}", b.shape));
-    }
-    Ok(b)
+    let shape: Vec<usize> = like.size().iter().map(|&d| d as usize).collect();
+    Buffer::find(from, name, &shape)
 }
 
 /// Copies the buffers of `from` into the tensors `dst` (in place, so every handle stays valid).

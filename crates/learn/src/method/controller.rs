@@ -8,30 +8,14 @@
 //!   into one row, `|A|^N` outputs; the greedy joint action is decoded
 //!   ([`crate::method::joint`]).
 //!
-//! [`team_inputs`] builds the network inputs of a batch of team observations for either
-//! layout, so acting and training feed the networks the same way, whatever computes them.
+//! Acting and training feed the networks the same inputs, whatever computes them: the vector
+//! inputs of [`crate::net::features::VectorInput::fill`] per UAV, which for JOINT, like the
+//! images, are the per-UAV layout read with N times wider rows.
 
-use firefront_sim::{Env, Observations, Pose};
+use firefront_sim::{Env, Observations};
 
 use crate::method::{Agents, Method, joint};
 use crate::net::features::VectorInput;
-
-/// Appends the network vector inputs of `batch` team observations of `agents` UAVs each to
-/// `out`: `env_vectors` holds `batch · agents` environment vectors of `env_len` floats,
-/// `poses` as many poses. Per UAV, or (JOINT) one row of the team's inputs concatenated per
-/// observation; the images need no conversion, since the stacked layout is the per-UAV layout
-/// read with N times wider rows.
-pub fn team_inputs(
-    input: &VectorInput,
-    batch: usize,
-    agents: usize,
-    env_vectors: &[f32],
-    env_len: usize,
-    poses: &[Pose],
-    out: &mut Vec<f32>,
-) {
-    input.fill(&env_vectors[..batch * agents * env_len], env_len, &poses[..batch * agents], out);
-}
 
 /// Greedy actions of every UAV of `env` from their rendered observations `obs`, for `method`
 /// with its networks: `greedy(k, images, vectors, rows, out)` writes the greedy output of each
@@ -49,7 +33,7 @@ pub fn greedy_team(
     let shape = env.observation_shape();
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let mut v = Vec::with_capacity(agents * input.len());
-    team_inputs(input, 1, agents, &obs.vectors, vl, env.poses(), &mut v);
+    input.fill(&obs.vectors[..agents * vl], vl, &env.poses()[..agents], &mut v);
     let images = &obs.images[..agents * il];
     match method.parts().agents {
         Agents::Shared => greedy(0, images, &v, agents, &mut out[..agents]),

@@ -104,8 +104,6 @@ impl MixerArch {
             dense::forward(d, params, x, t, y);
         };
         let s = &s[..t * self.state_len];
-        c.s.clear();
-        c.s.extend_from_slice(s);
         layer(&self.w1[0], s, &mut c.h1);
         layer(&self.w1[1], &c.h1, &mut c.w1);
         layer(&self.b1, s, &mut c.b1);
@@ -136,9 +134,18 @@ impl MixerArch {
     }
 
     /// Every mixer parameter's gradient (into `grads`, overwritten) and the gradient of the
-    /// chosen Q-values (into `dq [T, N]`) for the gradient `dy [T]` on the last forward pass's
-    /// output.
-    pub fn backward(&self, params: &[f32], c: &mut MixerCache, dy: &[f32], grads: &mut [f32], dq: &mut [f32]) {
+    /// chosen Q-values (into `dq [T, N]`) for the gradient `dy [T]` on the output of the last
+    /// forward pass, whose states `s` are given again.
+    #[allow(clippy::too_many_arguments)] // the mixer, its forward values and states, gradients in and out
+    pub fn backward(
+        &self,
+        params: &[f32],
+        c: &mut MixerCache,
+        s: &[f32],
+        dy: &[f32],
+        grads: &mut [f32],
+        dq: &mut [f32],
+    ) {
         let (t, n, e) = (c.t, self.agents, self.embed);
         let sign = |x: f32| {
             if x > 0.0 {
@@ -168,7 +175,7 @@ impl MixerArch {
             }
         }
         let mut dv: Vec<f32> = dy[..t].to_vec();
-        let s = &c.s;
+        let s = &s[..t * self.state_len];
         let two = |l: &[Dense; 2], h: &[f32], out: &[f32], d_out: &mut [f32], grads: &mut [f32]| {
             let mut dh = vec![0.0f32; t * l[0].n_out];
             dense::backward(&l[1], params, h, out, d_out, t, grads, Some(&mut dh));
@@ -186,8 +193,6 @@ impl MixerArch {
 pub struct MixerCache {
     t: usize,
     q: Vec<f32>,
-    /// The states of the last forward pass (for the weight gradients).
-    s: Vec<f32>,
     h1: Vec<f32>,
     w1: Vec<f32>,
     b1: Vec<f32>,

@@ -30,10 +30,7 @@ impl Weights {
     pub fn from_buffers(arch: &Arch, buffers: &[Buffer]) -> Result<Self, String> {
         let mut w = Self::zeros(arch);
         for var in &arch.vars {
-            let b = buffers.iter().find(|b| b.name == var.name).ok_or_else(|| format!("`{}` missing", var.name))?;
-            if b.shape != var.shape {
-                return Err(format!("`{}` has shape {:?}, expected {:?}", var.name, b.shape, var.shape));
-            }
+            let b = Buffer::find(buffers, &var.name, &var.shape)?;
             let dst = if var.trainable { &mut w.params } else { &mut w.stats };
             dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
         }

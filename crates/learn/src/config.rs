@@ -41,6 +41,42 @@ pub struct NetworkConfig {
     /// (`d / max(H, W), cos Δβ, sin Δβ`) to the vector input (ours, not in the paper: see
     /// [`crate::net::features`]). Paper: false.
     pub centre_input: bool,
+    /// How a team network reads its teammates' blocks of the vector observation (SPEC §9):
+    /// `"nearest"` (the first team networks): the trained team's `N − 1` nearest blocks,
+    /// concatenated into the vector branch, cut off beyond and zero-padded below; `"deep-sets"`
+    /// (ours): every teammate's block through one shared embedding (`network.team_layers`),
+    /// mean- and max-pooled over the teammates present, so the Q-values ignore the teammates'
+    /// order and count and one network serves every team size ([`crate::net::features`]).
+    #[serde(skip_serializing_if = "Teammates::is_nearest")]
+    pub teammates: Teammates,
+    /// Widths of the dense ReLU layers of the shared teammate embedding (`teammates =
+    /// "deep-sets"`); the head reads twice the last width (mean and max pool).
+    #[serde(skip_serializing_if = "is_default_team_layers")]
+    pub team_layers: Vec<usize>,
+}
+
+/// How a team network reads its teammates ([`NetworkConfig::teammates`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Teammates {
+    /// The trained team's nearest blocks, concatenated (a fixed team size).
+    #[default]
+    Nearest,
+    /// A shared embedding per teammate, mean- and max-pooled (any team size).
+    DeepSets,
+}
+
+impl Teammates {
+    fn is_nearest(&self) -> bool {
+        *self == Teammates::Nearest
+    }
+}
+
+/// Default [`NetworkConfig::team_layers`].
+pub const TEAM_LAYERS: [usize; 2] = [32, 32];
+
+fn is_default_team_layers(v: &[usize]) -> bool {
+    v == TEAM_LAYERS
 }
 
 impl Default for NetworkConfig {
@@ -54,6 +90,8 @@ impl Default for NetworkConfig {
             head_layers: vec![256],
             pose_input: false,
             centre_input: false,
+            teammates: Teammates::Nearest,
+            team_layers: TEAM_LAYERS.to_vec(),
         }
     }
 }
@@ -388,6 +426,19 @@ impl TrainConfig {
         check(n.head_layers.iter().all(|&c| c <= 8192), "network.head_layers", "each at most 8192")?;
         check(n.kernel <= 15, "network.kernel", format!("at most 15, got {}", n.kernel))?;
         check(n.pool <= 8, "network.pool", format!("at most 8, got {}", n.pool))?;
+        check(n.team_layers.iter().all(|&c| c <= 1024), "network.team_layers", "each at most 1024")?;
+        if n.teammates == Teammates::DeepSets {
+            let parts = self.method.parts();
+            check(
+                !parts.trains_alone && parts.agents != crate::method::Agents::Joint,
+                "network.teammates",
+                format!(
+                    "\"deep-sets\" embeds each teammate in a per-UAV network (VDN, QMIX, INDI); {} has none \
+                     (MSTA trains alone, JOINT reads the joint observation)",
+                    self.method.name()
+                ),
+            )?;
+        }
         // Before the parameter count, which lays out QMIX's mixer (found by the fuzzer: an
         // unchecked mixer.embed overflowed it).
         let m = &self.mixer;

@@ -8,7 +8,7 @@
 mod common;
 
 use firefront_learn::backend::torch::{load_network, network_buffers};
-use firefront_learn::config::NetworkConfig;
+use firefront_learn::config::{NetworkConfig, Teammates};
 use firefront_learn::net::arch::Arch;
 use firefront_learn::net::native::{Cache, Mode, Weights};
 use firefront_learn::net::torch::{NetShape, QNetwork};
@@ -58,13 +58,32 @@ fn assert_close(what: &str, a: &[f32], b: &[f32], tol: f32) {
 
 /// Checks outputs, running statistics and gradients of `cfg` on `rows` random inputs.
 fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
+    check_with_teammates(cfg, shape, rows, seed, 0);
+}
+
+/// Vector rows of `shape` with `m` teammate blocks each: random features, and every third
+/// block (by row and slot) absent, with features that the embedding must ignore.
+fn team_vectors(shape: NetShape, rows: usize, m: usize) -> Tensor {
+    let (vl, tb) = (shape.vector_len, shape.team_block);
+    let v = Tensor::randn([rows as i64, (vl + m * tb) as i64], (Kind::Float, Device::Cpu)) * 1.5 + 0.3;
+    let mut data = to_vec(&v);
+    for r in 0..rows {
+        for j in 0..m {
+            data[r * (vl + m * tb) + vl + j * tb + tb - 1] = if (r + j) % 3 == 0 { 0.0 } else { 1.0 };
+        }
+    }
+    Tensor::from_slice(&data).view([rows as i64, (vl + m * tb) as i64])
+}
+
+/// [`check`] with `m` teammate blocks per row (a network with a teammate embedding).
+fn check_with_teammates(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64, m: usize) {
     let _g = common::lock();
     let net = random_net(cfg, shape, seed);
     let arch = Arch::new(cfg, shape).unwrap();
     let mut w = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     let (c, s, r) = (shape.channels as i64, shape.size as i64, rows as i64);
     let img = Tensor::rand([r, c, s, s], (Kind::Float, Device::Cpu)) * 2.0 - 0.5;
-    let vec = Tensor::randn([r, shape.vector_len as i64], (Kind::Float, Device::Cpu)) * 1.5 + 0.3;
+    let vec = team_vectors(shape, rows, m);
     let (img_v, vec_v) = (to_vec(&img), to_vec(&vec));
     let mut cache = Cache::default();
 
@@ -86,7 +105,9 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
     for (var, (name, t)) in arch.vars.iter().filter(|v| v.trainable).zip(net.named_parameters()) {
         assert_eq!(var.name, name);
         let g = &grads[var.offset..var.offset + var.len()];
-        assert_close(&format!("gradient of {name}"), g, &to_vec(&t.grad()), 1e-4);
+        // Unused (a teammate embedding without teammates): libtorch leaves no gradient.
+        let want = if t.grad().defined() { to_vec(&t.grad()) } else { vec![0.0; g.len()] };
+        assert_close(&format!("gradient of {name}"), g, &want, 1e-4);
     }
 
     // A cache that keeps its repacked weights: the same Q-values; after the weights change (the
@@ -120,7 +141,7 @@ fn check(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed: i64) {
 }
 
 fn cpu_shape() -> NetShape {
-    NetShape { channels: 4, size: 16, vector_len: 8, n_actions: 2 }
+    NetShape { channels: 4, size: 16, vector_len: 8, n_actions: 2, team_block: 0 }
 }
 
 #[test]
@@ -151,15 +172,68 @@ fn other_members_of_the_family_match_libtorch() {
         head_layers: vec![12, 7],
         ..presets::cpu_network()
     };
-    check(&cfg, NetShape { channels: 3, size: 10, vector_len: 5, n_actions: 3 }, 7, 4);
+    check(&cfg, NetShape { channels: 3, size: 10, vector_len: 5, n_actions: 3, team_block: 0 }, 7, 4);
     // No pooling, 1 × 1 kernels, no head layer; and the tiny test network.
     let cfg =
         NetworkConfig { kernel: 1, pool: 1, conv_channels: vec![3], head_layers: vec![], ..presets::cpu_network() };
-    check(&cfg, NetShape { channels: 2, size: 5, vector_len: 3, n_actions: 4 }, 5, 5);
-    check(&presets::tiny_network(), NetShape { channels: 2, size: 8, vector_len: 5, n_actions: 2 }, 16, 6);
+    check(&cfg, NetShape { channels: 2, size: 5, vector_len: 3, n_actions: 4, team_block: 0 }, 5, 5);
+    check(&presets::tiny_network(), NetShape { channels: 2, size: 8, vector_len: 5, n_actions: 2, team_block: 0 }, 16, 6);
     // Two blocks on the direct kernels (the second with its input gradient), one on im2col.
     let cfg = NetworkConfig { conv_channels: vec![8, 16, 32], ..presets::cpu_network() };
-    check(&cfg, NetShape { channels: 2, size: 12, vector_len: 3, n_actions: 3 }, 9, 7);
+    check(&cfg, NetShape { channels: 2, size: 12, vector_len: 3, n_actions: 3, team_block: 0 }, 9, 7);
+}
+
+fn deep_sets() -> NetworkConfig {
+    NetworkConfig { teammates: Teammates::DeepSets, team_layers: vec![6, 5], ..presets::cpu_network() }
+}
+
+#[test]
+fn teammate_embedding_matches_libtorch() {
+    let shape = NetShape { team_block: 7, ..cpu_shape() };
+    check_with_teammates(&deep_sets(), shape, 12, 10, 3);
+    check_with_teammates(&deep_sets(), NetShape { n_actions: 4, team_block: 8, ..cpu_shape() }, 9, 11, 8);
+    // No teammate (a team of one): the pooled features are zeros, the embedding's gradient too.
+    check_with_teammates(&deep_sets(), shape, 4, 12, 0);
+    let cfg = NetworkConfig { team_layers: vec![4], batch_norm: false, ..deep_sets() };
+    check_with_teammates(&cfg, shape, 5, 13, 2);
+}
+
+#[test]
+fn teammate_embedding_ignores_order_and_serves_every_team_size() {
+    let _g = common::lock();
+    let shape = NetShape { team_block: 7, ..cpu_shape() };
+    let net = random_net(&deep_sets(), shape, 14);
+    let arch = Arch::new(&deep_sets(), shape).unwrap();
+    let w = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
+    let (vl, tb) = (shape.vector_len, shape.team_block);
+    for m in [0, 1, 2, 8, 15] {
+        let rows = 3;
+        let img = to_vec(&Tensor::rand([rows as i64, 4, 16, 16], (Kind::Float, Device::Cpu)));
+        let vec = to_vec(&team_vectors(shape, rows, m));
+        let mut cache = Cache::default();
+        let q = arch.forward(&w.params, Mode::Running(&w.stats), &img, &vec, rows, &mut cache).unwrap().to_vec();
+        assert_eq!(q.len(), rows * 2, "{m} teammates");
+        // The blocks reversed in each row; and an absent slot appended (one more slot, empty).
+        let mut rev = vec.clone();
+        let mut padded = Vec::new();
+        for (r, row) in vec.chunks_exact(vl + m * tb).enumerate() {
+            let blocks: Vec<&[f32]> = row[vl..].chunks_exact(tb).collect();
+            let out = &mut rev[r * (vl + m * tb) + vl..(r + 1) * (vl + m * tb)];
+            for (o, b) in out.chunks_exact_mut(tb).zip(blocks.iter().rev()) {
+                o.copy_from_slice(b);
+            }
+            padded.extend_from_slice(row);
+            padded.extend_from_slice(&[9.0, -9.0, 9.0, 9.0, 9.0, 9.0, 0.0]);
+        }
+        for (what, v, width) in [("reversed", &rev, m), ("padded", &padded, m + 1)] {
+            let got = arch.forward(&w.params, Mode::Running(&w.stats), &img, v, rows, &mut cache).unwrap();
+            assert_close(&format!("{m} teammates {what}"), got, &q, 1e-5);
+            let t = Tensor::from_slice(v).view([rows as i64, (vl + width * tb) as i64]);
+            let i = Tensor::from_slice(&img).view([rows as i64, 4, 16, 16]);
+            let lt = to_vec(&tch::no_grad(|| net.forward(&i, &t, false)));
+            assert_close(&format!("libtorch, {m} teammates {what}"), &lt, &q, 1e-4);
+        }
+    }
 }
 
 #[test]
@@ -268,6 +342,19 @@ fn native_team_steps_equal_the_libtorch_steps() {
     // VDN's sum over 3 UAVs (one network, rows UAV-minor) and INDI's per-UAV learners.
     check_step(&common::tiny_team(UavKind::FixedWing, Method::Vdn, 3));
     check_step(&common::tiny_team(UavKind::MultiCopter, Method::Indi, 2));
+    // The teammate embedding (SPEC §9) under VDN, QMIX and INDI.
+    for (kind, m, n) in [(UavKind::FixedWing, Method::Vdn, 3), (UavKind::MultiCopter, Method::Qmix, 3)] {
+        check_step(&deep_sets_team(kind, m, n));
+    }
+    check_step(&deep_sets_team(UavKind::MultiCopter, Method::Indi, 2));
+}
+
+/// A tiny team run whose network embeds the teammates (DeepSets).
+fn deep_sets_team(kind: UavKind, method: Method, agents: usize) -> TrainConfig {
+    let mut cfg = common::tiny_team(kind, method, agents);
+    cfg.network.teammates = Teammates::DeepSets;
+    cfg.network.team_layers = vec![5];
+    cfg
 }
 
 #[test]
@@ -333,6 +420,7 @@ fn every_network_has_the_parameters_its_description_counts() {
         for m in [Method::Indi, Method::Joint, Method::Vdn, Method::Qmix] {
             cfgs.push(common::tiny_team(kind, m, 2));
         }
+        cfgs.push(deep_sets_team(kind, Method::Vdn, 3));
         for mut cfg in cfgs {
             cfg.dqn.backend = Backend::Tch;
             cfg.replay.capacity = cfg.dqn.batch_size;
@@ -436,6 +524,7 @@ fn native_acting_equals_libtorch_acting() {
         common::tiny_team(UavKind::MultiCopter, Method::Indi, 2),
         common::tiny_team(UavKind::FixedWing, Method::Qmix, 2),
         common::tiny_team(UavKind::MultiCopter, Method::Joint, 2),
+        deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3),
     ] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);

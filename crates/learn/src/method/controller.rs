@@ -38,7 +38,7 @@ pub fn greedy_team(
     match method.parts().agents {
         Agents::Shared => greedy(0, images, &v, agents, &mut out[..agents]),
         Agents::PerUav => {
-            let w = input.len();
+            let w = v.len() / agents;
             for (a, o) in out.iter_mut().enumerate().take(agents) {
                 let mut best = [0usize];
                 greedy(a, &images[a * il..(a + 1) * il], &v[a * w..(a + 1) * w], 1, &mut best);

@@ -28,13 +28,16 @@ pub struct NetShape {
     pub vector_len: usize,
     /// Outputs: one Q-value per action.
     pub n_actions: usize,
+    /// Floats per teammate block of the deep-sets team part that follows the vector in each
+    /// row ([`crate::net::features`]); 0: no team encoder.
+    pub team_block: usize,
 }
 
 impl NetShape {
     /// The shape for one UAV of `kind` whose network sees a vector of `vector_len` and the
     /// image of `obs`.
     pub fn new(obs: &firefront_sim::ObservationConfig, vector_len: usize, kind: UavKind) -> Self {
-        Self { channels: obs.channels(), size: obs.size, vector_len, n_actions: kind.n_actions() }
+        Self { channels: obs.channels(), size: obs.size, vector_len, n_actions: kind.n_actions(), team_block: 0 }
     }
 
     /// The shape of a run's agent network(s): one UAV's observation, or for JOINT the team's
@@ -43,7 +46,7 @@ impl NetShape {
         let (env, kind) = (&cfg.env, cfg.env.uav.kind);
         let (channels, vector_len, n_actions) =
             cfg.method.network_io(kind, env.uav.agents, env.observation.channels(), input.len());
-        Self { channels, size: env.observation.size, vector_len, n_actions }
+        Self { channels, size: env.observation.size, vector_len, n_actions, team_block: input.team_block() }
     }
 }
 
@@ -120,6 +123,31 @@ pub struct Dense {
     pub relu: bool,
 }
 
+/// The shared teammate embedding of SPEC §9 (DeepSets): dense ReLU layers `team0`, `team1`, …
+/// applied to each teammate block's features (the block less its presence flag), then the mean
+/// and the maximum over the teammates present, `2 E` features for the head (zeros without one).
+/// The ReLU makes every embedding non-negative, so an empty slot's zero never wins the maximum
+/// over a present teammate and the maximum over no teammate is 0.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TeamEncoder {
+    /// Floats per block (features and the presence flag).
+    pub block: usize,
+    /// The embedding's layers (all with ReLU).
+    pub layers: Vec<Dense>,
+}
+
+impl TeamEncoder {
+    /// Features per block that the embedding reads.
+    pub fn features(&self) -> usize {
+        self.block - 1
+    }
+
+    /// Width `E` of the embedding.
+    pub fn embed(&self) -> usize {
+        self.layers.last().expect("at least one layer").n_out
+    }
+}
+
 /// A native Q-network's architecture.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Arch {
@@ -137,6 +165,8 @@ pub struct Arch {
     pub convs: Vec<ConvBlock>,
     /// The vector branch's dense layers.
     pub vec: Vec<Dense>,
+    /// The shared teammate embedding, if the network has one.
+    pub team: Option<TeamEncoder>,
     /// The head's dense layers, the output layer last.
     pub head: Vec<Dense>,
     /// Every variable, sorted by name.
@@ -161,8 +191,12 @@ impl Arch {
         if cfg.conv_channels.is_empty() {
             return bad("network.conv_channels", "at least one convolution block".into());
         }
-        if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers].iter().any(|w| w.contains(&0)) {
+        if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers, &cfg.team_layers].iter().any(|w| w.contains(&0))
+        {
             return bad("network", "a layer of width 0".into());
+        }
+        if shape.team_block > 0 && (cfg.team_layers.is_empty() || shape.team_block < 2) {
+            return bad("network.team_layers", "the teammate embedding needs at least one layer".into());
         }
         if shape.channels == 0 || shape.vector_len == 0 || shape.n_actions == 0 {
             return bad("network", format!("empty input or output ({shape:?})"));
@@ -208,7 +242,12 @@ impl Arch {
                 n_in
             };
         let v_out = dense_specs("vec", &cfg.vector_layers, shape.vector_len, &mut specs);
-        let h_out = dense_specs("head", &cfg.head_layers, c_in * side * side + v_out, &mut specs);
+        let t_out = if shape.team_block > 0 {
+            2 * dense_specs("team", &cfg.team_layers, shape.team_block - 1, &mut specs)
+        } else {
+            0
+        };
+        let h_out = dense_specs("head", &cfg.head_layers, c_in * side * side + v_out + t_out, &mut specs);
         specs.push(("out.weight".into(), vec![shape.n_actions, h_out], true));
         specs.push(("out.bias".into(), vec![shape.n_actions], true));
         specs.sort_by(|a, b| a.0.cmp(&b.0));
@@ -268,7 +307,9 @@ impl Arch {
                 .collect()
         };
         let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
-        let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out);
+        let team = (shape.team_block > 0)
+            .then(|| TeamEncoder { block: shape.team_block, layers: dense("team", &cfg.team_layers, shape.team_block - 1) });
+        let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out + t_out);
         head.push(Dense {
             n_in: h_out,
             n_out: shape.n_actions,
@@ -276,7 +317,7 @@ impl Arch {
             bias: at("out.bias".into()),
             relu: false,
         });
-        Ok(Self { shape, kernel: k, pool: cfg.pool, img_bn, vec_bn, convs, vec, head, vars, n_params, n_stats })
+        Ok(Self { shape, kernel: k, pool: cfg.pool, img_bn, vec_bn, convs, vec, team, head, vars, n_params, n_stats })
     }
 
     /// Image features entering the head (the last block's `C · side²`).
@@ -288,6 +329,27 @@ impl Arch {
     /// Vector features entering the head.
     pub fn vec_features(&self) -> usize {
         self.vec.last().map_or(self.shape.vector_len, |d| d.n_out)
+    }
+
+    /// Pooled teammate features entering the head (`2 E`, or 0 without an encoder).
+    pub fn team_features(&self) -> usize {
+        self.team.as_ref().map_or(0, |t| 2 * t.embed())
+    }
+
+    /// Teammate blocks per row of `rows` vector rows of `len` floats in all, or why they do not
+    /// fit (0 without an encoder, whose rows are exactly `vector_len`).
+    pub fn teammates_in(&self, len: usize, rows: usize) -> std::result::Result<usize, String> {
+        let vl = self.shape.vector_len;
+        let fits = rows > 0 && len.is_multiple_of(rows) && len / rows >= vl;
+        match (&self.team, fits) {
+            (None, true) if len / rows == vl => Ok(0),
+            (Some(t), true) if (len / rows - vl).is_multiple_of(t.block) => Ok((len / rows - vl) / t.block),
+            (None, _) => Err(format!("{rows} rows need {} vector floats, got {len}", rows * vl)),
+            (Some(t), _) => Err(format!(
+                "{rows} rows of {vl} vector floats and teammate blocks of {} floats do not make {len} floats",
+                t.block
+            )),
+        }
     }
 
     /// Floats of one image input `[C, S, S]`.

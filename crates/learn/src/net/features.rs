@@ -26,11 +26,25 @@
 //! meaning; nearest first keeps the same numbers and lets one shared network serve any team
 //! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
 //! the team network's, which the curriculum ([`crate::train::curriculum`]) relies on.
+//!
+//! With [`Teammates::DeepSets`] (SPEC §9) the team part is instead **every** teammate's block, in
+//! the order of the vector observation, each rewritten as [`team_block_len`] floats that a
+//! shared embedding reads ([`crate::net::arch::TeamEncoder`]), the last of them a presence flag
+//! (1: a teammate; 0: an empty slot, which pooling ignores):
+//!
+//! - fixed-wing `[d / D, cos Δβ, sin Δβ, cos Δψ, sin Δψ, φ_j, 1]`: the angles as cosine and sine,
+//!   continuous where the wrapped angle jumps from π to −π;
+//! - multi-copter `[Δx / H, Δy / W, d / D, one-hot(a_{t−1}^j) (4), 1]` (all four zero before the
+//!   first step): an action is a category, not a number;
+//!
+//! with `D = max(H, W)`. The network reads the leading [`VectorInput::own_features`] floats
+//! through its vector branch and the rest as `M` blocks, `M` from the row length, so one network
+//! takes a team of any size; the pooled embedding enters the head after the vector branch.
 
 use firefront_sim::uav::wrap_angle;
 use firefront_sim::{Pose, UavKind};
 
-use crate::config::TrainConfig;
+use crate::config::{Teammates, TrainConfig};
 
 /// Number of pose features appended with `pose_input`.
 pub const POSE_FEATURES: usize = 4;
@@ -40,6 +54,15 @@ pub const CENTRE_FEATURES: usize = 3;
 
 /// Floats per other UAV in the vector observation.
 pub const OTHER_LEN: usize = 4;
+
+/// Floats per teammate block of the deep-sets layout for `kind`: the features, then the
+/// presence flag.
+pub fn team_block_len(kind: UavKind) -> usize {
+    match kind {
+        UavKind::FixedWing => 7,
+        UavKind::MultiCopter => 8,
+    }
+}
 
 /// The layout of the network's vector input (for one UAV).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +76,9 @@ pub struct VectorInput {
     pub pose_input: bool,
     /// Whether the forest-centre features follow (after the pose features, if any).
     pub centre_input: bool,
+    /// How the team part is laid out: `others` nearest blocks, or every teammate's block for
+    /// the shared embedding.
+    pub teammates: Teammates,
     kind: UavKind,
     height: f64,
     width: f64,
@@ -66,18 +92,36 @@ impl VectorInput {
             others: cfg.method.other_uavs_seen(cfg.env.uav.agents),
             pose_input: cfg.network.pose_input,
             centre_input: cfg.network.centre_input,
+            teammates: cfg.network.teammates,
             kind: cfg.env.uav.kind,
             height: cfg.env.fire.height as f64,
             width: cfg.env.fire.width as f64,
         }
     }
 
-    /// Length of the network's vector input.
-    pub fn len(&self) -> usize {
+    /// Floats of the UAV's own part of the input (what the vector branch reads with the
+    /// deep-sets team part).
+    pub fn own_features(&self) -> usize {
         self.own_len
             + if self.pose_input { POSE_FEATURES } else { 0 }
             + if self.centre_input { CENTRE_FEATURES } else { 0 }
-            + OTHER_LEN * self.others
+    }
+
+    /// Length of the network's vector input: with the deep-sets team part, its fixed part (the
+    /// blocks that follow are as many as the team has teammates).
+    pub fn len(&self) -> usize {
+        match self.teammates {
+            Teammates::Nearest => self.own_features() + OTHER_LEN * self.others,
+            Teammates::DeepSets => self.own_features(),
+        }
+    }
+
+    /// Floats per teammate block of the deep-sets team part (0 for the nearest layout).
+    pub fn team_block(&self) -> usize {
+        match self.teammates {
+            Teammates::Nearest => 0,
+            Teammates::DeepSets => team_block_len(self.kind),
+        }
     }
 
     /// Always false: the own part is never empty.
@@ -109,8 +153,30 @@ impl VectorInput {
                 let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - heading).sin_cos() } else { (0.0, 1.0) };
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
-            if self.others > 0 {
-                self.fill_others(&v[self.own_len..], out);
+            match self.teammates {
+                Teammates::Nearest if self.others > 0 => self.fill_others(&v[self.own_len..], out),
+                Teammates::Nearest => {}
+                Teammates::DeepSets => self.fill_team(&v[self.own_len..], out),
+            }
+        }
+    }
+
+    /// Appends every block of `blocks` in the deep-sets layout.
+    fn fill_team(&self, blocks: &[f32], out: &mut Vec<f32>) {
+        let d = self.height.max(self.width) as f32;
+        for b in blocks.chunks_exact(OTHER_LEN) {
+            match self.kind {
+                UavKind::FixedWing => {
+                    let (sb, cb) = b[1].sin_cos();
+                    let (sp, cp) = b[2].sin_cos();
+                    out.extend_from_slice(&[b[0] / d, cb, sb, cp, sp, b[3], 1.0]);
+                }
+                UavKind::MultiCopter => {
+                    out.extend_from_slice(&[b[0] / self.height as f32, b[1] / self.width as f32, b[2] / d]);
+                    let a = b[3];
+                    out.extend((0..4).map(|k| if a == k as f32 { 1.0 } else { 0.0 }));
+                    out.push(1.0);
+                }
             }
         }
     }

@@ -5,7 +5,9 @@
 //! ([`crate::net::features`]), so every variable is either the same shape and copied, or longer in
 //! its input dimension: the vector batch-norm's statistics and affine parameters are copied for
 //! the MSTA inputs and keep their identity initialisation for the new ones, and the first layer
-//! that reads the vector gets the MSTA columns and **zero** columns for the new inputs. Its
+//! that reads the vector gets the MSTA columns and **zero** columns for the new inputs. A
+//! teammate embedding ([`crate::config::Teammates::DeepSets`]) keeps its random initialisation,
+//! and the head's columns that read its pooled features are zero in the same way. Its
 //! first Q-values, on any observation, are therefore the MSTA network's; training then learns
 //! what the new inputs are worth. `train.init_scale` then multiplies the output layer, so every
 //! Q-value, by one positive factor (the greedy actions stay the MSTA network's): an MSTA value
@@ -46,7 +48,13 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     if mcfg.env.observation != cfg.env.observation {
         return Err(mismatch("observation (env.observation)"));
     }
-    if mcfg.network != cfg.network {
+    // The team network's teammate embedding is new to it: the rest of the network must match.
+    let team_less = |n: &crate::config::NetworkConfig| crate::config::NetworkConfig {
+        teammates: Default::default(),
+        team_layers: Vec::new(),
+        ..n.clone()
+    };
+    if team_less(&mcfg.network) != team_less(&cfg.network) {
         return Err(mismatch("network config ([network])"));
     }
     let src = crate::backend::torch::network_buffers(&nets[0]);
@@ -54,7 +62,9 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     for u in &mut learner.units {
         let mut state = u.q.export();
         let n_online = state.online.len();
-        for dst in state.online.iter_mut().filter(|b| !b.name.starts_with("mixer.")) {
+        // The mixer and the teammate embedding keep their initialisation: the head reads the
+        // embedding with zero columns.
+        for dst in state.online.iter_mut().filter(|b| !b.name.starts_with("mixer.") && !b.name.starts_with("team")) {
             widen_into(&src, dst, path)?;
             if scale != 1.0 && dst.name.starts_with("out.") {
                 // As libtorch's in-place multiplication by a scalar: in f32.

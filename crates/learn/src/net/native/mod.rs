@@ -16,6 +16,7 @@
 //! | [`direct`] | direct convolution kernels for 8/16/32/64 channels (no im2col), and their gradients |
 //! | [`fold`] | the image batch norm folded into the first convolution |
 //! | [`dense`] | dense layers and their gradients |
+//! | [`team`] | the shared teammate embedding (DeepSets) and its gradients |
 //! | [`net`] | the whole network's forward and backward passes |
 //! | [`mixer`] | QMIX's mixing network and its gradients |
 //! | [`adam`] | Adam over flat buffers, as [`crate::backend::adam`] |
@@ -32,6 +33,7 @@ pub mod fold;
 pub mod gemm;
 pub mod mixer;
 pub mod net;
+pub mod team;
 pub mod weights;
 
 pub use batchnorm::Mode;

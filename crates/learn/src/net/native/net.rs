@@ -10,6 +10,7 @@
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
 use super::gemm::{View, gemm};
+use super::team::TeamCache;
 use super::{conv, dense, fold};
 use crate::net::arch::{Arch, ConvBlock};
 
@@ -32,9 +33,15 @@ pub struct Cache {
     cols: Vec<f32>,
     conv_out: Vec<Vec<f32>>,
     pooled: Vec<Vec<f32>>,
-    /// The vector's `x̂`; the vector branch's activations (`[0]`: after the batch norm).
+    /// The vector rows' own part, contiguous (with a teammate embedding, whose blocks follow
+    /// it in each row); the vector's `x̂`; the vector branch's activations (`[0]`: after the
+    /// batch norm).
+    own: Vec<f32>,
     vec_hat: Vec<f32>,
     vec_acts: Vec<Vec<f32>>,
+    /// The teammate embedding's buffers and its pooled features `[rows, 2 E]`.
+    team: TeamCache,
+    team_out: Vec<f32>,
     /// The head's activations (`[0]`: the concatenated features; the last: the Q-values).
     head_acts: Vec<Vec<f32>>,
     /// Backward scratch.
@@ -124,7 +131,8 @@ impl Arch {
             && (l == 0 || direct::supports(b.c_in))
     }
 
-    /// Q-values `[rows, |A|]` of `rows` inputs. `Mode::Batch(stats)` is training mode (batch
+    /// Q-values `[rows, |A|]` of `rows` inputs (vector rows of `V` floats, or with a teammate
+    /// embedding `V + M · block`, the same `M` in every row). `Mode::Batch(stats)` is training mode (batch
     /// statistics normalise, the running statistics in `stats` are updated), `Mode::Running` is
     /// evaluation.
     pub fn forward<'c>(
@@ -143,15 +151,14 @@ impl Arch {
         if stats.len() != self.n_stats {
             return Err(BadInput(format!("{} running statistics, the network has {}", stats.len(), self.n_stats)));
         }
-        if rows == 0 || images.len() != rows * self.image_len() || vectors.len() != rows * vl {
+        if rows == 0 || images.len() != rows * self.image_len() {
             return Err(BadInput(format!(
-                "{rows} rows need {} image and {} vector floats, got {} and {}",
+                "{rows} rows need {} image floats, got {}",
                 rows * self.image_len(),
-                rows * vl,
-                images.len(),
-                vectors.len()
+                images.len()
             )));
         }
+        let m = self.teammates_in(vectors.len(), rows).map_err(BadInput)?;
         if matches!(stats, Mode::Batch(_)) && rows < 2 && self.vec_bn.is_some() {
             return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
         }
@@ -226,7 +233,18 @@ impl Arch {
                 conv::relu_pool(b, self.pool, imgs.len(), out, bias, &mut pooled[imgs.start * po..imgs.end * po]);
             });
         }
-        // Vector branch.
+        // Vector branch, on the rows' own part.
+        let vectors = if let Some(t) = &self.team {
+            let width = vl + m * t.block;
+            let own = sized(&mut c.own, rows * vl);
+            for (o, row) in own.chunks_exact_mut(vl).zip(vectors.chunks_exact(width)) {
+                o.copy_from_slice(&row[..vl]);
+            }
+            t.forward(params, vectors, vl, rows, m, &mut c.team, sized(&mut c.team_out, rows * self.team_features()));
+            &c.own[..]
+        } else {
+            vectors
+        };
         sized_list(&mut c.vec_acts, self.vec.len() + 1);
         let vec_hat =
             (matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
@@ -245,21 +263,23 @@ impl Arch {
             let (x, y) = c.vec_acts.split_at_mut(l + 1);
             dense::forward(d, params, &x[l], rows, sized(&mut y[0], rows * d.n_out));
         }
-        // Head: the image features in libtorch's NCHW flattening order, then the vector's.
-        let (fi, fv) = (self.img_features(), self.vec_features());
+        // Head: the image features in libtorch's NCHW flattening order, then the vector's, then
+        // the pooled teammates'.
+        let (fi, fv, ft) = (self.img_features(), self.vec_features(), self.team_features());
         sized_list(&mut c.head_acts, self.head.len() + 1);
         let last = self.convs.last().expect("at least one block");
         let (so, cl) = (last.out_side, last.c_out);
-        let h0 = sized(&mut c.head_acts[0], rows * (fi + fv));
+        let h0 = sized(&mut c.head_acts[0], rows * (fi + fv + ft));
         let pooled = &c.pooled[nb - 1];
         let vlast = &c.vec_acts[self.vec.len()];
-        for (r, row) in h0.chunks_exact_mut(fi + fv).enumerate() {
+        for (r, row) in h0.chunks_exact_mut(fi + fv + ft).enumerate() {
             for q in 0..so * so {
                 for cc in 0..cl {
                     row[cc * so * so + q] = pooled[(r * so * so + q) * cl + cc];
                 }
             }
-            row[fi..].copy_from_slice(&vlast[r * fv..(r + 1) * fv]);
+            row[fi..fi + fv].copy_from_slice(&vlast[r * fv..(r + 1) * fv]);
+            row[fi + fv..].copy_from_slice(&c.team_out[r * ft..(r + 1) * ft]);
         }
         for (l, d) in self.head.iter().enumerate() {
             let (x, y) = c.head_acts.split_at_mut(l + 1);
@@ -292,11 +312,19 @@ impl Arch {
             dense::backward(d, params, &c.head_acts[l], &c.head_acts[l + 1], &mut g, rows, grads, Some(dx));
             std::mem::swap(&mut g, &mut gx);
         }
-        // g: the features' gradient [rows, fi + fv]. Vector branch.
-        let (fi, fv) = (self.img_features(), self.vec_features());
+        // g: the features' gradient [rows, fi + fv + ft]. Teammate embedding, vector branch.
+        let (fi, fv, ft) = (self.img_features(), self.vec_features(), self.team_features());
+        let width = fi + fv + ft;
+        if let Some(t) = &self.team {
+            let mut gt = Vec::with_capacity(rows * ft);
+            for row in g.chunks_exact(width).take(rows) {
+                gt.extend_from_slice(&row[fi + fv..]);
+            }
+            t.backward(params, &mut c.team, &gt, grads);
+        }
         let mut gv = Vec::with_capacity(rows * fv);
-        for row in g.chunks_exact(fi + fv).take(rows) {
-            gv.extend_from_slice(&row[fi..]);
+        for row in g.chunks_exact(width).take(rows) {
+            gv.extend_from_slice(&row[fi..fi + fv]);
         }
         for (l, d) in self.vec.iter().enumerate().rev() {
             let need_dx = l > 0 || self.vec_bn.is_some();
@@ -316,7 +344,7 @@ impl Arch {
         let (so, cl) = (last.out_side, last.c_out);
         let mut gp = std::mem::take(&mut gx);
         let dpooled = sized(&mut gp, rows * so * so * cl);
-        for (r, row) in g.chunks_exact(fi + fv).take(rows).enumerate() {
+        for (r, row) in g.chunks_exact(width).take(rows).enumerate() {
             for q in 0..so * so {
                 for cc in 0..cl {
                     dpooled[(r * so * so + q) * cl + cc] = row[cc * so * so + q];

@@ -34,6 +34,7 @@ pub struct QNetwork {
     vec_bn: Option<nn::BatchNorm>,
     convs: Vec<nn::Conv2D>,
     vec_layers: Vec<nn::Linear>,
+    team: Vec<nn::Linear>,
     head: Vec<nn::Linear>,
     out: nn::Linear,
 }
@@ -46,7 +47,8 @@ impl QNetwork {
     }
 
     /// A freshly initialised network of the description `arch`: its layers in order (batch
-    /// norms, blocks, vector branch, head, output), which is the order of libtorch's draws.
+    /// norms, blocks, vector branch, teammate embedding, head, output), which is the order of
+    /// libtorch's draws.
     pub fn of(arch: &Arch, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
@@ -61,14 +63,18 @@ impl QNetwork {
         let linear =
             |name: String, d: &Dense| nn::linear(&root / name, d.n_in as i64, d.n_out as i64, Default::default());
         let vec_layers = arch.vec.iter().enumerate().map(|(i, d)| linear(format!("vec{i}"), d)).collect();
+        let team = (arch.team.iter().flat_map(|t| t.layers.iter().enumerate()))
+            .map(|(i, d)| linear(format!("team{i}"), d))
+            .collect();
         let (out, head) = arch.head.split_last().expect("the output layer");
         let head = head.iter().enumerate().map(|(i, d)| linear(format!("head{i}"), d)).collect();
         let out = linear("out".into(), out);
-        Self { vs, shape: arch.shape, pool: arch.pool as i64, img_bn, vec_bn, convs, vec_layers, head, out }
+        Self { vs, shape: arch.shape, pool: arch.pool as i64, img_bn, vec_bn, convs, vec_layers, team, head, out }
     }
 
-    /// Q-values `[B, n_actions]` of images `[B, C, S, S]` and vectors `[B, V]`. `train` selects
-    /// batch statistics (and updates the running averages) in the batch norms.
+    /// Q-values `[B, n_actions]` of images `[B, C, S, S]` and vectors `[B, V]` (with a teammate
+    /// embedding `[B, V + M · block]`, `M` teammate blocks per row). `train` selects batch
+    /// statistics (and updates the running averages) in the batch norms.
     pub fn forward(&self, images: &Tensor, vectors: &Tensor, train: bool) -> Tensor {
         // Channels-last strides (NHWC in memory, NCHW in shape): libtorch's CPU convolution and
         // max-pool kernels are much faster on it for these small images (docs/performance.md),
@@ -85,28 +91,58 @@ impl QNetwork {
             }
         }
         let x = x.flatten(1, -1);
+        let own = vectors.narrow(1, 0, self.shape.vector_len as i64);
         let mut v = match &self.vec_bn {
-            Some(bn) => bn.forward_t(vectors, train),
-            None => vectors.shallow_clone(),
+            Some(bn) => bn.forward_t(&own, train),
+            None => own,
         };
         for l in &self.vec_layers {
             v = v.apply(l).relu();
         }
-        let mut h = Tensor::cat(&[x, v], 1);
+        let mut h = match self.team_features(vectors) {
+            Some(t) => Tensor::cat(&[x, v, t], 1),
+            None => Tensor::cat(&[x, v], 1),
+        };
         for l in &self.head {
             h = h.apply(l).relu();
         }
         h.apply(&self.out)
     }
 
+    /// The teammate embedding's mean and max pool `[B, 2 E]` over each row's teammate blocks
+    /// present ([`crate::net::arch::TeamEncoder`]), or `None` without one.
+    fn team_features(&self, vectors: &Tensor) -> Option<Tensor> {
+        let last = self.team.last()?;
+        let (b, w) = (vectors.size()[0], vectors.size()[1]);
+        let (vl, tb) = (self.shape.vector_len as i64, self.shape.team_block as i64);
+        let m = (w - vl) / tb;
+        let e = last.ws.size()[0];
+        if m == 0 {
+            return Some(Tensor::zeros([b, 2 * e], (vectors.kind(), vectors.device())));
+        }
+        let blocks = vectors.narrow(1, vl, m * tb).view([b, m, tb]);
+        let mask = blocks.narrow(2, tb - 1, 1);
+        let mut x = blocks.narrow(2, 0, tb - 1);
+        for l in &self.team {
+            x = x.apply(l).relu();
+        }
+        let x = x * &mask;
+        let count = mask.sum_dim_intlist(1, false, tch::Kind::Float).clamp_min(1.0);
+        let mean = x.sum_dim_intlist(1, false, tch::Kind::Float) / count;
+        let (max, _) = x.max_dim(1, false);
+        Some(Tensor::cat(&[mean, max], 1))
+    }
+
     /// Images `[rows, C, S, S]` and vectors `[rows, V]` (row-major floats, at least `rows`
-    /// rows each) as tensors on the network's device.
+    /// rows each; with a teammate embedding, exactly `rows` rows of `V + M · block`) as tensors
+    /// on the network's device.
     pub fn input_tensors(&self, images: &[f32], vectors: &[f32], rows: usize) -> (Tensor, Tensor) {
         let s = self.shape;
         let il = s.channels * s.size * s.size;
         let dims = [rows as i64, s.channels as i64, s.size as i64, s.size as i64];
         let images = Tensor::from_slice(&images[..rows * il]).view(dims).to_device(self.device());
-        let vectors = Tensor::from_slice(&vectors[..rows * s.vector_len]).view([rows as i64, s.vector_len as i64]);
+        let width = if s.team_block > 0 { vectors.len() / rows.max(1) } else { s.vector_len };
+        let vectors = Tensor::from_slice(&vectors[..rows * width]).view([rows as i64, width as i64]);
         (images, vectors.to_device(self.device()))
     }
 

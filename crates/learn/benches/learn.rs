@@ -80,7 +80,7 @@ fn bench(c: &mut Criterion) {
         let mut rng = learner.units[0].rng.clone();
         let (n_step, gamma) = (learner.cfg.dqn.n_step, learner.cfg.dqn.gamma);
         g.bench_function(format!("replay_sample_{bsz}"), |b| {
-            b.iter(|| learner.units[0].replay.sample(bsz, n_step, gamma, &mut rng, &mut batch))
+            b.iter(|| learner.units[0].replays[0].sample(bsz, n_step, gamma, &mut rng, &mut batch))
         });
         g.bench_function(format!("gradient_step_{bsz}_{threads}threads"), |b| b.iter(|| learner.train_step().unwrap()));
         // The same step on the native CPU network (dqn.backend = "native"), where it applies.

@@ -67,7 +67,7 @@ impl Profile {
         }
         let t = cpu_now();
         for u in &mut self.learner.units {
-            u.replay.sample(cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma, &mut self.rng, &mut self.batch);
+            u.replays[0].sample(cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma, &mut self.rng, &mut self.batch);
         }
         self.times[2] += secs(t);
         let t = cpu_now();

@@ -270,6 +270,20 @@ pub struct RunConfig {
     pub eval_episodes: usize,
     /// UAVs deployed in validation (MSTA: copies of the one trained network).
     pub eval_agents: usize,
+    /// Validation team sizes (SPEC §9, ours): each validation plays its `eval_episodes` with
+    /// every one of these team sizes, the best model is chosen on the mean of their All, and
+    /// `train.csv`'s validation columns are the means over the sizes. Empty: `eval_agents` alone.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub eval_sizes: Vec<usize>,
+    /// Team-size curriculum (SPEC §9, ours; paper §VIII: cooperation learned "for an increasing
+    /// number of agents"): besides `env.uav.agents`, the team sizes a training episode may have.
+    /// Each episode's size is drawn uniformly from `env.uav.agents` and these, by a generator of
+    /// the episode's own seed (so a resumed run draws the same); each size keeps a replay memory
+    /// of `replay.capacity` team transitions, and the gradient steps sample them in turn. Empty:
+    /// every episode has `env.uav.agents` UAVs. VDN with `network.teammates = "deep-sets"` only
+    /// (one network and a mixer that serve any team size). Cannot change on `--resume`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub team_sizes: Vec<usize>,
     /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
     /// resumed run loses at most this many episodes.
     pub checkpoint_every: u64,
@@ -307,6 +321,8 @@ impl Default for RunConfig {
             eval_every: 100,
             eval_episodes: 20,
             eval_agents: 3,
+            eval_sizes: Vec::new(),
+            team_sizes: Vec::new(),
             checkpoint_every: 50,
             threads: 1,
             init_from: None,
@@ -406,6 +422,23 @@ impl TrainConfig {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(LearnError::io(path))?;
         Self::from_toml_str(&text, path)
+    }
+
+    /// The team sizes of the training episodes: `env.uav.agents`, then the other sizes of
+    /// `train.team_sizes` in their order (each once). Replay memory `i` holds size `i`'s.
+    pub fn team_sizes(&self) -> Vec<usize> {
+        let mut sizes = vec![self.env.uav.agents];
+        for &n in &self.train.team_sizes {
+            if !sizes.contains(&n) {
+                sizes.push(n);
+            }
+        }
+        sizes
+    }
+
+    /// The validation team sizes: `train.eval_sizes`, or `train.eval_agents` alone.
+    pub fn eval_sizes(&self) -> Vec<usize> {
+        if self.train.eval_sizes.is_empty() { vec![self.train.eval_agents] } else { self.train.eval_sizes.clone() }
     }
 
     /// The config as TOML (what model directories and checkpoints carry).
@@ -544,9 +577,40 @@ impl TrainConfig {
             "train.eval_agents",
             format!("must be in [1, 64], got {}", t.eval_agents),
         )?;
+        check(
+            t.eval_sizes.iter().all(|n| (1..=64).contains(n)),
+            "train.eval_sizes",
+            format!("each must be in [1, 64], got {:?}", t.eval_sizes),
+        )?;
+        check(
+            t.team_sizes.iter().all(|n| (1..=16).contains(n)),
+            "train.team_sizes",
+            format!("each must be in [1, 16], got {:?}", t.team_sizes),
+        )?;
+        if !t.team_sizes.is_empty() {
+            check(
+                self.method == Method::Vdn && self.network.teammates == Teammates::DeepSets,
+                "train.team_sizes",
+                format!(
+                    "a team-size curriculum needs one network and one mixer for every team size: method = \"vdn\" \
+                     with network.teammates = \"deep-sets\" (got {} with {:?})",
+                    self.method.name(),
+                    self.network.teammates
+                ),
+            )?;
+        }
         check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;
         check(t.threads <= 256, "train.threads", "at most 256")?;
         if !self.method.parts().any_team_size {
+            check(
+                t.eval_sizes.iter().all(|&n| n == self.env.uav.agents),
+                "train.eval_sizes",
+                format!(
+                    "a {} model serves only the team it is trained with: each must equal env.uav.agents = {}",
+                    self.method.name(),
+                    self.env.uav.agents
+                ),
+            )?;
             check(
                 t.eval_agents == self.env.uav.agents,
                 "train.eval_agents",

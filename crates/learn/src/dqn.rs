@@ -71,8 +71,9 @@ pub struct Unit {
     pub prefix: String,
     /// The networks, mixer and optimiser.
     pub q: Box<dyn QLearner>,
-    /// The replay memory.
-    pub replay: ReplayMemory,
+    /// The replay memories: one per team size of the run ([`TrainConfig::team_sizes`], in its
+    /// order; one without a team-size curriculum).
+    pub replays: Vec<ReplayMemory>,
     /// Generator of replay sampling.
     pub rng: ChaCha8Rng,
     batch: Batch,
@@ -147,18 +148,24 @@ impl Learner {
             .into_iter()
             .enumerate()
             .map(|(u, q)| {
-                let replay = ReplayMemory::new(env, cfg.replay.capacity, cfg.replay.keyframe_every);
-                let replay = match parts.replays {
-                    Replays::Team => replay,
-                    Replays::PerUav => replay.with_view(u),
-                    Replays::TeamWithState => replay.with_state(StateShape::of_run(cfg)),
-                }
-                .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20));
+                let replays = (cfg.team_sizes().into_iter())
+                    .map(|n| {
+                        let mut env = env.clone();
+                        env.uav.agents = n;
+                        let replay = ReplayMemory::new(&env, cfg.replay.capacity, cfg.replay.keyframe_every);
+                        match parts.replays {
+                            Replays::Team => replay,
+                            Replays::PerUav => replay.with_view(u),
+                            Replays::TeamWithState => replay.with_state(StateShape::of_run(cfg)),
+                        }
+                        .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20))
+                    })
+                    .collect();
                 let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
                 rng.set_stream(REPLAY_STREAM + u as u64);
                 let prefix = if n_units > 1 { format!("agent{u}.") } else { String::new() };
                 let (vectors, next_vectors, actions) = (Vec::new(), Vec::new(), Vec::new());
-                Unit { prefix, q, replay, rng, batch: Batch::default(), vectors, next_vectors, actions }
+                Unit { prefix, q, replays, rng, batch: Batch::default(), vectors, next_vectors, actions }
             })
             .collect();
         Ok(Self {
@@ -189,29 +196,36 @@ impl Learner {
 
     /// Bytes of all replay memories per stored team step.
     pub fn replay_bytes_per_transition(&self) -> f64 {
-        self.units.iter().map(|u| u.replay.bytes_per_transition()).sum()
+        self.units.iter().flat_map(|u| &u.replays).map(|r| r.bytes_per_transition()).sum()
     }
 
     /// Bytes of all replay memories when full.
     pub fn replay_bytes(&self) -> usize {
-        self.units.iter().map(|u| u.replay.bytes()).sum()
+        self.units.iter().flat_map(|u| &u.replays).map(|r| r.bytes()).sum()
     }
 
     /// Bytes of all replay memories' render caches when full (0 without one).
     pub fn replay_cache_bytes(&self) -> usize {
-        self.units.iter().map(|u| u.replay.cache_bytes()).sum()
+        self.units.iter().flat_map(|u| &u.replays).map(|r| r.cache_bytes()).sum()
     }
 
-    /// Plays one training episode of `seed` in `env` (the training environment), storing every
-    /// transition and taking the gradient steps the replay ratio calls for.
+    /// Plays one training episode of `seed` in `env` (the training environment, with one of
+    /// the run's team sizes), storing every transition in that size's replay memory and taking
+    /// the gradient steps the replay ratio calls for.
     pub fn play_episode(&mut self, env: &mut Env, seed: u64, obs: &mut Observations) -> Result<EpisodeStats> {
         let mut explore = seeds::stream(seed, EXPLORATION_STREAM);
         let n_actions = env.n_actions();
         let agents = env.agents();
+        let memory = (self.cfg.team_sizes().iter().position(|&n| n == agents)).ok_or_else(|| {
+            crate::error::LearnError::config(
+                "train.team_sizes",
+                format!("{agents} UAVs is not one of the run's team sizes"),
+            )
+        })?;
         let mut actions = vec![0usize; agents];
         env.reset(seed);
         for u in &mut self.units {
-            u.replay.push_reset(env);
+            u.replays[memory].push_reset(env);
         }
         let (mut team_return, mut loss_sum, mut q_sum, mut steps) = (0.0, 0.0, 0.0, 0u64);
         while !env.is_over() {
@@ -229,7 +243,7 @@ impl Learner {
             team_return += info.reward as f64;
             let reward = (info.reward as f64 * self.cfg.dqn.reward_scale) as f32;
             for u in &mut self.units {
-                u.replay.push_step(env, &actions, reward);
+                u.replays[memory].push_step(env, &actions, reward);
             }
             self.frames += 1;
             if self.frames >= self.cfg.dqn.learning_starts {
@@ -266,25 +280,32 @@ impl Learner {
 
     /// One gradient step of every learner on a sampled batch each; returns the (Huber loss,
     /// mean mixed Q(s, a)) averaged over the learners, or `None` while the memories hold fewer
-    /// than a batch of transitions.
+    /// than a batch of transitions. With several team sizes, step `k` samples memory
+    /// `k mod sizes`, or the next one in turn that holds a batch.
     pub fn train_step(&mut self) -> Option<(f64, f64)> {
         let (bsz, n_step, gamma) = (self.cfg.dqn.batch_size, self.cfg.dqn.n_step, self.cfg.dqn.gamma);
+        let mut used = Vec::with_capacity(self.units.len());
         for u in &mut self.units {
-            if u.replay.len() < bsz + 1 || !u.replay.sample(bsz, n_step, gamma, &mut u.rng, &mut u.batch) {
-                return None;
-            }
+            let n = u.replays.len();
+            let first = (self.grad_steps % n as u64) as usize;
+            let k = (0..n).map(|i| (first + i) % n).find(|&k| {
+                let r = &mut u.replays[k];
+                r.len() >= bsz + 1 && r.sample(bsz, n_step, gamma, &mut u.rng, &mut u.batch)
+            })?;
+            used.push(k);
         }
         let step = StepConfig::of(&self.cfg);
         let joint = self.cfg.method.parts().agents == Agents::Joint;
         let n_actions = self.cfg.env.uav.kind.n_actions();
         let (mut loss_sum, mut q_sum) = (0.0, 0.0);
-        for u in &mut self.units {
+        for (u, k) in self.units.iter_mut().zip(used) {
             let b = &u.batch;
             let (bs, n) = (b.size, b.agents);
             let rows = bs * n;
-            let vl = u.replay.observation_shape().vector_len;
-            let il = u.replay.observation_shape().image_len();
-            let sl = u.replay.state_len();
+            let replay = &u.replays[k];
+            let vl = replay.observation_shape().vector_len;
+            let il = replay.observation_shape().image_len();
+            let sl = replay.state_len();
             u.vectors.clear();
             self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], &mut u.vectors);
             u.next_vectors.clear();

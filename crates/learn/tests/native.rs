@@ -177,7 +177,12 @@ fn other_members_of_the_family_match_libtorch() {
     let cfg =
         NetworkConfig { kernel: 1, pool: 1, conv_channels: vec![3], head_layers: vec![], ..presets::cpu_network() };
     check(&cfg, NetShape { channels: 2, size: 5, vector_len: 3, n_actions: 4, team_block: 0 }, 5, 5);
-    check(&presets::tiny_network(), NetShape { channels: 2, size: 8, vector_len: 5, n_actions: 2, team_block: 0 }, 16, 6);
+    check(
+        &presets::tiny_network(),
+        NetShape { channels: 2, size: 8, vector_len: 5, n_actions: 2, team_block: 0 },
+        16,
+        6,
+    );
     // Two blocks on the direct kernels (the second with its input gradient), one on im2col.
     let cfg = NetworkConfig { conv_channels: vec![8, 16, 32], ..presets::cpu_network() };
     check(&cfg, NetShape { channels: 2, size: 12, vector_len: 3, n_actions: 3, team_block: 0 }, 9, 7);

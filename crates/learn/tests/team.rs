@@ -6,6 +6,7 @@
 mod common;
 
 use common::{args, assert_resume_exact, lock, probe_q, tiny, tiny_team, write_config};
+use firefront_learn::config::Teammates;
 use firefront_learn::dqn::Learner;
 use firefront_learn::net::features::VectorInput;
 use firefront_learn::policy::{load_model, save_model};
@@ -129,9 +130,9 @@ fn indi_learners_share_no_parameter_and_no_replay() {
     play(&mut learner, 2);
     // Each memory holds the team's steps but samples only its own UAV, with its own generator.
     for (k, u) in learner.units.iter().enumerate() {
-        assert_eq!(u.replay.sampled_agents(), 1);
+        assert_eq!(u.replays[0].sampled_agents(), 1);
         for v in &learner.units[k + 1..] {
-            assert!(!std::ptr::eq(&u.replay, &v.replay));
+            assert!(!std::ptr::eq(&u.replays[0], &v.replays[0]));
             assert_ne!(u.rng, v.rng);
         }
     }
@@ -159,18 +160,24 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     save_model(&model, &msta_cfg, &msta.model_variables()).unwrap();
     let msta_net = &msta.network_of(0, false);
 
-    for method in [Method::Vdn, Method::Indi] {
+    // The nearest teammates' blocks in the vector branch, and the teammate embedding (DeepSets).
+    for (method, teammates) in
+        [(Method::Vdn, Teammates::Nearest), (Method::Indi, Teammates::Nearest), (Method::Vdn, Teammates::DeepSets)]
+    {
         let mut cfg = tiny_team(UavKind::FixedWing, method, 3);
+        cfg.network.teammates = teammates;
         cfg.train.init_from = Some(model.clone());
         let mut team = Learner::new(&cfg, Device::Cpu).unwrap();
         firefront_learn::train::curriculum::init_from(&mut team, &model).unwrap();
         let (msta_in, team_in) = (VectorInput::new(&msta_cfg), VectorInput::new(&cfg));
-        assert!(team_in.len() > msta_in.len());
+        // A row of the team network: its fixed part, then (DeepSets) one block per teammate.
+        let width = team_in.len() + 2 * team_in.team_block();
+        assert!(width > msta_in.len());
         // Inputs whose first entries are the MSTA network's, and anything in the team part.
         let s = msta_net.shape();
         let img = Tensor::rand([5, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
         let v_msta = Tensor::randn([5, msta_in.len() as i64], (Kind::Float, Device::Cpu));
-        let extra = Tensor::randn([5, (team_in.len() - msta_in.len()) as i64], (Kind::Float, Device::Cpu)) * 30.0;
+        let extra = Tensor::randn([5, (width - msta_in.len()) as i64], (Kind::Float, Device::Cpu)) * 30.0;
         let v_team = Tensor::cat(&[&v_msta, &extra], 1);
         let want: Vec<f32> =
             Vec::try_from(tch::no_grad(|| msta_net.forward(&img, &v_msta, false)).flatten(0, -1)).unwrap();
@@ -244,4 +251,86 @@ fn frozen_batch_norm_keeps_the_running_statistics() {
         assert_ne!(probe_q(&l.network_of(0, false)), q);
         assert_eq!(running(&l) == stats, freeze, "freeze_batch_norm = {freeze}");
     }
+}
+
+/// A tiny VDN run whose network embeds the teammates, trained with teams of 2 and 3.
+fn team_size_curriculum() -> firefront_learn::config::TrainConfig {
+    let mut cfg = tiny_team(UavKind::MultiCopter, Method::Vdn, 2);
+    cfg.network.teammates = Teammates::DeepSets;
+    cfg.network.team_layers = vec![6];
+    cfg.train.team_sizes = vec![3];
+    cfg.train.eval_sizes = vec![1, 3];
+    cfg.validate().unwrap();
+    cfg
+}
+
+#[test]
+fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
+    let _g = lock();
+    let cfg = team_size_curriculum();
+    assert_eq!(cfg.team_sizes(), vec![2, 3]);
+    // The episodes' sizes: drawn per episode from its seed, both sizes among the first few.
+    let drawn: Vec<usize> =
+        (0..6).map(|e| firefront_learn::train::team_size(2, firefront_learn::train::train_seed(cfg.seed, e))).collect();
+    assert!(drawn.contains(&0) && drawn.contains(&1), "{drawn:?}");
+    // One memory per size, each holding its own team's transitions; steps sample both.
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    for (e, &k) in drawn.iter().enumerate() {
+        let mut env_cfg = cfg.env.clone();
+        env_cfg.uav.agents = cfg.team_sizes()[k];
+        let mut env = Env::new(env_cfg).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        learner.play_episode(&mut env, firefront_learn::train::train_seed(cfg.seed, e as u64), &mut obs).unwrap();
+    }
+    let u = &learner.units[0];
+    for (k, n) in [(0, 2), (1, 3)] {
+        let want = drawn.iter().filter(|&&d| d == k).count() * (cfg.env.episode.length + 1);
+        assert_eq!((u.replays[k].len(), u.replays[k].sampled_agents()), (want, n));
+    }
+    assert!(learner.grad_steps > 10);
+    // A size outside the run's is refused.
+    let mut env_cfg = cfg.env.clone();
+    env_cfg.uav.agents = 4;
+    let mut env = Env::new(env_cfg).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    let e = learner.play_episode(&mut env, 1, &mut obs).unwrap_err().to_string();
+    assert!(e.contains("train.team_sizes"), "{e}");
+
+    // The whole run, killed after a checkpoint and resumed: the same model, log and memories.
+    let dir = tempfile::tempdir().unwrap();
+    let part = assert_resume_exact(&cfg, dir.path());
+    let full = dir.path().join("full");
+    for f in ["model/model.safetensors", "checkpoint/replay.bin", "checkpoint/replay.0.size1.bin"] {
+        assert_eq!(std::fs::read(full.join(f)).unwrap(), std::fs::read(part.join(f)).unwrap(), "{f}");
+    }
+    // Validation with 1 and 3 UAVs: the log's validation columns are their means.
+    let log = std::fs::read_to_string(full.join("train.csv")).unwrap();
+    let row: Vec<&str> = log.lines().nth(2).unwrap().split(',').collect();
+    assert!(row[12].parse::<f64>().unwrap() > 0.0, "{row:?}");
+}
+
+#[test]
+fn a_team_size_curriculum_needs_a_network_for_every_size() {
+    let mut cfg = team_size_curriculum();
+    cfg.network.teammates = Teammates::Nearest;
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("train.team_sizes") && e.contains("deep-sets"), "{e}");
+    let mut cfg = team_size_curriculum();
+    cfg.method = Method::Qmix;
+    assert!(cfg.validate().unwrap_err().to_string().contains("train.team_sizes"));
+    let mut cfg = team_size_curriculum();
+    cfg.train.team_sizes = vec![17];
+    assert!(cfg.validate().unwrap_err().to_string().contains("train.team_sizes"));
+    // It may not change on --resume: the checkpoint's memories are the old sizes'.
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = team_size_curriculum();
+    cfg.train.episodes = 2;
+    let config = write_config(dir.path(), &cfg);
+    firefront_learn::train(&args(config, dir.path().join("run")), &mut NoProgress).unwrap();
+    cfg.train.team_sizes = vec![4];
+    let mut a = args(write_config(dir.path(), &cfg), dir.path().join("run"));
+    a.resume = true;
+    let e = firefront_learn::train(&a, &mut NoProgress).unwrap_err().to_string();
+    assert!(e.contains("train.team_sizes"), "{e}");
 }

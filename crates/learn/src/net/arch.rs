@@ -191,8 +191,7 @@ impl Arch {
         if cfg.conv_channels.is_empty() {
             return bad("network.conv_channels", "at least one convolution block".into());
         }
-        if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers, &cfg.team_layers].iter().any(|w| w.contains(&0))
-        {
+        if [&cfg.conv_channels, &cfg.vector_layers, &cfg.head_layers, &cfg.team_layers].iter().any(|w| w.contains(&0)) {
             return bad("network", "a layer of width 0".into());
         }
         if shape.team_block > 0 && (cfg.team_layers.is_empty() || shape.team_block < 2) {
@@ -307,8 +306,10 @@ impl Arch {
                 .collect()
         };
         let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
-        let team = (shape.team_block > 0)
-            .then(|| TeamEncoder { block: shape.team_block, layers: dense("team", &cfg.team_layers, shape.team_block - 1) });
+        let team = (shape.team_block > 0).then(|| TeamEncoder {
+            block: shape.team_block,
+            layers: dense("team", &cfg.team_layers, shape.team_block - 1),
+        });
         let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out + t_out);
         head.push(Dense {
             n_in: h_out,

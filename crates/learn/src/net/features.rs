@@ -264,6 +264,43 @@ mod tests {
     }
 
     #[test]
+    fn deep_sets_team_part_has_every_teammate_rewritten() {
+        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
+        cfg.method = crate::Method::Vdn;
+        cfg.env.uav.agents = 3;
+        cfg.network.pose_input = false;
+        cfg.network.teammates = Teammates::DeepSets;
+        let input = VectorInput::new(&cfg);
+        assert_eq!((input.len(), input.team_block()), (1, 7));
+        // Own φ, then [d, Δβ, Δψ, φ_j] for two teammates, in the observation's order; a
+        // 100 × 100 forest (D = 100).
+        let (h, q) = (std::f32::consts::PI, std::f32::consts::FRAC_PI_2);
+        let v = [0.5, 30.0, h, 0.0, 0.1, 10.0, q, -q, 0.2];
+        let mut out = Vec::new();
+        input.fill(&v, 9, &[Pose::default()], &mut out);
+        let want = [0.5, 0.3, -1.0, 0.0, 1.0, 0.0, 0.1, 1.0, 0.1, 0.0, 1.0, 0.0, -1.0, 0.2, 1.0];
+        assert_eq!(out.len(), want.len());
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
+        // Alone: no block at all (the network pools over none).
+        out.clear();
+        input.fill(&[0.5], 1, &[Pose::default()], &mut out);
+        assert_eq!(out, vec![0.5]);
+        // The multi-copter's last action one-hot (none before the first step, −1).
+        cfg.env.uav.kind = UavKind::MultiCopter;
+        let input = VectorInput::new(&cfg);
+        assert_eq!(input.team_block(), 8);
+        out.clear();
+        input.fill(&[1.0, 2.0, 50.0, -25.0, 60.0, 2.0, 1.0, 1.0, 1.4, -1.0], 10, &[Pose::default()], &mut out);
+        let want = [1.0, 2.0, 0.5, -0.25, 0.6, 0.0, 0.0, 1.0, 0.0, 1.0, 0.01, 0.01, 0.014, 0.0, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(out.len(), want.len());
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
+    }
+
+    #[test]
     fn centre_features_in_the_uav_frame() {
         let mut cfg = crate::presets::cpu(UavKind::FixedWing);
         cfg.network.pose_input = false;

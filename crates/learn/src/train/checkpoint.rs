@@ -7,7 +7,7 @@
 //! | `online.safetensors` | online network(s) (weights and batch-norm running statistics) and QMIX's mixer |
 //! | `target.safetensors` | target network(s) and mixer |
 //! | `adam.safetensors` | Adam moments `m.<param>`, `v.<param>` |
-//! | `replay.bin` | the whole replay memory ([`crate::replay::ReplayMemory::save`]); INDI's learners `1 …` in `replay.<i>.bin` |
+//! | `replay.bin` | the whole replay memory ([`crate::replay::ReplayMemory::save`]); INDI's learners `1 …` in `replay.<i>.bin`; with a team-size curriculum, the memory of the `j`-th size (`j ≥ 1`) in `replay.0.size<j>.bin` |
 //! | `state.json` | counters (episodes, frames, gradient steps, Adam step, replay-ratio credit), the replay samplers' generator states, best validation score, the config, and the CRC-32C of every other file |
 //!
 //! Variables are named as in a model directory: a single network's by position (`conv0.weight`),
@@ -195,9 +195,11 @@ pub fn save(
     save_buffers(&all(|s| &s.moments), &tmp.join("adam.safetensors"))?;
     let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
     for (k, u) in learner.units.iter().enumerate() {
-        let name = replay_file(k);
-        u.replay.save(&tmp.join(&name))?;
-        names.push(name);
+        for (i, r) in u.replays.iter().enumerate() {
+            let name = replay_file(k, i);
+            r.save(&tmp.join(&name))?;
+            names.push(name);
+        }
     }
     let mut files = BTreeMap::new();
     for f in names {
@@ -310,7 +312,9 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     for (k, u) in learner.units.iter_mut().enumerate() {
         u.set_state(&files)
             .map_err(|e| LearnError::corrupt(&dir, format!("{e}: the checkpoint is not of this network config")))?;
-        u.replay.load(&dir.join(replay_file(k)))?;
+        for (i, r) in u.replays.iter_mut().enumerate() {
+            r.load(&dir.join(replay_file(k, i)))?;
+        }
         u.rng = if k == 0 { &first } else { &state.more_rngs[k - 1] }.restore(&state_path)?;
     }
     learner.frames = state.frames;
@@ -319,9 +323,14 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     Ok(state)
 }
 
-/// File of learner `k`'s replay memory in a checkpoint.
-fn replay_file(k: usize) -> String {
-    if k == 0 { "replay.bin".into() } else { format!("replay.{k}.bin") }
+/// File of learner `k`'s replay memory of team size `i` (in [`TrainConfig::team_sizes`]'
+/// order) in a checkpoint.
+fn replay_file(k: usize, i: usize) -> String {
+    match (k, i) {
+        (0, 0) => "replay.bin".into(),
+        (k, 0) => format!("replay.{k}.bin"),
+        (k, i) => format!("replay.{k}.size{i}.bin"),
+    }
 }
 
 /// The config a checkpoint was written with.

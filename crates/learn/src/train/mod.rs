@@ -145,6 +145,33 @@ pub fn validate(
     })
 }
 
+/// Stream of an episode's team-size draw ([`team_size`]): one the simulator does not use.
+const TEAM_SIZE_STREAM: u64 = 0x7ea3;
+
+/// Which of a run's `sizes` team sizes ([`TrainConfig::team_sizes`]) the training episode of
+/// `seed` plays: uniform, from the episode seed's own stream; the first with one size.
+pub fn team_size(sizes: usize, seed: u64) -> usize {
+    use rand::RngExt;
+    if sizes <= 1 {
+        return 0;
+    }
+    firefront_sim::seeds::stream(seed, TEAM_SIZE_STREAM).random_range(0..sizes)
+}
+
+/// The mean of validation summaries, field by field (one summary: itself).
+fn mean_summary<'a>(
+    all: impl Iterator<Item = &'a firefront_sim::evaluation::Summary> + Clone,
+) -> firefront_sim::evaluation::Summary {
+    let n = all.clone().count().max(1) as f64;
+    let mean = |f: fn(&firefront_sim::evaluation::Summary) -> f64| all.clone().map(f).sum::<f64>() / n;
+    let mut s = all.clone().next().cloned().expect("at least one validation size");
+    if n > 1.0 {
+        (s.all, s.best, s.intermediate, s.worst) =
+            (mean(|s| s.all), mean(|s| s.best), mean(|s| s.intermediate), mean(|s| s.worst));
+    }
+    s
+}
+
 /// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
 /// on the native copies of the networks with `dqn.backend = "native"`).
 fn validate_by(
@@ -199,7 +226,7 @@ fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
 fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
-    let sections: [(&str, bool); 8] = [
+    let sections: [(&str, bool); 9] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
         ("env", old.env == new.env),
@@ -209,6 +236,8 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
         ("dqn", crate::config::DqnConfig { backend: new.dqn.backend, ..old.dqn.clone() } == new.dqn),
         ("exploration", old.exploration == new.exploration),
         ("replay", old.replay == new.replay),
+        // One replay memory per team size: the checkpoint's memories are the old sizes'.
+        ("train.team_sizes", old.team_sizes() == new.team_sizes()),
     ];
     for (name, same) in sections {
         if !same {
@@ -292,15 +321,24 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     );
     progress.start(episode, cfg.train.episodes);
 
-    let mut env = Env::new(cfg.env.clone())?;
-    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    // One environment per team size of the run; episode `e` plays `team_size(cfg, e)`'s.
+    let sizes = cfg.team_sizes();
+    let mut envs = Vec::with_capacity(sizes.len());
+    for &n in &sizes {
+        let mut env_cfg = cfg.env.clone();
+        env_cfg.uav.agents = n;
+        let env = Env::new(env_cfg)?;
+        let obs = Observations::new(env.observation_shape(), env.agents());
+        envs.push((env, obs));
+    }
     let start = Instant::now();
     let mut recent: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
     let mut last_val = f64::NAN;
     while episode < cfg.train.episodes {
         let seed = train_seed(cfg.seed, episode);
         let t0 = Instant::now();
-        let stats = learner.play_episode(&mut env, seed, &mut obs)?;
+        let (env, obs) = &mut envs[team_size(sizes.len(), seed)];
+        let stats = learner.play_episode(env, seed, obs)?;
         let dt = t0.elapsed().as_secs_f64().max(1e-9);
         episode += 1;
         let steps = cfg.env.episode.length as f64;
@@ -311,22 +349,27 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         }
         let recent_mean = recent.iter().sum::<f64>() / recent.len() as f64;
 
-        let mut val = None;
+        let (mut val, mut val_sizes) = (None, Vec::new());
         if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
-            let scores = validate_by(&cfg, cfg.train.eval_episodes, cfg.train.eval_agents, |env, obs, a| {
-                learner.greedy(env, obs, a)
-            })?;
-            let s = summarize(&scores);
+            // Each validation team size's summary, and their mean.
+            let mut per_size = Vec::new();
+            for n in cfg.eval_sizes() {
+                let scores = validate_by(&cfg, cfg.train.eval_episodes, n, |env, obs, a| learner.greedy(env, obs, a))?;
+                per_size.push((n, summarize(&scores)));
+            }
+            let s = mean_summary(per_size.iter().map(|(_, s)| s));
+            val_sizes = per_size.iter().map(|(n, s)| (*n, s.all)).collect();
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {
                 best = Some(s.all);
                 save_model(&out.join("best-model"), &cfg, &learner.model_variables())?;
             }
+            let sizes_text: Vec<String> = per_size.iter().map(|(n, s)| format!("{n} UAVs {:.4}", s.all)).collect();
             tracing::info!(
-                "episode {episode}: validation All {:.4} (best {:.4}) with {} UAVs; recent training score {recent_mean:.4}, ε {:.3}, {:.0} frames, {} gradient steps",
+                "episode {episode}: validation All {:.4} (best {:.4}) with {}; recent training score {recent_mean:.4}, ε {:.3}, {:.0} frames, {} gradient steps",
                 s.all,
                 best.unwrap_or(f64::NAN),
-                cfg.train.eval_agents,
+                sizes_text.join(", "),
                 stats.epsilon,
                 learner.frames as f64,
                 learner.grad_steps
@@ -362,7 +405,15 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             ("perf/env_steps_per_s", sps as f32),
             ("perf/grad_steps_per_s", gps as f32),
         ];
+        // Per validation size, where there are several.
+        let size_tags: Vec<(String, f32)> = match val_sizes.len() {
+            0 | 1 => Vec::new(),
+            _ => val_sizes.iter().map(|(n, a)| (format!("validation/all_{n}_uavs"), *a as f32)).collect(),
+        };
         if let Some(s) = &val {
+            for (tag, v) in &size_tags {
+                scalars.push((tag.as_str(), *v));
+            }
             scalars.push(("validation/all", s.all as f32));
             scalars.push(("validation/best", s.best as f32));
             scalars.push(("validation/worst", s.worst as f32));

@@ -248,11 +248,19 @@ pub struct MixerConfig {
     /// undo the MSTA start (docs/learning.md).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub start_as_sum: bool,
+    /// Ours (SPEC §9): one mixer for every team size. Each UAV's mixing weight `W₁ⁱ [E]` comes
+    /// from a hypernetwork of its own state block (pose) and the state's pooled global part
+    /// (the maps and the mean of the poses); `b₁`, `w₂` and `V` from the pooled global part
+    /// alone. No weight depends on the team size, so one mixer serves 1 … 16 UAVs (and the
+    /// team-size curriculum, `train.team_sizes`); the absolute values keep it monotone. False:
+    /// QMIX's hypernetworks of the whole state, whose `W₁ [N, E]` fixes the team size.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub per_agent: bool,
 }
 
 impl Default for MixerConfig {
     fn default() -> Self {
-        Self { embed: 32, hyper_hidden: 64, state_pool: 4, start_as_sum: false }
+        Self { embed: 32, hyper_hidden: 64, state_pool: 4, start_as_sum: false, per_agent: false }
     }
 }
 
@@ -589,11 +597,12 @@ impl TrainConfig {
         )?;
         if !t.team_sizes.is_empty() {
             check(
-                self.method == Method::Vdn && self.network.teammates == Teammates::DeepSets,
+                (self.method == Method::Vdn || (self.method == Method::Qmix && self.mixer.per_agent))
+                    && self.network.teammates == Teammates::DeepSets,
                 "train.team_sizes",
                 format!(
                     "a team-size curriculum needs one network and one mixer for every team size: method = \"vdn\" \
-                     with network.teammates = \"deep-sets\" (got {} with {:?})",
+                     (or \"qmix\" with mixer.per_agent) with network.teammates = \"deep-sets\" (got {} with {:?})",
                     self.method.name(),
                     self.network.teammates
                 ),

@@ -156,7 +156,9 @@ impl Learner {
                         match parts.replays {
                             Replays::Team => replay,
                             Replays::PerUav => replay.with_view(u),
-                            Replays::TeamWithState => replay.with_state(StateShape::of_run(cfg)),
+                            Replays::TeamWithState => {
+                                replay.with_state(StateShape { agents: n, ..StateShape::of_run(cfg) })
+                            }
                         }
                         .with_cache(cfg.replay.cache_mib.saturating_mul(1 << 20))
                     })

@@ -352,6 +352,58 @@ fn native_team_steps_equal_the_libtorch_steps() {
         check_step(&deep_sets_team(kind, m, n));
     }
     check_step(&deep_sets_team(UavKind::MultiCopter, Method::Indi, 2));
+    // QMIX with per-agent mixing weights (any team size), from random and from the sum.
+    let mut cfg = deep_sets_team(UavKind::FixedWing, Method::Qmix, 3);
+    cfg.mixer.per_agent = true;
+    check_step(&cfg);
+    cfg.mixer.start_as_sum = true;
+    check_step(&cfg);
+}
+
+#[test]
+fn per_agent_mixer_matches_libtorch_at_every_team_size() {
+    use firefront_learn::config::MixerConfig;
+    use firefront_learn::net::native::mixer::MixerCache;
+    use firefront_learn::net::torch::mixer::TeamMixer;
+    let _g = common::lock();
+    tch::manual_seed(21);
+    let cfg = MixerConfig { embed: 5, hyper_hidden: 7, per_agent: true, ..MixerConfig::default() };
+    let maps = 8;
+    let net = TeamMixer::new(firefront_learn::method::Mixer::Qmix, &cfg, 3, maps + 15, Device::Cpu);
+    let arch = firefront_learn::net::native::MixerArch::new(&cfg, 3, maps + 15);
+    let vars: Vec<(String, Tensor)> = net.named_variables();
+    let mut params = vec![0.0f32; arch.n_params];
+    for v in &arch.vars {
+        let (_, t) = vars.iter().find(|(n, _)| *n == v.name).expect("same names");
+        params[v.offset..v.offset + v.len()].copy_from_slice(&to_vec(t));
+    }
+    for n in [1usize, 3, 9] {
+        let t = 6;
+        let q = (Tensor::randn([t as i64, n as i64], (Kind::Float, Device::Cpu)) * 2.0).set_requires_grad(true);
+        let s = Tensor::randn([t as i64, (maps + 5 * n) as i64], (Kind::Float, Device::Cpu));
+        let y = net.mix(&q, Some(&s));
+        let dy = Tensor::randn([t as i64], (Kind::Float, Device::Cpu));
+        (&y * &dy).sum(Kind::Float).backward();
+        let mut c = MixerCache::default();
+        let (qv, sv) = (to_vec(&q), to_vec(&s));
+        let got = arch.forward(&params, &qv, &sv, t, &mut c).to_vec();
+        assert_close(&format!("mixed values, {n} UAVs"), &got, &to_vec(&y), 1e-4);
+        let (mut grads, mut dq) = (vec![0.0f32; arch.n_params], vec![0.0f32; t * n]);
+        arch.backward(&params, &mut c, &sv, &to_vec(&dy), &mut grads, &mut dq);
+        assert_close(&format!("dq, {n} UAVs"), &dq, &to_vec(&q.grad()), 1e-4);
+        for v in &arch.vars {
+            let (_, p) = vars.iter().find(|(m, _)| *m == v.name).unwrap();
+            assert_close(
+                &format!("{} {n} UAVs", v.name),
+                &grads[v.offset..v.offset + v.len()],
+                &to_vec(&p.grad()),
+                1e-4,
+            );
+        }
+        net.named_variables().iter().for_each(|(_, p)| {
+            let _ = p.grad().zero_();
+        });
+    }
 }
 
 /// A tiny team run whose network embeds the teammates (DeepSets).

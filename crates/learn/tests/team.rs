@@ -318,6 +318,22 @@ fn a_team_size_curriculum_needs_a_network_for_every_size() {
     let mut cfg = team_size_curriculum();
     cfg.method = Method::Qmix;
     assert!(cfg.validate().unwrap_err().to_string().contains("train.team_sizes"));
+    // QMIX with per-agent mixing weights serves every size: it trains on both memories.
+    cfg.mixer.per_agent = true;
+    cfg.validate().unwrap();
+    {
+        let _g = lock();
+        let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+        for (e, n) in [2, 3, 2, 3].into_iter().enumerate() {
+            let mut env_cfg = cfg.env.clone();
+            env_cfg.uav.agents = n;
+            let mut env = Env::new(env_cfg).unwrap();
+            let mut obs = Observations::new(env.observation_shape(), env.agents());
+            let s = learner.play_episode(&mut env, 100 + e as u64, &mut obs).unwrap();
+            assert!(s.loss.is_finite() || e == 0, "episode {e}: {s:?}");
+        }
+        assert_eq!(learner.units[0].replays[1].sampled_agents(), 3);
+    }
     let mut cfg = team_size_curriculum();
     cfg.train.team_sizes = vec![17];
     assert!(cfg.validate().unwrap_err().to_string().contains("train.team_sizes"));

@@ -9,11 +9,14 @@
 //! with `hyper_w1`, `hyper_w2` two-layer ReLU networks (hidden `mixer.hyper_hidden`), `hyper_b1`
 //! one layer and `value` two layers of width `E = mixer.embed`. The backward pass gives the
 //! gradient of every mixer parameter and of `q` (which flows into the agent network); the state
-//! is data. [`MixerArch`] lays the variables out in one flat buffer in sorted-name order, as
+//! is data. With per-agent weights (`mixer.per_agent`) `hyper_w1` reads each UAV's row
+//! `[pᵢ, g]` (its pose block and the pooled global part `g = [maps, mean_j p_j]`) and gives that
+//! UAV's `W₁ⁱ [E]`, the other hypernetworks read `g`, and `N` is each call's. [`MixerArch`] lays the variables out in one flat buffer in sorted-name order, as
 //! [`crate::net::torch::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
 
 use super::dense;
 use crate::config::MixerConfig;
+use crate::method::state::POSE_LEN;
 use crate::net::arch::{Dense, Var};
 
 /// The layout of a QMIX mixer for `agents` UAVs and states of `state_len` floats.
@@ -23,8 +26,10 @@ pub struct MixerArch {
     pub agents: usize,
     /// Width of the ELU layer (`E`).
     pub embed: usize,
-    /// State length (`S`).
+    /// State length (`S`; with per-agent weights, that of `agents` UAVs).
     pub state_len: usize,
+    /// With per-agent weights: floats of the state's maps, before the pose blocks.
+    pub per_agent: Option<usize>,
     /// `hyper_w1`'s two layers (`S → H → N·E`).
     pub w1: [Dense; 2],
     /// `hyper_b1` (`S → E`).
@@ -42,12 +47,18 @@ pub struct MixerArch {
 impl MixerArch {
     /// The layout of `QmixNet::new(cfg, agents, state_len, _)`.
     pub fn new(cfg: &MixerConfig, agents: usize, state_len: usize) -> Self {
-        let (s, h, e) = (state_len, cfg.hyper_hidden, cfg.embed);
+        let (h, e) = (cfg.hyper_hidden, cfg.embed);
+        let per_agent = cfg.per_agent.then(|| state_len - POSE_LEN * agents);
+        // The hypernetworks' inputs: the state, or its pooled global part (and a pose).
+        let (s, w1_in, w1_out) = match per_agent {
+            Some(maps) => (maps + POSE_LEN, maps + 2 * POSE_LEN, e),
+            None => (state_len, state_len, agents * e),
+        };
         // (layer name, inputs, outputs, ReLU after it)
         let layers = [
             ("hyper_b1", s, e, false),
-            ("hyper_w1.0", s, h, true),
-            ("hyper_w1.1", h, agents * e, false),
+            ("hyper_w1.0", w1_in, h, true),
+            ("hyper_w1.1", h, w1_out, false),
             ("hyper_w2.0", s, h, true),
             ("hyper_w2.1", h, e, false),
             ("value.0", s, e, true),
@@ -83,6 +94,7 @@ impl MixerArch {
             agents,
             embed: e,
             state_len,
+            per_agent,
             b1: dense(0),
             w1: [dense(1), dense(2)],
             w2: [dense(3), dense(4)],
@@ -92,25 +104,57 @@ impl MixerArch {
         }
     }
 
+    /// UAVs mixed when the chosen Q-values of `t` transitions are `q_len` floats.
+    fn agents_of(&self, q_len: usize, t: usize) -> usize {
+        if self.per_agent.is_some() { q_len / t.max(1) } else { self.agents }
+    }
+
+    /// With per-agent weights: the pooled global part `g [T, maps + 5]` and the per-UAV rows
+    /// `[T · N, maps + 10]` of states `s [T, maps + 5 N]` into `c`.
+    fn pool_states(&self, maps: usize, s: &[f32], t: usize, n: usize, c: &mut MixerCache) {
+        let width = maps + POSE_LEN * n;
+        c.g.clear();
+        c.x.clear();
+        for st in s[..t * width].chunks_exact(width) {
+            let start = c.g.len();
+            c.g.extend_from_slice(&st[..maps]);
+            for k in 0..POSE_LEN {
+                let sum: f32 = (0..n).map(|i| st[maps + i * POSE_LEN + k]).sum();
+                c.g.push(sum / n as f32);
+            }
+            for i in 0..n {
+                c.x.extend_from_slice(&st[maps + i * POSE_LEN..maps + (i + 1) * POSE_LEN]);
+                c.x.extend_from_slice(&c.g[start..start + maps + POSE_LEN]);
+            }
+        }
+    }
+
     /// `y [T]` of `q [T, N]` in states `s [T, S]` under `params`; `c` keeps what
     /// [`Self::backward`] needs.
     pub fn forward<'c>(&self, params: &[f32], q: &[f32], s: &[f32], t: usize, c: &'c mut MixerCache) -> &'c [f32] {
-        let (n, e) = (self.agents, self.embed);
+        let e = self.embed;
+        let n = self.agents_of(q.len(), t);
         c.t = t;
         c.q.clear();
         c.q.extend_from_slice(&q[..t * n]);
-        let layer = |d: &Dense, x: &[f32], y: &mut Vec<f32>| {
-            y.resize(t * d.n_out, 0.0);
-            dense::forward(d, params, x, t, y);
+        let layer = |d: &Dense, x: &[f32], rows: usize, y: &mut Vec<f32>| {
+            y.resize(rows * d.n_out, 0.0);
+            dense::forward(d, params, x, rows, y);
         };
-        let s = &s[..t * self.state_len];
-        layer(&self.w1[0], s, &mut c.h1);
-        layer(&self.w1[1], &c.h1, &mut c.w1);
-        layer(&self.b1, s, &mut c.b1);
-        layer(&self.w2[0], s, &mut c.h2);
-        layer(&self.w2[1], &c.h2, &mut c.w2);
-        layer(&self.value[0], s, &mut c.hv);
-        layer(&self.value[1], &c.hv, &mut c.v);
+        if let Some(maps) = self.per_agent {
+            self.pool_states(maps, s, t, n, c);
+        }
+        let (xw, xg, w_rows) = match self.per_agent {
+            Some(_) => (&c.x[..], &c.g[..], t * n),
+            None => (&s[..t * self.state_len], &s[..t * self.state_len], t),
+        };
+        layer(&self.w1[0], xw, w_rows, &mut c.h1);
+        layer(&self.w1[1], &c.h1, w_rows, &mut c.w1);
+        layer(&self.b1, xg, t, &mut c.b1);
+        layer(&self.w2[0], xg, t, &mut c.h2);
+        layer(&self.w2[1], &c.h2, t, &mut c.w2);
+        layer(&self.value[0], xg, t, &mut c.hv);
+        layer(&self.value[1], &c.hv, t, &mut c.v);
         c.pre.resize(t * e, 0.0);
         c.hidden.resize(t * e, 0.0);
         c.y.resize(t, 0.0);
@@ -146,7 +190,8 @@ impl MixerArch {
         grads: &mut [f32],
         dq: &mut [f32],
     ) {
-        let (t, n, e) = (c.t, self.agents, self.embed);
+        let (t, e) = (c.t, self.embed);
+        let n = self.agents_of(c.q.len(), t);
         let sign = |x: f32| {
             if x > 0.0 {
                 1.0
@@ -175,16 +220,20 @@ impl MixerArch {
             }
         }
         let mut dv: Vec<f32> = dy[..t].to_vec();
-        let s = &s[..t * self.state_len];
-        let two = |l: &[Dense; 2], h: &[f32], out: &[f32], d_out: &mut [f32], grads: &mut [f32]| {
-            let mut dh = vec![0.0f32; t * l[0].n_out];
-            dense::backward(&l[1], params, h, out, d_out, t, grads, Some(&mut dh));
-            dense::backward(&l[0], params, s, h, &mut dh, t, grads, None);
+        let (xw, xg, w_rows) = match self.per_agent {
+            Some(_) => (&c.x[..], &c.g[..], t * n),
+            None => (&s[..t * self.state_len], &s[..t * self.state_len], t),
         };
-        two(&self.w1, &c.h1, &c.w1, &mut dw1, grads);
-        two(&self.w2, &c.h2, &c.w2, &mut dw2, grads);
-        two(&self.value, &c.hv, &c.v, &mut dv, grads);
-        dense::backward(&self.b1, params, s, &c.b1, &mut db1, t, grads, None);
+        let two =
+            |l: &[Dense; 2], x: &[f32], rows: usize, h: &[f32], out: &[f32], d_out: &mut [f32], grads: &mut [f32]| {
+                let mut dh = vec![0.0f32; rows * l[0].n_out];
+                dense::backward(&l[1], params, h, out, d_out, rows, grads, Some(&mut dh));
+                dense::backward(&l[0], params, x, h, &mut dh, rows, grads, None);
+            };
+        two(&self.w1, xw, w_rows, &c.h1, &c.w1, &mut dw1, grads);
+        two(&self.w2, xg, t, &c.h2, &c.w2, &mut dw2, grads);
+        two(&self.value, xg, t, &c.hv, &c.v, &mut dv, grads);
+        dense::backward(&self.b1, params, xg, &c.b1, &mut db1, t, grads, None);
     }
 }
 
@@ -203,4 +252,7 @@ pub struct MixerCache {
     pre: Vec<f32>,
     hidden: Vec<f32>,
     y: Vec<f32>,
+    /// With per-agent weights: the pooled global parts and the per-UAV rows.
+    g: Vec<f32>,
+    x: Vec<f32>,
 }

@@ -9,18 +9,24 @@
 //!   networks for the weights, one layer for `b₁`, and a two-layer state value `V(s)` as the final
 //!   bias. The absolute values make `y` non-decreasing in every `Q_i`, so the per-UAV argmaxes
 //!   are the argmax of `y` (QMIX's monotonicity).
+//! - QMIX with per-agent weights (`mixer.per_agent`, SPEC §9): `W₁ⁱ = |hyper_w1(pᵢ, g)| [E]` from
+//!   UAV `i`'s pose block `pᵢ` of the state and its pooled global part `g = [maps, mean_j p_j]`,
+//!   and `b₁`, `w₂`, `V` of `g`: the same variables serve every team size.
 
 use tch::nn::{self, Module};
 use tch::{Device, Kind, Tensor};
 
 use crate::config::MixerConfig;
 use crate::method::Mixer;
+use crate::method::state::POSE_LEN;
 
 /// QMIX's mixing network and its hypernetworks.
 #[derive(Debug)]
 pub struct QmixNet {
     vs: nn::VarStore,
     agents: i64,
+    /// With per-agent weights: the floats of the state's maps (before the pose blocks).
+    per_agent: Option<i64>,
     embed: i64,
     w1: nn::Sequential,
     b1: nn::Linear,
@@ -38,16 +44,24 @@ fn two_layer(p: nn::Path, inputs: i64, hidden: i64, outputs: i64) -> nn::Sequent
 }
 
 impl QmixNet {
-    /// A freshly initialised mixer for `agents` UAVs and states of `state_len` floats.
+    /// A freshly initialised mixer for `agents` UAVs and states of `state_len` floats (with
+    /// per-agent weights, any number of UAVs; `agents` and `state_len` give the maps' size).
     pub fn new(cfg: &MixerConfig, agents: usize, state_len: usize, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
         let (s, n, e, h) = (state_len as i64, agents as i64, cfg.embed as i64, cfg.hyper_hidden as i64);
-        let w1 = two_layer(&root / "hyper_w1", s, h, n * e);
-        let b1 = nn::linear(&root / "hyper_b1", s, e, Default::default());
-        let w2 = two_layer(&root / "hyper_w2", s, h, e);
-        let v = two_layer(&root / "value", s, e, 1);
-        let net = Self { vs, agents: n, embed: e, w1, b1, w2, v };
+        let pose = POSE_LEN as i64;
+        let per_agent = cfg.per_agent.then_some(s - pose * n);
+        // The hypernetworks' inputs: the state, or its pooled global part (and a pose).
+        let (g, w1_in, w1_out) = match per_agent {
+            Some(maps) => (maps + pose, maps + 2 * pose, e),
+            None => (s, s, n * e),
+        };
+        let w1 = two_layer(&root / "hyper_w1", w1_in, h, w1_out);
+        let b1 = nn::linear(&root / "hyper_b1", g, e, Default::default());
+        let w2 = two_layer(&root / "hyper_w2", g, h, e);
+        let v = two_layer(&root / "value", g, e, 1);
+        let net = Self { vs, agents: n, per_agent, embed: e, w1, b1, w2, v };
         if cfg.start_as_sum {
             net.start_as_sum();
         }
@@ -74,12 +88,21 @@ impl QmixNet {
     /// `y [B]` of the chosen Q-values `q [B, N]` in states `state [B, S]`.
     pub fn forward(&self, q: &Tensor, state: &Tensor) -> Tensor {
         let b = q.size()[0];
-        let (n, e) = (self.agents, self.embed);
-        let w1 = self.w1.forward(state).abs().view([b, n, e]);
-        let b1 = self.b1.forward(state).view([b, 1, e]);
+        let e = self.embed;
+        let (n, w1, g) = match self.per_agent {
+            None => (self.agents, self.w1.forward(state).abs().view([b, self.agents, e]), state.shallow_clone()),
+            Some(maps) => {
+                let (n, pose) = (q.size()[1], POSE_LEN as i64);
+                let poses = state.narrow(1, maps, n * pose).view([b, n, pose]);
+                let g = Tensor::cat(&[state.narrow(1, 0, maps), poses.mean_dim(1, false, Kind::Float)], 1);
+                let x = Tensor::cat(&[poses, g.unsqueeze(1).expand([b, n, maps + pose], false)], 2);
+                (n, self.w1.forward(&x).abs(), g)
+            }
+        };
+        let b1 = self.b1.forward(&g).view([b, 1, e]);
         let hidden = (q.view([b, 1, n]).bmm(&w1) + b1).elu();
-        let w2 = self.w2.forward(state).abs().view([b, e, 1]);
-        let v = self.v.forward(state).view([b, 1, 1]);
+        let w2 = self.w2.forward(&g).abs().view([b, e, 1]);
+        let v = self.v.forward(&g).view([b, 1, 1]);
         (hidden.bmm(&w2) + v).view([b])
     }
 }
@@ -155,6 +178,29 @@ mod tests {
             let g: Vec<f32> = Vec::try_from(q.grad().flatten(0, -1)).unwrap();
             assert!(g.iter().all(|&x| x >= 0.0), "{g:?}");
             assert!(g.iter().any(|&x| x > 0.0));
+        }
+    }
+
+    #[test]
+    fn per_agent_qmix_serves_every_team_size_monotone_and_as_the_sum() {
+        // One mixer (built for 3 UAVs and 6 map floats) mixes teams of 1 … 16.
+        tch::manual_seed(5);
+        let per_agent = MixerConfig { per_agent: true, ..cfg(6) };
+        let net = QmixNet::new(&per_agent, 3, 6 + 3 * POSE_LEN, Device::Cpu);
+        let sum_net = QmixNet::new(&MixerConfig { start_as_sum: true, ..per_agent.clone() }, 3, 6 + 3 * 5, Device::Cpu);
+        for n in [1i64, 2, 3, 9, 16] {
+            let q = (Tensor::randn([8, n], (Kind::Float, Device::Cpu)) * 5.0).set_requires_grad(true);
+            let s = Tensor::randn([8, 6 + POSE_LEN as i64 * n], (Kind::Float, Device::Cpu));
+            net.forward(&q, &s).sum(Kind::Float).backward();
+            let g: Vec<f32> = Vec::try_from(q.grad().flatten(0, -1)).unwrap();
+            assert!(g.iter().all(|&x| x >= 0.0) && g.iter().any(|&x| x > 0.0), "{n} UAVs: {g:?}");
+            // Started as the sum: Σ q for a non-negative sum, in any state.
+            let q = q.detach().abs();
+            let y: Vec<f32> = Vec::try_from(tch::no_grad(|| sum_net.forward(&q, &s))).unwrap();
+            let want: Vec<f32> = Vec::try_from(TeamMixer::Sum.mix(&q, None)).unwrap();
+            for (a, b) in y.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-4 * (1.0 + b.abs()), "{n} UAVs: {y:?} vs {want:?}");
+            }
         }
     }
 

@@ -174,10 +174,11 @@ where
         .y_label_area_size(56)
         .build_cartesian_2d(x0..x1, 0.0..y_max)
         .map_err(err)?;
+    let (dx, dy) = (decimals(x1 - x0), decimals(y_max));
     chart
         .configure_mesh()
-        .x_label_formatter(&|x| tick(*x))
-        .y_label_formatter(&|y| tick(*y))
+        .x_label_formatter(&|x| tick(*x, dx))
+        .y_label_formatter(&|y| tick(*y, dy))
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
         .light_line_style(RGBColor(240, 240, 240).stroke_width(1))
@@ -236,14 +237,21 @@ where
     Ok(())
 }
 
-/// An axis tick label: integers without a decimal point, other values with up to 3 decimals.
-fn tick(v: f64) -> String {
-    if (v - v.round()).abs() < 1e-9 {
-        format!("{}", v.round() as i64)
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').to_string()
+/// Decimals that tell apart the ticks of an axis spanning `range`: plotters steps its ticks by
+/// 1, 2 or 5 × 10^k with about ten of them, so one decimal beyond the tenth of the range.
+fn decimals(range: f64) -> usize {
+    if !(range.is_finite() && range > 0.0) {
+        return 3;
     }
+    ((-(range / 10.0).log10()).ceil() + 1.0).clamp(0.0, 12.0) as usize
+}
+
+/// An axis tick label with up to `decimals` decimals, trailing zeros dropped (integers without
+/// a decimal point).
+fn tick(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
+    if s == "-0" { "0".into() } else { s.to_string() }
 }
 
 fn xml(s: &str) -> String {
@@ -253,6 +261,26 @@ fn xml(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_are_distinct_on_every_axis() {
+        // Ranges from a fire-miss curve (0.0035, Fig. 6 once repeated "0.003, 0.003, 0.002")
+        // to episode counts, with plotters' 1, 2, 5 × 10^k steps.
+        for range in [0.0035, 0.012, 0.3, 1.08, 7.0, 320.0, 12_000.0] {
+            let d = decimals(range);
+            for step in [1.0, 2.0, 5.0].iter().flat_map(|m| (-6..6).map(move |k| m * 10f64.powi(k))) {
+                let n = range / step;
+                if !(4.0..=25.0).contains(&n) {
+                    continue;
+                }
+                let labels: Vec<String> = (0..=n as usize).map(|i| tick(i as f64 * step, d)).collect();
+                let mut unique = labels.clone();
+                unique.dedup();
+                assert_eq!(unique, labels, "range {range}, step {step}");
+            }
+        }
+        assert_eq!((tick(0.0025, 4), tick(320.0, 0), tick(0.5, 2), tick(-0.0, 2)), ("0.0025".into(), "320".into(), "0.5".into(), "0".into()));
+    }
 
     #[test]
     fn svg_lists_its_series_and_is_deterministic() {

@@ -203,8 +203,11 @@ fn report_on_a_tiny_config() {
     }
     let figures = dir.join("out/results");
     let fig = |name: &str| std::fs::read_to_string(figures.join(name)).unwrap();
-    // Fig. 5: two panels, each the two models' curves and three reference lines.
-    assert_eq!(series(&fig("fig5-fixed-wing.svg")).len(), 10);
+    // Fig. 5: one panel per method; the two seeds of one config as one mean curve (with its
+    // band), then the three reference lines.
+    let fig5 = series(&fig("fig5-fixed-wing.svg"));
+    assert_eq!(fig5.len(), 4, "{fig5:?}");
+    assert!(fig5[0].starts_with("msta-a, msta-b: mean of 2 seeds"), "{fig5:?}");
     assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     // Twice: the same bytes.

@@ -339,8 +339,10 @@ impl Page<'_> {
         writeln!(
             md,
             "Validation All of every shipped model during training (greedy, on validation seeds, with the model's \
-             `train.eval_agents` UAVs), against training episodes and against training wall-clock; dashed: the heuristic \
-             with {} UAVs on the test seeds and the paper's Table 5 All.",
+             validation team sizes: their mean where there are several), against training episodes, one panel per \
+             method; models that differ only in their training seed are drawn as their mean with a band from the \
+             lowest to the highest seed. Dashed: the heuristic with {} UAVs on the test seeds and the paper's Table 5 \
+             All. The table gives each model's best validation and the training wall-clock to it.",
             paper::TABLE5_AGENTS
         )?;
         writeln!(md)?;
@@ -353,33 +355,35 @@ impl Page<'_> {
             if ids.is_empty() {
                 continue;
             }
-            let mut by_episode =
-                Panel::new(format!("{kind}: validation All"), "training episode", "validation All (lower is better)");
-            let mut by_time = Panel::new(
-                format!("{kind}: validation All"),
-                "training wall-clock (hours)",
-                "validation All (lower is better)",
-            );
-            for (c, &i) in ids.iter().enumerate() {
+            // Per method, the models grouped by their config less the seed, in table order.
+            let mut methods: Vec<(&str, Vec<Vec<usize>>)> = Vec::new();
+            for &i in &ids {
                 let m = &self.models[i];
-                let log = m.log.as_ref().expect("filtered");
-                let label = format!("{} {} ({} UAVs)", method_label(&m.method), m.name, m.eval_agents);
-                by_episode.lines.push(Line {
-                    label: Some(label.clone()),
-                    points: log.validation.iter().map(|v| (v.0, v.2[0])).collect(),
-                    style: LineStyle::Markers,
-                    colour: c,
-                });
-                by_time.lines.push(Line {
-                    label: Some(label),
-                    points: log.validation.iter().map(|v| (v.1 / 3600.0, v.2[0])).collect(),
-                    style: LineStyle::Markers,
-                    colour: c,
-                });
+                if methods.last().is_none_or(|(name, _)| *name != m.method) {
+                    methods.push((&m.method, Vec::new()));
+                }
+                let groups = &mut methods.last_mut().expect("pushed").1;
+                match groups.iter_mut().find(|g| self.models[g[0]].group_key == m.group_key) {
+                    Some(g) => g.push(i),
+                    None => groups.push(vec![i]),
+                }
             }
             let refs = self.references(kind);
-            by_episode.references = refs.clone();
-            by_time.references = refs;
+            let panels: Vec<Panel> = methods
+                .iter()
+                .map(|(method, groups)| {
+                    let mut panel = Panel::new(
+                        format!("{kind}: {}", method_label(method)),
+                        "training episode",
+                        "validation All (lower is better)",
+                    );
+                    for (c, g) in groups.iter().enumerate() {
+                        self.curve_of(g, c, &mut panel);
+                    }
+                    panel.references = refs.clone();
+                    panel
+                })
+                .collect();
             let header =
                 ["model", "validation runs", "best validation All (episode, wall-clock)", "last validation All"]
                     .map(String::from);
@@ -402,9 +406,46 @@ impl Page<'_> {
                     )
                 })
                 .collect();
-            self.figure_section(md, 5, kind, &[by_episode, by_time], (640, 460), (&header, &rows))?;
+            self.figure_section(md, 5, kind, &panels, (480, 400), (&header, &rows))?;
         }
         Ok(())
+    }
+
+    /// Fig. 5's curve of one group of models (one model, or the training seeds of one config):
+    /// its validation All with markers, or the seeds' mean over the episodes they all validated
+    /// at, with a band from their lowest to their highest value.
+    fn curve_of(&self, group: &[usize], colour: usize, panel: &mut Panel) {
+        let first = &self.models[group[0]];
+        let log_of = |i: usize| self.models[i].log.as_ref().expect("filtered");
+        let agents = first.eval_agents;
+        if group.len() == 1 {
+            panel.lines.push(Line {
+                label: Some(format!("{} ({agents} UAVs)", first.name)),
+                points: log_of(group[0]).validation.iter().map(|v| (v.0, v.2[0])).collect(),
+                style: LineStyle::Markers,
+                colour,
+            });
+            return;
+        }
+        let episodes: Vec<f64> = (log_of(group[0]).validation.iter().map(|v| v.0))
+            .filter(|e| group.iter().all(|&i| log_of(i).validation.iter().any(|v| v.0 == *e)))
+            .collect();
+        let at = |i: usize, e: f64| log_of(i).validation.iter().find(|v| v.0 == e).expect("filtered").2[0];
+        let (mut lo, mut hi, mut mid) = (Vec::new(), Vec::new(), Vec::new());
+        for &e in &episodes {
+            let v: Vec<f64> = group.iter().map(|&i| at(i, e)).collect();
+            lo.push((e, v.iter().copied().fold(f64::INFINITY, f64::min)));
+            hi.push((e, v.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
+            mid.push((e, mean(&v)));
+        }
+        let names: Vec<&str> = group.iter().map(|&i| self.models[i].name.as_str()).collect();
+        panel.bands.push(Band { lower: lo, upper: hi, colour });
+        panel.lines.push(Line {
+            label: Some(format!("{}: mean of {} seeds ({agents} UAVs)", names.join(", "), group.len())),
+            points: mid,
+            style: LineStyle::Solid,
+            colour,
+        });
     }
 
     /// Heuristic (test seeds, 3 UAVs) and paper Table 5 All as reference lines.

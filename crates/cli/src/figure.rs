@@ -279,7 +279,10 @@ mod tests {
                 assert_eq!(unique, labels, "range {range}, step {step}");
             }
         }
-        assert_eq!((tick(0.0025, 4), tick(320.0, 0), tick(0.5, 2), tick(-0.0, 2)), ("0.0025".into(), "320".into(), "0.5".into(), "0".into()));
+        assert_eq!(
+            (tick(0.0025, 4), tick(320.0, 0), tick(0.5, 2), tick(-0.0, 2)),
+            ("0.0025".into(), "320".into(), "0.5".into(), "0".into())
+        );
     }
 
     #[test]

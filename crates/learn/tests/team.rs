@@ -303,6 +303,23 @@ fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
     for f in ["model/model.safetensors", "checkpoint/replay.bin", "checkpoint/replay.0.size1.bin"] {
         assert_eq!(std::fs::read(full.join(f)).unwrap(), std::fs::read(part.join(f)).unwrap(), "{f}");
     }
+    // The model serves every team size, 1 to 16, through the deployed policy.
+    let model = full.join("model");
+    for n in [1, 2, 3, 9, 16] {
+        model_serves(&model, n).unwrap();
+        let (_, mut env_cfg) = load_policy(&model, Device::Cpu).unwrap();
+        env_cfg.uav.agents = n;
+        let r = firefront_sim::evaluation::evaluate(
+            &env_cfg,
+            &|| load_policy(&model, Device::Cpu).unwrap().0,
+            &[1_000_000_000],
+            1,
+            false,
+            &|| {},
+        )
+        .unwrap();
+        assert!((0.0..=1.0).contains(&r.summary.all), "{n} UAVs: {}", r.summary.all);
+    }
     // Validation with 1 and 3 UAVs: the log's validation columns are their means.
     let log = std::fs::read_to_string(full.join("train.csv")).unwrap();
     let row: Vec<&str> = log.lines().nth(2).unwrap().split(',').collect();

@@ -292,7 +292,7 @@ impl Learner {
             let first = (self.grad_steps % n as u64) as usize;
             let k = (0..n).map(|i| (first + i) % n).find(|&k| {
                 let r = &mut u.replays[k];
-                r.len() >= bsz + 1 && r.sample(bsz, n_step, gamma, &mut u.rng, &mut u.batch)
+                r.len() > bsz && r.sample(bsz, n_step, gamma, &mut u.rng, &mut u.batch)
             })?;
             used.push(k);
         }

@@ -240,7 +240,7 @@ impl Arch {
             for (o, row) in own.chunks_exact_mut(vl).zip(vectors.chunks_exact(width)) {
                 o.copy_from_slice(&row[..vl]);
             }
-            t.forward(params, vectors, vl, rows, m, &mut c.team, sized(&mut c.team_out, rows * self.team_features()));
+            t.forward(params, vectors, vl, rows, &mut c.team, sized(&mut c.team_out, rows * self.team_features()));
             &c.own[..]
         } else {
             vectors

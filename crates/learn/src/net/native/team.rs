@@ -27,18 +27,10 @@ pub struct TeamCache {
 
 impl TeamEncoder {
     /// Writes the pooled features `[rows, 2 E]` of `rows` vector rows (each `vl` own floats,
-    /// then `m` blocks) into `out`.
-    pub fn forward(
-        &self,
-        params: &[f32],
-        vectors: &[f32],
-        vl: usize,
-        rows: usize,
-        m: usize,
-        c: &mut TeamCache,
-        out: &mut [f32],
-    ) {
+    /// then the same number `M` of blocks) into `out`.
+    pub fn forward(&self, params: &[f32], vectors: &[f32], vl: usize, rows: usize, c: &mut TeamCache, out: &mut [f32]) {
         let (f, b, e) = (self.features(), self.block, self.embed());
+        let m = (vectors.len() / rows.max(1)).saturating_sub(vl) / b;
         let out = &mut out[..rows * 2 * e];
         (c.rows, c.m) = (rows, m);
         out.fill(0.0);

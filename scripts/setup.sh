@@ -4,7 +4,7 @@
 # the Python build and test tools (maturin, pytest, and ruff, pinned because its findings change
 # between versions), and the training libraries whose recipes docs/python.md gives and
 # python/tests runs (Stable-Baselines3, SuperSuit, Ray with RLlib; Ray also runs the sweeps of
-# `python -m firefront.sweep`). Every install after torch's goes through scripts/constraints.txt,
+# `python -m firefront.sweep`), and ONNX with ONNX Runtime, which check `firefront export --onnx`. Every install after torch's goes through scripts/constraints.txt,
 # so pip never replaces torch, Gymnasium or PettingZoo. Idempotent: a second run only checks.
 # Called by scripts/firefront and scripts/test.sh; run it by hand to prepare a machine.
 set -euo pipefail
@@ -40,4 +40,9 @@ if ! "$venv/bin/python" -c 'import importlib.util as u, sys; sys.exit(any(u.find
     echo "setup: torch $have_torch in $venv after installing, expected 2.13.0 (tch 0.26 links it)" >&2
     exit 1
   fi
+fi
+# The ONNX export's tests: onnx checks the file, onnxruntime runs it (python/tests/test_policy.py).
+if ! "$venv/bin/python" -c 'import importlib.util as u, sys; sys.exit(any(u.find_spec(m) is None for m in ("onnx", "onnxruntime")))' 2>/dev/null; then
+  echo "setup: installing onnx and onnxruntime into $venv" >&2
+  "$venv/bin/pip" install --quiet -c "$root/scripts/constraints.txt" "onnx==1.23.2" "onnxruntime==1.32.0"
 fi

@@ -3,7 +3,10 @@ IEEE Access 2021), a Rust simulator with PettingZoo and Gymnasium interfaces.
 
 - :func:`parallel_env`: the team as a PettingZoo ``ParallelEnv`` (:func:`env`: as an ``AECEnv``);
 - :func:`gym_env`: one UAV alone as a Gymnasium ``Env`` (the MSTA training setting);
-- :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust.
+- :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust;
+- :func:`load_policy` (a trained team on the native network, no libtorch), :func:`heuristic_policy`,
+  :func:`random_policy`, :func:`still_policy`, and :func:`evaluate`, the paper's Table 5 protocol
+  (see :mod:`firefront.policy`).
 
 Every config value of the simulator is a keyword argument, with the paper preset as default
 (see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
@@ -28,6 +31,17 @@ from ._config import KEYS as CONFIG_KEYS
 from ._config import PAPER_PRESET
 from ._firefront import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 from .parallel import FirefrontParallelEnv
+from .policy import (
+    Evaluation,
+    Policy,
+    evaluate,
+    heuristic_policy,
+    load_policy,
+    random_policy,
+    rllib_policy,
+    sb3_policy,
+    still_policy,
+)
 from .single import FirefrontEnv
 from .vector import FirefrontVectorEnv
 
@@ -35,6 +49,8 @@ __all__ = [
     "CONFIG_KEYS",
     "ENV_ID",
     "PAPER_PRESET",
+    "Evaluation",
+    "Policy",
     "TEST_SEEDS",
     "TRAIN_SEEDS",
     "VALIDATION_SEEDS",
@@ -42,8 +58,15 @@ __all__ = [
     "FirefrontParallelEnv",
     "FirefrontVectorEnv",
     "env",
+    "evaluate",
     "gym_env",
+    "heuristic_policy",
+    "load_policy",
     "parallel_env",
+    "random_policy",
+    "rllib_policy",
+    "sb3_policy",
+    "still_policy",
     "vector_env",
 ]
 

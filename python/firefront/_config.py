@@ -85,3 +85,10 @@ def check_seed(seed: Any) -> int:
     if not 0 <= s < 2**64:
         raise ValueError(f"a seed must be in [0, 2**64), got {s}")
     return s
+
+
+def keyword_arguments(nested: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The keyword arguments of a full config ``{section: {field: value}}`` (what the core's
+    ``config_json`` gives): the inverse of :func:`config_json`."""
+    by_field = {where: key for key, where in KEYS.items()}
+    return {by_field[(section, field)]: v for section, fields in nested.items() for field, v in fields.items()}

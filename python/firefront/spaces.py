@@ -142,3 +142,19 @@ class Layout:
         scaled = np.clip((vectors - self._low) * self._inv_width, np.float32(0.0), np.float32(1.0))
         planes = np.broadcast_to(scaled[..., None, None, :], (*lead, self._size, self._size, scaled.shape[-1]))
         return np.concatenate([np.moveaxis(images, -3, -1), planes], axis=-1)
+
+    def decode(self, observation: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The simulator's ``(images (…, C, S, S), vectors (…, V))`` back from an observation in
+        this layout (the inverse of :meth:`encode`). ``"dict"`` and ``"flat"`` give the arrays
+        exactly; ``"image"`` gives the image exactly and the vector from its scaled planes, to
+        within float rounding (its ``[0, 1]`` scaling is not exactly invertible in float32)."""
+        c, s = self._channels, self._size
+        if self.name == "dict":
+            return np.asarray(observation["image"], np.float32), np.asarray(observation["vector"], np.float32)
+        obs = np.asarray(observation, np.float32)
+        if self.name == "flat":
+            lead = obs.shape[:-1]
+            return obs[..., : c * s * s].reshape(*lead, c, s, s), obs[..., c * s * s :]
+        width = np.divide(1.0, self._inv_width, out=np.zeros_like(self._inv_width), where=self._inv_width > 0)
+        vectors = obs[..., 0, 0, c:] * width + self._low
+        return np.moveaxis(obs[..., :c], -1, -3), vectors.astype(np.float32)

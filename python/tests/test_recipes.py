@@ -104,6 +104,29 @@ def test_sb3_ppo_through_supersuit():
     assert 0.0 <= score <= 1.0
 
 
+def test_sb3_agent_into_table_5():
+    torch.set_num_threads(1)
+    # docs: "Put your own agent into Table 5"
+    scenario = {"uav": "fixed-wing", "agents": 3, **TINY}
+    env = ss.pettingzoo_env_to_vec_env_v1(firefront.parallel_env(**scenario))
+    env = ss.concat_vec_envs_v1(env, 2, num_cpus=1, base_class="stable_baselines3")
+    model = PPO("MultiInputPolicy", env, gamma=0.9, n_steps=64, batch_size=64, n_epochs=1)
+    model.learn(total_timesteps=256)
+    agent = firefront.sb3_policy(model)
+    result = firefront.evaluate(agent, name="ppo", episodes=3, progress=False, **scenario)
+    heuristic = firefront.evaluate(firefront.heuristic_policy(), episodes=3, **scenario)
+    assert result.policy == "ppo" and result.seeds == heuristic.seeds
+    assert str(result).startswith("ppo, 3 fixed-wing UAV(s), 3 episode(s): All")
+    # The report's scores are those of the same callable stepped by hand.
+    by_hand = firefront.parallel_env(**scenario)
+    for seed, score in zip(result.seeds, result.scores):
+        obs, _ = by_hand.reset(seed=seed)
+        while by_hand.agents:
+            obs, _, _, _, infos = by_hand.step(agent(obs))
+        assert infos["uav_0"]["score"] == score
+    assert result.all == pytest.approx(np.mean(result.scores)) and 0.0 <= result.all <= 1.0
+
+
 def test_supersuit_copies_into_processes():
     # num_cpus > 1: SuperSuit pickles the env into worker processes.
     env = ss.pettingzoo_env_to_vec_env_v1(firefront.parallel_env(uav="multi-copter", agents=2, **TINY))

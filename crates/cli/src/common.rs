@@ -62,8 +62,9 @@ pub struct Resolved {
 }
 
 /// Resolves `--policy`: a built-in name (`still`, `random`, `heuristic`) or the path of a trained
-/// model (a model directory, or the `model.safetensors` in one). A model brings its observation
-/// preset and UAV type; the scenario (team size, fire, …) comes from the command line.
+/// model (a model directory, or the `model.safetensors` in one), run on the native network. A
+/// model brings its observation preset and UAV type; the scenario (team size, fire, …) comes
+/// from the command line.
 pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
     if policy::builtin(name).is_some() {
         let name = name.to_string();
@@ -74,26 +75,18 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
     if !path.exists() {
         bail!("unknown policy `{name}`: expected one of {} or the path of a trained model", policy::BUILTIN.join(", "));
     }
-    let (_, trained) = firefront_learn::load_policy(&path, firefront_learn::Device::Cpu)
+    // The native network, as the Python package's `load_policy`: one implementation of a
+    // deployed team, so that `firefront eval` and `firefront.evaluate` give the same numbers.
+    let (model, _) = firefront_learn::load_native_policy(&path)
         .with_context(|| format!("cannot load the model {}", path.display()))?;
-    if let Some(kind) = scenario.uav
-        && kind != trained.uav.kind
-    {
-        bail!("the model {} was trained for {} UAVs, not {kind}", path.display(), trained.uav.kind);
-    }
-    let mut config = scenario.config()?;
-    if scenario.agents.is_none() && config.uav.agents != trained.uav.agents && trained.uav.agents > 1 {
-        // A team model's own team size is the natural default.
-        config.uav.agents = trained.uav.agents;
-    }
-    firefront_learn::model_serves(&path, config.uav.agents).with_context(|| format!("--policy {}", path.display()))?;
-    config.uav.kind = trained.uav.kind;
-    config.observation = trained.observation.clone();
-    config.validate()?;
-    // Worker threads run episodes in parallel; one libtorch thread each avoids oversubscription.
-    firefront_learn::set_threads(1);
-    let factory: PolicyFactory = Box::new(move || {
-        firefront_learn::load_policy(&path, firefront_learn::Device::Cpu).expect("the model loaded a moment ago").0
-    });
+    let config = firefront_learn::model::deployment_env(
+        model.config(),
+        scenario.config()?,
+        scenario.uav.is_some(),
+        scenario.agents.is_some(),
+    )
+    .with_context(|| format!("--policy {}", path.display()))?;
+    let factory: PolicyFactory =
+        Box::new(move || Box::new(firefront_learn::NativePolicy::new(model.clone())) as Box<dyn Policy>);
     Ok(Resolved { config, factory })
 }

@@ -5,6 +5,7 @@
 
 mod common;
 mod eval;
+mod export;
 mod figure;
 mod font;
 mod info;
@@ -29,6 +30,8 @@ struct Cli {
 enum Command {
     /// Run episodes on fixed seeds and print the paper's Table 5 row (All, Best, Intermediate, Worst).
     Eval(eval::EvalArgs),
+    /// Write a trained model's Q-network as an ONNX file (batch norm folded, config in the metadata).
+    Export(export::ExportArgs),
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),
     /// Train a method (msta, vdn, qmix, indi, joint) from a TOML config; checkpoints, logs and --resume.
@@ -56,6 +59,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
+        Command::Export(args) => export::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Plot(args) => plot::run(&args),

@@ -338,7 +338,7 @@ impl TrainConfig {
     /// The layer description of this run's agent network ([`crate::net::arch::Arch`]: layers,
     /// shapes, parameter offsets and counts), or why the network cannot be built.
     pub fn arch(&self) -> Result<crate::net::arch::Arch> {
-        let shape = crate::net::torch::NetShape::of_run(self, &crate::net::features::VectorInput::new(self));
+        let shape = crate::net::arch::NetShape::of_run(self, &crate::net::features::VectorInput::new(self));
         crate::net::arch::Arch::new(&self.network, shape)
     }
 
@@ -543,6 +543,7 @@ impl TrainConfig {
     /// The backend that computes this run's networks on `device`: `dqn.backend`, with `"auto"`
     /// resolved (native on the CPU unless `train.freeze_batch_norm` asks for libtorch, libtorch
     /// on CUDA); `Err` for `"native"` on a CUDA device.
+    #[cfg(feature = "torch")]
     pub fn backend_on(&self, device: tch::Device) -> Result<Backend> {
         let cpu = device == tch::Device::Cpu;
         match self.dqn.backend {

@@ -41,6 +41,7 @@ pub enum LearnError {
         source: std::io::Error,
     },
     /// libtorch reported an error.
+    #[cfg(feature = "torch")]
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
     /// The simulator rejected a call or config.

@@ -12,27 +12,46 @@
 //! | [`net`] | the Q-network: one description, libtorch's and the native implementation |
 //! | [`backend`] | the one interface to a learner unit's networks and optimiser, on libtorch or native |
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
-//! | [`policy`] | trained networks as [`firefront_sim::Policy`]s; model directories; [`load_policy`] |
+//! | [`policy`] | trained networks on libtorch as [`firefront_sim::Policy`]s; [`load_policy`] |
+//! | [`model`], [`safetensors`] | model directories (config and weights), read without libtorch |
+//! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`], without libtorch ([`load_native_policy`]) |
+//! | [`onnx`] | a model's Q-network as an ONNX file (batch norm folded), for deployment |
 //! | [`mod@train`] | a training run, as `firefront train` runs it ([`TrainOptions`] in, [`Progress`] out): checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`config`], [`presets`], [`error`] | the TOML training config (paper preset as default), its presets, errors |
 //!
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
-//! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it.
+//! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it. Without the default feature
+//! `torch` (the Python wheel's build) only the deployed network is built — [`config`], [`net`]'s
+//! description and native network, [`method`], [`model`], [`native_policy`], [`onnx`] — and
+//! nothing links libtorch.
 
 pub mod backend;
 pub mod config;
+#[cfg(feature = "torch")]
 pub mod dqn;
 pub mod error;
 pub mod method;
+pub mod model;
+pub mod native_policy;
 pub mod net;
+pub mod onnx;
+#[cfg(feature = "torch")]
 pub mod policy;
 pub mod presets;
+#[cfg(feature = "torch")]
 pub mod replay;
+pub mod safetensors;
+#[cfg(feature = "torch")]
 pub mod train;
 
 pub use config::TrainConfig;
 pub use error::LearnError;
 pub use method::Method;
-pub use policy::{QPolicy, load_policy, model_serves};
+pub use model::model_serves;
+pub use native_policy::{NativePolicy, load_native_policy};
+#[cfg(feature = "torch")]
+pub use policy::{QPolicy, load_policy};
+#[cfg(feature = "torch")]
 pub use tch::Device;
+#[cfg(feature = "torch")]
 pub use train::{NoProgress, Progress, TrainOptions, parse_device, set_threads, train};

@@ -14,7 +14,7 @@
 //! own image (rendered from the team's shared belief) and the vector input of
 //! [`crate::net::features`]. QMIX's mixer is needed only for training and is not part of a model.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use firefront_sim::policy::Policy;
 use firefront_sim::{Env, EnvConfig, Observations, UavKind};
@@ -28,10 +28,7 @@ use crate::method::controller::greedy_team;
 use crate::net::features::VectorInput;
 use crate::net::torch::QNetwork;
 
-/// File of the network variables in a model directory.
-pub const MODEL_FILE: &str = "model.safetensors";
-/// File of the training config in a model directory.
-pub const CONFIG_FILE: &str = "config.toml";
+pub use crate::model::{CONFIG_FILE, MODEL_FILE, model_serves};
 
 /// Greedy actions of every UAV of `env` from one shared network (MSTA, VDN, QMIX): one batched
 /// forward pass over the team, batch norms in inference mode; `input` builds each UAV's vector.
@@ -107,33 +104,16 @@ impl Policy for QPolicy {
     }
 }
 
-/// The model directory a path names: the directory itself, or the directory of a
-/// `model.safetensors` file.
-fn model_dir(path: &Path) -> PathBuf {
-    if path.is_file() { path.parent().map(Path::to_path_buf).unwrap_or_default() } else { path.to_path_buf() }
-}
-
 /// Loads a model directory's config and network(s) (one, or one per UAV for INDI).
 pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetwork>)> {
-    let dir = model_dir(path);
-    let cfg_path = dir.join(CONFIG_FILE);
-    let weights = dir.join(MODEL_FILE);
-    if !cfg_path.is_file() || !weights.is_file() {
-        return Err(LearnError::corrupt(
-            &dir,
-            format!(
-                "a model directory needs `{CONFIG_FILE}` and `{MODEL_FILE}` (as written by `firefront train` in OUT/model/)"
-            ),
-        ));
-    }
-    let cfg = TrainConfig::load(&cfg_path)?;
+    let (cfg, weights) = crate::model::open(path)?;
     let arch = cfg.arch()?;
     let n = cfg.method.networks(cfg.env.uav.agents);
     let vars = crate::train::checkpoint::read_buffers(&weights)?;
     let nets = (0..n)
         .map(|k| {
             let net = QNetwork::of(&arch, device);
-            let prefix = if n > 1 { format!("agent{k}.") } else { String::new() };
+            let prefix = crate::model::agent_prefix(k, n);
             let mine: Vec<Buffer> = (vars.iter())
                 .filter_map(|b| b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() }))
                 .collect();
@@ -164,19 +144,7 @@ pub fn save_model(dir: &Path, cfg: &TrainConfig, vars: &[Buffer]) -> Result<()> 
 /// `uav.agents` where [`model_serves`] allows it (MSTA, VDN, QMIX: any team size).
 pub fn load_policy(path: &Path, device: Device) -> Result<(Box<dyn Policy>, EnvConfig)> {
     let (cfg, net) = load_model(path, device)?;
-    let dir = model_dir(path);
-    let name = format!(
-        "{}:{}",
-        cfg.method.name(),
-        dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string())
-    );
+    let name = crate::model::model_name(&cfg, path);
     let env = cfg.env.clone();
     Ok((Box::new(QPolicy::new(name, net, &cfg)), env))
-}
-
-/// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not
-/// (INDI and JOINT models serve only the team they were trained with).
-pub fn model_serves(path: &Path, agents: usize) -> Result<()> {
-    let cfg = TrainConfig::load(&model_dir(path).join(CONFIG_FILE))?;
-    cfg.method.check_serves(cfg.env.uav.agents, agents)
 }

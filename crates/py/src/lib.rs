@@ -1,6 +1,8 @@
 //! # firefront-py: the Rust core of the `firefront` Python package
 //!
-//! A PyO3 extension module, `firefront._firefront`, over the simulator crate. It holds no
+//! A PyO3 extension module, `firefront._firefront`, over the simulator crate and the
+//! deployed part of the learner crate (`firefront-learn` without its `torch` feature: no
+//! libtorch). It holds no
 //! Python-facing API conventions itself: the PettingZoo and Gymnasium classes are thin Python
 //! wrappers (in `python/firefront/`) around the types here, because a `#[pyclass]` cannot
 //! subclass a Python class.
@@ -10,6 +12,7 @@
 //! | [`config`] | keyword-argument overrides (as JSON) → a validated `EnvConfig` |
 //! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
+//! | [`policy::RustPolicy`], [`policy::evaluate`] | trained models (native network, no libtorch) and the baselines acting in Rust; Table 5's protocol |
 //! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
 //! | `TRAIN_SEEDS`, `VALIDATION_SEEDS`, `TEST_SEEDS` | the episode seed ranges of `firefront_sim::seeds`, as Python `range`s |
 //!
@@ -21,6 +24,7 @@
 mod batch;
 mod config;
 mod frame;
+mod policy;
 mod pool;
 mod rollout;
 mod simulator;
@@ -41,6 +45,8 @@ mod _firefront {
     use crate::batch::Batch;
     #[pymodule_export]
     use crate::config::default_config;
+    #[pymodule_export]
+    use crate::policy::{RustPolicy, episodes_report, evaluate};
     #[pymodule_export]
     use crate::rollout::{bench_batch, bench_env, policy_rollout, rollout};
     #[pymodule_export]

@@ -44,6 +44,11 @@ pub struct Simulator {
 }
 
 impl Simulator {
+    /// The environment (for policies acting on it, `crate::policy`).
+    pub(crate) fn env(&self) -> &Env {
+        &self.env
+    }
+
     /// Team observation arrays fresh to Python, filled by `fill(env, images, vectors)` without
     /// the GIL.
     fn observe_fresh<'py, R: Send>(

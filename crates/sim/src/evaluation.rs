@@ -165,13 +165,19 @@ pub fn evaluate(
     }
     let seconds = start.elapsed().as_secs_f64();
     let results: Vec<EpisodeResult> = results.into_inner().expect("workers have ended").into_iter().flatten().collect();
-    let len = cfg.episode.length;
+    Ok(report(name, &results, cfg.episode.length, seconds))
+}
+
+/// The report of the episodes `results` (in seed order, each of `len` steps) of the policy
+/// `name`, run in `seconds`: what [`evaluate`] returns, for episodes run elsewhere too (a
+/// Python policy's, stepped from Python).
+pub fn report(name: String, results: &[EpisodeResult], len: usize, seconds: f64) -> EvalReport {
     let n = results.len().max(1) as f64;
     let mut burning_mean = vec![0.0; len];
     let mut missed_mean = vec![0.0; len];
     let mut fire_miss_mean = vec![0.0; len];
     let mut fire_miss_sq = vec![0.0; len];
-    for r in &results {
+    for r in results {
         let total: u64 = r.burning.iter().map(|&b| b as u64).sum();
         for t in 0..len {
             burning_mean[t] += r.burning[t] as f64 / n;
@@ -193,9 +199,9 @@ pub fn evaluate(
         })
         .collect();
     let scores: Vec<f64> = results.iter().map(|r| r.score).collect();
-    Ok(EvalReport {
+    EvalReport {
         policy: name,
-        seeds: seeds.to_vec(),
+        seeds: results.iter().map(|r| r.seed).collect(),
         summary: summarize(&scores),
         returns: results.iter().map(|r| r.team_return).collect(),
         scores,
@@ -205,5 +211,5 @@ pub fn evaluate(
         fire_miss_sd,
         env_steps_per_sec: (results.len() * len) as f64 / seconds.max(1e-9),
         seconds,
-    })
+    }
 }

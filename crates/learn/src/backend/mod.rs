@@ -13,12 +13,17 @@
 //! whole state as named `f32` [`Buffer`]s ([`UnitState`]), which is what checkpoints and model
 //! directories hold, so a checkpoint written by one resumes on the other.
 
+#[cfg(feature = "torch")]
 pub mod adam;
 pub mod native;
 pub mod td;
+#[cfg(feature = "torch")]
 pub mod torch;
 
-use crate::config::{Backend, TrainConfig};
+#[cfg(feature = "torch")]
+use crate::config::Backend;
+use crate::config::TrainConfig;
+#[cfg(feature = "torch")]
 use crate::error::{LearnError, Result};
 
 /// A named `f32` buffer: one variable of a network or mixer (weights, batch-norm running
@@ -172,6 +177,7 @@ pub trait QLearner: std::fmt::Debug {
 /// `dqn.backend` gives for `device` ([`TrainConfig::backend_on`]). Every unit starts from
 /// libtorch's default initialisation drawn from the run seed (mixers first, then each unit's
 /// online and target network), so both backends start from the same weights.
+#[cfg(feature = "torch")]
 pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLearner>>> {
     let backend = cfg.backend_on(device)?;
     let torch = torch::TorchLearner::build_all(cfg, device);

@@ -13,4 +13,5 @@
 pub mod arch;
 pub mod features;
 pub mod native;
+#[cfg(feature = "torch")]
 pub mod torch;

@@ -1,0 +1,87 @@
+//! Model directories, read without libtorch: where a trained team's files are and what they
+//! say. A **model directory** holds `model.safetensors` (the online agent network(s): one, or
+//! INDI's one per UAV prefixed `agent<i>.`) and `config.toml` (the whole [`TrainConfig`] it was
+//! trained with). Training writes one as `OUT/model/` and `OUT/best-model/`; `models/` ships
+//! some. [`crate::native_policy`] runs one on the native network, [`crate::policy`] on libtorch.
+
+use std::path::{Path, PathBuf};
+
+use crate::config::TrainConfig;
+use crate::error::{LearnError, Result};
+
+/// File of the network variables in a model directory.
+pub const MODEL_FILE: &str = "model.safetensors";
+/// File of the training config in a model directory.
+pub const CONFIG_FILE: &str = "config.toml";
+
+/// The model directory a path names: the directory itself, or the directory of a
+/// `model.safetensors` file.
+pub fn model_dir(path: &Path) -> PathBuf {
+    if path.is_file() { path.parent().map(Path::to_path_buf).unwrap_or_default() } else { path.to_path_buf() }
+}
+
+/// The report name of the model at `path`: `method:directory`, e.g. `msta:msta-fixed-wing-cpu`.
+pub fn model_name(cfg: &TrainConfig, path: &Path) -> String {
+    let dir = model_dir(path);
+    let base = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
+    format!("{}:{base}", cfg.method.name())
+}
+
+/// The config of the model directory at `path` and the path of its weights file; `Err` says
+/// which file is missing (or that the path does not exist) or why the config is invalid.
+pub fn open(path: &Path) -> Result<(TrainConfig, PathBuf)> {
+    if !path.exists() {
+        return Err(LearnError::corrupt(path, "no such file or directory: expected a model directory"));
+    }
+    let dir = model_dir(path);
+    let (cfg_path, weights) = (dir.join(CONFIG_FILE), dir.join(MODEL_FILE));
+    if !cfg_path.is_file() || !weights.is_file() {
+        return Err(LearnError::corrupt(
+            &dir,
+            format!(
+                "a model directory needs `{CONFIG_FILE}` and `{MODEL_FILE}` (as written by `firefront train` in OUT/model/)"
+            ),
+        ));
+    }
+    Ok((TrainConfig::load(&cfg_path)?, weights))
+}
+
+/// The variable-name prefix of agent network `k` of `n` in a model file (INDI's `agent<k>.`).
+pub fn agent_prefix(k: usize, n: usize) -> String {
+    if n > 1 { format!("agent{k}.") } else { String::new() }
+}
+
+/// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not
+/// (INDI and JOINT models serve only the team they were trained with).
+pub fn model_serves(path: &Path, agents: usize) -> Result<()> {
+    let cfg = TrainConfig::load(&model_dir(path).join(CONFIG_FILE))?;
+    cfg.method.check_serves(cfg.env.uav.agents, agents)
+}
+
+/// The environment a model of `trained` deploys in: `scenario` (the paper preset, a config
+/// file, keyword arguments) with the model's UAV type and observation config. The team is
+/// `scenario`'s when `agents_given`, else a team model's own trained team (the natural
+/// default), else `scenario`'s. `Err` when `scenario` asks for another UAV type (`kind_given`)
+/// or a team the model does not serve.
+pub fn deployment_env(
+    trained: &TrainConfig,
+    mut scenario: firefront_sim::EnvConfig,
+    kind_given: bool,
+    agents_given: bool,
+) -> Result<firefront_sim::EnvConfig> {
+    let t = &trained.env;
+    if kind_given && scenario.uav.kind != t.uav.kind {
+        return Err(LearnError::config(
+            "uav.kind",
+            format!("the model was trained for {} UAVs, not {}", t.uav.kind, scenario.uav.kind),
+        ));
+    }
+    if !agents_given && t.uav.agents > 1 {
+        scenario.uav.agents = t.uav.agents;
+    }
+    trained.method.check_serves(t.uav.agents, scenario.uav.agents)?;
+    scenario.uav.kind = t.uav.kind;
+    scenario.observation = t.observation.clone();
+    scenario.validate().map_err(|firefront_sim::ConfigError::Invalid { key, why }| LearnError::config(key, why))?;
+    Ok(scenario)
+}

@@ -1,0 +1,207 @@
+//! A trained team on the native network ([`crate::net::native`]), without libtorch: what the
+//! Python package (`firefront.load_policy`) and the ONNX export ([`crate::onnx`]) deploy.
+//!
+//! [`NativeModel`] is a model directory ([`crate::model`]) read into the native network's flat
+//! buffers: its config, its [`Arch`] and one [`Weights`] per agent network (INDI: one per UAV).
+//! [`NativePolicy`] acts with it as a [`Policy`] through the same agent controller as
+//! libtorch's [`crate::policy::QPolicy`] ([`greedy_team`]): one batched forward pass per
+//! shared network, batch norms in inference mode, the first maximum as the greedy action. Its
+//! [`NativePolicy::act_recording`] also hands out each forward pass's inputs and Q-values, for
+//! `policy.q_values` and for checking an exported ONNX file.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use firefront_sim::policy::Policy;
+use firefront_sim::{Env, EnvConfig, Observations};
+
+use crate::backend::{Buffer, td};
+use crate::config::TrainConfig;
+use crate::error::{LearnError, Result};
+use crate::method::controller::greedy_team;
+use crate::model;
+use crate::net::arch::Arch;
+use crate::net::features::VectorInput;
+use crate::net::native::{Cache, Mode, Weights};
+
+/// Why the native network cannot run a model of `cfg`, if it cannot: it runs every network
+/// that [`Arch`] describes (batch norm in inference mode), so today only an invalid network is
+/// refused; `Err` names the config key.
+pub fn native_runs(cfg: &TrainConfig) -> Result<Arch> {
+    cfg.arch()
+}
+
+/// A model directory on the native network.
+#[derive(Debug)]
+pub struct NativeModel {
+    name: String,
+    cfg: TrainConfig,
+    arch: Arch,
+    nets: Vec<Weights>,
+    input: VectorInput,
+}
+
+impl NativeModel {
+    /// Reads the model directory at `path` (or the `model.safetensors` in one); `Err` says
+    /// what is missing, invalid, or not runnable natively.
+    pub fn load(path: &Path) -> Result<Self> {
+        let (cfg, weights) = model::open(path)?;
+        let arch = native_runs(&cfg)?;
+        let n = cfg.method.networks(cfg.env.uav.agents);
+        let vars = crate::safetensors::read(&weights)?;
+        let nets = (0..n)
+            .map(|k| {
+                let prefix = model::agent_prefix(k, n);
+                let mine: Vec<Buffer> = (vars.iter())
+                    .filter_map(|b| {
+                        b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() })
+                    })
+                    .collect();
+                Weights::from_buffers(&arch, &mine)
+                    .map_err(|e| LearnError::corrupt(&weights, format!("{e}: the network config differs")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self { name: model::model_name(&cfg, path), input: VectorInput::new(&cfg), cfg, arch, nets })
+    }
+
+    /// The report name, `method:directory`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The config it was trained with (`env.uav.agents`: the trained team, 1 for MSTA).
+    pub fn config(&self) -> &TrainConfig {
+        &self.cfg
+    }
+
+    /// The agent network's architecture.
+    pub fn arch(&self) -> &Arch {
+        &self.arch
+    }
+
+    /// The agent networks' weights: one, or one per UAV (INDI).
+    pub fn weights(&self) -> &[Weights] {
+        &self.nets
+    }
+
+    /// The layout of each UAV's vector input.
+    pub fn input(&self) -> &VectorInput {
+        &self.input
+    }
+
+    /// Whether an environment of `env` fits the model: its UAV type and observation config
+    /// those it was trained with, a team size it serves; `Err` names the mismatch.
+    pub fn check_env(&self, env: &EnvConfig) -> Result<()> {
+        let trained = &self.cfg.env;
+        if env.uav.kind != trained.uav.kind {
+            return Err(LearnError::config(
+                "uav.kind",
+                format!("the model `{}` was trained for {} UAVs, not {}", self.name, trained.uav.kind, env.uav.kind),
+            ));
+        }
+        if env.observation != trained.observation {
+            return Err(LearnError::config(
+                "observation",
+                format!(
+                    "the model `{}` was trained on observations {:?}, the environment renders {:?}: build the \
+                     environment from the model's config (observation size and scales)",
+                    self.name, trained.observation, env.observation
+                ),
+            ));
+        }
+        self.cfg.method.check_serves(trained.uav.agents, env.uav.agents)
+    }
+}
+
+/// A [`NativeModel`] deployed on every UAV of a team.
+#[derive(Debug)]
+pub struct NativePolicy {
+    model: Arc<NativeModel>,
+    caches: Vec<Cache>,
+}
+
+/// One forward pass of [`NativePolicy::act_recording`]: agent network `net`'s input rows and
+/// their Q-values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pass {
+    /// The agent network (0, or the UAV for INDI).
+    pub net: usize,
+    /// Input rows.
+    pub rows: usize,
+    /// Images `[rows, C, S, S]`.
+    pub images: Vec<f32>,
+    /// Vector inputs `[rows, V]` ([`crate::net::features`]).
+    pub vectors: Vec<f32>,
+    /// Q-values `[rows, outputs]`.
+    pub q: Vec<f32>,
+}
+
+impl NativePolicy {
+    /// Deploys `model` (shared between the policies of worker threads).
+    pub fn new(model: Arc<NativeModel>) -> Self {
+        let caches = model.nets.iter().map(|_| Cache::reusing_weights()).collect();
+        Self { model, caches }
+    }
+
+    /// The deployed model.
+    pub fn model(&self) -> &NativeModel {
+        &self.model
+    }
+
+    /// The greedy actions of every UAV of `env` from their observations `obs` into `actions`,
+    /// and, with `record`, each forward pass ([`Pass`]) in the controller's order: one pass
+    /// over every UAV for a shared network, one per UAV for INDI, one joint row for JOINT.
+    pub fn act_recording(
+        &mut self,
+        env: &Env,
+        obs: &Observations,
+        actions: &mut [usize],
+        mut record: Option<&mut Vec<Pass>>,
+    ) {
+        let (model, caches) = (&*self.model, &mut self.caches);
+        let na = model.arch.shape.n_actions;
+        greedy_team(model.cfg.method, &model.input, env, obs, actions, |k, images, vectors, rows, best| {
+            let w = &model.nets[k];
+            let q = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
+            let q = q.expect("the environment was checked to fit the model when the episode started");
+            for (b, row) in best.iter_mut().zip(q.chunks_exact(na)) {
+                *b = td::first_argmax(row);
+            }
+            if let Some(passes) = record.as_deref_mut() {
+                passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.to_vec() });
+            }
+        });
+    }
+}
+
+impl Policy for NativePolicy {
+    fn name(&self) -> String {
+        self.model.name.clone()
+    }
+
+    fn needs_observations(&self) -> bool {
+        true
+    }
+
+    fn reset(&mut self, env: &Env) {
+        if let Err(e) = self.model.check_env(env.config()) {
+            panic!("policy `{}`: {e}; check with NativeModel::check_env before deploying", self.model.name);
+        }
+    }
+
+    fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {
+        let obs = obs.expect("NativePolicy::needs_observations is true: the caller renders observations");
+        self.act_recording(env, obs, actions, None);
+    }
+}
+
+/// Loads a model directory for deployment on the native network: the shared model (one
+/// [`NativePolicy`] per worker thread is `NativePolicy::new(model.clone())`) and the
+/// environment config it was trained in (`uav.agents`: the trained team). The caller builds
+/// its environment from that config (UAV type and observation as trained) and may change the
+/// scenario and the team size where [`NativeModel::check_env`] allows it.
+pub fn load_native_policy(path: &Path) -> Result<(Arc<NativeModel>, EnvConfig)> {
+    let model = NativeModel::load(path)?;
+    let env = model.cfg.env.clone();
+    Ok((Arc::new(model), env))
+}

@@ -6,7 +6,7 @@ IEEE Access 2021), a Rust simulator with PettingZoo and Gymnasium interfaces.
 - :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust;
 - :func:`load_policy` (a trained team on the native network, no libtorch), :func:`heuristic_policy`,
   :func:`random_policy`, :func:`still_policy`, and :func:`evaluate`, the paper's Table 5 protocol
-  (see :mod:`firefront.policy`).
+  (see :mod:`firefront.policy`); :func:`write_gif`: an episode of any policy as a GIF.
 
 Every config value of the simulator is a keyword argument, with the paper preset as default
 (see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
@@ -30,6 +30,7 @@ from pettingzoo.utils import parallel_to_aec
 from ._config import KEYS as CONFIG_KEYS
 from ._config import PAPER_PRESET
 from ._firefront import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
+from .gif import write_gif
 from .parallel import FirefrontParallelEnv
 from .policy import (
     Evaluation,
@@ -68,6 +69,7 @@ __all__ = [
     "sb3_policy",
     "still_policy",
     "vector_env",
+    "write_gif",
 ]
 
 #: The id under which the environments are registered with PettingZoo and Gymnasium.

@@ -309,10 +309,11 @@ def evaluate(
     core; for the same policy and seeds the numbers equal ``firefront eval --json``'s) or any
     callable from an observation dict to an action dict (stepped from Python with a progress
     bar on stderr, ``progress`` defaulting to whether stderr is a terminal; ``name`` names it
-    in the report; ``env``, a ``parallel_env``, is the env it steps, e.g. the one a
-    ``policy.bind(env)`` reads). ``uav``, ``agents`` and ``config`` (keyword arguments of the
-    env) give the scenario otherwise; a trained model brings its UAV type and observation config, and a team model its
-    team size unless ``agents`` is given. ``ValueError`` for a scenario the policy does not fit.
+    in the report). ``env``, a ``parallel_env``, is the scenario (for a callable: the env it
+    steps, e.g. the one a ``policy.bind(env)`` reads); without it ``uav``, ``agents`` and
+    ``config`` (keyword arguments of the env) give it, and a trained model brings its UAV type
+    and observation config, and a team model its team size unless ``agents`` is given.
+    ``ValueError`` for a scenario the policy does not fit.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
@@ -327,7 +328,13 @@ def evaluate(
     if isinstance(policy, Policy):
         if threads is not None and threads < 1:
             raise ValueError(f"threads must be at least 1, got {threads}")
-        cfg = policy._core.deployment_config(config_json(**scenario))
+        if env is not None:
+            if scenario:
+                raise ValueError(f"give either env or its config ({', '.join(sorted(scenario))}), not both")
+            policy.check(env)
+            cfg = json.dumps(env.config)
+        else:
+            cfg = policy._core.deployment_config(config_json(**scenario))
         report = json.loads(_firefront.evaluate(policy._core, cfg, seeds, threads or (os.cpu_count() or 1)))
         env_cfg = json.loads(cfg)["uav"]
         return _evaluation(report, env_cfg["kind"], env_cfg["agents"])

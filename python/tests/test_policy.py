@@ -171,6 +171,10 @@ def test_python_callable_evaluates_like_a_rust_policy():
         rust.interval,
     )
     assert py.fire_miss_mean == rust.fire_miss_mean and py.fire_miss_sd == rust.fire_miss_sd
+    # A Rust policy on a given env: that env's scenario.
+    assert firefront.evaluate(heuristic, env=env, episodes=4, first_seed=500).scores == rust.scores
+    with pytest.raises(ValueError, match="give either env or its config"):
+        firefront.evaluate(heuristic, env=env, episodes=1, kappa=0.1)
 
 
 def test_the_wheel_runs_without_torch():
@@ -263,3 +267,14 @@ print(f"{result.all:.3f}")                                  # 0.132
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "0.132"
+
+
+def test_write_gif_of_a_trained_team(tmp_path):
+    policy = firefront.load_policy(ROOT / "models" / "vdn-fixed-wing-cpu")
+    path = firefront.write_gif(policy, tmp_path / "episode.gif", every=40, scale=1, length=80)
+    data = path.read_bytes()
+    assert data[:6] == b"GIF89a" and int.from_bytes(data[6:8], "little") == 100  # width: 100 cells × 1
+    # Frames 0, 40 and 80: three image descriptors (0x2C after a graphic control extension).
+    assert data.count(b"\x21\xf9\x04") == 3
+    with pytest.raises(ValueError, match="every must be at least 1"):
+        firefront.write_gif(policy, tmp_path / "x.gif", every=0)

@@ -13,6 +13,7 @@
 //! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
 //! | [`policy::RustPolicy`], [`policy::evaluate`] | trained models (native network, no libtorch) and the baselines acting in Rust; Table 5's protocol |
+//! | [`gif::write_gif`] | RGB frames as an animated GIF |
 //! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
 //! | `TRAIN_SEEDS`, `VALIDATION_SEEDS`, `TEST_SEEDS` | the episode seed ranges of `firefront_sim::seeds`, as Python `range`s |
 //!
@@ -24,6 +25,7 @@
 mod batch;
 mod config;
 mod frame;
+mod gif;
 mod policy;
 mod pool;
 mod rollout;
@@ -45,6 +47,8 @@ mod _firefront {
     use crate::batch::Batch;
     #[pymodule_export]
     use crate::config::default_config;
+    #[pymodule_export]
+    use crate::gif::write_gif;
     #[pymodule_export]
     use crate::policy::{RustPolicy, episodes_report, evaluate};
     #[pymodule_export]

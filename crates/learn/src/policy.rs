@@ -1,13 +1,13 @@
-//! Trained Q-networks as [`Policy`]s, and model directories.
+//! Trained Q-networks on libtorch as [`Policy`]s, and writing model directories.
 //!
-//! A **model directory** holds `model.safetensors` (the online agent network(s): one, or INDI's
-//! one per UAV prefixed `agent<i>.`) and `config.toml` (the whole [`TrainConfig`] it was
-//! trained with: the method, the team size, the network, and the environment whose observation
-//! preset and UAV kind the network expects). Training writes one as `OUT/model/` at every
+//! A **model directory** ([`crate::model`]) holds `model.safetensors` and `config.toml` (the
+//! whole [`TrainConfig`] it was trained with). Training writes one as `OUT/model/` at every
 //! checkpoint and `OUT/best-model/` whenever the validation score improves; `models/` ships
-//! some.
+//! some. Deployment (`firefront eval`, the Python package) runs them on the native network
+//! ([`crate::native_policy`]); libtorch's loader here serves the curriculum's warm start onto
+//! the learner's device and the tests.
 //!
-//! [`load_policy`] loads one for deployment. MSTA, VDN and QMIX models are one network shared
+//! [`load_policy`] loads one on libtorch. MSTA, VDN and QMIX models are one network shared
 //! by every UAV, evaluated in one batched forward pass over the team's observations, and serve
 //! any team size; INDI (one network per UAV) and JOINT (one output per joint action) serve only
 //! the team they were trained with ([`crate::method::Method::check_serves`]). Each UAV sees its

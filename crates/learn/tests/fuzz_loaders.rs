@@ -1,5 +1,6 @@
 //! Fuzzing of the loaders that read files a user can hand over (issue 10, item 6): the training
-//! config ([`TrainConfig::from_toml_str`]), the model directory ([`load_model`], `config.toml` +
+//! config ([`TrainConfig::from_toml_str`]), the model directory ([`load_model`], and the native
+//! loader `NativeModel::load` with its own safetensors reader; `config.toml` +
 //! `model.safetensors`) and the checkpoint ([`checkpoint::read_state`], [`checkpoint::config_of`]
 //! and [`checkpoint::load`], `state.json` + safetensors + `replay.bin`). docs/fuzzing.md says how
 //! to run them, what they found and what was fixed.
@@ -786,7 +787,13 @@ fn fuzz_model_dir() {
     let path = dir.path().to_path_buf();
     fuzz("model", seeds, &mutate, &move |input| {
         write_input(&path, input);
+        // The native loader (deployment: the CLI's eval and the Python package) on its own
+        // safetensors reader: any outcome but a panic or a huge allocation.
+        let native = firefront_learn::native_policy::NativeModel::load(&path);
         let (cfg, nets) = load_model(&path, Device::Cpu)?;
+        if let Ok(native) = native {
+            assert_eq!(native.config(), &cfg, "both loaders read the same config");
+        }
         nets.iter().for_each(forward_once);
         // The same through the file's path and as a policy.
         let (_, env) = load_policy(&path.join(MODEL_FILE), Device::Cpu)?;

@@ -1,6 +1,6 @@
-"""An episode of any policy as an animated GIF: the frames of ``render()`` (north up, truth and
-belief in one picture, see :meth:`firefront.parallel.FirefrontParallelEnv.render`), encoded in
-Rust."""
+"""An episode of any policy as an animated GIF: the frames of ``render()`` (the picture of
+``firefront render``: truth and belief side by side, see
+:meth:`firefront.parallel.FirefrontParallelEnv.render`), encoded in Rust."""
 
 from __future__ import annotations
 

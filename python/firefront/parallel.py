@@ -156,8 +156,10 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         return self._sim.poses()
 
     def render(self) -> np.ndarray | None:
-        """An RGB picture (``height · scale × width · scale × 3``, uint8, north up) in
-        ``rgb_array`` mode; ``None`` (with a warning) without a render mode."""
+        """In ``rgb_array`` mode the picture ``firefront render`` draws (uint8 RGB, north up):
+        the truth and the team's belief side by side (``(2 · width + 1) · scale`` pixels wide),
+        the UAVs with their sensor range and last 20 positions, a title bar (step, last M_t,
+        score) and a legend; ``None`` (with a warning) without a render mode."""
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; create the env with render_mode='rgb_array'")
             return None

@@ -91,7 +91,9 @@ class FirefrontEnv(Replayable, gymnasium.Env):
         return self._layout.encode(images[0], vectors[0]), float(reward), False, truncated, info
 
     def render(self) -> np.ndarray | None:
-        """An RGB picture (uint8, north up) in ``rgb_array`` mode; ``None`` otherwise."""
+        """The picture ``firefront render`` draws (see
+        :meth:`firefront.parallel.FirefrontParallelEnv.render`) in ``rgb_array`` mode; ``None``
+        otherwise."""
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; create the env with render_mode='rgb_array'")
             return None

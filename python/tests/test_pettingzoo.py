@@ -38,7 +38,12 @@ def test_render():
     frame = firefront.parallel_env(render_mode="rgb_array", render_scale=2)
     frame.reset(seed=1)
     img = frame.render()
-    assert img.shape == (200, 200, 3) and img.dtype == np.uint8
+    # firefront render's picture: two 100-cell panels and a 1-cell gap, 2 pixels per cell wide;
+    # the panels' 200 rows plus the title bar and the legend high.
+    assert img.shape[1:] == (402, 3) and img.shape[0] > 200 and img.dtype == np.uint8
+    for _ in range(5):
+        frame.step(dict.fromkeys(frame.agents, 0))
+    assert (frame.render() != img).any()  # the UAVs moved, the title's step changed
     with pytest.warns(UserWarning, match="render_mode"):
         assert firefront.parallel_env().render() is None  # no render mode: nothing drawn
 

@@ -273,7 +273,8 @@ def test_write_gif_of_a_trained_team(tmp_path):
     policy = firefront.load_policy(ROOT / "models" / "vdn-fixed-wing-cpu")
     path = firefront.write_gif(policy, tmp_path / "episode.gif", every=40, scale=1, length=80)
     data = path.read_bytes()
-    assert data[:6] == b"GIF89a" and int.from_bytes(data[6:8], "little") == 100  # width: 100 cells × 1
+    # Width: render()'s picture, two 100-cell panels and a 1-cell gap at 1 pixel per cell.
+    assert data[:6] == b"GIF89a" and int.from_bytes(data[6:8], "little") == 201
     # Frames 0, 40 and 80: three image descriptors (0x2C after a graphic control extension).
     assert data.count(b"\x21\xf9\x04") == 3
     with pytest.raises(ValueError, match="every must be at least 1"):

@@ -7,7 +7,6 @@ mod common;
 mod eval;
 mod export;
 mod figure;
-mod font;
 mod info;
 mod paper;
 mod plot;

@@ -6,6 +6,7 @@
 //! arrays of earlier steps have been dropped (see [`crate::pool`]). An array Python still holds
 //! is never overwritten.
 
+use firefront_sim::picture::{Canvas, Trails, episode_title};
 use firefront_sim::{Env, UavKind};
 use numpy::ndarray::{Ix2, Ix4};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods};
@@ -41,6 +42,10 @@ pub fn actions_from(raw: &[i64], kind: UavKind, what: impl Fn(usize) -> String) 
 pub struct Simulator {
     env: Env,
     obs: ObsPool<Ix4, Ix2>,
+    /// What `render()` draws besides the state: the UAVs' last positions and the last step's
+    /// fire miss.
+    trails: Trails,
+    last_miss: Option<f64>,
 }
 
 impl Simulator {
@@ -70,7 +75,8 @@ impl Simulator {
     fn new(config_json: &str) -> PyResult<Self> {
         let env = Env::new(config::parse(config_json)?).map_err(value_error)?;
         let (s, n) = (env.observation_shape(), env.agents());
-        Ok(Self { env, obs: ObsPool::new([n, s.channels, s.size, s.size], [n, s.vector_len]) })
+        let obs = ObsPool::new([n, s.channels, s.size, s.size], [n, s.vector_len]);
+        Ok(Self { env, obs, trails: Trails::default(), last_miss: None })
     }
 
     /// The full config in use, as JSON `{section: {field: value}}`.
@@ -121,6 +127,7 @@ impl Simulator {
             env.reset(seed);
             env.observe_slices(is, vs)
         })?;
+        (self.trails, self.last_miss) = (Trails::new(self.env.poses()), None);
         Ok((images, vectors))
     }
 
@@ -132,6 +139,8 @@ impl Simulator {
             env.observe_slices(is, vs)?;
             Ok(info)
         })?;
+        self.trails.push(self.env.poses());
+        self.last_miss = Some(info.fire_miss);
         Ok((
             images,
             vectors,
@@ -163,12 +172,17 @@ impl Simulator {
         PyArray1::from_vec(py, flat).reshape([self.env.agents(), 4]).expect("agents × 4 values")
     }
 
-    /// An RGB picture of the scenario, `scale` pixels per cell (see `frame::rgb`).
+    /// The picture of the episode that `firefront render` draws (`firefront_sim::picture`:
+    /// truth and team belief side by side, UAVs with their trails and sensor range, a title
+    /// bar and a legend), `scale` pixels per cell, as `height × width × 3` RGB bytes.
     fn render<'py>(&self, py: Python<'py>, scale: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         if !(1..=16).contains(&scale) {
             return Err(value_error(format!("render scale must be in 1..=16 pixels per cell, got {scale}")));
         }
-        let (h, w) = (self.env.config().fire.height, self.env.config().fire.width);
-        PyArray1::from_vec(py, frame::rgb(&self.env, scale)).reshape([h * scale, w * scale, 3]).map_err(value_error)
+        let (env, cfg) = (&self.env, self.env.config());
+        let mut canvas = Canvas::for_episode(cfg, env.seed(), None, scale);
+        let title = episode_title(cfg, env.seed(), None, env.t(), self.last_miss, env.score());
+        canvas.draw_episode(env, &self.trails, &title);
+        PyArray1::from_vec(py, canvas.rgb()).reshape([canvas.h, canvas.w, 3]).map_err(value_error)
     }
 }

@@ -16,6 +16,7 @@
 //! | [`batch`] | | many environments stepped in parallel |
 //! | [`policy`] | | `still`, `random`, `heuristic` and the trait learned policies implement |
 //! | [`evaluation`] | §VI, Table 5 | episodes on fixed seeds, Table 5 summary, fire-miss curve |
+//! | [`picture`], [`font`] | Fig. 1 | the picture of an episode (truth, belief, UAVs), as `firefront render` and `render()` draw it |
 //! | [`stats`] | | mean, standard deviation, bootstrap interval of the mean (fixed seed) |
 //! | [`config`] | Table 4 | every parameter, paper preset as default |
 //! | [`seeds`] | | random streams and the train / validation / test seed ranges |
@@ -36,7 +37,9 @@ pub mod env;
 pub mod error;
 pub mod evaluation;
 pub mod fire;
+pub mod font;
 pub mod observation;
+pub mod picture;
 pub mod policy;
 pub mod seeds;
 pub mod sensing;

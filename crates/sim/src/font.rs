@@ -1,5 +1,5 @@
-//! A tiny built-in 5 × 7 bitmap font for the text of `firefront render`'s GIF frames (title bar
-//! and legend): digits, capital letters (lower case is drawn as upper case) and a little
+//! A tiny built-in 5 × 7 bitmap font for the text of the episode pictures ([`crate::picture`]:
+//! title bar and legend): digits, capital letters (lower case is drawn as upper case) and a little
 //! punctuation. Built in so that frames need no font file or font library and stay
 //! byte-for-byte deterministic.
 

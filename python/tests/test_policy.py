@@ -177,23 +177,49 @@ def test_python_callable_evaluates_like_a_rust_policy():
         firefront.evaluate(heuristic, env=env, episodes=1, kappa=0.1)
 
 
-def test_the_wheel_runs_without_torch():
-    """A fresh interpreter in which ``import torch`` fails loads a model and evaluates it, and
-    the extension module links no libtorch."""
+#: What the wheel needs at run time (its dependencies and theirs): all a fresh venv gets.
+RUNTIME = ("numpy", "gymnasium", "pettingzoo", "cloudpickle", "typing_extensions", "farama_notifications")
+
+
+def test_the_wheel_runs_in_a_fresh_venv_without_torch(tmp_path):
+    """The wheel (as scripts/test-python.sh builds it) installed into a fresh venv that holds
+    only its run-time dependencies (linked from this interpreter's, no torch) loads a shipped
+    model and evaluates it, with no libtorch mapped into the process."""
+    import importlib.util
+    import venv
+
+    wheels = sorted((ROOT / "target" / "wheels").glob("firefront-*.whl"))
+    if not wheels:
+        pytest.skip("no wheel in target/wheels (scripts/test-python.sh builds one)")
+    fresh = tmp_path / "venv"
+    venv.create(fresh, with_pip=True, symlinks=True)
+    python = fresh / "bin" / "python"
+    run = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", "--no-index", str(wheels[-1])])
+    assert run.returncode == 0
+    deps = tmp_path / "deps"
+    deps.mkdir()
+    for name in RUNTIME:
+        spec = importlib.util.find_spec(name)
+        src = Path(spec.submodule_search_locations[0]) if spec.submodule_search_locations else Path(spec.origin)
+        (deps / src.name).symlink_to(src)
+        for libs in src.parent.glob(f"{name}.libs"):  # NumPy's bundled BLAS
+            (deps / libs.name).symlink_to(libs)
+    site = next((fresh / "lib").glob("python3*/site-packages"))
+    (site / "runtime-deps.pth").write_text(str(deps) + "\n")
     code = f"""
-import sys
-sys.modules["torch"] = None  # any import of torch now raises ImportError
+import importlib.util
+assert importlib.util.find_spec("torch") is None, "the fresh venv has no torch"
 import firefront
 p = firefront.load_policy({str(ROOT / "models" / "msta-fixed-wing-cpu-nstep5")!r})
 r = firefront.evaluate(p, episodes=2, threads=1)
 assert len(r.scores) == 2 and 0 < r.all < 1, r
 maps = open("/proc/self/maps").read()
 assert "libtorch" not in maps and "libc10" not in maps
-print("ok", r.all)
+print("ok", firefront.__file__)
 """
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    run = subprocess.run([str(python), "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.startswith("ok")
+    assert run.stdout.startswith("ok") and str(fresh) in run.stdout
 
 
 def recorded_inputs(policy, rows: int = 1000):

@@ -3,7 +3,10 @@ IEEE Access 2021), a Rust simulator with PettingZoo and Gymnasium interfaces.
 
 - :func:`parallel_env`: the team as a PettingZoo ``ParallelEnv`` (:func:`env`: as an ``AECEnv``);
 - :func:`gym_env`: one UAV alone as a Gymnasium ``Env`` (the MSTA training setting);
-- :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust.
+- :func:`vector_env`: many environments as a Gymnasium ``VectorEnv`` stepped in parallel in Rust;
+- :func:`load_policy` (a trained team on the native network, no libtorch), :func:`heuristic_policy`,
+  :func:`random_policy`, :func:`still_policy`, and :func:`evaluate`, the paper's Table 5 protocol
+  (see :mod:`firefront.policy`); :func:`write_gif`: an episode of any policy as a GIF.
 
 Every config value of the simulator is a keyword argument, with the paper preset as default
 (see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
@@ -27,7 +30,19 @@ from pettingzoo.utils import parallel_to_aec
 from ._config import KEYS as CONFIG_KEYS
 from ._config import PAPER_PRESET
 from ._firefront import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
+from .gif import write_gif
 from .parallel import FirefrontParallelEnv
+from .policy import (
+    Evaluation,
+    Policy,
+    evaluate,
+    heuristic_policy,
+    load_policy,
+    random_policy,
+    rllib_policy,
+    sb3_policy,
+    still_policy,
+)
 from .single import FirefrontEnv
 from .vector import FirefrontVectorEnv
 
@@ -35,6 +50,8 @@ __all__ = [
     "CONFIG_KEYS",
     "ENV_ID",
     "PAPER_PRESET",
+    "Evaluation",
+    "Policy",
     "TEST_SEEDS",
     "TRAIN_SEEDS",
     "VALIDATION_SEEDS",
@@ -42,9 +59,17 @@ __all__ = [
     "FirefrontParallelEnv",
     "FirefrontVectorEnv",
     "env",
+    "evaluate",
     "gym_env",
+    "heuristic_policy",
+    "load_policy",
     "parallel_env",
+    "random_policy",
+    "rllib_policy",
+    "sb3_policy",
+    "still_policy",
     "vector_env",
+    "write_gif",
 ]
 
 #: The id under which the environments are registered with PettingZoo and Gymnasium.

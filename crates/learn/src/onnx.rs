@@ -216,6 +216,17 @@ pub fn export(model: &NativeModel, agent: usize) -> Result<Vec<u8>> {
         ));
     };
     let arch = model.arch();
+    if arch.team.is_some() {
+        // Its input has one block per teammate, as many as the team: not written yet.
+        return Err(LearnError::config(
+            "network.teammates",
+            format!(
+                "the model `{}` reads its teammates through the teammate embedding (\"deep-sets\"), which the ONNX \
+                 export does not write yet",
+                model.name()
+            ),
+        ));
+    }
     let (c, s, v) = (arch.shape.channels, arch.shape.size, arch.shape.vector_len);
     let mut g = Graph::default();
     let mut x = "image".to_string();

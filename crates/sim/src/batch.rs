@@ -80,14 +80,22 @@ impl EnvBatch {
     }
 
     /// Steps every environment with its block of `actions`; renders observations into `obs`
-    /// when given. Checks every input before stepping any environment.
+    /// when given, with the presence flags of the teammate blocks of every environment in order
+    /// ([`Observations::reachable`]). Checks every input before stepping any environment.
     pub fn step(
         &mut self,
         actions: &[usize],
         obs: Option<&mut Observations>,
         infos: &mut Vec<StepInfo>,
     ) -> Result<(), EnvError> {
-        self.step_slices(actions, obs.map(|o| (&mut o.images[..], &mut o.vectors[..])), infos)
+        match obs {
+            Some(o) => {
+                self.step_slices(actions, Some((&mut o.images[..], &mut o.vectors[..])), infos)?;
+                o.set_reachable(self.envs.iter().map(Env::reachable));
+                Ok(())
+            }
+            None => self.step_slices(actions, None, infos),
+        }
     }
 
     /// [`Self::step`] rendering into any `(images, vectors)` buffers laid out as
@@ -120,7 +128,7 @@ impl EnvBatch {
         infos.clear();
         infos.resize(
             self.envs.len(),
-            StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, truncated: false },
+            StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, own_fire_miss: 0.0, truncated: false },
         );
         let envs = &mut self.envs;
         self.pool.install(|| match obs {

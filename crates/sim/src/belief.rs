@@ -2,7 +2,9 @@
 //!
 //! The belief `b̂` of a cell is its burning state at its most recent measurement (0 before the
 //! first); the coverage age is the number of UAV steps since that measurement, capped at 255
-//! (255 before the first). Measurements are exchanged, so one map serves the whole team.
+//! (255 before the first). Measurements are exchanged, so one map serves the whole team; under
+//! restricted communication (SPEC §8, [`crate::comm`]) each UAV also keeps one, and maps are
+//! merged with [`BeliefMap::merge_in`].
 //!
 //! The map stores the step of each cell's last measurement rather than its age, so that a UAV
 //! step touches only the measured cells instead of ageing all 10 000.
@@ -77,6 +79,27 @@ impl BeliefMap {
     pub fn set(&mut self, c: usize, belief: u8, age: u32) {
         self.belief[c] = belief;
         self.seen_at[c] = if age >= MAX_AGE { NEVER } else { self.now - age as i32 };
+    }
+
+    /// Merges `other` into this map (SPEC §8): per cell the most recent measurement wins, so
+    /// the coverage age is the minimum of the two. Two measurements of one step saw the same
+    /// true state; should hand-built maps disagree there, burning wins.
+    pub fn merge_in(&mut self, other: &BeliefMap) {
+        debug_assert_eq!(self.len(), other.len());
+        for ((b, s), (&ob, &os)) in
+            self.belief.iter_mut().zip(self.seen_at.iter_mut()).zip(other.belief.iter().zip(&other.seen_at))
+        {
+            if (os, ob) > (*s, *b) {
+                (*b, *s) = (ob, os);
+            }
+        }
+    }
+
+    /// Cells burning in `state` ([`crate::timeline::CellState`] per cell) and not flagged
+    /// burning in this map: `missed_t` of eq. (4) on this map.
+    pub fn missed(&self, state: &[u8]) -> u32 {
+        let burning = crate::timeline::CellState::Burning as u8;
+        state.iter().zip(&self.belief).map(|(&s, &b)| (s == burning && b == 0) as u32).sum()
     }
 
     /// Number of cells.

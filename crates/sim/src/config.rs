@@ -1,6 +1,6 @@
 //! Configuration of one monitoring scenario: fire, wind, UAVs, sensor, episode and observation.
 //!
-//! Every number of SPEC.md §1–5 is a field here; `Default` is the **paper preset** (Table 4 of
+//! Every number of SPEC.md §1–5 and §8 is a field here; `Default` is the **paper preset** (Table 4 of
 //! the paper). The doc comment of each field is the reference for the TOML config files and the
 //! Python keyword arguments. [`EnvConfig::validate`] rejects out-of-range values naming the key,
 //! so that a bad config is an error at load time, never a panic or a silent wrong answer later.
@@ -168,6 +168,70 @@ impl ObservationConfig {
     }
 }
 
+/// Restricted communication between the UAVs (SPEC §8, ours; the paper's §VIII future work).
+///
+/// The default is the paper's perfect communication: every measurement reaches every UAV at
+/// once and the team shares one belief map. With a finite `range` or a `loss` above 0 each UAV
+/// keeps its own belief and coverage map, merged with the maps of the UAVs it can reach after
+/// every step (see [`crate::comm`]). In TOML the infinite range is the key left out,
+/// `range = inf` or `range = "inf"`; a config with perfect communication is written without an
+/// `[env.comm]` / `[comm]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommConfig {
+    /// Link range in cells, Euclidean between UAV positions: two UAVs at most this far apart
+    /// can exchange maps. `inf` (the default) for no limit; 0 for no links at all.
+    #[serde(with = "range_serde")]
+    pub range: f64,
+    /// Probability in [0, 1) that a link between two UAVs in range is down during a step,
+    /// drawn per link and step from the episode's own link stream.
+    pub loss: f64,
+    /// Whether maps travel along chains of working links in the same step (the connected
+    /// components of the link graph); false: only between direct neighbours, one hop per step.
+    pub relay: bool,
+}
+
+impl Default for CommConfig {
+    fn default() -> Self {
+        Self { range: f64::INFINITY, loss: 0.0, relay: true }
+    }
+}
+
+impl CommConfig {
+    /// Whether this is the paper's perfect communication (infinite range, no loss): one shared
+    /// map, no per-UAV maps and no link draws.
+    pub fn is_full(&self) -> bool {
+        self.range == f64::INFINITY && self.loss == 0.0
+    }
+}
+
+/// `comm.range` in TOML and JSON: a number, or the string `"inf"` (how an infinite range is
+/// written, since JSON has no infinity).
+mod range_serde {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if *v == f64::INFINITY { s.serialize_str("inf") } else { s.serialize_f64(*v) }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Range {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Range::deserialize(d)? {
+            Range::Number(v) => Ok(v),
+            Range::Text(t) if matches!(t.as_str(), "inf" | "infinity") => Ok(f64::INFINITY),
+            Range::Text(t) => {
+                Err(serde::de::Error::custom(format!("expected a number of cells or \"inf\", got \"{t}\"")))
+            }
+        }
+    }
+}
+
 /// A whole monitoring scenario; `Default` is the paper preset with 3 fixed-wing UAVs.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -182,6 +246,9 @@ pub struct EnvConfig {
     pub episode: EpisodeConfig,
     /// The image observation each UAV sees.
     pub observation: ObservationConfig,
+    /// Communication between the UAVs (SPEC §8); perfect by default, and then not written.
+    #[serde(skip_serializing_if = "CommConfig::is_full")]
+    pub comm: CommConfig,
 }
 
 fn check(ok: bool, key: &str, why: impl Into<String>) -> Result<(), ConfigError> {
@@ -266,6 +333,10 @@ impl EnvConfig {
             "observation.scales",
             format!("every scale must be an integer in [1, 32], got {:?}", o.scales),
         )?;
+
+        let c = &self.comm;
+        check(c.range >= 0.0, "comm.range", format!("must be a number of cells ≥ 0 or inf, got {}", c.range))?;
+        check((0.0..1.0).contains(&c.loss), "comm.loss", format!("must be in [0, 1), got {}", c.loss))?;
         Ok(())
     }
 }

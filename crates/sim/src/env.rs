@@ -13,14 +13,23 @@
 //! observe(..)        every UAV's image and vector into caller-provided buffers
 //! ```
 //!
+//! Under restricted communication (SPEC §8, `[comm]` other than perfect; see [`crate::comm`])
+//! every UAV also measures into its own map in step 2, links are drawn and the maps of UAVs
+//! that reach each other merged after step 4, and the own-map fire miss is counted in step 5.
+//! Reward, fire miss and score stay on the team knowledge, the shared map, which is every
+//! measurement merged; each UAV's observation is rendered from its own map, and the teammate
+//! blocks of its vector of UAVs it does not reach are zeros ([`Observations::reachable`] says
+//! which). With perfect communication none of this exists: no per-UAV maps, no link draws.
+//!
 //! The score (eq. 5) is `Σ_t M_t` over the episode, in `[0, 1]`, lower is better; it is
 //! [`Env::score`] once the episode is over. Bad calls return an [`EnvError`]; nothing panics on
 //! user input. The same seed and config give the same episode, bit for bit.
 
 use crate::belief::BeliefMap;
+use crate::comm::Comm;
 use crate::config::EnvConfig;
 use crate::error::EnvError;
-use crate::observation::{ObservationShape, Renderer, write_vector};
+use crate::observation::{ObservationShape, Renderer, hide_unreachable, write_vector};
 use crate::seeds;
 use crate::sensing::for_each_span;
 use crate::timeline::{CellState, FireTimeline};
@@ -39,6 +48,9 @@ pub struct StepInfo {
     pub missed: u32,
     /// Fire miss `M_t` (eq. 4).
     pub fire_miss: f64,
+    /// Own-map fire miss (SPEC §8): the mean over UAVs of `M_t` computed on each UAV's own
+    /// map; equal to `fire_miss` with perfect communication.
+    pub own_fire_miss: f64,
     /// The time limit was reached: this was the last step.
     pub truncated: bool,
 }
@@ -50,12 +62,42 @@ pub struct Observations {
     pub images: Vec<f32>,
     /// Vectors, UAV-major: `agents × vector_len`.
     pub vectors: Vec<f32>,
+    /// Under restricted communication, per UAV the presence flag of each teammate block of its
+    /// vector; `None` with perfect communication (every block present).
+    reach: Option<Vec<bool>>,
 }
 
 impl Observations {
     /// Zeroed buffers of the right size for `shape` and `agents` UAVs.
     pub fn new(shape: ObservationShape, agents: usize) -> Self {
-        Self { images: vec![0.0; agents * shape.image_len()], vectors: vec![0.0; agents * shape.vector_len] }
+        Self {
+            images: vec![0.0; agents * shape.image_len()],
+            vectors: vec![0.0; agents * shape.vector_len],
+            reach: None,
+        }
+    }
+
+    /// Which teammate blocks of the vectors are present (SPEC §8): `None` with perfect
+    /// communication (all of them); otherwise, UAV by UAV (as the vectors), `agents − 1` flags
+    /// in block order (the other UAVs in index order), false for a teammate the UAV does not
+    /// reach, whose block is zeros.
+    pub fn reachable(&self) -> Option<&[bool]> {
+        self.reach.as_deref()
+    }
+
+    /// Sets the presence flags from those of the environments, in order, that rendered into
+    /// these buffers (`None` when they communicate perfectly).
+    pub(crate) fn set_reachable<'a>(&mut self, flags: impl Iterator<Item = Option<&'a [bool]>>) {
+        let mut flags = flags.peekable();
+        if flags.peek().is_none_or(|f| f.is_none()) {
+            self.reach = None;
+            return;
+        }
+        let out = self.reach.get_or_insert_with(Vec::new);
+        out.clear();
+        for f in flags {
+            out.extend_from_slice(f.unwrap_or_default());
+        }
     }
 }
 
@@ -70,6 +112,9 @@ pub struct Env {
     state: Vec<u8>,
     fire_index: usize,
     map: BeliefMap,
+    /// The per-UAV maps and links under restricted communication; `None` with perfect
+    /// communication.
+    comm: Option<Comm>,
     renderer: Renderer,
     /// The renderer's float grid predates a change of the belief map.
     grid_stale: bool,
@@ -82,6 +127,8 @@ pub struct Env {
     /// `Σ_t burning_t` over the whole episode: the denominator of eq. (4).
     total_burning: u64,
     missed_sum: u64,
+    /// `Σ_t Σ_a missed_t^a` on the UAVs' own maps (restricted communication only).
+    own_missed_sum: u64,
     seed: u64,
 }
 
@@ -98,6 +145,7 @@ impl Env {
             state: vec![0; cells],
             fire_index: 0,
             map: BeliefMap::new(cells),
+            comm: (!cfg.comm.is_full()).then(|| Comm::new(&cfg.comm, cfg.uav.agents, cells)),
             renderer: Renderer::new(&cfg.observation, cfg.fire.height, cfg.fire.width),
             grid_stale: true,
             poses: vec![Pose::default(); cfg.uav.agents],
@@ -107,6 +155,7 @@ impl Env {
             detected_now: 0,
             total_burning: 0,
             missed_sum: 0,
+            own_missed_sum: 0,
             seed: 0,
             cfg,
         };
@@ -131,10 +180,14 @@ impl Env {
             *p = self.dynamics.random_start(&mut rng);
         }
         self.last_actions.fill(-1);
+        if let Some(comm) = &mut self.comm {
+            comm.reset(seed, &self.poses);
+        }
         self.t = 0;
         self.burning_now = self.timeline.burning_count(self.fire_index);
         self.detected_now = 0;
         self.missed_sum = 0;
+        self.own_missed_sum = 0;
     }
 
     /// Checks a joint action without changing anything.
@@ -179,10 +232,18 @@ impl Env {
             });
         }
         self.detected_now += reward;
+        let own_missed = self.exchange(t);
         // 5. count against the fire as it is during this step
         let missed = self.burning_now - self.detected_now;
         self.missed_sum += missed as u64;
         let fire_miss = self.fraction(missed as u64);
+        let own_fire_miss = match own_missed {
+            Some(m) => {
+                self.own_missed_sum += m;
+                self.mean_fraction(m)
+            }
+            None => fire_miss,
+        };
         let burning = self.burning_now;
         // 6. fire step
         self.t += 1;
@@ -191,7 +252,27 @@ impl Env {
         if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
             self.advance_fire();
         }
-        Ok(StepInfo { t, reward, burning, missed, fire_miss, truncated })
+        Ok(StepInfo { t, reward, burning, missed, fire_miss, own_fire_miss, truncated })
+    }
+
+    /// Restricted communication in step `t`: every UAV measures into its own map, links are
+    /// drawn and maps merged; returns `Σ_a missed_t^a` on the own maps (`None` with perfect
+    /// communication, where there is nothing to do).
+    fn exchange(&mut self, t: usize) -> Option<u64> {
+        let comm = self.comm.as_mut()?;
+        comm.begin_step(t as i32);
+        let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, self.cfg.sensor.d_sight);
+        for (a, pose) in self.poses.iter().enumerate() {
+            let (state, map) = (&self.state, comm.map_mut(a));
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                let first = i * w + j0;
+                for (c, &s) in (first..).zip(&state[first..=i * w + j1]) {
+                    map.measure(c, (s == CellState::Burning as u8) as u8);
+                }
+            });
+        }
+        comm.exchange(&self.poses);
+        Some(comm.missed(&self.state))
     }
 
     fn advance_fire(&mut self) {
@@ -210,13 +291,23 @@ impl Env {
         if self.total_burning == 0 { 0.0 } else { missed as f64 / self.total_burning as f64 }
     }
 
+    /// [`Self::fraction`] of `missed / agents` (a sum over the UAVs' own maps), rounded once, so
+    /// that UAVs that all miss `m` cells give exactly `fraction(m)`.
+    fn mean_fraction(&self, missed: u64) -> f64 {
+        let n = self.poses.len() as u64;
+        if self.total_burning == 0 { 0.0 } else { missed as f64 / (self.total_burning * n) as f64 }
+    }
+
     /// Writes every UAV's observation for the current state into `obs`.
     pub fn observe(&mut self, obs: &mut Observations) -> Result<(), EnvError> {
-        self.observe_slices(&mut obs.images, &mut obs.vectors)
+        self.observe_slices(&mut obs.images, &mut obs.vectors)?;
+        obs.set_reachable(std::iter::once(self.reachable()));
+        Ok(())
     }
 
     /// [`Self::observe`] into any buffers laid out as [`Observations`] (e.g. memory owned by
-    /// NumPy arrays, so that the Python package renders without a copy).
+    /// NumPy arrays, so that the Python package renders without a copy); the presence flags of
+    /// the teammate blocks are [`Self::reachable`].
     pub fn observe_slices(&mut self, images: &mut [f32], vectors: &mut [f32]) -> Result<(), EnvError> {
         let n = self.poses.len();
         check_len("images", n * self.shape.image_len(), images.len())?;
@@ -227,13 +318,33 @@ impl Env {
 
     /// [`Self::observe`] on raw slices whose lengths the caller has checked.
     pub(crate) fn observe_into(&mut self, images: &mut [f32], vectors: &mut [f32]) {
+        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        if self.comm.is_some() {
+            for a in 0..self.poses.len() {
+                self.observe_own(a, &mut images[a * il..(a + 1) * il], &mut vectors[a * vl..(a + 1) * vl]);
+            }
+            return;
+        }
         self.prepare_grid();
         let kind = self.cfg.uav.kind;
-        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
         for (a, pose) in self.poses.iter().enumerate() {
             self.renderer.render(kind, pose, &mut images[a * il..(a + 1) * il]);
             write_vector(kind, &self.poses, &self.last_actions, a, &mut vectors[a * vl..(a + 1) * vl]);
         }
+    }
+
+    /// UAV `a`'s observation under restricted communication: the image from its own map, the
+    /// vector without the teammates it does not reach.
+    fn observe_own(&mut self, a: usize, image: &mut [f32], vector: &mut [f32]) {
+        let comm = self.comm.as_ref().expect("restricted communication");
+        // The renderer's planes now hold this UAV's map, not the team's.
+        self.renderer.prepare(comm.map(a));
+        self.grid_stale = true;
+        let kind = self.cfg.uav.kind;
+        self.renderer.render(kind, &self.poses[a], image);
+        write_vector(kind, &self.poses, &self.last_actions, a, vector);
+        let others = self.poses.len() - 1;
+        hide_unreachable(kind, &comm.reachable()[a * others..(a + 1) * others], vector);
     }
 
     /// Converts the belief and coverage for rendering, once per change of the map.
@@ -251,6 +362,10 @@ impl Env {
         }
         check_len("image", self.shape.image_len(), image.len())?;
         check_len("vector", self.shape.vector_len, vector.len())?;
+        if self.comm.is_some() {
+            self.observe_own(agent, image, vector);
+            return Ok(());
+        }
         self.prepare_grid();
         self.renderer.render(self.cfg.uav.kind, &self.poses[agent], image);
         write_vector(self.cfg.uav.kind, &self.poses, &self.last_actions, agent, vector);
@@ -312,9 +427,47 @@ impl Env {
         &self.dynamics
     }
 
-    /// The team's belief and coverage.
+    /// The team's belief and coverage: under restricted communication the team knowledge,
+    /// every UAV's map merged (SPEC §8).
     pub fn belief_map(&self) -> &BeliefMap {
         &self.map
+    }
+
+    /// Whether communication is restricted (SPEC §8): each UAV then has its own map.
+    pub fn is_restricted(&self) -> bool {
+        self.comm.is_some()
+    }
+
+    /// The map UAV `agent` acts on: its own under restricted communication, else the team's.
+    /// Panics if `agent` is out of range.
+    pub fn map_of(&self, agent: usize) -> &BeliefMap {
+        assert!(agent < self.poses.len(), "map_of: UAV {agent} of a team of {}", self.poses.len());
+        self.comm.as_ref().map_or(&self.map, |c| c.map(agent))
+    }
+
+    /// Whether UAV `a` reaches UAV `b` this step (directly or by relay); always true with
+    /// perfect communication.
+    pub fn reaches(&self, a: usize, b: usize) -> bool {
+        self.comm.as_ref().is_none_or(|c| c.reaches(a, b))
+    }
+
+    /// Whether the direct link between UAVs `a ≠ b` works this step; always true with perfect
+    /// communication.
+    pub fn linked(&self, a: usize, b: usize) -> bool {
+        self.comm.as_ref().is_none_or(|c| c.linked(a, b))
+    }
+
+    /// The presence flags of every UAV's teammate blocks now, as [`Observations::reachable`]:
+    /// `None` with perfect communication.
+    pub fn reachable(&self) -> Option<&[bool]> {
+        self.comm.as_ref().map(Comm::reachable)
+    }
+
+    /// UAV `agent`'s own map, mutable, for hand-built scenarios and tests (`None` with perfect
+    /// communication or an agent out of range).
+    pub fn own_map_mut(&mut self, agent: usize) -> Option<&mut BeliefMap> {
+        let comm = self.comm.as_mut()?;
+        (agent < self.poses.len()).then(|| comm.map_mut(agent))
     }
 
     /// Mutable belief map, for hand-built scenarios and tests.
@@ -356,6 +509,15 @@ impl Env {
     /// episode is over.
     pub fn score(&self) -> f64 {
         self.fraction(self.missed_sum)
+    }
+
+    /// The own-map score so far (SPEC §8): `Σ_t` of the own-map fire miss, the mean over UAVs
+    /// of the score on each UAV's own map; [`Self::score`] with perfect communication.
+    pub fn own_score(&self) -> f64 {
+        match self.comm {
+            Some(_) => self.mean_fraction(self.own_missed_sum),
+            None => self.score(),
+        }
     }
 }
 

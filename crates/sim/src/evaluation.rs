@@ -1,5 +1,6 @@
 //! Evaluation on fixed seeds: episodes run with a policy, scores summarised as in paper
-//! Table 5, and the mean fire-miss curve (paper Fig. 6).
+//! Table 5, and the mean fire-miss curve (paper Fig. 6); beside the score, the own-map score
+//! of restricted communication (SPEC §8), equal to the score with perfect communication.
 //!
 //! Table 5 reports, over the test episodes sorted by score (lower is better): **All**, the mean;
 //! **Best**, the mean of the best 10 %; **Worst**, the mean of the worst 10 %; **Intermediate**,
@@ -54,6 +55,9 @@ pub struct EpisodeResult {
     pub seed: u64,
     /// Score (eq. 5).
     pub score: f64,
+    /// Own-map score (SPEC §8): the mean over UAVs of the score on each UAV's own map; the
+    /// score with perfect communication.
+    pub own_score: f64,
     /// Team return: sum of rewards.
     pub team_return: u64,
     /// `burning_t` per step.
@@ -91,7 +95,7 @@ pub fn run_episode(
             break;
         }
     }
-    Ok(EpisodeResult { seed, score: env.score(), team_return, burning, missed })
+    Ok(EpisodeResult { seed, score: env.score(), own_score: env.own_score(), team_return, burning, missed })
 }
 
 /// Results of an evaluation.
@@ -107,6 +111,10 @@ pub struct EvalReport {
     pub returns: Vec<u64>,
     /// Table 5 row.
     pub summary: Summary,
+    /// Own-map score per episode (SPEC §8: the own-map fire miss summed over the episode).
+    pub own_scores: Vec<f64>,
+    /// Table 5 row of the own-map scores.
+    pub own_summary: Summary,
     /// Mean `burning_t` per step over the episodes.
     pub burning_mean: Vec<f64>,
     /// Mean `missed_t` per step over the episodes.
@@ -193,10 +201,13 @@ pub fn evaluate(
         })
         .collect();
     let scores: Vec<f64> = results.iter().map(|r| r.score).collect();
+    let own_scores: Vec<f64> = results.iter().map(|r| r.own_score).collect();
     Ok(EvalReport {
         policy: name,
         seeds: seeds.to_vec(),
         summary: summarize(&scores),
+        own_summary: summarize(&own_scores),
+        own_scores,
         returns: results.iter().map(|r| r.team_return).collect(),
         scores,
         burning_mean,

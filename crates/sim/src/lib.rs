@@ -11,6 +11,7 @@
 //! | [`uav`] | §III-B, eq. 3 | multi-copter and fixed-wing motion |
 //! | [`sensing`] | §III-C | which cells a UAV measures |
 //! | [`belief`] | §III-C, §V-A | shared belief map and coverage age |
+//! | [`comm`] | §VIII | restricted communication: links, per-UAV maps and their merging |
 //! | [`observation`] | §V-B | egocentric rotated image and vector observations |
 //! | [`env`] | §III-C, §V-C | the environment: reward, fire miss (eq. 4), score (eq. 5) |
 //! | [`batch`] | | many environments stepped in parallel |
@@ -31,6 +32,7 @@
 
 pub mod batch;
 pub mod belief;
+pub mod comm;
 pub mod config;
 pub mod env;
 pub mod error;
@@ -45,7 +47,7 @@ pub mod timeline;
 pub mod uav;
 
 pub use batch::EnvBatch;
-pub use config::{EnvConfig, EpisodeConfig, FireConfig, ObservationConfig, SensorConfig, UavConfig};
+pub use config::{CommConfig, EnvConfig, EpisodeConfig, FireConfig, ObservationConfig, SensorConfig, UavConfig};
 pub use env::{Env, Observations, StepInfo};
 pub use error::{ConfigError, EnvError};
 pub use observation::ObservationShape;

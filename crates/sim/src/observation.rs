@@ -15,6 +15,8 @@
 //! `[Δx, Δy, d, a_{t−1}^j]` (the last action is −1 before the first step). Fixed-wing: own
 //! `[φ]`, then per other UAV `[d, Δβ, Δψ, φ_j]`, with Δβ the bearing of `j` relative to own
 //! heading and Δψ = ψ_j − ψ, both wrapped to `[−π, π)`. Lengths in cells, angles in radians.
+//! Under restricted communication (SPEC §8) the block of a teammate the UAV does not reach is
+//! zeros ([`hide_unreachable`]).
 //!
 //! Rendering is the hot path of training: the team's belief and coverage are turned into two
 //! float planes once per step ([`Renderer::prepare`], or [`Renderer::prepare_from`] for the
@@ -444,5 +446,15 @@ pub fn write_vector(kind: UavKind, poses: &[Pose], last_actions: &[i32], agent: 
             *slot = x as f32;
         }
         o += 4;
+    }
+}
+
+/// Zeroes the teammate blocks of a vector written by [`write_vector`] whose flag in `present`
+/// (one per other UAV, in index order) is false (SPEC §8: a UAV knows nothing of a teammate it
+/// does not reach).
+pub fn hide_unreachable(kind: UavKind, present: &[bool], out: &mut [f32]) {
+    let own = vector_len(kind, 1);
+    for (block, _) in out[own..].chunks_exact_mut(4).zip(present).filter(|(_, p)| !**p) {
+        block.fill(0.0);
     }
 }

@@ -15,6 +15,9 @@ pub const START_STREAM: u64 = 1;
 pub const POLICY_STREAM: u64 = 2;
 /// Stream of a learner's exploration (ε-greedy), one per episode.
 pub const EXPLORATION_STREAM: u64 = 3;
+/// Stream of the communication links (SPEC §8): one draw per pair of UAVs at reset and after
+/// every step, whatever the poses, so the links never shift the other streams.
+pub const COMM_STREAM: u64 = 4;
 
 /// Episode seeds used for training.
 pub const TRAIN_SEEDS: Range<u64> = 0..1_000_000_000;

@@ -237,7 +237,8 @@ fn bad_input_is_an_error() {
     let mut env = Env::new(cfg).unwrap();
     assert!(env.step(&[0]).unwrap_err().to_string().contains("expected 2 actions"));
     assert!(env.step(&[0, 2]).unwrap_err().to_string().contains("out of range"));
-    let mut bad = firefront_sim::Observations { images: vec![0.0; 3], vectors: vec![] };
+    let mut bad = firefront_sim::Observations::default();
+    bad.images = vec![0.0; 3];
     assert!(env.observe(&mut bad).is_err());
     for _ in 0..320 {
         env.step(&[0, 1]).unwrap();

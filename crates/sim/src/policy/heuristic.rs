@@ -1,7 +1,8 @@
 //! The `heuristic` baseline: fly to the believed fire front and follow it.
 //!
 //! It uses only what the team knows, the shared belief and coverage map and the UAV poses, never
-//! the true fire. Each step:
+//! the true fire. Under restricted communication (SPEC §8) each UAV acts on its own map and
+//! knows only the targets of the UAVs it reaches. Each step:
 //!
 //! 1. **Front.** The believed front is every cell flagged burning whose 8-neighbourhood holds a
 //!    cell not flagged burning: where the fire can spread to next. With an empty belief (before
@@ -39,11 +40,12 @@ impl Default for Heuristic {
 }
 
 impl Heuristic {
-    fn find_front(&mut self, env: &Env) {
+    /// The believed front on the map UAV `agent` acts on.
+    fn find_front(&mut self, env: &Env, agent: usize) {
         self.front.clear();
         let cfg = &env.config().fire;
         let (h, w) = (cfg.height, cfg.width);
-        let map = env.belief_map();
+        let map = env.map_of(agent);
         let b = map.belief();
         for i in 0..h {
             for j in 0..w {
@@ -67,18 +69,23 @@ impl Policy for Heuristic {
     }
 
     fn act(&mut self, env: &Env, _obs: Option<&Observations>, actions: &mut [usize]) {
-        self.find_front(env);
         let cfg = env.config();
         let d_sight = cfg.sensor.d_sight.max(1.0);
         let centre = (cfg.fire.height as f64 / 2.0, cfg.fire.width as f64 / 2.0);
         self.targets.clear();
-        for pose in env.poses() {
+        for (a, pose) in env.poses().iter().enumerate() {
+            // With one shared map every UAV sees the same front.
+            if a == 0 || env.is_restricted() {
+                self.find_front(env, a);
+            }
             let mut best = (f64::NEG_INFINITY, centre);
             for &(i, j, age) in &self.front {
                 let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
                 let dist = (x - pose.x).hypot(y - pose.y);
                 let mut value = (age as f64 + 1.0) / (dist + d_sight);
-                if self.targets.iter().any(|t| (t.0 - x).hypot(t.1 - y) < 2.0 * d_sight) {
+                let taken =
+                    |(b, t): (usize, &(f64, f64))| env.reaches(a, b) && (t.0 - x).hypot(t.1 - y) < 2.0 * d_sight;
+                if self.targets.iter().enumerate().any(taken) {
                     value *= self.crowding_factor;
                 }
                 if value > best.0 {

@@ -1,0 +1,199 @@
+//! Restricted communication (SPEC §8, ours; the paper's §VIII future work): links with a range
+//! and losses, a belief and coverage map per UAV, and their merging.
+//!
+//! [`Comm`] exists only when [`CommConfig::is_full`] is false; with the paper's perfect
+//! communication the environment keeps its one shared map and draws no links. Under
+//! restriction, inside UAV step `t` (after every UAV has measured into its own map):
+//!
+//! ```text
+//! links      pair (i, j), i < j, in index order: u ~ U[0, 1) from the episode's COMM_STREAM;
+//!            the link works iff ‖p_i − p_j‖ ≤ range and u ≥ loss (one draw per pair, in range
+//!            or not, so the draws depend on the seed alone)
+//! reach      relay: i reaches j iff they share a connected component of the working links;
+//!            no relay: iff i = j or the link (i, j) works
+//! merge      each UAV's new map = the merge (most recent measurement wins) of the maps, as they
+//!            were after the measurements, of the UAVs it reaches
+//! ```
+//!
+//! Links are drawn at reset too, from the start poses, so that the first observation knows
+//! whom each UAV reaches. The team's merged knowledge is the environment's shared map, kept as
+//! without restriction (every measurement lands in it), so reward and score do not change.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use crate::belief::BeliefMap;
+use crate::config::CommConfig;
+use crate::seeds;
+use crate::uav::Pose;
+
+/// The per-UAV maps and the links of the current step.
+#[derive(Debug, Clone)]
+pub struct Comm {
+    range: f64,
+    loss: f64,
+    relay: bool,
+    rng: ChaCha8Rng,
+    /// Each UAV's own map.
+    maps: Vec<BeliefMap>,
+    /// Scratch maps of the merge (the new maps before they replace the old).
+    merged: Vec<BeliefMap>,
+    /// Working links of this step, `agents × agents`, symmetric, false on the diagonal.
+    links: Vec<bool>,
+    /// Whom each UAV reaches this step, `agents × agents`, true on the diagonal.
+    reach: Vec<bool>,
+    /// [`Self::reach`] without the diagonal: per UAV, one flag per teammate block of its
+    /// vector observation (the other UAVs in index order).
+    blocks: Vec<bool>,
+    /// Connected-component label per UAV (relay).
+    label: Vec<usize>,
+}
+
+impl Comm {
+    /// The maps of `agents` UAVs over `cells` cells under `cfg`.
+    pub fn new(cfg: &CommConfig, agents: usize, cells: usize) -> Self {
+        Self {
+            range: cfg.range,
+            loss: cfg.loss,
+            relay: cfg.relay,
+            rng: seeds::stream(0, seeds::COMM_STREAM),
+            maps: vec![BeliefMap::new(cells); agents],
+            merged: vec![BeliefMap::new(cells); agents],
+            links: vec![false; agents * agents],
+            reach: vec![false; agents * agents],
+            blocks: vec![false; agents * agents.saturating_sub(1)],
+            label: vec![0; agents],
+        }
+    }
+
+    /// Starts the episode of `seed`: empty maps, the link stream restarted, the links of the
+    /// start poses drawn.
+    pub fn reset(&mut self, seed: u64, poses: &[Pose]) {
+        for m in &mut self.maps {
+            m.clear();
+        }
+        self.rng = seeds::stream(seed, seeds::COMM_STREAM);
+        self.draw_links(poses);
+    }
+
+    /// Marks the start of UAV step `t`'s measurements in every map.
+    pub fn begin_step(&mut self, t: i32) {
+        for m in &mut self.maps {
+            m.begin_step(t);
+        }
+    }
+
+    /// UAV `a`'s own map, to measure into.
+    pub fn map_mut(&mut self, a: usize) -> &mut BeliefMap {
+        &mut self.maps[a]
+    }
+
+    /// After the measurements: draws this step's links and merges the maps of the UAVs that
+    /// reach each other.
+    pub fn exchange(&mut self, poses: &[Pose]) {
+        self.draw_links(poses);
+        let n = self.maps.len();
+        // Every merge reads the maps as they were after the measurements; they are replaced
+        // only once all merges are done.
+        let mut changed = vec![false; n];
+        for a in 0..n {
+            let row = &self.reach[a * n..(a + 1) * n];
+            if row.iter().filter(|&&r| r).count() < 2 {
+                continue;
+            }
+            // With relay the UAVs of a component merge the same maps: the first one's result serves all.
+            let first = row.iter().position(|&r| r).expect("a UAV reaches itself");
+            if self.relay && first < a {
+                let (done, rest) = self.merged.split_at_mut(a);
+                rest[0].clone_from(&done[first]);
+            } else {
+                let out = &mut self.merged[a];
+                out.clone_from(&self.maps[a]);
+                for (b, _) in row.iter().enumerate().filter(|&(b, &r)| r && b != a) {
+                    out.merge_in(&self.maps[b]);
+                }
+            }
+            changed[a] = true;
+        }
+        for (a, _) in changed.iter().enumerate().filter(|(_, c)| **c) {
+            std::mem::swap(&mut self.maps[a], &mut self.merged[a]);
+        }
+    }
+
+    fn draw_links(&mut self, poses: &[Pose]) {
+        let n = poses.len();
+        for i in 0..n {
+            self.links[i * n + i] = false;
+            for j in i + 1..n {
+                let u: f64 = self.rng.random();
+                let d = (poses[i].x - poses[j].x).hypot(poses[i].y - poses[j].y);
+                let up = d <= self.range && u >= self.loss;
+                self.links[i * n + j] = up;
+                self.links[j * n + i] = up;
+            }
+        }
+        if self.relay {
+            // Components by repeated relabelling to the smallest label of a neighbour (n ≤ 64).
+            for (a, l) in self.label.iter_mut().enumerate() {
+                *l = a;
+            }
+            let mut moved = true;
+            while moved {
+                moved = false;
+                for i in 0..n {
+                    for j in 0..n {
+                        if self.links[i * n + j] && self.label[j] < self.label[i] {
+                            self.label[i] = self.label[j];
+                            moved = true;
+                        }
+                    }
+                }
+            }
+            for i in 0..n {
+                for j in 0..n {
+                    self.reach[i * n + j] = self.label[i] == self.label[j];
+                }
+            }
+        } else {
+            for i in 0..n {
+                for j in 0..n {
+                    self.reach[i * n + j] = i == j || self.links[i * n + j];
+                }
+            }
+        }
+        let mut k = 0;
+        for i in 0..n {
+            for j in (0..n).filter(|&j| j != i) {
+                self.blocks[k] = self.reach[i * n + j];
+                k += 1;
+            }
+        }
+    }
+
+    /// UAV `a`'s own map.
+    pub fn map(&self, a: usize) -> &BeliefMap {
+        &self.maps[a]
+    }
+
+    /// Whether the direct link between UAVs `a` and `b` works this step (false for `a = b`).
+    pub fn linked(&self, a: usize, b: usize) -> bool {
+        self.links[a * self.maps.len() + b]
+    }
+
+    /// Whether UAV `a` reaches UAV `b` this step (directly, or with relay along a chain).
+    pub fn reaches(&self, a: usize, b: usize) -> bool {
+        self.reach[a * self.maps.len() + b]
+    }
+
+    /// Per UAV, in order, one flag per teammate block of its vector observation (the other UAVs
+    /// in index order): whether it reaches that teammate. `agents × (agents − 1)` flags.
+    pub fn reachable(&self) -> &[bool] {
+        &self.blocks
+    }
+
+    /// `Σ_a missed_t^a`: cells burning in `state` and not flagged burning, summed over the UAVs'
+    /// own maps.
+    pub fn missed(&self, state: &[u8]) -> u64 {
+        self.maps.iter().map(|m| m.missed(state) as u64).sum()
+    }
+}

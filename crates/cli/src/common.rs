@@ -1,12 +1,35 @@
 //! Arguments and helpers shared by the subcommands: the scenario (UAV type, team size, config
-//! file) and the policy to run (a built-in name or a trained model).
+//! file, communication) and the policy to run (a built-in name or a trained model).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use firefront_sim::config::CommOverride;
 use firefront_sim::policy::{self, Policy};
 use firefront_sim::{EnvConfig, UavKind};
+
+/// Restricted communication (SPEC §8) on the command line, over the config's `comm` section.
+#[derive(Args, Debug, Clone, Default)]
+pub struct CommArgs {
+    /// Link range in cells between UAVs (`inf`: no limit) [default: inf, or the config file's].
+    #[arg(long, value_name = "R")]
+    pub comm_range: Option<f64>,
+    /// Probability in [0, 1) that a link in range is down during a step [default: 0, or the
+    /// config file's].
+    #[arg(long, value_name = "P")]
+    pub comm_loss: Option<f64>,
+    /// Exchange maps with direct neighbours only (one hop per step), not along chains of links.
+    #[arg(long)]
+    pub no_relay: bool,
+}
+
+impl CommArgs {
+    /// The keys of `comm` these arguments replace.
+    pub fn overrides(&self) -> CommOverride {
+        CommOverride { range: self.comm_range, loss: self.comm_loss, relay: self.no_relay.then_some(false) }
+    }
+}
 
 /// The monitoring scenario: the paper preset unless a config file says otherwise.
 #[derive(Args, Debug, Clone)]
@@ -18,9 +41,11 @@ pub struct ScenarioArgs {
     #[arg(long)]
     pub agents: Option<usize>,
     /// TOML file with an environment config (sections `fire`, `uav`, `sensor`, `episode`,
-    /// `observation`; see docs/model.md); missing keys take the paper preset.
+    /// `observation`, `comm`; see docs/model.md); missing keys take the paper preset.
     #[arg(long, value_name = "FILE")]
     pub env_config: Option<PathBuf>,
+    #[command(flatten)]
+    pub comm: CommArgs,
 }
 
 /// Parses a UAV type (`fixed-wing`, `multi-copter`) as clap's `value_parser` wants it.
@@ -45,6 +70,7 @@ impl ScenarioArgs {
         if let Some(n) = self.agents {
             cfg.uav.agents = n;
         }
+        self.comm.overrides().apply(&mut cfg.comm);
         cfg.validate()?;
         Ok(cfg)
     }

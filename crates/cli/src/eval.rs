@@ -1,4 +1,6 @@
-//! `firefront eval`: run a policy on fixed seeds and report the paper's Table 5 row.
+//! `firefront eval`: run a policy on fixed seeds and report the paper's Table 5 row, and beside
+//! it the own-map score of restricted communication (SPEC §8; the score itself with perfect
+//! communication).
 
 use anyhow::{Result, bail};
 use clap::Args;
@@ -48,6 +50,8 @@ struct JsonReport<'a> {
     first_seed: u64,
     observe: bool,
     threads: usize,
+    /// The communication setting (SPEC §8).
+    comm: &'a firefront_sim::CommConfig,
     #[serde(flatten)]
     report: &'a EvalReport,
     /// The heuristic's Table 5 row on the same seeds (with --compare).
@@ -80,6 +84,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             uav: Some(cfg.uav.kind),
             agents: Some(cfg.uav.agents),
             env_config: args.scenario.env_config.clone(),
+            comm: args.scenario.comm.clone(),
         };
         let Resolved { config, factory } = resolve_policy("heuristic", &scenario)?;
         bar.set_position(0);
@@ -96,6 +101,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             first_seed: args.first_seed,
             observe: args.observe,
             threads,
+            comm: &cfg.comm,
             report: &report,
             heuristic_summary: heuristic,
         };
@@ -104,14 +110,21 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     let s = report.summary;
     println!(
-        "policy {}, {} {} UAV(s), {} episode(s) from seed {}",
-        report.policy, cfg.uav.agents, cfg.uav.kind, args.episodes, args.first_seed
+        "policy {}, {} {} UAV(s), {} episode(s) from seed {}{}",
+        report.policy,
+        cfg.uav.agents,
+        cfg.uav.kind,
+        args.episodes,
+        args.first_seed,
+        comm_label(&cfg.comm)
     );
     let row = |label: &str, r: [f64; 4], digits: usize| {
         println!("{label:>16} {:>8.digits$} {:>8.digits$} {:>8.digits$} {:>8.digits$}", r[0], r[1], r[2], r[3])
     };
     println!("{:>16} {:>8} {:>8} {:>8} {:>8}", "", "All", "Best", "Interm.", "Worst");
     row("score", [s.all, s.best, s.intermediate, s.worst], 3);
+    let o = report.own_summary;
+    row("own-map", [o.all, o.best, o.intermediate, o.worst], 3);
     if let Some(h) = heuristic {
         row("heuristic", [h.all, h.best, h.intermediate, h.worst], 3);
         if cfg.uav.agents == paper::TABLE5_AGENTS {
@@ -131,4 +144,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         if args.observe { ", observations rendered" } else { "" }
     );
     Ok(())
+}
+
+/// The communication setting for the table's header: empty for perfect communication.
+fn comm_label(c: &firefront_sim::CommConfig) -> String {
+    if c.is_full() {
+        return String::new();
+    }
+    format!(", comm range {} loss {}{}", c.range, c.loss, if c.relay { "" } else { " no relay" })
 }

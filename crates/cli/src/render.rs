@@ -7,6 +7,10 @@
 //! ago, as in the paper's Fig. 3b), cells believed burning in orange. A title bar gives the
 //! policy, the seed, the step, the last step's fire miss M_t and the score so far; a legend
 //! under the panels names the colours (text in a built-in bitmap font, [`crate::font`]).
+//! Under restricted communication (SPEC §8) a magenta line joins every two UAVs whose direct
+//! link works this step (with relay, UAVs joined by a chain of lines reach each other), the
+//! title adds the own-map score, and `--map uav:K` shows UAV K's own map in the right panel
+//! instead of the team knowledge.
 //! `--fire-only` draws the fire alone, one frame per fire step from ignition on; with
 //! `--no-wind` the wind speed is 0 (the left picture of Fig. 1). Frames are deterministic.
 
@@ -54,6 +58,30 @@ pub struct RenderArgs {
     /// Delay between frames in hundredths of a second.
     #[arg(long, default_value_t = 5)]
     pub delay: u16,
+    /// The map of the right panel: `team` (the team knowledge, every UAV's map merged) or
+    /// `uav:K` (UAV K's own map, counted from 0; under restricted communication).
+    #[arg(long, default_value = "team", value_parser = parse_map)]
+    pub map: MapView,
+}
+
+/// Which map the right panel shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MapView {
+    /// The team knowledge.
+    Team,
+    /// One UAV's own map.
+    Uav(usize),
+}
+
+/// Parses `--map`: `team` or `uav:K`.
+fn parse_map(s: &str) -> Result<MapView, String> {
+    if s == "team" {
+        return Ok(MapView::Team);
+    }
+    s.strip_prefix("uav:")
+        .and_then(|k| k.parse().ok())
+        .map(MapView::Uav)
+        .ok_or_else(|| format!("expected `team` or `uav:K` with K a UAV index from 0, got `{s}`"))
 }
 
 /// Positions kept in a UAV's trail.
@@ -70,6 +98,7 @@ const ORANGE: u8 = 28;
 const FRAME: u8 = 29;
 const TRAIL_COLOUR: u8 = 30;
 const BAR: u8 = 31;
+const LINK: u8 = 32;
 
 fn palette() -> Vec<u8> {
     let mut p = Vec::new();
@@ -81,6 +110,7 @@ fn palette() -> Vec<u8> {
         p.extend([(20 + k * 8) as u8, (170 - k * 12) as u8, (40 + k * 3) as u8]);
     }
     p.extend([220, 30, 20, 0, 0, 0, 255, 255, 255, 250, 220, 40, 255, 140, 0, 60, 60, 70, 120, 200, 255, 28, 28, 34]);
+    p.extend([230, 60, 230]);
     p
 }
 
@@ -268,10 +298,34 @@ fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecDeque
     }
 }
 
-fn draw_belief(c: &mut Canvas, env: &Env) {
+/// A line in both panels between every two UAVs whose link works this step (restricted
+/// communication only: with perfect communication every UAV reaches every other).
+fn draw_links(c: &mut Canvas, env: &Env) {
+    if !env.is_restricted() {
+        return;
+    }
+    let poses = env.poses();
+    for a in 0..poses.len() {
+        for b in (a + 1..poses.len()).filter(|&b| env.linked(a, b)) {
+            let (p, q) = (poses[a], poses[b]);
+            let steps = ((p.x - q.x).hypot(p.y - q.y) * c.scale as f64).ceil().max(1.0) as usize;
+            for panel in 0..2 {
+                for k in 0..=steps {
+                    let f = k as f64 / steps as f64;
+                    c.point(panel, p.x + f * (q.x - p.x), p.y + f * (q.y - p.y), LINK);
+                }
+            }
+        }
+    }
+}
+
+fn draw_belief(c: &mut Canvas, env: &Env, view: MapView) {
     let cfg = env.config();
     let (h, w) = (cfg.fire.height, cfg.fire.width);
-    let map = env.belief_map();
+    let map = match view {
+        MapView::Team => env.belief_map(),
+        MapView::Uav(k) => env.map_of(k),
+    };
     for i in 0..h {
         for j in 0..w {
             let k = i * w + j;
@@ -281,8 +335,11 @@ fn draw_belief(c: &mut Canvas, env: &Env) {
     }
 }
 
-fn legend(fire_only: bool) -> Vec<(u8, &'static str)> {
+fn legend(fire_only: bool, restricted: bool) -> Vec<(u8, &'static str)> {
     let mut v = vec![(GREENS + 6, "fuel (darker = more)"), (RED, "burning"), (BLACK, "burnt out")];
+    if !fire_only && restricted {
+        v.push((LINK, "working link"));
+    }
     if !fire_only {
         v.extend([
             (WHITE, "UAV, heading tick"),
@@ -301,6 +358,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if args.no_wind {
         cfg.fire.wind_speed = Some(0.0);
     }
+    if let MapView::Uav(k) = args.map {
+        if k >= cfg.uav.agents {
+            bail!("--map uav:{k}: the team has UAVs 0..{}", cfg.uav.agents);
+        }
+        if cfg.comm.is_full() {
+            bail!(
+                "--map uav:{k}: with perfect communication every UAV holds the team's map; restrict it with --comm-range or --comm-loss (or [comm] in --env-config)"
+            );
+        }
+    }
+    let restricted = !cfg.comm.is_full();
     let scale = args.scale as usize;
     let panels = if args.fire_only { 1 } else { 2 };
     let (h, w) = (cfg.fire.height, cfg.fire.width);
@@ -316,18 +384,30 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             format!("fire step {k}/{fire_steps}, {burning} cells burning"),
         ]
     };
-    let episode_title = |agents: usize, policy: &str, t: usize, miss: &str, score: f64| {
+    let comm = &cfg.comm;
+    let comm_text = if restricted {
+        format!(", comm range {} loss {}{}", comm.range, comm.loss, if comm.relay { "" } else { " no relay" })
+    } else {
+        String::new()
+    };
+    let episode_title = |agents: usize, policy: &str, t: usize, miss: &str, score: f64, own: f64| {
+        let own = if restricted { format!(", own-map {own:.3}") } else { String::new() };
         [
-            format!("{agents} {} UAV(s), policy {policy}, seed {}", cfg.uav.kind, args.seed),
-            format!("step {t}/{len}, M_t {miss}, score so far {score:.3} (lower is better)"),
+            format!("{agents} {} UAV(s), policy {policy}, seed {}{comm_text}", cfg.uav.kind, args.seed),
+            format!("step {t}/{len}, M_t {miss}, score so far {score:.3}{own} (lower is better)"),
         ]
     };
     let sample = if args.fire_only {
         fire_title(fire_steps, h * w)
     } else {
-        episode_title(cfg.uav.agents, &factory().name(), len, "0.00000", 0.0)
+        episode_title(cfg.uav.agents, &factory().name(), len, "0.00000", 0.0, 0.0)
     };
-    let mut canvas = Canvas::new(h, w, panels, scale, &sample, &legend(args.fire_only));
+    let caption = match args.map {
+        MapView::Team if restricted => "team knowledge".to_string(),
+        MapView::Team => "team belief".to_string(),
+        MapView::Uav(k) => format!("UAV {k}'s own map"),
+    };
+    let mut canvas = Canvas::new(h, w, panels, scale, &sample, &legend(args.fire_only, restricted));
     if canvas.w > u16::MAX as usize || canvas.h > u16::MAX as usize {
         bail!("the image would be {} × {} pixels; lower --scale", canvas.w, canvas.h);
     }
@@ -369,10 +449,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         loop {
             if env.t() % every == 0 || env.is_over() {
                 let miss = last_miss.map(|m| format!("{m:.5}")).unwrap_or_else(|| "-".into());
-                let title = episode_title(env.agents(), &policy.name(), env.t(), &miss, env.score());
-                canvas.decorate(&title, &["truth", "team belief"]);
+                let title = episode_title(env.agents(), &policy.name(), env.t(), &miss, env.score(), env.own_score());
+                canvas.decorate(&title, &["truth", &caption]);
                 draw_truth(&mut canvas, &cfg, env.cell_states(), env.timeline().initial_fuel());
-                draw_belief(&mut canvas, &env);
+                draw_belief(&mut canvas, &env, args.map);
+                draw_links(&mut canvas, &env);
                 draw_uavs(&mut canvas, &cfg, env.poses(), &trails);
                 emit(&mut enc, &canvas)?;
             }
@@ -392,7 +473,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 trail.push_back((p.x, p.y));
             }
         }
-        println!("score {:.4} (seed {}, policy {})", env.score(), args.seed, policy.name());
+        if restricted {
+            println!(
+                "score {:.4}, own-map {:.4} (seed {}, policy {})",
+                env.score(),
+                env.own_score(),
+                args.seed,
+                policy.name()
+            );
+        } else {
+            println!("score {:.4} (seed {}, policy {})", env.score(), args.seed, policy.name());
+        }
     }
     drop(enc);
     println!("wrote {} ({frames} frames)", args.out.display());

@@ -33,6 +33,10 @@ pub struct TrainArgs {
     /// No progress bar (log lines only).
     #[arg(long)]
     pub quiet: bool,
+    /// Over the config's `[env.comm]` (training under restricted communication is refused until
+    /// the replay memory holds per-UAV maps).
+    #[command(flatten)]
+    pub comm: crate::common::CommArgs,
 }
 
 /// Episodes done of the run's total, with the latest episode's status line. The bar is made
@@ -75,6 +79,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         device: args.device.clone(),
         threads: args.threads,
         episodes: args.episodes,
+        comm: args.comm.overrides(),
     };
     firefront_learn::train(&options, &mut Bar { quiet: args.quiet, bar: ProgressBar::hidden() })
 }

@@ -135,10 +135,27 @@ pub struct Learner {
     pub credit: f64,
 }
 
+/// Refuses a config this learner cannot train yet: restricted communication (SPEC §8, `env.comm`),
+/// whose observations come from per-UAV maps that the replay memory, which rebuilds every
+/// observation from the one shared belief, does not hold.
+pub fn check_trainable(cfg: &TrainConfig) -> Result<()> {
+    if cfg.env.comm.is_full() {
+        return Ok(());
+    }
+    Err(crate::error::LearnError::config(
+        "env.comm",
+        "training under restricted communication is not supported yet: the replay memory rebuilds every \
+         observation from the team's one shared belief, not from each UAV's own map; train with perfect \
+         communication (no [env.comm] section) and evaluate under restriction with `firefront eval --comm-range`",
+    ))
+}
+
 impl Learner {
     /// A fresh learner for a validated `cfg`, its networks on the backend that `dqn.backend`
-    /// gives for `device`, initialised from the run seed.
+    /// gives for `device`, initialised from the run seed. Fails on a config it cannot train
+    /// ([`check_trainable`]).
     pub fn new(cfg: &TrainConfig, device: Device) -> Result<Self> {
+        check_trainable(cfg)?;
         let env = &cfg.env;
         let parts = cfg.method.parts();
         let nets = backend::build(cfg, device)?;
@@ -286,9 +303,11 @@ impl Learner {
             let il = u.replay.observation_shape().image_len();
             let sl = u.replay.state_len();
             u.vectors.clear();
-            self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], &mut u.vectors);
+            // Every teammate block is present: the replay holds perfect-communication
+            // transitions only (check_trainable).
+            self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], None, &mut u.vectors);
             u.next_vectors.clear();
-            self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], &mut u.next_vectors);
+            self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], None, &mut u.next_vectors);
             u.actions.clear();
             output_actions(joint, &b.actions, bs, n, n_actions, &mut u.actions);
             let batch = StepBatch {

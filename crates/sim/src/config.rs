@@ -205,6 +205,33 @@ impl CommConfig {
     }
 }
 
+/// Replacements of some keys of a [`CommConfig`] (e.g. the command line's `--comm-range`,
+/// `--comm-loss`, `--no-relay` over a config file's `[comm]`); `Default` replaces nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CommOverride {
+    /// Replaces `range`.
+    pub range: Option<f64>,
+    /// Replaces `loss`.
+    pub loss: Option<f64>,
+    /// Replaces `relay`.
+    pub relay: Option<bool>,
+}
+
+impl CommOverride {
+    /// Writes the replacements into `comm` (validate the config afterwards).
+    pub fn apply(&self, comm: &mut CommConfig) {
+        if let Some(r) = self.range {
+            comm.range = r;
+        }
+        if let Some(l) = self.loss {
+            comm.loss = l;
+        }
+        if let Some(r) = self.relay {
+            comm.relay = r;
+        }
+    }
+}
+
 /// `comm.range` in TOML and JSON: a number, or the string `"inf"` (how an infinite range is
 /// written, since JSON has no infinity).
 mod range_serde {

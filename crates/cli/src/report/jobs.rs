@@ -146,7 +146,7 @@ fn evaluate_job(
     threads: usize,
     bar: &ProgressBar,
 ) -> Result<EvalReport> {
-    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None };
+    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, comm: Default::default() };
     let run = || -> Result<EvalReport> {
         let Resolved { config, factory } = resolve_policy(policy, &scenario)?;
         Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)

@@ -33,7 +33,7 @@ pub fn greedy_team(
     let shape = env.observation_shape();
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let mut v = Vec::with_capacity(agents * input.len());
-    input.fill(&obs.vectors[..agents * vl], vl, &env.poses()[..agents], &mut v);
+    input.fill(&obs.vectors[..agents * vl], vl, &env.poses()[..agents], obs.reachable(), &mut v);
     let images = &obs.images[..agents * il];
     match method.parts().agents {
         Agents::Shared => greedy(0, images, &v, agents, &mut out[..agents]),

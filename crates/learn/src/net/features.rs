@@ -24,7 +24,9 @@
 //! (the trained team size minus one), **nearest first**, zero-padded when the team is smaller.
 //! The paper orders them by UAV index, which for a network shared by every UAV carries no
 //! meaning; nearest first keeps the same numbers and lets one shared network serve any team
-//! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
+//! size. Under restricted communication (SPEC §8) a teammate the UAV does not reach is absent:
+//! its block is skipped, so the nearest reachable ones come first and the absent ones become
+//! the zero padding. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
 //! the team network's, which the curriculum ([`crate::train::curriculum`]) relies on.
 
 use firefront_sim::uav::wrap_angle;
@@ -86,9 +88,19 @@ impl VectorInput {
     }
 
     /// Appends the network inputs of every UAV to `out`: `env_vectors` holds one environment
-    /// vector of `env_len` floats per UAV, `poses` their poses.
-    pub fn fill(&self, env_vectors: &[f32], env_len: usize, poses: &[Pose], out: &mut Vec<f32>) {
-        for (v, p) in env_vectors.chunks_exact(env_len).zip(poses) {
+    /// vector of `env_len` floats per UAV, `poses` their poses, and `reach` (as
+    /// `firefront_sim::Observations::reachable`) the presence flag of each teammate block of
+    /// each vector, `None` when all are present.
+    pub fn fill(
+        &self,
+        env_vectors: &[f32],
+        env_len: usize,
+        poses: &[Pose],
+        reach: Option<&[bool]>,
+        out: &mut Vec<f32>,
+    ) {
+        let blocks = (env_len - self.own_len) / OTHER_LEN;
+        for (a, (v, p)) in env_vectors.chunks_exact(env_len).zip(poses).enumerate() {
             out.extend_from_slice(&v[..self.own_len]);
             let heading = match self.kind {
                 UavKind::FixedWing => p.psi,
@@ -110,20 +122,24 @@ impl VectorInput {
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
             if self.others > 0 {
-                self.fill_others(&v[self.own_len..], out);
+                let present = reach.map(|r| &r[a * blocks..(a + 1) * blocks]);
+                self.fill_others(&v[self.own_len..], present, out);
             }
         }
     }
 
-    /// Appends the `others` nearest blocks of `blocks` (the other UAVs' part of one vector
-    /// observation), zero-padded; ties keep the index order.
-    fn fill_others(&self, blocks: &[f32], out: &mut Vec<f32>) {
+    /// Appends the `others` nearest present blocks of `blocks` (the other UAVs' part of one
+    /// vector observation; all present without `present`), zero-padded; ties keep the index order.
+    fn fill_others(&self, blocks: &[f32], present: Option<&[bool]>, out: &mut Vec<f32>) {
         // Which entry of a block is the distance d (SPEC §5).
         let d = match self.kind {
             UavKind::FixedWing => 0,
             UavKind::MultiCopter => 2,
         };
-        let mut order: Vec<&[f32]> = blocks.chunks_exact(OTHER_LEN).collect();
+        let mut order: Vec<&[f32]> = (blocks.chunks_exact(OTHER_LEN).enumerate())
+            .filter(|(k, _)| present.is_none_or(|p| p[*k]))
+            .map(|(_, b)| b)
+            .collect();
         order.sort_by(|a, b| a[d].total_cmp(&b[d]));
         for k in 0..self.others {
             match order.get(k) {
@@ -151,7 +167,7 @@ mod tests {
             Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 },
         ];
         let mut out = Vec::new();
-        input.fill(&env_vec, 9, &poses, &mut out);
+        input.fill(&env_vec, 9, &poses, None, &mut out);
         let want = [0.0, 0.0, -0.25, 1.0, 0.0, 9.0, -0.5, 0.5, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
@@ -160,7 +176,7 @@ mod tests {
         cfg.network.pose_input = false;
         let input = VectorInput::new(&cfg);
         out.clear();
-        input.fill(&env_vec, 9, &poses, &mut out);
+        input.fill(&env_vec, 9, &poses, None, &mut out);
         assert_eq!(out, vec![0.0, 9.0]);
     }
 
@@ -176,15 +192,15 @@ mod tests {
         let v = [0.5, 30.0, 0.1, 0.2, 0.3, 10.0, 1.1, 1.2, 1.3];
         let pose = [Pose::default()];
         let mut out = Vec::new();
-        input.fill(&v, 9, &pose, &mut out);
+        input.fill(&v, 9, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 10.0, 1.1, 1.2, 1.3, 30.0, 0.1, 0.2, 0.3]);
         // Deployed alone: zero-padded. With four others: the two nearest.
         out.clear();
-        input.fill(&[0.5], 1, &pose, &mut out);
+        input.fill(&[0.5], 1, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         out.clear();
         let v = [0.5, 9.0, 0.0, 0.0, 0.0, 7.0, 1.0, 1.0, 1.0, 8.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0];
-        input.fill(&v, 17, &pose, &mut out);
+        input.fill(&v, 17, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 3.0, 3.0, 3.0, 3.0, 7.0, 1.0, 1.0, 1.0]);
         // The multi-copter's distance is the third entry of a block.
         let mut cfg = crate::presets::cpu(UavKind::MultiCopter);
@@ -193,8 +209,20 @@ mod tests {
         cfg.network.pose_input = false;
         let input = VectorInput::new(&cfg);
         out.clear();
-        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0], 10, &pose, &mut out);
+        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0], 10, &pose, None, &mut out);
         assert_eq!(out, vec![1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
+        // An absent teammate (restricted communication) is skipped: the nearer one is absent
+        // here, so the farther one comes first and the zero padding follows.
+        out.clear();
+        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0], 10, &pose, Some(&[true, false]), &mut out);
+        assert_eq!(out, vec![1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        out.clear();
+        let two = [Pose::default(), Pose::default()];
+        let v = [1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0];
+        let vv: Vec<f32> = v.iter().chain(&v).copied().collect();
+        input.fill(&vv, 10, &two, Some(&[true, true, false, true]), &mut out);
+        assert_eq!(out[..10], [1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
+        assert_eq!(out[10..], [1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -213,7 +241,7 @@ mod tests {
             Pose { x: 50.0, y: 10.0, psi: -std::f64::consts::PI, phi: 0.0 },
         ];
         let mut out = Vec::new();
-        input.fill(&[0.5, 0.5, 0.5], 1, &poses, &mut out);
+        input.fill(&[0.5, 0.5, 0.5], 1, &poses, None, &mut out);
         let want = [0.5, 0.3, 1.0, 0.0, 0.5, 0.4, 0.0, 1.0, 0.5, 0.4, 0.0, -1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
@@ -225,7 +253,7 @@ mod tests {
         let input = VectorInput::new(&cfg);
         let poses = [Pose { x: 50.0, y: 10.0, psi: 2.0, phi: 0.0 }];
         out.clear();
-        input.fill(&[0.5, 0.1], 2, &poses, &mut out);
+        input.fill(&[0.5, 0.1], 2, &poses, None, &mut out);
         let want = [0.5, 0.1, 0.0, -0.4, 1.0, 0.0, 0.4, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {

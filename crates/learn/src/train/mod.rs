@@ -73,6 +73,8 @@ pub struct TrainOptions {
     pub threads: Option<usize>,
     /// Replaces `train.episodes` of the config (e.g. to extend a resumed run).
     pub episodes: Option<u64>,
+    /// Replaces keys of `env.comm` of the config (SPEC §8).
+    pub comm: firefront_sim::config::CommOverride,
 }
 
 /// How a run tells its caller how far it is: `firefront train` draws a progress bar with it.
@@ -229,7 +231,9 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     if let Some(t) = args.threads {
         cfg.train.threads = t;
     }
+    args.comm.apply(&mut cfg.env.comm);
     cfg.validate()?;
+    crate::dqn::check_trainable(&cfg)?;
     let device = parse_device(&args.device)?;
     set_threads(cfg.train.threads);
     let out = &args.out;

@@ -34,7 +34,15 @@ pub fn write_config(dir: &Path, cfg: &TrainConfig) -> PathBuf {
 }
 
 pub fn args(config: PathBuf, out: PathBuf) -> TrainOptions {
-    TrainOptions { config, out, resume: false, device: "cpu".into(), threads: Some(1), episodes: None }
+    TrainOptions {
+        config,
+        out,
+        resume: false,
+        device: "cpu".into(),
+        threads: Some(1),
+        episodes: None,
+        comm: Default::default(),
+    }
 }
 
 /// Q-values of `net`-holding learners on a fixed input.

@@ -247,3 +247,74 @@ fn plot_draws_the_learning_curve() {
     assert_eq!(s.len(), 4, "{s:?}"); // training score, moving average, validation, one reference
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Palette indices of every frame of a GIF.
+fn gif_frames(path: &Path) -> Vec<Vec<u8>> {
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::Indexed);
+    let mut dec = opts.read_info(std::fs::File::open(path).unwrap()).unwrap();
+    let mut frames = Vec::new();
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        frames.push(f.buffer.to_vec());
+    }
+    frames
+}
+
+#[test]
+fn restricted_communication_on_the_command_line() {
+    let json = |extra: &[&str]| {
+        let mut args = vec!["eval", "--policy", "heuristic", "--episodes", "3", "--json", "--threads", "2"];
+        args.extend_from_slice(extra);
+        let out = firefront(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    // Perfect communication: the own-map score is the score.
+    let full = json(&[]);
+    assert_eq!(full["own_scores"], full["scores"]);
+    assert_eq!(full["comm"]["range"], "inf");
+    let cut = json(&["--comm-range", "15", "--comm-loss", "0.2", "--no-relay"]);
+    assert_eq!((cut["comm"]["range"].as_f64(), cut["comm"]["relay"].as_bool()), (Some(15.0), Some(false)));
+    let (own, team) = (cut["own_summary"]["all"].as_f64().unwrap(), cut["summary"]["all"].as_f64().unwrap());
+    assert!(own > team, "own-map {own} vs team {team}");
+    let table = firefront(&["eval", "--episodes", "2", "--comm-range", "15"]);
+    let text = String::from_utf8(table.stdout).unwrap();
+    assert!(text.contains("own-map") && text.contains("comm range 15"), "{text}");
+
+    // Render: the links in their own colour, and one UAV's map.
+    let dir = std::env::temp_dir().join(format!("firefront-cli-comm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (linked, plain) = (dir.join("linked.gif"), dir.join("plain.gif"));
+    let args = ["render", "--seed", "3", "--every", "40", "--scale", "1", "--uav", "multi-copter"];
+    let out =
+        firefront(&[&args[..], &["--comm-range", "40", "--map", "uav:1", "--out", linked.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("own-map"));
+    let out = firefront(&[&args[..], &["--out", plain.to_str().unwrap()]].concat());
+    assert!(out.status.success());
+    const LINK: u8 = 32;
+    assert!(gif_frames(&linked).iter().any(|f| f.contains(&LINK)), "no link drawn");
+    assert!(gif_frames(&plain).iter().all(|f| !f.contains(&LINK)));
+    std::fs::remove_dir_all(&dir).ok();
+
+    let out_dir = std::env::temp_dir().join(format!("firefront-cli-comm-train-{}", std::process::id()));
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/msta-fixed-wing-cpu.toml");
+    for (args, needle) in [
+        (&["eval", "--comm-loss", "1"][..], "comm.loss"),
+        (&["eval", "--comm-range=-3"][..], "comm.range"),
+        (&["render", "--map", "uav:x", "--out", "/tmp/x.gif"][..], "uav:K"),
+        (&["render", "--map", "uav:1", "--out", "/tmp/x.gif"][..], "perfect communication"),
+        (&["render", "--map", "uav:3", "--comm-range", "5", "--out", "/tmp/x.gif"][..], "UAVs 0..3"),
+        (
+            &["train", "--config", config.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--comm-range", "10"]
+                [..],
+            "env.comm",
+        ),
+    ] {
+        let out = firefront(args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "a refused run writes nothing");
+}

@@ -3,9 +3,12 @@
 Every value of the simulator's ``EnvConfig`` (SPEC.md §1–5) is a flat keyword argument named
 like its field, e.g. ``kappa=0.05`` (``fire.kappa``), ``d_sight=10`` (``sensor.d_sight``),
 ``length=320`` (``episode.length``), ``size=32, scales=[1, 4]`` (``observation.*``); optional
-values take ``None`` for "not set" (e.g. ``wind_speed=None`` draws the wind speed). Two names
-differ from the field: ``uav`` is ``uav.kind`` (``"fixed-wing"`` or ``"multi-copter"``), and
-``max_cycles`` (PettingZoo's name) is an alias of ``length``. Missing keys keep the paper preset.
+values take ``None`` for "not set" (e.g. ``wind_speed=None`` draws the wind speed). Some names
+differ from the field: ``uav`` is ``uav.kind`` (``"fixed-wing"`` or ``"multi-copter"``),
+``max_cycles`` (PettingZoo's name) is an alias of ``length``, and the keys of restricted
+communication (SPEC §8, section ``comm``) carry its name: ``comm_range`` (cells; ``math.inf``
+or ``"inf"``, the default, for no limit), ``comm_loss`` (in ``[0, 1)``) and ``comm_relay``
+(bool). Missing keys keep the paper preset.
 
 The field list and the defaults come from the Rust core itself (``_firefront.default_config``),
 so this module never goes out of date; the Rust side validates the values and reports a bad
@@ -31,7 +34,7 @@ def _flat_names() -> dict[str, tuple[str, str]]:
     names: dict[str, tuple[str, str]] = {}
     for section, fields in PAPER_PRESET.items():
         for field in fields:
-            key = "uav" if (section, field) == ("uav", "kind") else field
+            key = "uav" if (section, field) == ("uav", "kind") else f"comm_{field}" if section == "comm" else field
             if key in names:
                 raise RuntimeError(f"config field `{field}` appears in two sections: {names[key][0]} and {section}")
             names[key] = (section, field)
@@ -49,6 +52,8 @@ def _plain(key: str, value: Any) -> Any:
         value = value.tolist()
     if isinstance(value, (tuple, list)):
         return [_plain(key, v) for v in value]
+    if key == "comm_range" and isinstance(value, float) and value == math.inf:
+        return "inf"  # how the core reads an infinite range (JSON has no infinity)
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"`{key}` must be a finite number, got {value}")
     return value

@@ -5,8 +5,14 @@ Agents are ``"uav_0" … "uav_{N-1}"``. All UAVs share the team reward (SPEC §4
 measured as burning). Nothing terminates; every episode is truncated after ``length`` steps
 (320, paper preset), after which ``agents`` is empty until the next ``reset``. Each step's
 ``infos[agent]`` holds ``t``, ``fire_miss`` (eq. 4, ``M_t``), ``score`` (eq. 5 so far: the
-paper's score once truncated), ``burning`` and ``missed``; ``reset`` infos hold the episode
-``seed``, which reproduces the episode in the Rust core and the CLI.
+paper's score once truncated), ``burning``, ``missed``, and ``own_fire_miss`` and ``own_score``,
+the same on each UAV's own map averaged over the UAVs (SPEC §8; equal to ``fire_miss`` and
+``score`` with perfect communication); ``reset`` infos hold the episode ``seed``, which
+reproduces the episode in the Rust core and the CLI.
+
+Restricted communication: ``comm_range``, ``comm_loss``, ``comm_relay`` (see
+:mod:`firefront._config`); each UAV then observes its own map and only the teammates it
+reaches (the ``present`` key of :mod:`firefront.spaces`).
 
 Seeding: ``reset(seed=s)`` plays the simulator's episode ``s``; a ``reset()`` without a seed
 draws the next episode seed from a generator seeded by the last explicit seed (or by fresh
@@ -90,7 +96,11 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
 
     def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, Any]:
         # "dict": views into the step's fresh arrays, no copy.
-        return {a: self._layout.encode(images[i], vectors[i]) for i, a in enumerate(self.possible_agents)}
+        present = self._sim.reachable() if self._layout.present else None
+        return {
+            a: self._layout.encode(images[i], vectors[i], None if present is None else present[i])
+            for i, a in enumerate(self.possible_agents)
+        }
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Starts an episode; ``options`` are accepted for API compatibility and unused."""
@@ -133,16 +143,18 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         """One UAV step for the whole team; returns observations, rewards, terminations,
         truncations and infos, one entry per agent."""
         joint = self._joint_action(actions)
-        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step(joint)
+        images, vectors, t, reward, burning, missed, fire_miss, truncated, score, own_miss, own_score = self._sim.step(
+            joint
+        )
         self._log.append(joint)
         agents = self.possible_agents
         observations = self._observations(images, vectors)
         rewards = dict.fromkeys(agents, float(reward))
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, truncated)
-        infos = {
-            a: {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed} for a in agents
-        }
+        info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
+        info |= {"own_fire_miss": own_miss, "own_score": own_score}
+        infos = {a: dict(info) for a in agents}
         if truncated:
             self.agents = []
         return observations, rewards, terminations, truncations, infos

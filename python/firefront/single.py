@@ -4,7 +4,8 @@ agent whose network is then copied to every UAV of a team).
 Observations are ``{"image", "vector"}`` of that UAV (see :mod:`firefront.spaces`), actions
 ``Discrete(2)`` (fixed-wing) or ``Discrete(4)`` (multi-copter). The episode never terminates
 and is truncated after ``length`` steps. ``info`` holds ``t``, ``fire_miss``, ``score``,
-``burning`` and ``missed`` after a step, the episode ``seed`` after a reset. Seeding follows
+``burning``, ``missed``, ``own_fire_miss`` and ``own_score`` (SPEC §8: the UAV's own map, which
+alone is the team's, so the same values) after a step, the episode ``seed`` after a reset. Seeding follows
 Gymnasium: ``reset(seed=s)`` seeds ``np_random`` and plays the simulator's episode ``s``; a
 ``reset()`` without a seed plays an episode seed drawn from ``np_random``.
 
@@ -84,10 +85,13 @@ class FirefrontEnv(Replayable, gymnasium.Env):
             raise ValueError(f"the action must be an integer, got {action!r}") from None
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action {a} is out of range: a {self.kind} UAV has actions 0..{self.action_space.n}")
-        images, vectors, t, reward, burning, missed, fire_miss, truncated, score = self._sim.step([a])
+        images, vectors, t, reward, burning, missed, fire_miss, truncated, score, own_miss, own_score = self._sim.step(
+            [a]
+        )
         self._log.append([a])
         self._over = truncated
         info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
+        info |= {"own_fire_miss": own_miss, "own_score": own_score}
         return self._layout.encode(images[0], vectors[0]), float(reward), False, truncated, info
 
     def render(self) -> np.ndarray | None:

@@ -16,8 +16,17 @@ bound. The bounds are exact consequences of the config: a fixed-wing flies at mo
 ``length · speed · step_duration / cell_size`` cells from its start cell in an episode, so
 even outside the forest every value is finite and inside its box.
 
+Under restricted communication (SPEC §8: ``comm_range`` finite or ``comm_loss`` above 0) the
+image is rendered from the UAV's own map, and the block of a teammate the UAV does not reach
+is zeros; the ``"dict"`` layout of a team (N > 1) then has a third key, ``present``:
+``MultiBinary(N − 1)`` (int8), 1 where the teammate block of the same index is present. The
+``"flat"`` and ``"image"`` layouts keep their shapes and carry no flags (a zero block is the
+only sign), so that their spaces do not depend on the communication setting. With perfect
+communication (the default) there is no ``present`` key and everything is as in the paper.
+
 The global ``state`` (for centralised training) is belief and coverage of every cell, then
-``[x, y, ψ, φ]`` per UAV: ``2 · height · width + 4 N`` floats.
+``[x, y, ψ, φ]`` per UAV: ``2 · height · width + 4 N`` floats; under restricted communication
+the belief and coverage are the team knowledge, every UAV's map merged.
 
 :class:`Layout` offers the same observation in the layouts that the default models of other
 libraries take (the ``obs_format`` keyword of every environment):
@@ -99,11 +108,18 @@ def state_space(cfg: dict[str, Any]) -> spaces.Box:
     return spaces.Box(low, high, dtype=np.float32)
 
 
+def restricted(cfg: dict[str, Any]) -> bool:
+    """Whether the resolved config restricts communication (SPEC §8)."""
+    comm = cfg.get("comm")
+    return comm is not None and not (comm["range"] == "inf" and comm["loss"] == 0)
+
+
 class Layout:
     """One UAV's observation in the layout ``obs_format`` (one of :data:`OBS_FORMATS`), with
     ``lead`` extra leading dimensions in its space (a team axis): ``space``, and ``encode``,
     which turns the simulator's arrays into that layout. ``shape`` as for
-    :func:`observation_space`."""
+    :func:`observation_space`. ``present`` says whether the layout carries the teammate
+    presence flags (``"dict"`` under restricted communication, N > 1)."""
 
     def __init__(
         self, cfg: dict[str, Any], shape: tuple[int, int, int], obs_format: str = "dict", lead: tuple[int, ...] = ()
@@ -119,8 +135,12 @@ class Layout:
         # A component whose bounds coincide carries no information: its plane is 0.
         self._inv_width = np.divide(1.0, width, out=np.zeros_like(width), where=width > 0).astype(np.float32)
         c, s, v = self._channels, self._size, self._low.size
+        others = cfg["uav"]["agents"] - 1
+        self.present = obs_format == "dict" and restricted(cfg) and others > 0
         if obs_format == "dict":
             self.space: spaces.Space = observation_space(cfg, shape, lead)
+            if self.present:
+                self.space = spaces.Dict({**self.space.spaces, "present": spaces.MultiBinary([*lead, others])})
         elif obs_format == "flat":
             low = np.concatenate([np.zeros(c * s * s, np.float32), self._low])
             high = np.concatenate([np.ones(c * s * s, np.float32), high])
@@ -131,10 +151,16 @@ class Layout:
         else:
             self.space = spaces.Box(np.float32(0.0), np.float32(1.0), (*lead, s, s, c + v), np.float32)
 
-    def encode(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, np.ndarray] | np.ndarray:
+    def encode(
+        self, images: np.ndarray, vectors: np.ndarray, present: np.ndarray | None = None
+    ) -> dict[str, np.ndarray] | np.ndarray:
         """``images (…, C, S, S)`` and ``vectors (…, V)`` with any common leading dimensions in
-        this layout. ``"dict"`` returns the arrays themselves (no copy); the others new arrays."""
+        this layout, and where the layout carries them the presence flags ``present (…, N − 1)``
+        (the core's ``reachable()``). ``"dict"`` returns the arrays themselves (no copy); the
+        others new arrays."""
         if self.name == "dict":
+            if self.present:
+                return {"image": images, "vector": vectors, "present": np.asarray(present, dtype=np.int8)}
             return {"image": images, "vector": vectors}
         lead = images.shape[:-3]
         if self.name == "flat":

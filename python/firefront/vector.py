@@ -13,8 +13,10 @@ truncated at the same step. Autoreset follows Gymnasium's default ``NEXT_STEP`` 
 ``step`` after the truncation ignores its actions, starts new episodes and returns their first
 observations with reward 0. ``reset(seed=s)`` plays episodes ``s, s + 1, …``; new episodes
 without an explicit seed take seeds drawn from ``np_random``. ``infos`` hold per
-sub-environment ``t``, ``fire_miss``, ``score``, ``burning`` and ``missed`` after a step and
-``seed`` after a reset, each with Gymnasium's ``_key`` mask.
+sub-environment ``t``, ``fire_miss``, ``score``, ``burning``, ``missed``, ``own_fire_miss`` and
+``own_score`` (SPEC §8) after a step and ``seed`` after a reset, each with Gymnasium's ``_key``
+mask. Under restricted communication a team's ``"dict"`` observation also holds ``present``
+``(N, N − 1)`` (see :mod:`firefront.spaces`).
 
 ``obs_format="flat"`` or ``"image"`` gives one array per sub-environment instead of the dict
 (see :mod:`firefront.spaces`; with a team, one per UAV along the team axis). The vector env
@@ -99,7 +101,7 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
     def _observations(self, images: np.ndarray, vectors: np.ndarray) -> Any:
         if self.team == 1:  # views without the team axis: no copy
             return self._layout.encode(images[:, 0], vectors[:, 0])
-        return self._layout.encode(images, vectors)
+        return self._layout.encode(images, vectors, self._batch.reachable() if self._layout.present else None)
 
     def _infos(self, **values: np.ndarray) -> dict[str, np.ndarray]:
         infos: dict[str, np.ndarray] = {}
@@ -150,10 +152,18 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
         if not np.issubdtype(a.dtype, np.integer):
             raise ValueError(f"actions must be integers, got dtype {a.dtype}")
         flat = np.array(a, dtype=np.int64).reshape(-1)  # a copy: the log must not alias the caller's array
-        images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t = self._batch.step(flat)
+        images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t, own_miss, own_scores = (
+            self._batch.step(flat)
+        )
         self._log.append(flat)
         self._autoreset = bool(truncated.all())
         infos = self._infos(
-            t=np.full(self.num_envs, t), fire_miss=fire_miss, score=scores, burning=burning, missed=missed
+            t=np.full(self.num_envs, t),
+            fire_miss=fire_miss,
+            score=scores,
+            burning=burning,
+            missed=missed,
+            own_fire_miss=own_miss,
+            own_score=own_scores,
         )
         return self._observations(images, vectors), rewards, np.zeros(self.num_envs, dtype=np.bool_), truncated, infos

@@ -34,6 +34,9 @@ OVERRIDES = {
     "pre_burn_steps": 6,
     "size": 32,
     "scales": [1, 4],
+    "comm_range": 30.0,
+    "comm_loss": 0.1,
+    "comm_relay": False,
 }
 
 

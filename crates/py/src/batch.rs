@@ -8,7 +8,7 @@
 
 use firefront_sim::{EnvBatch, EnvError, StepInfo};
 use numpy::ndarray::{Ix3, Ix5};
-use numpy::{PyArray1, PyArray3, PyArray5, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray3, PyArray5, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::pool::ObsPool;
@@ -20,7 +20,8 @@ pub type BatchObs<'py> = (Bound<'py, PyArray5<f32>>, Bound<'py, PyArray3<f32>>);
 
 /// What `Batch.step` returns: images, vectors, then per environment the team reward,
 /// fire miss `M_t`, `burning_t`, `missed_t`, truncated and the score so far, and the step
-/// index `t` (the same in every environment: they run in lockstep).
+/// index `t` (the same in every environment: they run in lockstep), then per environment the
+/// own-map fire miss and own-map score so far (SPEC §8).
 pub type BatchStepOut<'py> = (
     Bound<'py, PyArray5<f32>>,
     Bound<'py, PyArray3<f32>>,
@@ -31,6 +32,8 @@ pub type BatchStepOut<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<f64>>,
     usize,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
 );
 
 /// `num_envs` environments of one config on a pool of `threads` threads (0: one per core).
@@ -93,7 +96,7 @@ impl Batch {
 
     /// The full config in use, as JSON `{section: {field: value}}`.
     fn config_json(&self) -> String {
-        serde_json::to_string(self.batch.envs()[0].config()).expect("a config serialises")
+        config::to_json(self.batch.envs()[0].config())
     }
 
     /// Resets environment `e` with `seeds[e]`; returns the first observations.
@@ -129,6 +132,18 @@ impl Batch {
             PyArray1::from_iter(py, infos.iter().map(|i| i.truncated)),
             scores,
             infos[0].t,
+            column(|i| i.own_fire_miss),
+            PyArray1::from_iter(py, self.batch.envs().iter().map(|e| e.own_score())),
         ))
+    }
+
+    /// Under restricted communication, `num_envs × agents × (agents − 1)` flags: whether each
+    /// UAV reaches each other UAV (as `Simulator.reachable`); `None` with perfect communication.
+    fn reachable<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray3<bool>>> {
+        let (e, n) = (self.batch.len(), self.batch.agents());
+        let envs = self.batch.envs();
+        envs[0].reachable()?;
+        let flat: Vec<bool> = envs.iter().flat_map(|env| env.reachable().unwrap_or_default().iter().copied()).collect();
+        Some(PyArray1::from_vec(py, flat).reshape([e, n, n - 1]).expect("num_envs × agents × (agents − 1) flags"))
     }
 }

@@ -1,6 +1,6 @@
 //! Environment configs from Python: the package turns keyword arguments into nested JSON
 //! overrides `{section: {field: value}}` (sections `fire`, `uav`, `sensor`, `episode`,
-//! `observation`, as in the TOML files); here they are applied on top of the paper preset and
+//! `observation`, `comm`, as in the TOML files); here they are applied on top of the paper preset and
 //! validated.
 //!
 //! Each override is first tried alone, so that a value of the wrong type is reported with the
@@ -42,5 +42,13 @@ pub fn parse(overrides_json: &str) -> PyResult<EnvConfig> {
 /// accepts and their defaults.
 #[pyfunction]
 pub fn default_config() -> String {
-    serde_json::to_string(&EnvConfig::default()).expect("a config serialises")
+    to_json(&EnvConfig::default())
+}
+
+/// A config as JSON `{section: {field: value}}`, every section included: perfect
+/// communication, which TOML files leave out, too (the keyword arguments need its keys).
+pub fn to_json(cfg: &EnvConfig) -> String {
+    let mut v = serde_json::to_value(cfg).expect("a config serialises");
+    v["comm"] = serde_json::to_value(&cfg.comm).expect("a config serialises");
+    v.to_string()
 }

@@ -18,8 +18,10 @@ use crate::{config, frame, value_error};
 pub type Obs<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>);
 
 /// What `Simulator.step` returns: images, vectors, then `t`, team reward, `burning_t`,
-/// `missed_t`, fire miss `M_t`, truncated, and the score so far.
-pub type StepOut<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64);
+/// `missed_t`, fire miss `M_t`, truncated, the score so far, the own-map fire miss and the
+/// own-map score so far (SPEC §8; the fire miss and the score with perfect communication).
+pub type StepOut<'py> =
+    (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64, f64, f64);
 
 /// Converts Python action integers to indices, rejecting those out of range with the
 /// simulator's wording; `what(i)` names the UAV of entry `i`.
@@ -70,7 +72,7 @@ impl Simulator {
 
     /// The full config in use, as JSON `{section: {field: value}}`.
     fn config_json(&self) -> String {
-        serde_json::to_string(self.env.config()).expect("a config serialises")
+        config::to_json(self.env.config())
     }
 
     /// Team size.
@@ -137,7 +139,24 @@ impl Simulator {
             info.fire_miss,
             info.truncated,
             self.env.score(),
+            info.own_fire_miss,
+            self.env.own_score(),
         ))
+    }
+
+    /// Under restricted communication, `agents × (agents − 1)` flags: whether each UAV reaches
+    /// each other UAV (in index order, itself left out), i.e. which teammate blocks of its
+    /// vector are present; `None` with perfect communication.
+    fn reachable<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<bool>>> {
+        let n = self.env.agents();
+        let flags = self.env.reachable()?;
+        Some(PyArray1::from_slice(py, flags).reshape([n, n - 1]).expect("agents × (agents − 1) flags"))
+    }
+
+    /// The own-map score so far (SPEC §8; the score with perfect communication).
+    #[getter]
+    fn own_score(&self) -> f64 {
+        self.env.own_score()
     }
 
     /// The observations of the current state, freshly rendered.

@@ -222,7 +222,8 @@ mod tests {
         let vv: Vec<f32> = v.iter().chain(&v).copied().collect();
         input.fill(&vv, 10, &two, Some(&[true, true, false, true]), &mut out);
         assert_eq!(out[..10], [1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
-        assert_eq!(out[10..], [1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        // The second UAV reaches only its second teammate (block [-1, 0, 1, 2]).
+        assert_eq!(out[10..], [1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]

@@ -232,7 +232,7 @@ impl Env {
             });
         }
         self.detected_now += reward;
-        let own_missed = self.exchange(t);
+        let own_missed = if self.comm.is_some() { self.exchange(t) } else { None };
         // 5. count against the fire as it is during this step
         let missed = self.burning_now - self.detected_now;
         self.missed_sum += missed as u64;
@@ -257,7 +257,9 @@ impl Env {
 
     /// Restricted communication in step `t`: every UAV measures into its own map, links are
     /// drawn and maps merged; returns `Σ_a missed_t^a` on the own maps (`None` with perfect
-    /// communication, where there is nothing to do).
+    /// communication, where there is nothing to do). Out of line, as the restricted observation:
+    /// the default path's code stays as it was.
+    #[inline(never)]
     fn exchange(&mut self, t: usize) -> Option<u64> {
         let comm = self.comm.as_mut()?;
         comm.begin_step(t as i32);
@@ -318,23 +320,30 @@ impl Env {
 
     /// [`Self::observe`] on raw slices whose lengths the caller has checked.
     pub(crate) fn observe_into(&mut self, images: &mut [f32], vectors: &mut [f32]) {
-        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
         if self.comm.is_some() {
-            for a in 0..self.poses.len() {
-                self.observe_own(a, &mut images[a * il..(a + 1) * il], &mut vectors[a * vl..(a + 1) * vl]);
-            }
-            return;
+            return self.observe_restricted(images, vectors);
         }
         self.prepare_grid();
         let kind = self.cfg.uav.kind;
+        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
         for (a, pose) in self.poses.iter().enumerate() {
             self.renderer.render(kind, pose, &mut images[a * il..(a + 1) * il]);
             write_vector(kind, &self.poses, &self.last_actions, a, &mut vectors[a * vl..(a + 1) * vl]);
         }
     }
 
+    /// [`Self::observe_into`] under restricted communication.
+    #[inline(never)]
+    fn observe_restricted(&mut self, images: &mut [f32], vectors: &mut [f32]) {
+        let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+        for a in 0..self.poses.len() {
+            self.observe_own(a, &mut images[a * il..(a + 1) * il], &mut vectors[a * vl..(a + 1) * vl]);
+        }
+    }
+
     /// UAV `a`'s observation under restricted communication: the image from its own map, the
     /// vector without the teammates it does not reach.
+    #[inline(never)]
     fn observe_own(&mut self, a: usize, image: &mut [f32], vector: &mut [f32]) {
         let comm = self.comm.as_ref().expect("restricted communication");
         // The renderer's planes now hold this UAV's map, not the team's.

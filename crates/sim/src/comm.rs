@@ -96,7 +96,7 @@ impl Comm {
         // Every merge reads the maps as they were after the measurements; they are replaced
         // only once all merges are done.
         let mut changed = vec![false; n];
-        for a in 0..n {
+        for (a, changed) in changed.iter_mut().enumerate() {
             let row = &self.reach[a * n..(a + 1) * n];
             if row.iter().filter(|&&r| r).count() < 2 {
                 continue;
@@ -113,7 +113,7 @@ impl Comm {
                     out.merge_in(&self.maps[b]);
                 }
             }
-            changed[a] = true;
+            *changed = true;
         }
         for (a, _) in changed.iter().enumerate().filter(|(_, c)| **c) {
             std::mem::swap(&mut self.maps[a], &mut self.merged[a]);

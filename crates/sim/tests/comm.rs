@@ -267,8 +267,8 @@ fn comm_config_round_trips_and_rejects_bad_values() {
     }
     // Perfect communication is written without a section; anything else round-trips.
     assert!(!toml::to_string(&EnvConfig::default()).unwrap().contains("comm"));
-    let mut cfg = EnvConfig::default();
-    cfg.comm = CommConfig { range: f64::INFINITY, loss: 0.25, relay: false };
+    let mut cfg =
+        EnvConfig { comm: CommConfig { range: f64::INFINITY, loss: 0.25, relay: false }, ..Default::default() };
     let text = toml::to_string(&cfg).unwrap();
     assert!(text.contains("range = \"inf\""), "{text}");
     assert_eq!(parse(&text).unwrap(), cfg);

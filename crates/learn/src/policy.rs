@@ -11,8 +11,9 @@
 //! by every UAV, evaluated in one batched forward pass over the team's observations, and serve
 //! any team size; INDI (one network per UAV) and JOINT (one output per joint action) serve only
 //! the team they were trained with ([`crate::method::Method::check_serves`]). Each UAV sees its
-//! own image (rendered from the team's shared belief) and the vector input of
-//! [`crate::net::features`]. QMIX's mixer is needed only for training and is not part of a model.
+//! own image (rendered from the team's shared belief, or under restricted communication, SPEC
+//! §8, from its own map) and the vector input of [`crate::net::features`] (without the
+//! teammates it does not reach). QMIX's mixer is needed only for training and is not part of a model.
 
 use std::path::{Path, PathBuf};
 

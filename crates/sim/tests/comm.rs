@@ -286,3 +286,32 @@ fn comm_config_round_trips_and_rejects_bad_values() {
     assert!(parse("[comm]\nrange = \"far\"\n").unwrap_err().to_string().contains("inf"));
     assert!(parse("[comm]\nrelay = 1\n").is_err());
 }
+
+#[test]
+fn a_batch_renders_and_flags_as_its_environments() {
+    let mut cfg = EnvConfig::paper(UavKind::MultiCopter, 3);
+    cfg.comm = CommConfig { range: 25.0, loss: 0.3, relay: true };
+    let mut batch = firefront_sim::EnvBatch::new(cfg.clone(), 2, 2).unwrap();
+    let mut single: Vec<Env> = (0..2).map(|_| Env::new(cfg.clone()).unwrap()).collect();
+    batch.reset(&[5, 6]).unwrap();
+    for (e, s) in single.iter_mut().zip([5, 6]) {
+        e.reset(s);
+    }
+    let mut obs = batch.observation_buffers();
+    let mut one = Observations::new(single[0].observation_shape(), 3);
+    let mut infos = Vec::new();
+    for t in 0..30 {
+        let actions: Vec<usize> = (0..6).map(|k| (k + t) % 4).collect();
+        batch.step(&actions, Some(&mut obs), &mut infos).unwrap();
+        let mut flags = Vec::new();
+        for (e, env) in single.iter_mut().enumerate() {
+            assert_eq!(env.step(&actions[3 * e..3 * e + 3]).unwrap(), infos[e]);
+            env.observe(&mut one).unwrap();
+            let (il, vl) = (one.images.len(), one.vectors.len());
+            assert_eq!(one.images, obs.images[e * il..(e + 1) * il]);
+            assert_eq!(one.vectors, obs.vectors[e * vl..(e + 1) * vl]);
+            flags.extend_from_slice(one.reachable().unwrap());
+        }
+        assert_eq!(obs.reachable(), Some(&flags[..]));
+    }
+}

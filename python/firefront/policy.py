@@ -350,18 +350,20 @@ def evaluate(
         raise ValueError(f"give either env or its config ({', '.join(sorted(scenario))}), not both")
     env = _env_of(env)
     show = sys.stderr.isatty() if progress is None else progress
-    scores, returns, burning, missed = [], [], [], []
+    scores, returns, burning, missed, own_scores = [], [], [], [], []
     start = time.perf_counter()
     for k, seed in enumerate(seeds):
         observations, _ = env.reset(seed=seed)
-        b, m, ret = [], [], 0
+        b, m, ret, own = [], [], 0, 0.0
         while env.agents:
             observations, rewards, _, _, infos = env.step(policy(observations))
             info = infos[env.possible_agents[0]]
             b.append(info["burning"])
             m.append(info["missed"])
+            own = info["own_score"]
             ret += int(rewards[env.possible_agents[0]])
         scores.append(env.score)
+        own_scores.append(own)
         returns.append(ret)
         burning.append(b)
         missed.append(m)
@@ -369,5 +371,5 @@ def evaluate(
             _progress(k + 1, len(seeds), start)
     label = name or getattr(policy, "__name__", None) or type(policy).__name__
     seconds = time.perf_counter() - start
-    report = json.loads(_firefront.episodes_report(label, seeds, scores, returns, burning, missed, seconds))
+    report = json.loads(_firefront.episodes_report(label, seeds, scores, returns, burning, missed, own_scores, seconds))
     return _evaluation(report, env.kind, len(env.possible_agents))

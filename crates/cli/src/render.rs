@@ -1,7 +1,11 @@
 //! `firefront render`: an animated GIF of one episode, like the paper's Figure 1: the picture
 //! of [`firefront_sim::picture`] (truth, team belief, UAVs, title bar, legend) every `--every`
-//! steps. `--fire-only` draws the fire alone, one frame per fire step from ignition on; with
-//! `--no-wind` the wind speed is 0 (the left picture of Fig. 1). Frames are deterministic.
+//! steps. Under restricted communication (SPEC §8) a magenta line joins every two UAVs whose
+//! direct link works this step (with relay, UAVs joined by a chain of lines reach each other),
+//! the title adds the own-map score, and `--map uav:K` shows UAV K's own map in the right panel
+//! instead of the team knowledge. `--fire-only` draws the fire alone, one frame per fire step
+//! from ignition on; with `--no-wind` the wind speed is 0 (the left picture of Fig. 1). Frames
+//! are deterministic.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -10,7 +14,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use firefront_sim::env::{Env, Observations};
-use firefront_sim::picture::{Canvas, Trails, draw_truth, episode_title, legend, palette};
+use firefront_sim::picture::{Canvas, MapView, Trails, draw_truth, episode_title, legend, palette};
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::timeline::{CellState, FireTimeline};
 
@@ -45,6 +49,21 @@ pub struct RenderArgs {
     /// Delay between frames in hundredths of a second.
     #[arg(long, default_value_t = 5)]
     pub delay: u16,
+    /// The map of the right panel: `team` (the team knowledge, every UAV's map merged) or
+    /// `uav:K` (UAV K's own map, counted from 0; under restricted communication).
+    #[arg(long, default_value = "team", value_parser = parse_map)]
+    pub map: MapView,
+}
+
+/// Parses `--map`: `team` or `uav:K`.
+fn parse_map(s: &str) -> Result<MapView, String> {
+    if s == "team" {
+        return Ok(MapView::Team);
+    }
+    s.strip_prefix("uav:")
+        .and_then(|k| k.parse().ok())
+        .map(MapView::Uav)
+        .ok_or_else(|| format!("expected `team` or `uav:K` with K a UAV index from 0, got `{s}`"))
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -52,6 +71,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario)?;
     if args.no_wind {
         cfg.fire.wind_speed = Some(0.0);
+    }
+    if let MapView::Uav(k) = args.map {
+        if k >= cfg.uav.agents {
+            bail!("--map uav:{k}: the team has UAVs 0..{}", cfg.uav.agents);
+        }
+        if cfg.comm.is_full() {
+            bail!(
+                "--map uav:{k}: with perfect communication every UAV holds the team's map; restrict it with --comm-range or --comm-loss (or [comm] in --env-config)"
+            );
+        }
     }
     let scale = args.scale as usize;
     let (h, w) = (cfg.fire.height, cfg.fire.width);
@@ -67,7 +96,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         ]
     };
     let mut canvas = if args.fire_only {
-        Canvas::new(h, w, 1, scale, &fire_title(fire_steps, h * w), &legend(true))
+        Canvas::new(h, w, 1, scale, &fire_title(fire_steps, h * w), &legend(true, false))
     } else {
         Canvas::for_episode(&cfg, args.seed, Some(&factory().name()), scale)
     };
@@ -111,8 +140,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let mut last_miss: Option<f64> = None;
         loop {
             if env.t() % every == 0 || env.is_over() {
-                let title = episode_title(&cfg, args.seed, Some(&policy.name()), env.t(), last_miss, env.score());
-                canvas.draw_episode(&env, &trails, &title);
+                let (score, own) = (env.score(), env.own_score());
+                let title = episode_title(&cfg, args.seed, Some(&policy.name()), env.t(), last_miss, score, own);
+                canvas.draw_episode(&env, &trails, &title, args.map);
                 emit(&mut enc, &canvas)?;
             }
             if env.is_over() {
@@ -126,7 +156,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             last_miss = Some(env.step(&actions)?.fire_miss);
             trails.push(env.poses());
         }
-        println!("score {:.4} (seed {}, policy {})", env.score(), args.seed, policy.name());
+        if env.is_restricted() {
+            println!(
+                "score {:.4}, own-map {:.4} (seed {}, policy {})",
+                env.score(),
+                env.own_score(),
+                args.seed,
+                policy.name()
+            );
+        } else {
+            println!("score {:.4} (seed {}, policy {})", env.score(), args.seed, policy.name());
+        }
     }
     drop(enc);
     println!("wrote {} ({frames} frames)", args.out.display());

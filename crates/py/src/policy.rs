@@ -97,10 +97,11 @@ impl RustPolicy {
                 vectors.shape()
             )));
         }
-        Ok(Observations {
-            images: images.as_array().iter().copied().collect(),
-            vectors: vectors.as_array().iter().copied().collect(),
-        })
+        Ok(Observations::of_env(
+            env,
+            images.as_array().iter().copied().collect(),
+            vectors.as_array().iter().copied().collect(),
+        ))
     }
 
     /// Runs `f` on the live policy, reset first at step 0 or in a new episode.
@@ -311,7 +312,8 @@ pub fn evaluate(
 }
 
 /// The report of episodes run from Python (a Python policy's): per episode its seed, score,
-/// team return and per-step `burning_t` and `missed_t`, in seed order; JSON as [`evaluate`].
+/// team return, per-step `burning_t` and `missed_t` and own-map score (SPEC §8; the score under
+/// perfect communication), in seed order; JSON as [`evaluate`].
 #[pyfunction]
 #[allow(clippy::too_many_arguments)] // one list per field of an episode
 pub fn episodes_report(
@@ -321,10 +323,11 @@ pub fn episodes_report(
     returns: Vec<u64>,
     burning: Vec<Vec<u32>>,
     missed: Vec<Vec<u32>>,
+    own_scores: Vec<f64>,
     seconds: f64,
 ) -> PyResult<String> {
     let k = seeds.len();
-    if k == 0 || [scores.len(), returns.len(), burning.len(), missed.len()].iter().any(|&l| l != k) {
+    if k == 0 || [scores.len(), returns.len(), burning.len(), missed.len(), own_scores.len()].iter().any(|&l| l != k) {
         return Err(value_error(
             "episodes_report needs one seed, score, return and step list per episode (at least one)",
         ));
@@ -340,6 +343,7 @@ pub fn episodes_report(
             team_return: returns[e],
             burning: burning[e].clone(),
             missed: missed[e].clone(),
+            own_score: own_scores[e],
         })
         .collect();
     Ok(report_json(&report(name, &results, len, seconds)))

@@ -32,6 +32,8 @@ pub const ORANGE: u8 = 28;
 pub const FRAME: u8 = 29;
 pub const TRAIL_COLOUR: u8 = 30;
 pub const BAR: u8 = 31;
+/// A working link under restricted communication (SPEC §8).
+pub const LINK: u8 = 32;
 
 /// The 256-entry-or-fewer RGB palette of the indexed pixels.
 pub fn palette() -> Vec<u8> {
@@ -44,7 +46,29 @@ pub fn palette() -> Vec<u8> {
         p.extend([(20 + k * 8) as u8, (170 - k * 12) as u8, (40 + k * 3) as u8]);
     }
     p.extend([220, 30, 20, 0, 0, 0, 255, 255, 255, 250, 220, 40, 255, 140, 0, 60, 60, 70, 120, 200, 255, 28, 28, 34]);
+    p.extend([230, 60, 230]);
     p
+}
+
+/// Which map the belief panel shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MapView {
+    /// The team knowledge (every UAV's map merged; the shared belief under perfect communication).
+    #[default]
+    Team,
+    /// One UAV's own map (restricted communication).
+    Uav(usize),
+}
+
+impl MapView {
+    /// The belief panel's caption.
+    pub fn caption(self, restricted: bool) -> String {
+        match self {
+            MapView::Team if restricted => "team knowledge".into(),
+            MapView::Team => "team belief".into(),
+            MapView::Uav(k) => format!("UAV {k}'s own map"),
+        }
+    }
 }
 
 /// Splits `text` at spaces into lines of at most `max_px` pixels at `zoom`.
@@ -246,11 +270,35 @@ pub fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecD
     }
 }
 
-/// The belief panel (1): cells believed burning, coverage age.
-pub fn draw_belief(c: &mut Canvas, env: &Env) {
+/// A line in both panels between every two UAVs whose link works this step (restricted
+/// communication only: with perfect communication every UAV reaches every other).
+pub fn draw_links(c: &mut Canvas, env: &Env) {
+    if !env.is_restricted() {
+        return;
+    }
+    let poses = env.poses();
+    for a in 0..poses.len() {
+        for b in (a + 1..poses.len()).filter(|&b| env.linked(a, b)) {
+            let (p, q) = (poses[a], poses[b]);
+            let steps = ((p.x - q.x).hypot(p.y - q.y) * c.scale as f64).ceil().max(1.0) as usize;
+            for panel in 0..2 {
+                for k in 0..=steps {
+                    let f = k as f64 / steps as f64;
+                    c.point(panel, p.x + f * (q.x - p.x), p.y + f * (q.y - p.y), LINK);
+                }
+            }
+        }
+    }
+}
+
+/// The belief panel (1): cells believed burning, coverage age, of the map `view` names.
+pub fn draw_belief(c: &mut Canvas, env: &Env, view: MapView) {
     let cfg = env.config();
     let (h, w) = (cfg.fire.height, cfg.fire.width);
-    let map = env.belief_map();
+    let map = match view {
+        MapView::Team => env.belief_map(),
+        MapView::Uav(k) => env.map_of(k),
+    };
     for i in 0..h {
         for j in 0..w {
             let k = i * w + j;
@@ -260,9 +308,12 @@ pub fn draw_belief(c: &mut Canvas, env: &Env) {
     }
 }
 
-/// The legend entries (`fire_only`: the truth panel's alone).
-pub fn legend(fire_only: bool) -> Vec<(u8, &'static str)> {
+/// The legend entries (`fire_only`: the truth panel's alone; `restricted`: with the links).
+pub fn legend(fire_only: bool, restricted: bool) -> Vec<(u8, &'static str)> {
     let mut v = vec![(GREENS + 6, "fuel (darker = more)"), (RED, "burning"), (BLACK, "burnt out")];
+    if !fire_only && restricted {
+        v.push((LINK, "working link"));
+    }
     if !fire_only {
         v.extend([
             (WHITE, "UAV, heading tick"),
@@ -301,8 +352,9 @@ impl Trails {
     }
 }
 
-/// The two title lines of an episode's picture at step `t`: the team, `policy` (if known) and
-/// the seed; the step, the last step's fire miss (`None` before the first step) and the score.
+/// The two title lines of an episode's picture at step `t`: the team, `policy` (if known), the
+/// seed and (restricted) the communication; the step, the last step's fire miss (`None` before
+/// the first step), the score and (restricted) the own-map score `own`.
 pub fn episode_title(
     cfg: &EnvConfig,
     seed: u64,
@@ -310,12 +362,22 @@ pub fn episode_title(
     t: usize,
     miss: Option<f64>,
     score: f64,
+    own: f64,
 ) -> [String; 2] {
     let policy = policy.map(|p| format!(", policy {p}")).unwrap_or_default();
     let miss = miss.map(|m| format!("{m:.5}")).unwrap_or_else(|| "-".into());
+    let comm = &cfg.comm;
+    let (comm_text, own) = if comm.is_full() {
+        (String::new(), String::new())
+    } else {
+        (
+            format!(", comm range {} loss {}{}", comm.range, comm.loss, if comm.relay { "" } else { " no relay" }),
+            format!(", own-map {own:.3}"),
+        )
+    };
     [
-        format!("{} {} UAV(s){policy}, seed {seed}", cfg.uav.agents, cfg.uav.kind),
-        format!("step {t}/{}, M_t {miss}, score so far {score:.3} (lower is better)", cfg.episode.length),
+        format!("{} {} UAV(s){policy}, seed {seed}{comm_text}", cfg.uav.agents, cfg.uav.kind),
+        format!("step {t}/{}, M_t {miss}, score so far {score:.3}{own} (lower is better)", cfg.episode.length),
     ]
 }
 
@@ -323,17 +385,19 @@ impl Canvas {
     /// A canvas for the episode `seed` of `cfg` (`policy` named in the title, if known),
     /// `scale` pixels per cell, laid out for the episode's longest title.
     pub fn for_episode(cfg: &EnvConfig, seed: u64, policy: Option<&str>, scale: usize) -> Self {
-        let sample = episode_title(cfg, seed, policy, cfg.episode.length, Some(0.0), 0.0);
-        Self::new(cfg.fire.height, cfg.fire.width, 2, scale, &sample, &legend(false))
+        let sample = episode_title(cfg, seed, policy, cfg.episode.length, Some(0.0), 0.0, 0.0);
+        Self::new(cfg.fire.height, cfg.fire.width, 2, scale, &sample, &legend(false, !cfg.comm.is_full()))
     }
 
-    /// Draws the picture of `env`'s current state: `title` ([`episode_title`]), both panels,
-    /// the UAVs and their `trails`.
-    pub fn draw_episode(&mut self, env: &Env, trails: &Trails, title: &[String]) {
+    /// Draws the picture of `env`'s current state: `title` ([`episode_title`]), the truth and
+    /// the map `view` names, the working links (restricted communication), the UAVs and their
+    /// `trails`.
+    pub fn draw_episode(&mut self, env: &Env, trails: &Trails, title: &[String], view: MapView) {
         let cfg = env.config();
-        self.decorate(title, &["truth", "team belief"]);
+        self.decorate(title, &["truth", &view.caption(env.is_restricted())]);
         draw_truth(self, cfg, env.cell_states(), env.timeline().initial_fuel());
-        draw_belief(self, env);
+        draw_belief(self, env, view);
+        draw_links(self, env);
         draw_uavs(self, cfg, env.poses(), trails.as_slice());
     }
 
@@ -374,7 +438,12 @@ mod tests {
                 trails.push(env.poses());
             }
             let mut c = Canvas::for_episode(&cfg, 5, None, 2);
-            c.draw_episode(&env, &trails, &episode_title(&cfg, 5, None, env.t(), None, env.score()));
+            c.draw_episode(
+                &env,
+                &trails,
+                &episode_title(&cfg, 5, None, env.t(), None, env.score(), 0.0),
+                MapView::Team,
+            );
             (c.w, c.h, c.rgb())
         };
         let (w, h, a) = draw(10);

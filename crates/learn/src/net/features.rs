@@ -24,7 +24,9 @@
 //! (the trained team size minus one), **nearest first**, zero-padded when the team is smaller.
 //! The paper orders them by UAV index, which for a network shared by every UAV carries no
 //! meaning; nearest first keeps the same numbers and lets one shared network serve any team
-//! size. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
+//! size. Under restricted communication (SPEC §8) a teammate the UAV does not reach is absent:
+//! its block is skipped, so the nearest reachable ones come first and the absent ones become
+//! the zero padding. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
 //! the team network's, which the curriculum ([`crate::train::curriculum`]) relies on.
 //!
 //! With [`Teammates::DeepSets`] (SPEC §9) the team part is instead **every** teammate's block, in
@@ -130,9 +132,19 @@ impl VectorInput {
     }
 
     /// Appends the network inputs of every UAV to `out`: `env_vectors` holds one environment
-    /// vector of `env_len` floats per UAV, `poses` their poses.
-    pub fn fill(&self, env_vectors: &[f32], env_len: usize, poses: &[Pose], out: &mut Vec<f32>) {
-        for (v, p) in env_vectors.chunks_exact(env_len).zip(poses) {
+    /// vector of `env_len` floats per UAV, `poses` their poses, and `reach` (as
+    /// `firefront_sim::Observations::reachable`) the presence flag of each teammate block of
+    /// each vector, `None` when all are present.
+    pub fn fill(
+        &self,
+        env_vectors: &[f32],
+        env_len: usize,
+        poses: &[Pose],
+        reach: Option<&[bool]>,
+        out: &mut Vec<f32>,
+    ) {
+        let blocks = (env_len - self.own_len) / OTHER_LEN;
+        for (a, (v, p)) in env_vectors.chunks_exact(env_len).zip(poses).enumerate() {
             out.extend_from_slice(&v[..self.own_len]);
             let heading = match self.kind {
                 UavKind::FixedWing => p.psi,
@@ -153,18 +165,24 @@ impl VectorInput {
                 let (s, c) = if d > 0.0 { wrap_angle(dy.atan2(dx) - heading).sin_cos() } else { (0.0, 1.0) };
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
+            let present = reach.map(|r| &r[a * blocks..(a + 1) * blocks]);
             match self.teammates {
-                Teammates::Nearest if self.others > 0 => self.fill_others(&v[self.own_len..], out),
+                Teammates::Nearest if self.others > 0 => self.fill_others(&v[self.own_len..], present, out),
                 Teammates::Nearest => {}
-                Teammates::DeepSets => self.fill_team(&v[self.own_len..], out),
+                Teammates::DeepSets => self.fill_team(&v[self.own_len..], present, out),
             }
         }
     }
 
-    /// Appends every block of `blocks` in the deep-sets layout.
-    fn fill_team(&self, blocks: &[f32], out: &mut Vec<f32>) {
+    /// Appends every block of `blocks` in the deep-sets layout; an absent one (not `present`)
+    /// as zeros, its presence flag 0.
+    fn fill_team(&self, blocks: &[f32], present: Option<&[bool]>, out: &mut Vec<f32>) {
         let d = self.height.max(self.width) as f32;
-        for b in blocks.chunks_exact(OTHER_LEN) {
+        for (k, b) in blocks.chunks_exact(OTHER_LEN).enumerate() {
+            if !present.is_none_or(|p| p[k]) {
+                out.extend(std::iter::repeat_n(0.0, team_block_len(self.kind)));
+                continue;
+            }
             match self.kind {
                 UavKind::FixedWing => {
                     let (sb, cb) = b[1].sin_cos();
@@ -181,15 +199,18 @@ impl VectorInput {
         }
     }
 
-    /// Appends the `others` nearest blocks of `blocks` (the other UAVs' part of one vector
-    /// observation), zero-padded; ties keep the index order.
-    fn fill_others(&self, blocks: &[f32], out: &mut Vec<f32>) {
+    /// Appends the `others` nearest present blocks of `blocks` (the other UAVs' part of one
+    /// vector observation; all present without `present`), zero-padded; ties keep the index order.
+    fn fill_others(&self, blocks: &[f32], present: Option<&[bool]>, out: &mut Vec<f32>) {
         // Which entry of a block is the distance d (SPEC §5).
         let d = match self.kind {
             UavKind::FixedWing => 0,
             UavKind::MultiCopter => 2,
         };
-        let mut order: Vec<&[f32]> = blocks.chunks_exact(OTHER_LEN).collect();
+        let mut order: Vec<&[f32]> = (blocks.chunks_exact(OTHER_LEN).enumerate())
+            .filter(|(k, _)| present.is_none_or(|p| p[*k]))
+            .map(|(_, b)| b)
+            .collect();
         order.sort_by(|a, b| a[d].total_cmp(&b[d]));
         for k in 0..self.others {
             match order.get(k) {
@@ -217,7 +238,7 @@ mod tests {
             Pose { x: 0.0, y: 100.0, psi: std::f64::consts::FRAC_PI_2, phi: 0.0 },
         ];
         let mut out = Vec::new();
-        input.fill(&env_vec, 9, &poses, &mut out);
+        input.fill(&env_vec, 9, &poses, None, &mut out);
         let want = [0.0, 0.0, -0.25, 1.0, 0.0, 9.0, -0.5, 0.5, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
@@ -226,7 +247,7 @@ mod tests {
         cfg.network.pose_input = false;
         let input = VectorInput::new(&cfg);
         out.clear();
-        input.fill(&env_vec, 9, &poses, &mut out);
+        input.fill(&env_vec, 9, &poses, None, &mut out);
         assert_eq!(out, vec![0.0, 9.0]);
     }
 
@@ -242,15 +263,15 @@ mod tests {
         let v = [0.5, 30.0, 0.1, 0.2, 0.3, 10.0, 1.1, 1.2, 1.3];
         let pose = [Pose::default()];
         let mut out = Vec::new();
-        input.fill(&v, 9, &pose, &mut out);
+        input.fill(&v, 9, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 10.0, 1.1, 1.2, 1.3, 30.0, 0.1, 0.2, 0.3]);
         // Deployed alone: zero-padded. With four others: the two nearest.
         out.clear();
-        input.fill(&[0.5], 1, &pose, &mut out);
+        input.fill(&[0.5], 1, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         out.clear();
         let v = [0.5, 9.0, 0.0, 0.0, 0.0, 7.0, 1.0, 1.0, 1.0, 8.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0];
-        input.fill(&v, 17, &pose, &mut out);
+        input.fill(&v, 17, &pose, None, &mut out);
         assert_eq!(out, vec![0.5, 3.0, 3.0, 3.0, 3.0, 7.0, 1.0, 1.0, 1.0]);
         // The multi-copter's distance is the third entry of a block.
         let mut cfg = crate::presets::cpu(UavKind::MultiCopter);
@@ -259,8 +280,21 @@ mod tests {
         cfg.network.pose_input = false;
         let input = VectorInput::new(&cfg);
         out.clear();
-        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0], 10, &pose, &mut out);
+        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0], 10, &pose, None, &mut out);
         assert_eq!(out, vec![1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
+        // An absent teammate (restricted communication) is skipped: the nearer one is absent
+        // here, so the farther one comes first and the zero padding follows.
+        out.clear();
+        input.fill(&[1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0], 10, &pose, Some(&[true, false]), &mut out);
+        assert_eq!(out, vec![1.0, 2.0, 5.0, 5.0, 9.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        out.clear();
+        let two = [Pose::default(), Pose::default()];
+        let v = [1.0, 2.0, 5.0, 5.0, 9.0, 1.0, -1.0, 0.0, 1.0, 2.0];
+        let vv: Vec<f32> = v.iter().chain(&v).copied().collect();
+        input.fill(&vv, 10, &two, Some(&[true, true, false, true]), &mut out);
+        assert_eq!(out[..10], [1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 5.0, 5.0, 9.0, 1.0]);
+        // The second UAV reaches only its second teammate (block [-1, 0, 1, 2]).
+        assert_eq!(out[10..], [1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -277,22 +311,27 @@ mod tests {
         let (h, q) = (std::f32::consts::PI, std::f32::consts::FRAC_PI_2);
         let v = [0.5, 30.0, h, 0.0, 0.1, 10.0, q, -q, 0.2];
         let mut out = Vec::new();
-        input.fill(&v, 9, &[Pose::default()], &mut out);
+        input.fill(&v, 9, &[Pose::default()], None, &mut out);
         let want = [0.5, 0.3, -1.0, 0.0, 1.0, 0.0, 0.1, 1.0, 0.1, 0.0, 1.0, 0.0, -1.0, 0.2, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-6, "{out:?}");
         }
+        // An unreachable teammate (restricted communication): zeros, presence 0.
+        out.clear();
+        input.fill(&v, 9, &[Pose::default()], Some(&[true, false]), &mut out);
+        assert_eq!(&out[8..], &[0.0; 7]);
+        assert_eq!(&out[..8], &want[..8]);
         // Alone: no block at all (the network pools over none).
         out.clear();
-        input.fill(&[0.5], 1, &[Pose::default()], &mut out);
+        input.fill(&[0.5], 1, &[Pose::default()], None, &mut out);
         assert_eq!(out, vec![0.5]);
         // The multi-copter's last action one-hot (none before the first step, −1).
         cfg.env.uav.kind = UavKind::MultiCopter;
         let input = VectorInput::new(&cfg);
         assert_eq!(input.team_block(), 8);
         out.clear();
-        input.fill(&[1.0, 2.0, 50.0, -25.0, 60.0, 2.0, 1.0, 1.0, 1.4, -1.0], 10, &[Pose::default()], &mut out);
+        input.fill(&[1.0, 2.0, 50.0, -25.0, 60.0, 2.0, 1.0, 1.0, 1.4, -1.0], 10, &[Pose::default()], None, &mut out);
         let want = [1.0, 2.0, 0.5, -0.25, 0.6, 0.0, 0.0, 1.0, 0.0, 1.0, 0.01, 0.01, 0.014, 0.0, 0.0, 0.0, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
@@ -316,7 +355,7 @@ mod tests {
             Pose { x: 50.0, y: 10.0, psi: -std::f64::consts::PI, phi: 0.0 },
         ];
         let mut out = Vec::new();
-        input.fill(&[0.5, 0.5, 0.5], 1, &poses, &mut out);
+        input.fill(&[0.5, 0.5, 0.5], 1, &poses, None, &mut out);
         let want = [0.5, 0.3, 1.0, 0.0, 0.5, 0.4, 0.0, 1.0, 0.5, 0.4, 0.0, -1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
@@ -328,7 +367,7 @@ mod tests {
         let input = VectorInput::new(&cfg);
         let poses = [Pose { x: 50.0, y: 10.0, psi: 2.0, phi: 0.0 }];
         out.clear();
-        input.fill(&[0.5, 0.1], 2, &poses, &mut out);
+        input.fill(&[0.5, 0.1], 2, &poses, None, &mut out);
         let want = [0.5, 0.1, 0.0, -0.4, 1.0, 0.0, 0.4, 0.0, 1.0];
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {

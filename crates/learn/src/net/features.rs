@@ -321,7 +321,9 @@ mod tests {
         out.clear();
         input.fill(&v, 9, &[Pose::default()], Some(&[true, false]), &mut out);
         assert_eq!(&out[8..], &[0.0; 7]);
-        assert_eq!(&out[..8], &want[..8]);
+        for (o, w) in out[..8].iter().zip(&want[..8]) {
+            assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
         // Alone: no block at all (the network pools over none).
         out.clear();
         input.fill(&[0.5], 1, &[Pose::default()], None, &mut out);

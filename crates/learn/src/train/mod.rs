@@ -45,7 +45,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use firefront_sim::evaluation::summarize;
+use firefront_sim::evaluation::{Summary, summarize};
 use firefront_sim::seeds::{TRAIN_SEEDS, VALIDATION_SEEDS};
 use firefront_sim::{Env, Observations};
 use tch::Device;
@@ -160,18 +160,16 @@ pub fn team_size(sizes: usize, seed: u64) -> usize {
     firefront_sim::seeds::stream(seed, TEAM_SIZE_STREAM).random_range(0..sizes)
 }
 
-/// The mean of validation summaries, field by field (one summary: itself).
-fn mean_summary<'a>(
-    all: impl Iterator<Item = &'a firefront_sim::evaluation::Summary> + Clone,
-) -> firefront_sim::evaluation::Summary {
-    let n = all.clone().count().max(1) as f64;
-    let mean = |f: fn(&firefront_sim::evaluation::Summary) -> f64| all.clone().map(f).sum::<f64>() / n;
-    let mut s = all.clone().next().cloned().expect("at least one validation size");
-    if n > 1.0 {
-        (s.all, s.best, s.intermediate, s.worst) =
-            (mean(|s| s.all), mean(|s| s.best), mean(|s| s.intermediate), mean(|s| s.worst));
+/// The mean of validation summaries, field by field (of one summary: itself, exactly).
+fn mean_summary(all: &[Summary]) -> Summary {
+    let n = all.len() as f64;
+    let mean = |f: fn(&Summary) -> f64| all.iter().map(f).sum::<f64>() / n;
+    Summary {
+        all: mean(|s| s.all),
+        best: mean(|s| s.best),
+        intermediate: mean(|s| s.intermediate),
+        worst: mean(|s| s.worst),
     }
-    s
 }
 
 /// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
@@ -361,7 +359,8 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
                 let scores = validate_by(&cfg, cfg.train.eval_episodes, n, |env, obs, a| learner.greedy(env, obs, a))?;
                 per_size.push((n, summarize(&scores)));
             }
-            let s = mean_summary(per_size.iter().map(|(_, s)| s));
+            let summaries: Vec<Summary> = per_size.iter().map(|(_, s)| *s).collect();
+            let s = mean_summary(&summaries);
             val_sizes = per_size.iter().map(|(n, s)| (*n, s.all)).collect();
             last_val = s.all;
             if best.is_none_or(|b| s.all < b) {
@@ -381,7 +380,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             val = Some(s);
         }
         let wall = wall_before + start.elapsed().as_secs_f64();
-        let v = |f: fn(&firefront_sim::evaluation::Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
+        let v = |f: fn(&Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
         writeln!(
             csv,
             "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{}",

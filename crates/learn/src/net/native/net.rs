@@ -316,11 +316,7 @@ impl Arch {
         let (fi, fv, ft) = (self.img_features(), self.vec_features(), self.team_features());
         let width = fi + fv + ft;
         if let Some(t) = &self.team {
-            let mut gt = Vec::with_capacity(rows * ft);
-            for row in g.chunks_exact(width).take(rows) {
-                gt.extend_from_slice(&row[fi + fv..]);
-            }
-            t.backward(params, &mut c.team, &gt, grads);
+            t.backward(params, &mut c.team, &g[..rows * width], width, fi + fv, grads);
         }
         let mut gv = Vec::with_capacity(rows * fv);
         for row in g.chunks_exact(width).take(rows) {

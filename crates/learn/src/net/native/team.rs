@@ -76,9 +76,18 @@ impl TeamEncoder {
         }
     }
 
-    /// The embedding's parameter gradients (into `grads`) from the pooled features' gradient
-    /// `dpooled` (`[rows, 2 E]`) after a forward pass.
-    pub fn backward(&self, params: &[f32], c: &mut TeamCache, dpooled: &[f32], grads: &mut [f32]) {
+    /// The embedding's parameter gradients (into `grads`) from the pooled features' gradient,
+    /// read in place: the `2 E` columns from `at` of each `width`-float row of `g` (the head's
+    /// input gradient), after a forward pass.
+    pub fn backward(
+        &self,
+        params: &[f32],
+        c: &mut TeamCache,
+        g_rows: &[f32],
+        width: usize,
+        at: usize,
+        grads: &mut [f32],
+    ) {
         let (rows, m, e) = (c.rows, c.m, self.embed());
         if m == 0 {
             for d in &self.layers {
@@ -91,7 +100,7 @@ impl TeamEncoder {
         g.clear();
         g.resize(rows * m * e, 0.0);
         for r in 0..rows {
-            let (dmean, dmax) = dpooled[r * 2 * e..(r + 1) * 2 * e].split_at(e);
+            let (dmean, dmax) = g_rows[r * width + at..r * width + at + 2 * e].split_at(e);
             for j in 0..m {
                 let p = c.mask[r * m + j];
                 let gj = &mut g[(r * m + j) * e..(r * m + j + 1) * e];

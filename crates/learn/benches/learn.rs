@@ -5,7 +5,8 @@
 //! `cargo bench -p firefront-learn` runs the CPU preset; `FIREFRONT_BENCH_PAPER=1` adds the
 //! paper preset (about 1–2 s per gradient step on this class of CPU). Threads: libtorch uses
 //! `FIREFRONT_BENCH_THREADS` (default 1). The replay memories' bytes per (team) transition are
-//! printed. The replays' render cache is off: a memory of a few fixed episodes sampled over and
+//! printed, also under restricted communication (SPEC §8), whose memory keeps the per-UAV
+//! maps' link history and keyframes. The replays' render cache is off: a memory of a few fixed episodes sampled over and
 //! over would always copy (`scripts/bench-step.sh` times training, where it does not).
 //!
 //! Last, side by side in the same run: the CPU preset's native gradient step (batch 64, one
@@ -22,7 +23,7 @@ use firefront_learn::dqn::Learner;
 use firefront_learn::policy::greedy_actions;
 use firefront_learn::presets;
 use firefront_learn::replay::Batch;
-use firefront_sim::{Env, Observations, UavKind};
+use firefront_sim::{CommConfig, Env, Observations, UavKind};
 use tch::Device;
 
 fn presets_to_run() -> Vec<(&'static str, TrainConfig)> {
@@ -139,6 +140,28 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| native.train_step().unwrap())
             });
         }
+    }
+    // Restricted communication (SPEC §8, range 20 cells, loss 0.1): the memory also keeps the
+    // link history and each UAV's keyframes, and sampling rebuilds every UAV's own map.
+    for comm in [CommConfig::default(), CommConfig { range: 20.0, loss: 0.1, relay: true }] {
+        let mut cfg = cpu_config();
+        (cfg.method, cfg.env.uav.agents, cfg.train.eval_agents) = (Method::Vdn, 3, 3);
+        cfg.dqn.backend = Backend::Native;
+        cfg.env.comm = comm;
+        if cfg.validate().is_err() {
+            continue;
+        }
+        let name = if cfg.env.comm.is_full() { "full_comm" } else { "comm_range20_loss01" };
+        let mut learner = filled(&cfg, 2);
+        let full = firefront_learn::replay::ReplayMemory::new(&cfg.env, cfg.replay.capacity, cfg.replay.keyframe_every);
+        eprintln!("[team3 vdn {name}] replay: {:.0} bytes per team transition", full.bytes_per_transition());
+        drop(full);
+        let (bsz, n_step, gamma) = (cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma);
+        let (mut batch, mut rng) = (Batch::default(), learner.units[0].rng.clone());
+        g.bench_function(format!("vdn_{name}_replay_sample_{bsz}"), |b| {
+            b.iter(|| learner.units[0].replays[0].sample(bsz, n_step, gamma, &mut rng, &mut batch))
+        });
+        g.bench_function(format!("vdn_{name}_gradient_step_{bsz}_native"), |b| b.iter(|| learner.train_step().unwrap()));
     }
     g.finish();
     side_by_side();

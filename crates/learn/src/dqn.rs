@@ -136,27 +136,10 @@ pub struct Learner {
     pub credit: f64,
 }
 
-/// Refuses a config this learner cannot train yet: restricted communication (SPEC §8, `env.comm`),
-/// whose observations come from per-UAV maps that the replay memory, which rebuilds every
-/// observation from the one shared belief, does not hold.
-pub fn check_trainable(cfg: &TrainConfig) -> Result<()> {
-    if cfg.env.comm.is_full() {
-        return Ok(());
-    }
-    Err(crate::error::LearnError::config(
-        "env.comm",
-        "training under restricted communication is not supported yet: the replay memory rebuilds every \
-         observation from the team's one shared belief, not from each UAV's own map; train with perfect \
-         communication (no [env.comm] section) and evaluate under restriction with `firefront eval --comm-range`",
-    ))
-}
-
 impl Learner {
     /// A fresh learner for a validated `cfg`, its networks on the backend that `dqn.backend`
-    /// gives for `device`, initialised from the run seed. Fails on a config it cannot train
-    /// ([`check_trainable`]).
+    /// gives for `device`, initialised from the run seed.
     pub fn new(cfg: &TrainConfig, device: Device) -> Result<Self> {
-        check_trainable(cfg)?;
         let env = &cfg.env;
         let parts = cfg.method.parts();
         let nets = backend::build(cfg, device)?;
@@ -325,12 +308,12 @@ impl Learner {
             let vl = replay.observation_shape().vector_len;
             let il = replay.observation_shape().image_len();
             let sl = replay.state_len();
+            // Under restricted communication only the teammates each UAV reached are present.
             u.vectors.clear();
-            // Every teammate block is present: the replay holds perfect-communication
-            // transitions only (check_trainable).
-            self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], None, &mut u.vectors);
+            self.input.fill(&b.vectors[..rows * vl], vl, &b.poses[..rows], present(&b.reach), &mut u.vectors);
             u.next_vectors.clear();
-            self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], None, &mut u.next_vectors);
+            let next = present(&b.next_reach);
+            self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], next, &mut u.next_vectors);
             u.actions.clear();
             output_actions(joint, &b.actions, bs, n, n_actions, &mut u.actions);
             let batch = StepBatch {
@@ -384,4 +367,10 @@ impl Learner {
         crate::backend::torch::load_network(&net, if target { &s.target } else { &s.online }).expect("its own network");
         net
     }
+}
+
+/// A batch's teammate flags as [`VectorInput::fill`] takes them: `None` (every block present)
+/// when the batch has none (perfect communication).
+fn present(flags: &[bool]) -> Option<&[bool]> {
+    (!flags.is_empty()).then_some(flags)
 }

@@ -96,6 +96,24 @@ fn resumed_vdn_run_continues_exactly_like_an_uninterrupted_one() {
 }
 
 #[test]
+fn a_run_under_restricted_communication_trains_and_resumes_exactly() {
+    // SPEC §8: the replay rebuilds each UAV's own map and its reachable teammates; QMIX's
+    // global state stays the team knowledge. Deep-sets, so absent teammates matter.
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = tiny_team(UavKind::MultiCopter, Method::Qmix, 3);
+    cfg.env.comm = firefront_sim::CommConfig { range: 15.0, loss: 0.2, relay: false };
+    cfg.network.teammates = firefront_learn::config::Teammates::DeepSets;
+    cfg.network.team_layers = vec![4];
+    cfg.mixer.per_agent = true;
+    cfg.validate().unwrap();
+    let part = assert_resume_exact(&cfg, dir.path());
+    let saved: firefront_learn::config::TrainConfig =
+        firefront_learn::config::TrainConfig::load(&part.join("config.toml")).unwrap();
+    assert_eq!(saved.env.comm, cfg.env.comm, "the run's config keeps its restriction");
+}
+
+#[test]
 fn checkpoints_of_qmix_and_indi_round_trip() {
     let _g = lock();
     for method in [Method::Qmix, Method::Indi] {

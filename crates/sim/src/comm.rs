@@ -92,32 +92,7 @@ impl Comm {
     /// reach each other.
     pub fn exchange(&mut self, poses: &[Pose]) {
         self.draw_links(poses);
-        let n = self.maps.len();
-        // Every merge reads the maps as they were after the measurements; they are replaced
-        // only once all merges are done.
-        let mut changed = vec![false; n];
-        for (a, changed) in changed.iter_mut().enumerate() {
-            let row = &self.reach[a * n..(a + 1) * n];
-            if row.iter().filter(|&&r| r).count() < 2 {
-                continue;
-            }
-            // With relay the UAVs of a component merge the same maps: the first one's result serves all.
-            let first = row.iter().position(|&r| r).expect("a UAV reaches itself");
-            if self.relay && first < a {
-                let (done, rest) = self.merged.split_at_mut(a);
-                rest[0].clone_from(&done[first]);
-            } else {
-                let out = &mut self.merged[a];
-                out.clone_from(&self.maps[a]);
-                for (b, _) in row.iter().enumerate().filter(|&(b, &r)| r && b != a) {
-                    out.merge_in(&self.maps[b]);
-                }
-            }
-            *changed = true;
-        }
-        for (a, _) in changed.iter().enumerate().filter(|(_, c)| **c) {
-            std::mem::swap(&mut self.maps[a], &mut self.merged[a]);
-        }
+        merge_reached(&mut self.maps, &mut self.merged, &self.reach);
     }
 
     fn draw_links(&mut self, poses: &[Pose]) {
@@ -185,6 +160,12 @@ impl Comm {
         self.reach[a * self.maps.len() + b]
     }
 
+    /// Whom each UAV reaches this step: `agents × agents` flags, row `a` UAV `a`'s, true on the
+    /// diagonal (what [`merge_reached`] merges over).
+    pub fn reach(&self) -> &[bool] {
+        &self.reach
+    }
+
     /// Per UAV, in order, one flag per teammate block of its vector observation (the other UAVs
     /// in index order): whether it reaches that teammate. `agents × (agents − 1)` flags.
     pub fn reachable(&self) -> &[bool] {
@@ -195,5 +176,40 @@ impl Comm {
     /// own maps.
     pub fn missed(&self, state: &[u8]) -> u64 {
         self.maps.iter().map(|m| m.missed(state) as u64).sum()
+    }
+}
+
+/// The merge step of SPEC §8: each of the `n` maps becomes the merge (most recent measurement
+/// wins) of the maps, as they are on entry, of the UAVs its row of `reach` (`n × n`, true on
+/// the diagonal) flags. `merged` is scratch of `n` maps of the same size. The environment's
+/// [`Comm::exchange`] and the replay memory's rebuild of per-UAV maps both merge through here.
+pub fn merge_reached(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[bool]) {
+    let n = maps.len();
+    debug_assert!(merged.len() == n && reach.len() == n * n);
+    // Every merge reads the maps as they were on entry; they are replaced only once all
+    // merges are done.
+    let mut changed = vec![false; n];
+    for (a, changed) in changed.iter_mut().enumerate() {
+        let row = &reach[a * n..(a + 1) * n];
+        if row.iter().filter(|&&r| r).count() < 2 {
+            continue;
+        }
+        // UAVs that reach the same set merge the same maps (with relay, a component): the first
+        // one's result serves all.
+        let first = row.iter().position(|&r| r).expect("a UAV reaches itself");
+        if first < a && reach[first * n..(first + 1) * n] == *row {
+            let (done, rest) = merged.split_at_mut(a);
+            rest[0].clone_from(&done[first]);
+        } else {
+            let out = &mut merged[a];
+            out.clone_from(&maps[a]);
+            for (b, _) in row.iter().enumerate().filter(|&(b, &r)| r && b != a) {
+                out.merge_in(&maps[b]);
+            }
+        }
+        *changed = true;
+    }
+    for (a, _) in changed.iter().enumerate().filter(|(_, c)| **c) {
+        std::mem::swap(&mut maps[a], &mut merged[a]);
     }
 }

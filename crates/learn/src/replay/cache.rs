@@ -42,7 +42,7 @@ impl ReplayMemory {
         self.rendered().len() * self.shape.image_len() + self.state_len()
     }
 
-    /// Writes logical frame `f`'s observations and global state into the slices: copied from
+    /// Writes logical frame `f`'s observations (and teammate flags) and global state into the slices: copied from
     /// the cache when it holds them, else rebuilt (walking on from frame `from` of the same
     /// episode when the scratch buffers hold it), rendered and kept in the cache.
     pub(super) fn frame_into(
@@ -51,6 +51,7 @@ impl ReplayMemory {
         from: Option<u64>,
         images: &mut [f32],
         vectors: &mut [f32],
+        reach: &mut [bool],
         state: &mut [f32],
     ) {
         let slot = (f % self.cap as u64) as usize;
@@ -59,7 +60,7 @@ impl ReplayMemory {
             let entry = &self.cache[slot * el..(slot + 1) * el];
             images.copy_from_slice(&entry[..il]);
             state.copy_from_slice(&entry[il..]);
-            self.write_vectors(f, vectors);
+            self.write_vectors(f, vectors, reach);
             return;
         }
         match from {
@@ -71,7 +72,7 @@ impl ReplayMemory {
             }
             _ => self.rebuild(f),
         }
-        self.render(f, images, vectors, Some(state));
+        self.render(f, images, vectors, reach, Some(state));
         if self.caches() {
             let entry = &mut self.cache[slot * el..(slot + 1) * el];
             entry[..il].copy_from_slice(images);

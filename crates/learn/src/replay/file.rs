@@ -1,6 +1,7 @@
 //! The on-disk format of a replay memory (a checkpoint's `replay.bin`): a magic, the layout and
 //! the counters, then the rings of `store.rs` as little-endian arrays. The scratch maps and the
-//! render cache are not saved: they are rebuilt from the rings. Checkpoints already written must
+//! render cache are not saved: they are rebuilt from the rings. Under restricted communication a
+//! tagged section with the per-UAV rings (`own.rs`) follows. Checkpoints already written must
 //! keep loading, so the order and widths here change only with a new magic (now `FFRPLY01`).
 
 use std::io::{Read, Write};
@@ -12,6 +13,8 @@ use super::store::ReplayMemory;
 use crate::error::{LearnError, Result};
 
 const MAGIC: &[u8; 8] = b"FFRPLY01";
+/// Starts the per-UAV section (`own.rs`) that follows the rings under restricted communication.
+const OWN: &[u8; 8] = b"FFOWN001";
 
 impl ReplayMemory {
     /// Writes the whole memory to `path` (part of a checkpoint, so that a resumed run samples
@@ -54,6 +57,12 @@ impl ReplayMemory {
         put(&buf)?;
         put(&self.kf_belief)?;
         put(&self.kf_age)?;
+        if let Some(own) = &self.own {
+            put(OWN)?;
+            put(&own.reach)?;
+            put(&own.kf_belief)?;
+            put(&own.kf_age)?;
+        }
         w.flush().map_err(LearnError::io(path))?;
         w.into_inner()
             .map_err(|e| LearnError::Io { path: path.into(), source: e.into_error() })?
@@ -106,6 +115,16 @@ impl ReplayMemory {
         let kf_frame = get(self.kf_cap * 8)?;
         let kf_belief = get(self.kf_belief.len())?;
         let kf_age = get(self.kf_age.len())?;
+        let own = match &self.own {
+            Some(o) => {
+                // A file of a memory under perfect communication ends here.
+                if get(8).ok().as_deref() != Some(OWN.as_slice()) {
+                    return Err(corrupt("replay file holds no per-UAV maps, which restricted communication needs".into()));
+                }
+                Some((get(o.reach.len())?, get(o.kf_belief.len())?, get(o.kf_age.len())?))
+            }
+            None => None,
+        };
         let mut extra = [0u8; 1];
         if get_more(&mut r, &mut extra) {
             return Err(corrupt("replay file has trailing bytes".into()));
@@ -122,6 +141,9 @@ impl ReplayMemory {
         self.kf_frame = kf_frame.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
         self.kf_belief = kf_belief;
         self.kf_age = kf_age;
+        if let (Some(o), Some((reach, kf_belief, kf_age))) = (self.own.as_mut(), own) {
+            (o.reach, o.kf_belief, o.kf_age) = (reach, kf_belief, kf_age);
+        }
         self.total = total;
         self.kf_total = kf_total;
         self.scratch_frame = None;

@@ -36,6 +36,10 @@
 //! ([`ReplayMemory::with_state`], [`crate::method::state`]) of both ends of each sampled transition,
 //! from the same rebuilt belief and ages.
 //!
+//! Under restricted communication (SPEC §8) each UAV observes its own map: the memory also stores
+//! who reached whom at every frame and each UAV's map at every keyframe, rebuilds the own maps
+//! with the environment's merge, and renders each UAV's observation from its own (`own.rs`).
+//!
 //! Where memory allows ([`ReplayMemory::with_cache`], [`crate::config::ReplayConfig::cache_mib`])
 //! a frame's render (its images, and its global state) is kept the first time the frame is
 //! sampled, so that later samplings of it copy instead of rebuilding and rendering: the same
@@ -45,6 +49,7 @@
 //! |---|---|
 //! | `store.rs` | the [`ReplayMemory`]: its rings of frames and keyframes, written step by step, and which transitions can be sampled |
 //! | `rebuild.rs` | keyframe and measurements since → a frame's belief and coverage |
+//! | `own.rs` | restricted communication: the link history and per-UAV keyframes, the own maps rebuilt |
 //! | `render.rs` | what a frame renders (the team, a view, the global state), and the rendering |
 //! | `cache.rs` | the render cache, and a frame taken from it or rebuilt and rendered |
 //! | `sample.rs` | n-step sampling into a [`Batch`] |
@@ -57,6 +62,7 @@
 
 mod cache;
 mod file;
+mod own;
 mod rebuild;
 mod render;
 mod sample;

@@ -1,7 +1,7 @@
 //! Keyframes and deltas → a frame's maps: the belief and coverage of a stored frame, rebuilt in
 //! the scratch buffers from its keyframe by replaying the measurements of the frames in between,
-//! as [`firefront_sim::belief::BeliefMap`] evolved them (`render.rs` then draws the observations
-//! from the rebuilt maps).
+//! as [`firefront_sim::belief::BeliefMap`] evolved them, and under restricted communication each
+//! UAV's own map with them (`own.rs`); `render.rs` then draws the observations from the rebuilt maps.
 
 use firefront_sim::belief::MAX_AGE;
 use firefront_sim::sensing::for_each_span;
@@ -30,6 +30,7 @@ impl ReplayMemory {
         for (seen, &a) in self.scratch.seen.iter_mut().zip(ages) {
             *seen = if a as u32 >= MAX_AGE { NEVER } else { tk - 1 - a as i32 };
         }
+        self.load_own(k, tk);
         for f in kf + 1..=l {
             self.apply_delta(f);
         }
@@ -56,5 +57,6 @@ impl ReplayMemory {
                 }
             });
         }
+        self.apply_own(slot, now);
     }
 }

@@ -1,6 +1,7 @@
 //! What a frame renders, and the rendering: every UAV's observation or, with a view, one UAV's
 //! (an INDI learner's), and the global state (QMIX's), drawn from the maps that `rebuild.rs`
-//! left in the scratch buffers the way the environment draws them, so bit for bit the same.
+//! left in the scratch buffers the way the environment draws them, so bit for bit the same;
+//! under restricted communication each UAV's image from its own map (`own.rs`).
 
 use firefront_sim::belief::SeenCells;
 use firefront_sim::observation::write_vector;
@@ -42,31 +43,62 @@ impl ReplayMemory {
         self.state.map_or(0, |s| s.len())
     }
 
-    /// Writes the vector observation of every rendered UAV of logical frame `l`.
-    pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32]) {
-        let (vl, rendered) = (self.shape.vector_len, self.rendered());
+    /// Flags per sampled UAV in [`super::Batch::reach`]: `agents − 1` under restricted
+    /// communication, else 0 (every teammate block present).
+    pub fn reach_len(&self) -> usize {
+        if self.own.is_some() { self.agents - 1 } else { 0 }
+    }
+
+    /// Writes the vector observation of every rendered UAV of logical frame `l`, and under
+    /// restricted communication the flags of the teammates each reached into `reach`
+    /// ([`Self::reach_len`] per UAV), their blocks zeroed as the environment zeroes them.
+    pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
+        let (vl, rl, rendered) = (self.shape.vector_len, self.reach_len(), self.rendered());
         let slot = (l % self.cap as u64) as usize;
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let last = &mut self.scratch.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
-        for (k, a) in rendered.enumerate() {
+        for (k, a) in rendered.clone().enumerate() {
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
+        }
+        if rl > 0 {
+            for (k, a) in rendered.enumerate() {
+                self.own_flags(slot, a, &mut vectors[k * vl..(k + 1) * vl], &mut reach[k * rl..(k + 1) * rl]);
+            }
         }
     }
 
-    /// Renders the observation of every rendered UAV of logical frame `l` (whose belief is in
-    /// the scratch buffers) into `images` and `vectors`, and its global state into `state`.
-    pub(super) fn render(&mut self, l: u64, images: &mut [f32], vectors: &mut [f32], state: Option<&mut [f32]>) {
-        self.write_vectors(l, vectors);
+    /// Renders the observation of every rendered UAV of logical frame `l` (whose maps are in
+    /// the scratch buffers) into `images`, `vectors` and `reach`, and its global state into `state`.
+    pub(super) fn render(
+        &mut self,
+        l: u64,
+        images: &mut [f32],
+        vectors: &mut [f32],
+        reach: &mut [bool],
+        state: Option<&mut [f32]>,
+    ) {
+        self.write_vectors(l, vectors, reach);
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
         let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let il = self.shape.image_len();
-        self.renderer.prepare_from(&cells);
-        for (k, a) in self.rendered().enumerate() {
-            self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+        match &self.own {
+            // Each UAV's image from its own map (SPEC §8).
+            Some(own) => {
+                for (k, a) in self.rendered().enumerate() {
+                    self.renderer.prepare(own.map(a));
+                    self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+                }
+            }
+            None => {
+                self.renderer.prepare_from(&cells);
+                for (k, a) in self.rendered().enumerate() {
+                    self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+                }
+            }
         }
         if let (Some(shape), Some(out)) = (self.state, state) {
             for (c, age) in self.scratch.age.iter_mut().enumerate() {
@@ -91,7 +123,8 @@ impl ReplayMemory {
             return false;
         }
         self.rebuild(l);
-        self.render(l, images, vectors, None);
+        let mut reach = vec![false; self.sampled_agents() * self.reach_len()];
+        self.render(l, images, vectors, &mut reach, None);
         true
     }
 }

@@ -22,6 +22,12 @@ pub struct Batch {
     pub next_images: Vec<f32>,
     /// Next-state vectors.
     pub next_vectors: Vec<f32>,
+    /// Under restricted communication, per UAV of the state the presence flag of each teammate
+    /// block of its vector (as `firefront_sim::Observations::reachable`), `[size, agents,
+    /// team − 1]`; empty with perfect communication (every block present).
+    pub reach: Vec<bool>,
+    /// The flags of the next state.
+    pub next_reach: Vec<bool>,
     /// UAV poses of the state, `[size, agents]`.
     pub poses: Vec<Pose>,
     /// UAV poses of the next state.
@@ -76,7 +82,9 @@ impl ReplayMemory {
         }
         let (il, vl, n) = (self.shape.image_len(), self.shape.vector_len, self.sampled_agents());
         let (team, first) = (self.agents, self.rendered().start);
-        let sl = self.state_len();
+        let (sl, rl) = (self.state_len(), self.reach_len());
+        batch.reach.resize(size * n * rl, false);
+        batch.next_reach.resize(size * n * rl, false);
         batch.states.resize(size * sl, 0.0);
         batch.next_states.resize(size * sl, 0.0);
         batch.size = size;
@@ -98,6 +106,8 @@ impl ReplayMemory {
         let mut next_vectors = std::mem::take(&mut batch.next_vectors);
         let mut states = std::mem::take(&mut batch.states);
         let mut next_states = std::mem::take(&mut batch.next_states);
+        let mut reach = std::mem::take(&mut batch.reach);
+        let mut next_reach = std::mem::take(&mut batch.next_reach);
         for b in 0..size {
             let l = loop {
                 let l = rng.random_range(lo..self.total);
@@ -118,8 +128,11 @@ impl ReplayMemory {
                 k += 1;
             }
             let (img, vec, st) = (b * n * il..(b + 1) * n * il, b * n * vl..(b + 1) * n * vl, b * sl..(b + 1) * sl);
-            self.frame_into(l, None, &mut images[img.clone()], &mut vectors[vec.clone()], &mut states[st.clone()]);
-            self.frame_into(l + k, Some(l), &mut next_images[img], &mut next_vectors[vec], &mut next_states[st]);
+            let re = b * n * rl..(b + 1) * n * rl;
+            let (i, v, r, s) = (&mut images[img.clone()], &mut vectors[vec.clone()], &mut reach[re.clone()], &mut states[st.clone()]);
+            self.frame_into(l, None, i, v, r, s);
+            let (i, v, r, s) = (&mut next_images[img], &mut next_vectors[vec], &mut next_reach[re], &mut next_states[st]);
+            self.frame_into(l + k, Some(l), i, v, r, s);
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
@@ -136,6 +149,8 @@ impl ReplayMemory {
         batch.next_vectors = next_vectors;
         batch.states = states;
         batch.next_states = next_states;
+        batch.reach = reach;
+        batch.next_reach = next_reach;
         true
     }
 }

@@ -9,6 +9,7 @@ use firefront_sim::observation::Renderer;
 use firefront_sim::sensing::for_each_span;
 use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 
+use super::own::Own;
 use crate::method::state::StateShape;
 
 /// `seen` of a cell never measured: far enough in the past that its age saturates.
@@ -65,6 +66,8 @@ pub struct ReplayMemory {
     pub(super) cache: Vec<f32>,
     /// The logical frame whose render each slot of `cache` holds (`u64::MAX`: none).
     pub(super) cache_frame: Vec<u64>,
+    /// Under restricted communication, the per-UAV maps' link history and keyframes (`own.rs`).
+    pub(super) own: Option<Own>,
 }
 
 /// Upper bound of the cells a disk of radius `r` covers on the grid.
@@ -124,6 +127,7 @@ impl ReplayMemory {
             cache_budget: 0,
             cache: Vec::new(),
             cache_frame: Vec::new(),
+            own: (!env_cfg.comm.is_full()).then(|| Own::new(agents, cells, capacity, kf_cap)),
         }
     }
 
@@ -165,6 +169,7 @@ impl ReplayMemory {
             + self.kf_frame.len() * 8
             + self.kf_belief.len()
             + self.kf_age.len()
+            + self.own.as_ref().map_or(0, Own::bytes)
     }
 
     /// [`Self::bytes`] per stored transition.
@@ -200,8 +205,10 @@ impl ReplayMemory {
         let t = env.t();
         let map = env.belief_map();
         let belief = map.belief();
+        let mut keyframe = None;
         if t.is_multiple_of(self.key_every) {
             let k = (self.kf_total % self.kf_cap as u64) as usize;
+            keyframe = Some(k);
             self.kf_frame[k] = self.total;
             let bits = &mut self.kf_belief[k * self.belief_bytes..(k + 1) * self.belief_bytes];
             bits.fill(0);
@@ -233,6 +240,7 @@ impl ReplayMemory {
             });
             debug_assert!(n <= self.meas_bytes * 8);
         }
+        self.write_own(env, slot, keyframe);
         self.total += 1;
     }
 

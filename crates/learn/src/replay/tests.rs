@@ -22,7 +22,9 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
     let shape = env.observation_shape();
     let n = env.agents();
     let mut obs = Observations::new(shape, n);
-    let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>)> = Vec::new();
+    // Frame, images, vectors, teammate flags (empty with perfect communication).
+    let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>, Vec<bool>)> = Vec::new();
+    let flags = |obs: &Observations| obs.reachable().map(<[bool]>::to_vec).unwrap_or_default();
     // Reward of the transition leaving each frame; None for an episode's last frame.
     let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -31,7 +33,7 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
         env.reset(100 + ep as u64);
         mem.push_reset(&env);
         env.observe(&mut obs).unwrap();
-        rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+        rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         while !env.is_over() {
             for a in actions.iter_mut() {
                 *a = rng.random_range(0..env.n_actions());
@@ -40,14 +42,14 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
             rewards.push((mem.total_frames() - 1, Some(info.reward as f32)));
             mem.push_step(&env, &actions, info.reward as f32);
             env.observe(&mut obs).unwrap();
-            rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone()));
+            rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         }
         rewards.push((mem.total_frames() - 1, None));
     }
     let mut img = vec![0.0; n * shape.image_len()];
     let mut vec = vec![0.0; n * shape.vector_len];
     let mut checked = 0;
-    for (l, want_img, want_vec) in &rendered {
+    for (l, want_img, want_vec, _) in &rendered {
         if mem.observation(*l, &mut img, &mut vec) {
             assert_eq!(&img, want_img, "image of frame {l}");
             assert_eq!(&vec, want_vec, "vector of frame {l}");
@@ -83,6 +85,10 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
             assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
             assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
             assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
+            let rl = mem.reach_len();
+            assert_eq!(rl * n, s.3.len(), "flags per transition");
+            assert_eq!(&batch.reach[b * n * rl..(b + 1) * n * rl], &s.3[..], "teammate flags of frame {l}");
+            assert_eq!(&batch.next_reach[b * n * rl..(b + 1) * n * rl], &s2.3[..]);
             assert_eq!(batch.terminal[b], 0.0);
         }
     }
@@ -97,6 +103,78 @@ fn round_trip_fixed_wing_paper_observation() {
 fn round_trip_multi_copter_team_multiscale_wrapping() {
     // Capacity smaller than an episode: the ring wraps and frames lose their keyframe.
     round_trip(cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 16, scales: vec![1, 4] }), 700, 7, 3);
+}
+
+/// `c` under restricted communication: links of `range` cells, lost with probability `loss`.
+fn restricted(mut c: EnvConfig, range: f64, loss: f64, relay: bool) -> EnvConfig {
+    c.comm = firefront_sim::CommConfig { range, loss, relay };
+    c
+}
+
+#[test]
+fn round_trip_restricted_own_maps() {
+    // Each UAV's image from its own map and only the teammates it reaches (SPEC §8): the
+    // sampled transitions render the environment's N own-map observations, bit for bit, with
+    // relay and without, across keyframes and a wrapped ring.
+    let obs = || ObservationConfig { size: 16, scales: vec![1, 4] };
+    round_trip(restricted(cfg(UavKind::MultiCopter, 3, obs()), 20.0, 0.2, true), 900, 8, 3);
+    round_trip(restricted(cfg(UavKind::FixedWing, 4, obs()), 30.0, 0.3, false), 500, 16, 2);
+}
+
+#[test]
+fn restricted_maps_differ_from_the_team_map() {
+    // The restricted test above checks something: the UAVs' own-map images are not the team map's.
+    let c = restricted(cfg(UavKind::MultiCopter, 3, ObservationConfig { size: 16, scales: vec![4] }), 10.0, 0.0, true);
+    let mut full = c.clone();
+    full.comm = firefront_sim::CommConfig::default();
+    let (mut env, mut team) = (Env::new(c.clone()).unwrap(), Env::new(full).unwrap());
+    let (mut o, mut p) = (Observations::new(env.observation_shape(), 3), Observations::new(team.observation_shape(), 3));
+    env.reset(7);
+    team.reset(7);
+    let mut differ = 0;
+    for k in 0..80usize {
+        let a = [k % 4, (k / 2) % 4, (k / 7) % 4];
+        env.step(&a).unwrap();
+        team.step(&a).unwrap();
+        env.observe(&mut o).unwrap();
+        team.observe(&mut p).unwrap();
+        differ += (o.images != p.images) as usize;
+    }
+    assert!(differ > 10, "own maps differed from the team's in {differ} of 80 steps");
+}
+
+#[test]
+fn restricted_memory_saves_and_refuses_a_full_file() {
+    let c = restricted(cfg(UavKind::FixedWing, 2, ObservationConfig { size: 8, scales: vec![4] }), 15.0, 0.1, true);
+    let mut env = Env::new(c.clone()).unwrap();
+    let mut mem = ReplayMemory::new(&c, 300, 16);
+    env.reset(3);
+    mem.push_reset(&env);
+    for k in 0..120 {
+        let a = [k % 2, (k / 4) % 2];
+        let info = env.step(&a).unwrap();
+        mem.push_step(&env, &a, info.reward as f32);
+    }
+    let mut full = c.clone();
+    full.comm = firefront_sim::CommConfig::default();
+    assert!(mem.bytes() > ReplayMemory::new(&full, 300, 16).bytes(), "the per-UAV rings take room");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("replay.bin");
+    mem.save(&p).unwrap();
+    let mut back = ReplayMemory::new(&c, 300, 16);
+    back.load(&p).unwrap();
+    let (mut r1, mut b1, mut b2) = (rand_chacha::ChaCha8Rng::seed_from_u64(1), Batch::default(), Batch::default());
+    let mut r2 = r1.clone();
+    assert!(mem.sample(16, 3, 0.9, &mut r1, &mut b1));
+    assert!(back.sample(16, 3, 0.9, &mut r2, &mut b2));
+    assert_eq!((&b1.images, &b1.vectors, &b1.reach), (&b2.images, &b2.vectors, &b2.reach));
+    // A memory under perfect communication does not read it, nor a restricted one a full file.
+    let e = ReplayMemory::new(&full, 300, 16).load(&p).unwrap_err();
+    assert!(e.to_string().contains("trailing"), "{e}");
+    let q = dir.path().join("full.bin");
+    ReplayMemory::new(&full, 300, 16).save(&q).unwrap();
+    let e = ReplayMemory::new(&c, 300, 16).load(&q).unwrap_err();
+    assert!(e.to_string().contains("per-UAV"), "{e}");
 }
 
 #[test]

@@ -260,7 +260,6 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     }
     args.comm.apply(&mut cfg.env.comm);
     cfg.validate()?;
-    crate::dqn::check_trainable(&cfg)?;
     let device = parse_device(&args.device)?;
     set_threads(cfg.train.threads);
     let out = &args.out;

@@ -1,0 +1,152 @@
+//! Per-UAV maps under restricted communication (SPEC §8): what the memory stores besides the
+//! team's frames so that a sampled transition renders each UAV's observation from its **own**
+//! map, exactly as the environment did, and how those maps are rebuilt.
+//!
+//! The link history is stored, not the maps' deltas: per frame, who reached whom that step
+//! (`agents × agents` bits), and at every keyframe each UAV's whole map (belief bits and
+//! coverage ages, as the team keyframe). A frame's own maps are rebuilt from its keyframe by
+//! replaying, frame by frame, what the environment did in that step: every UAV measures its
+//! footprint (the team frame's measured bits: all UAVs of a step see the same fire), then the
+//! maps of the UAVs that reach each other are merged ([`firefront_sim::comm::merge_reached`],
+//! the environment's own merge). The teammate blocks of a sampled vector are those the UAV
+//! reached ([`Batch::reach`](super::Batch::reach)); the team map, and with it QMIX's global
+//! state, is rebuilt as without restriction (the team knowledge: centralised training).
+//!
+//! With perfect communication none of this exists (`ReplayMemory::own` is `None`), and the
+//! memory is byte for byte what it was.
+
+use firefront_sim::Env;
+use firefront_sim::belief::BeliefMap;
+use firefront_sim::comm::merge_reached;
+use firefront_sim::observation::hide_unreachable;
+use firefront_sim::sensing::for_each_span;
+
+use super::store::ReplayMemory;
+
+/// The per-UAV part of a memory under restricted communication. See the module docs.
+#[derive(Debug, Clone)]
+pub(super) struct Own {
+    /// Bytes of one frame's reach bits (`agents × agents`, row-major).
+    pub(super) reach_bytes: usize,
+    /// Per frame (ring of `cap`): who reached whom in the step that led to it.
+    pub(super) reach: Vec<u8>,
+    /// Per keyframe (ring of `kf_cap`), per UAV: its map's belief bits.
+    pub(super) kf_belief: Vec<u8>,
+    /// Per keyframe, per UAV: its map's coverage ages.
+    pub(super) kf_age: Vec<u8>,
+    /// Scratch: each UAV's map of the frame being rebuilt, and the merge's second set.
+    maps: Vec<BeliefMap>,
+    merged: Vec<BeliefMap>,
+    /// Scratch: the reach matrix of one frame, unpacked.
+    matrix: Vec<bool>,
+}
+
+impl Own {
+    /// The per-UAV rings of a memory of `cap` frames and `kf_cap` keyframes of `agents` UAVs over
+    /// `cells` cells.
+    pub(super) fn new(agents: usize, cells: usize, cap: usize, kf_cap: usize) -> Self {
+        let reach_bytes = (agents * agents).div_ceil(8);
+        Self {
+            reach_bytes,
+            reach: vec![0; cap * reach_bytes],
+            kf_belief: vec![0; kf_cap * agents * cells.div_ceil(8)],
+            kf_age: vec![0; kf_cap * agents * cells],
+            maps: vec![BeliefMap::new(cells); agents],
+            merged: vec![BeliefMap::new(cells); agents],
+            matrix: vec![false; agents * agents],
+        }
+    }
+
+    /// Bytes the rings take (the scratch maps not counted, as the team scratch is not).
+    pub(super) fn bytes(&self) -> usize {
+        self.reach.len() + self.kf_belief.len() + self.kf_age.len()
+    }
+
+    /// UAV `a`'s own map of the frame being rebuilt.
+    pub(super) fn map(&self, a: usize) -> &BeliefMap {
+        &self.maps[a]
+    }
+
+    /// Unpacks the reach bits of ring slot `slot` into `self.matrix`.
+    fn unpack(&mut self, slot: usize) {
+        let bits = &self.reach[slot * self.reach_bytes..(slot + 1) * self.reach_bytes];
+        for (i, r) in self.matrix.iter_mut().enumerate() {
+            *r = (bits[i / 8] >> (i % 8)) & 1 == 1;
+        }
+    }
+}
+
+impl ReplayMemory {
+    /// Stores, for the frame in ring slot `slot`, who reaches whom in `env` now, and, when the
+    /// frame is keyframe `k`, every UAV's own map.
+    pub(super) fn write_own(&mut self, env: &Env, slot: usize, keyframe: Option<usize>) {
+        let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
+        let Some(own) = self.own.as_mut() else { return };
+        let bits = &mut own.reach[slot * own.reach_bytes..(slot + 1) * own.reach_bytes];
+        bits.fill(0);
+        for i in 0..n * n {
+            bits[i / 8] |= (env.reaches(i / n, i % n) as u8) << (i % 8);
+        }
+        let Some(k) = keyframe else { return };
+        for a in 0..n {
+            let map = env.map_of(a);
+            let out = &mut own.kf_belief[(k * n + a) * bb..(k * n + a + 1) * bb];
+            out.fill(0);
+            for (c, &b) in map.belief().iter().enumerate() {
+                out[c / 8] |= (b & 1) << (c % 8);
+            }
+            map.ages_into(&mut own.kf_age[(k * n + a) * cells..(k * n + a + 1) * cells]);
+        }
+    }
+
+    /// Loads keyframe `k` (of a frame at step `tk`) into the scratch own maps.
+    pub(super) fn load_own(&mut self, k: usize, tk: i32) {
+        let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
+        let Some(own) = self.own.as_mut() else { return };
+        for (a, map) in own.maps.iter_mut().enumerate() {
+            let bits = &own.kf_belief[(k * n + a) * bb..(k * n + a + 1) * bb];
+            let ages = &own.kf_age[(k * n + a) * cells..(k * n + a + 1) * cells];
+            map.clear();
+            map.begin_step(tk - 1);
+            for (c, &age) in ages.iter().enumerate() {
+                map.set(c, (bits[c / 8] >> (c % 8)) & 1, age as u32);
+            }
+        }
+    }
+
+    /// Replays the step that led to the frame in ring slot `slot` (measured at step `now`) on the
+    /// scratch own maps: every UAV measures, then the maps of the UAVs that reached each other merge.
+    pub(super) fn apply_own(&mut self, slot: usize, now: i32) {
+        let (h, w, r, n) = (self.height, self.width, self.d_sight, self.agents);
+        let Some(own) = self.own.as_mut() else { return };
+        for (a, map) in own.maps.iter_mut().enumerate() {
+            map.begin_step(now);
+            let pose = self.poses[slot * n + a];
+            let off = (slot * n + a) * self.meas_bytes;
+            let bits = &self.meas[off..off + self.meas_bytes];
+            let mut m = 0usize;
+            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
+                for c in i * w + j0..=i * w + j1 {
+                    map.measure(c, (bits[m / 8] >> (m % 8)) & 1);
+                    m += 1;
+                }
+            });
+        }
+        own.unpack(slot);
+        merge_reached(&mut own.maps, &mut own.merged, &own.matrix);
+    }
+
+    /// Writes the teammate flags of UAV `a` at the frame in ring slot `slot` into `out`
+    /// (`agents − 1`, the other UAVs in index order: as `Observations::reachable`), and zeroes the
+    /// blocks of `vector` it did not reach. Nothing with perfect communication.
+    pub(super) fn own_flags(&mut self, slot: usize, a: usize, vector: &mut [f32], out: &mut [bool]) {
+        let (n, kind) = (self.agents, self.kind);
+        let Some(own) = self.own.as_mut() else { return };
+        own.unpack(slot);
+        let row = &own.matrix[a * n..(a + 1) * n];
+        for (o, (_, &r)) in out.iter_mut().zip(row.iter().enumerate().filter(|&(b, _)| b != a)) {
+            *o = r;
+        }
+        hide_unreachable(kind, out, vector);
+    }
+}

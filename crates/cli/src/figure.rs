@@ -21,10 +21,7 @@ pub enum LineStyle {
     Faint,
     /// A solid line with a dot at each point.
     Markers,
-    /// A dashed line.
-    // No figure draws one today (reference lines are dashed by their own code); kept, and
-    // tested, so that a figure can: in the library crate it was public API, here it is dead code.
-    #[allow(dead_code)]
+    /// A dashed line (Fig. 8: with link loss).
     Dashed,
 }
 
@@ -78,6 +75,9 @@ pub struct Panel {
     pub references: Vec<(String, f64)>,
     /// Legend position.
     pub legend: Corner,
+    /// Labels of the x axis at these positions instead of numbers (a categorical axis); empty:
+    /// numbers.
+    pub x_ticks: Vec<(f64, String)>,
 }
 
 impl Panel {
@@ -91,6 +91,7 @@ impl Panel {
             bands: vec![],
             references: vec![],
             legend: Corner::UpperRight,
+            x_ticks: vec![],
         }
     }
 
@@ -175,9 +176,16 @@ where
         .build_cartesian_2d(x0..x1, 0.0..y_max)
         .map_err(err)?;
     let (dx, dy) = (decimals(x1 - x0), decimals(y_max));
-    chart
-        .configure_mesh()
-        .x_label_formatter(&|x| tick(*x, dx))
+    let x_label = |x: &f64| match panel.x_ticks.iter().find(|(t, _)| (t - x).abs() < 1e-9) {
+        Some((_, label)) => label.clone(),
+        None if panel.x_ticks.is_empty() => tick(*x, dx),
+        None => String::new(),
+    };
+    let mut mesh = chart.configure_mesh();
+    if !panel.x_ticks.is_empty() {
+        mesh.x_labels(panel.x_ticks.len());
+    }
+    mesh.x_label_formatter(&x_label)
         .y_label_formatter(&|y| tick(*y, dy))
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)

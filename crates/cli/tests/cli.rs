@@ -161,6 +161,13 @@ fn report_on_a_tiny_config() {
     )
     .unwrap();
     std::fs::write(models.join("indi-broken/model.safetensors"), b"not a network").unwrap();
+    // The same network as if trained under restricted communication (SPEC §8): Fig. 8's, not
+    // Figs. 6 and 7's, and evaluated under perfect communication in Table 5 all the same.
+    std::fs::create_dir_all(models.join("msta-r")).unwrap();
+    std::fs::write(models.join("msta-r/config.toml"), format!("{cfg}\n[env.comm]\nrange = 10\n")).unwrap();
+    for f in ["model.safetensors", "train.csv"] {
+        std::fs::copy(shipped_model().join(f), models.join("msta-r").join(f)).unwrap();
+    }
     let out_md = dir.join("out/results.md");
     let args = [
         "report",
@@ -176,6 +183,10 @@ fn report_on_a_tiny_config() {
         "1,3",
         "--resamples",
         "200",
+        "--comm-ranges",
+        "inf,10",
+        "--comm-losses",
+        "0,0.5",
         "--quiet",
     ];
     let out = firefront(&args);
@@ -198,28 +209,43 @@ fn report_on_a_tiny_config() {
         "results/fig7-fixed-wing.svg",
         "mean ± s.d. over 2 training seeds: `msta-a` (seed 1), `msta-b` (seed 7)",
         "core-hours (2400 / 2400 episodes)",
+        "## Figure 8 (ours): restricted communication, 3 UAVs",
+        "results/fig8-fixed-wing.svg",
+        "| 10 | 0.5 | ",
+        "firefront eval --policy heuristic --uav fixed-wing --agents 3 --comm-range 10 --comm-loss 0.5 --episodes 2",
+        "msta-r --agents 3 --comm-range inf --comm-loss 0 --episodes 2",
+        "--comm-ranges inf,10 --resamples 200`",
     ] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");
     }
     let figures = dir.join("out/results");
     let fig = |name: &str| std::fs::read_to_string(figures.join(name)).unwrap();
     // Fig. 5: one panel per method; the two seeds of one config as one mean curve (with its
-    // band), then the three reference lines.
+    // band), the restricted-trained one on its own, then the three reference lines.
     let fig5 = series(&fig("fig5-fixed-wing.svg"));
-    assert_eq!(fig5.len(), 4, "{fig5:?}");
+    assert_eq!(fig5.len(), 5, "{fig5:?}");
     assert!(fig5[0].starts_with("msta-a, msta-b: mean of 2 seeds"), "{fig5:?}");
+    assert_eq!(fig5[1], "msta-r (3 UAVs)");
     assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
     assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
+    // Fig. 8: the heuristic, MSTA and the restricted-trained model, each at both losses, in
+    // both panels (All, own-map fire miss).
+    let lines: Vec<String> = ["heuristic", "MSTA msta-a", "MSTA msta-r"]
+        .iter()
+        .flat_map(|w| [format!("{w}, loss 0")])
+        .chain(["heuristic", "MSTA msta-a", "MSTA msta-r"].iter().map(|w| format!("{w}, loss 0.5")))
+        .collect();
+    assert_eq!(series(&fig("fig8-fixed-wing.svg")), [lines.clone(), lines].concat());
     // Twice: the same bytes.
     let first: Vec<Vec<u8>> =
-        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
+        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig8-fixed-wing.svg"]
             .iter()
             .map(|f| std::fs::read(dir.join("out").join(f)).unwrap())
             .collect();
     let out = firefront(&args);
     assert!(out.status.success());
     for (k, f) in
-        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig7-fixed-wing.svg"]
+        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig8-fixed-wing.svg"]
             .iter()
             .enumerate()
     {

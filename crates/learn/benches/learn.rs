@@ -161,7 +161,9 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("vdn_{name}_replay_sample_{bsz}"), |b| {
             b.iter(|| learner.units[0].replays[0].sample(bsz, n_step, gamma, &mut rng, &mut batch))
         });
-        g.bench_function(format!("vdn_{name}_gradient_step_{bsz}_native"), |b| b.iter(|| learner.train_step().unwrap()));
+        g.bench_function(format!("vdn_{name}_gradient_step_{bsz}_native"), |b| {
+            b.iter(|| learner.train_step().unwrap())
+        });
     }
     g.finish();
     side_by_side();

@@ -43,6 +43,10 @@ pub struct Model {
     pub log: Option<TrainLog>,
     /// Episode of the shipped network and where that comes from.
     pub shipped_episode: Option<(f64, &'static str)>,
+    /// Trained under restricted communication (`env.comm` other than perfect, SPEC §8).
+    pub restricted: bool,
+    /// Trained on several team sizes (`train.team_sizes`, SPEC §9): validated on their mean.
+    pub multi_size: bool,
 }
 
 impl Model {
@@ -114,9 +118,12 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     // training-seed run may be shorter than the shipped one: each network is its own run's best
     // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
     // algorithm, other fp32 rounding and speed).
-    let mut key = match TrainConfig::from_toml_str(&text, &path.join("config.toml")) {
-        Ok(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
-        Err(_) => v.clone(),
+    let parsed = TrainConfig::from_toml_str(&text, &path.join("config.toml")).ok();
+    let restricted = parsed.as_ref().is_some_and(|c| !c.env.comm.is_full());
+    let multi_size = parsed.as_ref().is_some_and(|c| c.team_sizes().len() > 1);
+    let mut key = match &parsed {
+        Some(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
+        None => v.clone(),
     };
     key.remove("seed");
     if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
@@ -149,14 +156,18 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
         seed,
         log,
         shipped_episode,
+        restricted,
+        multi_size,
     })
 }
 
-/// Per method and UAV type, the model with the lowest best-validation All (then by name).
+/// Per method, UAV type and variant (trained under restricted communication or not, on one team
+/// size or several: their validation scores do not compare), the model with the lowest
+/// best-validation All (then by name).
 pub fn representatives(models: &[Model]) -> Vec<usize> {
-    let mut best: BTreeMap<(String, usize), usize> = BTreeMap::new();
+    let mut best: BTreeMap<(String, usize, bool, bool), usize> = BTreeMap::new();
     for (i, m) in models.iter().enumerate() {
-        let key = (m.method.clone(), kind_rank(m.kind));
+        let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size);
         match best.get(&key) {
             Some(&j) if models[j].best_validation_all() <= m.best_validation_all() => {}
             _ => {
@@ -165,4 +176,20 @@ pub fn representatives(models: &[Model]) -> Vec<usize> {
         }
     }
     best.into_values().collect()
+}
+
+/// The models of the restricted-communication figure for `kind`, among the representatives
+/// `reps`: MSTA's; the best full-communication team (the lowest best-validation All of the team
+/// methods trained on one size under perfect communication: validation seeds, never the test
+/// seeds); and every representative trained under restriction.
+pub fn comm_models(models: &[Model], reps: &[usize], kind: UavKind) -> Vec<usize> {
+    let of_kind = || reps.iter().copied().filter(move |&i| models[i].kind == kind);
+    let full = |&i: &usize| !models[i].restricted && !models[i].multi_size;
+    let msta = of_kind().filter(full).find(|&i| models[i].method == "msta");
+    let team = of_kind()
+        .filter(full)
+        .filter(|&i| models[i].method != "msta")
+        .min_by(|&a, &b| models[a].best_validation_all().total_cmp(&models[b].best_validation_all()));
+    let restricted = of_kind().filter(|&i| models[i].restricted);
+    msta.into_iter().chain(team).chain(restricted).collect()
 }

@@ -1,4 +1,4 @@
-//! The evaluations of `firefront report`: which (UAV type, policy, team size) the page needs,
+//! The evaluations of `firefront report`: which (UAV type, policy, team size, communication) the page needs,
 //! each run once on the test seeds with the bootstrap interval of its All, and the
 //! `firefront eval` command line that reproduces it.
 
@@ -10,9 +10,9 @@ use firefront_sim::evaluation::{EvalReport, Summary, evaluate};
 use firefront_sim::stats::{BOOTSTRAP_SEED, bootstrap_mean_interval};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::discovery::{Model, serves_any_size};
+use super::discovery::{Model, comm_models, serves_any_size};
 use super::{ReportArgs, kind_rank};
-use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use crate::common::{CommArgs, Resolved, ScenarioArgs, resolve_policy};
 use crate::paper;
 
 /// What one evaluation runs.
@@ -27,43 +27,88 @@ pub enum Who {
 /// The built-in baselines below the heuristic in Table 5.
 pub const BASELINES: [&str; 2] = ["random", "still"];
 
-/// One evaluation; ordered as the page lists them (UAV type, who, team size).
+/// A communication setting (SPEC §8) of an evaluation: the link range in cells (`None`: no
+/// limit) and the link loss in thousandths; the default is the paper's perfect communication.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord)]
+pub struct CommPoint {
+    pub range: Option<u32>,
+    pub loss_permille: u32,
+}
+
+impl CommPoint {
+    pub fn is_full(&self) -> bool {
+        self.range.is_none() && self.loss_permille == 0
+    }
+
+    pub fn loss(&self) -> f64 {
+        self.loss_permille as f64 / 1000.0
+    }
+
+    /// The range as the command line writes it (`inf` for no limit).
+    pub fn range_text(&self) -> String {
+        self.range.map_or_else(|| "inf".into(), |r| r.to_string())
+    }
+
+    /// `firefront eval`'s flags for this setting, always explicit (a model trained under
+    /// restriction would otherwise keep its config's).
+    fn flags(&self) -> CommArgs {
+        let range = self.range.map_or(f64::INFINITY, f64::from);
+        CommArgs { comm_range: Some(range), comm_loss: Some(self.loss()), no_relay: false }
+    }
+}
+
+/// One evaluation; ordered as the page lists them (UAV type, who, team size, communication).
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Job {
     pub kind_rank: usize,
     pub who: Who,
     pub agents: usize,
+    pub comm: CommPoint,
 }
 
 /// What the page reads of one evaluation.
 pub struct Outcome {
     pub summary: Summary,
     pub interval: (f64, f64),
+    /// All on each UAV's own map (SPEC §8; equal to `summary` under perfect communication).
+    pub own_summary: Summary,
+    /// The 95 % interval of the own-map All.
+    pub own_interval: (f64, f64),
     pub fire_miss_mean: Vec<f64>,
     pub fire_miss_sd: Vec<f64>,
     pub episodes: usize,
 }
 
-/// Every evaluation the page needs, once each, in [`Job`]'s order.
-pub fn plan(kinds: &[UavKind], sizes: &[usize], models: &[Model], reps: &[usize]) -> Vec<Job> {
+/// Every evaluation the page needs, once each, in [`Job`]'s order: Table 5 and Figs. 6–7 under
+/// perfect communication, and the restricted-communication figure at every point of `comms`.
+pub fn plan(kinds: &[UavKind], sizes: &[usize], comms: &[CommPoint], models: &[Model], reps: &[usize]) -> Vec<Job> {
     let mut jobs = std::collections::BTreeSet::new();
+    let full = CommPoint::default();
+    let table5 = paper::TABLE5_AGENTS;
     for &kind in kinds {
         let kr = kind_rank(kind);
-        jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: paper::TABLE5_AGENTS });
+        let mut add = |who: Who, agents: usize, comm: CommPoint| jobs.insert(Job { kind_rank: kr, who, agents, comm });
+        add(Who::Heuristic, table5, full);
         for b in BASELINES {
-            jobs.insert(Job { kind_rank: kr, who: Who::Baseline(b), agents: paper::TABLE5_AGENTS });
+            add(Who::Baseline(b), table5, full);
         }
         for &n in sizes {
-            jobs.insert(Job { kind_rank: kr, who: Who::Heuristic, agents: n });
+            add(Who::Heuristic, n, full);
         }
         for (i, m) in models.iter().enumerate().filter(|(_, m)| m.kind == kind) {
-            if m.serves(paper::TABLE5_AGENTS) {
-                jobs.insert(Job { kind_rank: kr, who: Who::Model(i), agents: paper::TABLE5_AGENTS });
+            if m.serves(table5) {
+                add(Who::Model(i), table5, full);
             }
-            if reps.contains(&i) && serves_any_size(&m.method) {
+            if reps.contains(&i) && serves_any_size(&m.method) && !m.restricted {
                 for &n in sizes {
-                    jobs.insert(Job { kind_rank: kr, who: Who::Model(i), agents: n });
+                    add(Who::Model(i), n, full);
                 }
+            }
+        }
+        let comm_whos = comm_models(models, reps, kind).into_iter().map(Who::Model);
+        for who in std::iter::once(Who::Heuristic).chain(comm_whos) {
+            for &c in comms {
+                add(who.clone(), table5, c);
             }
         }
     }
@@ -101,15 +146,20 @@ pub fn run_all(
             Who::Model(i) => (models[*i].path.display().to_string(), models[*i].name.clone()),
         };
         bar.set_message(format!("{label}, {} {kind}", job.agents));
-        let command = eval_command(&policy, kind, job.agents, args, !matches!(job.who, Who::Model(_)));
-        match evaluate_job(&policy, kind, job.agents, &seeds, threads, &bar) {
+        let restricted_model = matches!(job.who, Who::Model(i) if models[i].restricted);
+        let with_uav = !matches!(job.who, Who::Model(_));
+        let command = eval_command(&policy, kind, job.agents, job.comm, restricted_model, args, with_uav);
+        match evaluate_job(&policy, kind, job.agents, job.comm, &seeds, threads, &bar) {
             Ok(report) => {
                 let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
+                let own_interval = bootstrap_mean_interval(&report.own_scores, args.resamples, 0.95, BOOTSTRAP_SEED);
                 results.insert(
                     job.clone(),
                     Outcome {
                         summary: report.summary,
                         interval,
+                        own_summary: report.own_summary,
+                        own_interval,
                         fire_miss_mean: report.fire_miss_mean,
                         fire_miss_sd: report.fire_miss_sd,
                         episodes: report.scores.len(),
@@ -127,11 +177,25 @@ pub fn run_all(
     (results, commands)
 }
 
-/// The command line of one evaluation, as `firefront eval` runs it.
-fn eval_command(policy: &str, kind: UavKind, agents: usize, args: &ReportArgs, with_uav: bool) -> String {
+/// The command line of one evaluation, as `firefront eval` runs it: the communication flags
+/// where the setting is restricted, or the model's config is (which they then override).
+fn eval_command(
+    policy: &str,
+    kind: UavKind,
+    agents: usize,
+    comm: CommPoint,
+    restricted_model: bool,
+    args: &ReportArgs,
+    with_uav: bool,
+) -> String {
     let uav = if with_uav { format!(" --uav {kind}") } else { String::new() };
+    let comm = if comm.is_full() && !restricted_model {
+        String::new()
+    } else {
+        format!(" --comm-range {} --comm-loss {}", comm.range_text(), comm.loss())
+    };
     format!(
-        "firefront eval --policy {policy}{uav} --agents {agents} --episodes {} --first-seed {}",
+        "firefront eval --policy {policy}{uav} --agents {agents}{comm} --episodes {} --first-seed {}",
         args.seeds, args.first_seed
     )
 }
@@ -142,11 +206,12 @@ fn evaluate_job(
     policy: &str,
     kind: UavKind,
     agents: usize,
+    comm: CommPoint,
     seeds: &[u64],
     threads: usize,
     bar: &ProgressBar,
 ) -> Result<EvalReport> {
-    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, comm: Default::default() };
+    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, comm: comm.flags() };
     let run = || -> Result<EvalReport> {
         let Resolved { config, factory } = resolve_policy(policy, &scenario)?;
         Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)

@@ -1,6 +1,7 @@
 //! `firefront report`: evaluates every shipped model and the heuristic on the test seeds and
 //! writes the results page (docs/results.md) with its figures — paper Table 5, Fig. 5
-//! (learning curves), Fig. 6 (fire miss over time) and Fig. 7 (scalability).
+//! (learning curves), Fig. 6 (fire miss over time) and Fig. 7 (scalability) — and ours, Fig. 8
+//! (score and own-map fire miss against the communication range, SPEC §8).
 //!
 //! Models are the directories under `--models` holding `config.toml` and `model.safetensors`;
 //! their `config.toml` names the method (`method = "msta"`, `"vdn"`, …), the UAV type and the
@@ -47,6 +48,12 @@ const DEFAULT_UAV: &str = "fixed-wing,multi-copter";
 /// `--team-sizes`' default; the page's command line leaves out `--team-sizes` equal to it.
 const DEFAULT_TEAM_SIZES: &str = "1,2,3,5,7,9";
 
+/// `--comm-ranges`' default (issue 19); the page's command line leaves it out when equal.
+const DEFAULT_COMM_RANGES: &str = "inf,40,20,10,5";
+
+/// `--comm-losses`' default; the page's command line leaves it out when equal.
+const DEFAULT_COMM_LOSSES: &str = "0,0.5";
+
 /// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
 /// learning curves, the fire miss over time and the scalability figure, and the commands that
 /// reproduce each number.
@@ -73,6 +80,13 @@ pub struct ReportArgs {
     /// Team sizes of the scalability figure (Fig. 7), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = DEFAULT_TEAM_SIZES)]
     pub team_sizes: Vec<usize>,
+    /// Link ranges in cells of the restricted-communication figure (Fig. 8, SPEC §8),
+    /// comma-separated whole numbers or `inf` (no limit); 3 UAVs.
+    #[arg(long, value_delimiter = ',', default_value = DEFAULT_COMM_RANGES, value_parser = parse_comm_range)]
+    pub comm_ranges: Vec<Option<u32>>,
+    /// Link losses of Fig. 8, comma-separated, each in [0, 1) with at most three decimals.
+    #[arg(long, value_delimiter = ',', default_value = DEFAULT_COMM_LOSSES, value_parser = parse_comm_loss)]
+    pub comm_losses: Vec<u32>,
     /// Bootstrap resamples of the 95 % interval of All.
     #[arg(long, default_value_t = BOOTSTRAP_RESAMPLES)]
     pub resamples: usize,
@@ -90,6 +104,35 @@ fn kind_rank(kind: UavKind) -> usize {
         UavKind::FixedWing => 0,
         UavKind::MultiCopter => 1,
     }
+}
+
+/// A range of `--comm-ranges`: `inf` or a whole number of cells.
+fn parse_comm_range(s: &str) -> std::result::Result<Option<u32>, String> {
+    match s.trim() {
+        "inf" => Ok(None),
+        t => t.parse().map(Some).map_err(|_| format!("`{t}` is not `inf` or a whole number of cells")),
+    }
+}
+
+/// A loss of `--comm-losses`, in thousandths.
+fn parse_comm_loss(s: &str) -> std::result::Result<u32, String> {
+    let p: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    let permille = (p * 1000.0).round();
+    if !(0.0..1.0).contains(&p) || (permille - p * 1000.0).abs() > 1e-9 {
+        return Err(format!("`{s}` is not a probability in [0, 1) with at most three decimals"));
+    }
+    Ok(permille as u32)
+}
+
+/// The points of Fig. 8: every range with every loss, ranges from unlimited down, each once.
+fn comm_points(ranges: &[Option<u32>], losses: &[u32]) -> Vec<jobs::CommPoint> {
+    let mut ranges = ranges.to_vec();
+    ranges.sort_by_key(|r| std::cmp::Reverse(r.unwrap_or(u32::MAX)));
+    ranges.dedup();
+    let mut losses = losses.to_vec();
+    losses.sort();
+    losses.dedup();
+    losses.iter().flat_map(|&l| ranges.iter().map(move |&r| jobs::CommPoint { range: r, loss_permille: l })).collect()
 }
 
 /// Runs `firefront report`.
@@ -119,12 +162,21 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let models = discover(&args.models, &mut problems)?;
     let reps = representatives(&models);
 
-    let jobs = jobs::plan(&kinds, &sizes, &models, &reps);
+    let comms = comm_points(&args.comm_ranges, &args.comm_losses);
+    let jobs = jobs::plan(&kinds, &sizes, &comms, &models, &reps);
     let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, &mut problems);
 
     std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
-    let page =
-        Page { args, kinds: &kinds, sizes: &sizes, models: &models, reps: &reps, results: &results, figures: &figures };
+    let page = Page {
+        args,
+        kinds: &kinds,
+        sizes: &sizes,
+        comms: &comms,
+        models: &models,
+        reps: &reps,
+        results: &results,
+        figures: &figures,
+    };
     let mut md = String::new();
     page.write(&mut md, &commands, &problems)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

@@ -1,5 +1,5 @@
 //! The results page of `firefront report` as Markdown: Table 5 (with the training-seed rows),
-//! Figs. 5–7 (each an SVG drawn by [`crate::figure`] and a table beside it), the commands that
+//! Figs. 5–8 (each an SVG drawn by [`crate::figure`] and a table beside it), the commands that
 //! reproduce every number, and what could not be evaluated.
 
 use std::collections::BTreeMap;
@@ -13,9 +13,9 @@ use firefront_sim::evaluation::Summary;
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, mean, std_dev};
 
-use super::discovery::{Model, known_method, serves_any_size};
-use super::jobs::{BASELINES, Job, Outcome, Who};
-use super::{DEFAULT_TEAM_SIZES, DEFAULT_UAV, ReportArgs, kind_rank};
+use super::discovery::{Model, comm_models, known_method, serves_any_size};
+use super::jobs::{BASELINES, CommPoint, Job, Outcome, Who};
+use super::{DEFAULT_COMM_LOSSES, DEFAULT_COMM_RANGES, DEFAULT_TEAM_SIZES, DEFAULT_UAV, ReportArgs, kind_rank};
 use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
 use crate::paper;
 
@@ -39,6 +39,8 @@ pub struct Page<'a> {
     pub args: &'a ReportArgs,
     pub kinds: &'a [UavKind],
     pub sizes: &'a [usize],
+    /// The communication settings of Fig. 8, by loss, then range from unlimited down.
+    pub comms: &'a [CommPoint],
     pub models: &'a [Model],
     pub reps: &'a [usize],
     pub results: &'a BTreeMap<Job, Outcome>,
@@ -58,8 +60,13 @@ fn minutes(s: f64) -> String {
 }
 
 impl Page<'_> {
+    /// The outcome of an evaluation under perfect communication.
     fn get(&self, kind: UavKind, who: Who, agents: usize) -> Option<&Outcome> {
-        self.results.get(&Job { kind_rank: kind_rank(kind), who, agents })
+        self.get_at(kind, who, agents, CommPoint::default())
+    }
+
+    fn get_at(&self, kind: UavKind, who: Who, agents: usize, comm: CommPoint) -> Option<&Outcome> {
+        self.results.get(&Job { kind_rank: kind_rank(kind), who, agents, comm })
     }
 
     /// Models of a kind in table order: method, then name.
@@ -71,8 +78,11 @@ impl Page<'_> {
         v
     }
 
+    /// The representatives of a kind trained under perfect communication (those of Figs. 6 and
+    /// 7; the restricted ones are Fig. 8's).
     fn reps_of(&self, kind: UavKind) -> Vec<usize> {
-        let mut v: Vec<usize> = self.models_of(kind).into_iter().filter(|i| self.reps.contains(i)).collect();
+        let rep = |i: &usize| self.reps.contains(i) && !self.models[*i].restricted;
+        let mut v: Vec<usize> = self.models_of(kind).into_iter().filter(rep).collect();
         v.dedup();
         v
     }
@@ -136,11 +146,12 @@ impl Page<'_> {
         self.figure5(md)?;
         self.figure6(md)?;
         self.figure7(md)?;
+        self.figure8(md)?;
         writeln!(md, "## Commands")?;
         writeln!(md)?;
         writeln!(
             md,
-            "The whole page: `{report_cmd}`. Each Table 5 row and each point of Figs. 6 and 7 is one of these evaluations (`firefront eval` prints the same All / Best / Interm. / Worst; `--json` adds the scores and the fire-miss curve):"
+            "The whole page: `{report_cmd}`. Each Table 5 row and each point of Figs. 6, 7 and 8 is one of these evaluations (`firefront eval` prints the same All / Best / Interm. / Worst; `--json` adds the scores and the fire-miss curve):"
         )?;
         writeln!(md)?;
         writeln!(md, "```sh")?;
@@ -185,6 +196,15 @@ impl Page<'_> {
         let sizes: Vec<String> = self.sizes.iter().map(|n| n.to_string()).collect();
         if sizes.join(",") != DEFAULT_TEAM_SIZES {
             let _ = write!(c, " --team-sizes {}", sizes.join(","));
+        }
+        let ranges: Vec<String> =
+            a.comm_ranges.iter().map(|r| r.map_or_else(|| "inf".to_string(), |r| r.to_string())).collect();
+        if ranges.join(",") != DEFAULT_COMM_RANGES {
+            let _ = write!(c, " --comm-ranges {}", ranges.join(","));
+        }
+        let losses: Vec<String> = a.comm_losses.iter().map(|&l| (l as f64 / 1000.0).to_string()).collect();
+        if losses.join(",") != DEFAULT_COMM_LOSSES {
+            let _ = write!(c, " --comm-losses {}", losses.join(","));
         }
         if a.resamples != BOOTSTRAP_RESAMPLES {
             let _ = write!(c, " --resamples {}", a.resamples);
@@ -573,6 +593,118 @@ impl Page<'_> {
             }
             let rows: Vec<String> = table.into_iter().map(|row| format!("| {} |", row.join(" | "))).collect();
             self.figure_section(md, 7, kind, &[panel], (820, 480), (&header, &rows))?;
+        }
+        Ok(())
+    }
+
+    /// Fig. 8 (ours, SPEC §8): All and the own-map fire miss of 3 UAVs against the link range,
+    /// one line per policy and loss, for the heuristic and the models of
+    /// [`comm_models`](super::discovery::comm_models).
+    fn figure8(&self, md: &mut String) -> Result<()> {
+        if self.comms.is_empty() {
+            return Ok(());
+        }
+        let n = paper::TABLE5_AGENTS;
+        let mut ranges: Vec<Option<u32>> = Vec::new();
+        let mut losses: Vec<u32> = Vec::new();
+        for c in self.comms {
+            if !ranges.contains(&c.range) {
+                ranges.push(c.range);
+            }
+            if !losses.contains(&c.loss_permille) {
+                losses.push(c.loss_permille);
+            }
+        }
+        writeln!(md, "## Figure 8 (ours): restricted communication, {n} UAVs")?;
+        writeln!(md)?;
+        writeln!(
+            md,
+            "All (team knowledge) and the own-map fire miss (each UAV's own map, SPEC §8) against the link range, for \
+             the heuristic, MSTA, the best full-communication team (lowest best-validation All) and every model \
+             trained under restriction; solid: no link loss, dashed: with loss; the band is the 95 % bootstrap \
+             interval at no loss. With relay. Under perfect communication (range ∞, loss 0) both are the Table 5 All."
+        )?;
+        writeln!(md)?;
+        let x_ticks: Vec<(f64, String)> = ranges
+            .iter()
+            .enumerate()
+            .map(|(k, r)| (k as f64, r.map_or_else(|| "∞".to_string(), |r| r.to_string())))
+            .collect();
+        for &kind in self.kinds {
+            let mut whos: Vec<(Who, String)> = vec![(Who::Heuristic, "heuristic".into())];
+            for i in comm_models(self.models, self.reps, kind) {
+                let m = &self.models[i];
+                whos.push((Who::Model(i), format!("{} {}", method_label(&m.method), m.name)));
+            }
+            let mut all = Panel::new(format!("{kind}: score against link range"), "link range (cells)", "All");
+            let mut own = Panel::new(format!("{kind}: own-map fire miss"), "link range (cells)", "own-map fire miss");
+            for p in [&mut all, &mut own] {
+                p.x_ticks = x_ticks.clone();
+                p.legend = Corner::UpperLeft;
+            }
+            let mut header = vec!["range".to_string(), "loss".to_string()];
+            header.extend(whos.iter().map(|(_, l)| format!("`{l}` All [95 % CI] / own-map")));
+            let mut rows = Vec::new();
+            for (li, &loss) in losses.iter().enumerate() {
+                for (k, &range) in ranges.iter().enumerate() {
+                    let comm = CommPoint { range, loss_permille: loss };
+                    let mut row = vec![x_ticks[k].1.clone(), format!("{}", comm.loss())];
+                    for (who, _) in &whos {
+                        row.push(self.get_at(kind, who.clone(), n, comm).map_or_else(
+                            || "—".into(),
+                            |o| {
+                                format!(
+                                    "{} [{}, {}] / {}",
+                                    f3(o.summary.all),
+                                    f3(o.interval.0),
+                                    f3(o.interval.1),
+                                    f3(o.own_summary.all)
+                                )
+                            },
+                        ));
+                    }
+                    rows.push(format!("| {} |", row.join(" | ")));
+                }
+                for (c, (who, label)) in whos.iter().enumerate() {
+                    let pts: Vec<(f64, &Outcome)> = (ranges.iter().enumerate())
+                        .filter_map(|(k, &range)| {
+                            let comm = CommPoint { range, loss_permille: loss };
+                            self.get_at(kind, who.clone(), n, comm).map(|o| (k as f64, o))
+                        })
+                        .collect();
+                    if pts.is_empty() {
+                        continue;
+                    }
+                    let style = if li == 0 { LineStyle::Markers } else { LineStyle::Dashed };
+                    let label = Some(format!("{label}, loss {}", loss as f64 / 1000.0));
+                    for (panel, value, interval) in [
+                        (
+                            &mut all,
+                            (|o: &Outcome| o.summary.all) as fn(&Outcome) -> f64,
+                            (|o: &Outcome| o.interval) as fn(&Outcome) -> (f64, f64),
+                        ),
+                        (&mut own, |o: &Outcome| o.own_summary.all, |o: &Outcome| o.own_interval),
+                    ] {
+                        if li == 0 {
+                            panel.bands.push(Band {
+                                lower: pts.iter().map(|(x, o)| (*x, interval(o).0)).collect(),
+                                upper: pts.iter().map(|(x, o)| (*x, interval(o).1)).collect(),
+                                colour: c,
+                            });
+                        }
+                        panel.lines.push(Line {
+                            label: label.clone(),
+                            points: pts.iter().map(|(x, o)| (*x, value(o))).collect(),
+                            style,
+                            colour: c,
+                        });
+                    }
+                }
+            }
+            if all.lines.is_empty() {
+                continue;
+            }
+            self.figure_section(md, 8, kind, &[all, own], (620, 480), (&header, &rows))?;
         }
         Ok(())
     }

@@ -119,7 +119,9 @@ impl ReplayMemory {
             Some(o) => {
                 // A file of a memory under perfect communication ends here.
                 if get(8).ok().as_deref() != Some(OWN.as_slice()) {
-                    return Err(corrupt("replay file holds no per-UAV maps, which restricted communication needs".into()));
+                    return Err(corrupt(
+                        "replay file holds no per-UAV maps, which restricted communication needs".into(),
+                    ));
                 }
                 Some((get(o.reach.len())?, get(o.kf_belief.len())?, get(o.kf_age.len())?))
             }

@@ -129,9 +129,11 @@ impl ReplayMemory {
             }
             let (img, vec, st) = (b * n * il..(b + 1) * n * il, b * n * vl..(b + 1) * n * vl, b * sl..(b + 1) * sl);
             let re = b * n * rl..(b + 1) * n * rl;
-            let (i, v, r, s) = (&mut images[img.clone()], &mut vectors[vec.clone()], &mut reach[re.clone()], &mut states[st.clone()]);
+            let (i, v, r, s) =
+                (&mut images[img.clone()], &mut vectors[vec.clone()], &mut reach[re.clone()], &mut states[st.clone()]);
             self.frame_into(l, None, i, v, r, s);
-            let (i, v, r, s) = (&mut next_images[img], &mut next_vectors[vec], &mut next_reach[re], &mut next_states[st]);
+            let (i, v, r, s) =
+                (&mut next_images[img], &mut next_vectors[vec], &mut next_reach[re], &mut next_states[st]);
             self.frame_into(l + k, Some(l), i, v, r, s);
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {

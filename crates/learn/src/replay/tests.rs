@@ -14,6 +14,10 @@ fn cfg(kind: UavKind, agents: usize, obs: ObservationConfig) -> EnvConfig {
     c
 }
 
+/// A frame as the environment rendered it: frame, images, vectors, teammate flags (empty with
+/// perfect communication).
+type Rendered = (u64, Vec<f32>, Vec<f32>, Vec<bool>);
+
 /// Plays `episodes` random episodes, storing frames, and checks that every stored frame
 /// renders exactly like the environment did.
 fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize) {
@@ -22,8 +26,7 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
     let shape = env.observation_shape();
     let n = env.agents();
     let mut obs = Observations::new(shape, n);
-    // Frame, images, vectors, teammate flags (empty with perfect communication).
-    let mut rendered: Vec<(u64, Vec<f32>, Vec<f32>, Vec<bool>)> = Vec::new();
+    let mut rendered: Vec<Rendered> = Vec::new();
     let flags = |obs: &Observations| obs.reachable().map(<[bool]>::to_vec).unwrap_or_default();
     // Reward of the transition leaving each frame; None for an episode's last frame.
     let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
@@ -128,7 +131,8 @@ fn restricted_maps_differ_from_the_team_map() {
     let mut full = c.clone();
     full.comm = firefront_sim::CommConfig::default();
     let (mut env, mut team) = (Env::new(c.clone()).unwrap(), Env::new(full).unwrap());
-    let (mut o, mut p) = (Observations::new(env.observation_shape(), 3), Observations::new(team.observation_shape(), 3));
+    let (mut o, mut p) =
+        (Observations::new(env.observation_shape(), 3), Observations::new(team.observation_shape(), 3));
     env.reset(7);
     team.reset(7);
     let mut differ = 0;

@@ -246,6 +246,11 @@ def test_onnx_export_equals_the_native_network(model, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     onnx = pytest.importorskip("onnx")
     policy = firefront.load_policy(model)
+    if (policy.config or {}).get("network", {}).get("teammates") == "deep-sets":
+        # One teammate block per teammate, as many as the team: the export refuses, and says why.
+        with pytest.raises(ValueError, match="teammate embedding"):
+            policy.export_onnx(tmp_path / f"{model.name}.onnx")
+        return
     for net, passes in recorded_inputs(policy).items():
         path = policy.export_onnx(tmp_path / f"{model.name}-{net}.onnx", agent=net)
         proto = onnx.load(str(path))

@@ -213,7 +213,8 @@ fn report_on_a_tiny_config() {
         "results/fig8-fixed-wing.svg",
         "| 10 | 0.5 | ",
         "firefront eval --policy heuristic --uav fixed-wing --agents 3 --comm-range 10 --comm-loss 0.5 --episodes 2",
-        "msta-r --agents 3 --comm-range inf --comm-loss 0 --episodes 2",
+        "msta-r --agents 3 --episodes 2",
+        "msta-r --agents 3 --comm-range 10 --comm-loss 0 --episodes 2",
         "--comm-ranges inf,10 --resamples 200`",
     ] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");

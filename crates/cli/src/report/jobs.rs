@@ -49,8 +49,8 @@ impl CommPoint {
         self.range.map_or_else(|| "inf".into(), |r| r.to_string())
     }
 
-    /// `firefront eval`'s flags for this setting, always explicit (a model trained under
-    /// restriction would otherwise keep its config's).
+    /// `firefront eval`'s flags for this setting (a model deploys under the scenario's
+    /// communication, never its training config's: `firefront_learn::model::deployment_env`).
     fn flags(&self) -> CommArgs {
         let range = self.range.map_or(f64::INFINITY, f64::from);
         CommArgs { comm_range: Some(range), comm_loss: Some(self.loss()), no_relay: false }
@@ -146,9 +146,8 @@ pub fn run_all(
             Who::Model(i) => (models[*i].path.display().to_string(), models[*i].name.clone()),
         };
         bar.set_message(format!("{label}, {} {kind}", job.agents));
-        let restricted_model = matches!(job.who, Who::Model(i) if models[i].restricted);
         let with_uav = !matches!(job.who, Who::Model(_));
-        let command = eval_command(&policy, kind, job.agents, job.comm, restricted_model, args, with_uav);
+        let command = eval_command(&policy, kind, job.agents, job.comm, args, with_uav);
         match evaluate_job(&policy, kind, job.agents, job.comm, &seeds, threads, &bar) {
             Ok(report) => {
                 let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
@@ -177,19 +176,18 @@ pub fn run_all(
     (results, commands)
 }
 
-/// The command line of one evaluation, as `firefront eval` runs it: the communication flags
-/// where the setting is restricted, or the model's config is (which they then override).
+/// The command line of one evaluation, as `firefront eval` runs it (the communication flags
+/// where the setting is restricted).
 fn eval_command(
     policy: &str,
     kind: UavKind,
     agents: usize,
     comm: CommPoint,
-    restricted_model: bool,
     args: &ReportArgs,
     with_uav: bool,
 ) -> String {
     let uav = if with_uav { format!(" --uav {kind}") } else { String::new() };
-    let comm = if comm.is_full() && !restricted_model {
+    let comm = if comm.is_full() {
         String::new()
     } else {
         format!(" --comm-range {} --comm-loss {}", comm.range_text(), comm.loss())

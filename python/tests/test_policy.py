@@ -222,18 +222,20 @@ print("ok", firefront.__file__)
     assert run.stdout.startswith("ok") and str(fresh) in run.stdout
 
 
-def recorded_inputs(policy, rows: int = 1000):
+def recorded_inputs(policy, rows: int = 1000, **env_options):
     """At least ``rows`` input rows per agent network (what ``policy.network_inputs`` gives),
-    recorded along the heuristic's episodes, with the native network's Q-values."""
-    env = policy.env()
+    recorded along the heuristic's episodes (in ``policy.env(**env_options)``), with the native
+    network's Q-values."""
+    env = policy.env(**env_options)
     heuristic = firefront.heuristic_policy()
-    (c, s, _), v, _ = policy._core.network_shape
+    (c, s, _), _, _ = policy._core.network_shape
     got: dict[int, list] = {}
     seed = firefront.TEST_SEEDS.start
     obs, _ = env.reset(seed=seed)
     while len(got) < policy._core.networks or min(sum(len(p[2]) for p in x) for x in got.values()) < rows:
         for net, n, images, vectors, q in policy._passes(obs, env):
-            got.setdefault(net, []).append((images.reshape(n, c, s, s), vectors.reshape(n, v), q.reshape(n, -1)))
+            # A teammate embedding's rows are longer than v: one block per teammate.
+            got.setdefault(net, []).append((images.reshape(n, c, s, s), vectors.reshape(n, -1), q.reshape(n, -1)))
         obs, _, _, _, _ = env.step(heuristic.act(obs, env))
         if not env.agents:
             seed += 1
@@ -246,12 +248,14 @@ def test_onnx_export_equals_the_native_network(model, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     onnx = pytest.importorskip("onnx")
     policy = firefront.load_policy(model)
-    if (policy.config or {}).get("network", {}).get("teammates") == "deep-sets":
-        # One teammate block per teammate, as many as the team: the export refuses, and says why.
-        with pytest.raises(ValueError, match="teammate embedding"):
-            policy.export_onnx(tmp_path / f"{model.name}.onnx")
-        return
-    for net, passes in recorded_inputs(policy).items():
+    # A teammate embedding reads one block per teammate: one file serves every team size.
+    sets = (policy.config or {}).get("network", {}).get("teammates") == "deep-sets"
+    inputs = recorded_inputs(policy)
+    if sets:
+        for agents in (1, 2, 9):
+            for net, passes in recorded_inputs(policy, rows=300, agents=agents).items():
+                inputs[net] += passes
+    for net, passes in inputs.items():
         path = policy.export_onnx(tmp_path / f"{model.name}-{net}.onnx", agent=net)
         proto = onnx.load(str(path))
         onnx.checker.check_model(proto)
@@ -260,10 +264,18 @@ def test_onnx_export_equals_the_native_network(model, tmp_path):
         assert (meta["firefront.method"], meta["firefront.uav"]) == (policy.method, policy.uav)
         session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
         assert [i.name for i in session.get_inputs()] == ["image", "vector"]
-        images = np.concatenate([p[0] for p in passes])
-        vectors = np.concatenate([p[1] for p in passes])
-        want = np.concatenate([p[2] for p in passes])
-        (q,) = session.run(["q_values"], {"image": images, "vector": vectors})
+        # One run per vector width (a team size), all recorded Q-values compared.
+        by_width: dict[int, list] = {}
+        for p in passes:
+            by_width.setdefault(p[1].shape[1], []).append(p)
+        assert len(by_width) == (4 if sets else 1)
+        q, want = [], []
+        for group in by_width.values():
+            images = np.concatenate([p[0] for p in group])
+            vectors = np.concatenate([p[1] for p in group])
+            q.append(session.run(["q_values"], {"image": images, "vector": vectors})[0])
+            want.append(np.concatenate([p[2] for p in group]))
+        q, want = np.concatenate(q), np.concatenate(want)
         assert q.shape == want.shape and len(want) >= 1000
         # Within 1e-5 relative to the value (absolutely for |q| < 1): at |q| ≈ 40 an f32 step
         # is 4e-6, and ONNX Runtime sums its products in another order than the native network.

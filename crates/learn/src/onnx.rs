@@ -10,6 +10,10 @@
 //!   (β − μ γ/σ)`, libtorch's inference form);
 //! - per image block `Conv` (same padding) → `Relu` → `MaxPool`; `Flatten` (NCHW order);
 //!   per vector layer `Gemm` → `Relu`; `Concat`; the head's `Gemm`s, `Relu` between them;
+//! - with a teammate embedding (`network.teammates = "deep-sets"`, SPEC §9) `vector` is
+//!   `[batch, V + M·B]`, `M` the other UAVs (any number: the second dimension is free): the
+//!   own `V` floats take the vector path, the `M` blocks the embedding (`MatMul` → `Relu` per
+//!   layer, times the presence flag, mean and max over the teammates), concatenated after it;
 //! - output `q_values` `[batch, outputs]`.
 //!
 //! The model's metadata (`metadata_props`) carries `firefront.config` (the whole training
@@ -25,7 +29,7 @@ use std::path::Path;
 
 use crate::error::{LearnError, Result};
 use crate::native_policy::NativeModel;
-use crate::net::arch::{BatchNorm, Dense};
+use crate::net::arch::{BatchNorm, Dense, TeamEncoder};
 use crate::net::native::Weights;
 use crate::net::native::batchnorm::EPS;
 
@@ -86,6 +90,8 @@ enum Attr {
 struct Graph {
     nodes: Vec<Msg>,
     inits: Vec<Msg>,
+    /// Names of the int64 initializers written, each once.
+    names: Vec<String>,
     next: usize,
 }
 
@@ -134,6 +140,64 @@ impl Graph {
         self.nodes.push(n);
     }
 
+    /// An int64 initializer `name` holding `data` (`[len]`): the shapes, axes and bounds that
+    /// `Slice`, `Reshape`, `Pad` and `ReduceSum` take as inputs.
+    fn ints(&mut self, name: &str, data: &[i64]) -> String {
+        if self.names.iter().any(|n| n == name) {
+            return name.to_string();
+        }
+        let mut t = Msg::default();
+        t.int(1, data.len() as i64).int(2, 7).str(8, name); // data_type INT64
+        let raw: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        t.bytes(9, &raw);
+        self.inits.push(t);
+        self.names.push(name.to_string());
+        name.to_string()
+    }
+
+    /// The teammate embedding ([`crate::net::native::team`]) of the `vector` rows after their
+    /// `v` own floats: the blocks `[batch, M, F + 1]`, each through the dense ReLU layers
+    /// (`MatMul` on the last axis), times its presence flag; then the mean over the teammates
+    /// present (the sum over `max(1, #present)`) and the maximum. One zero block is padded on
+    /// before pooling, so that a team of one (`M = 0`) pools to zeros as the native network
+    /// does; it changes neither the sum nor the maximum (the features are ≥ 0).
+    fn team(&mut self, t: &TeamEncoder, w: &Weights, v: usize) -> (String, String) {
+        let (f, b) = (t.features() as i64, t.block as i64);
+        let (starts, ends, axes) =
+            (self.ints("team.starts", &[v as i64]), self.ints("team.ends", &[i64::MAX]), self.ints("axis1", &[1]));
+        let flat = self.node("Slice", &["vector", &starts, &ends, &axes], &[]);
+        let shape = self.ints("team.shape", &[0, -1, b]);
+        let blocks = self.node("Reshape", &[&flat, &shape], &[]);
+        let axis2 = self.ints("axis2", &[2]);
+        let (zero, f_end, b_end) =
+            (self.ints("zero", &[0]), self.ints("team.features", &[f]), self.ints("team.block", &[b]));
+        let mut x = self.node("Slice", &[&blocks, &zero, &f_end, &axis2], &[]);
+        let present = self.node("Slice", &[&blocks, &f_end, &b_end, &axis2], &[]);
+        let p = &w.params;
+        for (l, d) in t.layers.iter().enumerate() {
+            // `MatMul` takes W transposed: [n_in, n_out].
+            let wt: Vec<f32> =
+                (0..d.n_in * d.n_out).map(|k| p[d.weight + (k % d.n_out) * d.n_in + k / d.n_out]).collect();
+            let wt = self.constant(&format!("team{l}.weight_t"), &[d.n_in, d.n_out], &wt);
+            let bias = self.constant(&format!("team{l}.bias"), &[d.n_out], &p[d.bias..d.bias + d.n_out]);
+            let y = self.node("MatMul", &[&x, &wt], &[]);
+            let y = self.node("Add", &[&y, &bias], &[]);
+            x = self.node("Relu", &[&y], &[]);
+        }
+        let masked = self.node("Mul", &[&x, &present], &[]);
+        let pads = self.ints("team.pads", &[0, 0, 0, 0, 1, 0]);
+        let padded = self.node("Pad", &[&masked, &pads], &[]);
+        let padded_present = self.node("Pad", &[&present, &pads], &[]);
+        let flat_axes = [("keepdims", Attr::Int(0))];
+        let sum = self.node("ReduceSum", &[&padded, &axes], &flat_axes);
+        let count = self.node("ReduceSum", &[&padded_present, &axes], &flat_axes);
+        let one = self.constant("one", &[1], &[1.0]);
+        let count = self.node("Max", &[&count, &one], &[]);
+        let mean = self.node("Div", &[&sum, &count], &[]);
+        let max = self.node("ReduceMax", &[&padded], &[("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(0))]);
+        (mean, max)
+    }
+
     /// `x · α + s` per feature of a batch norm in inference mode; `dims` is the constants'
     /// broadcast shape (`[1, C, 1, 1]` or `[1, V]`).
     fn batch_norm(&mut self, x: &str, bn: &BatchNorm, w: &Weights, name: &str, dims: &[usize]) -> String {
@@ -163,12 +227,21 @@ impl Graph {
     }
 }
 
+/// A dimension of a graph input or output: a number, or a name (free, as `batch`).
+enum Dim {
+    Fixed(usize),
+    Named(&'static str),
+}
+
 /// A graph input or output `name` of float32 `[batch, dims…]`.
-fn value_info(name: &str, dims: &[usize]) -> Msg {
+fn value_info(name: &str, dims: &[Dim]) -> Msg {
     let mut shape = Msg::default();
     shape.msg(1, Msg::default().str(2, "batch"));
-    for &d in dims {
-        shape.msg(1, Msg::default().int(1, d as i64));
+    for d in dims {
+        match d {
+            Dim::Fixed(n) => shape.msg(1, Msg::default().int(1, *n as i64)),
+            Dim::Named(s) => shape.msg(1, Msg::default().str(2, s)),
+        };
     }
     let mut tensor = Msg::default();
     tensor.int(1, 1).msg(2, &shape);
@@ -193,6 +266,13 @@ fn vector_layout(model: &NativeModel) -> String {
     if i.others > 0 {
         parts.push(format!("the {} nearest other UAVs' 4-number blocks, nearest first, zero-padded", i.others));
     }
+    if let Some(t) = &model.arch().team {
+        parts.push(format!(
+            "then one {}-number block per other UAV (any number, in index order; the last number 1 if the UAV \
+             reaches it, else the block is zeros): the teammate embedding's input",
+            t.block
+        ));
+    }
     let joint = if model.config().method.parts().agents == crate::method::Agents::Joint {
         " (JOINT: the team's rows concatenated, images stacked as channels)"
     } else {
@@ -216,17 +296,6 @@ pub fn export(model: &NativeModel, agent: usize) -> Result<Vec<u8>> {
         ));
     };
     let arch = model.arch();
-    if arch.team.is_some() {
-        // Its input has one block per teammate, as many as the team: not written yet.
-        return Err(LearnError::config(
-            "network.teammates",
-            format!(
-                "the model `{}` reads its teammates through the teammate embedding (\"deep-sets\"), which the ONNX \
-                 export does not write yet",
-                model.name()
-            ),
-        ));
-    }
     let (c, s, v) = (arch.shape.channels, arch.shape.size, arch.shape.vector_len);
     let mut g = Graph::default();
     let mut x = "image".to_string();
@@ -255,14 +324,28 @@ pub fn export(model: &NativeModel, agent: usize) -> Result<Vec<u8>> {
         }
     }
     let img = g.node("Flatten", &[&x], &[("axis", Attr::Int(1))]);
-    let mut y = "vector".to_string();
+    // With a teammate embedding the rows are the own V floats, then one block per teammate.
+    let mut y = match arch.team {
+        Some(_) => {
+            let (starts, ends, axes) =
+                (g.ints("own.starts", &[0]), g.ints("own.ends", &[v as i64]), g.ints("axis1", &[1]));
+            g.node("Slice", &["vector", &starts, &ends, &axes], &[])
+        }
+        None => "vector".to_string(),
+    };
     if let Some(bn) = &arch.vec_bn {
         y = g.batch_norm(&y, bn, w, "vec_bn", &[1, v]);
     }
     for (l, d) in arch.vec.iter().enumerate() {
         y = g.dense(&y, d, w, &format!("vec{l}"));
     }
-    let mut h = g.node("Concat", &[&img, &y], &[("axis", Attr::Int(1))]);
+    let mut h = match &arch.team {
+        Some(t) => {
+            let (mean, max) = g.team(t, w, v);
+            g.node("Concat", &[&img, &y, &mean, &max], &[("axis", Attr::Int(1))])
+        }
+        None => g.node("Concat", &[&img, &y], &[("axis", Attr::Int(1))]),
+    };
     let last = arch.head.len() - 1;
     for (l, d) in arch.head.iter().enumerate() {
         let name = if l == last { "out".to_string() } else { format!("head{l}") };
@@ -278,9 +361,11 @@ pub fn export(model: &NativeModel, agent: usize) -> Result<Vec<u8>> {
     for t in &g.inits {
         graph.msg(5, t);
     }
-    graph.msg(11, &value_info("image", &[c, s, s]));
-    graph.msg(11, &value_info("vector", &[v]));
-    graph.msg(12, &value_info("q_values", &[arch.shape.n_actions]));
+    graph.msg(11, &value_info("image", &[Dim::Fixed(c), Dim::Fixed(s), Dim::Fixed(s)]));
+    // With a teammate embedding as long as the team makes it: V + (N − 1) blocks.
+    let vector = if arch.team.is_some() { Dim::Named("vector") } else { Dim::Fixed(v) };
+    graph.msg(11, &value_info("vector", &[vector]));
+    graph.msg(12, &value_info("q_values", &[Dim::Fixed(arch.shape.n_actions)]));
 
     let cfg = model.config();
     let observation = serde_json::to_string(&cfg.env.observation).expect("an observation config serialises");

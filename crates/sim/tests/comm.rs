@@ -315,3 +315,28 @@ fn a_batch_renders_and_flags_as_its_environments() {
         assert_eq!(obs.reachable(), Some(&flags[..]));
     }
 }
+
+#[test]
+fn with_relay_the_uavs_that_reach_each_other_hold_one_map() {
+    // What lets the heuristic find the front once per connected component: after every step,
+    // the maps of UAVs in one component are identical (without relay they need not be).
+    let mut differ_without_relay = 0;
+    for relay in [true, false] {
+        let mut e = env(UavKind::MultiCopter, 5, 15.0, 0.2, relay);
+        let mut h = Heuristic::default();
+        let mut actions = vec![0; 5];
+        e.reset(1_000_000_007);
+        while !e.is_over() {
+            h.act(&e, None, &mut actions);
+            e.step(&actions).unwrap();
+            for a in 0..5 {
+                for b in (a + 1..5).filter(|&b| e.reaches(a, b)) {
+                    let one = same(e.map_of(a), e.map_of(b));
+                    assert!(one || !relay, "UAVs {a} and {b} reach each other at t = {} with other maps", e.t());
+                    differ_without_relay += !one as usize;
+                }
+            }
+        }
+    }
+    assert!(differ_without_relay > 0, "without relay, neighbours' maps differ at some step");
+}

@@ -73,10 +73,14 @@ impl Policy for Heuristic {
         let d_sight = cfg.sensor.d_sight.max(1.0);
         let centre = (cfg.fire.height as f64 / 2.0, cfg.fire.width as f64 / 2.0);
         self.targets.clear();
+        // The UAV whose map `front` was found on. With one shared map every UAV sees the same
+        // front; with relay, so do the UAVs of one connected component (their maps merged alike).
+        let mut found_on = 0;
+        let relay = env.config().comm.relay;
         for (a, pose) in env.poses().iter().enumerate() {
-            // With one shared map every UAV sees the same front.
-            if a == 0 || env.is_restricted() {
+            if a == 0 || (env.is_restricted() && !(relay && env.reaches(a, found_on))) {
                 self.find_front(env, a);
+                found_on = a;
             }
             let mut best = (f64::NEG_INFINITY, centre);
             for &(i, j, age) in &self.front {

@@ -393,6 +393,21 @@ fn unit(v: f64, key: &str) -> Result<()> {
     check(v.is_finite() && (0.0..=1.0).contains(&v), key, format!("must be in [0, 1], got {v}"))
 }
 
+/// `v` in `[lo, hi]` (a count or a size).
+fn within(v: usize, lo: usize, hi: usize, key: &str) -> Result<()> {
+    check((lo..=hi).contains(&v), key, format!("must be in [{lo}, {hi}], got {v}"))
+}
+
+/// `v` in `[0, 1)` (a discount, an Adam β).
+fn below_one(v: f64, key: &str) -> Result<()> {
+    check(v.is_finite() && (0.0..1.0).contains(&v), key, format!("must be in [0, 1), got {v}"))
+}
+
+/// `v` finite and above 0 (a step size, a scale).
+fn positive(v: f64, key: &str) -> Result<()> {
+    check(v.is_finite() && v > 0.0, key, format!("must be > 0, got {v}"))
+}
+
 /// Most parameters a network may have (2²⁷, 512 MiB of f32 per copy; the paper's has 0.34 M).
 pub const MAX_PARAMETERS: u128 = 1 << 27;
 
@@ -483,17 +498,9 @@ impl TrainConfig {
         // Before the parameter count, which lays out QMIX's mixer (found by the fuzzer: an
         // unchecked mixer.embed overflowed it).
         let m = &self.mixer;
-        check((1..=1024).contains(&m.embed), "mixer.embed", format!("must be in [1, 1024], got {}", m.embed))?;
-        check(
-            (1..=4096).contains(&m.hyper_hidden),
-            "mixer.hyper_hidden",
-            format!("must be in [1, 4096], got {}", m.hyper_hidden),
-        )?;
-        check(
-            (1..=64).contains(&m.state_pool),
-            "mixer.state_pool",
-            format!("must be in [1, 64], got {}", m.state_pool),
-        )?;
+        within(m.embed, 1, 1024, "mixer.embed")?;
+        within(m.hyper_hidden, 1, 4096, "mixer.hyper_hidden")?;
+        within(m.state_pool, 1, 64, "mixer.state_pool")?;
         // Found by tests/fuzz_loaders.rs: a model's config.toml asking for a network of 10¹³
         // parameters made libtorch's allocation fail inside QNetwork::new, a panic. The
         // structural checks (odd kernel, blocks that leave a feature map, …) are the
@@ -508,49 +515,25 @@ impl TrainConfig {
         )?;
 
         let d = &self.dqn;
-        check(
-            d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma),
-            "dqn.gamma",
-            format!("must be in [0, 1), got {}", d.gamma),
-        )?;
-        check((1..=320).contains(&d.n_step), "dqn.n_step", format!("must be in [1, 320], got {}", d.n_step))?;
+        below_one(d.gamma, "dqn.gamma")?;
+        within(d.n_step, 1, 320, "dqn.n_step")?;
         check(
             d.learning_rate.is_finite() && d.learning_rate > 0.0 && d.learning_rate < 1.0,
             "dqn.learning_rate",
             format!("must be in (0, 1), got {}", d.learning_rate),
         )?;
-        check(
-            (0.0..1.0).contains(&d.adam_beta1),
-            "dqn.adam_beta1",
-            format!("must be in [0, 1), got {}", d.adam_beta1),
-        )?;
-        check(
-            (0.0..1.0).contains(&d.adam_beta2),
-            "dqn.adam_beta2",
-            format!("must be in [0, 1), got {}", d.adam_beta2),
-        )?;
-        check(d.adam_eps.is_finite() && d.adam_eps > 0.0, "dqn.adam_eps", format!("must be > 0, got {}", d.adam_eps))?;
-        check(
-            (2..=65_536).contains(&d.batch_size),
-            "dqn.batch_size",
-            format!("must be in [2, 65536], got {}", d.batch_size),
-        )?;
+        below_one(d.adam_beta1, "dqn.adam_beta1")?;
+        below_one(d.adam_beta2, "dqn.adam_beta2")?;
+        positive(d.adam_eps, "dqn.adam_eps")?;
+        within(d.batch_size, 2, 65_536, "dqn.batch_size")?;
         check(d.target_update_every >= 1, "dqn.target_update_every", "must be ≥ 1")?;
         check(
             d.replay_ratio.is_finite() && d.replay_ratio > 0.0 && d.replay_ratio <= 64.0,
             "dqn.replay_ratio",
             format!("must be in (0, 64], got {}", d.replay_ratio),
         )?;
-        check(
-            d.huber_delta.is_finite() && d.huber_delta > 0.0,
-            "dqn.huber_delta",
-            format!("must be > 0, got {}", d.huber_delta),
-        )?;
-        check(
-            d.reward_scale.is_finite() && d.reward_scale > 0.0,
-            "dqn.reward_scale",
-            format!("must be > 0, got {}", d.reward_scale),
-        )?;
+        positive(d.huber_delta, "dqn.huber_delta")?;
+        positive(d.reward_scale, "dqn.reward_scale")?;
         check(
             d.grad_clip_norm.is_finite() && d.grad_clip_norm >= 0.0,
             "dqn.grad_clip_norm",
@@ -571,7 +554,7 @@ impl TrainConfig {
             format!("must hold at least one batch ({})", d.batch_size),
         )?;
         check(r.capacity <= 100_000_000, "replay.capacity", "at most 100 000 000")?;
-        check((1..=1024).contains(&r.keyframe_every), "replay.keyframe_every", "must be in [1, 1024]")?;
+        within(r.keyframe_every, 1, 1024, "replay.keyframe_every")?;
 
         let t = &self.train;
         check(t.episodes >= 1, "train.episodes", "at least one episode")?;
@@ -580,11 +563,7 @@ impl TrainConfig {
             "train.eval_episodes",
             "at least one episode when validating",
         )?;
-        check(
-            (1..=64).contains(&t.eval_agents),
-            "train.eval_agents",
-            format!("must be in [1, 64], got {}", t.eval_agents),
-        )?;
+        within(t.eval_agents, 1, 64, "train.eval_agents")?;
         check(
             t.eval_sizes.iter().all(|n| (1..=64).contains(n)),
             "train.eval_sizes",

@@ -301,7 +301,9 @@ pub struct RunConfig {
     /// trained MSTA model directory (same network and observation config, same UAV kind),
     /// instead of a random initialisation. Inputs the MSTA network lacks (the other UAVs' part
     /// of the vector) start with zero weights, so the first Q-values are the MSTA network's.
-    /// A relative path is taken from the working directory. Ignored when resuming.
+    /// Or fine-tuning: a VDN or QMIX model of the run's own method and network config (e.g. a
+    /// team trained under perfect communication, trained on under restriction), every agent
+    /// variable copied. A relative path is taken from the working directory. Ignored when resuming.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init_from: Option<std::path::PathBuf>,
     /// With `init_from`: multiplies the loaded network's output layer (weights and bias), so

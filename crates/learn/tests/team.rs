@@ -212,6 +212,40 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         play(&mut team, 2);
         assert!(team.grad_steps > 0);
     }
+    // Fine-tuning: a QMIX run from a QMIX model of the same network (a deep-sets one) starts with
+    // its agent network exactly; a VDN run may not start from it.
+    let mut qcfg = tiny_team(UavKind::FixedWing, Method::Qmix, 3);
+    qcfg.network.teammates = Teammates::DeepSets;
+    qcfg.network.team_layers = vec![4];
+    qcfg.validate().unwrap();
+    let mut trained = Learner::new(&qcfg, Device::Cpu).unwrap();
+    play(&mut trained, 2);
+    let qmodel = dir.path().join("qmix");
+    save_model(&qmodel, &qcfg, &trained.model_variables()).unwrap();
+    let mut tuned_cfg = qcfg.clone();
+    tuned_cfg.env.comm = firefront_sim::CommConfig { range: 20.0, loss: 0.0, relay: true };
+    tuned_cfg.seed += 1;
+    tuned_cfg.train.init_from = Some(qmodel.clone());
+    let mut tuned = Learner::new(&tuned_cfg, Device::Cpu).unwrap();
+    // Rows with two teammate blocks, so that the embedding counts.
+    let q_in = VectorInput::new(&qcfg);
+    let s = trained.network_of(0, false).shape();
+    let img = Tensor::rand([5, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
+    let vec = Tensor::rand([5, (q_in.len() + 2 * q_in.team_block()) as i64], (Kind::Float, Device::Cpu));
+    let q = |net: &firefront_learn::net::torch::QNetwork| -> Vec<f32> {
+        Vec::try_from(tch::no_grad(|| net.forward(&img, &vec, false)).flatten(0, -1)).unwrap()
+    };
+    let want = q(&trained.network_of(0, false));
+    assert_ne!(q(&tuned.network_of(0, false)), want);
+    firefront_learn::train::curriculum::init_from(&mut tuned, &qmodel).unwrap();
+    for target in [false, true] {
+        assert_eq!(q(&tuned.network_of(0, target)), want, "target {target}");
+    }
+    let mut vdn_cfg = qcfg.clone();
+    vdn_cfg.method = Method::Vdn;
+    let mut vdn = Learner::new(&vdn_cfg, Device::Cpu).unwrap();
+    let e = firefront_learn::train::curriculum::init_from(&mut vdn, &qmodel).unwrap_err().to_string();
+    assert!(e.contains("fine-tunes") && e.contains("qmix model"), "{e}");
     // `init_scale` multiplies every first Q-value by the factor, on the online and target nets.
     let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
     cfg.train.init_from = Some(model.clone());

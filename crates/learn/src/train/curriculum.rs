@@ -14,6 +14,12 @@
 //! is one UAV's return, and VDN's sum of N of them starts far above the team's. Each of INDI's
 //! networks starts from the same model; the target networks start as copies; the optimiser
 //! starts fresh.
+//!
+//! **Fine-tuning** (ours, issue 19): a VDN or QMIX run may instead start from a model of its own
+//! method with the same network config, e.g. a team trained under perfect communication that
+//! now trains under restriction (SPEC §8). Every agent variable is then copied as it is
+//! (a teammate embedding too), so its first Q-values are the model's; QMIX's mixer, which a
+//! model directory does not hold, starts from its initialisation (`mixer.start_as_sum`: VDN's sum).
 
 use std::path::Path;
 
@@ -23,7 +29,8 @@ use crate::error::{LearnError, Result};
 use crate::method::Method;
 use crate::policy::load_model;
 
-/// Starts `learner`'s agent network(s) from the MSTA model directory at `path`.
+/// Starts `learner`'s agent network(s) from the MSTA model directory at `path`, or (fine-tuning)
+/// from a VDN or QMIX model of the run's method and network.
 pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     let (mcfg, nets) = load_model(path, learner.device())?;
     let cfg = &learner.cfg;
@@ -36,10 +43,16 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
             ),
         )
     };
-    if mcfg.method != Method::Msta {
+    let fine_tune = mcfg.method == cfg.method && matches!(cfg.method, Method::Vdn | Method::Qmix);
+    if mcfg.method != Method::Msta && !fine_tune {
         return Err(LearnError::config(
             "train.init_from",
-            format!("{} is a {} model; the curriculum starts from an MSTA model", path.display(), mcfg.method.name()),
+            format!(
+                "{} is a {} model; the curriculum starts from an MSTA model, or fine-tunes a VDN or QMIX model \
+                 of the run's own method",
+                path.display(),
+                mcfg.method.name()
+            ),
         ));
     }
     if mcfg.env.uav.kind != cfg.env.uav.kind {
@@ -54,7 +67,7 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
         team_layers: Vec::new(),
         ..n.clone()
     };
-    if team_less(&mcfg.network) != team_less(&cfg.network) {
+    if team_less(&mcfg.network) != team_less(&cfg.network) || (fine_tune && mcfg.network != cfg.network) {
         return Err(mismatch("network config ([network])"));
     }
     let src = crate::backend::torch::network_buffers(&nets[0]);
@@ -62,9 +75,10 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     for u in &mut learner.units {
         let mut state = u.q.export();
         let n_online = state.online.len();
-        // The mixer and the teammate embedding keep their initialisation: the head reads the
-        // embedding with zero columns.
-        for dst in state.online.iter_mut().filter(|b| !b.name.starts_with("mixer.") && !b.name.starts_with("team")) {
+        // The mixer keeps its initialisation, and from MSTA the teammate embedding too: the
+        // head reads it with zero columns.
+        let copied = |b: &&mut Buffer| !b.name.starts_with("mixer.") && (fine_tune || !b.name.starts_with("team"));
+        for dst in state.online.iter_mut().filter(copied) {
             widen_into(&src, dst, path)?;
             if scale != 1.0 && dst.name.starts_with("out.") {
                 // As libtorch's in-place multiplication by a scalar: in f32.

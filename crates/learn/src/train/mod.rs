@@ -287,7 +287,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     } else if let Some(from) = &cfg.train.init_from {
         crate::train::curriculum::init_from(&mut learner, from)
             .with_context(|| format!("train.init_from = {}", from.display()))?;
-        tracing::info!("agent network(s) start from the MSTA model {}", from.display());
+        tracing::info!("agent network(s) start from the model {} (train.init_from)", from.display());
     }
     checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let csv_path = out.join("train.csv");

@@ -336,9 +336,8 @@ fn restricted_communication_on_the_command_line() {
         (&["render", "--map", "uav:1", "--out", "/tmp/x.gif"][..], "perfect communication"),
         (&["render", "--map", "uav:3", "--comm-range", "5", "--out", "/tmp/x.gif"][..], "UAVs 0..3"),
         (
-            &["train", "--config", config.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--comm-range", "10"]
-                [..],
-            "env.comm",
+            &["train", "--config", config.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--comm-loss", "1"][..],
+            "comm.loss",
         ),
     ] {
         let out = firefront(args);

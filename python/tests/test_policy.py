@@ -70,6 +70,9 @@ def test_errors_name_the_problem(tmp_path):
         firefront.evaluate(indi, agents=2, episodes=1)
     with pytest.raises(ValueError, match="serves only that team size, not 4"):
         indi.env(agents=4)
+    # Its pose features are positions over the trained 100 × 100 grid: another grid is refused.
+    with pytest.raises(ValueError, match="100×100 grid .* not a 60×60"):
+        indi.env(height=60, width=60)
     vdn = firefront.load_policy(ROOT / "models" / "vdn-fixed-wing-cpu")
     with pytest.raises(ValueError, match="trained for fixed-wing UAVs, not multi-copter"):
         firefront.evaluate(vdn, uav="multi-copter", episodes=1)

@@ -58,11 +58,29 @@ pub fn model_serves(path: &Path, agents: usize) -> Result<()> {
     cfg.method.check_serves(cfg.env.uav.agents, agents)
 }
 
+/// `Err` when a model of `trained` (`name` in the message) whose vector input holds pose or
+/// forest-centre features (`network.pose_input`, `network.centre_input`: positions over the
+/// grid's height and width) would run on a grid of another size: its features would be off.
+pub fn check_grid(trained: &TrainConfig, env: &firefront_sim::EnvConfig, name: &str) -> Result<()> {
+    let (t, e) = (&trained.env.fire, &env.fire);
+    let poses = trained.network.pose_input || trained.network.centre_input;
+    if poses && (t.height, t.width) != (e.height, e.width) {
+        return Err(LearnError::config(
+            "fire.height",
+            format!(
+                "{name} was trained on a {}×{} grid and reads positions relative to it, not a {}×{} one",
+                t.height, t.width, e.height, e.width
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The environment a model of `trained` deploys in: `scenario` (the paper preset, a config
 /// file, keyword arguments) with the model's UAV type and observation config. The team is
 /// `scenario`'s when `agents_given`, else a team model's own trained team (the natural
-/// default), else `scenario`'s. `Err` when `scenario` asks for another UAV type (`kind_given`)
-/// or a team the model does not serve.
+/// default), else `scenario`'s. `Err` when `scenario` asks for another UAV type (`kind_given`),
+/// a team the model does not serve, or another grid where the model reads positions ([`check_grid`]).
 pub fn deployment_env(
     trained: &TrainConfig,
     mut scenario: firefront_sim::EnvConfig,
@@ -80,6 +98,7 @@ pub fn deployment_env(
         scenario.uav.agents = t.uav.agents;
     }
     trained.method.check_serves(t.uav.agents, scenario.uav.agents)?;
+    check_grid(trained, &scenario, "the model")?;
     scenario.uav.kind = t.uav.kind;
     scenario.observation = t.observation.clone();
     scenario.validate().map_err(|firefront_sim::ConfigError::Invalid { key, why }| LearnError::config(key, why))?;

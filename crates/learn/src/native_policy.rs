@@ -109,6 +109,7 @@ impl NativeModel {
                 ),
             ));
         }
+        crate::model::check_grid(&self.cfg, env, &format!("the model `{}`", self.name))?;
         self.cfg.method.check_serves(trained.uav.agents, env.uav.agents)
     }
 }

@@ -90,6 +90,17 @@ fn deployment_env_follows_the_model() {
     assert!(e.contains("serves only that team size, not 2"), "{e}");
     two.observation.size = 32;
     assert!(indi.check_env(&two).unwrap_err().to_string().contains("trained on observations"));
+    // A model that reads its position over the grid refuses another grid, where it would be
+    // off (the CPU models' pose and centre features); the paper preset's would not read it.
+    let mut small = m.config().env.clone();
+    (small.fire.height, small.fire.width) = (60, 60);
+    let e = m.check_env(&small).unwrap_err().to_string();
+    assert!(e.contains("100×100 grid") && e.contains("not a 60×60"), "{e}");
+    let e = model::deployment_env(m.config(), small.clone(), false, false).unwrap_err().to_string();
+    assert!(e.contains("fire.height") && e.contains("60×60"), "{e}");
+    let mut plain = m.config().clone();
+    (plain.network.pose_input, plain.network.centre_input) = (false, false);
+    assert!(model::deployment_env(&plain, small, false, false).is_ok());
 }
 
 #[test]

@@ -160,12 +160,6 @@ impl Comm {
         self.reach[a * self.maps.len() + b]
     }
 
-    /// Whom each UAV reaches this step: `agents × agents` flags, row `a` UAV `a`'s, true on the
-    /// diagonal (what [`merge_reached`] merges over).
-    pub fn reach(&self) -> &[bool] {
-        &self.reach
-    }
-
     /// Per UAV, in order, one flag per teammate block of its vector observation (the other UAVs
     /// in index order): whether it reaches that teammate. `agents × (agents − 1)` flags.
     pub fn reachable(&self) -> &[bool] {

@@ -136,17 +136,22 @@ impl ReplayMemory {
         merge_reached(&mut own.maps, &mut own.merged, &own.matrix);
     }
 
-    /// Writes the teammate flags of UAV `a` at the frame in ring slot `slot` into `out`
-    /// (`agents − 1`, the other UAVs in index order: as `Observations::reachable`), and zeroes the
-    /// blocks of `vector` it did not reach. Nothing with perfect communication.
-    pub(super) fn own_flags(&mut self, slot: usize, a: usize, vector: &mut [f32], out: &mut [bool]) {
-        let (n, kind) = (self.agents, self.kind);
+    /// Writes the teammate flags of each rendered UAV at the frame in ring slot `slot` into
+    /// `reach` (`agents − 1` each, the other UAVs in index order: as `Observations::reachable`),
+    /// and zeroes the blocks of its vector (`vl` floats each in `vectors`) it did not reach.
+    /// Nothing with perfect communication.
+    pub(super) fn own_flags(&mut self, slot: usize, vectors: &mut [f32], vl: usize, reach: &mut [bool]) {
+        let (n, kind, rendered) = (self.agents, self.kind, self.rendered());
         let Some(own) = self.own.as_mut() else { return };
         own.unpack(slot);
-        let row = &own.matrix[a * n..(a + 1) * n];
-        for (o, (_, &r)) in out.iter_mut().zip(row.iter().enumerate().filter(|&(b, _)| b != a)) {
-            *o = r;
+        let rl = n - 1;
+        for (k, a) in rendered.enumerate() {
+            let (out, vector) = (&mut reach[k * rl..(k + 1) * rl], &mut vectors[k * vl..(k + 1) * vl]);
+            let row = &own.matrix[a * n..(a + 1) * n];
+            for (o, (_, &r)) in out.iter_mut().zip(row.iter().enumerate().filter(|&(b, _)| b != a)) {
+                *o = r;
+            }
+            hide_unreachable(kind, out, vector);
         }
-        hide_unreachable(kind, out, vector);
     }
 }

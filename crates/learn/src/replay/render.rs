@@ -53,20 +53,16 @@ impl ReplayMemory {
     /// restricted communication the flags of the teammates each reached into `reach`
     /// ([`Self::reach_len`] per UAV), their blocks zeroed as the environment zeroes them.
     pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
-        let (vl, rl, rendered) = (self.shape.vector_len, self.reach_len(), self.rendered());
+        let (vl, rendered) = (self.shape.vector_len, self.rendered());
         let slot = (l % self.cap as u64) as usize;
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let last = &mut self.scratch.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
-        for (k, a) in rendered.clone().enumerate() {
+        for (k, a) in rendered.enumerate() {
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
-        if rl > 0 {
-            for (k, a) in rendered.enumerate() {
-                self.own_flags(slot, a, &mut vectors[k * vl..(k + 1) * vl], &mut reach[k * rl..(k + 1) * rl]);
-            }
-        }
+        self.own_flags(slot, vectors, vl, reach);
     }
 
     /// Renders the observation of every rendered UAV of logical frame `l` (whose maps are in

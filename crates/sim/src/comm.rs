@@ -181,13 +181,11 @@ pub fn merge_reached(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[
     let n = maps.len();
     debug_assert!(merged.len() == n && reach.len() == n * n);
     // Every merge reads the maps as they were on entry; they are replaced only once all
-    // merges are done.
-    let mut changed = vec![false; n];
-    for (a, changed) in changed.iter_mut().enumerate() {
+    // merges are done. A UAV that reaches no other keeps its map (no copy, no allocation:
+    // this runs every step and every replayed frame under restriction).
+    let merges = |a: usize| reach[a * n..(a + 1) * n].iter().filter(|&&r| r).count() >= 2;
+    for a in (0..n).filter(|&a| merges(a)) {
         let row = &reach[a * n..(a + 1) * n];
-        if row.iter().filter(|&&r| r).count() < 2 {
-            continue;
-        }
         // UAVs that reach the same set merge the same maps (with relay, a component): the first
         // one's result serves all.
         let first = row.iter().position(|&r| r).expect("a UAV reaches itself");
@@ -201,9 +199,8 @@ pub fn merge_reached(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[
                 out.merge_in(&maps[b]);
             }
         }
-        *changed = true;
     }
-    for (a, _) in changed.iter().enumerate().filter(|(_, c)| **c) {
+    for a in (0..n).filter(|&a| merges(a)) {
         std::mem::swap(&mut maps[a], &mut merged[a]);
     }
 }

@@ -677,24 +677,17 @@ impl Page<'_> {
                     }
                     let style = if li == 0 { LineStyle::Markers } else { LineStyle::Dashed };
                     let label = Some(format!("{label}, loss {}", loss as f64 / 1000.0));
-                    for (panel, value, interval) in [
-                        (
-                            &mut all,
-                            (|o: &Outcome| o.summary.all) as fn(&Outcome) -> f64,
-                            (|o: &Outcome| o.interval) as fn(&Outcome) -> (f64, f64),
-                        ),
-                        (&mut own, |o: &Outcome| o.own_summary.all, |o: &Outcome| o.own_interval),
-                    ] {
+                    for (panel, measure) in [(&mut all, Measure::Score), (&mut own, Measure::OwnMap)] {
                         if li == 0 {
                             panel.bands.push(Band {
-                                lower: pts.iter().map(|(x, o)| (*x, interval(o).0)).collect(),
-                                upper: pts.iter().map(|(x, o)| (*x, interval(o).1)).collect(),
+                                lower: pts.iter().map(|(x, o)| (*x, measure.interval(o).0)).collect(),
+                                upper: pts.iter().map(|(x, o)| (*x, measure.interval(o).1)).collect(),
                                 colour: c,
                             });
                         }
                         panel.lines.push(Line {
                             label: label.clone(),
-                            points: pts.iter().map(|(x, o)| (*x, value(o))).collect(),
+                            points: pts.iter().map(|(x, o)| (*x, measure.value(o))).collect(),
                             style,
                             colour: c,
                         });
@@ -707,6 +700,29 @@ impl Page<'_> {
             self.figure_section(md, 8, kind, &[all, own], (620, 480), (&header, &rows))?;
         }
         Ok(())
+    }
+}
+
+/// What a panel of Fig. 8 plots of an outcome: the score (team knowledge) or the own-map fire miss.
+#[derive(Clone, Copy)]
+enum Measure {
+    Score,
+    OwnMap,
+}
+
+impl Measure {
+    fn value(self, o: &Outcome) -> f64 {
+        match self {
+            Measure::Score => o.summary.all,
+            Measure::OwnMap => o.own_summary.all,
+        }
+    }
+
+    fn interval(self, o: &Outcome) -> (f64, f64) {
+        match self {
+            Measure::Score => o.interval,
+            Measure::OwnMap => o.own_interval,
+        }
     }
 }
 

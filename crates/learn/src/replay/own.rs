@@ -19,7 +19,6 @@ use firefront_sim::Env;
 use firefront_sim::belief::BeliefMap;
 use firefront_sim::comm::merge_reached;
 use firefront_sim::observation::hide_unreachable;
-use firefront_sim::sensing::for_each_span;
 
 use super::store::ReplayMemory;
 
@@ -68,6 +67,21 @@ impl Own {
     }
 
     /// Unpacks the reach bits of ring slot `slot` into `self.matrix`.
+    /// UAV `a`'s scratch map, its step begun at `now`: the rebuild of a frame measures into it
+    /// (`rebuild.rs`, with the team map, from one decode of the measured bits).
+    pub(super) fn map_at_step(&mut self, a: usize, now: i32) -> &mut BeliefMap {
+        let map = &mut self.maps[a];
+        map.begin_step(now);
+        map
+    }
+
+    /// Ends the replay of the step that led to the frame in ring slot `slot`, every UAV having
+    /// measured: the maps of the UAVs that reached each other merge, as in the environment.
+    pub(super) fn merge_step(&mut self, slot: usize) {
+        self.unpack(slot);
+        merge_reached(&mut self.maps, &mut self.merged, &self.matrix);
+    }
+
     fn unpack(&mut self, slot: usize) {
         let bits = &self.reach[slot * self.reach_bytes..(slot + 1) * self.reach_bytes];
         for (i, r) in self.matrix.iter_mut().enumerate() {
@@ -112,28 +126,6 @@ impl ReplayMemory {
                 map.set(c, (bits[c / 8] >> (c % 8)) & 1, age as u32);
             }
         }
-    }
-
-    /// Replays the step that led to the frame in ring slot `slot` (measured at step `now`) on the
-    /// scratch own maps: every UAV measures, then the maps of the UAVs that reached each other merge.
-    pub(super) fn apply_own(&mut self, slot: usize, now: i32) {
-        let (h, w, r, n) = (self.height, self.width, self.d_sight, self.agents);
-        let Some(own) = self.own.as_mut() else { return };
-        for (a, map) in own.maps.iter_mut().enumerate() {
-            map.begin_step(now);
-            let pose = self.poses[slot * n + a];
-            let off = (slot * n + a) * self.meas_bytes;
-            let bits = &self.meas[off..off + self.meas_bytes];
-            let mut m = 0usize;
-            for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
-                for c in i * w + j0..=i * w + j1 {
-                    map.measure(c, (bits[m / 8] >> (m % 8)) & 1);
-                    m += 1;
-                }
-            });
-        }
-        own.unpack(slot);
-        merge_reached(&mut own.maps, &mut own.merged, &own.matrix);
     }
 
     /// Writes the teammate flags of each rendered UAV at the frame in ring slot `slot` into

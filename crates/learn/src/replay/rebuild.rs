@@ -37,7 +37,8 @@ impl ReplayMemory {
         self.scratch_frame = Some(l);
     }
 
-    /// Applies the measurements of logical frame `f` to the scratch belief.
+    /// Applies the measurements of logical frame `f` to the scratch belief and, under restricted
+    /// communication, to each UAV's own map (one decode of the bits for both), then merges those.
     pub(super) fn apply_delta(&mut self, f: u64) {
         let slot = (f % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
@@ -47,16 +48,22 @@ impl ReplayMemory {
             let off = (slot * self.agents + a) * self.meas_bytes;
             let bits = &self.meas[off..off + self.meas_bytes];
             let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
+            let mut own = self.own.as_mut().map(|own| own.map_at_step(a, now));
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
                 let cells = i * w + j0..i * w + j1 + 1;
                 seen[cells.clone()].fill(now);
-                for b in &mut belief[cells] {
+                for (c, b) in cells.clone().zip(&mut belief[cells]) {
                     *b = (bits[n / 8] >> (n % 8)) & 1;
+                    if let Some(map) = own.as_mut() {
+                        map.measure(c, *b);
+                    }
                     n += 1;
                 }
             });
         }
-        self.apply_own(slot, now);
+        if let Some(own) = self.own.as_mut() {
+            own.merge_step(slot);
+        }
     }
 }

@@ -214,6 +214,7 @@ fn report_on_a_tiny_config() {
         "| 10 | 0.5 | ",
         "firefront eval --policy heuristic --uav fixed-wing --agents 3 --comm-range 10 --comm-loss 0.5 --episodes 2",
         "msta-r --agents 3 --episodes 2",
+        "msta-r`, trained under restricted communication (Fig. 8), here under perfect communication |",
         "msta-r --agents 3 --comm-range 10 --comm-loss 0 --episodes 2",
         "--comm-ranges inf,10 --resamples 200`",
     ] {

@@ -258,9 +258,15 @@ impl Page<'_> {
                 } else {
                     format!(", trained with {}", m.trained_agents)
                 };
+                // Its row is at perfect communication, where it was never trained: say so.
+                let comm = if m.restricted {
+                    ", trained under restricted communication (Fig. 8), here under perfect communication"
+                } else {
+                    ""
+                };
                 writeln!(
                     md,
-                    "| {} | `{}`{trained} | {al} | [{}, {}] | {b} | {im} | {w} | {p} | {wall} |",
+                    "| {} | `{}`{trained}{comm} | {al} | [{}, {}] | {b} | {im} | {w} | {p} | {wall} |",
                     method_label(&m.method),
                     self.model_path(m),
                     f3(o.interval.0),

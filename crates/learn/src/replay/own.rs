@@ -66,7 +66,6 @@ impl Own {
         &self.maps[a]
     }
 
-    /// Unpacks the reach bits of ring slot `slot` into `self.matrix`.
     /// UAV `a`'s scratch map, its step begun at `now`: the rebuild of a frame measures into it
     /// (`rebuild.rs`, with the team map, from one decode of the measured bits).
     pub(super) fn map_at_step(&mut self, a: usize, now: i32) -> &mut BeliefMap {
@@ -82,6 +81,7 @@ impl Own {
         merge_reached(&mut self.maps, &mut self.merged, &self.matrix);
     }
 
+    /// Unpacks the reach bits of ring slot `slot` into `self.matrix`.
     fn unpack(&mut self, slot: usize) {
         let bits = &self.reach[slot * self.reach_bytes..(slot + 1) * self.reach_bytes];
         for (i, r) in self.matrix.iter_mut().enumerate() {

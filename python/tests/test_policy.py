@@ -246,13 +246,42 @@ def recorded_inputs(policy, rows: int = 1000, **env_options):
     return got
 
 
-@pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
+def attention_model(tmp_path) -> Path:
+    """A model directory of the attention pool (``network.teammates = "attention"``): the shipped
+    deep-sets multi-copter team with a random query layer ``team_query`` [E, V] added to its
+    safetensors file (written here by hand: 8-byte header length, JSON header, raw data)."""
+    src = ROOT / "models" / "vdn-multi-copter-cpu-sets"
+    dst = tmp_path / "attention-model"
+    dst.mkdir()
+    config = (src / "config.toml").read_text()
+    assert config.count('teammates = "deep-sets"') == 1
+    (dst / "config.toml").write_text(config.replace('teammates = "deep-sets"', 'teammates = "attention"'))
+    raw = (src / "model.safetensors").read_bytes()
+    n = int.from_bytes(raw[:8], "little")
+    header, data = json.loads(raw[8 : 8 + n]), raw[8 + n :]
+    e, v = header["team1.weight"]["shape"][0], header["vec0.weight"]["shape"][1]
+    rng = np.random.default_rng(7)
+    extra = {
+        "team_query.weight": (rng.standard_normal((e, v)) / np.sqrt(v)).astype("<f4"),
+        "team_query.bias": (rng.standard_normal(e) * 0.2).astype("<f4"),
+    }
+    for name, t in extra.items():
+        header[name] = {"dtype": "F32", "shape": list(t.shape), "data_offsets": [len(data), len(data) + t.nbytes]}
+        data += t.tobytes()
+    head = json.dumps(header).encode()
+    (dst / "model.safetensors").write_bytes(len(head).to_bytes(8, "little") + head + data)
+    return dst
+
+
+@pytest.mark.parametrize("model", MODELS + ["attention"], ids=[m.name for m in MODELS] + ["attention"])
 def test_onnx_export_equals_the_native_network(model, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     onnx = pytest.importorskip("onnx")
+    if model == "attention":
+        model = attention_model(tmp_path)
     policy = firefront.load_policy(model)
     # A teammate embedding reads one block per teammate: one file serves every team size.
-    sets = (policy.config or {}).get("network", {}).get("teammates") == "deep-sets"
+    sets = (policy.config or {}).get("network", {}).get("teammates") in ("deep-sets", "attention")
     inputs = recorded_inputs(policy)
     if sets:
         for agents in (1, 2, 9):

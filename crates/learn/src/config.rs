@@ -46,11 +46,14 @@ pub struct NetworkConfig {
     /// concatenated into the vector branch, cut off beyond and zero-padded below; `"deep-sets"`
     /// (ours): every teammate's block through one shared embedding (`network.team_layers`),
     /// mean- and max-pooled over the teammates present, so the Q-values ignore the teammates'
-    /// order and count and one network serves every team size ([`crate::net::features`]).
+    /// order and count and one network serves every team size ([`crate::net::features`]);
+    /// `"attention"` (ours): as `"deep-sets"`, with the mean replaced by one attention layer whose
+    /// query is the UAV's own vector input ([`crate::net::arch::TeamEncoder`]).
     #[serde(skip_serializing_if = "Teammates::is_nearest")]
     pub teammates: Teammates,
     /// Widths of the dense ReLU layers of the shared teammate embedding (`teammates =
-    /// "deep-sets"`); the head reads twice the last width (mean and max pool).
+    /// "deep-sets"` or `"attention"`); the head reads twice the last width (the mean or the
+    /// attention pool, and the max pool).
     #[serde(skip_serializing_if = "is_default_team_layers")]
     pub team_layers: Vec<usize>,
 }
@@ -64,11 +67,29 @@ pub enum Teammates {
     Nearest,
     /// A shared embedding per teammate, mean- and max-pooled (any team size).
     DeepSets,
+    /// A shared embedding per teammate, attention- and max-pooled, the attention's query from
+    /// the UAV's own input (any team size).
+    Attention,
 }
 
 impl Teammates {
     fn is_nearest(&self) -> bool {
         *self == Teammates::Nearest
+    }
+
+    /// Whether every teammate goes through the shared embedding (any team size), not the
+    /// nearest blocks into the vector branch.
+    pub fn embeds(&self) -> bool {
+        !self.is_nearest()
+    }
+
+    /// The name in a config file.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Teammates::Nearest => "nearest",
+            Teammates::DeepSets => "deep-sets",
+            Teammates::Attention => "attention",
+        }
     }
 }
 
@@ -288,8 +309,9 @@ pub struct RunConfig {
     /// Each episode's size is drawn uniformly from `env.uav.agents` and these, by a generator of
     /// the episode's own seed (so a resumed run draws the same); each size keeps a replay memory
     /// of `replay.capacity` team transitions, and the gradient steps sample them in turn. Empty:
-    /// every episode has `env.uav.agents` UAVs. VDN with `network.teammates = "deep-sets"` only
-    /// (one network and a mixer that serve any team size). Cannot change on `--resume`.
+    /// every episode has `env.uav.agents` UAVs. VDN, or QMIX with `mixer.per_agent`, with
+    /// `network.teammates = "deep-sets"` or `"attention"` only (one network and a mixer that
+    /// serve any team size). Cannot change on `--resume`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub team_sizes: Vec<usize>,
     /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
@@ -301,9 +323,9 @@ pub struct RunConfig {
     /// trained MSTA model directory (same network and observation config, same UAV kind),
     /// instead of a random initialisation. Inputs the MSTA network lacks (the other UAVs' part
     /// of the vector) start with zero weights, so the first Q-values are the MSTA network's.
-    /// Or fine-tuning: a VDN or QMIX model of the run's own method and network config (e.g. a
-    /// team trained under perfect communication, trained on under restriction), every agent
-    /// variable copied. A relative path is taken from the working directory. Ignored when resuming.
+    /// Or fine-tuning: a VDN or QMIX run from a VDN or QMIX model of the same network config
+    /// (e.g. a team trained under perfect communication, trained on under restriction; or a VDN
+    /// team trained on with QMIX's mixer), every agent variable copied. A relative path is taken from the working directory. Ignored when resuming.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init_from: Option<std::path::PathBuf>,
     /// With `init_from`: multiplies the loaded network's output layer (weights and bias), so
@@ -485,14 +507,15 @@ impl TrainConfig {
         check(n.kernel <= 15, "network.kernel", format!("at most 15, got {}", n.kernel))?;
         check(n.pool <= 8, "network.pool", format!("at most 8, got {}", n.pool))?;
         check(n.team_layers.iter().all(|&c| c <= 1024), "network.team_layers", "each at most 1024")?;
-        if n.teammates == Teammates::DeepSets {
+        if n.teammates.embeds() {
             let parts = self.method.parts();
             check(
                 !parts.trains_alone && parts.agents != crate::method::Agents::Joint,
                 "network.teammates",
                 format!(
-                    "\"deep-sets\" embeds each teammate in a per-UAV network (VDN, QMIX, INDI); {} has none \
+                    "\"{}\" embeds each teammate in a per-UAV network (VDN, QMIX, INDI); {} has none \
                      (MSTA trains alone, JOINT reads the joint observation)",
+                    n.teammates.name(),
                     self.method.name()
                 ),
             )?;
@@ -579,13 +602,13 @@ impl TrainConfig {
         if !t.team_sizes.is_empty() {
             check(
                 (self.method == Method::Vdn || (self.method == Method::Qmix && self.mixer.per_agent))
-                    && self.network.teammates == Teammates::DeepSets,
+                    && self.network.teammates.embeds(),
                 "train.team_sizes",
                 format!(
                     "a team-size curriculum needs one network and one mixer for every team size: method = \"vdn\" \
-                     (or \"qmix\" with mixer.per_agent) with network.teammates = \"deep-sets\" (got {} with {:?})",
+                     (or \"qmix\" with mixer.per_agent) with network.teammates = \"deep-sets\" or \"attention\" (got {} with \"{}\")",
                     self.method.name(),
-                    self.network.teammates
+                    self.network.teammates.name()
                 ),
             )?;
         }

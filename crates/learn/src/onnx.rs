@@ -10,10 +10,12 @@
 //!   (β − μ γ/σ)`, libtorch's inference form);
 //! - per image block `Conv` (same padding) → `Relu` → `MaxPool`; `Flatten` (NCHW order);
 //!   per vector layer `Gemm` → `Relu`; `Concat`; the head's `Gemm`s, `Relu` between them;
-//! - with a teammate embedding (`network.teammates = "deep-sets"`, SPEC §9) `vector` is
+//! - with a teammate embedding (`network.teammates = "deep-sets"` or `"attention"`, SPEC §9) `vector` is
 //!   `[batch, V + M·B]`, `M` the other UAVs (any number: the second dimension is free): the
 //!   own `V` floats take the vector path, the `M` blocks the embedding (`MatMul` → `Relu` per
 //!   layer, times the presence flag, mean and max over the teammates), concatenated after it;
+//!   with `"attention"` the mean is the attention pool (`Gemm` for the query from the own
+//!   floats, `MatMul` for the scores, `Softmax` over the teammates);
 //! - output `q_values` `[batch, outputs]`.
 //!
 //! The model's metadata (`metadata_props`) carries `firefront.config` (the whole training
@@ -158,9 +160,10 @@ impl Graph {
     /// The teammate embedding ([`crate::net::native::team`]) of the `vector` rows after their
     /// `v` own floats: the blocks `[batch, M, F + 1]`, each through the dense ReLU layers
     /// (`MatMul` on the last axis), times its presence flag; then the mean over the teammates
-    /// present (the sum over `max(1, #present)`) and the maximum. One zero block is padded on
-    /// before pooling, so that a team of one (`M = 0`) pools to zeros as the native network
-    /// does; it changes neither the sum nor the maximum (the features are ≥ 0).
+    /// present (the sum over `max(1, #present)`; or the attention pool) and the maximum. One
+    /// zero block is padded on before pooling, so that a team of one (`M = 0`) pools to zeros as
+    /// the native network does; it changes neither the sum nor the maximum (the features are ≥
+    /// 0), and as an absent block it has no attention weight.
     fn team(&mut self, t: &TeamEncoder, w: &Weights, v: usize) -> (String, String) {
         let (f, b) = (t.features() as i64, t.block as i64);
         let (starts, ends, axes) =
@@ -189,13 +192,36 @@ impl Graph {
         let padded = self.node("Pad", &[&masked, &pads], &[]);
         let padded_present = self.node("Pad", &[&present, &pads], &[]);
         let flat_axes = [("keepdims", Attr::Int(0))];
-        let sum = self.node("ReduceSum", &[&padded, &axes], &flat_axes);
-        let count = self.node("ReduceSum", &[&padded_present, &axes], &flat_axes);
         let one = self.constant("one", &[1], &[1.0]);
-        let count = self.node("Max", &[&count, &one], &[]);
-        let mean = self.node("Div", &[&sum, &count], &[]);
+        let pool = match &t.query {
+            None => {
+                let sum = self.node("ReduceSum", &[&padded, &axes], &flat_axes);
+                let count = self.node("ReduceSum", &[&padded_present, &axes], &flat_axes);
+                let count = self.node("Max", &[&count, &one], &[]);
+                self.node("Div", &[&sum, &count], &[])
+            }
+            // Attention: q = A v + c from the own floats, scores e_j · q / √E (`MatMul` of the
+            // blocks [batch, M + 1, E] with q [batch, E, 1]), an absent block's (the pad's too)
+            // lowered by 1e30, softmax over the blocks, the weighted sum.
+            Some(query) => {
+                let (own_starts, own_ends) = (self.ints("own.starts", &[0]), self.ints("own.ends", &[v as i64]));
+                let own = self.node("Slice", &["vector", &own_starts, &own_ends, &axes], &[]);
+                let q = self.dense(&own, query, w, crate::net::arch::QUERY);
+                let q = self.node("Unsqueeze", &[&q, &axis2], &[]);
+                let scores = self.node("MatMul", &[&padded, &q], &[]);
+                let scale = self.constant("team.scale", &[1], &[1.0 / (t.embed() as f32).sqrt()]);
+                let scores = self.node("Mul", &[&scores, &scale], &[]);
+                let absent = self.node("Sub", &[&padded_present, &one], &[]);
+                let big = self.constant("team.absent", &[1], &[1e30]);
+                let absent = self.node("Mul", &[&absent, &big], &[]);
+                let scores = self.node("Add", &[&scores, &absent], &[]);
+                let alpha = self.node("Softmax", &[&scores], &[("axis", Attr::Int(1))]);
+                let weighted = self.node("Mul", &[&alpha, &padded], &[]);
+                self.node("ReduceSum", &[&weighted, &axes], &flat_axes)
+            }
+        };
         let max = self.node("ReduceMax", &[&padded], &[("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(0))]);
-        (mean, max)
+        (pool, max)
     }
 
     /// `x · α + s` per feature of a batch norm in inference mode; `dims` is the constants'

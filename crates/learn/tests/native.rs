@@ -192,23 +192,63 @@ fn deep_sets() -> NetworkConfig {
     NetworkConfig { teammates: Teammates::DeepSets, team_layers: vec![6, 5], ..presets::cpu_network() }
 }
 
+/// [`deep_sets`] with the attention pool (its query layer random in [`random_net`]).
+fn attention() -> NetworkConfig {
+    NetworkConfig { teammates: Teammates::Attention, ..deep_sets() }
+}
+
 #[test]
 fn teammate_embedding_matches_libtorch() {
     let shape = NetShape { team_block: 7, ..cpu_shape() };
-    check_with_teammates(&deep_sets(), shape, 12, 10, 3);
-    check_with_teammates(&deep_sets(), NetShape { n_actions: 4, team_block: 8, ..cpu_shape() }, 9, 11, 8);
-    // No teammate (a team of one): the pooled features are zeros, the embedding's gradient too.
-    check_with_teammates(&deep_sets(), shape, 4, 12, 0);
-    let cfg = NetworkConfig { team_layers: vec![4], batch_norm: false, ..deep_sets() };
-    check_with_teammates(&cfg, shape, 5, 13, 2);
+    for sets in [deep_sets(), attention()] {
+        check_with_teammates(&sets, shape, 12, 10, 3);
+        check_with_teammates(&sets, NetShape { n_actions: 4, team_block: 8, ..cpu_shape() }, 9, 11, 8);
+        // No teammate (a team of one): the pooled features are zeros, the embedding's gradient too.
+        check_with_teammates(&sets, shape, 4, 12, 0);
+        let cfg = NetworkConfig { team_layers: vec![4], batch_norm: false, ..sets };
+        check_with_teammates(&cfg, shape, 5, 13, 2);
+    }
+}
+
+#[test]
+fn a_fresh_attention_pool_is_the_mean() {
+    // The query layer starts at zero: every teammate present weighs the same, so the network
+    // is the deep-sets one with the same other weights.
+    let _g = common::lock();
+    let shape = NetShape { team_block: 7, ..cpu_shape() };
+    let sets = random_net(&deep_sets(), shape, 15);
+    tch::manual_seed(16);
+    let att = QNetwork::new(&attention(), shape, Device::Cpu);
+    let q_layer: Vec<_> = network_buffers(&att).into_iter().filter(|b| b.name.starts_with("team_query")).collect();
+    assert_eq!(q_layer.len(), 2, "weight and bias");
+    assert!(q_layer.iter().all(|b| b.data.iter().all(|&x| x == 0.0)), "a fresh query layer is zero");
+    let mut with_query = network_buffers(&sets);
+    with_query.extend(q_layer);
+    load_network(&att, &with_query).unwrap();
+    let (rows, m) = (6, 4);
+    let img = Tensor::rand([rows as i64, 4, 16, 16], (Kind::Float, Device::Cpu));
+    let vec = team_vectors(shape, rows, m);
+    let want = to_vec(&tch::no_grad(|| sets.forward(&img, &vec, false)));
+    assert_close("libtorch", &to_vec(&tch::no_grad(|| att.forward(&img, &vec, false))), &want, 1e-6);
+    let arch = Arch::new(&attention(), shape).unwrap();
+    let w = Weights::from_buffers(&arch, &network_buffers(&att)).unwrap();
+    let mut cache = Cache::default();
+    let q = arch.forward(&w.params, Mode::Running(&w.stats), &to_vec(&img), &to_vec(&vec), rows, &mut cache).unwrap();
+    assert_close("native", q, &want, 1e-5);
 }
 
 #[test]
 fn teammate_embedding_ignores_order_and_serves_every_team_size() {
+    for sets in [deep_sets(), attention()] {
+        ignores_order_and_serves_every_team_size(&sets);
+    }
+}
+
+fn ignores_order_and_serves_every_team_size(cfg: &NetworkConfig) {
     let _g = common::lock();
     let shape = NetShape { team_block: 7, ..cpu_shape() };
-    let net = random_net(&deep_sets(), shape, 14);
-    let arch = Arch::new(&deep_sets(), shape).unwrap();
+    let net = random_net(cfg, shape, 14);
+    let arch = Arch::new(cfg, shape).unwrap();
     let w = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     let (vl, tb) = (shape.vector_len, shape.team_block);
     for m in [0, 1, 2, 8, 15] {
@@ -358,6 +398,14 @@ fn native_team_steps_equal_the_libtorch_steps() {
     check_step(&cfg);
     cfg.mixer.start_as_sum = true;
     check_step(&cfg);
+    // The attention pool (from its zero query layer, which the first step moves) under VDN and
+    // the per-agent QMIX.
+    for (kind, m) in [(UavKind::MultiCopter, Method::Vdn), (UavKind::FixedWing, Method::Qmix)] {
+        let mut cfg = deep_sets_team(kind, m, 3);
+        cfg.network.teammates = Teammates::Attention;
+        cfg.mixer.per_agent = m == Method::Qmix;
+        check_step(&cfg);
+    }
 }
 
 #[test]

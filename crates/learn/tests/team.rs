@@ -213,7 +213,7 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
         assert!(team.grad_steps > 0);
     }
     // Fine-tuning: a QMIX run from a QMIX model of the same network (a deep-sets one) starts with
-    // its agent network exactly; a VDN run may not start from it.
+    // its agent network exactly, and so does a VDN run; an INDI run may not start from it.
     let mut qcfg = tiny_team(UavKind::FixedWing, Method::Qmix, 3);
     qcfg.network.teammates = Teammates::DeepSets;
     qcfg.network.team_layers = vec![4];
@@ -231,7 +231,14 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let q_in = VectorInput::new(&qcfg);
     let s = trained.network_of(0, false).shape();
     let img = Tensor::rand([5, s.channels as i64, s.size as i64, s.size as i64], (Kind::Float, Device::Cpu));
-    let vec = Tensor::rand([5, (q_in.len() + 2 * q_in.team_block()) as i64], (Kind::Float, Device::Cpu));
+    let (vl, tb) = (q_in.len(), q_in.team_block());
+    let mut rows: Vec<f32> =
+        Vec::try_from(Tensor::rand([5 * (vl + 2 * tb) as i64], (Kind::Float, Device::Cpu))).unwrap();
+    for row in rows.chunks_exact_mut(vl + 2 * tb) {
+        row[vl + tb - 1] = 1.0; // presence flags, as the observation writes them
+        row[vl + 2 * tb - 1] = 1.0;
+    }
+    let vec = Tensor::from_slice(&rows).view([5, (vl + 2 * tb) as i64]);
     let q = |net: &firefront_learn::net::torch::QNetwork| -> Vec<f32> {
         Vec::try_from(tch::no_grad(|| net.forward(&img, &vec, false)).flatten(0, -1)).unwrap()
     };
@@ -244,7 +251,28 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
     let mut vdn_cfg = qcfg.clone();
     vdn_cfg.method = Method::Vdn;
     let mut vdn = Learner::new(&vdn_cfg, Device::Cpu).unwrap();
-    let e = firefront_learn::train::curriculum::init_from(&mut vdn, &qmodel).unwrap_err().to_string();
+    firefront_learn::train::curriculum::init_from(&mut vdn, &qmodel).unwrap();
+    assert_eq!(q(&vdn.network_of(0, false)), want);
+    // A deep-sets model into the attention network: its query layer starts at zero, where the
+    // attention pool is the mean, so the first Q-values are the model's (to float rounding).
+    let mut att_cfg = qcfg.clone();
+    att_cfg.network.teammates = Teammates::Attention;
+    let mut att = Learner::new(&att_cfg, Device::Cpu).unwrap();
+    firefront_learn::train::curriculum::init_from(&mut att, &qmodel).unwrap();
+    for target in [false, true] {
+        for (g, w) in q(&att.network_of(0, target)).iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-5 * (1.0 + w.abs()), "attention from deep-sets: {g} vs {w}");
+        }
+    }
+    // Not the other way: a deep-sets network has no place for the attention's query.
+    let att_model = dir.path().join("attention");
+    save_model(&att_model, &att_cfg, &att.model_variables()).unwrap();
+    let e = firefront_learn::train::curriculum::init_from(&mut tuned, &att_model).unwrap_err().to_string();
+    assert!(e.contains("[network]"), "{e}");
+    let mut indi_cfg = qcfg.clone();
+    indi_cfg.method = Method::Indi;
+    let mut indi = Learner::new(&indi_cfg, Device::Cpu).unwrap();
+    let e = firefront_learn::train::curriculum::init_from(&mut indi, &qmodel).unwrap_err().to_string();
     assert!(e.contains("fine-tunes") && e.contains("qmix model"), "{e}");
     // `init_scale` multiplies every first Q-value by the factor, on the online and target nets.
     let mut cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
@@ -387,8 +415,10 @@ fn a_team_size_curriculum_needs_a_network_for_every_size() {
     let mut cfg = team_size_curriculum();
     cfg.method = Method::Qmix;
     assert!(cfg.validate().unwrap_err().to_string().contains("train.team_sizes"));
-    // QMIX with per-agent mixing weights serves every size: it trains on both memories.
+    // QMIX with per-agent mixing weights serves every size: it trains on both memories (with
+    // the attention pool too).
     cfg.mixer.per_agent = true;
+    cfg.network.teammates = Teammates::Attention;
     cfg.validate().unwrap();
     {
         let _g = lock();

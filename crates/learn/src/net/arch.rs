@@ -7,7 +7,7 @@
 //! validation counts parameters with it, [`crate::net::torch::QNetwork::new`] builds libtorch's
 //! layers from it and the native network runs on it.
 
-use crate::config::NetworkConfig;
+use crate::config::{NetworkConfig, Teammates};
 use crate::error::{LearnError, Result};
 use firefront_sim::UavKind;
 
@@ -128,13 +128,28 @@ pub struct Dense {
 /// and the maximum over the teammates present, `2 E` features for the head (zeros without one).
 /// The ReLU makes every embedding non-negative, so an empty slot's zero never wins the maximum
 /// over a present teammate and the maximum over no teammate is 0.
+///
+/// With attention ([`Teammates::Attention`], UPDeT / TransfQMix style) the mean becomes one
+/// attention layer: the UAV's own vector input `v` (the row's first `V` floats, as observed)
+/// gives the query `q = A v + c` (the dense layer `team_query`, no ReLU), each present teammate's
+/// embedding `e_j` is its key and its value, and the pool is `Σ_j α_j e_j` with
+/// `α = softmax_j(q · e_j / √E)` over the teammates present (zeros without one). A separate key
+/// projection `W_k` would add nothing: `q · W_k e_j = (W_kᵀ q) · e_j` is again linear in `v`.
+/// `team_query` starts at zero, where every `α_j` is `1 / #present` and the pool is the mean: a
+/// fresh attention network is a deep-sets one, and one fine-tuned from a deep-sets model starts
+/// with its Q-values ([`crate::train::curriculum`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TeamEncoder {
     /// Floats per block (features and the presence flag).
     pub block: usize,
     /// The embedding's layers (all with ReLU).
     pub layers: Vec<Dense>,
+    /// The attention's query layer `[E, V]` (`team_query`); `None`: the mean (DeepSets).
+    pub query: Option<Dense>,
 }
+
+/// Name of the attention's query layer ([`TeamEncoder::query`]).
+pub const QUERY: &str = "team_query";
 
 impl TeamEncoder {
     /// Features per block that the embedding reads.
@@ -242,7 +257,12 @@ impl Arch {
             };
         let v_out = dense_specs("vec", &cfg.vector_layers, shape.vector_len, &mut specs);
         let t_out = if shape.team_block > 0 {
-            2 * dense_specs("team", &cfg.team_layers, shape.team_block - 1, &mut specs)
+            let e = dense_specs("team", &cfg.team_layers, shape.team_block - 1, &mut specs);
+            if cfg.teammates == Teammates::Attention {
+                specs.push((format!("{QUERY}.weight"), vec![e, shape.vector_len], true));
+                specs.push((format!("{QUERY}.bias"), vec![e], true));
+            }
+            2 * e
         } else {
             0
         };
@@ -306,9 +326,16 @@ impl Arch {
                 .collect()
         };
         let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
-        let team = (shape.team_block > 0).then(|| TeamEncoder {
-            block: shape.team_block,
-            layers: dense("team", &cfg.team_layers, shape.team_block - 1),
+        let team = (shape.team_block > 0).then(|| {
+            let layers = dense("team", &cfg.team_layers, shape.team_block - 1);
+            let query = (cfg.teammates == Teammates::Attention).then(|| Dense {
+                n_in: shape.vector_len,
+                n_out: cfg.team_layers.last().copied().unwrap_or(0),
+                weight: at(format!("{QUERY}.weight")),
+                bias: at(format!("{QUERY}.bias")),
+                relu: false,
+            });
+            TeamEncoder { block: shape.team_block, layers, query }
         });
         let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out + t_out);
         head.push(Dense {

@@ -29,7 +29,7 @@
 //! the zero padding. Putting the team part after MSTA's inputs makes an MSTA network's input a prefix of
 //! the team network's, which the curriculum ([`crate::train::curriculum`]) relies on.
 //!
-//! With [`Teammates::DeepSets`] (SPEC §9) the team part is instead **every** teammate's block, in
+//! With [`Teammates::DeepSets`] or [`Teammates::Attention`] (SPEC §9) the team part is instead **every** teammate's block, in
 //! the order of the vector observation, each rewritten as [`team_block_len`] floats that a
 //! shared embedding reads ([`crate::net::arch::TeamEncoder`]), the last of them a presence flag
 //! (1: a teammate; 0: an empty slot, which pooling ignores):
@@ -114,7 +114,7 @@ impl VectorInput {
     pub fn len(&self) -> usize {
         match self.teammates {
             Teammates::Nearest => self.own_features() + OTHER_LEN * self.others,
-            Teammates::DeepSets => self.own_features(),
+            Teammates::DeepSets | Teammates::Attention => self.own_features(),
         }
     }
 
@@ -122,7 +122,7 @@ impl VectorInput {
     pub fn team_block(&self) -> usize {
         match self.teammates {
             Teammates::Nearest => 0,
-            Teammates::DeepSets => team_block_len(self.kind),
+            Teammates::DeepSets | Teammates::Attention => team_block_len(self.kind),
         }
     }
 
@@ -169,7 +169,7 @@ impl VectorInput {
             match self.teammates {
                 Teammates::Nearest if self.others > 0 => self.fill_others(&v[self.own_len..], present, out),
                 Teammates::Nearest => {}
-                Teammates::DeepSets => self.fill_team(&v[self.own_len..], present, out),
+                Teammates::DeepSets | Teammates::Attention => self.fill_team(&v[self.own_len..], present, out),
             }
         }
     }

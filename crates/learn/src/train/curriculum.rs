@@ -15,22 +15,28 @@
 //! networks starts from the same model; the target networks start as copies; the optimiser
 //! starts fresh.
 //!
-//! **Fine-tuning** (ours, issue 19): a VDN or QMIX run may instead start from a model of its own
-//! method with the same network config, e.g. a team trained under perfect communication that
-//! now trains under restriction (SPEC §8). Every agent variable is then copied as it is
-//! (a teammate embedding too), so its first Q-values are the model's; QMIX's mixer, which a
-//! model directory does not hold, starts from its initialisation (`mixer.start_as_sum`: VDN's sum).
+//! **Fine-tuning** (ours, issues 18 and 19): a VDN or QMIX run may instead start from a VDN or
+//! QMIX model with the same network config, e.g. a team trained under perfect communication that
+//! now trains under restriction (SPEC §8), or a VDN team trained on with QMIX's mixer. Every
+//! agent variable is then copied as it is (a teammate embedding too), so its first Q-values are
+//! the model's; QMIX's mixer, which a model directory does not hold, starts from its
+//! initialisation (`mixer.start_as_sum`: VDN's sum, so a VDN model's first team values are its own).
+//! A deep-sets model also fine-tunes into the same network with `network.teammates =
+//! "attention"`: the attention's query layer starts at zero, where the attention pool is the
+//! mean, so the first Q-values are the model's (to float rounding).
 
 use std::path::Path;
 
 use crate::backend::Buffer;
+use crate::config::Teammates;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
 use crate::method::Method;
+use crate::net::arch::QUERY;
 use crate::policy::load_model;
 
 /// Starts `learner`'s agent network(s) from the MSTA model directory at `path`, or (fine-tuning)
-/// from a VDN or QMIX model of the run's method and network.
+/// from a VDN or QMIX model with the run's network.
 pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     let (mcfg, nets) = load_model(path, learner.device())?;
     let cfg = &learner.cfg;
@@ -43,13 +49,14 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
             ),
         )
     };
-    let fine_tune = mcfg.method == cfg.method && matches!(cfg.method, Method::Vdn | Method::Qmix);
+    let mixed = |m: Method| matches!(m, Method::Vdn | Method::Qmix);
+    let fine_tune = mixed(mcfg.method) && mixed(cfg.method);
     if mcfg.method != Method::Msta && !fine_tune {
         return Err(LearnError::config(
             "train.init_from",
             format!(
-                "{} is a {} model; the curriculum starts from an MSTA model, or fine-tunes a VDN or QMIX model \
-                 of the run's own method",
+                "{} is a {} model; the curriculum starts from an MSTA model, or a VDN or QMIX run fine-tunes a \
+                 VDN or QMIX model",
                 path.display(),
                 mcfg.method.name()
             ),
@@ -67,7 +74,14 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
         team_layers: Vec::new(),
         ..n.clone()
     };
-    if team_less(&mcfg.network) != team_less(&cfg.network) || (fine_tune && mcfg.network != cfg.network) {
+    // Fine-tuning copies every variable, and a deep-sets model's into an attention network too
+    // (whose query layer, the one variable it lacks, starts at zero: the mean).
+    let pooled_as =
+        |n: &crate::config::NetworkConfig, teammates| crate::config::NetworkConfig { teammates, ..n.clone() };
+    let tunes_into = mcfg.network == cfg.network
+        || (mcfg.network.teammates == Teammates::DeepSets
+            && pooled_as(&mcfg.network, Teammates::Attention) == cfg.network);
+    if team_less(&mcfg.network) != team_less(&cfg.network) || (fine_tune && !tunes_into) {
         return Err(mismatch("network config ([network])"));
     }
     let src = crate::backend::torch::network_buffers(&nets[0]);
@@ -77,7 +91,11 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
         let n_online = state.online.len();
         // The mixer keeps its initialisation, and from MSTA the teammate embedding too: the
         // head reads it with zero columns.
-        let copied = |b: &&mut Buffer| !b.name.starts_with("mixer.") && (fine_tune || !b.name.starts_with("team"));
+        let copied = |b: &&mut Buffer| {
+            !b.name.starts_with("mixer.")
+                && (fine_tune || !b.name.starts_with("team"))
+                && (!b.name.starts_with(QUERY) || src.iter().any(|s| s.name == b.name))
+        };
         for dst in state.online.iter_mut().filter(copied) {
             widen_into(&src, dst, path)?;
             if scale != 1.0 && dst.name.starts_with("out.") {

@@ -20,7 +20,7 @@ use tch::{Device, Tensor};
 pub mod mixer;
 
 use crate::config::NetworkConfig;
-use crate::net::arch::{Arch, Dense};
+use crate::net::arch::{Arch, Dense, QUERY};
 
 pub use crate::net::arch::{NetShape, feature_side};
 
@@ -35,6 +35,8 @@ pub struct QNetwork {
     convs: Vec<nn::Conv2D>,
     vec_layers: Vec<nn::Linear>,
     team: Vec<nn::Linear>,
+    /// The attention's query layer ([`crate::net::arch::TeamEncoder::query`]).
+    query: Option<nn::Linear>,
     head: Vec<nn::Linear>,
     out: nn::Linear,
 }
@@ -66,10 +68,27 @@ impl QNetwork {
         let team = (arch.team.iter().flat_map(|t| t.layers.iter().enumerate()))
             .map(|(i, d)| linear(format!("team{i}"), d))
             .collect();
+        // Zero, drawing nothing: a fresh attention pool is the mean.
+        let zero = nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true };
+        let query = (arch.team.iter().flat_map(|t| &t.query))
+            .map(|d| nn::linear(&root / QUERY, d.n_in as i64, d.n_out as i64, zero))
+            .next();
         let (out, head) = arch.head.split_last().expect("the output layer");
         let head = head.iter().enumerate().map(|(i, d)| linear(format!("head{i}"), d)).collect();
         let out = linear("out".into(), out);
-        Self { vs, shape: arch.shape, pool: arch.pool as i64, img_bn, vec_bn, convs, vec_layers, team, head, out }
+        Self {
+            vs,
+            shape: arch.shape,
+            pool: arch.pool as i64,
+            img_bn,
+            vec_bn,
+            convs,
+            vec_layers,
+            team,
+            query,
+            head,
+            out,
+        }
     }
 
     /// Q-values `[B, n_actions]` of images `[B, C, S, S]` and vectors `[B, V]` (with a teammate
@@ -109,8 +128,8 @@ impl QNetwork {
         h.apply(&self.out)
     }
 
-    /// The teammate embedding's mean and max pool `[B, 2 E]` over each row's teammate blocks
-    /// present ([`crate::net::arch::TeamEncoder`]), or `None` without one.
+    /// The teammate embedding's mean (or attention) and max pool `[B, 2 E]` over each row's
+    /// teammate blocks present ([`crate::net::arch::TeamEncoder`]), or `None` without one.
     fn team_features(&self, vectors: &Tensor) -> Option<Tensor> {
         let last = self.team.last()?;
         let (b, w) = (vectors.size()[0], vectors.size()[1]);
@@ -127,10 +146,21 @@ impl QNetwork {
             x = x.apply(l).relu();
         }
         let x = x * &mask;
-        let count = mask.sum_dim_intlist(1, false, tch::Kind::Float).clamp_min(1.0);
-        let mean = x.sum_dim_intlist(1, false, tch::Kind::Float) / count;
+        let pool = match &self.query {
+            // Absent teammates' scores far below any other, so that their weight is 0 (and, with
+            // nobody present, the weights are finite and the pool the zero of their embeddings).
+            Some(query) => {
+                let q = vectors.narrow(1, 0, vl).apply(query).unsqueeze(2);
+                let scores = x.matmul(&q) * (1.0 / (e as f64).sqrt()) + (&mask - 1.0) * 1e30;
+                (scores.softmax(1, tch::Kind::Float) * &x).sum_dim_intlist(1, false, tch::Kind::Float)
+            }
+            None => {
+                let count = mask.sum_dim_intlist(1, false, tch::Kind::Float).clamp_min(1.0);
+                x.sum_dim_intlist(1, false, tch::Kind::Float) / count
+            }
+        };
         let (max, _) = x.max_dim(1, false);
-        Some(Tensor::cat(&[mean, max], 1))
+        Some(Tensor::cat(&[pool, max], 1))
     }
 
     /// Images `[rows, C, S, S]` and vectors `[rows, V]` (row-major floats, at least `rows`

@@ -216,11 +216,25 @@ pub struct ExplorationConfig {
     pub end: f64,
     /// Frame at which ε reaches `end` (paper: 3 200 000).
     pub end_frames: u64,
+    /// Ours: the share of exploring steps on which the team takes the front-following
+    /// heuristic's actions (`--policy heuristic`) instead of uniformly random ones, so that the
+    /// replay memory holds transitions of a team spread along the front (issue 18: the heuristic
+    /// beats the learned multi-copter teams from 7 UAVs on). In [0, 1]; 0 is SPEC §6's uniform
+    /// exploration.
+    pub heuristic: f64,
 }
 
 impl Default for ExplorationConfig {
     fn default() -> Self {
-        Self { start: 1.0, hold_frames: 80_000, mid: 0.1, mid_frames: 800_000, end: 0.0, end_frames: 3_200_000 }
+        Self {
+            start: 1.0,
+            hold_frames: 80_000,
+            mid: 0.1,
+            mid_frames: 800_000,
+            end: 0.0,
+            end_frames: 3_200_000,
+            heuristic: 0.0,
+        }
     }
 }
 
@@ -364,6 +378,27 @@ impl Default for RunConfig {
     }
 }
 
+/// How a team turns its Q-values into actions (ours, issue 18): in training's greedy steps,
+/// in validation and wherever the model is deployed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActConfig {
+    /// Ours: spreading ([`crate::method::spread`]), a separation in cells. Unset (the default,
+    /// the paper's): each UAV takes its argmax. `R`: the UAVs choose in index order, each its best
+    /// action whose next cell is more than `R` cells (Chebyshev) from the next cells of the
+    /// earlier UAVs it reaches, else its best into a cell none of them chose, else its argmax.
+    /// Without it a shared network moves two multi-copters that meet in one cell alike for the
+    /// rest of the episode. Not for JOINT, whose joint argmax is one decision.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spread: Option<u32>,
+}
+
+impl ActConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
 /// A whole training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -389,6 +424,9 @@ pub struct TrainConfig {
     pub replay: ReplayConfig,
     /// Run length, validation and checkpoints.
     pub train: RunConfig,
+    /// How the team acts on its Q-values (ours; absent: the paper's per-UAV argmax).
+    #[serde(skip_serializing_if = "ActConfig::is_default")]
+    pub act: ActConfig,
 }
 
 impl Default for TrainConfig {
@@ -405,6 +443,7 @@ impl Default for TrainConfig {
             exploration: ExplorationConfig::default(),
             replay: ReplayConfig::default(),
             train: RunConfig::default(),
+            act: ActConfig::default(),
         }
     }
 }
@@ -569,8 +608,14 @@ impl TrainConfig {
         unit(x.start, "exploration.start")?;
         unit(x.mid, "exploration.mid")?;
         unit(x.end, "exploration.end")?;
+        unit(x.heuristic, "exploration.heuristic")?;
         check(x.hold_frames <= x.mid_frames, "exploration.hold_frames", "must be ≤ exploration.mid_frames")?;
         check(x.mid_frames <= x.end_frames, "exploration.mid_frames", "must be ≤ exploration.end_frames")?;
+
+        if let Some(r) = self.act.spread {
+            check(self.method != Method::Joint, "act.spread", "JOINT's joint argmax is one decision: leave it unset")?;
+            check(r <= 1000, "act.spread", format!("at most 1000 cells, got {r}"))?;
+        }
 
         let r = &self.replay;
         check(
@@ -698,6 +743,11 @@ mod tests {
         c.validate().unwrap();
         let back = TrainConfig::from_toml_str(&c.to_toml(), Path::new("x.toml")).unwrap();
         assert_eq!(back, c);
+        // The paper's argmax writes no [act] table (configs before it read the same); spreading
+        // round-trips.
+        assert!(!c.to_toml().contains("[act]"));
+        let s = TrainConfig { act: ActConfig { spread: Some(3) }, ..c };
+        assert_eq!(TrainConfig::from_toml_str(&s.to_toml(), Path::new("x.toml")).unwrap(), s);
     }
 
     #[test]
@@ -714,6 +764,14 @@ mod tests {
         assert!(e.to_string().contains("env.fire.kappa"), "{e}");
         let e = TrainConfig::from_toml_str("[env.uav]\nagents = 3\n", Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("env.uav.agents"), "{e}");
+        let e = TrainConfig::from_toml_str("[exploration]\nheuristic = 1.5\n", Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("exploration.heuristic"), "{e}");
+        let e = TrainConfig::from_toml_str(
+            "method = \"joint\"\n[env.uav]\nagents = 3\n[act]\nspread = 2\n",
+            Path::new("x.toml"),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("act.spread"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,9 @@
 //!     s ← env.reset(seed)
 //!     for t = 0 … 319:
 //!         ε ← schedule(frames)
-//!         a ← random action with probability ε (episode's exploration stream), else argmax_a Q(s, a)
+//!         a ← with probability ε (episode's exploration stream) an exploring action, else argmax_a Q(s, a)
+//!             (per UAV; with act.spread in index order, keeping the UAVs apart)
+//!             (exploring: the heuristic's team action with probability exploration.heuristic, else random)
 //!         s', r ← env.step(a);  replay ← (s, a, r, s');  frames += 1
 //!         every 1 / replay_ratio frames once frames ≥ learning_starts:      (gradient step)
 //!             for each learner (INDI: one per UAV; the other methods: one):
@@ -26,6 +28,7 @@
 //! learner are a [`QLearner`] ([`crate::backend`]: libtorch or native, chosen once here), which
 //! takes the gradient step on the batch this file prepares.
 
+use firefront_sim::policy::{Heuristic, Policy};
 use firefront_sim::seeds::{self, EXPLORATION_STREAM};
 use firefront_sim::{Env, Observations};
 use rand::{RngExt, SeedableRng};
@@ -225,6 +228,9 @@ impl Learner {
             )
         })?;
         let mut actions = vec![0usize; agents];
+        let share = self.cfg.exploration.heuristic;
+        // Stateless between steps (its front and targets are scratch), so a resumed run is exact.
+        let mut guide = (share > 0.0).then(Heuristic::default);
         env.reset(seed);
         for u in &mut self.units {
             u.replays[memory].push_reset(env);
@@ -234,8 +240,10 @@ impl Learner {
             // ε-greedy: the greedy forward pass (and the render) only when not exploring.
             let eps = self.epsilon();
             if explore.random::<f64>() < eps {
-                for a in actions.iter_mut() {
-                    *a = explore.random_range(0..n_actions);
+                // Without a guide no extra draw: SPEC §6's stream, unchanged.
+                match guide.as_mut() {
+                    Some(h) if explore.random::<f64>() < share => h.act(env, None, &mut actions),
+                    _ => actions.iter_mut().for_each(|a| *a = explore.random_range(0..n_actions)),
                 }
             } else {
                 env.observe(obs)?;
@@ -275,8 +283,8 @@ impl Learner {
     /// network(s), as [`greedy_team`] computes them.
     pub fn greedy(&mut self, env: &Env, obs: &Observations, out: &mut [usize]) {
         let units = &mut self.units;
-        greedy_team(self.cfg.method, &self.input, env, obs, out, |k, images, vectors, rows, best| {
-            units[k].q.greedy(images, vectors, rows, best)
+        greedy_team(self.cfg.method, self.cfg.act.spread, &self.input, env, obs, out, |k, images, vectors, rows| {
+            units[k].q.q_values(images, vectors, rows)
         });
     }
 

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use firefront_sim::policy::Policy;
 use firefront_sim::{Env, EnvConfig, Observations};
 
-use crate::backend::{Buffer, td};
+use crate::backend::Buffer;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
 use crate::method::controller::greedy_team;
@@ -160,17 +160,15 @@ impl NativePolicy {
         mut record: Option<&mut Vec<Pass>>,
     ) {
         let (model, caches) = (&*self.model, &mut self.caches);
-        let na = model.arch.shape.n_actions;
-        greedy_team(model.cfg.method, &model.input, env, obs, actions, |k, images, vectors, rows, best| {
+        let cfg = &model.cfg;
+        greedy_team(cfg.method, cfg.act.spread, &model.input, env, obs, actions, |k, images, vectors, rows| {
             let w = &model.nets[k];
             let q = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
-            let q = q.expect("the environment was checked to fit the model when the episode started");
-            for (b, row) in best.iter_mut().zip(q.chunks_exact(na)) {
-                *b = td::first_argmax(row);
-            }
+            let q = q.expect("the environment was checked to fit the model when the episode started").to_vec();
             if let Some(passes) = record.as_deref_mut() {
-                passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.to_vec() });
+                passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.clone() });
             }
+            q
         });
     }
 }

@@ -34,8 +34,8 @@ pub use crate::model::{CONFIG_FILE, MODEL_FILE, model_serves};
 /// Greedy actions of every UAV of `env` from one shared network (MSTA, VDN, QMIX): one batched
 /// forward pass over the team, batch norms in inference mode; `input` builds each UAV's vector.
 pub fn greedy_actions(net: &QNetwork, input: &VectorInput, env: &Env, obs: &Observations, out: &mut [usize]) {
-    greedy_team(Method::Msta, input, env, obs, out, |_, images, vectors, rows, best| {
-        net.greedy(images, vectors, rows, best)
+    greedy_team(Method::Msta, None, input, env, obs, out, |_, images, vectors, rows| {
+        net.q_values(images, vectors, rows)
     });
 }
 
@@ -44,6 +44,8 @@ pub fn greedy_actions(net: &QNetwork, input: &VectorInput, env: &Env, obs: &Obse
 pub struct QPolicy {
     name: String,
     method: Method,
+    /// `act.spread` of the model's config.
+    spread: Option<u32>,
     nets: Vec<QNetwork>,
     input: VectorInput,
     kind: UavKind,
@@ -57,6 +59,7 @@ impl QPolicy {
         Self {
             name,
             method: cfg.method,
+            spread: cfg.act.spread,
             nets,
             input: VectorInput::new(cfg),
             kind: cfg.env.uav.kind,
@@ -99,8 +102,8 @@ impl Policy for QPolicy {
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {
         let obs = obs.expect("QPolicy::needs_observations is true: the caller renders observations");
         let nets = &self.nets;
-        greedy_team(self.method, &self.input, env, obs, actions, |k, images, vectors, rows, best| {
-            nets[k].greedy(images, vectors, rows, best)
+        greedy_team(self.method, self.spread, &self.input, env, obs, actions, |k, images, vectors, rows| {
+            nets[k].q_values(images, vectors, rows)
         });
     }
 }

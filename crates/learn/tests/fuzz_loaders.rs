@@ -259,6 +259,7 @@ const TOML_TOKENS: &[&str] = &[
     "[train]",
     "[replay]",
     "[exploration]",
+    "[act]",
     "method = \"msta\"",
     "method = \"vdn\"",
     "kind = \"multi-copter\"",

@@ -306,7 +306,7 @@ fn unsupported_networks_are_errors() {
 
 // ---- The native gradient step (dqn.backend = "native") against libtorch's. ----
 
-use firefront_learn::config::{Backend, TrainConfig};
+use firefront_learn::config::{ActConfig, Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
 use firefront_learn::{Method, NoProgress};
 use firefront_sim::{Env, Observations, UavKind};
@@ -630,6 +630,8 @@ fn native_acting_equals_libtorch_acting() {
         common::tiny_team(UavKind::FixedWing, Method::Qmix, 2),
         common::tiny_team(UavKind::MultiCopter, Method::Joint, 2),
         deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3),
+        // Spreading: the greedy actions from both backends' Q-values through one rule.
+        TrainConfig { act: ActConfig { spread: Some(2) }, ..deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3) },
     ] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);
@@ -649,11 +651,12 @@ fn native_acting_equals_libtorch_acting() {
                 let nets = n.networks();
                 firefront_learn::method::controller::greedy_team(
                     n.cfg.method,
+                    n.cfg.act.spread,
                     &n.input,
                     &env,
                     &obs,
                     &mut b,
-                    |k, i, v, r, o| nets[k].greedy(i, v, r, o),
+                    |k, i, v, r| nets[k].q_values(i, v, r),
                 );
                 differ += usize::from(a != b);
                 env.step(&a).unwrap();

@@ -449,3 +449,52 @@ fn a_team_size_curriculum_needs_a_network_for_every_size() {
     let e = firefront_learn::train(&a, &mut NoProgress).unwrap_err().to_string();
     assert!(e.contains("train.team_sizes"), "{e}");
 }
+
+#[test]
+fn spreading_parts_uavs_that_a_shared_network_would_move_as_one() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = tiny_team(UavKind::MultiCopter, Method::Vdn, 3);
+    cfg.network.teammates = Teammates::DeepSets;
+    cfg.network.team_layers = vec![4];
+    // Cells of the UAVs after each of 20 steps from one shared start cell, under `policy`.
+    let cells_of = |policy: &mut dyn firefront_sim::Policy, env_cfg: &firefront_sim::EnvConfig| {
+        let mut env = Env::new(env_cfg.clone()).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        env.reset(7);
+        let start = firefront_sim::Pose { x: 50.5, y: 50.5, psi: 0.0, phi: 0.0 };
+        env.set_poses(&[start; 3]).unwrap();
+        policy.reset(&env);
+        let mut a = [0usize; 3];
+        (0..20)
+            .map(|_| {
+                env.observe(&mut obs).unwrap();
+                policy.act(&env, Some(&obs), &mut a);
+                env.step(&a).unwrap();
+                env.poses().iter().map(|p| (p.x as i64, p.y as i64)).collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    let learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let argmax = dir.path().join("argmax");
+    save_model(&argmax, &cfg, &learner.model_variables()).unwrap();
+    cfg.act.spread = Some(1);
+    let spread = dir.path().join("spread");
+    save_model(&spread, &cfg, &learner.model_variables()).unwrap();
+
+    // Argmax: the same observation, the same action, one cell for the whole episode.
+    let (mut policy, env_cfg) = load_policy(&argmax, Device::Cpu).unwrap();
+    for cells in cells_of(policy.as_mut(), &env_cfg) {
+        assert!(cells.iter().all(|&c| c == cells[0]), "{cells:?}");
+    }
+    // Spreading (the model's config keeps it): three cells from the first step on, on both
+    // backends alike.
+    let (mut policy, env_cfg) = load_policy(&spread, Device::Cpu).unwrap();
+    let torch = cells_of(policy.as_mut(), &env_cfg);
+    let model = std::sync::Arc::new(firefront_learn::native_policy::NativeModel::load(&spread).unwrap());
+    let native = cells_of(&mut firefront_learn::native_policy::NativePolicy::new(model), &env_cfg);
+    assert_eq!(torch, native);
+    for cells in &torch {
+        assert!(cells[0] != cells[1] && cells[1] != cells[2] && cells[0] != cells[2], "{cells:?}");
+    }
+}

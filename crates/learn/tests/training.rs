@@ -15,7 +15,7 @@ use firefront_learn::dqn::Learner;
 use firefront_learn::policy::{greedy_actions, load_model, save_model};
 use firefront_learn::train::checkpoint;
 use firefront_learn::{NoProgress, load_policy, presets};
-use firefront_sim::{Env, Observations, UavKind};
+use firefront_sim::{Env, Observations, Policy, UavKind};
 use tch::Device;
 
 #[test]
@@ -130,6 +130,46 @@ fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     r.resume = true;
     let e = firefront_learn::train(&r, &mut NoProgress).unwrap_err();
     assert!(e.to_string().contains("`dqn`"), "{e}");
+}
+
+#[test]
+fn heuristic_guided_exploration_plays_the_heuristic_and_resumes_exactly() {
+    let _g = lock();
+    // ε = 1 throughout and every exploring step guided: the training episode is the heuristic's.
+    let mut cfg = tiny(UavKind::MultiCopter);
+    cfg.method = firefront_learn::Method::Vdn;
+    cfg.env.uav.agents = 3;
+    cfg.train.eval_agents = 3;
+    cfg.exploration.hold_frames = 1_000;
+    cfg.exploration.mid_frames = 1_000;
+    cfg.exploration.end_frames = 1_000;
+    cfg.exploration.heuristic = 1.0;
+    cfg.validate().unwrap();
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), 3);
+    let mut heuristic_env = Env::new(cfg.env.clone()).unwrap();
+    let mut h = firefront_sim::policy::Heuristic::default();
+    let mut a = [0usize; 3];
+    for seed in [3, 4] {
+        let guided = learner.play_episode(&mut env, seed, &mut obs).unwrap();
+        heuristic_env.reset(seed);
+        while !heuristic_env.is_over() {
+            h.act(&heuristic_env, None, &mut a);
+            heuristic_env.step(&a).unwrap();
+        }
+        assert_eq!(guided.score, heuristic_env.score(), "seed {seed}");
+    }
+    // Unguided (the default), the same episode explores at random and scores otherwise.
+    cfg.exploration.heuristic = 0.0;
+    let random = Learner::new(&cfg, Device::Cpu).unwrap().play_episode(&mut env, 4, &mut obs).unwrap();
+    assert_ne!(random.score, heuristic_env.score());
+
+    // Half the exploring steps guided, with the tiny schedule: a resumed run is exact.
+    let mut cfg = tiny(UavKind::MultiCopter);
+    cfg.exploration.heuristic = 0.5;
+    let dir = tempfile::tempdir().unwrap();
+    assert_resume_exact(&cfg, dir.path());
 }
 
 #[test]

@@ -152,9 +152,6 @@ pub trait QLearner: std::fmt::Debug {
     /// `[rows, outputs]` from images `[rows, C, S, S]` and vectors `[rows, V]`.
     fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32>;
 
-    /// Each row's greedy output (the first maximum of its Q-values) into `out[..rows]`.
-    fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]);
-
     /// One gradient step on `batch`: double-DQN targets from the target copies, the mean Huber
     /// loss of the mixed Q(s, a), its gradient clipped by global norm, one Adam update.
     fn step(&mut self, batch: &StepBatch<'_>, cfg: &StepConfig) -> StepStats;

@@ -148,16 +148,6 @@ impl QLearner for NativeLearner {
         q.expect("observations fit the network of their own config").to_vec()
     }
 
-    fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) {
-        let na = self.arch.shape.n_actions;
-        let stats = Mode::Running(&self.online.stats);
-        let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
-        let q = q.expect("observations fit the network of their own config");
-        for (o, row) in out.iter_mut().zip(q.chunks_exact(na)) {
-            *o = td::first_argmax(row);
-        }
-    }
-
     fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
         let n = b.per_transition.max(1);
         let transitions = b.rewards.len();

@@ -152,10 +152,6 @@ impl QLearner for TorchLearner {
         self.online.q_values(images, vectors, rows)
     }
 
-    fn greedy(&mut self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) {
-        self.online.greedy(images, vectors, rows, out);
-    }
-
     fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
         let (t, n) = (b.rewards.len(), b.per_transition.max(1));
         let rows = t * n;

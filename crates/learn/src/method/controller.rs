@@ -14,20 +14,24 @@
 
 use firefront_sim::{Env, Observations};
 
+use crate::backend::td;
+use crate::method::spread::spread_actions;
 use crate::method::{Agents, Method, joint};
 use crate::net::features::VectorInput;
 
 /// Greedy actions of every UAV of `env` from their rendered observations `obs`, for `method`
-/// with its networks: `greedy(k, images, vectors, rows, out)` writes the greedy output of each
+/// with its networks: `q_values(k, images, vectors, rows)` gives the Q-values (`[rows, outputs]`)
 /// of `rows` input rows under network `k` (one, or one per UAV for INDI), batch norms in
-/// inference mode.
+/// inference mode. Each UAV takes its argmax, or with `spread` the rule of
+/// [`crate::method::spread`]; JOINT decodes its joint argmax.
 pub fn greedy_team(
     method: Method,
+    spread: Option<u32>,
     input: &VectorInput,
     env: &Env,
     obs: &Observations,
     out: &mut [usize],
-    mut greedy: impl FnMut(usize, &[f32], &[f32], usize, &mut [usize]),
+    mut q_values: impl FnMut(usize, &[f32], &[f32], usize) -> Vec<f32>,
 ) {
     let agents = env.agents();
     let shape = env.observation_shape();
@@ -35,20 +39,25 @@ pub fn greedy_team(
     let mut v = Vec::with_capacity(agents * input.len());
     input.fill(&obs.vectors[..agents * vl], vl, &env.poses()[..agents], obs.reachable(), &mut v);
     let images = &obs.images[..agents * il];
-    match method.parts().agents {
-        Agents::Shared => greedy(0, images, &v, agents, &mut out[..agents]),
+    let q = match method.parts().agents {
+        Agents::Shared => q_values(0, images, &v, agents),
         Agents::PerUav => {
             let w = v.len() / agents;
-            for (a, o) in out.iter_mut().enumerate().take(agents) {
-                let mut best = [0usize];
-                greedy(a, &images[a * il..(a + 1) * il], &v[a * w..(a + 1) * w], 1, &mut best);
-                *o = best[0];
-            }
+            (0..agents).flat_map(|a| q_values(a, &images[a * il..(a + 1) * il], &v[a * w..(a + 1) * w], 1)).collect()
         }
         Agents::Joint => {
-            let mut best = [0usize];
-            greedy(0, images, &v, 1, &mut best);
-            joint::decode(best[0], env.n_actions(), &mut out[..agents]);
+            let q = q_values(0, images, &v, 1);
+            joint::decode(td::first_argmax(&q), env.n_actions(), &mut out[..agents]);
+            return;
+        }
+    };
+    let n_actions = q.len() / agents;
+    match spread {
+        Some(radius) => spread_actions(&q, n_actions, env, radius, &mut out[..agents]),
+        None => {
+            for (o, row) in out[..agents].iter_mut().zip(q.chunks_exact(n_actions)) {
+                *o = td::first_argmax(row);
+            }
         }
     }
 }

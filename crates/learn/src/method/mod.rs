@@ -10,9 +10,10 @@
 //! | greedy action | per UAV, own copy | per UAV, own network | argmax over joint actions, decoded | per UAV | per UAV |
 //!
 //! One file per method ([`msta`], [`indi`], [`joint`], [`vdn`], [`qmix`]) states its row as a
-//! [`Parts`] value; [`controller`] is how the agent networks see a team and act, [`state`] the
-//! global state QMIX's mixer sees; everything else (network, double-DQN target, Adam, n-step replay,
-//! checkpoints) is shared. PyMARL's split is the model: a method is an agent controller plus a
+//! [`Parts`] value; [`controller`] is how the agent networks see a team and act ([`spread`],
+//! ours: greedy actions that keep UAVs apart), [`state`] the global state QMIX's mixer sees;
+//! everything else (network, double-DQN target, Adam, n-step replay, checkpoints) is shared.
+//! PyMARL's split is the model: a method is an agent controller plus a
 //! mixer plus the replay layout they need.
 
 pub mod controller;
@@ -20,6 +21,7 @@ pub mod indi;
 pub mod joint;
 pub mod msta;
 pub mod qmix;
+pub mod spread;
 pub mod state;
 pub mod vdn;
 

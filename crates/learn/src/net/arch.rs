@@ -328,9 +328,11 @@ impl Arch {
         let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
         let team = (shape.team_block > 0).then(|| {
             let layers = dense("team", &cfg.team_layers, shape.team_block - 1);
+            // E as the variable specs above derive it (`Arch::new` refuses an empty embedding).
+            let e = layers.last().map_or(shape.team_block - 1, |d| d.n_out);
             let query = (cfg.teammates == Teammates::Attention).then(|| Dense {
                 n_in: shape.vector_len,
-                n_out: cfg.team_layers.last().copied().unwrap_or(0),
+                n_out: e,
                 weight: at(format!("{QUERY}.weight")),
                 bias: at(format!("{QUERY}.bias")),
                 relu: false,

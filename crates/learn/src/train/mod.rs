@@ -141,8 +141,8 @@ pub fn validate(
 ) -> crate::error::Result<Vec<f64>> {
     let input = crate::net::features::VectorInput::new(cfg);
     validate_by(cfg, episodes, agents, |env, obs, actions| {
-        greedy_team(cfg.method, &input, env, obs, actions, |k, images, vectors, rows, best| {
-            nets[k].greedy(images, vectors, rows, best)
+        greedy_team(cfg.method, cfg.act.spread, &input, env, obs, actions, |k, images, vectors, rows| {
+            nets[k].q_values(images, vectors, rows)
         })
     })
 }
@@ -226,7 +226,7 @@ fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
 fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
-    let sections: [(&str, bool); 9] = [
+    let sections: [(&str, bool); 10] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
         ("env", old.env == new.env),
@@ -236,6 +236,7 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
         ("dqn", crate::config::DqnConfig { backend: new.dqn.backend, ..old.dqn.clone() } == new.dqn),
         ("exploration", old.exploration == new.exploration),
         ("replay", old.replay == new.replay),
+        ("act", old.act == new.act),
         // One replay memory per team size: the checkpoint's memories are the old sizes'.
         ("train.team_sizes", old.team_sizes() == new.team_sizes()),
     ];

@@ -49,7 +49,15 @@ mod tests {
 
     #[test]
     fn degenerate_segments() {
-        let c = ExplorationConfig { start: 1.0, hold_frames: 10, mid: 0.5, mid_frames: 10, end: 0.2, end_frames: 10 };
+        let c = ExplorationConfig {
+            start: 1.0,
+            hold_frames: 10,
+            mid: 0.5,
+            mid_frames: 10,
+            end: 0.2,
+            end_frames: 10,
+            heuristic: 0.0,
+        };
         assert_eq!(epsilon(&c, 9), 1.0);
         assert_eq!(epsilon(&c, 10), 0.2);
     }

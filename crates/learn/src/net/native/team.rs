@@ -79,6 +79,8 @@ impl TeamEncoder {
         c.arg.clear();
         c.arg.resize(rows * e, 0);
         c.alpha.clear();
+        // With a query, `attend` writes the pool: the mean's sum would be thrown away.
+        let attending = self.query.is_some();
         for r in 0..rows {
             let mask = &c.mask[r * m..(r + 1) * m];
             let count = mask.iter().sum::<f32>().max(1.0);
@@ -88,14 +90,16 @@ impl TeamEncoder {
                 let x = &emb[(r * m + j) * e..(r * m + j + 1) * e];
                 for k in 0..e {
                     let v = x[k] * p;
-                    mean[k] += v;
+                    if !attending {
+                        mean[k] += v;
+                    }
                     if j == 0 || v > max[k] {
                         max[k] = v;
                         c.arg[r * e + k] = j;
                     }
                 }
             }
-            if self.query.is_some() {
+            if attending {
                 let blocks = &emb[r * m * e..(r + 1) * m * e];
                 attend(&c.query[r * e..(r + 1) * e], blocks, mask, &mut c.alpha, mean);
             } else {

@@ -183,17 +183,6 @@ impl QNetwork {
         Vec::try_from(q).expect("Q-values are f32")
     }
 
-    /// Each row's greedy output (libtorch's argmax: the first maximum) into `out[..rows]`, in
-    /// evaluation mode.
-    pub fn greedy(&self, images: &[f32], vectors: &[f32], rows: usize, out: &mut [usize]) {
-        let (x, v) = self.input_tensors(images, vectors, rows);
-        let q = tch::no_grad(|| self.forward(&x, &v, false));
-        let best: Vec<i64> = Vec::try_from(q.argmax(1, false).to_device(Device::Cpu)).expect("argmax is int64");
-        for (o, b) in out.iter_mut().zip(best) {
-            *o = b as usize;
-        }
-    }
-
     /// Input and output sizes.
     pub fn shape(&self) -> NetShape {
         self.shape

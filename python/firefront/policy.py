@@ -143,7 +143,9 @@ class Policy:
 
     def q_values(self, observations: Mapping[str, Any], env: Any) -> np.ndarray:
         """The Q-values behind :meth:`act`: ``[N, |A|]``, one row per UAV, or for a JOINT model
-        ``[|A|^N]``, one per joint action (``ValueError`` for a baseline)."""
+        ``[|A|^N]``, one per joint action (``ValueError`` for a baseline). :meth:`act` takes each
+        row's argmax, or with the model's ``[act] spread`` (``config["act"]``) the best action
+        that keeps the UAV's next cell away from the earlier UAVs' (crates/learn/src/method/spread.rs)."""
         passes = self._passes(observations, env)
         q = np.concatenate([p[4] for p in passes])
         return q if self._core.joint else q.reshape(len(env.possible_agents), -1)

@@ -144,6 +144,24 @@ def test_act_from_python_plays_the_evaluated_episodes(name, obs_format):
         assert q.shape == (3, env.action_space("uav_0").n) and list(np.argmax(q, axis=1)) == chosen
 
 
+def test_spreading_model_acts_by_its_rule_from_python():
+    """A model with ``[act] spread`` (the shipped multi-copter team-size model): Python's loop
+    plays the evaluated episodes, and its actions are not always each UAV's argmax."""
+    policy = firefront.load_policy(ROOT / "models" / "vdn-multi-copter-cpu-sets-spread")
+    assert policy.config["act"]["spread"] == 10
+    seeds = [firefront.TEST_SEEDS.start, firefront.TEST_SEEDS.start + 1]
+    ref = firefront.evaluate(policy, agents=5, episodes=2, threads=1)
+    env = policy.env(agents=5)
+    assert [play(policy, env, s)[0] for s in seeds] == ref.scores
+    obs, _ = env.reset(seed=seeds[0])
+    differ = 0
+    while env.agents:
+        a = policy.act(obs, env)
+        differ += [a[x] for x in env.possible_agents] != list(np.argmax(policy.q_values(obs, env), axis=1))
+        obs, *_ = env.step(a)
+    assert differ > 0
+
+
 @pytest.mark.parametrize("name", ["heuristic", "random", "still"])
 def test_builtin_act_equals_the_rust_rollout(name):
     from firefront import _firefront

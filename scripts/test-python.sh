@@ -18,4 +18,5 @@ rm -f "$wheels"/firefront-*.whl
 (cd "$root/python" && "$venv/bin/maturin" build --release --quiet --interpreter "$venv/bin/python" --out "$wheels")
 "$venv/bin/pip" install --quiet --no-deps --force-reinstall "$wheels"/firefront-*.whl
 cd "$root"
-exec "$venv/bin/python" -m pytest python/tests -q "$@"
+# --durations: the slowest tests, to keep CI under its 40 minutes.
+exec "$venv/bin/python" -m pytest python/tests -q --durations=8 "$@"

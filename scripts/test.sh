@@ -9,13 +9,16 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$here/setup.sh"
 source "$here/env.sh"
 cd "$root"
-echo "== cargo fmt --all --check" >&2
+# Each phase's header says how long the run has taken so far (CI must stay under 40 minutes).
+phase() { echo "== $1 (at $((SECONDS / 60)) min $((SECONDS % 60)) s)" >&2; }
+phase "cargo fmt --all --check"
 cargo fmt --all --check
-echo "== cargo clippy --workspace --all-targets -- -D warnings" >&2
+phase "cargo clippy --workspace --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
-echo "== cargo test --workspace" >&2
+phase "cargo test --workspace"
 # Includes the loaders' fuzzers (crates/learn/tests/fuzz_loaders.rs, docs/fuzzing.md), briefly.
 export FIREFRONT_FUZZ_SECS="${FIREFRONT_FUZZ_SECS:-8}"
 cargo test --workspace --quiet
-echo "== python tests" >&2
+phase "python tests"
 FIREFRONT="$root/target/debug/firefront" "$here/test-python.sh"
+phase "done"

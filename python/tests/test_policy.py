@@ -19,6 +19,8 @@ import firefront
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = sorted(p for p in (ROOT / "models").iterdir() if (p / "model.safetensors").is_file())
 SEEDS = 10
+# Every shipped model is evaluated from Python and by the CLI: fewer episodes each, to keep CI short.
+MODEL_SEEDS = 4
 
 
 def cli_binary():
@@ -94,9 +96,10 @@ def test_errors_name_the_problem(tmp_path):
 
 @pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
 def test_evaluate_equals_cli_eval(model):
-    ours = firefront.evaluate(firefront.load_policy(model), agents=3, episodes=SEEDS, threads=2)
-    cli = cli_eval(str(model))
-    assert ours.seeds == cli["seeds"] == list(range(firefront.TEST_SEEDS.start, firefront.TEST_SEEDS.start + SEEDS))
+    ours = firefront.evaluate(firefront.load_policy(model), agents=3, episodes=MODEL_SEEDS, threads=2)
+    cli = cli_eval(str(model), episodes=MODEL_SEEDS)
+    first = firefront.TEST_SEEDS.start
+    assert ours.seeds == cli["seeds"] == list(range(first, first + MODEL_SEEDS))
     assert ours.scores == cli["scores"]
     assert [ours.all, ours.best, ours.intermediate, ours.worst] == [cli["summary"][k] for k in ours.report["summary"]]
     assert ours.fire_miss_mean == cli["fire_miss_mean"] and ours.policy == cli["policy"]

@@ -2,7 +2,7 @@
 //!
 //! 1. The first fire step from the 5 × 5 block without wind: the expected number of ignitions
 //!    is `Σ_c P(c)` over the candidate cells, with `P` written out from eq. (1)–(2) here.
-//! 2. A naive, independent implementation of SPEC §1 (every cell, every neighbour, the formula
+//! 2. A naive, independent implementation of SPEC §1 (every cell near the fire, every neighbour, the formula
 //!    as written, its own random numbers) is run over many seeds beside the simulator's; the mean
 //!    and spread of the burning and burnt-out cell counts must agree within sampling error.
 
@@ -19,9 +19,13 @@ fn ignition_probability(n: i64, m: i64, wind: (f64, f64), d_max: f64, burning: &
     let reach = d_max.ceil() as i64;
     for k in n - reach..=n + reach {
         for l in m - reach..=m + reach {
+            // Most neighbours do not burn: ask that first (the test's run time is this loop).
+            if !burning(k, l) {
+                continue;
+            }
             let d = ((n - k) as f64, (m - l) as f64);
             let norm = d.0.hypot(d.1);
-            if norm == 0.0 || norm >= d_max || !burning(k, l) {
+            if norm == 0.0 || norm >= d_max {
                 continue;
             }
             let p0 = KAPPA / (norm * norm);
@@ -91,6 +95,15 @@ fn reference_fire(s: usize, steps: usize, rng: &mut impl rand::Rng) -> Vec<(usiz
         let at = |k: i64, l: i64| {
             k >= 0 && l >= 0 && (k as usize) < s && (l as usize) < s && old[k as usize * s + l as usize]
         };
+        // Outside the burning cells' bounding box grown by d_max no cell can ignite (P = 0, and
+        // no random number is drawn for P = 0), so the formula is asked only inside it.
+        let (mut lo_n, mut hi_n, mut lo_m, mut hi_m) = (s, 0, s, 0);
+        for (c, _) in old.iter().enumerate().filter(|&(_, &b)| b) {
+            (lo_n, hi_n, lo_m, hi_m) = (lo_n.min(c / s), hi_n.max(c / s), lo_m.min(c % s), hi_m.max(c % s));
+        }
+        let reach = D_MAX.ceil() as usize;
+        let near =
+            |n: usize, m: usize| n + reach >= lo_n && n <= hi_n + reach && m + reach >= lo_m && m <= hi_m + reach;
         for n in 0..s {
             for m in 0..s {
                 let c = n * s + m;
@@ -101,7 +114,7 @@ fn reference_fire(s: usize, steps: usize, rng: &mut impl rand::Rng) -> Vec<(usiz
                         burning[c] = false;
                         out[c] = true;
                     }
-                } else if fuel[c] > 0 {
+                } else if fuel[c] > 0 && near(n, m) {
                     let p = ignition_probability(n as i64, m as i64, wind, D_MAX, &at);
                     if p > 0.0 && rng.random::<f64>() < p {
                         burning[c] = true;

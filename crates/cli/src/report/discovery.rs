@@ -47,6 +47,9 @@ pub struct Model {
     pub restricted: bool,
     /// Trained on several team sizes (`train.team_sizes`, SPEC §9): validated on their mean.
     pub multi_size: bool,
+    /// Acts with spreading (`act.spread`): a deployment rule, so such a model may share its
+    /// network and `train.csv` with one that acts by argmax.
+    pub spreads: bool,
 }
 
 impl Model {
@@ -121,6 +124,7 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     let parsed = TrainConfig::from_toml_str(&text, &path.join("config.toml")).ok();
     let restricted = parsed.as_ref().is_some_and(|c| !c.env.comm.is_full());
     let multi_size = parsed.as_ref().is_some_and(|c| c.team_sizes().len() > 1);
+    let spreads = parsed.as_ref().is_some_and(|c| c.act.spread.is_some());
     let mut key = match &parsed {
         Some(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
         None => v.clone(),
@@ -158,16 +162,17 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
         shipped_episode,
         restricted,
         multi_size,
+        spreads,
     })
 }
 
 /// Per method, UAV type and variant (trained under restricted communication or not, on one team
-/// size or several: their validation scores do not compare), the model with the lowest
-/// best-validation All (then by name).
+/// size or several, acting with spreading or not: their validation scores do not compare), the
+/// model with the lowest best-validation All (then by name).
 pub fn representatives(models: &[Model]) -> Vec<usize> {
-    let mut best: BTreeMap<(String, usize, bool, bool), usize> = BTreeMap::new();
+    let mut best: BTreeMap<(String, usize, bool, bool, bool), usize> = BTreeMap::new();
     for (i, m) in models.iter().enumerate() {
-        let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size);
+        let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size, m.spreads);
         match best.get(&key) {
             Some(&j) if models[j].best_validation_all() <= m.best_validation_all() => {}
             _ => {
@@ -192,4 +197,33 @@ pub fn comm_models(models: &[Model], reps: &[usize], kind: UavKind) -> Vec<usize
         .min_by(|&a, &b| models[a].best_validation_all().total_cmp(&models[b].best_validation_all()));
     let restricted = of_kind().filter(|&i| models[i].restricted);
     msta.into_iter().chain(team).chain(restricted).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model directory holding `config` and nothing else (no log: every validation score ties).
+    fn model(dir: &Path, name: &str, config: &str) -> Model {
+        let path = dir.join(name);
+        std::fs::create_dir_all(&path).unwrap();
+        std::fs::write(path.join("config.toml"), config).unwrap();
+        read_model(name, &path).unwrap()
+    }
+
+    #[test]
+    fn a_spreading_deployment_of_a_network_represents_its_own_variant() {
+        let dir = std::env::temp_dir().join(format!("firefront-discovery-{}", std::process::id()));
+        let sets = "method = \"vdn\"\n[env.uav]\nkind = \"multi-copter\"\nagents = 3\n\
+                    [network]\nteammates = \"deep-sets\"\n[train]\nteam_sizes = [3, 5]\n";
+        let models = vec![
+            model(&dir, "a", sets),
+            model(&dir, "b", sets),
+            model(&dir, "c", &format!("{sets}[act]\nspread = 10\n")),
+        ];
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(!models[0].spreads && models[2].spreads);
+        // `a` and `b` tie and `a` comes first; `c` is the only one of its variant.
+        assert_eq!(representatives(&models), vec![0, 2]);
+    }
 }

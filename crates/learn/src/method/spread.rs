@@ -20,31 +20,35 @@ use crate::backend::td;
 pub fn spread_actions(q: &[f32], n_actions: usize, env: &Env, radius: u32, out: &mut [usize]) {
     let dynamics = env.dynamics();
     let r = i64::from(radius);
+    // Buffers for the whole team: the chosen next cells, those an earlier UAV reaches, and the
+    // next cell of each of one UAV's actions, each computed once.
     let mut chosen: Vec<(i64, i64)> = Vec::with_capacity(out.len());
+    let mut claimed: Vec<(i64, i64)> = Vec::with_capacity(out.len());
+    let mut next: Vec<(i64, i64)> = Vec::with_capacity(n_actions);
     let mut order: Vec<usize> = Vec::with_capacity(n_actions);
     for (i, (pose, row)) in env.poses().iter().zip(q.chunks_exact(n_actions)).enumerate() {
-        let next = |a: usize| {
+        next.clear();
+        next.extend((0..n_actions).map(|a| {
             let mut p = *pose;
             dynamics.apply(&mut p, a);
             (p.x.floor() as i64, p.y.floor() as i64)
+        }));
+        claimed.clear();
+        claimed.extend(chosen.iter().enumerate().filter(|&(j, _)| env.reaches(i, j)).map(|(_, &c)| c));
+        let pick = if claimed.is_empty() {
+            td::first_argmax(row)
+        } else {
+            order.clear();
+            order.extend(0..n_actions);
+            // Best first; among equal Q-values the lower action first, as first_argmax.
+            order.sort_by(|&a, &b| row[b].total_cmp(&row[a]).then(a.cmp(&b)));
+            let far = |c: (i64, i64)| claimed.iter().all(|d| (c.0 - d.0).abs().max((c.1 - d.1).abs()) > r);
+            (order.iter().copied().find(|&a| far(next[a])))
+                .or_else(|| order.iter().copied().find(|&a| !claimed.contains(&next[a])))
+                .unwrap_or_else(|| td::first_argmax(row))
         };
-        let claimed: Vec<(i64, i64)> =
-            chosen.iter().enumerate().filter(|&(j, _)| env.reaches(i, j)).map(|(_, &c)| c).collect();
-        if claimed.is_empty() {
-            out[i] = td::first_argmax(row);
-            chosen.push(next(out[i]));
-            continue;
-        }
-        order.clear();
-        order.extend(0..n_actions);
-        // Best first; among equal Q-values the lower action first, as first_argmax.
-        order.sort_by(|&a, &b| row[b].total_cmp(&row[a]).then(a.cmp(&b)));
-        let far = |c: (i64, i64)| claimed.iter().all(|d| (c.0 - d.0).abs().max((c.1 - d.1).abs()) > r);
-        let pick = (order.iter().copied().find(|&a| far(next(a))))
-            .or_else(|| order.iter().copied().find(|&a| !claimed.contains(&next(a))))
-            .unwrap_or_else(|| td::first_argmax(row));
         out[i] = pick;
-        chosen.push(next(pick));
+        chosen.push(next[pick]);
     }
 }
 

@@ -168,6 +168,13 @@ fn report_on_a_tiny_config() {
     for f in ["model.safetensors", "train.csv"] {
         std::fs::copy(shipped_model().join(f), models.join("msta-r").join(f)).unwrap();
     }
+    // The same network deployed with spreading (act.spread): its own row and Fig. 7 point, but
+    // its log is msta-a's run, drawn once in Fig. 5.
+    std::fs::create_dir_all(models.join("msta-s")).unwrap();
+    std::fs::write(models.join("msta-s/config.toml"), format!("{cfg}\n[act]\nspread = 10\n")).unwrap();
+    for f in ["model.safetensors", "train.csv"] {
+        std::fs::copy(shipped_model().join(f), models.join("msta-s").join(f)).unwrap();
+    }
     let out_md = dir.join("out/results.md");
     let args = [
         "report",
@@ -228,8 +235,9 @@ fn report_on_a_tiny_config() {
     assert_eq!(fig5.len(), 5, "{fig5:?}");
     assert!(fig5[0].starts_with("msta-a, msta-b: mean of 2 seeds"), "{fig5:?}");
     assert_eq!(fig5[1], "msta-r (3 UAVs)");
-    assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
-    assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "heuristic"]);
+    assert!(!fig5.iter().any(|s| s.contains("msta-s")) && !md.contains("| `msta-s` |"), "{fig5:?}");
+    assert_eq!(series(&fig("fig6-fixed-wing.svg")), vec!["MSTA msta-a", "MSTA msta-s", "heuristic"]);
+    assert_eq!(series(&fig("fig7-fixed-wing.svg")), vec!["MSTA msta-a", "MSTA msta-s", "heuristic"]);
     // Fig. 8: the heuristic, MSTA and the restricted-trained model, each at both losses, in
     // both panels (All, own-map fire miss).
     let lines: Vec<String> = ["heuristic", "MSTA msta-a", "MSTA msta-r"]

@@ -367,17 +367,23 @@ impl Page<'_> {
             "Validation All of every shipped model during training (greedy, on validation seeds, with the model's \
              validation team sizes: their mean where there are several), against training episodes, one panel per \
              method; models that differ only in their training seed are drawn as their mean with a band from the \
-             lowest to the highest seed. Dashed: the heuristic with {} UAVs on the test seeds and the paper's Table 5 \
-             All. The table gives each model's best validation and the training wall-clock to it.",
+             lowest to the highest seed; a spreading model that deploys another's network (the same \
+             `train.csv`) is that model's curve. Dashed: the heuristic with {} UAVs on the test seeds and the paper's Table 5 All. The \
+             table gives each model's best validation and the training wall-clock to it.",
             paper::TABLE5_AGENTS
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
-            let ids: Vec<usize> = self
+            let mut ids: Vec<usize> = self
                 .models_of(kind)
                 .into_iter()
                 .filter(|&i| self.models[i].log.as_ref().is_some_and(|l| !l.validation.is_empty()))
                 .collect();
+            // A spreading model that deploys another's network carries that run's log, validated
+            // by argmax: the run is drawn and listed once, as the other's.
+            let validation = |i: usize| &self.models[i].log.as_ref().expect("filtered").validation;
+            let all = ids.clone();
+            ids.retain(|&i| !self.models[i].spreads || all.iter().all(|&j| j == i || validation(j) != validation(i)));
             if ids.is_empty() {
                 continue;
             }

@@ -2,9 +2,10 @@
 //!
 //! 1. The first fire step from the 5 × 5 block without wind: the expected number of ignitions
 //!    is `Σ_c P(c)` over the candidate cells, with `P` written out from eq. (1)–(2) here.
-//! 2. A naive, independent implementation of SPEC §1 (every cell near the fire, every neighbour, the formula
-//!    as written, its own random numbers) is run over many seeds beside the simulator's; the mean
-//!    and spread of the burning and burnt-out cell counts must agree within sampling error.
+//! 2. A naive, independent implementation of SPEC §1 (every cell near the fire, every neighbour,
+//!    the formula as written, its own random numbers) is run over many seeds beside the
+//!    simulator's; the mean and spread of the burning and burnt-out cell counts must agree within
+//!    sampling error.
 
 use firefront_sim::fire::Fire;
 use firefront_sim::{FireConfig, seeds};

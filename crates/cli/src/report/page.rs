@@ -368,8 +368,8 @@ impl Page<'_> {
              validation team sizes: their mean where there are several), against training episodes, one panel per \
              method; models that differ only in their training seed are drawn as their mean with a band from the \
              lowest to the highest seed; a spreading model that deploys another's network (the same \
-             `train.csv`) is that model's curve. Dashed: the heuristic with {} UAVs on the test seeds and the paper's Table 5 All. The \
-             table gives each model's best validation and the training wall-clock to it.",
+             `train.csv`) is that model's curve. Dashed: the heuristic with {} UAVs on the test seeds and the \
+             paper's Table 5 All. The table gives each model's best validation and the training wall-clock to it.",
             paper::TABLE5_AGENTS
         )?;
         writeln!(md)?;

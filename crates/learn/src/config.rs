@@ -378,6 +378,42 @@ impl Default for RunConfig {
     }
 }
 
+/// Demonstrations (ours, issue 18; DQfD, Hester et al. 2018): some training episodes are played
+/// by the front-following heuristic (`--policy heuristic`) and their transitions marked in the
+/// replay memory; on those the gradient step adds a large-margin loss that pushes each UAV's
+/// Q-value of the heuristic's action above its others. The TD loss is unchanged and applies to
+/// them too. Unset (`share = 0`, the default): SPEC §6's double DQN, no extra draw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DemoConfig {
+    /// The share of training episodes (of the sizes in `sizes`) that the heuristic plays, drawn
+    /// from each episode seed's own stream (so a resumed run draws the same). In [0, 1].
+    pub share: f64,
+    /// The team sizes whose episodes may be demonstrations (each one of the run's team sizes);
+    /// empty: every size. The heuristic beats the learned multi-copter teams only from 7 UAVs on.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sizes: Vec<usize>,
+    /// The margin `l` of the loss `max_a [Q(s, a) + l · (a ≠ a_E)] − Q(s, a_E)` on each UAV's
+    /// Q-values of a demonstration (DQfD: 0.8), in the Q-values' units (rewards times
+    /// `dqn.reward_scale`).
+    pub margin: f64,
+    /// The weight `λ` of the margin loss, averaged over all the batch's UAV rows (those of
+    /// demonstrations count, the others are 0), added to the mean Huber loss (DQfD: 1).
+    pub weight: f64,
+}
+
+impl Default for DemoConfig {
+    fn default() -> Self {
+        Self { share: 0.0, sizes: Vec::new(), margin: 0.8, weight: 1.0 }
+    }
+}
+
+impl DemoConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
 /// How a team turns its Q-values into actions (ours, issue 18): in training's greedy steps,
 /// in validation and wherever the model is deployed.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -427,6 +463,9 @@ pub struct TrainConfig {
     /// How the team acts on its Q-values (ours; absent: the paper's per-UAV argmax).
     #[serde(skip_serializing_if = "ActConfig::is_default")]
     pub act: ActConfig,
+    /// Demonstrations by the heuristic and DQfD's margin loss on them (ours; absent: none).
+    #[serde(skip_serializing_if = "DemoConfig::is_default")]
+    pub demo: DemoConfig,
 }
 
 impl Default for TrainConfig {
@@ -444,6 +483,7 @@ impl Default for TrainConfig {
             replay: ReplayConfig::default(),
             train: RunConfig::default(),
             act: ActConfig::default(),
+            demo: DemoConfig::default(),
         }
     }
 }
@@ -464,6 +504,11 @@ fn within(v: usize, lo: usize, hi: usize, key: &str) -> Result<()> {
 /// `v` in `[0, 1)` (a discount, an Adam β).
 fn below_one(v: f64, key: &str) -> Result<()> {
     check(v.is_finite() && (0.0..1.0).contains(&v), key, format!("must be in [0, 1), got {v}"))
+}
+
+/// `v` finite and at least 0 (a margin, a weight).
+fn non_negative(v: f64, key: &str) -> Result<()> {
+    check(v.is_finite() && v >= 0.0, key, format!("must be ≥ 0, got {v}"))
 }
 
 /// `v` finite and above 0 (a step size, a scale).
@@ -617,6 +662,17 @@ impl TrainConfig {
             check(r <= 1000, "act.spread", format!("at most 1000 cells, got {r}"))?;
         }
 
+        let demo = &self.demo;
+        unit(demo.share, "demo.share")?;
+        non_negative(demo.margin, "demo.margin")?;
+        non_negative(demo.weight, "demo.weight")?;
+        let sizes = self.team_sizes();
+        check(
+            demo.sizes.iter().all(|n| sizes.contains(n)),
+            "demo.sizes",
+            format!("each must be one of the run's team sizes {sizes:?}, got {:?}", demo.sizes),
+        )?;
+
         let r = &self.replay;
         check(
             r.capacity >= d.batch_size,
@@ -766,6 +822,14 @@ mod tests {
         assert!(e.to_string().contains("env.uav.agents"), "{e}");
         let e = TrainConfig::from_toml_str("[exploration]\nheuristic = 1.5\n", Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("exploration.heuristic"), "{e}");
+        for (bad, key) in [("share = 1.5", "demo.share"), ("margin = -1", "demo.margin"), ("sizes = [9]", "demo.sizes")]
+        {
+            let e = TrainConfig::from_toml_str(&format!("[demo]\n{bad}\n"), Path::new("x.toml")).unwrap_err();
+            assert!(e.to_string().contains(key), "{e}");
+        }
+        // Unset, the section is not written: every earlier config and model directory reads the same.
+        let cfg = TrainConfig::from_toml_str("[demo]\nshare = 0.5\n", Path::new("x.toml")).unwrap();
+        assert!(cfg.to_toml().contains("[demo]") && !TrainConfig::default().to_toml().contains("[demo]"));
         let e = TrainConfig::from_toml_str(
             "method = \"joint\"\n[env.uav]\nagents = 3\n[act]\nspread = 2\n",
             Path::new("x.toml"),

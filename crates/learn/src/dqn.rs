@@ -4,12 +4,14 @@
 //! online Q, target Q ← same random init;  replay ← empty;  frames ← 0
 //! for each training episode (seed from the training range):
 //!     s ← env.reset(seed)
+//!     demo ← with probability demo.share (the episode seed's stream, sizes demo.sizes)
 //!     for t = 0 … 319:
 //!         ε ← schedule(frames)
-//!         a ← with probability ε (episode's exploration stream) an exploring action, else argmax_a Q(s, a)
+//!         a ← if demo, the heuristic's team action; else with probability ε (episode's exploration
+//!             stream) an exploring action, else argmax_a Q(s, a)
 //!             (per UAV; with act.spread in index order, keeping the UAVs apart)
 //!             (exploring: the heuristic's team action with probability exploration.heuristic, else random)
-//!         s', r ← env.step(a);  replay ← (s, a, r, s');  frames += 1
+//!         s', r ← env.step(a);  replay ← (s, a, r, s', demo);  frames += 1
 //!         every 1 / replay_ratio frames once frames ≥ learning_starts:      (gradient step)
 //!             for each learner (INDI: one per UAV; the other methods: one):
 //!                 sample B transitions (n-step: s → s' k ≤ n steps later, r = Σ γ^j r_j)
@@ -17,6 +19,8 @@
 //!                 y ← r + γ^k · (1 − terminal) · mix_target(Q_target(o'_i, a*_i) over i; state s')
 //!                                                     (truncation at 320 is not terminal: y bootstraps)
 //!                 minimise Huber(mix(Q_online(o_i, a_i) over i; state s) − y) with Adam
+//!                     + λ · mean_i demo · (max_a [Q_online(o_i, a) + l · (a ≠ a_i)] − Q_online(o_i, a_i))
+//!                                                     (DQfD's margin: demonstrations only)
 //!                 every target_update_every gradient steps: Q_target ← Q_online, mix_target ← mix
 //! ```
 //!
@@ -64,6 +68,8 @@ pub struct EpisodeStats {
     pub grad_steps: u64,
     /// ε at the end of the episode.
     pub epsilon: f64,
+    /// Whether the heuristic played it (a demonstration, `demo.share`).
+    pub demonstration: bool,
 }
 
 /// One learner: its networks, mixer and optimiser ([`QLearner`]), replay memory and sampler.
@@ -229,8 +235,9 @@ impl Learner {
         })?;
         let mut actions = vec![0usize; agents];
         let share = self.cfg.exploration.heuristic;
+        let demo = crate::train::is_demonstration(&self.cfg.demo, agents, seed);
         // Stateless between steps (its front and targets are scratch), so a resumed run is exact.
-        let mut guide = (share > 0.0).then(Heuristic::default);
+        let mut guide = (share > 0.0 || demo).then(Heuristic::default);
         env.reset(seed);
         for u in &mut self.units {
             u.replays[memory].push_reset(env);
@@ -239,7 +246,9 @@ impl Learner {
         while !env.is_over() {
             // ε-greedy: the greedy forward pass (and the render) only when not exploring.
             let eps = self.epsilon();
-            if explore.random::<f64>() < eps {
+            if let (true, Some(h)) = (demo, guide.as_mut()) {
+                h.act(env, None, &mut actions);
+            } else if explore.random::<f64>() < eps {
                 // Without a guide no extra draw: SPEC §6's stream, unchanged.
                 match guide.as_mut() {
                     Some(h) if explore.random::<f64>() < share => h.act(env, None, &mut actions),
@@ -253,7 +262,7 @@ impl Learner {
             team_return += info.reward as f64;
             let reward = (info.reward as f64 * self.cfg.dqn.reward_scale) as f32;
             for u in &mut self.units {
-                u.replays[memory].push_step(env, &actions, reward);
+                u.replays[memory].push_step(env, &actions, reward, demo);
             }
             self.frames += 1;
             if self.frames >= self.cfg.dqn.learning_starts {
@@ -276,6 +285,7 @@ impl Learner {
             q_mean: mean(q_sum),
             grad_steps: steps,
             epsilon: self.epsilon(),
+            demonstration: demo,
         })
     }
 
@@ -336,6 +346,7 @@ impl Learner {
                 discounts: &b.discounts[..bs],
                 states: &b.states[..bs * sl],
                 next_states: &b.next_states[..bs * sl],
+                demo: &b.demo[..bs],
             };
             let s = u.q.step(&batch, &step);
             loss_sum += s.loss;

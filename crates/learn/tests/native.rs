@@ -392,6 +392,10 @@ fn native_team_steps_equal_the_libtorch_steps() {
         check_step(&deep_sets_team(kind, m, n));
     }
     check_step(&deep_sets_team(UavKind::MultiCopter, Method::Indi, 2));
+    // Every transition a demonstration of the heuristic, with DQfD's margin loss.
+    let mut cfg = deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3);
+    cfg.demo.share = 1.0;
+    check_step(&cfg);
     // QMIX with per-agent mixing weights (any team size), from random and from the sum.
     let mut cfg = deep_sets_team(UavKind::FixedWing, Method::Qmix, 3);
     cfg.mixer.per_agent = true;
@@ -562,7 +566,8 @@ fn checkpoints_written_by_one_backend_resume_on_the_other() {
 
 /// One gradient step against the scalar reference of `backend::td` on a hand-made batch: no
 /// batch norm (so the training pass is the evaluation pass the reference reads), VDN's sum of
-/// 2 UAVs, target = online at the start.
+/// 2 UAVs, target = online at the start; without demonstrations, and with two of the four
+/// transitions demonstrations under DQfD's margin loss.
 #[test]
 fn each_backends_step_equals_the_scalar_reference() {
     use firefront_learn::backend::{StepBatch, StepConfig, td};
@@ -570,6 +575,8 @@ fn each_backends_step_equals_the_scalar_reference() {
     let mut cfg = common::tiny_team(UavKind::FixedWing, Method::Vdn, 2);
     cfg.network.batch_norm = false;
     cfg.dqn.huber_delta = 0.3;
+    cfg.demo.margin = 0.5;
+    cfg.demo.weight = 0.7;
     let shape = cfg.arch().unwrap().shape;
     let (t, n) = (4usize, 2usize);
     let rows = t * n;
@@ -580,43 +587,64 @@ fn each_backends_step_equals_the_scalar_reference() {
     let actions: Vec<i64> = (0..rows as i64).map(|r| r % 2).collect();
     let (rewards, terminal, discounts) =
         (vec![1.0, -2.0, 0.5, 3.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.9, 0.9, 0.81, 0.9]);
-    let batch = StepBatch {
-        per_transition: n,
-        images: &images,
-        vectors: &vectors,
-        next_images: &next_images,
-        next_vectors: &next_vectors,
-        actions: &actions,
-        rewards: &rewards,
-        terminal: &terminal,
-        discounts: &discounts,
-        states: &[],
-        next_states: &[],
-    };
     let step = StepConfig::of(&cfg);
-    for backend in [Backend::Tch, Backend::Native] {
-        cfg.dqn.backend = backend;
-        let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
-        let q = &mut l.units[0].q;
-        let na = shape.n_actions;
-        let (qs, qn) = (q.q_values(&images, &vectors, rows), q.q_values(&next_images, &next_vectors, rows));
-        let (mut loss, mut q_mean) = (0.0f64, 0.0f64);
-        for k in 0..t {
-            let rws = k * n..(k + 1) * n;
-            let q_sa: f32 = rws.clone().map(|r| qs[r * na + actions[r] as usize]).sum();
-            let next: f32 = rws.map(|r| qn[r * na + td::first_argmax(&qn[r * na..(r + 1) * na])]).sum();
-            let y = td::target(rewards[k], terminal[k], discounts[k], next);
-            loss += td::huber(q_sa - y, step.huber_delta as f32) as f64 / t as f64;
-            q_mean += q_sa as f64 / t as f64;
+    for demo in [vec![], vec![1.0, 0.0, 1.0, 0.0]] {
+        let batch = StepBatch {
+            per_transition: n,
+            images: &images,
+            vectors: &vectors,
+            next_images: &next_images,
+            next_vectors: &next_vectors,
+            actions: &actions,
+            rewards: &rewards,
+            terminal: &terminal,
+            discounts: &discounts,
+            states: &[],
+            next_states: &[],
+            demo: &demo,
+        };
+        let mut after = Vec::new();
+        for backend in [Backend::Tch, Backend::Native] {
+            cfg.dqn.backend = backend;
+            let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+            let q = &mut l.units[0].q;
+            let na = shape.n_actions;
+            let (qs, qn) = (q.q_values(&images, &vectors, rows), q.q_values(&next_images, &next_vectors, rows));
+            let (mut loss, mut q_mean, mut margin) = (0.0f64, 0.0f64, 0.0f64);
+            for k in 0..t {
+                let rws = k * n..(k + 1) * n;
+                let q_sa: f32 = rws.clone().map(|r| qs[r * na + actions[r] as usize]).sum();
+                let next: f32 = rws.clone().map(|r| qn[r * na + td::first_argmax(&qn[r * na..(r + 1) * na])]).sum();
+                let y = td::target(rewards[k], terminal[k], discounts[k], next);
+                loss += td::huber(q_sa - y, step.huber_delta as f32) as f64 / t as f64;
+                q_mean += q_sa as f64 / t as f64;
+                if demo.get(k) == Some(&1.0) {
+                    for r in rws {
+                        let (m, _) = td::margin_loss(&qs[r * na..(r + 1) * na], actions[r] as usize, 0.5);
+                        margin += m as f64;
+                    }
+                }
+            }
+            loss += 0.7 * margin / rows as f64;
+            let got = q.step(&batch, &step);
+            assert!(
+                (got.loss - loss).abs() <= 1e-5 * loss.max(1.0),
+                "{backend:?}: loss {} vs reference {loss}",
+                got.loss
+            );
+            assert!(
+                (got.q_mean - q_mean).abs() <= 1e-5 * q_mean.abs().max(1.0),
+                "{backend:?}: Q {} vs {q_mean}",
+                got.q_mean
+            );
+            assert!(loss > 0.01, "a batch with something to learn");
+            assert_eq!(demo.is_empty(), margin == 0.0, "the demonstrations have a margin to gain");
+            after.push(q.export());
         }
-        let got = q.step(&batch, &step);
-        assert!((got.loss - loss).abs() <= 1e-5 * loss.max(1.0), "{backend:?}: loss {} vs reference {loss}", got.loss);
-        assert!(
-            (got.q_mean - q_mean).abs() <= 1e-5 * q_mean.abs().max(1.0),
-            "{backend:?}: Q {} vs {q_mean}",
-            got.q_mean
-        );
-        assert!(loss > 0.01, "a batch with something to learn");
+        // The same update on both backends (the margin's gradient included).
+        for (a, b) in after[0].online.iter().zip(&after[1].online) {
+            assert_close(&format!("demo {demo:?}: {}", a.name), &b.data, &a.data, 1e-4);
+        }
     }
 }
 

@@ -132,14 +132,33 @@ fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     assert!(e.to_string().contains("`dqn`"), "{e}");
 }
 
-#[test]
-fn heuristic_guided_exploration_plays_the_heuristic_and_resumes_exactly() {
-    let _g = lock();
-    // ε = 1 throughout and every exploring step guided: the training episode is the heuristic's.
+/// The tiny config's VDN team of three multi-copters.
+fn tiny_team_of_three() -> TrainConfig {
     let mut cfg = tiny(UavKind::MultiCopter);
     cfg.method = firefront_learn::Method::Vdn;
     cfg.env.uav.agents = 3;
     cfg.train.eval_agents = 3;
+    cfg
+}
+
+/// The score of the heuristic's episode of `seed` in `cfg`'s environment.
+fn heuristic_score(cfg: &TrainConfig, seed: u64) -> f64 {
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut h = firefront_sim::policy::Heuristic::default();
+    let mut a = vec![0usize; env.agents()];
+    env.reset(seed);
+    while !env.is_over() {
+        h.act(&env, None, &mut a);
+        env.step(&a).unwrap();
+    }
+    env.score()
+}
+
+#[test]
+fn heuristic_guided_exploration_plays_the_heuristic_and_resumes_exactly() {
+    let _g = lock();
+    // ε = 1 throughout and every exploring step guided: the training episode is the heuristic's.
+    let mut cfg = tiny_team_of_three();
     cfg.exploration.hold_frames = 1_000;
     cfg.exploration.mid_frames = 1_000;
     cfg.exploration.end_frames = 1_000;
@@ -148,26 +167,58 @@ fn heuristic_guided_exploration_plays_the_heuristic_and_resumes_exactly() {
     let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
     let mut env = Env::new(cfg.env.clone()).unwrap();
     let mut obs = Observations::new(env.observation_shape(), 3);
-    let mut heuristic_env = Env::new(cfg.env.clone()).unwrap();
-    let mut h = firefront_sim::policy::Heuristic::default();
-    let mut a = [0usize; 3];
     for seed in [3, 4] {
         let guided = learner.play_episode(&mut env, seed, &mut obs).unwrap();
-        heuristic_env.reset(seed);
-        while !heuristic_env.is_over() {
-            h.act(&heuristic_env, None, &mut a);
-            heuristic_env.step(&a).unwrap();
-        }
-        assert_eq!(guided.score, heuristic_env.score(), "seed {seed}");
+        assert_eq!(guided.score, heuristic_score(&cfg, seed), "seed {seed}");
     }
     // Unguided (the default), the same episode explores at random and scores otherwise.
     cfg.exploration.heuristic = 0.0;
     let random = Learner::new(&cfg, Device::Cpu).unwrap().play_episode(&mut env, 4, &mut obs).unwrap();
-    assert_ne!(random.score, heuristic_env.score());
+    assert_ne!(random.score, heuristic_score(&cfg, 4));
 
     // Half the exploring steps guided, with the tiny schedule: a resumed run is exact.
     let mut cfg = tiny(UavKind::MultiCopter);
     cfg.exploration.heuristic = 0.5;
+    let dir = tempfile::tempdir().unwrap();
+    assert_resume_exact(&cfg, dir.path());
+}
+
+#[test]
+fn demonstrations_play_the_heuristic_are_marked_and_resume_exactly() {
+    let _g = lock();
+    // Every episode a demonstration: it is the heuristic's, and every stored transition is marked.
+    let mut cfg = tiny_team_of_three();
+    cfg.demo.share = 1.0;
+    cfg.validate().unwrap();
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), 3);
+    let demo = learner.play_episode(&mut env, 5, &mut obs).unwrap();
+    assert!(demo.demonstration);
+    assert_eq!(demo.score, heuristic_score(&cfg, 5));
+    assert!(demo.grad_steps > 0, "the tiny config learns during its first episode");
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let mut batch = firefront_learn::replay::Batch::default();
+    assert!(learner.units[0].replays[0].sample(32, 1, 0.9, &mut rng, &mut batch));
+    assert!(batch.demo.iter().all(|&d| d == 1.0), "{:?}", batch.demo);
+    // Without demonstrations the same episode is the learner's own, and nothing is marked.
+    cfg.demo.share = 0.0;
+    let mut own = Learner::new(&cfg, Device::Cpu).unwrap();
+    let played = own.play_episode(&mut env, 5, &mut obs).unwrap();
+    assert!(!played.demonstration);
+    assert_ne!(played.score, heuristic_score(&cfg, 5));
+    assert!(own.units[0].replays[0].sample(32, 1, 0.9, &mut rng, &mut batch));
+    assert!(batch.demo.iter().all(|&d| d == 0.0));
+
+    // Half the episodes demonstrations: a resumed run (its replay's flags in the checkpoint) is exact.
+    let mut cfg = tiny(UavKind::MultiCopter);
+    cfg.demo.share = 0.5;
+    let kinds: Vec<bool> = (0..cfg.train.episodes)
+        .map(|e| {
+            firefront_learn::train::is_demonstration(&cfg.demo, 1, firefront_learn::train::train_seed(cfg.seed, e))
+        })
+        .collect();
+    assert!(kinds.contains(&true) && kinds.contains(&false), "both kinds of episode: {kinds:?}");
     let dir = tempfile::tempdir().unwrap();
     assert_resume_exact(&cfg, dir.path());
 }

@@ -100,6 +100,9 @@ pub struct StepBatch<'a> {
     pub states: &'a [f32],
     /// Next global states.
     pub next_states: &'a [f32],
+    /// 1 where a transition is a demonstration (the heuristic's actions, `demo`) `[transitions]`;
+    /// empty: none is.
+    pub demo: &'a [f32],
 }
 
 /// What a gradient step uses besides the batch (from `[dqn]` and `[train]`).
@@ -119,6 +122,10 @@ pub struct StepConfig {
     pub grad_clip_norm: f64,
     /// Batch norm in evaluation mode while training (libtorch only).
     pub freeze_batch_norm: bool,
+    /// DQfD's margin `l` on demonstrations (`demo.margin`).
+    pub demo_margin: f64,
+    /// The margin loss's weight `λ` (`demo.weight`; 0: no margin loss).
+    pub demo_weight: f64,
 }
 
 impl StepConfig {
@@ -133,6 +140,8 @@ impl StepConfig {
             huber_delta: d.huber_delta,
             grad_clip_norm: d.grad_clip_norm,
             freeze_batch_norm: cfg.train.freeze_batch_norm,
+            demo_margin: cfg.demo.margin,
+            demo_weight: cfg.demo.weight,
         }
     }
 }
@@ -140,7 +149,8 @@ impl StepConfig {
 /// What one gradient step measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepStats {
-    /// The mean Huber loss of the batch.
+    /// The mean Huber loss of the batch, plus `λ` times the mean margin loss of its UAV rows
+    /// (demonstrations only: [`td::margin_loss`]).
     pub loss: f64,
     /// The mean mixed Q(s, a) of the batch.
     pub q_mean: f64,
@@ -153,7 +163,8 @@ pub trait QLearner: std::fmt::Debug {
     fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32>;
 
     /// One gradient step on `batch`: double-DQN targets from the target copies, the mean Huber
-    /// loss of the mixed Q(s, a), its gradient clipped by global norm, one Adam update.
+    /// loss of the mixed Q(s, a) (plus `λ` times the mean margin loss of the demonstrations' UAV
+    /// rows, [`td::margin_loss`]), its gradient clipped by global norm, one Adam update.
     fn step(&mut self, batch: &StepBatch<'_>, cfg: &StepConfig) -> StepStats;
 
     /// The target network and mixer become copies of the online ones.

@@ -4,7 +4,8 @@
 //! running statistics, as libtorch's does, before the target passes read them), each next-state
 //! row's argmax under the online network in evaluation mode, the target network's value of it,
 //! the mixed targets `y = r + γ^k (1 − terminal) · mix_target(Q_target(s'_i, a*_i))`
-//! ([`td::target`]), the mean Huber loss of `mix(Q(s_i, a_i)) − y`, its backward pass through
+//! ([`td::target`]), the mean Huber loss of `mix(Q(s_i, a_i)) − y` (and DQfD's margin loss on
+//! demonstrations, [`td::margin_loss`]), its backward pass through
 //! the mixer ([`super::mixer`]: none, VDN's sum, QMIX) and the network, global gradient-norm
 //! clipping and Adam. It needs no tch type: it exchanges its state as
 //! [`crate::backend::Buffer`]s.
@@ -224,6 +225,19 @@ impl QLearner for NativeLearner {
                 }
             }
         }
+        // DQfD's margin loss on each UAV row of a demonstration, averaged over all the rows.
+        let (margin, weight) = (cfg.demo_margin as f32, cfg.demo_weight as f32);
+        let mut margin_sum = 0.0f64;
+        if weight > 0.0 && !b.demo.is_empty() {
+            let g = weight / rows as f32;
+            for r in (0..rows).filter(|&r| b.demo[r / n] > 0.0) {
+                let a_e = b.actions[r] as usize;
+                let (l, best) = td::margin_loss(&self.q[r * na..(r + 1) * na], a_e, margin);
+                margin_sum += l as f64;
+                self.dq[r * na + best] += g;
+                self.dq[r * na + a_e] -= g;
+            }
+        }
         arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads).expect(fits);
         // Global norm over the network's gradients, then the mixer's (libtorch's order).
         let mut sum_sq = adam::sum_squares(&arch.vars, &self.grads);
@@ -238,7 +252,8 @@ impl QLearner for NativeLearner {
             adam::update(&h, self.adam_step, &mut mx.online, &mx.grads, &mut mx.m, &mut mx.v, scale);
         }
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
-        StepStats { loss: mean(loss), q_mean: mean(q_sum) }
+        let margin_mean = (weight as f64 * margin_sum / rows as f64) as f32 as f64;
+        StepStats { loss: mean(loss) + margin_mean, q_mean: mean(q_sum) }
     }
 
     fn sync_target(&mut self) {

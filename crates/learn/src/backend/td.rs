@@ -1,6 +1,7 @@
 //! The parts of the double-DQN update that both backends compute, as scalar functions (SPEC §6):
 //! the target `y = r + γ^k (1 − terminal) · Q_next`, the Huber loss of `Q(s, a) − y` and its
-//! gradient, and the scale of global gradient-norm clipping. The native backend calls them; the
+//! gradient, DQfD's large-margin loss on a demonstration's Q-values, and the scale of global
+//! gradient-norm clipping. The native backend calls them; the
 //! libtorch backend computes the same in tensor form (it runs on CUDA too), and the tests check
 //! both backends' steps against a reference built from these functions.
 //!
@@ -20,6 +21,16 @@ pub fn huber(d: f32, delta: f32) -> f32 {
 /// The Huber loss's derivative at `d`: `d` clamped to `[−δ, δ]`.
 pub fn huber_grad(d: f32, delta: f32) -> f32 {
     d.clamp(-delta, delta)
+}
+
+/// DQfD's large-margin loss of one UAV's Q-values `row` on a demonstration whose action is
+/// `a_e`: `max_a [Q(a) + margin · (a ≠ a_E)] − Q(a_E)`, ≥ 0 and 0 once `Q(a_E)` leads every
+/// other action by the margin; with the action that attains the max (the first, as
+/// libtorch's `max`). Its gradient is +1 on that action's Q-value and −1 on `Q(a_E)`.
+pub fn margin_loss(row: &[f32], a_e: usize, margin: f32) -> (f32, usize) {
+    let lifted = |a: usize| row[a] + if a == a_e { 0.0 } else { margin };
+    let best = (1..row.len()).fold(0, |k, j| if lifted(j) > lifted(k) { j } else { k });
+    (lifted(best) - row[a_e], best)
 }
 
 /// The factor that global-norm clipping multiplies the gradient by: `clip / norm` when the
@@ -49,5 +60,11 @@ mod tests {
         assert_eq!(clip_scale(5.0, 10.0), 1.0);
         assert_eq!(clip_scale(5.0, 0.0), 1.0);
         assert_eq!(first_argmax(&[1.0, 3.0, 3.0, 2.0]), 1);
+        // The demonstration's action 0 trails action 1 by 2, plus the margin 0.5.
+        assert_eq!(margin_loss(&[1.0, 3.0, 2.0], 0, 0.5), (2.5, 1));
+        // Leading by more than the margin: no loss, the max is the demonstration's own action.
+        assert_eq!(margin_loss(&[4.0, 3.0, 2.0], 0, 0.5), (0.0, 0));
+        // Leading by less than the margin: the loss is what is missing.
+        assert_eq!(margin_loss(&[3.25, 3.0, 2.0], 0, 0.5), (0.25, 1));
     }
 }

@@ -2,7 +2,7 @@
 //! [`TeamMixer`] and its target copy, and [`Adam`] over the network's and the mixer's
 //! parameters, as tch tensors on the CPU or a CUDA device. The gradient step is the
 //! double-DQN update of [`crate::dqn`] in tensor form: autograd computes the gradient of the
-//! mean Huber loss, clipped by [`td::clip_scale`].
+//! mean Huber loss (and of DQfD's margin loss on demonstrations), clipped by [`td::clip_scale`].
 
 use tch::{Device, Kind, Reduction, Tensor};
 
@@ -85,6 +85,21 @@ impl TorchLearner {
     /// The online network.
     pub fn network(&self) -> &QNetwork {
         &self.online
+    }
+
+    /// DQfD's margin loss ([`td::margin_loss`]) of each UAV row of a demonstration, averaged over
+    /// all `q`'s rows and weighted by `λ`; `None` without demonstrations in the batch.
+    fn margin_loss(&self, q: &Tensor, actions: &Tensor, demo: &[f32], n: usize, cfg: &StepConfig) -> Option<Tensor> {
+        if cfg.demo_weight <= 0.0 || !demo.iter().any(|&d| d > 0.0) {
+            return None;
+        }
+        let rows = demo.len() * n;
+        let demo_rows: Vec<f32> = (0..rows).map(|r| demo[r / n]).collect();
+        let own = Tensor::zeros_like(q).scatter_value(1, actions, 1.0);
+        let lifted: Tensor = q + own.neg().g_add_scalar(1.0) * cfg.demo_margin;
+        let (best, _) = lifted.max_dim(1, false);
+        let margin = (best - q.gather(1, actions, false).view([rows as i64])) * self.tensor(&demo_rows, &[rows as i64]);
+        Some(margin.sum(Kind::Float) * (cfg.demo_weight / rows as f64))
     }
 
     fn tensor(&self, v: &[f32], dims: &[i64]) -> Tensor {
@@ -184,7 +199,11 @@ impl QLearner for TorchLearner {
                 n as i64,
             )
         });
-        let loss = q_sa.huber_loss(&y, Reduction::Mean, cfg.huber_delta);
+        let huber = q_sa.huber_loss(&y, Reduction::Mean, cfg.huber_delta);
+        let loss = match self.margin_loss(&q, &actions, b.demo, n, cfg) {
+            Some(margin) => huber + margin,
+            None => huber,
+        };
         let q_mean = q_sa.detach().mean(Kind::Float).double_value(&[]);
         Adam::zero_grad(&mut self.params);
         loss.backward();

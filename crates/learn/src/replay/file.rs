@@ -1,8 +1,10 @@
 //! The on-disk format of a replay memory (a checkpoint's `replay.bin`): a magic, the layout and
 //! the counters, then the rings of `store.rs` as little-endian arrays. The scratch maps and the
 //! render cache are not saved: they are rebuilt from the rings. Under restricted communication a
-//! tagged section with the per-UAV rings (`own.rs`) follows. Checkpoints already written must
-//! keep loading, so the order and widths here change only with a new magic (now `FFRPLY01`).
+//! tagged section with the per-UAV rings (`own.rs`) follows, and where the memory holds
+//! demonstrations (`demo`) a tagged section with their flags (absent: none, as in every file
+//! written before demonstrations). Checkpoints already written must keep loading, so the order
+//! and widths here change only with a new magic (now `FFRPLY01`).
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -15,6 +17,8 @@ use crate::error::{LearnError, Result};
 const MAGIC: &[u8; 8] = b"FFRPLY01";
 /// Starts the per-UAV section (`own.rs`) that follows the rings under restricted communication.
 const OWN: &[u8; 8] = b"FFOWN001";
+/// Starts the demonstration flags, the last section, written only when a flag is set.
+const DEMO: &[u8; 8] = b"FFDEMO01";
 
 impl ReplayMemory {
     /// Writes the whole memory to `path` (part of a checkpoint, so that a resumed run samples
@@ -62,6 +66,10 @@ impl ReplayMemory {
             put(&own.reach)?;
             put(&own.kf_belief)?;
             put(&own.kf_age)?;
+        }
+        if self.demo.iter().any(|&d| d != 0) {
+            put(DEMO)?;
+            put(&self.demo)?;
         }
         w.flush().map_err(LearnError::io(path))?;
         w.into_inner()
@@ -127,10 +135,17 @@ impl ReplayMemory {
             }
             None => None,
         };
-        let mut extra = [0u8; 1];
-        if get_more(&mut r, &mut extra) {
-            return Err(corrupt("replay file has trailing bytes".into()));
-        }
+        // What follows the rings: nothing, or the demonstration flags.
+        let mut rest = Vec::new();
+        r.read_to_end(&mut rest).map_err(|e| corrupt(format!("replay file unreadable ({e})")))?;
+        let demo = match rest.strip_prefix(DEMO.as_slice()) {
+            None if rest.is_empty() => vec![0; self.demo.len()],
+            Some(flags) if flags.len() == self.demo.len() => flags.to_vec(),
+            Some(flags) if flags.len() < self.demo.len() => {
+                return Err(corrupt("replay file truncated (demonstration flags)".into()));
+            }
+            _ => return Err(corrupt("replay file has trailing bytes".into())),
+        };
         self.t = t.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
         self.key = key.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
         let f: Vec<f64> = poses.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
@@ -140,6 +155,7 @@ impl ReplayMemory {
         self.actions = actions;
         self.rewards = rewards.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4"))).collect();
         self.has_next = has_next;
+        self.demo = demo;
         self.kf_frame = kf_frame.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
         self.kf_belief = kf_belief;
         self.kf_age = kf_age;
@@ -152,8 +168,4 @@ impl ReplayMemory {
         self.cache_frame.fill(u64::MAX);
         Ok(())
     }
-}
-
-fn get_more(r: &mut impl Read, buf: &mut [u8]) -> bool {
-    matches!(r.read(buf), Ok(n) if n > 0)
 }

@@ -43,6 +43,8 @@ pub struct Batch {
     /// 1 where the next state is terminal (never in this environment: the episode end is a
     /// time limit, whose target bootstraps), `[size]`.
     pub terminal: Vec<f32>,
+    /// 1 where the transition's actions are a demonstration's (the heuristic's), `[size]`.
+    pub demo: Vec<f32>,
     /// Global states `[size, state_len]` (QMIX's memory only, else empty).
     pub states: Vec<f32>,
     /// Global states of the next states.
@@ -100,6 +102,7 @@ impl ReplayMemory {
         batch.discounts.resize(size, 0.0);
         batch.terminal.clear();
         batch.terminal.resize(size, 0.0);
+        batch.demo.resize(size, 0.0);
         let mut images = std::mem::take(&mut batch.images);
         let mut next_images = std::mem::take(&mut batch.next_images);
         let mut vectors = std::mem::take(&mut batch.vectors);
@@ -143,6 +146,7 @@ impl ReplayMemory {
             }
             batch.rewards[b] = ret as f32;
             batch.discounts[b] = disc as f32;
+            batch.demo[b] = self.demo[slot] as f32;
             span(l, k);
         }
         batch.images = images;

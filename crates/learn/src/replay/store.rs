@@ -47,6 +47,8 @@ pub struct ReplayMemory {
     pub(super) actions: Vec<u8>,
     pub(super) rewards: Vec<f32>,
     pub(super) has_next: Vec<u8>,
+    /// 1 where the frame's actions were a demonstration's (the heuristic's, `demo`).
+    pub(super) demo: Vec<u8>,
     // keyframes, ring of `kf_cap`
     pub(super) kf_cap: usize,
     pub(super) kf_frame: Vec<u64>,
@@ -108,6 +110,7 @@ impl ReplayMemory {
             actions: vec![0; capacity * agents],
             rewards: vec![0.0; capacity],
             has_next: vec![0; capacity],
+            demo: vec![0; capacity],
             kf_cap,
             kf_frame: vec![0; kf_cap],
             kf_belief: vec![0; kf_cap * belief_bytes],
@@ -166,6 +169,7 @@ impl ReplayMemory {
             + self.actions.len()
             + self.rewards.len() * 4
             + self.has_next.len()
+            + self.demo.len()
             + self.kf_frame.len() * 8
             + self.kf_belief.len()
             + self.kf_age.len()
@@ -188,8 +192,9 @@ impl ReplayMemory {
     }
 
     /// Stores the step just taken: `actions` and `reward` complete the previous frame's
-    /// transition, and the environment's new state becomes the next frame.
-    pub fn push_step(&mut self, env: &Env, actions: &[usize], reward: f32) {
+    /// transition (`demo`: the heuristic's actions of a demonstration episode), and the
+    /// environment's new state becomes the next frame.
+    pub fn push_step(&mut self, env: &Env, actions: &[usize], reward: f32, demo: bool) {
         assert!(self.total > 0, "push_step before push_reset");
         let prev = ((self.total - 1) % self.cap as u64) as usize;
         for (a, &act) in actions.iter().enumerate() {
@@ -197,6 +202,7 @@ impl ReplayMemory {
         }
         self.rewards[prev] = reward;
         self.has_next[prev] = 1;
+        self.demo[prev] = demo as u8;
         self.write_frame(env);
     }
 
@@ -222,6 +228,7 @@ impl ReplayMemory {
         self.key[slot] = self.kf_total - 1;
         self.t[slot] = t as u16;
         self.has_next[slot] = 0;
+        self.demo[slot] = 0;
         self.rewards[slot] = 0.0;
         let (h, w, r) = (self.height, self.width, self.d_sight);
         for (a, (pose, &last)) in env.poses().iter().zip(env.last_actions()).enumerate() {

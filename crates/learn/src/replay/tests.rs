@@ -43,7 +43,7 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
             }
             let info = env.step(&actions).unwrap();
             rewards.push((mem.total_frames() - 1, Some(info.reward as f32)));
-            mem.push_step(&env, &actions, info.reward as f32);
+            mem.push_step(&env, &actions, info.reward as f32, false);
             env.observe(&mut obs).unwrap();
             rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         }
@@ -157,7 +157,7 @@ fn restricted_memory_saves_and_refuses_a_full_file() {
     for k in 0..120 {
         let a = [k % 2, (k / 4) % 2];
         let info = env.step(&a).unwrap();
-        mem.push_step(&env, &a, info.reward as f32);
+        mem.push_step(&env, &a, info.reward as f32, false);
     }
     let mut full = c.clone();
     full.comm = firefront_sim::CommConfig::default();
@@ -202,8 +202,8 @@ fn views_and_global_states_are_the_envs() {
         seen.push((obs.images.clone(), obs.vectors.clone(), s.clone()));
         let a = [k % 2, (k / 3) % 2, 1];
         let info = env.step(&a).unwrap();
-        view.push_step(&env, &a, info.reward as f32);
-        team.push_step(&env, &a, info.reward as f32);
+        view.push_step(&env, &a, info.reward as f32, false);
+        team.push_step(&env, &a, info.reward as f32, false);
     }
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
@@ -249,7 +249,7 @@ fn cached_renders_sample_the_same_bits() {
         while !env.is_over() {
             let a: Vec<usize> = (0..3).map(|_| rng.random_range(0..env.n_actions())).collect();
             let info = env.step(&a).unwrap();
-            mems.iter_mut().flatten().for_each(|m| m.push_step(&env, &a, info.reward as f32));
+            mems.iter_mut().flatten().for_each(|m| m.push_step(&env, &a, info.reward as f32, false));
             if env.t().is_multiple_of(40) {
                 for [a, b] in &mut mems {
                     if ep == 1 && env.t() == 160 {
@@ -307,7 +307,7 @@ fn save_load_and_truncation() {
     mem.push_reset(&env);
     for k in 0..100 {
         let info = env.step(&[k % 2]).unwrap();
-        mem.push_step(&env, &[k % 2], info.reward as f32);
+        mem.push_step(&env, &[k % 2], info.reward as f32, k % 3 == 0);
     }
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("replay.bin");
@@ -321,6 +321,26 @@ fn save_load_and_truncation() {
     assert!(back.sample(16, 3, 0.9, &mut r2, &mut b2));
     assert_eq!(b1.images, b2.images);
     assert_eq!(b1.rewards, b2.rewards);
+    assert_eq!(b1.demo, b2.demo);
+    // Each sampled transition is a demonstration exactly where its first step was pushed as one
+    // (one episode from frame 0: frame l's step is step l).
+    let mut firsts = Vec::new();
+    assert!(back.sample_spans(64, 3, 0.9, &mut r2, &mut b2, |l, _| firsts.push(l)));
+    let want: Vec<f32> = firsts.iter().map(|l| (l % 3 == 0) as u8 as f32).collect();
+    assert_eq!(b2.demo, want);
+    assert!(want.contains(&1.0) && want.contains(&0.0));
+    // A memory without demonstrations writes no flags: the file of every earlier version.
+    let plain = dir.path().join("plain.bin");
+    let mut none = ReplayMemory::new(&c, 400, 16);
+    env.reset(3);
+    none.push_reset(&env);
+    for k in 0..100 {
+        let info = env.step(&[k % 2]).unwrap();
+        none.push_step(&env, &[k % 2], info.reward as f32, false);
+    }
+    none.save(&plain).unwrap();
+    let (with, without) = (std::fs::metadata(&p).unwrap().len(), std::fs::metadata(&plain).unwrap().len());
+    assert_eq!(with, without + 8 + 400);
     let bytes = std::fs::read(&p).unwrap();
     std::fs::write(&p, &bytes[..bytes.len() - 10]).unwrap();
     let e = ReplayMemory::new(&c, 400, 16).load(&p).unwrap_err();

@@ -54,20 +54,24 @@ pub fn parse_references(refs: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
         .collect()
 }
 
-/// Renders the SVG of `firefront plot`: training score (faint), its moving average, validation
-/// All (dots), and the reference lines.
+/// Renders the SVG of `firefront plot`: training score (faint; the learner's episodes, not the
+/// heuristic's demonstrations), its moving average, validation All (dots), and the reference
+/// lines.
 pub fn render_svg(args: &PlotArgs) -> anyhow::Result<String> {
     let log = TrainLog::read(&args.log)?;
     let mut panel = Panel::new(args.title.clone(), "training episode", "score (fire miss, lower is better)");
     panel.references = parse_references(&args.reference)?;
-    let zip = |ys: &[f64]| log.episode.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
+    // The learner's own episodes: the heuristic played the demonstrations.
+    let (episodes, scores): (Vec<f64>, Vec<f64>) =
+        (0..log.episode.len()).filter(|&i| !log.demonstration[i]).map(|i| (log.episode[i], log.score[i])).unzip();
+    let zip = |ys: &[f64]| episodes.iter().copied().zip(ys.iter().copied()).collect::<Vec<_>>();
     panel.lines.push(Line {
         label: Some("training score (ε-greedy)".into()),
-        points: zip(&log.score),
+        points: zip(&scores),
         style: LineStyle::Faint,
         colour: 0,
     });
-    let avg = moving_average(&log.score, args.window);
+    let avg = moving_average(&scores, args.window);
     panel.lines.push(Line {
         label: Some(format!("moving average over {} episodes", args.window.max(1))),
         points: zip(&avg),

@@ -13,6 +13,9 @@ pub struct TrainLog {
     pub wall_s: Vec<f64>,
     /// Training score per episode.
     pub score: Vec<f64>,
+    /// Per episode: the heuristic played it (a demonstration, `[demo]`), so its score is not the
+    /// learner's. False in logs written before the column existed.
+    pub demonstration: Vec<bool>,
     /// Validation rows `(episode, wall_s, [all, best, intermediate, worst])`.
     pub validation: Vec<(f64, f64, [f64; 4])>,
 }
@@ -29,6 +32,7 @@ impl TrainLog {
         };
         let (ce, cw, cs) = (col("episode")?, col("wall_s")?, col("score")?);
         let cv = [col("val_all")?, col("val_best")?, col("val_intermediate")?, col("val_worst")?];
+        let cd = col("demonstration").ok();
         let mut log = Self::default();
         for line in lines {
             let f: Vec<&str> = line.split(',').collect();
@@ -37,6 +41,7 @@ impl TrainLog {
                 log.episode.push(e);
                 log.wall_s.push(w);
                 log.score.push(s);
+                log.demonstration.push(cd.and_then(|c| f.get(c)) == Some(&"1"));
                 if let [Some(a), Some(b), Some(i), Some(wo)] = cv.map(get) {
                     log.validation.push((e, w, [a, b, i, wo]));
                 }
@@ -69,5 +74,16 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(log.best_validation().unwrap().0, 2.0);
+    }
+
+    #[test]
+    fn demonstration_episodes_are_marked_where_the_log_has_the_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("train.csv");
+        std::fs::write(&path, "episode,wall_s,score,val_all,val_best,val_intermediate,val_worst,demonstration\n1,1,0.5,,,,,0\n2,2,0.2,,,,,1\n3,3,0.4,,,,,\n").unwrap();
+        assert_eq!(TrainLog::read(&path).unwrap().demonstration, [false, true, false]);
+        std::fs::write(&path, "episode,wall_s,score,val_all,val_best,val_intermediate,val_worst\n1,1,0.5,,,,\n")
+            .unwrap();
+        assert_eq!(TrainLog::read(&path).unwrap().demonstration, [false]);
     }
 }

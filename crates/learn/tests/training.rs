@@ -220,7 +220,11 @@ fn demonstrations_play_the_heuristic_are_marked_and_resume_exactly() {
         .collect();
     assert!(kinds.contains(&true) && kinds.contains(&false), "both kinds of episode: {kinds:?}");
     let dir = tempfile::tempdir().unwrap();
-    assert_resume_exact(&cfg, dir.path());
+    let part = assert_resume_exact(&cfg, dir.path());
+    // The log marks them (its last column), through the resume too.
+    let csv = std::fs::read_to_string(part.join("train.csv")).unwrap();
+    let marked: Vec<bool> = csv.lines().skip(1).map(|l| l.rsplit(',').next() == Some("1")).collect();
+    assert_eq!(marked, kinds, "{csv}");
 }
 
 #[test]

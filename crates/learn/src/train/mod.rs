@@ -7,7 +7,7 @@
 //! |---|---|
 //! | `config.toml` | the effective config |
 //! | `.lock` | the single-writer lock, held while a run writes here ([`crate::train::lock`]) |
-//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes |
+//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`) |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
 //! | `checkpoint/` | the latest checkpoint ([`crate::train::checkpoint`]), every `train.checkpoint_every` episodes |
 //! | `model/` | the latest online network as a model directory ([`crate::policy`]) |
@@ -212,24 +212,32 @@ fn validate_by(
     Ok(scores)
 }
 
-const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst";
+const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst,demonstration";
 
 fn fmt(v: f64) -> String {
     if v.is_finite() { format!("{v:.6}") } else { String::new() }
 }
 
 /// Keeps the rows of `train.csv` up to episode `last` (a resumed run drops what came after its
-/// checkpoint).
+/// checkpoint). A log written before columns were added at the end of [`CSV_HEADER`] gets the
+/// current header, and its rows empty fields in the new columns (unknown), so the rows that the
+/// resumed run appends match the header.
 fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
     if !path.is_file() {
         return Ok(());
     }
     let text = std::fs::read_to_string(path)?;
-    let mut out = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let keep = i == 0 || line.split(',').next().and_then(|e| e.parse::<u64>().ok()).is_some_and(|e| e <= last);
-        if keep {
+    let header = text.lines().next().unwrap_or_default();
+    let missing = match CSV_HEADER.strip_prefix(header) {
+        _ if header.is_empty() => 0,
+        Some(rest) if rest.is_empty() || rest.starts_with(',') => rest.matches(',').count(),
+        _ => bail!("{}: unknown header `{header}`; expected `{CSV_HEADER}`", path.display()),
+    };
+    let mut out = format!("{CSV_HEADER}\n");
+    for line in text.lines().skip(1) {
+        if line.split(',').next().and_then(|e| e.parse::<u64>().ok()).is_some_and(|e| e <= last) {
             out.push_str(line);
+            out.push_str(&",".repeat(missing));
             out.push('\n');
         }
     }
@@ -400,7 +408,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         let v = |f: fn(&Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
         writeln!(
             csv,
-            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{}",
+            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{},{}",
             learner.frames,
             learner.grad_steps,
             wall,
@@ -415,6 +423,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             fmt(v(|s| s.best)),
             fmt(v(|s| s.intermediate)),
             fmt(v(|s| s.worst)),
+            u8::from(stats.demonstration),
         )?;
         let mut scalars = vec![
             ("train/score", stats.score as f32),
@@ -473,6 +482,23 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
 mod tests {
     use super::*;
     use crate::config::DemoConfig;
+
+    #[test]
+    fn a_resumed_log_keeps_its_rows_and_gains_the_new_columns() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("train.csv");
+        let old = CSV_HEADER.strip_suffix(",demonstration").unwrap();
+        std::fs::write(&path, format!("{old}\n1,a\n2,b\n3,c\n")).unwrap();
+        truncate_csv(&path, 2).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,\n2,b,\n"));
+        // The current header: rows as they were.
+        std::fs::write(&path, format!("{CSV_HEADER}\n1,a,0\n2,b,1\n")).unwrap();
+        truncate_csv(&path, 1).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,0\n"));
+        std::fs::write(&path, "episode,other\n1,a\n").unwrap();
+        let e = truncate_csv(&path, 1).unwrap_err().to_string();
+        assert!(e.contains("unknown header `episode,other`"), "{e}");
+    }
 
     #[test]
     fn demonstrations_are_drawn_per_episode_seed_of_the_named_sizes() {

@@ -218,9 +218,8 @@ pub struct ExplorationConfig {
     pub end_frames: u64,
     /// Ours: the share of exploring steps on which the team takes the front-following
     /// heuristic's actions (`--policy heuristic`) instead of uniformly random ones, so that the
-    /// replay memory holds transitions of a team spread along the front (issue 18: the heuristic
-    /// beats the learned multi-copter teams from 7 UAVs on). In [0, 1]; 0 is SPEC §6's uniform
-    /// exploration.
+    /// replay memory holds transitions of a team spread along the front (issue 18). In [0, 1];
+    /// 0 is SPEC §6's uniform exploration.
     pub heuristic: f64,
 }
 
@@ -390,7 +389,7 @@ pub struct DemoConfig {
     /// from each episode seed's own stream (so a resumed run draws the same). In [0, 1].
     pub share: f64,
     /// The team sizes whose episodes may be demonstrations (each one of the run's team sizes);
-    /// empty: every size. The heuristic beats the learned multi-copter teams only from 7 UAVs on.
+    /// empty: every size.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sizes: Vec<usize>,
     /// The margin `l` of the loss `max_a [Q(s, a) + l · (a ≠ a_E)] − Q(s, a_E)` on each UAV's

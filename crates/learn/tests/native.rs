@@ -620,12 +620,13 @@ fn each_backends_step_equals_the_scalar_reference() {
                 q_mean += q_sa as f64 / t as f64;
                 if demo.get(k) == Some(&1.0) {
                     for r in rws {
-                        let (m, _) = td::margin_loss(&qs[r * na..(r + 1) * na], actions[r] as usize, 0.5);
+                        let (m, _) =
+                            td::margin_loss(&qs[r * na..(r + 1) * na], actions[r] as usize, step.demo_margin as f32);
                         margin += m as f64;
                     }
                 }
             }
-            loss += 0.7 * margin / rows as f64;
+            loss += step.demo_weight * margin / rows as f64;
             let got = q.step(&batch, &step);
             assert!(
                 (got.loss - loss).abs() <= 1e-5 * loss.max(1.0),

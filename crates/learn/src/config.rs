@@ -407,9 +407,23 @@ impl Default for DemoConfig {
     }
 }
 
+/// Stream of an episode's demonstration draw ([`DemoConfig::is_demonstration`]): one the
+/// simulator does not use.
+const DEMO_STREAM: u64 = 0xde30;
+
 impl DemoConfig {
     fn is_default(&self) -> bool {
         *self == Self::default()
+    }
+
+    /// Whether the training episode of `seed` with `agents` UAVs is a demonstration that the
+    /// heuristic plays (`share`, of the sizes in `sizes`): from the episode seed's own stream; no
+    /// draw with `share = 0`.
+    pub fn is_demonstration(&self, agents: usize, seed: u64) -> bool {
+        use rand::RngExt;
+        self.share > 0.0
+            && (self.sizes.is_empty() || self.sizes.contains(&agents))
+            && firefront_sim::seeds::stream(seed, DEMO_STREAM).random::<f64>() < self.share
     }
 }
 
@@ -791,6 +805,21 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn demonstrations_are_drawn_per_episode_seed_of_the_named_sizes() {
+        let demo = |share, sizes: &[usize]| DemoConfig { share, sizes: sizes.to_vec(), ..DemoConfig::default() };
+        let count = |d: &DemoConfig, agents| (0..2000u64).filter(|&s| d.is_demonstration(agents, s)).count();
+        assert_eq!(count(&demo(0.0, &[]), 3), 0);
+        assert_eq!(count(&demo(1.0, &[]), 3), 2000);
+        assert_eq!(count(&demo(1.0, &[9]), 3), 0);
+        assert_eq!(count(&demo(1.0, &[9]), 9), 2000);
+        let quarter = count(&demo(0.25, &[]), 9);
+        assert!((400..600).contains(&quarter), "{quarter} of 2000 at share 0.25");
+        // The draw is the seed's alone: the same episodes whatever the team size.
+        let half = demo(0.5, &[]);
+        assert!((0..100).all(|s| half.is_demonstration(5, s) == half.is_demonstration(9, s)));
+    }
 
     #[test]
     fn default_is_valid_and_round_trips() {

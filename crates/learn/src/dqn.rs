@@ -235,7 +235,7 @@ impl Learner {
         })?;
         let mut actions = vec![0usize; agents];
         let share = self.cfg.exploration.heuristic;
-        let demo = crate::train::is_demonstration(&self.cfg.demo, agents, seed);
+        let demo = self.cfg.demo.is_demonstration(agents, seed);
         // Stateless between steps (its front and targets are scratch), so a resumed run is exact.
         let mut guide = (share > 0.0 || demo).then(Heuristic::default);
         env.reset(seed);

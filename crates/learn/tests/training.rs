@@ -214,9 +214,7 @@ fn demonstrations_play_the_heuristic_are_marked_and_resume_exactly() {
     let mut cfg = tiny(UavKind::MultiCopter);
     cfg.demo.share = 0.5;
     let kinds: Vec<bool> = (0..cfg.train.episodes)
-        .map(|e| {
-            firefront_learn::train::is_demonstration(&cfg.demo, 1, firefront_learn::train::train_seed(cfg.seed, e))
-        })
+        .map(|e| cfg.demo.is_demonstration(1, firefront_learn::train::train_seed(cfg.seed, e)))
         .collect();
     assert!(kinds.contains(&true) && kinds.contains(&false), "both kinds of episode: {kinds:?}");
     let dir = tempfile::tempdir().unwrap();

@@ -57,8 +57,13 @@ impl Model {
         serves_any_size(&self.method) || agents == self.trained_agents
     }
 
-    fn best_validation_all(&self) -> f64 {
-        self.log.as_ref().and_then(|l| l.best_validation()).map(|v| v.2[0]).unwrap_or(f64::INFINITY)
+    /// The validation All of the shipped network: the log's validation row at
+    /// [`Self::shipped_episode`], else (no validation at that episode) the run's best; a model
+    /// without a log ranks last.
+    fn shipped_validation_all(&self) -> f64 {
+        let Some(log) = &self.log else { return f64::INFINITY };
+        let at_shipped = self.shipped_episode.and_then(|(e, _)| log.validation.iter().find(|v| v.0 == e));
+        at_shipped.copied().or_else(|| log.best_validation()).map_or(f64::INFINITY, |v| v.2[0])
     }
 
     /// `(wall seconds, episode)` at the shipped network and at the run's end.
@@ -168,13 +173,13 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
 
 /// Per method, UAV type and variant (trained under restricted communication or not, on one team
 /// size or several, acting with spreading or not: their validation scores do not compare), the
-/// model with the lowest best-validation All (then by name).
+/// model whose shipped network has the lowest validation All (then by name).
 pub fn representatives(models: &[Model]) -> Vec<usize> {
     let mut best: BTreeMap<(String, usize, bool, bool, bool), usize> = BTreeMap::new();
     for (i, m) in models.iter().enumerate() {
         let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size, m.spreads);
         match best.get(&key) {
-            Some(&j) if models[j].best_validation_all() <= m.best_validation_all() => {}
+            Some(&j) if models[j].shipped_validation_all() <= m.shipped_validation_all() => {}
             _ => {
                 best.insert(key, i);
             }
@@ -184,9 +189,9 @@ pub fn representatives(models: &[Model]) -> Vec<usize> {
 }
 
 /// The models of the restricted-communication figure for `kind`, among the representatives
-/// `reps`: MSTA's; the best full-communication team (the lowest best-validation All of the team
-/// methods trained on one size under perfect communication: validation seeds, never the test
-/// seeds); and every representative trained under restriction.
+/// `reps`: MSTA's; the best full-communication team (the lowest shipped-network validation All of
+/// the team methods trained on one size under perfect communication: validation seeds, never the
+/// test seeds); and every representative trained under restriction.
 pub fn comm_models(models: &[Model], reps: &[usize], kind: UavKind) -> Vec<usize> {
     let of_kind = || reps.iter().copied().filter(move |&i| models[i].kind == kind);
     let full = |&i: &usize| !models[i].restricted && !models[i].multi_size;
@@ -194,7 +199,7 @@ pub fn comm_models(models: &[Model], reps: &[usize], kind: UavKind) -> Vec<usize
     let team = of_kind()
         .filter(full)
         .filter(|&i| models[i].method != "msta")
-        .min_by(|&a, &b| models[a].best_validation_all().total_cmp(&models[b].best_validation_all()));
+        .min_by(|&a, &b| models[a].shipped_validation_all().total_cmp(&models[b].shipped_validation_all()));
     let restricted = of_kind().filter(|&i| models[i].restricted);
     msta.into_iter().chain(team).chain(restricted).collect()
 }
@@ -225,5 +230,36 @@ mod tests {
         assert!(!models[0].spreads && models[2].spreads);
         // `a` and `b` tie and `a` comes first; `c` is the only one of its variant.
         assert_eq!(representatives(&models), vec![0, 2]);
+    }
+
+    #[test]
+    fn a_representative_is_ranked_by_its_shipped_networks_validation() {
+        let dir = std::env::temp_dir().join(format!("firefront-discovery-shipped-{}", std::process::id()));
+        let msta = "method = \"msta\"\n";
+        let log = |rows: &[(u32, f64)]| {
+            let mut t = String::from("episode,wall_s,score,val_all,val_best,val_intermediate,val_worst\n");
+            for (e, v) in rows {
+                t += &format!("{e},{e},0.5,{v},{v},{v},{v}\n");
+            }
+            t
+        };
+        let with = |name: &str, rows: &[(u32, f64)], shipped: Option<u32>| {
+            let path = dir.join(name);
+            std::fs::create_dir_all(&path).unwrap();
+            std::fs::write(path.join("config.toml"), msta).unwrap();
+            std::fs::write(path.join("train.csv"), log(rows)).unwrap();
+            if let Some(e) = shipped {
+                std::fs::write(path.join("shipped.toml"), format!("episode = {e}\n")).unwrap();
+            }
+            read_model(name, &path).unwrap()
+        };
+        // `a`'s best row (0.10) is not its shipped network (0.30); `b` ships its best (0.20).
+        let a = with("a", &[(10, 0.10), (20, 0.30)], Some(20));
+        let b = with("b", &[(10, 0.20)], None);
+        // A shipped episode without a validation row ranks by the run's best.
+        let c = with("c", &[(10, 0.15)], Some(15));
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(representatives(&[a.clone(), b.clone()]), vec![1]);
+        assert_eq!(representatives(&[a, b, c]), vec![2]);
     }
 }

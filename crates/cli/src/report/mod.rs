@@ -10,8 +10,9 @@
 //! be loaded or evaluated gets no row or point and is listed under "Not evaluated". The
 //! built-in `random` and `still` policies appear in Table 5 as lower baselines.
 //!
-//! One model per method and UAV type represents the method in Figs. 6 and 7: the one with the
-//! lowest best-validation All in its `train.csv` (validation seeds, never the test seeds).
+//! One model per method and UAV type represents the method in Figs. 6 and 7: the one whose
+//! shipped network has the lowest validation All in its `train.csv` (validation seeds, never the
+//! test seeds).
 //! Training wall-clock comes from `train.csv` (`wall_s`) at the shipped network's episode —
 //! the best-validation row, unless the model directory's optional `shipped.toml` says
 //! `episode = E` — and at the run's last row.

@@ -501,7 +501,7 @@ impl Page<'_> {
         writeln!(
             md,
             "Mean fire miss M_t (paper eq. 4) at each of the episode's steps over the test episodes, with a band of ± 1.96 \
-             standard errors; one model per method (its lowest best-validation All), and the heuristic. The score is the sum of M_t."
+             standard errors; one model per method (the lowest validation All of its shipped network), and the heuristic. The score is the sum of M_t."
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
@@ -559,7 +559,7 @@ impl Page<'_> {
         writeln!(
             md,
             "All against the team size for each method whose network serves any team size (MSTA, VDN, QMIX; one model per \
-             method, its lowest best-validation All) and the heuristic; the band is the 95 % bootstrap interval of All."
+             method, the lowest validation All of its shipped network) and the heuristic; the band is the 95 % bootstrap interval of All."
         )?;
         writeln!(md)?;
         for &kind in self.kinds {
@@ -632,7 +632,7 @@ impl Page<'_> {
         writeln!(
             md,
             "All (team knowledge) and the own-map fire miss (each UAV's own map, SPEC §8) against the link range, for \
-             the heuristic, MSTA, the best full-communication team (lowest best-validation All) and every model \
+             the heuristic, MSTA, the best full-communication team (lowest validation All of its shipped network) and every model \
              trained under restriction; solid: no link loss, dashed: with loss; the band is the 95 % bootstrap \
              interval at no loss. With relay. Under perfect communication (range ∞, loss 0) both are the Table 5 All."
         )?;

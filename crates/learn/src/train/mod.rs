@@ -160,19 +160,6 @@ pub fn team_size(sizes: usize, seed: u64) -> usize {
     firefront_sim::seeds::stream(seed, TEAM_SIZE_STREAM).random_range(0..sizes)
 }
 
-/// Stream of an episode's demonstration draw ([`is_demonstration`]): one the simulator does not use.
-const DEMO_STREAM: u64 = 0xde30;
-
-/// Whether the training episode of `seed` with `agents` UAVs is a demonstration that the heuristic
-/// plays (`demo.share`, of the sizes in `demo.sizes`): from the episode seed's own stream; no
-/// draw with `share = 0`.
-pub fn is_demonstration(demo: &crate::config::DemoConfig, agents: usize, seed: u64) -> bool {
-    use rand::RngExt;
-    demo.share > 0.0
-        && (demo.sizes.is_empty() || demo.sizes.contains(&agents))
-        && firefront_sim::seeds::stream(seed, DEMO_STREAM).random::<f64>() < demo.share
-}
-
 /// The mean of validation summaries, field by field (of one summary: itself, exactly).
 fn mean_summary(all: &[Summary]) -> Summary {
     let n = all.len() as f64;
@@ -481,7 +468,6 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::DemoConfig;
 
     #[test]
     fn a_resumed_log_keeps_its_rows_and_gains_the_new_columns() {
@@ -498,19 +484,5 @@ mod tests {
         std::fs::write(&path, "episode,other\n1,a\n").unwrap();
         let e = truncate_csv(&path, 1).unwrap_err().to_string();
         assert!(e.contains("unknown header `episode,other`"), "{e}");
-    }
-
-    #[test]
-    fn demonstrations_are_drawn_per_episode_seed_of_the_named_sizes() {
-        let demo = |share, sizes: &[usize]| DemoConfig { share, sizes: sizes.to_vec(), ..DemoConfig::default() };
-        let count = |d: &DemoConfig, agents| (0..2000u64).filter(|&s| is_demonstration(d, agents, s)).count();
-        assert_eq!(count(&demo(0.0, &[]), 3), 0);
-        assert_eq!(count(&demo(1.0, &[]), 3), 2000);
-        assert_eq!(count(&demo(1.0, &[9]), 3), 0);
-        assert_eq!(count(&demo(1.0, &[9]), 9), 2000);
-        let quarter = count(&demo(0.25, &[]), 9);
-        assert!((400..600).contains(&quarter), "{quarter} of 2000 at share 0.25");
-        // The draw is the seed's: the same seeds at every call.
-        assert!((0..100).all(|s| is_demonstration(&demo(0.5, &[]), 5, s) == is_demonstration(&demo(0.5, &[]), 5, s)));
     }
 }

@@ -167,10 +167,20 @@ class Policy:
         return Path(path)
 
 
-def load_policy(path: str | os.PathLike) -> Policy:
+def load_policy(path: str | os.PathLike, spread: int | None | str = "model") -> Policy:
     """The model directory at ``path`` (or its ``model.safetensors``) as a :class:`Policy` on
-    the native network; ``ValueError`` names what is missing or wrong."""
-    return Policy(_firefront.RustPolicy.load(str(path)))
+    the native network; ``ValueError`` names what is missing or wrong.
+
+    ``spread`` is how the team acts, a deployment choice that leaves the network as trained:
+    ``"model"`` (the default) the config's ``[act] spread``, ``None`` each UAV's argmax (the
+    paper's), an integer ``R`` spreading at separation ``R`` cells (``firefront eval --spread``)."""
+    if isinstance(spread, str):
+        if spread != "model":
+            raise ValueError(f'spread must be "model", None or a separation in cells, got {spread!r}')
+        return Policy(_firefront.RustPolicy.load(str(path)))
+    if spread is not None and (isinstance(spread, bool) or not isinstance(spread, int) or spread < 0):
+        raise ValueError(f'spread must be "model", None or a separation in cells, got {spread!r}')
+    return Policy(_firefront.RustPolicy.load(str(path), True, spread))
 
 
 def heuristic_policy() -> Policy:

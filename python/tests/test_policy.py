@@ -94,6 +94,26 @@ def test_errors_name_the_problem(tmp_path):
         firefront.evaluate(vdn, episodes=0)
 
 
+def test_spreading_is_a_deployment_choice():
+    # Two shipped models with one network: `-spread`'s config adds `[act] spread = 10`.
+    argmax, spreading = ROOT / "models/vdn-multi-copter-cpu-sets", ROOT / "models/vdn-multi-copter-cpu-sets-spread"
+
+    def scores(path, **kw):
+        return firefront.evaluate(firefront.load_policy(path, **kw), agents=5, episodes=1, first_seed=7).scores
+
+    plain, spread = scores(argmax), scores(spreading)
+    assert plain != spread
+    assert scores(argmax, spread=10) == spread and scores(spreading, spread=None) == plain
+    assert firefront.load_policy(argmax, spread=10).config["act"]["spread"] == 10
+    for bad in ["argmax", -1, 2.5, True]:
+        with pytest.raises(ValueError, match="spread must be"):
+            firefront.load_policy(argmax, spread=bad)
+    with pytest.raises(ValueError, match="act.spread"):
+        firefront.load_policy(argmax, spread=2000)
+    with pytest.raises(ValueError, match="JOINT"):
+        firefront.load_policy(ROOT / "models/joint-fixed-wing-cpu", spread=3)
+
+
 @pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
 def test_evaluate_equals_cli_eval(model):
     ours = firefront.evaluate(firefront.load_policy(model), agents=3, episodes=MODEL_SEEDS, threads=2)

@@ -31,6 +31,26 @@ impl CommArgs {
     }
 }
 
+/// How a trained model's team acts, over its config's `[act]` table: a deployment choice that
+/// leaves the network as trained.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ActArgs {
+    /// Deploy a trained model with spreading at separation R cells (the config key `act.spread`)
+    /// instead of its config's rule [default: the model's].
+    #[arg(long, value_name = "R")]
+    pub spread: Option<u32>,
+    /// Deploy a trained model with each UAV's argmax (the paper's rule), without spreading.
+    #[arg(long, conflicts_with = "spread")]
+    pub no_spread: bool,
+}
+
+impl ActArgs {
+    /// The rule to deploy instead of the model's: `Some(None)` for argmax, `None` to keep it.
+    pub fn spread_override(&self) -> Option<Option<u32>> {
+        if self.no_spread { Some(None) } else { self.spread.map(Some) }
+    }
+}
+
 /// The monitoring scenario: the paper preset unless a config file says otherwise.
 #[derive(Args, Debug, Clone)]
 pub struct ScenarioArgs {
@@ -83,6 +103,9 @@ pub type PolicyFactory = Box<dyn Fn() -> Box<dyn Policy> + Sync>;
 pub struct Resolved {
     /// The scenario, with a trained model's observation preset and UAV type.
     pub config: EnvConfig,
+    /// A trained model's spreading separation as deployed (`act.spread` or `--spread`); `None`
+    /// for argmax and for the built-in policies.
+    pub spread: Option<u32>,
     /// Makes one policy per worker thread.
     pub factory: PolicyFactory,
 }
@@ -90,12 +113,15 @@ pub struct Resolved {
 /// Resolves `--policy`: a built-in name (`still`, `random`, `heuristic`) or the path of a trained
 /// model (a model directory, or the `model.safetensors` in one), run on the native network. A
 /// model brings its observation preset and UAV type; the scenario (team size, fire, …) comes
-/// from the command line.
-pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
+/// from the command line, and `act` may replace its spreading rule.
+pub fn resolve_policy(name: &str, scenario: &ScenarioArgs, act: &ActArgs) -> Result<Resolved> {
     if policy::builtin(name).is_some() {
+        if act.spread_override().is_some() {
+            bail!("--spread and --no-spread apply to a trained model, not the built-in policy `{name}`");
+        }
         let name = name.to_string();
         let factory: PolicyFactory = Box::new(move || policy::builtin(&name).expect("checked to be a built-in"));
-        return Ok(Resolved { config: scenario.config()?, factory });
+        return Ok(Resolved { config: scenario.config()?, spread: None, factory });
     }
     let path = PathBuf::from(name);
     if !path.exists() {
@@ -103,8 +129,13 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
     }
     // The native network, as the Python package's `load_policy`: one implementation of a
     // deployed team, so that `firefront eval` and `firefront.evaluate` give the same numbers.
-    let (model, _) = firefront_learn::load_native_policy(&path)
+    let mut model = firefront_learn::native_policy::NativeModel::load(&path)
         .with_context(|| format!("cannot load the model {}", path.display()))?;
+    if let Some(spread) = act.spread_override() {
+        model = model.with_spread(spread).context("--spread")?;
+    }
+    let spread = model.config().act.spread;
+    let model = std::sync::Arc::new(model);
     let config = firefront_learn::model::deployment_env(
         model.config(),
         scenario.config()?,
@@ -114,5 +145,5 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs) -> Result<Resolved> {
     .with_context(|| format!("--policy {}", path.display()))?;
     let factory: PolicyFactory =
         Box::new(move || Box::new(firefront_learn::NativePolicy::new(model.clone())) as Box<dyn Policy>);
-    Ok(Resolved { config, factory })
+    Ok(Resolved { config, spread, factory })
 }

@@ -9,7 +9,7 @@ use firefront_sim::seeds::TEST_SEEDS;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use crate::common::{ActArgs, Resolved, ScenarioArgs, resolve_policy};
 use crate::paper;
 
 /// Runs K episodes with seeds S … S+K−1 and prints All (mean), Best (mean of the best 10 %),
@@ -21,6 +21,8 @@ pub struct EvalArgs {
     pub policy: String,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub act: ActArgs,
     /// Number of episodes K.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
@@ -52,6 +54,9 @@ struct JsonReport<'a> {
     threads: usize,
     /// The communication setting (SPEC §8).
     comm: &'a firefront_sim::CommConfig,
+    /// A trained model's spreading separation as deployed (absent: argmax, or a built-in policy).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    spread: Option<u32>,
     #[serde(flatten)]
     report: &'a EvalReport,
     /// The heuristic's Table 5 row on the same seeds (with --compare).
@@ -66,7 +71,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let Some(_) = args.first_seed.checked_add(args.episodes as u64) else {
         bail!("--first-seed {} + --episodes {} overflows", args.first_seed, args.episodes);
     };
-    let Resolved { config: cfg, factory } = resolve_policy(&args.policy, &args.scenario)?;
+    let Resolved { config: cfg, spread, factory } = resolve_policy(&args.policy, &args.scenario, &args.act)?;
     let threads = match args.threads {
         Some(0) => bail!("--threads must be at least 1"),
         Some(t) => t,
@@ -86,7 +91,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             env_config: args.scenario.env_config.clone(),
             comm: args.scenario.comm.clone(),
         };
-        let Resolved { config, factory } = resolve_policy("heuristic", &scenario)?;
+        let Resolved { config, factory, .. } = resolve_policy("heuristic", &scenario, &ActArgs::default())?;
         bar.set_position(0);
         Some(evaluate(&config, factory.as_ref(), &seeds, threads, false, &|| bar.inc(1))?.summary)
     } else {
@@ -102,6 +107,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             observe: args.observe,
             threads,
             comm: &cfg.comm,
+            spread,
             report: &report,
             heuristic_summary: heuristic,
         };
@@ -110,8 +116,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     let s = report.summary;
     println!(
-        "policy {}, {} {} UAV(s), {} episode(s) from seed {}{}",
+        "policy {}{}, {} {} UAV(s), {} episode(s) from seed {}{}",
         report.policy,
+        spread.map(|r| format!(" (spreading {r})")).unwrap_or_default(),
         cfg.uav.agents,
         cfg.uav.kind,
         args.episodes,

@@ -18,7 +18,7 @@ use firefront_sim::picture::{Canvas, MapView, Trails, draw_truth, episode_title,
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::timeline::{CellState, FireTimeline};
 
-use crate::common::{Resolved, ScenarioArgs, resolve_policy};
+use crate::common::{ActArgs, Resolved, ScenarioArgs, resolve_policy};
 
 /// Writes an animated GIF of one episode.
 #[derive(Args, Debug)]
@@ -28,6 +28,8 @@ pub struct RenderArgs {
     pub policy: String,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub act: ActArgs,
     /// Episode seed.
     #[arg(long, default_value_t = TEST_SEEDS.start)]
     pub seed: u64,
@@ -67,8 +69,11 @@ fn parse_map(s: &str) -> Result<MapView, String> {
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let Resolved { config: mut cfg, factory } =
-        resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario)?;
+    if args.fire_only && args.act.spread_override().is_some() {
+        bail!("--fire-only draws no UAVs: --spread and --no-spread do not apply");
+    }
+    let Resolved { config: mut cfg, factory, .. } =
+        resolve_policy(if args.fire_only { "still" } else { &args.policy }, &args.scenario, &args.act)?;
     if args.no_wind {
         cfg.fire.wind_speed = Some(0.0);
     }

@@ -117,6 +117,40 @@ fn eval_compare_prints_the_heuristic_and_the_paper() {
     assert!(text.contains("heuristic") && text.contains("paper MSTA") && text.contains("paper JOINT"), "{text}");
 }
 
+#[test]
+fn spreading_is_a_deployment_choice_on_the_command_line() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    // Two shipped models with one network: `-spread`'s config adds `[act] spread = 10`.
+    let (argmax, spreading) =
+        (models.join("vdn-multi-copter-cpu-sets"), models.join("vdn-multi-copter-cpu-sets-spread"));
+    let eval = |model: &Path, extra: &[&str]| {
+        let mut args = vec!["eval", "--policy", model.to_str().unwrap(), "--agents", "5", "--episodes", "1"];
+        args.extend_from_slice(&["--first-seed", "7", "--threads", "1", "--json"]);
+        args.extend_from_slice(extra);
+        let out = firefront(&args);
+        assert!(out.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (v["scores"].clone(), v["spread"].clone())
+    };
+    let (plain, none) = eval(&argmax, &[]);
+    let (spread, ten) = eval(&spreading, &[]);
+    assert_ne!(plain, spread, "spreading changes the episodes");
+    assert_eq!((none, ten), (serde_json::Value::Null, serde_json::json!(10)));
+    assert_eq!(eval(&argmax, &["--spread", "10"]), (spread, serde_json::json!(10)));
+    assert_eq!(eval(&spreading, &["--no-spread"]), (plain, serde_json::Value::Null));
+    for (args, needle) in [
+        (&["eval", "--policy", "heuristic", "--spread", "3"][..], "apply to a trained model"),
+        (&["eval", "--policy", spreading.to_str().unwrap(), "--spread", "2000"][..], "act.spread"),
+        (&["eval", "--policy", spreading.to_str().unwrap(), "--spread", "3", "--no-spread"][..], "cannot be used with"),
+        (&["render", "--fire-only", "--spread", "3", "--out", "/tmp/x.gif"][..], "--fire-only draws no UAVs"),
+    ] {
+        let out = firefront(args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
 fn shipped_model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/msta-fixed-wing-cpu-nstep5")
 }

@@ -62,5 +62,10 @@ fn a_joint_model_serves_only_its_team_size() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("team of 3") && err.contains("not 2"), "{err}");
+    // JOINT's joint argmax is one decision: no spreading to deploy.
+    let out = firefront(&["eval", "--policy", model, "--spread", "5", "--episodes", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("act.spread") && err.contains("JOINT"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -64,6 +64,17 @@ impl NativeModel {
         Ok(Self { name: model::model_name(&cfg, path), input: VectorInput::new(&cfg), cfg, arch, nets })
     }
 
+    /// Deploys the model with the spreading rule `spread` instead of its config's `act.spread`
+    /// (`None`: each UAV's argmax): a deployment choice, the network unchanged. `Err` where the
+    /// method has no such rule (JOINT) or `spread` is out of range, naming `act.spread`.
+    pub fn with_spread(mut self, spread: Option<u32>) -> Result<Self> {
+        let mut cfg = self.cfg.clone();
+        cfg.act.spread = spread;
+        cfg.validate()?;
+        self.cfg = cfg;
+        Ok(self)
+    }
+
     /// The report name, `method:directory`.
     pub fn name(&self) -> &str {
         &self.name

@@ -142,12 +142,17 @@ fn report_json(r: &EvalReport) -> String {
 
 #[pymethods]
 impl RustPolicy {
-    /// The model directory at `path` (or its `model.safetensors`) on the native network;
-    /// `ValueError` says what is missing, invalid or not runnable natively.
+    /// The model directory at `path` (or its `model.safetensors`) on the native network; with
+    /// `override_spread`, deployed with spreading `spread` (`None`: argmax) instead of its
+    /// config's. `ValueError` says what is missing, invalid or not runnable natively.
     #[staticmethod]
-    fn load(path: PathBuf) -> PyResult<Self> {
-        let m = NativeModel::load(&path)
+    #[pyo3(signature = (path, override_spread = false, spread = None))]
+    fn load(path: PathBuf, override_spread: bool, spread: Option<u32>) -> PyResult<Self> {
+        let mut m = NativeModel::load(&path)
             .map_err(|e| value_error(format!("cannot load the model {}: {e}", path.display())))?;
+        if override_spread {
+            m = m.with_spread(spread).map_err(|e| value_error(format!("spread: {e}")))?;
+        }
         Ok(Self::of(Source::Model(Arc::new(m))))
     }
 

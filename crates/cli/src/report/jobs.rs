@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::discovery::{Model, comm_models, serves_any_size};
 use super::{ReportArgs, kind_rank};
-use crate::common::{CommArgs, Resolved, ScenarioArgs, resolve_policy};
+use crate::common::{ActArgs, CommArgs, Resolved, ScenarioArgs, resolve_policy};
 use crate::paper;
 
 /// What one evaluation runs.
@@ -211,7 +211,7 @@ fn evaluate_job(
 ) -> Result<EvalReport> {
     let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, comm: comm.flags() };
     let run = || -> Result<EvalReport> {
-        let Resolved { config, factory } = resolve_policy(policy, &scenario)?;
+        let Resolved { config, factory, .. } = resolve_policy(policy, &scenario, &ActArgs::default())?;
         Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {

@@ -174,9 +174,7 @@ def load_policy(path: str | os.PathLike, spread: int | None | str = "model") -> 
     ``spread`` is how the team acts, a deployment choice that leaves the network as trained:
     ``"model"`` (the default) the config's ``[act] spread``, ``None`` each UAV's argmax (the
     paper's), an integer ``R`` spreading at separation ``R`` cells (``firefront eval --spread``)."""
-    if isinstance(spread, str):
-        if spread != "model":
-            raise ValueError(f'spread must be "model", None or a separation in cells, got {spread!r}')
+    if spread == "model":
         return Policy(_firefront.RustPolicy.load(str(path)))
     if spread is not None and (isinstance(spread, bool) or not isinstance(spread, int) or spread < 0):
         raise ValueError(f'spread must be "model", None or a separation in cells, got {spread!r}')

@@ -129,7 +129,7 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs, act: &ActArgs) -> Res
     }
     // The native network, as the Python package's `load_policy`: one implementation of a
     // deployed team, so that `firefront eval` and `firefront.evaluate` give the same numbers.
-    let mut model = firefront_learn::native_policy::NativeModel::load(&path)
+    let mut model = firefront_learn::NativeModel::load(&path)
         .with_context(|| format!("cannot load the model {}", path.display()))?;
     if let Some(spread) = act.spread_override() {
         model = model.with_spread(spread).context("--spread")?;

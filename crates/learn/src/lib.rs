@@ -14,7 +14,7 @@
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
 //! | [`policy`] | trained networks on libtorch as [`firefront_sim::Policy`]s; [`load_policy`] |
 //! | [`model`], [`safetensors`] | model directories (config and weights), read without libtorch |
-//! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`], without libtorch ([`load_native_policy`]) |
+//! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`], without libtorch ([`NativeModel::load`], one [`NativePolicy`] per worker thread) |
 //! | [`onnx`] | a model's Q-network as an ONNX file (batch norm folded), for deployment |
 //! | [`mod@train`] | a training run, as `firefront train` runs it ([`TrainOptions`] in, [`Progress`] out): checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`config`], [`presets`], [`error`] | the TOML training config (paper preset as default), its presets, errors |
@@ -48,7 +48,7 @@ pub use config::TrainConfig;
 pub use error::LearnError;
 pub use method::Method;
 pub use model::model_serves;
-pub use native_policy::{NativePolicy, load_native_policy};
+pub use native_policy::{NativeModel, NativePolicy};
 #[cfg(feature = "torch")]
 pub use policy::{QPolicy, load_policy};
 #[cfg(feature = "torch")]

@@ -204,14 +204,3 @@ impl Policy for NativePolicy {
         self.act_recording(env, obs, actions, None);
     }
 }
-
-/// Loads a model directory for deployment on the native network: the shared model (one
-/// [`NativePolicy`] per worker thread is `NativePolicy::new(model.clone())`) and the
-/// environment config it was trained in (`uav.agents`: the trained team). The caller builds
-/// its environment from that config (UAV type and observation as trained) and may change the
-/// scenario and the team size where [`NativeModel::check_env`] allows it.
-pub fn load_native_policy(path: &Path) -> Result<(Arc<NativeModel>, EnvConfig)> {
-    let model = NativeModel::load(path)?;
-    let env = model.cfg.env.clone();
-    Ok((Arc::new(model), env))
-}

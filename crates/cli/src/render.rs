@@ -138,7 +138,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let mut policy = factory();
         let mut env = Env::new(cfg.clone())?;
         env.reset(args.seed);
-        policy.reset(&env);
+        policy.reset(&env)?;
         let mut obs = Observations::new(env.observation_shape(), env.agents());
         let mut actions = vec![0; env.agents()];
         let mut trails = Trails::new(env.poses());

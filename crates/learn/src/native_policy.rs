@@ -13,7 +13,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use firefront_sim::policy::Policy;
-use firefront_sim::{Env, EnvConfig, Observations};
+use firefront_sim::{Env, EnvConfig, EnvError, Observations};
 
 use crate::backend::Buffer;
 use crate::config::TrainConfig;
@@ -193,10 +193,9 @@ impl Policy for NativePolicy {
         true
     }
 
-    fn reset(&mut self, env: &Env) {
-        if let Err(e) = self.model.check_env(env.config()) {
-            panic!("policy `{}`: {e}; check with NativeModel::check_env before deploying", self.model.name);
-        }
+    fn reset(&mut self, env: &Env) -> std::result::Result<(), EnvError> {
+        (self.model.check_env(env.config()))
+            .map_err(|e| EnvError::PolicyMismatch { policy: self.model.name.clone(), why: e.to_string() })
     }
 
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {

@@ -18,7 +18,7 @@
 use std::path::Path;
 
 use firefront_sim::policy::Policy;
-use firefront_sim::{Env, EnvConfig, Observations, UavKind};
+use firefront_sim::{Env, EnvConfig, EnvError, Observations, UavKind};
 use tch::Device;
 
 use crate::backend::Buffer;
@@ -83,20 +83,19 @@ impl Policy for QPolicy {
         true
     }
 
-    fn reset(&mut self, env: &Env) {
-        assert!(
-            env.kind() == self.kind && env.config().observation == self.observation,
-            "policy `{}` was trained for {} UAVs with observation {:?}, but the environment has {} UAVs with {:?}: \
-             build the environment from the EnvConfig that load_policy returns",
-            self.name,
-            self.kind,
-            self.observation,
-            env.kind(),
-            env.config().observation
-        );
-        if let Err(e) = self.method.check_serves(self.trained_agents, env.agents()) {
-            panic!("policy `{}`: {e}; check with Method::check_serves before deploying", self.name);
+    fn reset(&mut self, env: &Env) -> std::result::Result<(), EnvError> {
+        let mismatch = |why: String| EnvError::PolicyMismatch { policy: self.name.clone(), why };
+        if env.kind() != self.kind || env.config().observation != self.observation {
+            return Err(mismatch(format!(
+                "trained for {} UAVs with observation {:?}, but the environment has {} UAVs with {:?}: build the \
+                 environment from the EnvConfig that load_policy returns",
+                self.kind,
+                self.observation,
+                env.kind(),
+                env.config().observation
+            )));
         }
+        self.method.check_serves(self.trained_agents, env.agents()).map_err(|e| mismatch(e.to_string()))
     }
 
     fn act(&mut self, env: &Env, obs: Option<&Observations>, actions: &mut [usize]) {

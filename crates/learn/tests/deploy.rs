@@ -98,6 +98,11 @@ fn deployment_env_follows_the_model() {
     assert!(e.contains("100×100 grid") && e.contains("not a 60×60"), "{e}");
     let e = model::deployment_env(m.config(), small.clone(), false, false).unwrap_err().to_string();
     assert!(e.contains("fire.height") && e.contains("60×60"), "{e}");
+    // Deployed regardless, the policy refuses the environment with an error, not a panic.
+    let indi = Arc::new(indi);
+    let make = || Box::new(NativePolicy::new(indi.clone())) as Box<dyn firefront_sim::Policy>;
+    let e = firefront_sim::evaluation::evaluate(&two, &make, &[1], 1, false, &|| {}).unwrap_err().to_string();
+    assert!(e.starts_with("policy `indi:indi-fixed-wing-cpu`") && e.contains("trained on observations"), "{e}");
     let mut plain = m.config().clone();
     (plain.network.pose_input, plain.network.centre_input) = (false, false);
     assert!(model::deployment_env(&plain, small, false, false).is_ok());

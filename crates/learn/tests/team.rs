@@ -464,7 +464,7 @@ fn spreading_parts_uavs_that_a_shared_network_would_move_as_one() {
         env.reset(7);
         let start = firefront_sim::Pose { x: 50.5, y: 50.5, psi: 0.0, phi: 0.0 };
         env.set_poses(&[start; 3]).unwrap();
-        policy.reset(&env);
+        policy.reset(&env).unwrap();
         let mut a = [0usize; 3];
         (0..20)
             .map(|_| {

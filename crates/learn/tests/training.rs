@@ -66,7 +66,7 @@ fn tiny_training_run_end_to_end() {
     // The policy's actions are the per-UAV argmax of the network.
     let mut env = Env::new(env_cfg).unwrap();
     env.reset(5);
-    policy.reset(&env);
+    policy.reset(&env).unwrap();
     let mut obs = Observations::new(env.observation_shape(), 3);
     env.observe(&mut obs).unwrap();
     let mut a = [9usize; 3];

@@ -112,7 +112,7 @@ impl RustPolicy {
         let now = (env.seed(), env.t());
         let fresh = live.last.is_none_or(|(seed, t)| seed != now.0 || now.1 == 0 || now.1 < t);
         if fresh {
-            live.policy.reset(env);
+            live.policy.reset(env).map_err(value_error)?;
         }
         live.last = Some(now);
         Ok(f(live.policy.as_mut()))

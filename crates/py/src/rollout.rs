@@ -101,7 +101,7 @@ pub fn policy_rollout<'py>(
         let mut obs = Observations::new(env.observation_shape(), env.agents());
         let mut joint = vec![0; env.agents()];
         env.reset(seed);
-        pol.reset(&env);
+        pol.reset(&env)?;
         loop {
             if render {
                 env.observe(&mut obs)?;

@@ -57,6 +57,15 @@ pub enum EnvError {
         /// Given length.
         got: usize,
     },
+    /// A policy cannot act in this environment (e.g. a trained model in an environment of
+    /// another UAV type, observation or team size than it serves).
+    #[error("policy `{policy}`: {why}")]
+    PolicyMismatch {
+        /// The policy's name.
+        policy: String,
+        /// What does not fit.
+        why: String,
+    },
     /// A UAV index is out of range.
     #[error("UAV index {agent} is out of range: the team has {agents} UAVs")]
     AgentOutOfRange {

@@ -77,7 +77,7 @@ pub fn run_episode(
 ) -> Result<EpisodeResult, EnvError> {
     let render = observe || policy.needs_observations();
     env.reset(seed);
-    policy.reset(env);
+    policy.reset(env)?;
     let len = env.config().episode.length;
     let mut actions = vec![0usize; env.agents()];
     let (mut burning, mut missed) = (Vec::with_capacity(len), Vec::with_capacity(len));

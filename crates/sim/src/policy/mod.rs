@@ -15,6 +15,7 @@ pub use random::RandomPolicy;
 pub use still::Still;
 
 use crate::env::{Env, Observations};
+use crate::error::EnvError;
 
 /// Chooses a joint action from what the team knows.
 pub trait Policy: Send {
@@ -26,8 +27,11 @@ pub trait Policy: Send {
         false
     }
 
-    /// Called after every `reset` of the environment.
-    fn reset(&mut self, _env: &Env) {}
+    /// Called after every `reset` of the environment; `Err`
+    /// ([`EnvError::PolicyMismatch`]) where the policy cannot act in it.
+    fn reset(&mut self, _env: &Env) -> Result<(), EnvError> {
+        Ok(())
+    }
 
     /// Writes one action per UAV into `actions`. `obs` holds every UAV's observation of the
     /// current state when [`Policy::needs_observations`] is true (or the caller renders anyway).

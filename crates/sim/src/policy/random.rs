@@ -5,6 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::Policy;
 use crate::env::{Env, Observations};
+use crate::error::EnvError;
 use crate::seeds;
 
 /// Uniform random actions, drawn from the episode seed's policy stream so that an episode
@@ -25,8 +26,9 @@ impl Policy for RandomPolicy {
         "random".into()
     }
 
-    fn reset(&mut self, env: &Env) {
+    fn reset(&mut self, env: &Env) -> Result<(), EnvError> {
         self.rng = seeds::stream(env.seed(), seeds::POLICY_STREAM);
+        Ok(())
     }
 
     fn act(&mut self, env: &Env, _obs: Option<&Observations>, actions: &mut [usize]) {

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command: installs what is missing (scripts/setup.sh), checks the house style
-# (rustfmt.toml's formatting, clippy with warnings as errors on every target of the workspace),
+# (rustfmt.toml's formatting, clippy with warnings as errors on every target of the workspace,
+# rustdoc's links),
 # runs every Rust test of the workspace (simulator, learner, CLI), then the Python package's lint
 # (ruff) and tests, whose sweep test runs the `firefront` binary that `cargo test` has just built
 # (target/debug, test profile).
@@ -15,6 +16,9 @@ phase "cargo fmt --all --check"
 cargo fmt --all --check
 phase "cargo clippy --workspace --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
+phase "cargo doc --workspace --no-deps (warnings as errors)"
+# The module docs are the reference pages: a broken intra-doc link fails, as a lint does.
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 phase "cargo test --workspace"
 # Includes the loaders' fuzzers (crates/learn/tests/fuzz_loaders.rs, docs/fuzzing.md), briefly.
 export FIREFRONT_FUZZ_SECS="${FIREFRONT_FUZZ_SECS:-8}"

@@ -12,8 +12,8 @@
 //! | [`config`] | keyword-argument overrides (as JSON) → a validated `EnvConfig` |
 //! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
-//! | [`policy::RustPolicy`], [`policy::evaluate`] | trained models (native network, no libtorch) and the baselines acting in Rust; Table 5's protocol |
-//! | [`gif::write_gif`] | RGB frames as an animated GIF |
+//! | [`policy::RustPolicy`], `policy::evaluate` | trained models (native network, no libtorch) and the baselines acting in Rust; Table 5's protocol |
+//! | `gif::write_gif` | RGB frames as an animated GIF |
 //! | [`rollout`] | whole episodes and benchmarks run in Rust alone, as references for tests |
 //! | `TRAIN_SEEDS`, `VALIDATION_SEEDS`, `TEST_SEEDS` | the episode seed ranges of `firefront_sim::seeds`, as Python `range`s |
 //!
@@ -21,6 +21,10 @@
 //! the GIL released while the simulator steps and renders; [`pool`] recycles the arrays Python
 //! has dropped, so that steady-state stepping allocates nothing. Every bad input comes back as
 //! a Python `ValueError`; nothing here panics on user input.
+
+// The table above is the crate's map for its own developers: its modules are private (Python
+// sees only the extension module), so its links resolve with `--document-private-items`.
+#![allow(rustdoc::private_intra_doc_links)]
 
 mod batch;
 mod config;

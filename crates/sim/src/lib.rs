@@ -13,7 +13,7 @@
 //! | [`belief`] | §III-C, §V-A | shared belief map and coverage age |
 //! | [`comm`] | §VIII | restricted communication: links, per-UAV maps and their merging |
 //! | [`observation`] | §V-B | egocentric rotated image and vector observations |
-//! | [`env`] | §III-C, §V-C | the environment: reward, fire miss (eq. 4), score (eq. 5) |
+//! | [`env`](mod@env) | §III-C, §V-C | the environment: reward, fire miss (eq. 4), score (eq. 5) |
 //! | [`batch`] | | many environments stepped in parallel |
 //! | [`policy`] | | `still`, `random`, `heuristic` and the trait learned policies implement |
 //! | [`evaluation`] | §VI, Table 5 | episodes on fixed seeds, Table 5 summary, fire-miss curve |

@@ -611,7 +611,7 @@ impl Page<'_> {
 
     /// Fig. 8 (ours, SPEC §8): All and the own-map fire miss of 3 UAVs against the link range,
     /// one line per policy and loss, for the heuristic and the models of
-    /// [`comm_models`](super::discovery::comm_models).
+    /// [`super::discovery::comm_models`].
     fn figure8(&self, md: &mut String) -> Result<()> {
         if self.comms.is_empty() {
             return Ok(());

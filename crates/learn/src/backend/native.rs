@@ -6,7 +6,7 @@
 //! the mixed targets `y = r + γ^k (1 − terminal) · mix_target(Q_target(s'_i, a*_i))`
 //! ([`td::target`]), the mean Huber loss of `mix(Q(s_i, a_i)) − y` (and DQfD's margin loss on
 //! demonstrations, [`td::margin_loss`]), its backward pass through
-//! the mixer ([`super::mixer`]: none, VDN's sum, QMIX) and the network, global gradient-norm
+//! the mixer ([`crate::net::native::mixer`]: none, VDN's sum, QMIX) and the network, global gradient-norm
 //! clipping and Adam. It needs no tch type: it exchanges its state as
 //! [`crate::backend::Buffer`]s.
 

@@ -1,5 +1,5 @@
 //! The native Q-network's forward and backward passes over a batch, on an [`Arch`] and its
-//! [`Weights`]. Inputs are what [`crate::method::controller::NetInputs`] feeds `QNetwork::forward`: NCHW
+//! [`super::Weights`]. Inputs are what [`crate::method::controller::greedy_team`] and the learner feed `QNetwork::forward`: NCHW
 //! `f32` images `[rows, C, S, S]` and vector rows `[rows, V]`; the output is the Q-values
 //! `[rows, |A|]`. Internally the image is channels-last. A [`Cache`] holds every buffer (reused
 //! from call to call) and what the backward pass needs from the last forward pass; the

@@ -6,7 +6,7 @@
 # `seed = ...` line replaced, train.episodes = EPISODES and every `section.key=value` set (e.g.
 # dqn.backend='"native"', which changes the speed and the fp32 rounding, not the algorithm). A run that already has a checkpoint is
 # resumed, one that has finished is skipped, so the script can be rerun after an interruption.
-# `firefront report` reads runs/seeds/ for its training-seed table. FIREFRONT_BIN: a built binary
+# `firefront report` groups the shipped models in models/ that differ only in their seed (ship a run there). FIREFRONT_BIN: a built binary
 # to use instead of building through scripts/firefront.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -81,8 +81,9 @@ class Policy:
     Metadata: :attr:`name`, :attr:`method` (``"msta"``, ``"vdn"``, … or ``None`` for a
     baseline), :attr:`uav` (the UAV type it was trained for), :attr:`trained_agents`,
     :attr:`team_sizes` (``None``: any team; else the one team it serves), :attr:`observation`
-    (the observation config ``{"size", "scales"}`` it needs) and :attr:`config` (the whole
-    training config).
+    (the observation config ``{"size", "scales"}`` it needs), :attr:`config` (the whole
+    training config) and :attr:`members` (an ensemble's training seeds, whose Q-values the team
+    averages: ``firefront ensemble``; 1 for a single model, 0 for a baseline).
     """
 
     def __init__(self, core: Any):
@@ -95,6 +96,7 @@ class Policy:
         self.trained_agents: int | None = cfg["env"]["uav"]["agents"] if cfg else None
         self.observation: dict[str, Any] | None = cfg["env"]["observation"] if cfg else None
         self.team_sizes: tuple[int, ...] | None = None if core.any_team_size else (self.trained_agents,)
+        self.members: int = core.members
 
     def __repr__(self) -> str:
         return f"<firefront.Policy {self.name}>"
@@ -162,7 +164,8 @@ class Policy:
 
     def export_onnx(self, path: str | os.PathLike, agent: int = 0) -> Path:
         """Writes the Q-network (agent network ``agent``: an INDI model has one per UAV) as an
-        ONNX file, as ``firefront export --onnx``; returns the path."""
+        ONNX file, as ``firefront export --onnx``; returns the path. ``ValueError`` for an
+        ensemble: export one of its members."""
         self._core.export_onnx(str(path), agent)
         return Path(path)
 

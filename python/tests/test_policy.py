@@ -126,6 +126,19 @@ def test_evaluate_equals_cli_eval(model):
     assert ours.interval[0] <= ours.all <= ours.interval[1]
 
 
+def test_an_ensemble_acts_on_its_members_mean_q_values():
+    base = ROOT / "models/vdn-multi-copter-cpu-sets-spread-msta-demo"
+    ensemble = firefront.load_policy(f"{base}-ensemble")
+    members = [firefront.load_policy(base), firefront.load_policy(f"{base}-seed2")]
+    assert (ensemble.members, members[0].members, firefront.heuristic_policy().members) == (2, 1, 0)
+    env = ensemble.env(agents=5)
+    obs, _ = env.reset(seed=firefront.TEST_SEEDS.start)
+    for _ in range(20):
+        q = ensemble.q_values(obs, env)
+        np.testing.assert_allclose(q, sum(m.q_values(obs, env) for m in members) / 2, rtol=1e-6, atol=1e-6)
+        obs, *_ = env.step(ensemble.act(obs, env))
+
+
 @pytest.mark.parametrize("uav", ["fixed-wing", "multi-copter"])
 def test_heuristic_evaluate_equals_cli_eval(uav):
     ours = firefront.evaluate(firefront.heuristic_policy(), uav=uav, agents=3, episodes=SEEDS)
@@ -321,6 +334,10 @@ def test_onnx_export_equals_the_native_network(model, tmp_path):
     if model == "attention":
         model = attention_model(tmp_path)
     policy = firefront.load_policy(model)
+    if policy.members > 1:
+        with pytest.raises(ValueError, match="ensemble of 2 models: export one member"):
+            policy.export_onnx(tmp_path / "ensemble.onnx")
+        return
     # A teammate embedding reads one block per teammate: one file serves every team size.
     sets = (policy.config or {}).get("network", {}).get("teammates") in ("deep-sets", "attention")
     inputs = recorded_inputs(policy)

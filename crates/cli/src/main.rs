@@ -4,6 +4,7 @@
 //! logging and dispatches. `firefront <command> --help` documents each command.
 
 mod common;
+mod ensemble;
 mod eval;
 mod export;
 mod figure;
@@ -31,6 +32,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Write a trained model's Q-network as an ONNX file (batch norm folded, config in the metadata).
     Export(export::ExportArgs),
+    /// Join training seeds of one config into one team that acts on the mean of their Q-values.
+    Ensemble(ensemble::EnsembleArgs),
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),
     /// Train a method (msta, vdn, qmix, indi, joint) from a TOML config; checkpoints, logs and --resume.
@@ -59,6 +62,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::Ensemble(args) => ensemble::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Plot(args) => plot::run(&args),

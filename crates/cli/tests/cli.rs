@@ -390,3 +390,31 @@ fn restricted_communication_on_the_command_line() {
     }
     assert!(!out_dir.exists(), "a refused run writes nothing");
 }
+
+#[test]
+fn ensemble_writes_a_model_that_eval_runs() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let (one, two) = (
+        models.join("vdn-multi-copter-cpu-sets-spread-msta-demo"),
+        models.join("vdn-multi-copter-cpu-sets-spread-msta-demo-seed2"),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("both");
+    let (o, a, b) = (out.to_str().unwrap(), one.to_str().unwrap(), two.to_str().unwrap());
+    let run = firefront(&["ensemble", "--out", o, a, b]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let eval = firefront(&["eval", "--policy", o, "--agents", "2", "--episodes", "1", "--threads", "1", "--json"]);
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert_eq!(v["policy"], "vdn:both");
+    for (args, needle) in [
+        (&["ensemble", "--out", o, a, b][..], "exists"),
+        (&["ensemble", "--out", "/tmp/firefront-never", a][..], "2 values required"),
+        (&["export", "--onnx", "/tmp/firefront-never.onnx", "--policy", o][..], "export one member"),
+    ] {
+        let out = firefront(args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

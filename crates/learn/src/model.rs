@@ -3,9 +3,14 @@
 //! INDI's one per UAV prefixed `agent<i>.`) and `config.toml` (the whole [`TrainConfig`] it was
 //! trained with). Training writes one as `OUT/model/` and `OUT/best-model/`; `models/` ships
 //! some. [`crate::native_policy`] runs one on the native network, [`crate::policy`] on libtorch.
+//!
+//! An **ensemble** directory (`firefront ensemble`) has the same two files: the members' shared
+//! `config.toml` (the first member's) and every member's variables prefixed `member<m>.`. Its
+//! team acts on the mean of the members' Q-values; it runs on the native network only.
 
 use std::path::{Path, PathBuf};
 
+use crate::backend::Buffer;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
 
@@ -49,6 +54,81 @@ pub fn open(path: &Path) -> Result<(TrainConfig, PathBuf)> {
 /// The variable-name prefix of agent network `k` of `n` in a model file (INDI's `agent<k>.`).
 pub fn agent_prefix(k: usize, n: usize) -> String {
     if n > 1 { format!("agent{k}.") } else { String::new() }
+}
+
+/// The variable-name prefix of ensemble member `m` of `members` (none for a single model).
+pub fn member_prefix(m: usize, members: usize) -> String {
+    if members > 1 { format!("member{m}.") } else { String::new() }
+}
+
+/// The members of a model file's variables: 1 for a single model, `M` for an ensemble whose
+/// variables are all prefixed `member0.` … `member<M-1>.`; `Err` for a mix or a gap.
+pub fn members(vars: &[Buffer]) -> std::result::Result<usize, String> {
+    let index = |b: &Buffer| {
+        let rest = b.name.strip_prefix("member")?;
+        let (m, _) = rest.split_once('.')?;
+        m.parse::<usize>().ok()
+    };
+    let found: Vec<Option<usize>> = vars.iter().map(index).collect();
+    if found.iter().all(Option::is_none) {
+        return Ok(1);
+    }
+    if found.iter().any(Option::is_none) {
+        return Err("some variables are prefixed `member<m>.` and some are not".into());
+    }
+    let n = found.iter().flatten().max().map_or(0, |m| m + 1);
+    match (0..n).find(|m| !found.contains(&Some(*m))) {
+        Some(gap) => Err(format!("ensemble member {gap} of {n} has no variables")),
+        None => Ok(n),
+    }
+}
+
+/// The variables of network `k` of `n` of ensemble member `m` of `members`, their prefixes
+/// stripped.
+pub fn network_vars(vars: &[Buffer], m: usize, members: usize, k: usize, n: usize) -> Vec<Buffer> {
+    let prefix = format!("{}{}", member_prefix(m, members), agent_prefix(k, n));
+    (vars.iter())
+        .filter_map(|b| b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() }))
+        .collect()
+}
+
+/// An ensemble of the model directories `paths` (two or more): the first one's config and every
+/// member's variables prefixed `member<m>.`, as [`crate::policy::save_model`] writes them. The
+/// members must share their config but for `seed`, `[train]` and `dqn.backend` (how they were
+/// trained, not what they are); `Err` names the first that does not, or one that is an ensemble.
+pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
+    if paths.len() < 2 {
+        return Err(LearnError::config("members", "an ensemble needs two or more model directories"));
+    }
+    let (first, _) = open(&paths[0])?;
+    let what = |c: &TrainConfig| TrainConfig {
+        seed: first.seed,
+        train: first.train.clone(),
+        dqn: crate::config::DqnConfig { backend: first.dqn.backend, ..c.dqn.clone() },
+        ..c.clone()
+    };
+    let mut out = Vec::new();
+    for (m, path) in paths.iter().enumerate() {
+        let (cfg, weights) = open(path)?;
+        if what(&cfg) != what(&first) {
+            return Err(LearnError::config(
+                "members",
+                format!(
+                    "{} was trained with another config than {} (beyond seed, [train] and dqn.backend): an \
+                     ensemble averages models that differ only in how they were trained",
+                    path.display(),
+                    paths[0].display()
+                ),
+            ));
+        }
+        let vars = crate::safetensors::read(&weights)?;
+        if members(&vars).map_err(|e| LearnError::corrupt(&weights, e))? > 1 {
+            return Err(LearnError::config("members", format!("{} is an ensemble already", path.display())));
+        }
+        let prefix = member_prefix(m, paths.len());
+        out.extend(vars.into_iter().map(|b| Buffer { name: format!("{prefix}{}", b.name), ..b }));
+    }
+    Ok((first, out))
 }
 
 /// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not
@@ -103,4 +183,23 @@ pub fn deployment_env(
     scenario.observation = t.observation.clone();
     scenario.validate().map_err(|firefront_sim::ConfigError::Invalid { key, why }| LearnError::config(key, why))?;
     Ok(scenario)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vars(names: &[&str]) -> Vec<Buffer> {
+        names.iter().map(|n| Buffer { name: n.to_string(), shape: vec![1], data: vec![0.0] }).collect()
+    }
+
+    #[test]
+    fn members_are_counted_from_the_prefixes() {
+        assert_eq!(members(&vars(&["conv0.weight", "agent1.out.bias"])), Ok(1));
+        assert_eq!(members(&vars(&["member0.conv0.weight", "member1.conv0.weight"])), Ok(2));
+        assert!(members(&vars(&["member0.conv0.weight", "conv0.weight"])).unwrap_err().contains("some are not"));
+        assert!(members(&vars(&["member0.a", "member2.a"])).unwrap_err().contains("member 1 of 3"));
+        let v = vars(&["member1.agent0.a", "member1.agent1.b", "member0.agent1.c"]);
+        assert_eq!(network_vars(&v, 1, 2, 1, 2).iter().map(|b| b.name.as_str()).collect::<Vec<_>>(), ["b"]);
+    }
 }

@@ -8,6 +8,9 @@
 //! shared network, batch norms in inference mode, the first maximum as the greedy action. Its
 //! [`NativePolicy::act_recording`] also hands out each forward pass's inputs and Q-values, for
 //! `policy.q_values` and for checking an exported ONNX file.
+//!
+//! An ensemble ([`crate::model`]: the training seeds of one config in one directory) holds one
+//! set of networks per member; each forward pass runs every member's and hands on their mean.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -15,7 +18,6 @@ use std::sync::Arc;
 use firefront_sim::policy::Policy;
 use firefront_sim::{Env, EnvConfig, EnvError, Observations};
 
-use crate::backend::Buffer;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
 use crate::method::controller::greedy_team;
@@ -37,7 +39,8 @@ pub struct NativeModel {
     name: String,
     cfg: TrainConfig,
     arch: Arch,
-    nets: Vec<Weights>,
+    /// Per ensemble member (one for a single model), its agent network(s).
+    nets: Vec<Vec<Weights>>,
     input: VectorInput,
 }
 
@@ -49,19 +52,24 @@ impl NativeModel {
         let arch = native_runs(&cfg)?;
         let n = cfg.method.networks(cfg.env.uav.agents);
         let vars = crate::safetensors::read(&weights)?;
-        let nets = (0..n)
-            .map(|k| {
-                let prefix = model::agent_prefix(k, n);
-                let mine: Vec<Buffer> = (vars.iter())
-                    .filter_map(|b| {
-                        b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() })
+        let members = model::members(&vars).map_err(|e| LearnError::corrupt(&weights, e))?;
+        let nets = (0..members)
+            .map(|m| {
+                (0..n)
+                    .map(|k| {
+                        Weights::from_buffers(&arch, &model::network_vars(&vars, m, members, k, n))
+                            .map_err(|e| LearnError::corrupt(&weights, format!("{e}: the network config differs")))
                     })
-                    .collect();
-                Weights::from_buffers(&arch, &mine)
-                    .map_err(|e| LearnError::corrupt(&weights, format!("{e}: the network config differs")))
+                    .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self { name: model::model_name(&cfg, path), input: VectorInput::new(&cfg), cfg, arch, nets })
+    }
+
+    /// Ensemble members (1 for a single model; [`crate::model`]): the team acts on the mean of
+    /// their Q-values.
+    pub fn members(&self) -> usize {
+        self.nets.len()
     }
 
     /// Deploys the model with the spreading rule `spread` instead of its config's `act.spread`
@@ -90,9 +98,10 @@ impl NativeModel {
         &self.arch
     }
 
-    /// The agent networks' weights: one, or one per UAV (INDI).
+    /// The agent networks' weights: one, or one per UAV (INDI); of the first member of an
+    /// ensemble ([`Self::members`]).
     pub fn weights(&self) -> &[Weights] {
-        &self.nets
+        &self.nets[0]
     }
 
     /// The layout of each UAV's vector input.
@@ -129,7 +138,7 @@ impl NativeModel {
 #[derive(Debug)]
 pub struct NativePolicy {
     model: Arc<NativeModel>,
-    caches: Vec<Cache>,
+    caches: Vec<Vec<Cache>>,
 }
 
 /// One forward pass of [`NativePolicy::act_recording`]: agent network `net`'s input rows and
@@ -151,7 +160,7 @@ pub struct Pass {
 impl NativePolicy {
     /// Deploys `model` (shared between the policies of worker threads).
     pub fn new(model: Arc<NativeModel>) -> Self {
-        let caches = model.nets.iter().map(|_| Cache::reusing_weights()).collect();
+        let caches = model.nets.iter().map(|nets| nets.iter().map(|_| Cache::reusing_weights()).collect()).collect();
         Self { model, caches }
     }
 
@@ -173,9 +182,21 @@ impl NativePolicy {
         let (model, caches) = (&*self.model, &mut self.caches);
         let cfg = &model.cfg;
         greedy_team(cfg.method, cfg.act.spread, &model.input, env, obs, actions, |k, images, vectors, rows| {
-            let w = &model.nets[k];
-            let q = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
-            let q = q.expect("the environment was checked to fit the model when the episode started").to_vec();
+            let mut q: Vec<f32> = Vec::new();
+            for (nets, caches) in model.nets.iter().zip(caches.iter_mut()) {
+                let w = &nets[k];
+                let qm = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
+                let qm = qm.expect("the environment was checked to fit the model when the episode started");
+                if q.is_empty() {
+                    q.extend_from_slice(qm);
+                } else {
+                    q.iter_mut().zip(qm).for_each(|(a, b)| *a += b);
+                }
+            }
+            if model.nets.len() > 1 {
+                let members = model.nets.len() as f32;
+                q.iter_mut().for_each(|a| *a /= members);
+            }
             if let Some(passes) = record.as_deref_mut() {
                 passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.clone() });
             }

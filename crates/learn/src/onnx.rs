@@ -309,6 +309,16 @@ fn vector_layout(model: &NativeModel) -> String {
 
 /// The ONNX file of agent network `agent` of `model` (0; INDI: the UAV's network).
 pub fn export(model: &NativeModel, agent: usize) -> Result<Vec<u8>> {
+    if model.members() > 1 {
+        return Err(LearnError::config(
+            "model",
+            format!(
+                "the model `{}` is an ensemble of {} models: export one member (its own model directory)",
+                model.name(),
+                model.members()
+            ),
+        ));
+    }
     let nets = model.weights();
     let Some(w) = nets.get(agent) else {
         return Err(LearnError::config(

@@ -113,6 +113,17 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
     let arch = cfg.arch()?;
     let n = cfg.method.networks(cfg.env.uav.agents);
     let vars = crate::train::checkpoint::read_buffers(&weights)?;
+    let members = crate::model::members(&vars).map_err(|e| LearnError::corrupt(&weights, e))?;
+    if members > 1 {
+        return Err(LearnError::config(
+            "model",
+            format!(
+                "{} is an ensemble of {members} models, which runs on the native network only (firefront eval, \
+                 firefront.load_policy); load or fine-tune one of its members instead",
+                path.display()
+            ),
+        ));
+    }
     let nets = (0..n)
         .map(|k| {
             let net = QNetwork::of(&arch, device);

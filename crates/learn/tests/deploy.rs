@@ -126,3 +126,71 @@ fn onnx_export_holds_the_weights() {
     let e = firefront_learn::onnx::export(&m, 3).unwrap_err().to_string();
     assert!(e.contains("agent must be below 3"), "{e}");
 }
+
+/// A shipped model directory by name.
+fn shipped(name: &str) -> PathBuf {
+    models().into_iter().find(|p| p.ends_with(name)).unwrap()
+}
+
+#[test]
+fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
+    let base = "vdn-multi-copter-cpu-sets-spread-msta-demo";
+    let (one, two) = (shipped(base), shipped(&format!("{base}-seed2")));
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, members: &[PathBuf]| {
+        let (cfg, vars) = model::ensemble(members).unwrap();
+        let out = dir.path().join(name);
+        firefront_learn::policy::save_model(&out, &cfg, &vars).unwrap();
+        Arc::new(NativeModel::load(&out).unwrap())
+    };
+    let twice = write("twice", &[one.clone(), one.clone()]);
+    let pair = write("pair", &[one.clone(), two.clone()]);
+    assert_eq!((twice.members(), pair.members()), (2, 2));
+    let (m1, m2) = (Arc::new(NativeModel::load(&one).unwrap()), Arc::new(NativeModel::load(&two).unwrap()));
+    assert_eq!(m1.members(), 1);
+    let mut cfg = model::deployment_env(m1.config(), EnvConfig::default(), false, true).unwrap();
+    cfg.uav.agents = 5;
+    let mut env = Env::new(cfg.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    let mut policies: Vec<NativePolicy> = [&twice, &pair, &m1, &m2].map(|m| NativePolicy::new(m.clone())).into();
+    let mut actions = vec![0; 5];
+    env.reset(1_000_000_000);
+    for _ in 0..30 {
+        env.observe(&mut obs).unwrap();
+        let q: Vec<Vec<f32>> = (policies.iter_mut())
+            .map(|p| {
+                let mut passes = Vec::new();
+                p.act_recording(&env, &obs, &mut actions, Some(&mut passes));
+                assert_eq!(passes.len(), 1, "a shared network: one pass per step");
+                passes.remove(0).q
+            })
+            .collect();
+        // The mean of two equal values is the value: the doubled model is the model, exactly.
+        assert_eq!(q[0], q[2]);
+        for (p, (a, b)) in q[1].iter().zip(q[2].iter().zip(&q[3])) {
+            assert!((p - (a + b) / 2.0).abs() <= 1e-6 * (1.0 + p.abs()), "{p} against ({a} + {b}) / 2");
+        }
+        env.step(&actions).unwrap(); // the pair's actions, the last recorded
+    }
+    // The doubled model plays the model's episodes (short ones), bit for bit.
+    cfg.episode.length = 30;
+    let score = |m: &Arc<NativeModel>| {
+        let make = || Box::new(NativePolicy::new(m.clone())) as Box<dyn firefront_sim::Policy>;
+        firefront_sim::evaluation::evaluate(&cfg, &make, &[5, 6], 1, false, &|| {}).unwrap().scores
+    };
+    assert_eq!(score(&twice), score(&m1));
+    assert_ne!(score(&pair), score(&m1), "the second member changes the team");
+
+    // What an ensemble refuses: one member, members of other configs, an ensemble as a member,
+    // libtorch (training's init_from, QPolicy) and the ONNX export.
+    let refusals = [
+        (model::ensemble(std::slice::from_ref(&one)).unwrap_err().to_string(), "two or more"),
+        (model::ensemble(&[one.clone(), shipped("msta-fixed-wing-cpu")]).unwrap_err().to_string(), "another config"),
+        (model::ensemble(&[one.clone(), dir.path().join("pair")]).unwrap_err().to_string(), "an ensemble already"),
+        (load_model(&dir.path().join("pair"), Device::Cpu).err().unwrap().to_string(), "native network only"),
+        (firefront_learn::onnx::export(&pair, 0).unwrap_err().to_string(), "export one member"),
+    ];
+    for (e, needle) in refusals {
+        assert!(e.contains(needle), "{needle}: {e}");
+    }
+}

@@ -201,6 +201,12 @@ impl RustPolicy {
         self.model().map_or(0, |m| m.weights().len())
     }
 
+    /// Ensemble members whose Q-values the team averages (1 for a single model, 0 for a built-in).
+    #[getter]
+    fn members(&self) -> usize {
+        self.model().map_or(0, |m| m.members())
+    }
+
     /// Whether the network scores joint actions (JOINT: `|A|^N` outputs, one row per team).
     #[getter]
     fn joint(&self) -> bool {

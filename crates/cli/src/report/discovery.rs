@@ -50,6 +50,9 @@ pub struct Model {
     /// Acts with spreading (`act.spread`): a deployment rule, so such a model may share its
     /// network and `train.csv` with one that acts by argmax.
     pub spreads: bool,
+    /// Ensemble members (`firefront ensemble`; 1 for a single model): an ensemble shares its
+    /// members' config but is a variant of its own, never one of their training seeds.
+    pub members: usize,
 }
 
 impl Model {
@@ -142,6 +145,15 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
     if let Some(dqn) = key.get_mut("dqn").and_then(|t| t.as_table_mut()) {
         dqn.remove("backend");
     }
+    let weights = path.join("model.safetensors");
+    let members = match weights.is_file() {
+        true => firefront_learn::model::members(&firefront_learn::safetensors::read(&weights)?)
+            .map_err(anyhow::Error::msg)?,
+        false => 1,
+    };
+    if members > 1 {
+        key.insert("ensemble".into(), toml::Value::Integer(members as i64));
+    }
     let group_key = toml::to_string(&key).unwrap_or_default();
     let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };
     let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
@@ -168,16 +180,18 @@ fn read_model(name: &str, path: &Path) -> Result<Model> {
         restricted,
         multi_size,
         spreads,
+        members,
     })
 }
 
 /// Per method, UAV type and variant (trained under restricted communication or not, on one team
-/// size or several, acting with spreading or not: their validation scores do not compare), the
+/// size or several, acting with spreading or not, an ensemble or not: their validation scores
+/// do not compare), the
 /// model whose shipped network has the lowest validation All (then by name).
 pub fn representatives(models: &[Model]) -> Vec<usize> {
-    let mut best: BTreeMap<(String, usize, bool, bool, bool), usize> = BTreeMap::new();
+    let mut best: BTreeMap<(String, usize, bool, bool, bool, bool), usize> = BTreeMap::new();
     for (i, m) in models.iter().enumerate() {
-        let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size, m.spreads);
+        let key = (m.method.clone(), kind_rank(m.kind), m.restricted, m.multi_size, m.spreads, m.members > 1);
         match best.get(&key) {
             Some(&j) if models[j].shipped_validation_all() <= m.shipped_validation_all() => {}
             _ => {
@@ -229,6 +243,25 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(!models[0].spreads && models[2].spreads);
         // `a` and `b` tie and `a` comes first; `c` is the only one of its variant.
+        assert_eq!(representatives(&models), vec![0, 2]);
+    }
+
+    #[test]
+    fn an_ensemble_is_a_variant_of_its_own_not_a_training_seed() {
+        use firefront_learn::backend::Buffer;
+        let dir = std::env::temp_dir().join(format!("firefront-discovery-ensemble-{}", std::process::id()));
+        let sets = "method = \"vdn\"\n[env.uav]\nkind = \"multi-copter\"\nagents = 3\n";
+        let mut models = vec![model(&dir, "a", sets), model(&dir, "b", &format!("seed = 2\n{sets}"))];
+        let e = model(&dir, "e", sets);
+        let var = |name: &str| Buffer { name: name.into(), shape: vec![1], data: vec![0.0] };
+        let file = dir.join("e").join("model.safetensors");
+        firefront_learn::train::checkpoint::save_buffers(&[var("member0.out.bias"), var("member1.out.bias")], &file)
+            .unwrap();
+        models.push(read_model("e", &dir.join("e")).unwrap());
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!((models[0].members, e.members, models[2].members), (1, 1, 2));
+        assert_eq!(models[0].group_key, models[1].group_key, "two training seeds");
+        assert_ne!(models[0].group_key, models[2].group_key);
         assert_eq!(representatives(&models), vec![0, 2]);
     }
 

@@ -248,6 +248,7 @@ impl Page<'_> {
                         m.shipped_episode.map(|s| s.1).unwrap_or(""),
                         minutes(we)
                     ),
+                    None if m.members > 1 => "its members' runs (their rows)".into(),
                     None => "—".into(),
                 };
                 let [al, b, im, w] = row4(&o.summary);
@@ -260,9 +261,11 @@ impl Page<'_> {
                 };
                 // Its row is at perfect communication, where it was never trained: say so.
                 let comm = if m.restricted {
-                    ", trained under restricted communication (Fig. 8), here under perfect communication"
+                    ", trained under restricted communication (Fig. 8), here under perfect communication".to_string()
+                } else if m.members > 1 {
+                    format!(", an ensemble of {} training seeds acting on their mean Q-values", m.members)
                 } else {
-                    ""
+                    String::new()
                 };
                 writeln!(
                     md,

@@ -100,7 +100,8 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
     if paths.len() < 2 {
         return Err(LearnError::config("members", "an ensemble needs two or more model directories"));
     }
-    let (first, _) = open(&paths[0])?;
+    let opened = paths.iter().map(|p| open(p)).collect::<Result<Vec<_>>>()?;
+    let first = &opened[0].0;
     let what = |c: &TrainConfig| TrainConfig {
         seed: first.seed,
         train: first.train.clone(),
@@ -108,9 +109,8 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
         ..c.clone()
     };
     let mut out = Vec::new();
-    for (m, path) in paths.iter().enumerate() {
-        let (cfg, weights) = open(path)?;
-        if what(&cfg) != what(&first) {
+    for (m, (path, (cfg, weights))) in paths.iter().zip(&opened).enumerate() {
+        if what(cfg) != what(first) {
             return Err(LearnError::config(
                 "members",
                 format!(
@@ -121,14 +121,14 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
                 ),
             ));
         }
-        let vars = crate::safetensors::read(&weights)?;
-        if members(&vars).map_err(|e| LearnError::corrupt(&weights, e))? > 1 {
+        let vars = crate::safetensors::read(weights)?;
+        if members(&vars).map_err(|e| LearnError::corrupt(weights, e))? > 1 {
             return Err(LearnError::config("members", format!("{} is an ensemble already", path.display())));
         }
         let prefix = member_prefix(m, paths.len());
         out.extend(vars.into_iter().map(|b| Buffer { name: format!("{prefix}{}", b.name), ..b }));
     }
-    Ok((first, out))
+    Ok((first.clone(), out))
 }
 
 /// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not

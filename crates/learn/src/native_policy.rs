@@ -182,21 +182,18 @@ impl NativePolicy {
         let (model, caches) = (&*self.model, &mut self.caches);
         let cfg = &model.cfg;
         greedy_team(cfg.method, cfg.act.spread, &model.input, env, obs, actions, |k, images, vectors, rows| {
-            let mut q: Vec<f32> = Vec::new();
-            for (nets, caches) in model.nets.iter().zip(caches.iter_mut()) {
+            let mut member_q = model.nets.iter().zip(caches.iter_mut()).map(|(nets, caches)| {
                 let w = &nets[k];
-                let qm = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
-                let qm = qm.expect("the environment was checked to fit the model when the episode started");
-                if q.is_empty() {
-                    q.extend_from_slice(qm);
-                } else {
-                    q.iter_mut().zip(qm).for_each(|(a, b)| *a += b);
-                }
+                let q = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
+                q.expect("the environment was checked to fit the model when the episode started")
+            });
+            let mut q = member_q.next().expect("a model has one member or more").to_vec();
+            for qm in member_q {
+                q.iter_mut().zip(qm).for_each(|(a, b)| *a += b);
             }
-            if model.nets.len() > 1 {
-                let members = model.nets.len() as f32;
-                q.iter_mut().for_each(|a| *a /= members);
-            }
+            // The mean; x / 1 is x exactly, so a single model's Q-values are its network's.
+            let members = model.nets.len() as f32;
+            q.iter_mut().for_each(|a| *a /= members);
             if let Some(passes) = record.as_deref_mut() {
                 passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.clone() });
             }

@@ -127,11 +127,7 @@ pub fn load_model(path: &Path, device: Device) -> Result<(TrainConfig, Vec<QNetw
     let nets = (0..n)
         .map(|k| {
             let net = QNetwork::of(&arch, device);
-            let prefix = crate::model::agent_prefix(k, n);
-            let mine: Vec<Buffer> = (vars.iter())
-                .filter_map(|b| b.name.strip_prefix(&prefix).map(|name| Buffer { name: name.to_string(), ..b.clone() }))
-                .collect();
-            crate::backend::torch::load_network(&net, &mine)
+            crate::backend::torch::load_network(&net, &crate::model::network_vars(&vars, 0, 1, k, n))
                 .map_err(|e| LearnError::corrupt(&weights, format!("{e}: the network config differs")))?;
             Ok(net)
         })

@@ -128,7 +128,16 @@ impl EnvBatch {
         infos.clear();
         infos.resize(
             self.envs.len(),
-            StepInfo { t: 0, reward: 0, burning: 0, missed: 0, fire_miss: 0.0, own_fire_miss: 0.0, truncated: false },
+            StepInfo {
+                t: 0,
+                reward: 0,
+                burning: 0,
+                missed: 0,
+                fire_miss: 0.0,
+                own_fire_miss: 0.0,
+                false_flags: 0.0,
+                truncated: false,
+            },
         );
         let envs = &mut self.envs;
         self.pool.install(|| match obs {

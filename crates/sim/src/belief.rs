@@ -8,6 +8,43 @@
 //!
 //! The map stores the step of each cell's last measurement rather than its age, so that a UAV
 //! step touches only the measured cells instead of ageing all 10 000.
+//!
+//! Under noisy sensing (SPEC §10) a measurement is a *report* that may be wrong, and the
+//! [`BeliefRule`] says what the map makes of it: `last` keeps the most recent report (the
+//! paper's rule, and the only one above); `bayes` keeps per cell the log-odds `L` of every
+//! report so far (`L += log(Pd/Pfa)` on "burning", `L += log((1−Pd)/(1−Pfa))` on "not
+//! burning", clamped to ±log 99), the cell flagged burning iff `L > 0`, and the observation's
+//! belief layer `max(0, L) / log 99`. With Pd = 1 and Pfa = 0 the two rules give the same map.
+
+use serde::{Deserialize, Serialize};
+
+/// How a map turns reports into belief (SPEC §10, `sensor.belief`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BeliefRule {
+    /// The most recent report (the paper).
+    #[default]
+    Last,
+    /// Log-odds of every report, clamped to ±log 99.
+    Bayes,
+}
+
+impl BeliefRule {
+    /// Whether this is the paper's rule (and then not written in configs).
+    pub fn is_last(&self) -> bool {
+        *self == BeliefRule::Last
+    }
+}
+
+/// `log 99`: the log-odds clamp of the `bayes` rule.
+pub const LOG_ODDS_MAX: f32 = 4.59512;
+
+/// The log-odds increments of a report "burning" and "not burning" under detection `pd` and
+/// false-alarm probability `pfa`: infinite for a certain report (Pfa = 0, Pd = 1), which then
+/// sets the clamped sum to ±log 99 whatever it was (the paper's rule).
+pub fn log_odds_steps(pd: f64, pfa: f64) -> (f32, f32) {
+    (((pd / pfa).ln()) as f32, (((1.0 - pd) / (1.0 - pfa)).ln()) as f32)
+}
 
 /// Largest coverage age; also the age of a never-measured cell.
 pub const MAX_AGE: u32 = 255;
@@ -20,19 +57,54 @@ pub struct BeliefMap {
     seen_at: Vec<i32>,
     /// Index of the last completed UAV step; −1 before the first.
     now: i32,
+    /// The `bayes` rule's log-odds per cell; empty under `last`.
+    log_odds: Vec<f32>,
+    /// The `bayes` rule's increments of a report "burning" and "not burning".
+    steps: (f32, f32),
 }
 
 impl BeliefMap {
-    /// A map of `cells` cells, nothing measured yet.
+    /// A map of `cells` cells, nothing measured yet, under the `last` rule.
     pub fn new(cells: usize) -> Self {
-        Self { belief: vec![0; cells], seen_at: vec![NEVER; cells], now: -1 }
+        Self { belief: vec![0; cells], seen_at: vec![NEVER; cells], now: -1, log_odds: Vec::new(), steps: (0.0, 0.0) }
+    }
+
+    /// A map under `rule` for reports of detection `pd` and false-alarm probability `pfa`.
+    pub fn with_rule(cells: usize, rule: BeliefRule, pd: f64, pfa: f64) -> Self {
+        let mut m = Self::new(cells);
+        if rule == BeliefRule::Bayes {
+            m.log_odds = vec![0.0; cells];
+            m.steps = log_odds_steps(pd, pfa);
+        }
+        m
     }
 
     /// Forgets everything (start of an episode).
     pub fn clear(&mut self) {
         self.belief.fill(0);
         self.seen_at.fill(NEVER);
+        self.log_odds.fill(0.0);
         self.now = -1;
+    }
+
+    /// The `bayes` rule's log-odds per cell; `None` under `last`.
+    pub fn log_odds(&self) -> Option<&[f32]> {
+        (!self.log_odds.is_empty()).then_some(&self.log_odds[..])
+    }
+
+    /// Records a report (`burning` 0 or 1) of cell `c` in the current step under the map's
+    /// rule; returns the flag before it. Under `last` this is [`Self::measure`].
+    #[inline]
+    pub fn report(&mut self, c: usize, burning: u8) -> u8 {
+        if self.log_odds.is_empty() {
+            return self.measure(c, burning);
+        }
+        let before = self.belief[c];
+        let l = &mut self.log_odds[c];
+        *l = (*l + if burning == 1 { self.steps.0 } else { self.steps.1 }).clamp(-LOG_ODDS_MAX, LOG_ODDS_MAX);
+        self.belief[c] = (*l > 0.0) as u8;
+        self.seen_at[c] = self.now;
+        before
     }
 
     /// Marks the start of UAV step `t`'s measurements.
@@ -86,11 +158,25 @@ impl BeliefMap {
     /// true state; should hand-built maps disagree there, burning wins.
     pub fn merge_in(&mut self, other: &BeliefMap) {
         debug_assert_eq!(self.len(), other.len());
+        if !self.log_odds.is_empty() {
+            return self.merge_log_odds(other);
+        }
         for ((b, s), (&ob, &os)) in
             self.belief.iter_mut().zip(self.seen_at.iter_mut()).zip(other.belief.iter().zip(&other.seen_at))
         {
             if (os, ob) > (*s, *b) {
                 (*b, *s) = (ob, os);
+            }
+        }
+    }
+
+    /// [`Self::merge_in`] under `bayes`: the entry (log-odds, flag, step) of the map with the
+    /// more recent report wins, so evidence is never counted twice.
+    fn merge_log_odds(&mut self, other: &BeliefMap) {
+        for c in 0..self.belief.len() {
+            let (os, ol) = (other.seen_at[c], other.log_odds.get(c).copied().unwrap_or(0.0));
+            if (os, ol) > (self.seen_at[c], self.log_odds[c]) {
+                (self.belief[c], self.seen_at[c], self.log_odds[c]) = (other.belief[c], os, ol);
             }
         }
     }

@@ -66,6 +66,16 @@ impl Comm {
         }
     }
 
+    /// Replaces every UAV's map by an empty one of `proto`'s rule (SPEC §10's `bayes`) and the
+    /// link parameters by `cfg`'s (a scenario's per-episode world).
+    pub fn configure(&mut self, cfg: &CommConfig, proto: &BeliefMap) {
+        (self.range, self.loss, self.relay) = (cfg.range, cfg.loss, cfg.relay);
+        for m in self.maps.iter_mut().chain(self.merged.iter_mut()) {
+            m.clone_from(proto);
+            m.clear();
+        }
+    }
+
     /// Starts the episode of `seed`: empty maps, the link stream restarted, the links of the
     /// start poses drawn.
     pub fn reset(&mut self, seed: u64, poses: &[Pose]) {

@@ -7,9 +7,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use crate::error::{ConfigError, check, finite_pos, prob};
 use crate::fire::Cardinal;
 use crate::uav::UavKind;
+
+pub use crate::belief::BeliefRule;
+pub use crate::localisation::LocalisationConfig;
+pub use crate::roster::{StartConfig, StartMode};
 
 /// The stochastic wildfire of SPEC §1 (paper §III-A, Algorithm 1, eqs. 1–2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,6 +84,19 @@ pub struct UavConfig {
     pub bank_max_deg: f64,
     /// Standard gravity in m/s², for the fixed-wing turn rate `ψ̇ = (g / v) tan φ`.
     pub gravity: f64,
+    /// Probability in [0, 1] that the executed action is drawn uniformly instead of the chosen
+    /// one (gusts, control faults; SPEC §10), per UAV and step.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub action_noise: f64,
+    /// Cells per step per unit of wind speed that each UAV is pushed downwind (SPEC §10):
+    /// the fixed-wing continuously after its move; the multi-copter as the probability of a
+    /// one-cell push in the wind's direction after its move (so at most 1 per unit wind).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wind_drift: f64,
+    /// Probability in [0, 1) per UAV and step that the UAV is lost: it is absent from then on;
+    /// what it had shared stays shared (SPEC §10).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub loss_rate: f64,
 }
 
 impl Default for UavConfig {
@@ -94,23 +111,61 @@ impl Default for UavConfig {
             bank_step_deg: 5.0,
             bank_max_deg: 50.0,
             gravity: 9.81,
+            action_noise: 0.0,
+            wind_drift: 0.0,
+            loss_rate: 0.0,
         }
     }
 }
 
-/// The downward-looking thermal camera of SPEC §4.
+/// The downward-looking thermal camera of SPEC §4, and its errors (SPEC §10).
+///
+/// Every cell of the footprint is reported once per step; with the defaults the report is the
+/// truth. Otherwise a burning cell is reported burning with probability `detection`, scaled
+/// linearly from 1 at the UAV to `detection_edge` at `d_sight`, and a cell that does not burn
+/// with probability `false_alarm`: one uniform draw per reported cell and step from the
+/// episode's sensor stream ([`crate::seeds::SENSOR_STREAM`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
     /// Sight range `d_sight` in cells: every cell whose centre lies within this Euclidean
     /// distance of the UAV is measured (10 cells = 100 m).
     pub d_sight: f64,
+    /// P(report burning | burning) at the footprint's centre, in [0, 1].
+    #[serde(skip_serializing_if = "is_one")]
+    pub detection: f64,
+    /// P(report burning | not burning), in [0, 1).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub false_alarm: f64,
+    /// Detection at the footprint's edge as a share of the centre's, in [0, 1]; linear in the
+    /// distance between.
+    #[serde(skip_serializing_if = "is_one")]
+    pub detection_edge: f64,
+    /// How reports become the map (a property of the team, not of the world): `"last"` (the
+    /// paper: the most recent report) or `"bayes"` (log-odds of every report; [`BeliefRule`]).
+    #[serde(skip_serializing_if = "BeliefRule::is_last")]
+    pub belief: BeliefRule,
 }
 
 impl Default for SensorConfig {
     fn default() -> Self {
-        Self { d_sight: 10.0 }
+        Self { d_sight: 10.0, detection: 1.0, false_alarm: 0.0, detection_edge: 1.0, belief: BeliefRule::Last }
     }
+}
+
+impl SensorConfig {
+    /// Whether reports can differ from the truth (some draw is needed).
+    pub fn is_noisy(&self) -> bool {
+        self.detection < 1.0 || self.false_alarm > 0.0 || self.detection_edge < 1.0
+    }
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 /// Episode timing of SPEC §2.
@@ -259,6 +314,30 @@ mod range_serde {
     }
 }
 
+/// One `[lo, hi]` range of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Draw {
+    /// Dotted key below `[env]`, e.g. `sensor.detection`.
+    pub key: String,
+    /// Low end (inclusive).
+    pub lo: f64,
+    /// High end (inclusive for an integer key).
+    pub hi: f64,
+    /// Whether the key holds an integer (drawn uniformly in `lo..=hi`).
+    pub integer: bool,
+}
+
+/// The per-episode draws of an [`EnvConfig`]: empty for a fixed world.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Draws(pub Vec<Draw>);
+
+impl Draws {
+    /// Whether the world is the same in every episode.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
 /// A whole monitoring scenario; `Default` is the paper preset with 3 fixed-wing UAVs.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -276,14 +355,17 @@ pub struct EnvConfig {
     /// Communication between the UAVs (SPEC §8); perfect by default, and then not written.
     #[serde(skip_serializing_if = "CommConfig::is_full")]
     pub comm: CommConfig,
-}
-
-fn check(ok: bool, key: &str, why: impl Into<String>) -> Result<(), ConfigError> {
-    if ok { Ok(()) } else { Err(ConfigError::Invalid { key: key.to_string(), why: why.into() }) }
-}
-
-fn finite_pos(v: f64, key: &str) -> Result<(), ConfigError> {
-    check(v.is_finite() && v > 0.0, key, format!("must be a finite number > 0, got {v}"))
+    /// Each UAV's position error (SPEC §10); none by default, and then not written.
+    #[serde(skip_serializing_if = "LocalisationConfig::is_exact")]
+    pub localisation: LocalisationConfig,
+    /// Where and when the UAVs start (SPEC §10); the paper's uniform start by default, and
+    /// then not written.
+    #[serde(skip_serializing_if = "StartConfig::is_paper")]
+    pub start: StartConfig,
+    /// A scenario's per-episode `[lo, hi]` draws ([`crate::scenario`]); empty for a fixed
+    /// world. Not a config key: set by [`crate::scenario::Scenario::apply`].
+    #[serde(skip)]
+    pub draws: Draws,
 }
 
 impl EnvConfig {
@@ -340,11 +422,31 @@ impl EnvConfig {
             format!("must be in (0, 90), got {}", u.bank_max_deg),
         )?;
 
+        prob(u.action_noise, "uav.action_noise", true)?;
         check(
-            self.sensor.d_sight.is_finite() && self.sensor.d_sight >= 0.0,
-            "sensor.d_sight",
-            format!("must be ≥ 0, got {}", self.sensor.d_sight),
+            u.wind_drift.is_finite() && u.wind_drift >= 0.0 && u.wind_drift <= 10.0,
+            "uav.wind_drift",
+            format!("must be in [0, 10] cells per step per unit wind, got {}", u.wind_drift),
         )?;
+        prob(u.loss_rate, "uav.loss_rate", false)?;
+
+        let s = &self.sensor;
+        check(s.d_sight.is_finite() && s.d_sight >= 0.0, "sensor.d_sight", format!("must be ≥ 0, got {}", s.d_sight))?;
+        prob(s.detection, "sensor.detection", true)?;
+        prob(s.false_alarm, "sensor.false_alarm", false)?;
+        prob(s.detection_edge, "sensor.detection_edge", true)?;
+        if s.belief == BeliefRule::Bayes {
+            check(
+                s.detection > s.false_alarm,
+                "sensor.detection",
+                format!(
+                    "the \"bayes\" belief needs detection > false_alarm (a report must be evidence), got {} and {}",
+                    s.detection, s.false_alarm
+                ),
+            )?;
+        }
+        self.localisation.validate()?;
+        self.start.validate(f.height, f.width)?;
 
         let e = &self.episode;
         check(e.length >= 1, "episode.length", "at least one monitored step")?;

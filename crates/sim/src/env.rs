@@ -21,9 +21,18 @@
 //! blocks of its vector of UAVs it does not reach are zeros ([`Observations::reachable`] says
 //! which). With perfect communication none of this exists: no per-UAV maps, no link draws.
 //!
+//! In a world with SPEC §10's sources (noisy sensing, position error, disturbances, a base,
+//! launches and losses; see [`uncertain`](self) for the step's order) the environment takes a
+//! separate step, so the paper's keeps its code and cost. Reports, not truth, go into maps;
+//! observations come from believed poses; absent UAVs take no action and are in nobody's
+//! observation. [`Env::false_flags`] is the second metric beside the score. A config with a
+//! scenario's per-episode ranges ([`crate::scenario`]) draws its world at every reset.
+//!
 //! The score (eq. 5) is `Σ_t M_t` over the episode, in `[0, 1]`, lower is better; it is
 //! [`Env::score`] once the episode is over. Bad calls return an [`EnvError`]; nothing panics on
 //! user input. The same seed and config give the same episode, bit for bit.
+
+mod uncertain;
 
 use crate::belief::BeliefMap;
 use crate::comm::Comm;
@@ -51,6 +60,9 @@ pub struct StepInfo {
     /// Own-map fire miss (SPEC §8): the mean over UAVs of `M_t` computed on each UAV's own
     /// map; equal to `fire_miss` with perfect communication.
     pub own_fire_miss: f64,
+    /// False flags (SPEC §10): the share of the cells flagged burning in the team knowledge
+    /// that have never burnt; 0 when reports are the truth or nothing is flagged.
+    pub false_flags: f64,
     /// The time limit was reached: this was the last step.
     pub truncated: bool,
 }
@@ -136,6 +148,10 @@ pub struct Env {
     /// `Σ_t Σ_a missed_t^a` on the UAVs' own maps (restricted communication only).
     own_missed_sum: u64,
     seed: u64,
+    /// The config with a scenario's per-episode ranges; `None` for a fixed world.
+    template: Option<Box<EnvConfig>>,
+    /// SPEC §10's sources; `None` in the paper's world.
+    uncertain: Option<Box<uncertain::Uncertain>>,
 }
 
 impl Env {
@@ -150,8 +166,8 @@ impl Env {
             timeline: FireTimeline::simulate(&cfg.fire, 0, 0),
             state: vec![0; cells],
             fire_index: 0,
-            map: BeliefMap::new(cells),
-            comm: (!cfg.comm.is_full()).then(|| Comm::new(&cfg.comm, cfg.uav.agents, cells)),
+            map: Self::team_map(&cfg),
+            comm: None,
             renderer: Renderer::new(&cfg.observation, cfg.fire.height, cfg.fire.width),
             grid_stale: true,
             poses: vec![Pose::default(); cfg.uav.agents],
@@ -163,14 +179,38 @@ impl Env {
             missed_sum: 0,
             own_missed_sum: 0,
             seed: 0,
+            template: (!cfg.draws.is_empty()).then(|| Box::new(cfg.clone())),
+            uncertain: None,
             cfg,
         };
+        env.configure();
         env.reset(0);
         Ok(env)
     }
 
+    /// Builds what follows from the config's values (not its shapes): the motion model, the
+    /// maps' rule, the links, SPEC §10's sources. At construction, and at every reset of a
+    /// drawn world.
+    fn configure(&mut self) {
+        let cfg = &self.cfg;
+        self.dynamics = Dynamics::new(&cfg.uav, &cfg.fire);
+        self.map = Self::team_map(cfg);
+        if cfg.comm.is_full() {
+            self.comm = None;
+        } else {
+            let comm =
+                self.comm.get_or_insert_with(|| Comm::new(&cfg.comm, cfg.uav.agents, cfg.fire.height * cfg.fire.width));
+            comm.configure(&cfg.comm, &self.map);
+        }
+        self.uncertain = uncertain::Uncertain::of(cfg);
+    }
+
     /// Starts the episode of `seed`: draws and pre-burns the fire, places the UAVs.
     pub fn reset(&mut self, seed: u64) {
+        if let Some(template) = &self.template {
+            self.cfg = crate::scenario::draw(template, seed);
+            self.configure();
+        }
         let ep = &self.cfg.episode;
         self.seed = seed;
         self.timeline = FireTimeline::simulate(&self.cfg.fire, seed, FireTimeline::steps_for(&self.cfg));
@@ -194,6 +234,7 @@ impl Env {
         self.detected_now = 0;
         self.missed_sum = 0;
         self.own_missed_sum = 0;
+        self.reset_uncertain();
     }
 
     /// Checks a joint action without changing anything.
@@ -213,6 +254,9 @@ impl Env {
 
     /// One UAV step with one action per UAV.
     pub fn step(&mut self, actions: &[usize]) -> Result<StepInfo, EnvError> {
+        if self.uncertain.is_some() {
+            return self.step_uncertain(actions);
+        }
         self.check_actions(actions)?;
         let t = self.t;
         // 1. act and move
@@ -258,7 +302,7 @@ impl Env {
         if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
             self.advance_fire();
         }
-        Ok(StepInfo { t, reward, burning, missed, fire_miss, own_fire_miss, truncated })
+        Ok(StepInfo { t, reward, burning, missed, fire_miss, own_fire_miss, false_flags: 0.0, truncated })
     }
 
     /// Restricted communication in step `t`: every UAV measures into its own map, links are
@@ -326,6 +370,13 @@ impl Env {
 
     /// [`Self::observe`] on raw slices whose lengths the caller has checked.
     pub(crate) fn observe_into(&mut self, images: &mut [f32], vectors: &mut [f32]) {
+        if self.uncertain.is_some() {
+            let (il, vl) = (self.shape.image_len(), self.shape.vector_len);
+            for a in 0..self.poses.len() {
+                self.observe_uncertain(a, &mut images[a * il..(a + 1) * il], &mut vectors[a * vl..(a + 1) * vl]);
+            }
+            return;
+        }
         if self.comm.is_some() {
             return self.observe_restricted(images, vectors);
         }
@@ -362,6 +413,30 @@ impl Env {
         hide_unreachable(kind, &comm.reachable()[a * others..(a + 1) * others], vector);
     }
 
+    /// UAV `a`'s observation in a world with SPEC §10's sources: from its own map under §8
+    /// (else the team's), centred on its believed pose, the believed poses of the teammates it
+    /// reaches and that are present.
+    #[inline(never)]
+    fn observe_uncertain(&mut self, a: usize, image: &mut [f32], vector: &mut [f32]) {
+        let u = self.uncertain.as_ref().expect("an uncertain world");
+        match &self.comm {
+            Some(comm) => {
+                self.renderer.prepare(comm.map(a));
+                self.grid_stale = true;
+            }
+            None if self.grid_stale => {
+                self.renderer.prepare(&self.map);
+                self.grid_stale = false;
+            }
+            None => {}
+        }
+        let kind = self.cfg.uav.kind;
+        self.renderer.render(kind, &u.believed[a], image);
+        write_vector(kind, &u.believed, &self.last_actions, a, vector);
+        let others = self.poses.len() - 1;
+        hide_unreachable(kind, &u.blocks[a * others..(a + 1) * others], vector);
+    }
+
     /// Converts the belief and coverage for rendering, once per change of the map.
     fn prepare_grid(&mut self) {
         if self.grid_stale {
@@ -377,6 +452,10 @@ impl Env {
         }
         check_len("image", self.shape.image_len(), image.len())?;
         check_len("vector", self.shape.vector_len, vector.len())?;
+        if self.uncertain.is_some() {
+            self.observe_uncertain(agent, image, vector);
+            return Ok(());
+        }
         if self.comm.is_some() {
             self.observe_own(agent, image, vector);
             return Ok(());
@@ -463,7 +542,51 @@ impl Env {
     /// Whether UAV `a` reaches UAV `b` this step (directly or by relay); always true with
     /// perfect communication.
     pub fn reaches(&self, a: usize, b: usize) -> bool {
-        self.comm.as_ref().is_none_or(|c| c.reaches(a, b))
+        self.comm.as_ref().is_none_or(|c| c.reaches(a, b)) && self.present(a) && self.present(b)
+    }
+
+    /// Whether UAV `a` is present now (SPEC §10: launched and not lost); always true without
+    /// launches and losses.
+    pub fn present(&self, a: usize) -> bool {
+        self.uncertain.as_ref().is_none_or(|u| u.present(a))
+    }
+
+    /// Every UAV's presence now; `None` when no UAV can be absent in this world.
+    pub fn presence(&self) -> Option<&[bool]> {
+        self.uncertain.as_ref()?.roster.as_ref().map(|r| r.all())
+    }
+
+    /// Whether UAVs can be absent in this world (launches or losses, SPEC §10).
+    pub fn team_changes(&self) -> bool {
+        self.uncertain.as_ref().is_some_and(|u| u.roster.is_some())
+    }
+
+    /// The poses the UAVs believe they have (SPEC §10): the true poses plus the position
+    /// error; [`Self::poses`] when localisation is exact.
+    pub fn believed_poses(&self) -> &[Pose] {
+        match &self.uncertain {
+            Some(u) => &u.believed,
+            None => &self.poses,
+        }
+    }
+
+    /// UAV `a`'s position error `(e_x, e_y)` in cells (0 when localisation is exact).
+    pub fn position_error(&self, a: usize) -> (f64, f64) {
+        self.uncertain.as_ref().and_then(|u| u.error.as_ref()).map_or((0.0, 0.0), |e| e.error(a))
+    }
+
+    /// Whether this is a world with any of SPEC §10's sources acting during the episode.
+    pub fn is_uncertain(&self) -> bool {
+        self.uncertain.is_some()
+    }
+
+    /// The false flags so far (SPEC §10): the mean over the steps taken of the share of flagged
+    /// cells that have never burnt; 0 when reports are the truth.
+    pub fn false_flags(&self) -> f64 {
+        match &self.uncertain {
+            Some(u) if self.t > 0 => u.false_flag_sum / self.t as f64,
+            _ => 0.0,
+        }
     }
 
     /// Whether the direct link between UAVs `a ≠ b` works this step; always true with perfect
@@ -475,7 +598,10 @@ impl Env {
     /// The presence flags of every UAV's teammate blocks now, as [`Observations::reachable`]:
     /// `None` with perfect communication.
     pub fn reachable(&self) -> Option<&[bool]> {
-        self.comm.as_ref().map(Comm::reachable)
+        match &self.uncertain {
+            Some(u) if self.comm.is_some() || u.roster.is_some() => Some(&u.blocks),
+            _ => self.comm.as_ref().map(Comm::reachable),
+        }
     }
 
     /// UAV `agent`'s own map, mutable, for hand-built scenarios and tests (`None` with perfect

@@ -13,6 +13,14 @@ pub enum ConfigError {
         /// What is wrong and what is allowed.
         why: String,
     },
+    /// A scenario file (SPEC §10) cannot be read or parsed.
+    #[error("scenario `{file}`: {why}")]
+    Scenario {
+        /// The file (or the scenario's name).
+        file: String,
+        /// What is wrong.
+        why: String,
+    },
 }
 
 /// A call on an environment that cannot be carried out.
@@ -74,4 +82,20 @@ pub enum EnvError {
         /// Team size.
         agents: usize,
     },
+}
+
+/// `Ok` if `ok`, else the error of `key` with `why`.
+pub(crate) fn check(ok: bool, key: &str, why: impl Into<String>) -> Result<(), ConfigError> {
+    if ok { Ok(()) } else { Err(ConfigError::Invalid { key: key.to_string(), why: why.into() }) }
+}
+
+/// A probability: in [0, 1] (`closed`) or [0, 1).
+pub(crate) fn prob(v: f64, key: &str, closed: bool) -> Result<(), ConfigError> {
+    let ok = v >= 0.0 && if closed { v <= 1.0 } else { v < 1.0 };
+    check(ok, key, format!("must be a probability in [0, 1{}, got {v}", if closed { "]" } else { ")" }))
+}
+
+/// A finite number above 0.
+pub(crate) fn finite_pos(v: f64, key: &str) -> Result<(), ConfigError> {
+    check(v.is_finite() && v > 0.0, key, format!("must be a finite number > 0, got {v}"))
 }

@@ -12,6 +12,9 @@
 //! | [`sensing`] | §III-C | which cells a UAV measures |
 //! | [`belief`] | §III-C, §V-A | shared belief map and coverage age |
 //! | [`comm`] | §VIII | restricted communication: links, per-UAV maps and their merging |
+//! | [`localisation`] | §VIII | position error: a Gauss–Markov process per UAV (SPEC §10) |
+//! | [`roster`] | §VIII | team changes: a launch base, launches, UAV losses (SPEC §10) |
+//! | [`scenario`] | §VIII | scenario files: `[env]` overrides with per-episode `[lo, hi]` ranges (SPEC §10) |
 //! | [`observation`] | §V-B | egocentric rotated image and vector observations |
 //! | [`env`](mod@env) | §III-C, §V-C | the environment: reward, fire miss (eq. 4), score (eq. 5) |
 //! | [`batch`] | | many environments stepped in parallel |
@@ -40,9 +43,12 @@ pub mod error;
 pub mod evaluation;
 pub mod fire;
 pub mod font;
+pub mod localisation;
 pub mod observation;
 pub mod picture;
 pub mod policy;
+pub mod roster;
+pub mod scenario;
 pub mod seeds;
 pub mod sensing;
 pub mod stats;

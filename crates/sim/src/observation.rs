@@ -23,7 +23,7 @@
 //! replay memory's rebuilt frames), then every UAV's image is sampled from them into a
 //! caller-provided buffer, with no allocation; on CPUs with AVX2 eight pixels at a time.
 
-use crate::belief::{BeliefMap, MAX_AGE, SeenCells};
+use crate::belief::{BeliefMap, LOG_ODDS_MAX, MAX_AGE, SeenCells};
 use crate::config::{EnvConfig, ObservationConfig};
 use crate::uav::{Pose, UavKind, wrap_angle};
 
@@ -135,6 +135,12 @@ impl Renderer {
     /// Converts the belief and coverage to floats; call once per step before [`Self::render`].
     pub fn prepare(&mut self, map: &BeliefMap) {
         self.prepare_from(&map.cells());
+        // The `bayes` rule (SPEC §10): the belief layer is max(0, L) / log 99.
+        if let Some(l) = map.log_odds() {
+            for (b, &l) in self.belief.iter_mut().zip(l) {
+                *b = l.max(0.0) / LOG_ODDS_MAX;
+            }
+        }
     }
 
     /// [`Self::prepare`] from cells held as [`SeenCells`] (the replay memory's rebuilt frames).

@@ -18,6 +18,21 @@ pub const EXPLORATION_STREAM: u64 = 3;
 /// Stream of the communication links (SPEC §8): one draw per pair of UAVs at reset and after
 /// every step, whatever the poses, so the links never shift the other streams.
 pub const COMM_STREAM: u64 = 4;
+/// Stream of the sensor's errors (SPEC §10): one uniform per reported cell and step, drawn
+/// only when the sensor is noisy.
+pub const SENSOR_STREAM: u64 = 5;
+/// Stream of the UAVs' position errors (SPEC §10): two normals per UAV at reset and after
+/// every step.
+pub const LOCALISATION_STREAM: u64 = 6;
+/// Stream of the action noise (SPEC §10): two uniforms per UAV and step.
+pub const ACTION_NOISE_STREAM: u64 = 7;
+/// Stream of the multi-copters' wind drift (SPEC §10): one uniform per UAV and step.
+pub const DRIFT_STREAM: u64 = 8;
+/// Stream of the UAV losses (SPEC §10): one uniform per UAV and step.
+pub const LOSS_STREAM: u64 = 13;
+/// Stream of a scenario's per-episode draws of its `[lo, hi]` ranges (SPEC §10), one per range
+/// in key order.
+pub const SCENARIO_STREAM: u64 = 14;
 
 /// Episode seeds used for training.
 pub const TRAIN_SEEDS: Range<u64> = 0..1_000_000_000;

@@ -77,7 +77,7 @@ impl Policy for Heuristic {
         // front; with relay, so do the UAVs of one connected component (their maps merged alike).
         let mut found_on = 0;
         let relay = env.config().comm.relay;
-        for (a, pose) in env.poses().iter().enumerate() {
+        for (a, pose) in env.believed_poses().iter().enumerate() {
             if a == 0 || (env.is_restricted() && !(relay && env.reaches(a, found_on))) {
                 self.find_front(env, a);
                 found_on = a;
@@ -99,7 +99,7 @@ impl Policy for Heuristic {
             self.targets.push(best.1);
         }
         let bank_max = env.dynamics().bank_max();
-        for ((a, pose), target) in actions.iter_mut().zip(env.poses()).zip(&self.targets) {
+        for ((a, pose), target) in actions.iter_mut().zip(env.believed_poses()).zip(&self.targets) {
             let (dx, dy) = (target.0 - pose.x, target.1 - pose.y);
             *a = match env.kind() {
                 UavKind::MultiCopter => {

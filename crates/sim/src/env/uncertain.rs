@@ -1,0 +1,338 @@
+//! The environment's step in a world other than the paper's (SPEC §10), out of the default
+//! path so that the paper's step keeps its code and its cost.
+//!
+//! ```text
+//! step t   0. launches due by t (present UAVs act; an absent one's action is ignored)
+//!          1. each present UAV's action: replaced by a uniform one with P = uav.action_noise;
+//!             the move; wind drift (fixed-wing: wind_drift · w cells; multi-copter: a
+//!             one-cell push downwind with P = wind_drift · |w|)
+//!          2. the position errors advance; believed pose = true pose + e
+//!          3. each present UAV reports every cell of its true footprint (a report "burning"
+//!             with P = detection · edge factor on a burning cell, P = false_alarm elsewhere;
+//!             off the grid nothing burns) at the cell shifted by round(e), into the team map
+//!             and, under §8, its own map; the maps merge as in §8
+//!          4. losses: each present UAV lost with P = uav.loss_rate
+//!          5. missed_t and the false flags counted on the team map
+//!          6. the fire steps as in the paper's world
+//! ```
+//!
+//! Every source draws from its own stream (the ids in [`crate::seeds`]) a number of values that
+//! does not depend on what the UAVs do, so switching one source on changes nothing the others
+//! draw. The reward is the number of truly burning cells that the step's reports flag for the
+//! first time since they were last unflagged: the paper's reward when reports are the truth.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use super::{Env, StepInfo};
+use crate::belief::BeliefMap;
+use crate::config::EnvConfig;
+use crate::error::EnvError;
+use crate::fire::Cardinal;
+use crate::localisation::PositionError;
+use crate::roster::{Roster, StartMode, base_pose};
+use crate::seeds;
+use crate::sensing::for_each_span;
+use crate::timeline::CellState;
+use crate::uav::{Pose, UavKind};
+
+/// The state of SPEC §10's sources during an episode.
+#[derive(Debug, Clone)]
+pub(super) struct Uncertain {
+    sensor_rng: ChaCha8Rng,
+    action_rng: ChaCha8Rng,
+    drift_rng: ChaCha8Rng,
+    pub(super) error: Option<PositionError>,
+    pub(super) roster: Option<Roster>,
+    /// The poses the UAVs believe they have.
+    pub(super) believed: Vec<Pose>,
+    /// Per UAV, the teammate blocks it sees: reached (§8) and present.
+    pub(super) blocks: Vec<bool>,
+    /// Scratch: the poses links are drawn from (absent UAVs at NaN: no link).
+    link_poses: Vec<Pose>,
+    /// The step at which each cell last earned reward (distinct cells per step).
+    rewarded_at: Vec<i32>,
+    /// Cells flagged burning in the team map, and those of them that have never burnt.
+    flagged: u32,
+    flagged_unburnt: u32,
+    /// `Σ_t` of the share of flagged cells that have never burnt.
+    pub(super) false_flag_sum: f64,
+}
+
+impl Uncertain {
+    /// The sources of `cfg`, or `None` for the paper's world.
+    pub(super) fn of(cfg: &EnvConfig) -> Option<Box<Self>> {
+        let (u, n) = (&cfg.uav, cfg.uav.agents);
+        let changes = Roster::changes(&cfg.start, u.loss_rate, n);
+        let needed = cfg.sensor.is_noisy()
+            || !cfg.sensor.belief.is_last()
+            || !cfg.localisation.is_exact()
+            || u.action_noise > 0.0
+            || u.wind_drift > 0.0
+            || changes
+            || cfg.start.mode != StartMode::Uniform;
+        needed.then(|| {
+            Box::new(Self {
+                sensor_rng: seeds::stream(0, seeds::SENSOR_STREAM),
+                action_rng: seeds::stream(0, seeds::ACTION_NOISE_STREAM),
+                drift_rng: seeds::stream(0, seeds::DRIFT_STREAM),
+                error: (!cfg.localisation.is_exact()).then(|| PositionError::new(&cfg.localisation, n)),
+                roster: changes.then(|| Roster::new(&cfg.start, u.loss_rate, n)),
+                believed: vec![Pose::default(); n],
+                blocks: vec![true; n * n.saturating_sub(1)],
+                link_poses: vec![Pose::default(); n],
+                rewarded_at: vec![i32::MIN; cfg.fire.height * cfg.fire.width],
+                flagged: 0,
+                flagged_unburnt: 0,
+                false_flag_sum: 0.0,
+            })
+        })
+    }
+
+    /// Whether UAV `a` is present now.
+    pub(super) fn present(&self, a: usize) -> bool {
+        self.roster.as_ref().is_none_or(|r| r.present(a))
+    }
+}
+
+impl Env {
+    /// The reset of SPEC §10's sources, after the paper's (start poses drawn, maps empty).
+    pub(super) fn reset_uncertain(&mut self) {
+        let Some(u) = self.uncertain.as_mut() else { return };
+        let seed = self.seed;
+        u.sensor_rng = seeds::stream(seed, seeds::SENSOR_STREAM);
+        u.action_rng = seeds::stream(seed, seeds::ACTION_NOISE_STREAM);
+        u.drift_rng = seeds::stream(seed, seeds::DRIFT_STREAM);
+        u.rewarded_at.fill(i32::MIN);
+        (u.flagged, u.flagged_unburnt, u.false_flag_sum) = (0, 0, 0.0);
+        let f = &self.cfg.fire;
+        if self.cfg.start.mode == StartMode::Base {
+            let p = base_pose(self.cfg.start.base, f.height, f.width);
+            self.poses.fill(p);
+        }
+        if let Some(e) = &mut u.error {
+            e.reset(seed);
+        }
+        if let Some(r) = &mut u.roster {
+            r.reset(seed);
+        }
+        self.refresh_views();
+        if self.comm.is_some() {
+            // The start links without the absent UAVs.
+            self.draw_start_links();
+        }
+    }
+
+    /// Believed poses and the teammate blocks from the current poses, errors, presence and
+    /// links.
+    fn refresh_views(&mut self) {
+        let Some(u) = self.uncertain.as_mut() else { return };
+        match &u.error {
+            Some(e) => e.believe(&self.poses, &mut u.believed),
+            None => u.believed.copy_from_slice(&self.poses),
+        }
+        let reach = self.comm.as_ref().map(|c| c.reachable());
+        for (k, b) in u.blocks.iter_mut().enumerate() {
+            let present = u.roster.as_ref().is_none_or(|r| r.blocks()[k]);
+            *b = present && reach.is_none_or(|r| r[k]);
+        }
+    }
+
+    fn draw_start_links(&mut self) {
+        let (Some(u), Some(comm)) = (self.uncertain.as_mut(), self.comm.as_mut()) else { return };
+        for (a, (lp, p)) in u.link_poses.iter_mut().zip(&self.poses).enumerate() {
+            *lp = if u.roster.as_ref().is_none_or(|r| r.present(a)) { *p } else { Pose { x: f64::NAN, ..*p } };
+        }
+        comm.reset(self.seed, &u.link_poses);
+        self.refresh_views();
+    }
+
+    /// [`Env::step`] in a world with SPEC §10's sources.
+    #[inline(never)]
+    pub(super) fn step_uncertain(&mut self, actions: &[usize]) -> Result<StepInfo, EnvError> {
+        self.check_actions(actions)?;
+        let t = self.t;
+        let u = self.uncertain.as_mut().expect("an uncertain world");
+        if let Some(r) = &mut u.roster {
+            r.update(t);
+        }
+        // 1. act and move
+        let (noise, drift) = (self.cfg.uav.action_noise, self.cfg.uav.wind_drift);
+        let n_actions = self.cfg.uav.kind.n_actions();
+        let wind = self.timeline.wind();
+        for (a, (pose, &chosen)) in self.poses.iter_mut().zip(actions).enumerate() {
+            let (swap, pick): (f64, f64) = (u.action_rng.random(), u.action_rng.random());
+            let push: f64 = u.drift_rng.random();
+            if !u.roster.as_ref().is_none_or(|r| r.present(a)) {
+                continue;
+            }
+            let action = if swap < noise { ((pick * n_actions as f64) as usize).min(n_actions - 1) } else { chosen };
+            self.dynamics.apply(pose, action);
+            self.last_actions[a] = action as i32;
+            if drift > 0.0 {
+                let (wx, wy) = wind.vector();
+                match self.cfg.uav.kind {
+                    UavKind::FixedWing => {
+                        pose.x += drift * wx;
+                        pose.y += drift * wy;
+                    }
+                    UavKind::MultiCopter => {
+                        if push < drift * wind.speed {
+                            let action = Cardinal::ALL.iter().position(|&c| c == wind.direction).expect("a cardinal");
+                            self.dynamics.apply(pose, action);
+                        }
+                    }
+                }
+            }
+        }
+        // 2. position errors
+        if let Some(e) = &mut u.error {
+            e.advance();
+        }
+        // 3. reports
+        self.map.begin_step(t as i32);
+        if let Some(comm) = &mut self.comm {
+            comm.begin_step(t as i32);
+        }
+        self.grid_stale = true;
+        let s = &self.cfg.sensor;
+        let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, s.d_sight);
+        let noisy = s.is_noisy();
+        let (pd, pfa, edge) = (s.detection, s.false_alarm, s.detection_edge);
+        let burning = CellState::Burning as u8;
+        let unburnt = CellState::Unburnt as u8;
+        let mut reward = 0u32;
+        for a in 0..self.poses.len() {
+            if !u.present(a) {
+                continue;
+            }
+            let (sx, sy) = u.error.as_ref().map_or((0, 0), |e| e.shift(a));
+            let (cx, cy) = (self.poses[a].x + sx as f64, self.poses[a].y + sy as f64);
+            let (state, map) = (&self.state, &mut self.map);
+            let mut own = self.comm.as_mut().map(|c| c.map_mut(a));
+            let (rng, rewarded) = (&mut u.sensor_rng, &mut u.rewarded_at);
+            let (flagged, flagged_unburnt, detected) = (&mut u.flagged, &mut u.flagged_unburnt, &mut self.detected_now);
+            for_each_span(cx, cy, r, h, w, |i, j0, j1| {
+                let ti = i as i64 - sx;
+                for j in j0..=j1 {
+                    let tj = j as i64 - sy;
+                    let on_grid = ti >= 0 && tj >= 0 && (ti as usize) < h && (tj as usize) < w;
+                    let truth = on_grid && state[ti as usize * w + tj as usize] == burning;
+                    let report = if !noisy {
+                        truth
+                    } else {
+                        let v: f64 = rng.random();
+                        if truth {
+                            let (di, dj) = (i as f64 + 0.5 - cx, j as f64 + 0.5 - cy);
+                            let share = if r > 0.0 { (di.hypot(dj) / r).min(1.0) } else { 0.0 };
+                            v < pd * (1.0 - (1.0 - edge) * share)
+                        } else {
+                            v < pfa
+                        }
+                    };
+                    let c = i * w + j;
+                    let before = map.report(c, report as u8);
+                    let after = map.belief()[c];
+                    if before != after {
+                        let up = after == 1;
+                        if up {
+                            *flagged += 1;
+                        } else {
+                            *flagged -= 1;
+                        }
+                        if state[c] == unburnt {
+                            if up {
+                                *flagged_unburnt += 1;
+                            } else {
+                                *flagged_unburnt -= 1;
+                            }
+                        } else if state[c] == burning {
+                            if up {
+                                *detected += 1;
+                                if rewarded[c] != t as i32 {
+                                    rewarded[c] = t as i32;
+                                    reward += 1;
+                                }
+                            } else {
+                                *detected -= 1;
+                            }
+                        }
+                    }
+                    if let Some(m) = own.as_deref_mut() {
+                        m.report(c, report as u8);
+                    }
+                }
+            });
+        }
+        let own_missed = self.comm.is_some().then(|| {
+            for (a, (lp, p)) in u.link_poses.iter_mut().zip(&self.poses).enumerate() {
+                *lp = if u.roster.as_ref().is_none_or(|r| r.present(a)) { *p } else { Pose { x: f64::NAN, ..*p } };
+            }
+            let comm = self.comm.as_mut().expect("restricted");
+            comm.exchange(&u.link_poses);
+            comm.missed(&self.state)
+        });
+        // 4. losses
+        if let Some(r) = &mut u.roster {
+            r.draw_losses();
+            // Presence for the next step's observations (launches due then included).
+            r.update(t + 1);
+        }
+        // 5. count
+        let share = if u.flagged == 0 { 0.0 } else { u.flagged_unburnt as f64 / u.flagged as f64 };
+        u.false_flag_sum += share;
+        self.refresh_views();
+        let missed = self.burning_now - self.detected_now;
+        self.missed_sum += missed as u64;
+        let fire_miss = self.fraction(missed as u64);
+        let own_fire_miss = match own_missed {
+            Some(m) => {
+                self.own_missed_sum += m;
+                self.mean_fraction(m)
+            }
+            None => fire_miss,
+        };
+        let burning_count = self.burning_now;
+        // 6. fire step
+        self.t += 1;
+        let truncated = self.t >= self.cfg.episode.length;
+        if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
+            self.advance_fire_uncertain();
+        }
+        Ok(StepInfo {
+            t,
+            reward,
+            burning: burning_count,
+            missed,
+            fire_miss,
+            own_fire_miss,
+            false_flags: share,
+            truncated,
+        })
+    }
+
+    /// The fire step when flags need not be truth: an igniting cell may already be flagged (a
+    /// false alarm), and then is detected, and no longer a false flag.
+    fn advance_fire_uncertain(&mut self) {
+        self.fire_index += 1;
+        let (ign, ext) = self.timeline.events(self.fire_index);
+        let belief = self.map.belief();
+        let u = self.uncertain.as_mut().expect("an uncertain world");
+        for &c in ign {
+            let f = belief[c as usize] as u32;
+            self.detected_now += f;
+            u.flagged_unburnt -= f;
+        }
+        for &c in ext {
+            self.detected_now -= belief[c as usize] as u32;
+        }
+        self.burning_now = self.burning_now + ign.len() as u32 - ext.len() as u32;
+        self.timeline.apply(self.fire_index, &mut self.state);
+    }
+
+    /// The map the team's reports go into under the config's belief rule.
+    pub(super) fn team_map(cfg: &EnvConfig) -> BeliefMap {
+        let s = &cfg.sensor;
+        BeliefMap::with_rule(cfg.fire.height * cfg.fire.width, s.belief, s.detection, s.false_alarm)
+    }
+}

@@ -51,7 +51,8 @@ impl ActArgs {
     }
 }
 
-/// The monitoring scenario: the paper preset unless a config file says otherwise.
+/// The monitoring scenario: the paper preset unless a config file or a scenario file says
+/// otherwise.
 #[derive(Args, Debug, Clone)]
 pub struct ScenarioArgs {
     /// UAV model: `fixed-wing` or `multi-copter` [default: fixed-wing, or the config file's].
@@ -64,6 +65,11 @@ pub struct ScenarioArgs {
     /// `observation`, `comm`; see docs/model.md); missing keys take the paper preset.
     #[arg(long, value_name = "FILE")]
     pub env_config: Option<PathBuf>,
+    /// Scenario file (SPEC §10; the public suite is in scenarios/): `[env]` overrides applied
+    /// over the config above, numeric keys as `[lo, hi]` ranges drawn per episode from its
+    /// seed. `--comm-*` still apply on top.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
     #[command(flatten)]
     pub comm: CommArgs,
 }
@@ -89,6 +95,9 @@ impl ScenarioArgs {
         }
         if let Some(n) = self.agents {
             cfg.uav.agents = n;
+        }
+        if let Some(path) = &self.scenario {
+            cfg = firefront_sim::scenario::Scenario::load(path)?.apply(&cfg)?;
         }
         self.comm.overrides().apply(&mut cfg.comm);
         cfg.validate()?;

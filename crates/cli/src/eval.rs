@@ -54,6 +54,9 @@ struct JsonReport<'a> {
     threads: usize,
     /// The communication setting (SPEC §8).
     comm: &'a firefront_sim::CommConfig,
+    /// The scenario file's name (SPEC §10), when one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    scenario: Option<String>,
     /// A trained model's spreading separation as deployed (absent: argmax, or a built-in policy).
     #[serde(skip_serializing_if = "Option::is_none")]
     spread: Option<u32>,
@@ -89,6 +92,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             uav: Some(cfg.uav.kind),
             agents: Some(cfg.uav.agents),
             env_config: args.scenario.env_config.clone(),
+            scenario: args.scenario.scenario.clone(),
             comm: args.scenario.comm.clone(),
         };
         let Resolved { config, factory, .. } = resolve_policy("heuristic", &scenario, &ActArgs::default())?;
@@ -107,6 +111,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             observe: args.observe,
             threads,
             comm: &cfg.comm,
+            scenario: scenario_name(&args.scenario),
             spread,
             report: &report,
             heuristic_summary: heuristic,
@@ -125,6 +130,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         args.first_seed,
         comm_label(&cfg.comm)
     );
+    if let Some(name) = scenario_name(&args.scenario) {
+        println!("scenario {name}");
+    }
     let row = |label: &str, r: [f64; 4], digits: usize| {
         println!("{label:>16} {:>8.digits$} {:>8.digits$} {:>8.digits$} {:>8.digits$}", r[0], r[1], r[2], r[3])
     };
@@ -132,6 +140,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     row("score", [s.all, s.best, s.intermediate, s.worst], 3);
     let o = report.own_summary;
     row("own-map", [o.all, o.best, o.intermediate, o.worst], 3);
+    if report.false_flags.iter().any(|&f| f > 0.0) {
+        let f = firefront_sim::evaluation::summarize(&report.false_flags);
+        row("false flags", [f.all, f.best, f.intermediate, f.worst], 3);
+    }
     if let Some(h) = heuristic {
         row("heuristic", [h.all, h.best, h.intermediate, h.worst], 3);
         if cfg.uav.agents == paper::TABLE5_AGENTS {
@@ -151,6 +163,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         if args.observe { ", observations rendered" } else { "" }
     );
     Ok(())
+}
+
+/// The name of `--scenario`'s file (its stem), if given.
+fn scenario_name(s: &ScenarioArgs) -> Option<String> {
+    s.scenario.as_ref().map(|p| p.file_stem().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into()))
 }
 
 /// The communication setting for the table's header: empty for perfect communication.

@@ -37,6 +37,11 @@ pub struct TrainArgs {
     /// the replay memory holds per-UAV maps).
     #[command(flatten)]
     pub comm: crate::common::CommArgs,
+    /// Scenario file (SPEC §10) over the config's `[env]`, its `[lo, hi]` ranges drawn per
+    /// episode; kept in OUT as scenario.toml, which --resume reads. Sources the replay memory
+    /// cannot rebuild yet (the bayes belief, position error, launches and losses) are refused.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
 }
 
 /// Episodes done of the run's total, with the latest episode's status line. The bar is made
@@ -80,6 +85,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         threads: args.threads,
         episodes: args.episodes,
         comm: args.comm.overrides(),
+        scenario: args.scenario.clone(),
     };
     firefront_learn::train(&options, &mut Bar { quiet: args.quiet, bar: ProgressBar::hidden() })
 }

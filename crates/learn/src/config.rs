@@ -594,8 +594,12 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         self.env.validate().map_err(|e| match e {
             firefront_sim::ConfigError::Invalid { key, why } => LearnError::config(format!("env.{key}"), why),
+            firefront_sim::ConfigError::Scenario { file, why } => {
+                LearnError::config("env", format!("scenario {file}: {why}"))
+            }
         })?;
         self.method.check_env(&self.env)?;
+        check_learnable_world(&self.env)?;
 
         let n = &self.network;
         check(n.conv_channels.iter().all(|&c| c <= 1024), "network.conv_channels", "each at most 1024")?;
@@ -800,6 +804,27 @@ impl TrainConfig {
             b => Ok(b),
         }
     }
+}
+
+/// The sources of SPEC §10 that the replay memory cannot yet rebuild a frame of: it stores belief
+/// bits (not `bayes` log-odds), renders from the poses it stores (the true ones, not the
+/// believed) and holds no presence flags. Training in such a world is refused naming the key;
+/// deployment and evaluation there work.
+fn check_learnable_world(env: &firefront_sim::EnvConfig) -> Result<()> {
+    let refuse = |key: &str, why: &str| {
+        Err(LearnError::config(format!("env.{key}"), format!("training here is not supported yet: {why}")))
+    };
+    if !env.sensor.belief.is_last() {
+        return refuse("sensor.belief", "the replay memory stores belief bits, not the bayes rule's log-odds");
+    }
+    if !env.localisation.is_exact() {
+        return refuse("localisation.sigma", "the replay memory re-renders frames from true poses, not believed ones");
+    }
+    if firefront_sim::roster::Roster::changes(&env.start, env.uav.loss_rate, env.uav.agents) {
+        let key = if env.uav.loss_rate > 0.0 { "uav.loss_rate" } else { "start.launch_interval" };
+        return refuse(key, "the replay memory does not store which UAVs were present (launches, losses)");
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -68,6 +68,17 @@ impl LearnError {
         LearnError::Config { key: key.into(), why: why.into() }
     }
 
+    /// The simulator's config error as a [`LearnError::Config`] (keys as the simulator names
+    /// them).
+    pub fn from_env(e: firefront_sim::ConfigError) -> Self {
+        match e {
+            firefront_sim::ConfigError::Invalid { key, why } => LearnError::config(key, why),
+            firefront_sim::ConfigError::Scenario { file, why } => {
+                LearnError::config("scenario", format!("{file}: {why}"))
+            }
+        }
+    }
+
     /// A [`LearnError::Corrupt`] for `path`.
     pub fn corrupt(path: impl Into<PathBuf>, why: impl Into<String>) -> Self {
         LearnError::Corrupt { path: path.into(), why: why.into() }

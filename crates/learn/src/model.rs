@@ -181,7 +181,7 @@ pub fn deployment_env(
     check_grid(trained, &scenario, "the model")?;
     scenario.uav.kind = t.uav.kind;
     scenario.observation = t.observation.clone();
-    scenario.validate().map_err(|firefront_sim::ConfigError::Invalid { key, why }| LearnError::config(key, why))?;
+    scenario.validate().map_err(LearnError::from_env)?;
     Ok(scenario)
 }
 

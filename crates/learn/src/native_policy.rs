@@ -130,6 +130,9 @@ impl NativeModel {
             ));
         }
         crate::model::check_grid(&self.cfg, env, &format!("the model `{}`", self.name))?;
+        if self.cfg.method == crate::method::Method::Joint {
+            crate::method::joint::check_fixed_team(env)?;
+        }
         self.cfg.method.check_serves(trained.uav.agents, env.uav.agents)
     }
 }

@@ -355,6 +355,7 @@ pub fn episodes_report(
             burning: burning[e].clone(),
             missed: missed[e].clone(),
             own_score: own_scores[e],
+            false_flags: 0.0,
         })
         .collect();
     Ok(report_json(&report(name, &results, len, seconds)))

@@ -1,6 +1,7 @@
 //! Evaluation on fixed seeds: episodes run with a policy, scores summarised as in paper
 //! Table 5, and the mean fire-miss curve (paper Fig. 6); beside the score, the own-map score
-//! of restricted communication (SPEC §8), equal to the score with perfect communication.
+//! of restricted communication (SPEC §8), equal to the score with perfect communication, and
+//! the false flags of noisy sensing (SPEC §10), 0 when reports are the truth.
 //!
 //! Table 5 reports, over the test episodes sorted by score (lower is better): **All**, the mean;
 //! **Best**, the mean of the best 10 %; **Worst**, the mean of the worst 10 %; **Intermediate**,
@@ -58,6 +59,9 @@ pub struct EpisodeResult {
     /// Own-map score (SPEC §8): the mean over UAVs of the score on each UAV's own map; the
     /// score with perfect communication.
     pub own_score: f64,
+    /// False flags (SPEC §10): the mean over steps of the share of flagged cells that never
+    /// burnt; 0 when reports are the truth.
+    pub false_flags: f64,
     /// Team return: sum of rewards.
     pub team_return: u64,
     /// `burning_t` per step.
@@ -95,7 +99,15 @@ pub fn run_episode(
             break;
         }
     }
-    Ok(EpisodeResult { seed, score: env.score(), own_score: env.own_score(), team_return, burning, missed })
+    Ok(EpisodeResult {
+        seed,
+        score: env.score(),
+        own_score: env.own_score(),
+        false_flags: env.false_flags(),
+        team_return,
+        burning,
+        missed,
+    })
 }
 
 /// Results of an evaluation.
@@ -115,6 +127,10 @@ pub struct EvalReport {
     pub own_scores: Vec<f64>,
     /// Table 5 row of the own-map scores.
     pub own_summary: Summary,
+    /// False flags per episode (SPEC §10), in seed order.
+    pub false_flags: Vec<f64>,
+    /// Mean false flags over the episodes.
+    pub false_flags_mean: f64,
     /// Mean `burning_t` per step over the episodes.
     pub burning_mean: Vec<f64>,
     /// Mean `missed_t` per step over the episodes.
@@ -208,7 +224,10 @@ pub fn report(name: String, results: &[EpisodeResult], len: usize, seconds: f64)
         .collect();
     let scores: Vec<f64> = results.iter().map(|r| r.score).collect();
     let own_scores: Vec<f64> = results.iter().map(|r| r.own_score).collect();
+    let false_flags: Vec<f64> = results.iter().map(|r| r.false_flags).collect();
     EvalReport {
+        false_flags_mean: mean(&false_flags),
+        false_flags,
         policy: name,
         seeds: results.iter().map(|r| r.seed).collect(),
         summary: summarize(&scores),

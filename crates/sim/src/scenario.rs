@@ -29,8 +29,9 @@ use crate::error::ConfigError;
 use crate::seeds;
 
 /// Keys that may not be drawn per episode: they fix the shapes of observations and replay
-/// memories, or the episode's length.
-pub const FIXED_KEYS: [&str; 8] = [
+/// memories (the footprint's size among them), or the episode's length.
+pub const FIXED_KEYS: [&str; 9] = [
+    "sensor.d_sight",
     "fire.height",
     "fire.width",
     "uav.kind",

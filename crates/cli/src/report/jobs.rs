@@ -209,7 +209,8 @@ fn evaluate_job(
     threads: usize,
     bar: &ProgressBar,
 ) -> Result<EvalReport> {
-    let scenario = ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, comm: comm.flags() };
+    let scenario =
+        ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, scenario: None, comm: comm.flags() };
     let run = || -> Result<EvalReport> {
         let Resolved { config, factory, .. } = resolve_policy(policy, &scenario, &ActArgs::default())?;
         Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)

@@ -37,7 +37,7 @@ pub fn greedy_team(
     let shape = env.observation_shape();
     let (il, vl) = (shape.image_len(), shape.vector_len);
     let mut v = Vec::with_capacity(agents * input.len());
-    input.fill(&obs.vectors[..agents * vl], vl, &env.poses()[..agents], obs.reachable(), &mut v);
+    input.fill(&obs.vectors[..agents * vl], vl, &env.believed_poses()[..agents], obs.reachable(), &mut v);
     let images = &obs.images[..agents * il];
     let q = match method.parts().agents {
         Agents::Shared => q_values(0, images, &v, agents),

@@ -6,7 +6,7 @@
 //! as `|A|^N`: teams beyond [`MAX_JOINT_ACTIONS`] joint actions are refused. A model serves only
 //! the team size it was trained with.
 
-use firefront_sim::UavKind;
+use firefront_sim::{EnvConfig, UavKind};
 
 use super::{Agents, Mixer, Parts, Replays};
 use crate::error::{LearnError, Result};
@@ -58,6 +58,20 @@ pub fn decode(mut joint: usize, n_actions: usize, out: &mut [usize]) {
         *a = joint % n_actions;
         joint /= n_actions;
     }
+}
+
+/// JOINT's one head chooses every UAV's action at once: it needs the whole team present at
+/// every step, so it refuses a world with launches or losses (SPEC §10).
+pub fn check_fixed_team(env: &EnvConfig) -> Result<()> {
+    if firefront_sim::roster::Roster::changes(&env.start, env.uav.loss_rate, env.uav.agents) {
+        let key = if env.uav.loss_rate > 0.0 { "env.uav.loss_rate" } else { "env.start.launch_interval" };
+        return Err(LearnError::config(
+            key,
+            "JOINT chooses the whole team's action with one head and needs every UAV present at every step: \
+             it cannot act in a world with launches or losses (use VDN, QMIX, INDI or MSTA)",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

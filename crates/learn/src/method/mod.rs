@@ -145,6 +145,7 @@ impl Method {
         }
         if self == Method::Joint {
             joint::check_team(env.uav.kind, n)?;
+            joint::check_fixed_team(env)?;
         }
         Ok(())
     }

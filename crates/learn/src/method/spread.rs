@@ -26,7 +26,7 @@ pub fn spread_actions(q: &[f32], n_actions: usize, env: &Env, radius: u32, out: 
     let mut claimed: Vec<(i64, i64)> = Vec::with_capacity(out.len());
     let mut next: Vec<(i64, i64)> = Vec::with_capacity(n_actions);
     let mut order: Vec<usize> = Vec::with_capacity(n_actions);
-    for (i, (pose, row)) in env.poses().iter().zip(q.chunks_exact(n_actions)).enumerate() {
+    for (i, (pose, row)) in env.believed_poses().iter().zip(q.chunks_exact(n_actions)).enumerate() {
         next.clear();
         next.extend((0..n_actions).map(|a| {
             let mut p = *pose;

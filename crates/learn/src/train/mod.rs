@@ -52,6 +52,7 @@ use tch::Device;
 
 use crate::config::TrainConfig;
 use crate::dqn::Learner;
+use crate::error::LearnError;
 use crate::method::controller::greedy_team;
 use crate::net::torch::QNetwork;
 use crate::policy::save_model;
@@ -75,6 +76,9 @@ pub struct TrainOptions {
     pub episodes: Option<u64>,
     /// Replaces keys of `env.comm` of the config (SPEC §8).
     pub comm: firefront_sim::config::CommOverride,
+    /// A scenario file (SPEC §10) applied over `env` of the config, its ranges drawn per
+    /// episode; kept in the run directory as `scenario.toml`, which a resumed run reads.
+    pub scenario: Option<PathBuf>,
 }
 
 /// How a run tells its caller how far it is: `firefront train` draws a progress bar with it.
@@ -237,7 +241,9 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
     let sections: [(&str, bool); 11] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
-        ("env", old.env == new.env),
+        // A scenario's draws are not in the checkpoint's config: they come from the run's own
+        // scenario.toml (see `run_scenario`).
+        ("env", old.env == firefront_sim::EnvConfig { draws: Default::default(), ..new.env.clone() }),
         ("network", old.network == new.network),
         ("mixer", old.mixer == new.mixer),
         // The backend may change: both compute the same algorithm and read the same checkpoint.
@@ -259,6 +265,35 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The scenario of a run: `--scenario` for a new run (its text kept as `OUT/scenario.toml`);
+/// on `--resume` the run's own, and a different `--scenario` is an error.
+fn run_scenario(args: &TrainOptions) -> anyhow::Result<Option<firefront_sim::scenario::Scenario>> {
+    use firefront_sim::scenario::Scenario;
+    let kept = args.out.join("scenario.toml");
+    let read = |p: &Path| std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()));
+    let name = |p: &Path| p.file_stem().map_or_else(|| "scenario".to_string(), |s| s.to_string_lossy().into_owned());
+    if args.resume && kept.exists() {
+        let text = read(&kept)?;
+        if let Some(given) = &args.scenario
+            && read(given)? != text
+        {
+            bail!("--resume: --scenario {} differs from the run's own {}", given.display(), kept.display());
+        }
+        return Ok(Some(Scenario::parse(&name(&kept), &text).map_err(LearnError::from_env)?));
+    }
+    let Some(path) = &args.scenario else { return Ok(None) };
+    if args.resume {
+        bail!("--resume: the run in {} was trained without a scenario; --scenario cannot be added", args.out.display());
+    }
+    let text = read(path)?;
+    let scenario = Scenario::parse(&name(path), &text).map_err(LearnError::from_env)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    if !checkpoint::exists(&args.out) {
+        std::fs::write(&kept, &text).with_context(|| format!("writing {}", kept.display()))?;
+    }
+    Ok(Some(scenario))
+}
+
 /// Runs a whole training run, reporting each episode to `progress`.
 pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result<()> {
     let mut cfg = TrainConfig::load(&args.config)?;
@@ -269,10 +304,13 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         cfg.train.threads = t;
     }
     args.comm.apply(&mut cfg.env.comm);
+    let out = &args.out;
+    if let Some(scenario) = run_scenario(args)? {
+        cfg.env = scenario.apply(&cfg.env).map_err(LearnError::from_env)?;
+    }
     cfg.validate()?;
     let device = parse_device(&args.device)?;
     set_threads(cfg.train.threads);
-    let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     // One writer per run directory, for the whole run (released when the process ends).
     let _lock = crate::train::lock::RunLock::acquire(out)?;

@@ -42,6 +42,7 @@ pub fn args(config: PathBuf, out: PathBuf) -> TrainOptions {
         threads: Some(1),
         episodes: None,
         comm: Default::default(),
+        scenario: None,
     }
 }
 

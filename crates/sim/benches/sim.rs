@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the simulator's hot paths: a fire step, the fire of a whole episode,
+//! Criterion benchmarks of the simulator's hot paths: a fire step, the fire of a whole episode
+//! (also with the fire shifts of SPEC §10),
 //! an environment step without and with observations for 3 UAVs of each type, and a batch of
 //! environments stepped on 2 threads. `cargo bench -p firefront-sim`.
 
@@ -27,6 +28,18 @@ fn fire(c: &mut Criterion) {
     });
     g.bench_function("episode_timeline_76_steps", |b| {
         b.iter(|| black_box(FireTimeline::simulate(&cfg.fire, black_box(3), FireTimeline::steps_for(&cfg)).steps()))
+    });
+    // The fire shifts of SPEC §10 at the `terrain` and `wind-shift` scenarios' strengths: the
+    // layout's draws at reset and the κ-per-cell path of the fire step.
+    let shifted = firefront_sim::FireConfig {
+        wind_change: 0.05,
+        ignitions: 2,
+        breaks: 3,
+        kappa_variation: 0.5,
+        ..cfg.fire.clone()
+    };
+    g.bench_function("episode_timeline_76_steps_shifted", |b| {
+        b.iter(|| black_box(FireTimeline::simulate(&shifted, black_box(3), FireTimeline::steps_for(&cfg)).steps()))
     });
     g.finish();
 }

@@ -39,6 +39,45 @@ pub struct FireConfig {
     pub wind_speed: Option<f64>,
     /// Fixes the wind direction (`north`, `east`, `south`, `west`) instead of drawing it.
     pub wind_direction: Option<Cardinal>,
+    /// Probability in [0, 1] per fire step that the wind is drawn again after the step, as at
+    /// the start (speed uniform in `[0, wind_max]`, one of four directions; `wind_speed` and
+    /// `wind_direction`, when set, still fix theirs); the next step spreads under the new wind
+    /// (SPEC §10). 0 (the default): the paper's constant wind.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wind_change: f64,
+    /// Number of initial fire blocks of side `initial_fire_size`, 1 to 16: the first at the
+    /// centre, the others uniform among the positions inside the grid at Chebyshev distance
+    /// ≥ 2 · `initial_fire_size` from every other block (a block's side apart; SPEC §10).
+    #[serde(skip_serializing_if = "is_one")]
+    pub ignitions: usize,
+    /// Number of fire breaks, 0 to 32: straight lines of cells without fuel across the grid,
+    /// each through a uniform point at a uniform angle; they spare the initial fire blocks, and
+    /// the fire can jump them (`d_max`; SPEC §10).
+    #[serde(skip_serializing_if = "is_zero_usize")]
+    pub breaks: usize,
+    /// Width of a fire break in cells, ≥ 1: the cells whose centre lies less than half of it
+    /// from the break's line.
+    #[serde(skip_serializing_if = "is_one")]
+    pub break_width: usize,
+    /// Variation `v` of κ over the forest, in [0, 3]: κ of a cell is `κ · exp(v · z)`, `z` a
+    /// smooth random field of mean 0 and variance 1 over the grid (correlation length 10
+    /// cells), drawn per episode; a burning cell ignites a candidate with the candidate's κ
+    /// (SPEC §10). 0 (the default): the paper's uniform κ.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub kappa_variation: f64,
+}
+
+// Defaults of the SPEC §10 keys are not written, so configs without them round-trip unchanged.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_zero_usize(v: &usize) -> bool {
+    *v == 0
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 impl Default for FireConfig {
@@ -54,6 +93,11 @@ impl Default for FireConfig {
             d_max: 2.5,
             wind_speed: None,
             wind_direction: None,
+            wind_change: 0.0,
+            ignitions: 1,
+            breaks: 0,
+            break_width: 1,
+            kappa_variation: 0.0,
         }
     }
 }
@@ -323,6 +367,31 @@ impl EnvConfig {
             f.d_max.is_finite() && f.d_max > 1.0 && f.d_max <= 16.0,
             "fire.d_max",
             format!("must be in (1, 16], got {}", f.d_max),
+        )?;
+        check(
+            (0.0..=1.0).contains(&f.wind_change),
+            "fire.wind_change",
+            format!("must be a probability in [0, 1], got {}", f.wind_change),
+        )?;
+        check((1..=16).contains(&f.ignitions), "fire.ignitions", format!("must be in 1..=16, got {}", f.ignitions))?;
+        check(
+            crate::layout::blocks_fit(f.ignitions, f.initial_fire_size, f.height, f.width),
+            "fire.ignitions",
+            format!(
+                "{0} blocks of {1} × {1} cells do not surely fit a block apart in a {2} × {3} grid; lower fire.ignitions or fire.initial_fire_size",
+                f.ignitions, f.initial_fire_size, f.height, f.width
+            ),
+        )?;
+        check(f.breaks <= 32, "fire.breaks", format!("at most 32 fire breaks, got {}", f.breaks))?;
+        check(
+            f.break_width >= 1 && f.break_width <= f.height.max(f.width),
+            "fire.break_width",
+            format!("must be in 1..={} cells (the grid's larger side), got {}", f.height.max(f.width), f.break_width),
+        )?;
+        check(
+            f.kappa_variation.is_finite() && (0.0..=3.0).contains(&f.kappa_variation),
+            "fire.kappa_variation",
+            format!("must be in [0, 3], got {}", f.kappa_variation),
         )?;
 
         let u = &self.uav;

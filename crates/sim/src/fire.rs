@@ -7,9 +7,16 @@
 //! `P = 1 − Π (1 − clamp(κ/‖d‖² + κ (w·d)/‖d‖², 0, 1))` over its burning neighbours at
 //! `0 < ‖d‖ < d_max`, `d` pointing from the burning cell to the candidate (fire spreads downwind).
 //!
-//! The per-neighbour factor depends only on the offset `d` and the episode's constant wind, so it
-//! is computed once per episode ([`Fire::kernel`]); a step costs one pass over the burning cells
-//! times 20 offsets plus one pass over the cells near the fire.
+//! The per-neighbour factor depends only on the offset `d` and the wind, so it is computed once
+//! per wind ([`Fire::kernel`], rebuilt by [`Fire::set_wind`] when the wind changes, SPEC §10);
+//! a step costs one pass over the burning cells times 20 offsets plus one pass over the cells
+//! near the fire.
+//!
+//! The layout of SPEC §10 ([`crate::layout`]) adds initial blocks, fire breaks (fuel 0) and a κ
+//! per cell. With a κ per cell the factor of a burning neighbour uses the **candidate's** κ (the
+//! cell that is to catch fire: how readily its fuel ignites), `1 − clamp(κ_c/‖d‖² +
+//! κ_c (w·d)/‖d‖², 0, 1)`; that path ([`Fire::step`] with a κ field) computes the factors per
+//! candidate and leaves the uniform-κ path's code as it was.
 //!
 //! Random numbers are drawn in a fixed order (fuel row-major, wind speed, wind direction, then
 //! per step one uniform per candidate cell with `P > 0`, row-major), so a seed fixes the fire.
@@ -18,6 +25,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::config::FireConfig;
+use crate::layout::Layout;
 
 /// One of the four cardinal wind directions: where the wind blows *to*.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -48,7 +56,7 @@ impl Cardinal {
     }
 }
 
-/// The wind of one episode.
+/// The wind of an episode (of a stretch of it, when the wind changes: SPEC §10).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Wind {
     /// Speed, uniform in `[0, w_max]`.
@@ -129,35 +137,52 @@ pub struct Fire {
     /// Cells that went out in the last step.
     extinguished: Vec<u32>,
     steps: usize,
+    /// κ and d_max, to rebuild the kernel when the wind changes.
+    kappa: f64,
+    d_max: f64,
+    /// κ per cell, row-major; empty where κ is uniform (the paper), which takes the fast path.
+    kappa_field: Vec<f64>,
+    /// With a κ field: `(‖d‖², w·d)` of the burning cell at each slot of `window`;
+    /// `(∞, 0)` where the kernel has no entry, which makes the factor exactly 1.
+    geometry: Vec<(f64, f64)>,
 }
 
 impl Fire {
-    /// A new fire: fuel and wind drawn from `rng`, the centred initial block burning.
+    /// A new fire in the paper's layout: fuel and wind drawn from `rng`, the centred initial
+    /// block burning. The keys of SPEC §10 are not read here: [`crate::timeline::FireTimeline::simulate`]
+    /// applies them (by hand: [`Fire::with_layout`] with [`Layout::draw`], and [`Fire::set_wind`]).
     /// The config must have passed [`crate::EnvConfig::validate`].
     pub fn new(cfg: &FireConfig, rng: &mut impl rand::Rng) -> Self {
+        Self::with_layout(cfg, &Layout::paper(cfg), rng)
+    }
+
+    /// A new fire in `layout`: fuel and wind drawn from `rng` (the same draws whatever the
+    /// layout), the fuel of the break cells set to 0, the layout's blocks burning.
+    pub fn with_layout(cfg: &FireConfig, layout: &Layout, rng: &mut impl rand::Rng) -> Self {
         let (h, w) = (cfg.height, cfg.width);
-        let fuel = draw_fuel(h * w, cfg.fuel_min, cfg.fuel_max, rng);
+        let mut fuel = draw_fuel(h * w, cfg.fuel_min, cfg.fuel_max, rng);
         let speed = rng.random::<f64>() * cfg.wind_max;
         let direction = Cardinal::ALL[rng.random_range(0..4usize)];
         let wind = Wind { speed: cfg.wind_speed.unwrap_or(speed), direction: cfg.wind_direction.unwrap_or(direction) };
+        if let Some(breaks) = &layout.breaks {
+            for (f, _) in fuel.iter_mut().zip(breaks).filter(|(_, b)| **b) {
+                *f = 0;
+            }
+        }
         let mut burning = vec![0u8; h * w];
         let s = cfg.initial_fire_size;
-        let (i0, j0) = (h / 2 - s / 2, w / 2 - s / 2);
-        for i in i0..i0 + s {
-            for j in j0..j0 + s {
-                burning[i * w + j] = 1;
+        for &(i0, j0) in &layout.blocks {
+            for i in i0..i0 + s {
+                burning[i * w + j0..i * w + j0 + s].fill(1);
             }
         }
         let kernel = kernel(cfg.kappa, cfg.d_max, wind.vector());
+        // The offsets do not depend on the wind, so neither does the reach.
         let reach = kernel.iter().map(|e| e.di.unsigned_abs().max(e.dj.unsigned_abs())).max().unwrap_or(0) as usize;
-        let side = 2 * reach + 1;
-        let mut window = vec![1.0; side * side];
-        for e in &kernel {
-            // The burning cell sits at −d from the candidate.
-            let (a, b) = ((reach as i32 - e.di) as usize, (reach as i32 - e.dj) as usize);
-            window[a * side + b] = e.survive;
-        }
+        let window = window(&kernel, reach, |e| e.survive, 1.0);
         let words = (w + 2 * reach).div_ceil(64) + 1;
+        let kappa_field = layout.kappa.clone().unwrap_or_default();
+        let geometry = if kappa_field.is_empty() { Vec::new() } else { geometry(&kernel, reach, wind) };
         let mut fire = Self {
             height: h,
             width: w,
@@ -176,6 +201,10 @@ impl Fire {
             ignited: Vec::new(),
             extinguished: Vec::new(),
             steps: 0,
+            kappa: cfg.kappa,
+            d_max: cfg.d_max,
+            kappa_field,
+            geometry,
         };
         for c in 0..h * w {
             if fire.burning[c] != 0 {
@@ -207,9 +236,28 @@ impl Fire {
         self.width
     }
 
-    /// The episode's wind.
+    /// The wind now.
     pub fn wind(&self) -> Wind {
         self.wind
+    }
+
+    /// Changes the wind from the next step on (SPEC §10, `fire.wind_change`): the kernel and its
+    /// window are rebuilt.
+    pub fn set_wind(&mut self, wind: Wind) {
+        if wind == self.wind {
+            return;
+        }
+        self.wind = wind;
+        self.kernel = kernel(self.kappa, self.d_max, wind.vector());
+        self.window = window(&self.kernel, self.reach, |e| e.survive, 1.0);
+        if !self.kappa_field.is_empty() {
+            self.geometry = geometry(&self.kernel, self.reach, wind);
+        }
+    }
+
+    /// κ per cell, row-major, if it varies (SPEC §10, `fire.kappa_variation`).
+    pub fn kappa_field(&self) -> Option<&[f64]> {
+        (!self.kappa_field.is_empty()).then_some(&self.kappa_field[..])
     }
 
     /// Remaining fuel per cell, row-major.
@@ -237,7 +285,8 @@ impl Fire {
         self.steps
     }
 
-    /// The neighbour offsets and their non-ignition factors for this episode's wind.
+    /// The neighbour offsets and their non-ignition factors for the current wind (for κ itself:
+    /// with a κ field, a candidate's factors use its own κ).
     pub fn kernel(&self) -> &[KernelEntry] {
         &self.kernel
     }
@@ -281,6 +330,29 @@ impl Fire {
         survive
     }
 
+    /// [`Fire::survive_at`] with a κ per cell: the factors use the candidate's κ, computed as
+    /// [`kernel`] computes them, so a field equal to κ everywhere gives the same products.
+    #[inline]
+    fn survive_at_field(&self, i: usize, j: usize, k0: usize, k1: usize) -> f64 {
+        let (r, words) = (self.reach, self.words);
+        let side = 2 * r + 1;
+        let span = (1u64 << side) - 1;
+        let kc = self.kappa_field[i * self.width + j];
+        let (jw, js) = (j / 64, j % 64);
+        let mut survive = 1.0;
+        for k in k0..=k1 {
+            let base = k * words + jw;
+            let mut win = ((((self.mask[base] as u128) | ((self.mask[base + 1] as u128) << 64)) >> js) as u64) & span;
+            // Set bits in increasing order: the row's neighbours left to right, as eq. (1) orders them.
+            while win != 0 {
+                let (d2, dot) = self.geometry[(k + r - i) * side + win.trailing_zeros() as usize];
+                survive *= 1.0 - (kc / d2 + kc * dot / d2).clamp(0.0, 1.0);
+                win &= win - 1;
+            }
+        }
+        survive
+    }
+
     /// One synchronous fire step (Algorithm 1). Returns the cells that ignited and the cells
     /// that went out, each in row-major order.
     ///
@@ -288,7 +360,6 @@ impl Fire {
     /// ignite; they are found with row bit masks, and each multiplies the factors of its burning
     /// neighbours in row-major order of those neighbours.
     pub fn step(&mut self, rng: &mut impl rand::Rng) -> (&[u32], &[u32]) {
-        let (h, w, r, words) = (self.height, self.width, self.reach, self.words);
         self.steps += 1;
         self.ignited.clear();
         self.extinguished.clear();
@@ -296,8 +367,28 @@ impl Fire {
             return (&self.ignited, &self.extinguished);
         };
         // Rows that hold burning cells (the list is row-major).
-        let (imin, imax) = (first as usize / w, last as usize / w);
-        // 1. Ignition draws from the previous state, candidates in row-major order.
+        let (imin, imax) = (first as usize / self.width, last as usize / self.width);
+        // 1. Ignition draws; one monomorphised copy per κ path, so the uniform one is as it was.
+        if self.kappa_field.is_empty() {
+            self.draw_ignitions(rng, imin, imax, Self::survive_at);
+        } else {
+            self.draw_ignitions(rng, imin, imax, Self::survive_at_field);
+        }
+        self.burn_and_ignite();
+        (&self.ignited, &self.extinguished)
+    }
+
+    /// Ignition draws from the previous state into `ignited`, candidates in row-major order;
+    /// `survive_at` gives a candidate's product of non-ignition factors.
+    #[inline(always)]
+    fn draw_ignitions(
+        &mut self,
+        rng: &mut impl rand::Rng,
+        imin: usize,
+        imax: usize,
+        survive_at: impl Fn(&Self, usize, usize, usize, usize) -> f64,
+    ) {
+        let (h, w, r, words) = (self.height, self.width, self.reach, self.words);
         for i in imin.saturating_sub(r)..=(imax + r).min(h - 1) {
             let (k0, k1) = (i.saturating_sub(r).max(imin), (i + r).min(imax));
             self.rows_or.fill(0);
@@ -313,13 +404,18 @@ impl Fire {
                     // Column of the candidate; its window of columns j − r ..= j + r is bits j ..= j + 2r.
                     let j = wi * 64 + bits.trailing_zeros() as usize - r;
                     bits &= bits - 1;
-                    let survive = self.survive_at(i, j, k0, k1);
+                    let survive = survive_at(self, i, j, k0, k1);
                     if survive < 1.0 && rng.random::<f64>() < 1.0 - survive {
                         self.ignited.push((i * w + j) as u32);
                     }
                 }
             }
         }
+    }
+
+    /// Burning cells consume fuel or go out, then the ignitions take effect.
+    #[inline(always)]
+    fn burn_and_ignite(&mut self) {
         // 2. Burning cells consume fuel or go out; a cell that went out has no fuel, so it is
         //    never a candidate again.
         let mut still = Vec::with_capacity(self.burning_list.len());
@@ -357,8 +453,31 @@ impl Fire {
         }
         self.burning_list.extend(a);
         self.burning_list.extend(b);
-        (&self.ignited, &self.extinguished)
     }
+}
+
+/// The `(2 reach + 1)²` window of a kernel: at `a · (2 reach + 1) + b`, `value` of the entry
+/// whose burning cell sits at `(a − reach, b − reach)` from the candidate (at `−d`), `empty`
+/// where the kernel has none.
+fn window<T: Copy>(kernel: &[KernelEntry], reach: usize, value: impl Fn(&KernelEntry) -> T, empty: T) -> Vec<T> {
+    let side = 2 * reach + 1;
+    let mut window = vec![empty; side * side];
+    for e in kernel {
+        let (a, b) = ((reach as i32 - e.di) as usize, (reach as i32 - e.dj) as usize);
+        window[a * side + b] = value(e);
+    }
+    window
+}
+
+/// The window of `(‖d‖², w·d)` for a κ per cell, `(∞, 0)` where the kernel has no entry.
+fn geometry(kernel: &[KernelEntry], reach: usize, wind: Wind) -> Vec<(f64, f64)> {
+    let (wi, wj) = wind.vector();
+    window(
+        kernel,
+        reach,
+        |e| ((e.di * e.di + e.dj * e.dj) as f64, wi * e.di as f64 + wj * e.dj as f64),
+        (f64::INFINITY, 0.0),
+    )
 }
 
 /// `cells` fuel values uniform in `lo..=hi`, row-major: each byte of a 64-bit draw gives one

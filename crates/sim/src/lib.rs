@@ -8,6 +8,7 @@
 //! |---|---|---|
 //! | [`fire`] | §III-A, Alg. 1, eqs. 1–2 | stochastic grid fire with wind |
 //! | [`timeline`] | | a whole episode's fire, simulated at reset, replayed as events |
+//! | [`layout`] | | the fire's layout of SPEC §10: ignition blocks, fire breaks, κ field |
 //! | [`uav`] | §III-B, eq. 3 | multi-copter and fixed-wing motion |
 //! | [`sensing`] | §III-C | which cells a UAV measures |
 //! | [`belief`] | §III-C, §V-A | shared belief map and coverage age |
@@ -40,6 +41,7 @@ pub mod error;
 pub mod evaluation;
 pub mod fire;
 pub mod font;
+pub mod layout;
 pub mod observation;
 pub mod picture;
 pub mod policy;

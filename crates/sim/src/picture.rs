@@ -10,6 +10,10 @@
 //! the team, the policy (when known), the seed, the step, the last step's fire miss M_t and the
 //! score so far; the legend under the panels names the colours (text in the built-in bitmap
 //! font of [`crate::font`]). North is up. Pictures are deterministic.
+//!
+//! The fire's layout of SPEC §10: fire breaks are drawn sand-coloured on the truth panel
+//! ([`draw_breaks`], in the episode's picture too); the κ field can fill a panel of its own
+//! ([`draw_kappa`], for the fire-only picture).
 
 use std::collections::VecDeque;
 
@@ -34,6 +38,8 @@ pub const TRAIL_COLOUR: u8 = 30;
 pub const BAR: u8 = 31;
 /// A working link under restricted communication (SPEC §8).
 pub const LINK: u8 = 32;
+/// A fire-break cell (SPEC §10).
+pub const BREAK: u8 = 33;
 
 /// The 256-entry-or-fewer RGB palette of the indexed pixels.
 pub fn palette() -> Vec<u8> {
@@ -46,7 +52,7 @@ pub fn palette() -> Vec<u8> {
         p.extend([(20 + k * 8) as u8, (170 - k * 12) as u8, (40 + k * 3) as u8]);
     }
     p.extend([220, 30, 20, 0, 0, 0, 255, 255, 255, 250, 220, 40, 255, 140, 0, 60, 60, 70, 120, 200, 255, 28, 28, 34]);
-    p.extend([230, 60, 230]);
+    p.extend([230, 60, 230, 205, 175, 110]);
     p
 }
 
@@ -240,6 +246,36 @@ pub fn draw_truth(c: &mut Canvas, cfg: &EnvConfig, states: &[u8], fuel: &[u8]) {
     }
 }
 
+/// The fire-break cells (`breaks`, row-major, e.g. [`crate::timeline::FireTimeline::breaks`])
+/// in [`BREAK`] on the truth panel (0), over [`draw_truth`]'s colours. A break cell has no fuel,
+/// so it never burns: nothing of the fire is hidden.
+pub fn draw_breaks(c: &mut Canvas, breaks: &[bool]) {
+    let w = c.cells_w;
+    for (k, _) in breaks.iter().enumerate().filter(|(_, b)| **b) {
+        c.cell(0, k / w, k % w, BREAK);
+    }
+}
+
+/// The κ field (`field`, row-major, e.g. [`crate::timeline::FireTimeline::kappa_field`]) on
+/// `panel` in 16 greys, black at `κ_cell / κ ≤ e^−2.5` (low κ, slow fire) to white at `≥ e^2.5`,
+/// linear in `log(κ_cell / κ)`; `kappa` is the config's κ.
+pub fn draw_kappa(c: &mut Canvas, panel: usize, field: &[f64], kappa: f64) {
+    let w = c.cells_w;
+    for (k, &kc) in field.iter().enumerate() {
+        let x = ((kc / kappa).ln() + 2.5) / 5.0;
+        let grey = if x.is_finite() { (x.clamp(0.0, 1.0) * 15.0).round() as u8 } else { 0 };
+        c.cell(panel, k / w, k % w, GREYS + grey);
+    }
+}
+
+/// The legend entries the fire's layout adds: the fire breaks when there are any.
+pub fn layout_legend(cfg: &EnvConfig) -> Vec<(u8, &'static str)> {
+    if cfg.fire.breaks > 0 { vec![(BREAK, "fire break")] } else { Vec::new() }
+}
+
+/// The caption of the κ panel of [`draw_kappa`].
+pub const KAPPA_CAPTION: &str = "kappa: dark = low, light = high";
+
 /// Every UAV on both panels: trail, sensor range, position and heading tick.
 pub fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecDeque<(f64, f64)>]) {
     let r = cfg.sensor.d_sight;
@@ -386,7 +422,9 @@ impl Canvas {
     /// `scale` pixels per cell, laid out for the episode's longest title.
     pub fn for_episode(cfg: &EnvConfig, seed: u64, policy: Option<&str>, scale: usize) -> Self {
         let sample = episode_title(cfg, seed, policy, cfg.episode.length, Some(0.0), 0.0, 0.0);
-        Self::new(cfg.fire.height, cfg.fire.width, 2, scale, &sample, &legend(false, !cfg.comm.is_full()))
+        let mut legend = legend(false, !cfg.comm.is_full());
+        legend.extend(layout_legend(cfg));
+        Self::new(cfg.fire.height, cfg.fire.width, 2, scale, &sample, &legend)
     }
 
     /// Draws the picture of `env`'s current state: `title` ([`episode_title`]), the truth and
@@ -396,6 +434,9 @@ impl Canvas {
         let cfg = env.config();
         self.decorate(title, &["truth", &view.caption(env.is_restricted())]);
         draw_truth(self, cfg, env.cell_states(), env.timeline().initial_fuel());
+        if let Some(breaks) = env.timeline().breaks() {
+            draw_breaks(self, breaks);
+        }
         draw_belief(self, env, view);
         draw_links(self, env);
         draw_uavs(self, cfg, env.poses(), trails.as_slice());

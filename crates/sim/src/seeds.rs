@@ -7,7 +7,7 @@
 
 use std::ops::Range;
 
-/// Stream of the fire: fuel, wind, ignitions.
+/// Stream of the fire: fuel, the initial wind, the ignitions of every step.
 pub const FIRE_STREAM: u64 = 0;
 /// Stream of the UAV start poses.
 pub const START_STREAM: u64 = 1;
@@ -18,6 +18,16 @@ pub const EXPLORATION_STREAM: u64 = 3;
 /// Stream of the communication links (SPEC §8): one draw per pair of UAVs at reset and after
 /// every step, whatever the poses, so the links never shift the other streams.
 pub const COMM_STREAM: u64 = 4;
+// Streams 5–8 and 13–14 are reserved for the other sources of SPEC §10.
+/// Stream of the wind changes (SPEC §10, `fire.wind_change`): three draws after every fire step
+/// (change or not, speed, direction), only when the key is above 0.
+pub const WIND_CHANGE_STREAM: u64 = 9;
+/// Stream of the positions of the initial fire blocks after the first (SPEC §10, `fire.ignitions`).
+pub const IGNITION_STREAM: u64 = 10;
+/// Stream of the fire breaks (SPEC §10, `fire.breaks`): a point and an angle per break.
+pub const BREAK_STREAM: u64 = 11;
+/// Stream of the κ field (SPEC §10, `fire.kappa_variation`): its white noise.
+pub const KAPPA_STREAM: u64 = 12;
 
 /// Episode seeds used for training.
 pub const TRAIN_SEEDS: Range<u64> = 0..1_000_000_000;

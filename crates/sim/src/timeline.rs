@@ -7,9 +7,15 @@
 //! fire miss (eq. 4, `Σ_t burning_t` over the episode) is known from the first step, so `M_t` is
 //! exact at every step rather than only at the end. The same seed gives the same fire whatever
 //! the policy, the number of UAVs or the thread count (common random numbers across methods).
+//!
+//! The fire shifts of SPEC §10 are applied here: the layout ([`Layout::draw`]: ignition blocks,
+//! fire breaks, κ field) before the first step, and the wind changes (`fire.wind_change`) after
+//! each step, each from its own stream, so the fire is still a function of the seed and the
+//! config alone.
 
 use crate::config::{EnvConfig, FireConfig};
-use crate::fire::{Fire, Wind};
+use crate::fire::{Cardinal, Fire, Wind};
+use crate::layout::Layout;
 use crate::seeds;
 
 /// Burning state of a cell, as the environment and the renderer see it.
@@ -29,7 +35,14 @@ pub enum CellState {
 pub struct FireTimeline {
     height: usize,
     width: usize,
-    wind: Wind,
+    /// `winds[k]`: the wind after `k` fire steps, which drives step `k + 1`.
+    winds: Vec<Wind>,
+    /// Fire-break cells, row-major (SPEC §10); `None` without breaks.
+    breaks: Option<Vec<bool>>,
+    /// κ per cell, row-major (SPEC §10); `None` where κ is uniform.
+    kappa_field: Option<Vec<f64>>,
+    /// Top-left corners of the initial fire blocks, the centred one first.
+    blocks: Vec<(usize, usize)>,
     initial_fuel: Vec<u8>,
     initial_burning: Vec<u32>,
     /// `ignitions[k]`: cells that start burning at fire step `k + 1`.
@@ -41,10 +54,16 @@ pub struct FireTimeline {
 }
 
 impl FireTimeline {
-    /// Simulates `steps` fire steps of the episode with this seed.
+    /// Simulates `steps` fire steps of the episode with this seed, in the layout of
+    /// [`Layout::draw`] and with the wind changes of `fire.wind_change`.
     pub fn simulate(cfg: &FireConfig, seed: u64, steps: usize) -> Self {
+        let layout = Layout::draw(cfg, seed);
         let mut rng = seeds::stream(seed, seeds::FIRE_STREAM);
-        let mut fire = Fire::new(cfg, &mut rng);
+        let mut fire = Fire::with_layout(cfg, &layout, &mut rng);
+        // Nothing drawn without wind changes: the default's cost is unchanged.
+        let mut gusts = (cfg.wind_change > 0.0).then(|| seeds::stream(seed, seeds::WIND_CHANGE_STREAM));
+        let mut winds = Vec::with_capacity(steps + 1);
+        winds.push(fire.wind());
         let initial_fuel = fire.fuel().to_vec();
         let initial_burning = fire.burning_cells().to_vec();
         let mut burning_counts = Vec::with_capacity(steps + 1);
@@ -55,11 +74,18 @@ impl FireTimeline {
             ignitions.push(ign.to_vec());
             extinctions.push(ext.to_vec());
             burning_counts.push(fire.burning_count() as u32);
+            if let Some(g) = &mut gusts {
+                fire.set_wind(next_wind(cfg, fire.wind(), g));
+            }
+            winds.push(fire.wind());
         }
         Self {
             height: cfg.height,
             width: cfg.width,
-            wind: fire.wind(),
+            winds,
+            breaks: layout.breaks,
+            kappa_field: layout.kappa,
+            blocks: layout.blocks,
             initial_fuel,
             initial_burning,
             ignitions,
@@ -85,9 +111,33 @@ impl FireTimeline {
         self.width
     }
 
-    /// The episode's wind.
+    /// The wind at the start (before the first fire step); constant for the episode unless
+    /// `fire.wind_change` > 0.
     pub fn wind(&self) -> Wind {
-        self.wind
+        self.winds[0]
+    }
+
+    /// The wind after `fire_step` fire steps (`fire_step ≤ steps()`): the wind blowing while the
+    /// fire is in that state, which drives fire step `fire_step + 1`. During UAV step `t` (from
+    /// 0) the environment's fire is at fire step `pre_burn_steps + t / fire_update_every`.
+    pub fn wind_at(&self, fire_step: usize) -> Wind {
+        self.winds[fire_step]
+    }
+
+    /// Fire-break cells (fuel 0), row-major, or `None` without breaks (SPEC §10).
+    pub fn breaks(&self) -> Option<&[bool]> {
+        self.breaks.as_deref()
+    }
+
+    /// κ per cell, row-major, or `None` where κ is uniform (SPEC §10, `fire.kappa_variation`).
+    pub fn kappa_field(&self) -> Option<&[f64]> {
+        self.kappa_field.as_deref()
+    }
+
+    /// Top-left corners `(i, j)` of the initial fire blocks (side `initial_fire_size`), the
+    /// centred one first.
+    pub fn initial_blocks(&self) -> &[(usize, usize)] {
+        &self.blocks
     }
 
     /// Initial fuel per cell, row-major.
@@ -130,5 +180,21 @@ impl FireTimeline {
         for &c in ext {
             state[c as usize] = CellState::BurntOut as u8;
         }
+    }
+}
+
+/// The wind after a fire step: three draws from the wind-change stream whatever happens (a
+/// uniform against `fire.wind_change`, then a speed and a direction as at the start), so the
+/// winds proposed do not depend on the probability; the fixed `wind_speed` / `wind_direction`
+/// still fix theirs.
+fn next_wind(cfg: &FireConfig, now: Wind, rng: &mut impl rand::Rng) -> Wind {
+    use rand::RngExt;
+    let change = rng.random::<f64>() < cfg.wind_change;
+    let speed = rng.random::<f64>() * cfg.wind_max;
+    let direction = Cardinal::ALL[rng.random_range(0..4usize)];
+    if change {
+        Wind { speed: cfg.wind_speed.unwrap_or(speed), direction: cfg.wind_direction.unwrap_or(direction) }
+    } else {
+        now
     }
 }

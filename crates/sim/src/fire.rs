@@ -142,9 +142,9 @@ pub struct Fire {
     d_max: f64,
     /// κ per cell, row-major; empty where κ is uniform (the paper), which takes the fast path.
     kappa_field: Vec<f64>,
-    /// With a κ field: `(‖d‖², w·d)` of the burning cell at each slot of `window`;
-    /// `(∞, 0)` where the kernel has no entry, which makes the factor exactly 1.
-    geometry: Vec<(f64, f64)>,
+    /// With a κ field: the ignition probability per unit of κ, `(1 + w·d)/‖d‖²`, of the burning
+    /// cell at each slot of `window`; 0 where the kernel has no entry (a factor of exactly 1).
+    per_kappa: Vec<f64>,
 }
 
 impl Fire {
@@ -182,7 +182,7 @@ impl Fire {
         let window = window(&kernel, reach, |e| e.survive, 1.0);
         let words = (w + 2 * reach).div_ceil(64) + 1;
         let kappa_field = layout.kappa.clone().unwrap_or_default();
-        let geometry = if kappa_field.is_empty() { Vec::new() } else { geometry(&kernel, reach, wind) };
+        let per_kappa = if kappa_field.is_empty() { Vec::new() } else { per_kappa(&kernel, reach, wind) };
         let mut fire = Self {
             height: h,
             width: w,
@@ -204,7 +204,7 @@ impl Fire {
             kappa: cfg.kappa,
             d_max: cfg.d_max,
             kappa_field,
-            geometry,
+            per_kappa,
         };
         for c in 0..h * w {
             if fire.burning[c] != 0 {
@@ -251,7 +251,7 @@ impl Fire {
         self.kernel = kernel(self.kappa, self.d_max, wind.vector());
         self.window = window(&self.kernel, self.reach, |e| e.survive, 1.0);
         if !self.kappa_field.is_empty() {
-            self.geometry = geometry(&self.kernel, self.reach, wind);
+            self.per_kappa = per_kappa(&self.kernel, self.reach, wind);
         }
     }
 
@@ -330,8 +330,9 @@ impl Fire {
         survive
     }
 
-    /// [`Fire::survive_at`] with a κ per cell: the factors use the candidate's κ, computed as
-    /// [`kernel`] computes them, so a field equal to κ everywhere gives the same products.
+    /// [`Fire::survive_at`] with a κ per cell: the factors `1 − clamp(κ_c (1 + w·d)/‖d‖², 0, 1)`
+    /// use the candidate's κ_c, one multiplication each (the uniform path's
+    /// `κ/‖d‖² + κ (w·d)/‖d‖²` is the same number up to rounding).
     #[inline]
     fn survive_at_field(&self, i: usize, j: usize, k0: usize, k1: usize) -> f64 {
         let (r, words) = (self.reach, self.words);
@@ -345,8 +346,8 @@ impl Fire {
             let mut win = ((((self.mask[base] as u128) | ((self.mask[base + 1] as u128) << 64)) >> js) as u64) & span;
             // Set bits in increasing order: the row's neighbours left to right, as eq. (1) orders them.
             while win != 0 {
-                let (d2, dot) = self.geometry[(k + r - i) * side + win.trailing_zeros() as usize];
-                survive *= 1.0 - (kc / d2 + kc * dot / d2).clamp(0.0, 1.0);
+                let g = self.per_kappa[(k + r - i) * side + win.trailing_zeros() as usize];
+                survive *= 1.0 - (kc * g).clamp(0.0, 1.0);
                 win &= win - 1;
             }
         }
@@ -469,15 +470,12 @@ fn window<T: Copy>(kernel: &[KernelEntry], reach: usize, value: impl Fn(&KernelE
     window
 }
 
-/// The window of `(‖d‖², w·d)` for a κ per cell, `(∞, 0)` where the kernel has no entry.
-fn geometry(kernel: &[KernelEntry], reach: usize, wind: Wind) -> Vec<(f64, f64)> {
+/// The window of `(1 + w·d)/‖d‖²` (ignition probability per unit of κ) for a κ per cell, 0
+/// where the kernel has no entry.
+fn per_kappa(kernel: &[KernelEntry], reach: usize, wind: Wind) -> Vec<f64> {
     let (wi, wj) = wind.vector();
-    window(
-        kernel,
-        reach,
-        |e| ((e.di * e.di + e.dj * e.dj) as f64, wi * e.di as f64 + wj * e.dj as f64),
-        (f64::INFINITY, 0.0),
-    )
+    let g = |e: &KernelEntry| (1.0 + wi * e.di as f64 + wj * e.dj as f64) / (e.di * e.di + e.dj * e.dj) as f64;
+    window(kernel, reach, g, 0.0)
 }
 
 /// `cells` fuel values uniform in `lo..=hi`, row-major: each byte of a 64-bit draw gives one

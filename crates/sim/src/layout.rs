@@ -20,7 +20,7 @@
 //!   an axis. A break runs across the whole grid. It spares the cells of the initial fire
 //!   blocks: they keep their fuel and burn, so the initial fire is the same with or without
 //!   breaks. A break cell has fuel 0: it never burns, but the fire can jump it (`d_max`).
-//! - **κ field** (`KAPPA_STREAM`): white Gaussian noise (Box–Muller) on the grid padded by
+//! - **κ field** (`KAPPA_STREAM`): white Gaussian noise (polar method) on the grid padded by
 //!   `3σ` cells on every side, smoothed by a separable Gaussian filter of standard deviation
 //!   `σ = KAPPA_CORRELATION / 2` (the field's correlation is then `exp(−r² / L²)`, `1/e` at
 //!   `L = KAPPA_CORRELATION` cells), cut back to the grid and standardised empirically to mean 0
@@ -157,23 +157,27 @@ pub fn smooth_field(h: usize, w: usize, sigma: f64, rng: &mut impl rand::Rng) ->
     let (ph, pw) = (h + 2 * pad, w + 2 * pad);
     let mut noise = Vec::with_capacity(ph * pw + 1);
     while noise.len() < ph * pw {
-        // Box–Muller: two uniforms, two independent standard normals; 1 − u is in (0, 1].
-        let (u, v) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
-        let r = (-2.0 * u.ln()).sqrt();
-        let a = std::f64::consts::TAU * v;
-        noise.extend([r * a.cos(), r * a.sin()]);
+        // Marsaglia's polar method: a point uniform in the unit disc gives two independent
+        // standard normals.
+        let (u, v) = (2.0 * rng.random::<f64>() - 1.0, 2.0 * rng.random::<f64>() - 1.0);
+        let s = u * u + v * v;
+        if s > 0.0 && s < 1.0 {
+            let m = (-2.0 * s.ln() / s).sqrt();
+            noise.extend([u * m, v * m]);
+        }
     }
-    // Rows first (ph × w), then columns (h × w).
+    // Rows first (ph × w), then columns (h × w); each pass adds one tap's shifted row at a time
+    // (a loop the compiler vectorises).
     let mut rows = vec![0.0; ph * w];
-    for i in 0..ph {
-        for j in 0..w {
-            rows[i * w + j] = taps.iter().enumerate().map(|(k, t)| t * noise[i * pw + j + k]).sum();
+    for (out, src) in rows.chunks_exact_mut(w).zip(noise.chunks_exact(pw)) {
+        for (k, &t) in taps.iter().enumerate() {
+            out.iter_mut().zip(&src[k..k + w]).for_each(|(o, &x)| *o += t * x);
         }
     }
     let mut field = vec![0.0; h * w];
-    for i in 0..h {
-        for j in 0..w {
-            field[i * w + j] = taps.iter().enumerate().map(|(k, t)| t * rows[(i + k) * w + j]).sum();
+    for (i, out) in field.chunks_exact_mut(w).enumerate() {
+        for (k, &t) in taps.iter().enumerate() {
+            out.iter_mut().zip(&rows[(i + k) * w..(i + k + 1) * w]).for_each(|(o, &x)| *o += t * x);
         }
     }
     let n = field.len() as f64;

@@ -120,6 +120,8 @@ fn run(mut fire: Fire, seed: u64, steps: usize, turn_at: usize, turn: Wind) -> V
         .collect()
 }
 
+/// The field path's factors equal the uniform path's up to rounding, so the two take the same
+/// ignitions unless a draw falls within a few ulps of a probability: on these seeds, never.
 #[test]
 fn a_field_equal_to_kappa_everywhere_burns_as_the_uniform_path() {
     // d_max 2.5 (one pattern per candidate on the uniform path) and 5 (its row loop).

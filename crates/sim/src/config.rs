@@ -378,7 +378,8 @@ impl EnvConfig {
             crate::layout::blocks_fit(f.ignitions, f.initial_fire_size, f.height, f.width),
             "fire.ignitions",
             format!(
-                "{0} blocks of {1} × {1} cells do not surely fit a block apart in a {2} × {3} grid; lower fire.ignitions or fire.initial_fire_size",
+                "{0} blocks of {1} × {1} cells do not surely fit a block apart in a {2} × {3} grid; \
+                 lower fire.ignitions or fire.initial_fire_size",
                 f.ignitions, f.initial_fire_size, f.height, f.width
             ),
         )?;

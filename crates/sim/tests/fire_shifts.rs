@@ -1,8 +1,9 @@
 //! The fire shifts of SPEC §10, measured: wind changes at their probability's rate (and the
-//! kernel follows the new wind), several ignitions a block apart, fire breaks without fuel, the
-//! κ field standardised and smooth; each source's draws untouched by switching another on; with
-//! every key at its default the fire bit for bit as before the shifts existed; the keys'
-//! validation and serialisation; breaks and κ in the picture.
+//! kernel follows the new wind), several ignitions a block apart, fire breaks without fuel
+//! (jumped when 1 cell wide, never when 3), the κ field standardised and smooth; each source's
+//! draws untouched by switching another on; with every key at its default the fire bit for bit
+//! as before the shifts existed; the keys' validation and serialisation; breaks and κ in the
+//! picture.
 
 use firefront_sim::fire::{Cardinal, Fire, Wind};
 use firefront_sim::layout::{KAPPA_CORRELATION, Layout};
@@ -271,6 +272,57 @@ fn fire_breaks_hold_no_fuel() {
         }
     }
     assert_eq!(shortest, 3);
+}
+
+/// The cells 4-connected to the initial fire without crossing a break: the fire's side of it.
+fn fire_side(tl: &FireTimeline, breaks: &[bool]) -> Vec<bool> {
+    let (h, w) = (tl.height(), tl.width());
+    let mut side = vec![false; h * w];
+    let mut stack: Vec<usize> =
+        initial_state(tl).iter().enumerate().filter(|(_, s)| **s != 0).map(|(c, _)| c).collect();
+    while let Some(c) = stack.pop() {
+        if side[c] || breaks[c] {
+            continue;
+        }
+        side[c] = true;
+        let (i, j) = (c / w, c % w);
+        stack.extend(
+            [(i > 0).then(|| c - w), (i + 1 < h).then(|| c + w), (j > 0).then(|| c - 1), (j + 1 < w).then(|| c + 1)]
+                .into_iter()
+                .flatten(),
+        );
+    }
+    side
+}
+
+#[test]
+fn the_fire_jumps_a_narrow_break_and_not_a_wide_one() {
+    // d_max 2.5: the longest offset is 2.24 across a line, so a 1-cell break can be jumped and a
+    // 3-cell one never. A fast fire over 200 steps reaches the break in most seeds.
+    let (mut crossed, mut reached) = (0, 0);
+    for (width, seeds) in [(1, 0..30u64), (3, 0..30)] {
+        let cfg = FireConfig { breaks: 1, break_width: width, kappa: 0.12, ..FireConfig::default() };
+        for seed in seeds {
+            let tl = FireTimeline::simulate(&cfg, seed, 200);
+            let breaks = tl.breaks().unwrap();
+            let side = fire_side(&tl, breaks);
+            let burnt: Vec<usize> = (1..=200).flat_map(|k| tl.events(k).0.to_vec()).map(|c| c as usize).collect();
+            let beyond = burnt.iter().filter(|&&c| !side[c]).count();
+            if width == 3 {
+                assert_eq!(beyond, 0, "seed {seed}: the fire crossed a 3-cell break");
+            } else {
+                // The fire reached the break if it burnt a cell next to it.
+                let near = |c: usize| {
+                    [c.wrapping_sub(1), c + 1, c.wrapping_sub(100), c + 100]
+                        .iter()
+                        .any(|&n| n < breaks.len() && breaks[n])
+                };
+                reached += burnt.iter().any(|&c| near(c)) as usize;
+                crossed += (beyond > 0) as usize;
+            }
+        }
+    }
+    assert!(reached >= 10 && crossed * 2 >= reached, "1-cell breaks: reached in {reached} seeds, crossed in {crossed}");
 }
 
 #[test]

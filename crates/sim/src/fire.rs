@@ -156,8 +156,9 @@ impl Fire {
         Self::with_layout(cfg, &Layout::paper(cfg), rng)
     }
 
-    /// A new fire in `layout`: fuel and wind drawn from `rng` (the same draws whatever the
-    /// layout), the fuel of the break cells set to 0, the layout's blocks burning.
+    /// A new fire in `layout` (one of this config's grid, as [`Layout::draw`] makes it): fuel and
+    /// wind drawn from `rng` (the same draws whatever the layout), the fuel of the break cells
+    /// set to 0, the layout's blocks burning.
     pub fn with_layout(cfg: &FireConfig, layout: &Layout, rng: &mut impl rand::Rng) -> Self {
         let (h, w) = (cfg.height, cfg.width);
         let mut fuel = draw_fuel(h * w, cfg.fuel_min, cfg.fuel_max, rng);

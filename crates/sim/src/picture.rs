@@ -19,7 +19,7 @@ use std::collections::VecDeque;
 
 use crate::config::EnvConfig;
 use crate::env::Env;
-use crate::timeline::CellState;
+use crate::timeline::{CellState, FireTimeline};
 use crate::uav::Pose;
 
 /// Positions kept in a UAV's trail.
@@ -275,6 +275,41 @@ pub fn layout_legend(cfg: &EnvConfig) -> Vec<(u8, &'static str)> {
 
 /// The caption of the κ panel of [`draw_kappa`].
 pub const KAPPA_CAPTION: &str = "kappa: dark = low, light = high";
+
+/// Panels of the fire-only picture (`firefront render --fire-only`): the truth, and the κ field
+/// when κ varies (`fire.kappa_variation` > 0).
+pub fn fire_panels(cfg: &EnvConfig) -> usize {
+    1 + (cfg.fire.kappa_variation > 0.0) as usize
+}
+
+/// The captions of the fire-only picture's [`fire_panels`], for [`Canvas::decorate`].
+pub fn fire_captions(cfg: &EnvConfig) -> Vec<&'static str> {
+    let mut c = vec!["truth"];
+    if fire_panels(cfg) > 1 {
+        c.push(KAPPA_CAPTION);
+    }
+    c
+}
+
+/// The fire-only picture's legend: [`legend`]`(true, false)` and the layout's entries.
+pub fn fire_legend(cfg: &EnvConfig) -> Vec<(u8, &'static str)> {
+    let mut v = legend(true, false);
+    v.extend(layout_legend(cfg));
+    v
+}
+
+/// One frame of the fire-only picture on a canvas of [`fire_panels`] panels: the truth in
+/// `states` (the fire of `timeline` after some steps) with the fire breaks, and the κ field on
+/// panel 1 when it varies.
+pub fn draw_fire(c: &mut Canvas, cfg: &EnvConfig, timeline: &FireTimeline, states: &[u8]) {
+    draw_truth(c, cfg, states, timeline.initial_fuel());
+    if let Some(breaks) = timeline.breaks() {
+        draw_breaks(c, breaks);
+    }
+    if let Some(field) = timeline.kappa_field() {
+        draw_kappa(c, 1, field, cfg.fire.kappa);
+    }
+}
 
 /// Every UAV on both panels: trail, sensor range, position and heading tick.
 pub fn draw_uavs(c: &mut Canvas, cfg: &EnvConfig, poses: &[Pose], trails: &[VecDeque<(f64, f64)>]) {

@@ -482,12 +482,17 @@ fn the_picture_shows_breaks_and_kappa() {
     let (pixels, cells) = draw(&cfg);
     // One pixel a cell, less the few under the UAVs' drawings, plus the legend's swatch.
     assert!(cells.is_some_and(|n| pixels <= n + 64 && pixels + 200 >= n), "{pixels} pixels, {cells:?} cells");
-    // The κ panel: 16 greys, a panel's worth of cells.
+    // The fire-only picture: the truth with the breaks, and the κ field on a second panel in
+    // greys, black to white.
     cfg.fire.kappa_variation = 1.0;
+    assert_eq!((picture::fire_panels(&cfg), picture::fire_captions(&cfg).len()), (2, 2));
     let tl = FireTimeline::simulate(&cfg.fire, 4, 0);
-    let mut c = Canvas::new(100, 100, 2, 1, &["t".into()], &picture::layout_legend(&cfg));
-    picture::draw_kappa(&mut c, 1, tl.kappa_field().unwrap(), cfg.fire.kappa);
+    let mut c = Canvas::new(100, 100, picture::fire_panels(&cfg), 1, &["t".into()], &picture::fire_legend(&cfg));
+    c.decorate(&["t".into()], &picture::fire_captions(&cfg));
+    picture::draw_fire(&mut c, &cfg, &tl, &initial_state(&tl));
     let greys: usize = (0..16).map(|g| count(&c.px, picture::GREYS + g)).sum();
     assert!(greys >= 100 * 100);
     assert!(count(&c.px, picture::GREYS) > 0 && count(&c.px, picture::GREYS + 15) < 100 * 100);
+    let swatch = firefront_sim::font::HEIGHT.pow(2);
+    assert_eq!(count(&c.px, picture::BREAK), cells.unwrap() + swatch, "the breaks and the legend's swatch");
 }

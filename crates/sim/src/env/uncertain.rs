@@ -159,7 +159,8 @@ impl Env {
         // 1. act and move
         let (noise, drift) = (self.cfg.uav.action_noise, self.cfg.uav.wind_drift);
         let n_actions = self.cfg.uav.kind.n_actions();
-        let wind = self.timeline.wind();
+        // The wind now: it may have changed during the episode (`fire.wind_change`).
+        let wind = self.timeline.wind_at(self.fire_index);
         for (a, (pose, &chosen)) in self.poses.iter_mut().zip(actions).enumerate() {
             let (swap, pick): (f64, f64) = (u.action_rng.random(), u.action_rng.random());
             let push: f64 = u.drift_rng.random();

@@ -14,7 +14,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use firefront_sim::env::{Env, Observations};
-use firefront_sim::picture::{Canvas, MapView, Trails, draw_truth, episode_title, legend, palette};
+use firefront_sim::picture::{
+    Canvas, MapView, Trails, draw_fire, episode_title, fire_captions, fire_legend, fire_panels, palette,
+};
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::timeline::{CellState, FireTimeline};
 
@@ -100,8 +102,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             format!("fire step {k}/{fire_steps}, {burning} cells burning"),
         ]
     };
+    if args.fire_only && !cfg.draws.is_empty() {
+        // A scenario's ranges, drawn for this seed as an episode would.
+        cfg = firefront_sim::scenario::draw(&cfg, args.seed);
+    }
     let mut canvas = if args.fire_only {
-        Canvas::new(h, w, 1, scale, &fire_title(fire_steps, h * w), &legend(true, false))
+        Canvas::new(h, w, fire_panels(&cfg), scale, &fire_title(fire_steps, h * w), &fire_legend(&cfg))
     } else {
         Canvas::for_episode(&cfg, args.seed, Some(&factory().name()), scale)
     };
@@ -130,8 +136,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 tl.apply(k, &mut states);
             }
             let burning = states.iter().filter(|&&s| s == CellState::Burning as u8).count();
-            canvas.decorate(&fire_title(k, burning), &["truth"]);
-            draw_truth(&mut canvas, &cfg, &states, tl.initial_fuel());
+            canvas.decorate(&fire_title(k, burning), &fire_captions(&cfg));
+            draw_fire(&mut canvas, &cfg, &tl, &states);
             emit(&mut enc, &canvas)?;
         }
     } else {

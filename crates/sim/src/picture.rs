@@ -40,6 +40,8 @@ pub const BAR: u8 = 31;
 pub const LINK: u8 = 32;
 /// A fire-break cell (SPEC §10).
 pub const BREAK: u8 = 33;
+/// Where a UAV believes it is, under position error (SPEC §10).
+pub const BELIEVED: u8 = 34;
 
 /// The 256-entry-or-fewer RGB palette of the indexed pixels.
 pub fn palette() -> Vec<u8> {
@@ -52,7 +54,7 @@ pub fn palette() -> Vec<u8> {
         p.extend([(20 + k * 8) as u8, (170 - k * 12) as u8, (40 + k * 3) as u8]);
     }
     p.extend([220, 30, 20, 0, 0, 0, 255, 255, 255, 250, 220, 40, 255, 140, 0, 60, 60, 70, 120, 200, 255, 28, 28, 34]);
-    p.extend([230, 60, 230, 205, 175, 110]);
+    p.extend([230, 60, 230, 205, 175, 110, 0, 235, 235]);
     p
 }
 
@@ -458,6 +460,9 @@ impl Canvas {
     pub fn for_episode(cfg: &EnvConfig, seed: u64, policy: Option<&str>, scale: usize) -> Self {
         let sample = episode_title(cfg, seed, policy, cfg.episode.length, Some(0.0), 0.0, 0.0);
         let mut legend = legend(false, !cfg.comm.is_full());
+        if !cfg.localisation.is_exact() {
+            legend.push((BELIEVED, "believed position"));
+        }
         legend.extend(layout_legend(cfg));
         Self::new(cfg.fire.height, cfg.fire.width, 2, scale, &sample, &legend)
     }
@@ -474,7 +479,19 @@ impl Canvas {
         }
         draw_belief(self, env, view);
         draw_links(self, env);
-        draw_uavs(self, cfg, env.poses(), trails.as_slice());
+        // Absent UAVs (not launched yet, or lost; SPEC §10) are not drawn.
+        let present: Vec<usize> = (0..env.agents()).filter(|&a| env.present(a)).collect();
+        let poses: Vec<Pose> = present.iter().map(|&a| env.poses()[a]).collect();
+        let trails: Vec<VecDeque<(f64, f64)>> = present.iter().map(|&a| trails.as_slice()[a].clone()).collect();
+        draw_uavs(self, cfg, &poses, &trails);
+        if !cfg.localisation.is_exact() {
+            for &a in &present {
+                let b = env.believed_poses()[a];
+                for panel in 0..2 {
+                    self.dot(panel, b.x, b.y, self.scale / 3, BELIEVED);
+                }
+            }
+        }
     }
 
     /// The picture as RGB, `h × w × 3`.

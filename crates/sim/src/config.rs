@@ -167,8 +167,8 @@ impl Default for UavConfig {
 /// Every cell of the footprint is reported once per step; with the defaults the report is the
 /// truth. Otherwise a burning cell is reported burning with probability `detection`, scaled
 /// linearly from 1 at the UAV to `detection_edge` at `d_sight`, and a cell that does not burn
-/// with probability `false_alarm`: one uniform draw per reported cell and step from the
-/// episode's sensor stream ([`crate::seeds::SENSOR_STREAM`]).
+/// with probability `false_alarm`, independently per cell and step, from the episode's sensor
+/// stream ([`crate::seeds::SENSOR_STREAM`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {

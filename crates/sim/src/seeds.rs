@@ -18,8 +18,8 @@ pub const EXPLORATION_STREAM: u64 = 3;
 /// Stream of the communication links (SPEC §8): one draw per pair of UAVs at reset and after
 /// every step, whatever the poses, so the links never shift the other streams.
 pub const COMM_STREAM: u64 = 4;
-/// Stream of the sensor's errors (SPEC §10): one uniform per reported cell and step, drawn
-/// only when the sensor is noisy.
+/// Stream of the sensor's errors (SPEC §10), drawn only when the sensor is noisy: one uniform
+/// per report of a burning cell, and one per false alarm (the gap to the next, geometric).
 pub const SENSOR_STREAM: u64 = 5;
 /// Stream of the UAVs' position errors (SPEC §10): two normals per UAV at reset and after
 /// every step.

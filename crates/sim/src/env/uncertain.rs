@@ -50,6 +50,9 @@ pub(super) struct Uncertain {
     pub(super) blocks: Vec<bool>,
     /// Scratch: the poses links are drawn from (absent UAVs at NaN: no link).
     link_poses: Vec<Pose>,
+    /// Cells that do not burn still to be reported before the next false alarm: the gaps
+    /// between false alarms are drawn (geometric), not one uniform per cell.
+    alarm_gap: u64,
     /// The step at which each cell last earned reward (distinct cells per step).
     rewarded_at: Vec<i32>,
     /// Cells flagged burning in the team map, and those of them that have never burnt.
@@ -81,6 +84,7 @@ impl Uncertain {
                 believed: vec![Pose::default(); n],
                 blocks: vec![true; n * n.saturating_sub(1)],
                 link_poses: vec![Pose::default(); n],
+                alarm_gap: 0,
                 rewarded_at: vec![i32::MIN; cfg.fire.height * cfg.fire.width],
                 flagged: 0,
                 flagged_unburnt: 0,
@@ -104,6 +108,7 @@ impl Env {
         u.action_rng = seeds::stream(seed, seeds::ACTION_NOISE_STREAM);
         u.drift_rng = seeds::stream(seed, seeds::DRIFT_STREAM);
         u.rewarded_at.fill(i32::MIN);
+        u.alarm_gap = gap(&mut u.sensor_rng, self.cfg.sensor.false_alarm);
         (u.flagged, u.flagged_unburnt, u.false_flag_sum) = (0, 0, 0.0);
         let f = &self.cfg.fire;
         if self.cfg.start.mode == StartMode::Base {
@@ -211,7 +216,7 @@ impl Env {
             let (cx, cy) = (self.poses[a].x + sx as f64, self.poses[a].y + sy as f64);
             let (state, map) = (&self.state, &mut self.map);
             let mut own = self.comm.as_mut().map(|c| c.map_mut(a));
-            let (rng, rewarded) = (&mut u.sensor_rng, &mut u.rewarded_at);
+            let (rng, rewarded, skip) = (&mut u.sensor_rng, &mut u.rewarded_at, &mut u.alarm_gap);
             let (flagged, flagged_unburnt, detected) = (&mut u.flagged, &mut u.flagged_unburnt, &mut self.detected_now);
             for_each_span(cx, cy, r, h, w, |i, j0, j1| {
                 let ti = i as i64 - sx;
@@ -221,15 +226,17 @@ impl Env {
                     let truth = on_grid && state[ti as usize * w + tj as usize] == burning;
                     let report = if !noisy {
                         truth
+                    } else if truth {
+                        let (di, dj) = (i as f64 + 0.5 - cx, j as f64 + 0.5 - cy);
+                        let share = if r > 0.0 { (di.hypot(dj) / r).min(1.0) } else { 0.0 };
+                        rng.random::<f64>() < pd * (1.0 - (1.0 - edge) * share)
+                    } else if *skip > 0 {
+                        *skip -= 1;
+                        false
                     } else {
-                        let v: f64 = rng.random();
-                        if truth {
-                            let (di, dj) = (i as f64 + 0.5 - cx, j as f64 + 0.5 - cy);
-                            let share = if r > 0.0 { (di.hypot(dj) / r).min(1.0) } else { 0.0 };
-                            v < pd * (1.0 - (1.0 - edge) * share)
-                        } else {
-                            v < pfa
-                        }
+                        // A false alarm; the gap to the next one, over the cells that do not burn.
+                        *skip = gap(rng, pfa);
+                        pfa > 0.0
                     };
                     let c = i * w + j;
                     let before = map.report(c, report as u8);
@@ -336,4 +343,19 @@ impl Env {
         let s = &cfg.sensor;
         BeliefMap::with_rule(cfg.fire.height * cfg.fire.width, s.belief, s.detection, s.false_alarm)
     }
+}
+
+/// The number of failures before the first success of Bernoulli(`p`) trials, drawn by
+/// inversion from one uniform (`u64::MAX` for `p = 0`: never).
+fn gap(rng: &mut ChaCha8Rng, p: f64) -> u64 {
+    if p <= 0.0 {
+        return u64::MAX;
+    }
+    if p >= 1.0 {
+        return 0;
+    }
+    // 1 − u in (0, 1]: the logarithm is finite.
+    let u = 1.0 - rng.random::<f64>();
+    let k = (u.ln() / (1.0 - p).ln()).floor();
+    if k >= u64::MAX as f64 { u64::MAX } else { k as u64 }
 }

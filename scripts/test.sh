@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command: installs what is missing (scripts/setup.sh), checks the house style
-# (rustfmt.toml's formatting, clippy with warnings as errors on every target of the workspace,
-# rustdoc's links),
+# (rustfmt.toml's formatting, no ordinal history in docs/, models/ and configs/, clippy with
+# warnings as errors on every target of the workspace, rustdoc's links),
 # runs every Rust test of the workspace (simulator, learner, CLI), then the Python package's lint
 # (ruff) and tests, whose sweep test runs the `firefront` binary that `cargo test` has just built
 # (target/debug, test profile).
@@ -14,6 +14,8 @@ cd "$root"
 phase() { echo "== $1 (at $((SECONDS / 60)) min $((SECONDS % 60)) s)" >&2; }
 phase "cargo fmt --all --check"
 cargo fmt --all --check
+phase "docs speak of the project (scripts/check-doc-history.sh)"
+"$here/check-doc-history.sh"
 phase "cargo clippy --workspace --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 phase "cargo doc --workspace --no-deps (warnings as errors)"

@@ -1,16 +1,20 @@
 //! A tiny built-in 5 × 7 bitmap font for the text of the episode pictures ([`crate::picture`]:
 //! title bar and legend): digits, capital letters (lower case is drawn as upper case) and a little
 //! punctuation. Built in so that frames need no font file or font library and stay
-//! byte-for-byte deterministic.
+//! byte-for-byte deterministic. A character without a glyph is drawn as a question mark;
+//! [`missing`] names them, so that a test can hold every text the pictures write to the font.
 
 /// Glyph cell width in font pixels, including one column of spacing.
 pub const ADVANCE: usize = 6;
 /// Glyph height in font pixels.
 pub const HEIGHT: usize = 7;
 
-/// Rows of a glyph, top first; bit 4 is the leftmost pixel.
-fn glyph(c: char) -> [u8; 7] {
-    match c.to_ascii_uppercase() {
+/// Drawn for a character without a glyph: a question mark.
+const UNKNOWN: [u8; 7] = [0x0E, 0x11, 0x01, 0x02, 0x04, 0, 0x04];
+
+/// Rows of `c`'s glyph, top first; bit 4 is the leftmost pixel. `None`: no glyph.
+fn glyph(c: char) -> Option<[u8; 7]> {
+    Some(match c.to_ascii_uppercase() {
         ' ' => [0; 7],
         '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
         '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
@@ -50,6 +54,8 @@ fn glyph(c: char) -> [u8; 7] {
         'Z' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F],
         '.' => [0, 0, 0, 0, 0, 0x0C, 0x0C],
         ',' => [0, 0, 0, 0, 0x0C, 0x04, 0x08],
+        '\'' => [0x0C, 0x04, 0x08, 0, 0, 0, 0],
+        '?' => UNKNOWN,
         ':' => [0, 0x0C, 0x0C, 0, 0x0C, 0x0C, 0],
         '-' => [0, 0, 0, 0x1F, 0, 0, 0],
         '=' => [0, 0, 0x1F, 0, 0x1F, 0, 0],
@@ -61,8 +67,19 @@ fn glyph(c: char) -> [u8; 7] {
         '_' => [0, 0, 0, 0, 0, 0, 0x1F],
         '<' => [0x02, 0x04, 0x08, 0x10, 0x08, 0x04, 0x02],
         '>' => [0x08, 0x04, 0x02, 0x01, 0x02, 0x04, 0x08],
-        _ => [0x0E, 0x11, 0x01, 0x02, 0x04, 0, 0x04],
+        _ => return None,
+    })
+}
+
+/// The characters of `text` that have no glyph (drawn as a question mark), in order, each once.
+pub fn missing(text: &str) -> Vec<char> {
+    let mut out = Vec::new();
+    for c in text.chars() {
+        if glyph(c).is_none() && !out.contains(&c) {
+            out.push(c);
+        }
     }
+    out
 }
 
 /// Width in image pixels of `text` drawn at `zoom`.
@@ -75,7 +92,7 @@ pub fn width(text: &str, zoom: usize) -> usize {
 pub fn draw(px: &mut [u8], w: usize, x: usize, y: usize, text: &str, zoom: usize, colour: u8) {
     let h = px.len() / w.max(1);
     for (k, c) in text.chars().enumerate() {
-        let rows = glyph(c);
+        let rows = glyph(c).unwrap_or(UNKNOWN);
         for (r, bits) in rows.iter().enumerate() {
             for col in 0..5 {
                 if bits & (0x10 >> col) == 0 {
@@ -106,5 +123,30 @@ mod tests {
         assert!(px.iter().filter(|&&p| p == 7).count() > 10);
         draw(&mut px, w, 15, 5, "WWW", 2, 9); // clipped, no panic
         assert_eq!(width("abc", 2), 36);
+    }
+
+    /// The pixels `text` sets, drawn alone at zoom 1.
+    fn pixels(text: &str) -> Vec<u8> {
+        let w = width(text, 1);
+        let mut px = vec![0u8; w * HEIGHT];
+        draw(&mut px, w, 0, 0, text, 1, 1);
+        px
+    }
+
+    #[test]
+    fn the_apostrophe_has_its_own_glyph() {
+        assert_eq!(missing("UAV 0's own map"), Vec::<char>::new());
+        let tick = pixels("'");
+        assert_ne!(tick, pixels("?"));
+        assert_ne!(tick, pixels(","));
+        // A raised tick: ink in the top three rows only.
+        assert!(tick[..3 * ADVANCE].contains(&1) && !tick[3 * ADVANCE..].contains(&1));
+    }
+
+    #[test]
+    fn a_character_without_a_glyph_is_named_and_drawn_as_a_question_mark() {
+        assert_eq!(missing("a×b×c~"), vec!['×', '~']);
+        assert_eq!(pixels("×"), pixels("?"));
+        assert_eq!(missing("?"), Vec::<char>::new());
     }
 }

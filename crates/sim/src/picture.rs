@@ -452,4 +452,42 @@ mod tests {
         assert_eq!(draw(10).2, a);
         assert_ne!(draw(11).2, a);
     }
+
+    #[test]
+    fn every_character_of_the_titles_captions_and_legend_has_a_glyph() {
+        let mut texts: Vec<String> = Vec::new();
+        // The shipped models' names as the title names a policy: `method:directory`, the method
+        // in lower-case letters as `ensemble` is.
+        let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let mut policies = vec!["heuristic".to_string(), "random".into(), "still".into()];
+        for e in std::fs::read_dir(&models).unwrap() {
+            let e = e.unwrap();
+            if e.path().is_dir() {
+                policies.push(format!("ensemble:{}", e.file_name().to_string_lossy()));
+            }
+        }
+        assert!(policies.len() > 20, "the models directory was read: {policies:?}");
+        for kind in [UavKind::FixedWing, UavKind::MultiCopter] {
+            let mut cfg = EnvConfig::paper(kind, 3);
+            for comm in [(f64::INFINITY, 0.0, true), (20.0, 0.1, true), (10.0, 0.5, false)] {
+                (cfg.comm.range, cfg.comm.loss, cfg.comm.relay) = comm;
+                for p in &policies {
+                    texts.extend(episode_title(&cfg, 1_000_000_003, Some(p), 7, Some(0.01234), 0.5, 0.25));
+                }
+                texts.extend(episode_title(&cfg, 5, None, 0, None, 0.0, 0.0));
+            }
+        }
+        for restricted in [false, true] {
+            texts.push(MapView::Team.caption(restricted));
+            texts.extend((0..16).map(|k| MapView::Uav(k).caption(restricted)));
+        }
+        texts.push("truth".into());
+        for (fire_only, restricted) in [(false, false), (false, true), (true, false)] {
+            texts.extend(legend(fire_only, restricted).into_iter().map(|(_, label)| label.to_string()));
+        }
+        assert!(texts.contains(&"UAV 0's own map".to_string()));
+        for text in &texts {
+            assert_eq!(crate::font::missing(text), Vec::<char>::new(), "drawn with a '?' in {text:?}");
+        }
+    }
 }

@@ -3,13 +3,17 @@
 //! scalability).
 //!
 //! [`Panel`] describes one chart — lines, shaded bands, dashed horizontal reference lines, axis
-//! labels — and [`svg`] lays one or more panels side by side into a self-contained SVG. Only
+//! labels — and [`svg`] lays one or more panels side by side into a self-contained SVG. A
+//! panel's legend sits in a corner of its plot area or, for panels of many or long-named series
+//! ([`Legend::Below`]), under the chart: one entry a row, its text wrapped to the panel's width,
+//! the figure made taller by what the longest such legend needs. Only
 //! plotters' SVG backend is used: SVG text is laid out by the viewer, so no font file or font
 //! library is needed (the machine has no fontconfig). The SVG carries a `<desc>` listing its
 //! series, one per line, which the tests read. Output depends only on the data: the same
 //! inputs give the same bytes.
 
 use anyhow::{anyhow, bail};
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 /// How a line is drawn.
@@ -51,11 +55,14 @@ pub struct Band {
 
 /// Where the legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Corner {
-    /// Top left.
+pub enum Legend {
+    /// Top left, over the plot area.
     UpperLeft,
-    /// Top right.
+    /// Top right, over the plot area.
     UpperRight,
+    /// Under the chart, outside the plot area, each entry's text wrapped to the panel's width:
+    /// it covers no curve and no name runs into the next panel.
+    Below,
 }
 
 /// One chart.
@@ -74,7 +81,7 @@ pub struct Panel {
     /// Dashed horizontal lines `(label, y)` across the chart, in the legend as "label y".
     pub references: Vec<(String, f64)>,
     /// Legend position.
-    pub legend: Corner,
+    pub legend: Legend,
     /// Labels of the x axis at these positions instead of numbers (a categorical axis); empty:
     /// numbers.
     pub x_ticks: Vec<(f64, String)>,
@@ -90,7 +97,7 @@ impl Panel {
             lines: vec![],
             bands: vec![],
             references: vec![],
-            legend: Corner::UpperRight,
+            legend: Legend::UpperRight,
             x_ticks: vec![],
         }
     }
@@ -101,6 +108,103 @@ impl Panel {
             self.lines.iter().enumerate().map(|(k, l)| l.label.clone().unwrap_or_else(|| format!("(unlabelled {k})")));
         lines.chain(self.references.iter().map(|(l, v)| format!("{l} {v}"))).collect()
     }
+
+    /// The legend's entries, in drawing order: each labelled line, then each reference.
+    fn legend_entries(&self) -> Vec<(String, Sample)> {
+        let lines =
+            self.lines.iter().filter_map(|l| l.label.clone().map(|label| (label, Sample::Line(l.style, l.colour))));
+        let references = (self.references.iter().enumerate())
+            .map(|(k, (l, v))| (format!("{l} {v}"), Sample::Reference(reference_colour(k))));
+        lines.chain(references).collect()
+    }
+}
+
+/// What a legend entry shows before its text: a short piece of the line as drawn.
+#[derive(Debug, Clone, Copy)]
+enum Sample {
+    /// A line of the chart: its style and palette index.
+    Line(LineStyle, usize),
+    /// A dashed reference line: its colour.
+    Reference(RGBColor),
+}
+
+/// The colour of the `k`-th reference line: references take the palette from its end.
+fn reference_colour(k: usize) -> RGBColor {
+    colour(PALETTE.len() - 1 - (k % PALETTE.len()))
+}
+
+/// Layout of a legend under the chart ([`Legend::Below`]), in pixels.
+mod below {
+    /// The legend's text size.
+    pub const FONT: u32 = 12;
+    /// Height of one text row.
+    pub const ROW: u32 = 16;
+    /// Gap between the chart and the first row, and under the last.
+    pub const PAD: u32 = 6;
+    /// Left edge of the samples, from the panel's left edge (the chart's margin and y labels).
+    pub const SAMPLE_X: u32 = 12;
+    /// Length of a sample.
+    pub const SAMPLE_LEN: u32 = 22;
+    /// Left edge of the text, from the panel's left edge.
+    pub const TEXT_X: u32 = SAMPLE_X + SAMPLE_LEN + 6;
+    /// Kept free at the panel's right edge.
+    pub const RIGHT: u32 = 12;
+    /// The width a character is assumed to take at [`FONT`] (the viewer lays out SVG text):
+    /// more than sans-serif's average at 12 px, so that a row fits whatever the font.
+    pub const CHAR: u32 = 7;
+}
+
+/// `label` in rows of at most `width` pixels (at [`below::CHAR`] a character): broken at
+/// spaces, and a word longer than a row after its hyphens and commas, or anywhere.
+fn wrap(label: &str, width: u32) -> Vec<String> {
+    let max = (width / below::CHAR).max(1) as usize;
+    // Pieces to lay out: words, a word too long for a row split after '-' and ','.
+    let mut pieces: Vec<(String, bool)> = Vec::new(); // (text, a space before it)
+    for word in label.split(' ').filter(|w| !w.is_empty()) {
+        let mut first = true;
+        let mut rest = word;
+        while rest.chars().count() > max {
+            let cut = rest
+                .char_indices()
+                .take_while(|(i, _)| rest[..*i].chars().count() < max)
+                .filter(|(_, c)| *c == '-' || *c == ',')
+                .map(|(i, c)| i + c.len_utf8())
+                .last()
+                .unwrap_or_else(|| rest.char_indices().nth(max).map_or(rest.len(), |(i, _)| i));
+            pieces.push((rest[..cut].to_string(), first));
+            rest = &rest[cut..];
+            first = false;
+        }
+        pieces.push((rest.to_string(), first));
+    }
+    let mut rows: Vec<String> = Vec::new();
+    for (piece, spaced) in pieces {
+        match rows.last_mut() {
+            Some(row) if row.chars().count() + usize::from(spaced) + piece.chars().count() <= max => {
+                if spaced {
+                    row.push(' ');
+                }
+                row.push_str(&piece);
+            }
+            _ => rows.push(piece),
+        }
+    }
+    rows
+}
+
+/// Each legend entry's text rows under a panel `width` pixels wide.
+fn rows_below(panel: &Panel, width: u32) -> Vec<(Sample, Vec<String>)> {
+    let text_width = width.saturating_sub(below::TEXT_X + below::RIGHT);
+    panel.legend_entries().into_iter().map(|(label, sample)| (sample, wrap(&label, text_width))).collect()
+}
+
+/// The height a legend under the chart needs (0 for a legend in a corner).
+fn height_below(panel: &Panel, width: u32) -> u32 {
+    if panel.legend != Legend::Below {
+        return 0;
+    }
+    let rows: usize = rows_below(panel, width).iter().map(|(_, r)| r.len()).sum();
+    2 * below::PAD + below::ROW * rows as u32
 }
 
 /// Tableau-10 colours; references use the palette from its end.
@@ -125,18 +229,28 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("drawing the figure: {e}")
 }
 
-/// Lays `panels` side by side, each `panel_size` pixels, into one SVG document.
+/// Lays `panels` side by side, each `panel_size` pixels (its chart; a legend under it adds
+/// the height the tallest such legend needs), into one SVG document.
 pub fn svg(panels: &[Panel], panel_size: (u32, u32)) -> anyhow::Result<String> {
     if panels.is_empty() {
         bail!("a figure needs at least one panel");
     }
+    let extra = panels.iter().map(|p| height_below(p, panel_size.0)).max().unwrap_or(0);
     let mut out = String::new();
     {
-        let size = (panel_size.0 * panels.len() as u32, panel_size.1);
+        let size = (panel_size.0 * panels.len() as u32, panel_size.1 + extra);
         let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         for (area, panel) in root.split_evenly((1, panels.len())).iter().zip(panels) {
-            draw_panel(area, panel)?;
+            if extra == 0 {
+                draw_panel(area, panel)?;
+            } else {
+                let (chart, legend) = area.split_vertically(panel_size.1);
+                draw_panel(&chart, panel)?;
+                if panel.legend == Legend::Below {
+                    draw_below(&legend, &rows_below(panel, panel_size.0))?;
+                }
+            }
         }
         root.present().map_err(err)?;
     }
@@ -222,7 +336,7 @@ where
         }
     }
     for (k, (label, v)) in panel.references.iter().enumerate() {
-        let c = colour(PALETTE.len() - 1 - (k % PALETTE.len()));
+        let c = reference_colour(k);
         let style = c.stroke_width(2);
         chart
             .draw_series(DashedLineSeries::new([(x0, *v), (x1, *v)], 7, 5, style))
@@ -231,8 +345,9 @@ where
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
     }
     let position = match panel.legend {
-        Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
-        Corner::UpperRight => SeriesLabelPosition::UpperRight,
+        Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+        Legend::UpperRight => SeriesLabelPosition::UpperRight,
+        Legend::Below => return Ok(()), // drawn by `draw_below`, outside the chart
     };
     chart
         .configure_series_labels()
@@ -242,6 +357,43 @@ where
         .label_font(("sans-serif", 12))
         .draw()
         .map_err(err)?;
+    Ok(())
+}
+
+/// Draws a legend under the chart into `area`: each entry's sample, then its text `rows`.
+fn draw_below<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(Sample, Vec<String>)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", below::FONT).into_font();
+    let mut y = below::PAD as i32;
+    for (sample, rows) in entries {
+        let (x0, x1, mid) = (below::SAMPLE_X as i32, (below::SAMPLE_X + below::SAMPLE_LEN) as i32, y + 7);
+        match *sample {
+            Sample::Line(style, k) => {
+                let c = colour(k);
+                let stroke = if style == LineStyle::Faint { c.mix(0.35).stroke_width(3) } else { c.stroke_width(3) };
+                match style {
+                    LineStyle::Dashed => area.draw(&DashedPathElement::new([(x0, mid), (x1, mid)], 6, 4, stroke)),
+                    _ => area.draw(&PathElement::new([(x0, mid), (x1, mid)], stroke)),
+                }
+                .map_err(err)?;
+                if style == LineStyle::Markers {
+                    area.draw(&Circle::new(((x0 + x1) / 2, mid), 3, c.filled())).map_err(err)?;
+                }
+            }
+            Sample::Reference(c) => {
+                area.draw(&DashedPathElement::new([(x0, mid), (x1, mid)], 7, 5, c.stroke_width(2))).map_err(err)?;
+            }
+        }
+        for row in rows {
+            area.draw(&Text::new(row.as_str(), (below::TEXT_X as i32, y), font.clone())).map_err(err)?;
+            y += below::ROW as i32;
+        }
+    }
     Ok(())
 }
 
@@ -309,5 +461,86 @@ mod tests {
         assert!(a.starts_with("<svg") && a.trim_end().ends_with("</svg>"));
         assert!(a.contains("<desc>series:\na &amp; b\n(unlabelled 1)\npaper 0.23\na &amp; b\n"), "{}", &a[..300]);
         assert_eq!(a, svg(&[p.clone(), p], (300, 200)).unwrap());
+    }
+
+    /// The `<text>` elements of an SVG written by plotters: `(x, y, text)`.
+    fn texts(svg: &str) -> Vec<(f64, f64, String)> {
+        let attr = |tag: &str, name: &str| -> f64 {
+            let at = tag.find(&format!(" {name}=\"")).expect("attribute") + name.len() + 3;
+            tag[at..].split('"').next().expect("value").parse().expect("a number")
+        };
+        svg.split("<text")
+            .skip(1)
+            .map(|t| {
+                let (tag, rest) = t.split_once('>').expect("tag");
+                (attr(tag, "x"), attr(tag, "y"), rest.split("</text>").next().expect("text").trim().to_string())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_legend_below_sits_under_the_chart_within_its_panel() {
+        // Fig. 5's multi-copter VDN panel: names that ran into the next panel, over the curves.
+        let labels = [
+            "vdn-multi-copter-cpu (3 UAVs)",
+            "vdn-multi-copter-cpu-sets (3 UAVs)",
+            "vdn-multi-copter-cpu-sets-comm10 (3 UAVs)",
+            "vdn-multi-copter-cpu-sets-spread-msta-demo, vdn-multi-copter-cpu-sets-spread-msta-demo-seed2: \
+             mean of 2 seeds (3 UAVs)",
+        ];
+        let mut p = Panel::new("multi-copter: VDN", "training episode", "validation All (lower is better)");
+        for (k, label) in labels.iter().enumerate() {
+            let points = (1..=30).map(|e| (50.0 * e as f64, 0.3 - 0.005 * e as f64 + 0.01 * k as f64)).collect();
+            p.lines.push(Line { label: Some(label.to_string()), points, style: LineStyle::Markers, colour: k });
+        }
+        p.references = vec![("heuristic".into(), 0.212), ("paper VDN".into(), 0.27), ("paper MSTA".into(), 0.27)];
+        p.legend = Legend::Below;
+        let mut corner = p.clone();
+        corner.legend = Legend::UpperRight;
+        let (w, h) = (480, 400);
+        let out = svg(&[p.clone(), corner, p], (w, h)).unwrap();
+        let entries: Vec<String> = labels
+            .iter()
+            .map(|l| l.to_string())
+            .chain(["heuristic 0.212", "paper VDN 0.27", "paper MSTA 0.27"].map(String::from))
+            .collect();
+        let height: u32 = out.split("height=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+        let texts = texts(&out);
+        // The figure grows by the legend's rows and padding; the long name takes three rows.
+        let rows = texts.iter().filter(|(x, y, _)| *y >= h as f64 && *x < w as f64).count() as u32;
+        assert_eq!((height, rows), (h + 2 * below::PAD + rows * below::ROW, entries.len() as u32 + 2));
+        for panel in [0, 2] {
+            let (left, right) = ((panel * w) as f64, ((panel + 1) * w - below::RIGHT) as f64);
+            let rows: Vec<&(f64, f64, String)> =
+                texts.iter().filter(|(x, y, _)| *y >= h as f64 && (left..right).contains(x)).collect();
+            // Under the chart, in order, each row within the panel at a generous character width.
+            let spelt: String = rows.iter().map(|r| r.2.replace(' ', "")).collect();
+            assert_eq!(spelt, entries.concat().replace(' ', ""));
+            assert!(rows.windows(2).all(|r| r[0].1 < r[1].1));
+            for (x, _, s) in &rows {
+                assert!(x + (s.chars().count() as u32 * below::CHAR) as f64 <= right, "{s:?} runs out of its panel");
+            }
+            // Nothing of it over the chart.
+            let over: Vec<_> = texts
+                .iter()
+                .filter(|(x, y, s)| *y < h as f64 && (left..right).contains(x) && entries.contains(s))
+                .collect();
+            assert!(over.is_empty(), "{over:?}");
+        }
+        // The corner legend of the middle panel stays over its chart.
+        let middle = |x: &f64| (w as f64..(2 * w) as f64).contains(x);
+        assert!(entries.iter().all(|e| texts.iter().any(|(x, y, s)| middle(x) && *y < h as f64 && s == e)));
+    }
+
+    #[test]
+    fn wrap_breaks_at_spaces_then_after_hyphens() {
+        let width = 20 * below::CHAR;
+        assert_eq!(wrap("a bb ccc", width), ["a bb ccc"]);
+        assert_eq!(
+            wrap("vdn-multi-copter-cpu-sets-spread, x: mean", width),
+            ["vdn-multi-copter-", "cpu-sets-spread, x:", "mean"]
+        );
+        assert_eq!(wrap("abcdefghijklmnopqrstuvwxyz", width), ["abcdefghijklmnopqrst", "uvwxyz"]);
+        assert_eq!(wrap("", width), Vec::<String>::new());
     }
 }

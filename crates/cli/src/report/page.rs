@@ -16,7 +16,7 @@ use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, mean, std_dev};
 use super::discovery::{Model, comm_models, known_method, serves_any_size};
 use super::jobs::{BASELINES, CommPoint, Job, Outcome, Who};
 use super::{DEFAULT_COMM_LOSSES, DEFAULT_COMM_RANGES, DEFAULT_TEAM_SIZES, DEFAULT_UAV, ReportArgs, kind_rank};
-use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
+use crate::figure::{self, Band, Legend, Line, LineStyle, Panel};
 use crate::paper;
 
 /// Methods in the order of the tables; unknown methods come after them, by name. Not
@@ -416,6 +416,8 @@ impl Page<'_> {
                         self.curve_of(g, c, &mut panel);
                     }
                     panel.references = refs.clone();
+                    // A method's runs and their long names would cover the curves in a corner.
+                    panel.legend = Legend::Below;
                     panel
                 })
                 .collect();
@@ -510,7 +512,7 @@ impl Page<'_> {
         for &kind in self.kinds {
             let mut panel =
                 Panel::new(format!("{kind}: fire miss over time, {n} UAVs"), "UAV step t", "mean fire miss M_t");
-            panel.legend = Corner::UpperLeft;
+            panel.legend = Legend::UpperLeft;
             let mut whos: Vec<(Who, String)> = self
                 .reps_of(kind)
                 .into_iter()
@@ -655,7 +657,7 @@ impl Page<'_> {
             let mut own = Panel::new(format!("{kind}: own-map fire miss"), "link range (cells)", "own-map fire miss");
             for p in [&mut all, &mut own] {
                 p.x_ticks = x_ticks.clone();
-                p.legend = Corner::UpperLeft;
+                p.legend = Legend::UpperLeft;
             }
             let mut header = vec!["range".to_string(), "loss".to_string()];
             header.extend(whos.iter().map(|(_, l)| format!("`{l}` All [95 % CI] / own-map")));

@@ -745,6 +745,57 @@ fn fuzz_train_config() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// (a′) Scenario files (SPEC §10): parsed, applied over the paper preset, and a few steps of an
+// episode of the world they describe, at both ends of their ranges.
+
+#[test]
+fn fuzz_scenario() {
+    setup();
+    let dir = crate_dir().join("../../scenarios");
+    let mut seeds = corpus("scenario");
+    let mut keys = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let text = std::fs::read(&p).unwrap();
+            let table: toml::Table = toml::from_str(&String::from_utf8_lossy(&text)).unwrap();
+            if let Some(toml::Value::Table(env)) = table.get("env") {
+                for (section, v) in env {
+                    for k in v.as_table().into_iter().flat_map(|t| t.keys()) {
+                        keys.push(format!("{section}.{k}"));
+                        keys.push(k.clone());
+                    }
+                }
+            }
+            seeds.push(Input::from([("scenario.toml".to_string(), text)]));
+        }
+    }
+    keys.extend(["[env.sensor]", "[env.fire]", "[env.uav]", "[env.start]", "[env.localisation]"].map(String::from));
+    let mutate = move |rng: &mut ChaCha8Rng, input: &mut Input, pool: &[Vec<u8>]| {
+        let text = input.values_mut().next().unwrap();
+        mutate_toml(rng, text, &keys, pool);
+    };
+    fuzz("scenario", seeds, &mutate, &|input| {
+        let text = String::from_utf8_lossy(input.values().next().unwrap());
+        let scenario = firefront_sim::scenario::Scenario::parse("fuzz", &text).map_err(LearnError::from_env)?;
+        let mut cfg = scenario.apply(&firefront_sim::EnvConfig::default()).map_err(LearnError::from_env)?;
+        // Keep an episode cheap: the fuzzer looks for panics, not for long fires.
+        cfg.episode.length = cfg.episode.length.min(8);
+        cfg.episode.pre_burn_steps = cfg.episode.pre_burn_steps.min(20);
+        let mut env = Env::new(cfg).map_err(|e| LearnError::config("scenario", e.to_string()))?;
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        for seed in 0..2 {
+            env.reset(seed);
+            while !env.is_over() {
+                env.observe(&mut obs).map_err(|e| LearnError::config("observe", e.to_string()))?;
+                env.step(&vec![0; env.agents()]).map_err(|e| LearnError::config("step", e.to_string()))?;
+            }
+        }
+        Ok(())
+    });
+}
+
+// ---------------------------------------------------------------------------------------------
 // (b) The model directory.
 
 fn model_seed() -> Input {

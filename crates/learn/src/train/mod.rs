@@ -267,7 +267,10 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
 
 /// The scenario of a run: `--scenario` for a new run (its text kept as `OUT/scenario.toml`);
 /// on `--resume` the run's own, and a different `--scenario` is an error.
-fn run_scenario(args: &TrainOptions) -> anyhow::Result<Option<firefront_sim::scenario::Scenario>> {
+/// Returns the scenario and, for a new run, the text to keep (written once the config is valid).
+type RunScenario = Option<(firefront_sim::scenario::Scenario, Option<String>)>;
+
+fn run_scenario(args: &TrainOptions) -> anyhow::Result<RunScenario> {
     use firefront_sim::scenario::Scenario;
     let kept = args.out.join("scenario.toml");
     let read = |p: &Path| std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()));
@@ -279,7 +282,7 @@ fn run_scenario(args: &TrainOptions) -> anyhow::Result<Option<firefront_sim::sce
         {
             bail!("--resume: --scenario {} differs from the run's own {}", given.display(), kept.display());
         }
-        return Ok(Some(Scenario::parse(&name(&kept), &text).map_err(LearnError::from_env)?));
+        return Ok(Some((Scenario::parse(&name(&kept), &text).map_err(LearnError::from_env)?, None)));
     }
     let Some(path) = &args.scenario else { return Ok(None) };
     if args.resume {
@@ -287,11 +290,7 @@ fn run_scenario(args: &TrainOptions) -> anyhow::Result<Option<firefront_sim::sce
     }
     let text = read(path)?;
     let scenario = Scenario::parse(&name(path), &text).map_err(LearnError::from_env)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    if !checkpoint::exists(&args.out) {
-        std::fs::write(&kept, &text).with_context(|| format!("writing {}", kept.display()))?;
-    }
-    Ok(Some(scenario))
+    Ok(Some((scenario, Some(text))))
 }
 
 /// Runs a whole training run, reporting each episode to `progress`.
@@ -305,10 +304,18 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     }
     args.comm.apply(&mut cfg.env.comm);
     let out = &args.out;
-    if let Some(scenario) = run_scenario(args)? {
+    let scenario = run_scenario(args)?;
+    if let Some((scenario, _)) = &scenario {
         cfg.env = scenario.apply(&cfg.env).map_err(LearnError::from_env)?;
     }
     cfg.validate()?;
+    if let Some((_, Some(text))) = &scenario {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        if !checkpoint::exists(out) {
+            let kept = out.join("scenario.toml");
+            std::fs::write(&kept, text).with_context(|| format!("writing {}", kept.display()))?;
+        }
+    }
     let device = parse_device(&args.device)?;
     set_threads(cfg.train.threads);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

@@ -1,0 +1,109 @@
+//! `--scenario` end to end (SPEC §10): eval in a scenario of the public suite and in one with
+//! ranges, its false flags and name in the JSON, a scenario changing nothing when it overrides
+//! nothing, errors naming the key, render in an uncertain world, and training refused where the
+//! replay memory cannot rebuild frames yet.
+
+use std::process::Command;
+
+fn firefront(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_firefront")).args(args).output().expect("the binary runs")
+}
+
+fn repo(path: &str) -> String {
+    format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn eval_json(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["eval", "--policy", "heuristic", "--episodes", "3", "--threads", "1", "--json"];
+    args.extend_from_slice(extra);
+    let out = firefront(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn eval_in_scenarios_reports_false_flags_and_the_scenario() {
+    let paper = eval_json(&[]);
+    let nominal = eval_json(&["--scenario", &repo("scenarios/nominal.toml")]);
+    assert_eq!(paper["scores"], nominal["scores"], "the nominal scenario is the paper's world");
+    assert_eq!(nominal["scenario"], "nominal");
+    assert!(paper.get("scenario").is_none());
+    assert!(paper["false_flags"].as_array().unwrap().iter().all(|f| f.as_f64() == Some(0.0)));
+    let sensing = eval_json(&["--scenario", &repo("scenarios/sensing.toml")]);
+    assert!(sensing["false_flags_mean"].as_f64().unwrap() > 0.0, "false alarms flag cells that never burnt");
+    assert_ne!(paper["scores"], sensing["scores"]);
+}
+
+#[test]
+fn ranges_are_drawn_per_episode_and_errors_name_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let ranged = dir.path().join("ranged.toml");
+    std::fs::write(&ranged, "[env.uav]\naction_noise = [0.0, 0.5]\n[env.fire]\nignitions = [1, 3]\n").unwrap();
+    let a = eval_json(&["--scenario", ranged.to_str().unwrap()]);
+    let b = eval_json(&["--scenario", ranged.to_str().unwrap()]);
+    assert_eq!(a["scores"], b["scores"], "a seed fixes its episode's draws");
+    for (text, key) in [
+        ("[env.sensor]\ndetection = [1.0, 0.5]\n", "sensor.detection"),
+        ("[env.uav]\nagents = [2, 4]\n", "uav.agents"),
+        ("[env.sensor]\nfalse_alarm = 1.5\n", "sensor.false_alarm"),
+        ("[env.start]\nmode = \"base\"\nbase = [100, 0]\n", "start.base"),
+        ("[env.sensor]\nnot_a_key = 1\n", "not_a_key"),
+    ] {
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, text).unwrap();
+        let out = firefront(&["eval", "--episodes", "1", "--scenario", bad.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(key) && !err.contains("panicked"), "{text}: {err}");
+    }
+    let out = firefront(&["eval", "--episodes", "1", "--scenario", "/no/such/scenario.toml"]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+}
+
+#[test]
+fn render_draws_an_uncertain_world_and_joint_refuses_losses() {
+    let dir = tempfile::tempdir().unwrap();
+    let gif = dir.path().join("field.gif");
+    let out = firefront(&[
+        "render",
+        "--policy",
+        "heuristic",
+        "--scenario",
+        &repo("scenarios/field.toml"),
+        "--every",
+        "80",
+        "--out",
+        gif.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
+    let out = firefront(&[
+        "eval",
+        "--policy",
+        &repo("models/joint-fixed-wing-cpu"),
+        "--episodes",
+        "1",
+        "--scenario",
+        &repo("scenarios/attrition.toml"),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("JOINT") && err.contains("uav.loss_rate"), "{err}");
+}
+
+#[test]
+fn training_refuses_worlds_the_replay_cannot_rebuild() {
+    let dir = tempfile::tempdir().unwrap();
+    for (scenario, key) in [("scenarios/gnss.toml", "localisation.sigma"), ("scenarios/attrition.toml", "uav.loss_rate")] {
+        let out = firefront(&[
+            "train",
+            "--config",
+            &repo("configs/qmix-fixed-wing-cpu.toml"),
+            "--out",
+            dir.path().join("run").to_str().unwrap(),
+            "--quiet",
+            "--scenario",
+            &repo(scenario),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(key) && err.contains("not supported yet"), "{scenario}: {err}");
+    }
+}

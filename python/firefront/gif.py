@@ -9,8 +9,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable
 
-from . import _firefront
 from ._firefront import TEST_SEEDS
+from ._firefront import write_gif as _encode_gif
 
 
 def write_gif(
@@ -47,5 +47,5 @@ def write_gif(
         t += 1
         if t % every == 0 or not env.agents:
             frames.append(env._sim.render(env.render_scale))
-    _firefront.write_gif(str(path), frames, delay)
+    _encode_gif(str(path), frames, delay)
     return Path(path)

@@ -2,17 +2,30 @@
 ``AECEnv``).
 
 Agents are ``"uav_0" … "uav_{N-1}"``. All UAVs share the team reward (SPEC §4: cells newly
-measured as burning). Nothing terminates; every episode is truncated after ``length`` steps
-(320, paper preset), after which ``agents`` is empty until the next ``reset``. Each step's
-``infos[agent]`` holds ``t``, ``fire_miss`` (eq. 4, ``M_t``), ``score`` (eq. 5 so far: the
-paper's score once truncated), ``burning``, ``missed``, and ``own_fire_miss`` and ``own_score``,
-the same on each UAV's own map averaged over the UAVs (SPEC §8; equal to ``fire_miss`` and
-``score`` with perfect communication); ``reset`` infos hold the episode ``seed``, which
-reproduces the episode in the Rust core and the CLI.
+measured as burning). In the paper's world nothing terminates; every episode is truncated after
+``length`` steps (320, paper preset), after which ``agents`` is empty until the next ``reset``.
+Each step's ``infos[agent]`` holds ``t``, ``fire_miss`` (eq. 4, ``M_t``), ``score`` (eq. 5 so
+far: the paper's score once truncated), ``burning``, ``missed``, ``own_fire_miss`` and
+``own_score``, the same on each UAV's own map averaged over the UAVs (SPEC §8; equal to
+``fire_miss`` and ``score`` with perfect communication), and ``false_flags`` and
+``false_flags_mean``, the share of the cells flagged burning that have never burnt at this step
+and its mean over the episode so far (SPEC §10; 0 when reports are the truth); ``reset`` infos
+hold the episode ``seed``, which reproduces the episode in the Rust core and the CLI.
 
 Restricted communication: ``comm_range``, ``comm_loss``, ``comm_relay`` (see
 :mod:`firefront._config`); each UAV then observes its own map and only the teammates it
-reaches (the ``present`` key of :mod:`firefront.spaces`).
+reaches (the ``present`` key of :mod:`firefront.spaces`). The uncertain world (SPEC §10) and
+``scenario=PATH``: see :mod:`firefront._config`.
+
+Team changes (SPEC §10: ``start_launch_interval`` above 0, ``loss_rate`` above 0):
+``possible_agents`` is the whole team and ``agents`` the UAVs present, which alone act. A UAV
+launched at step ``t`` joins: it is in ``agents`` and in the observations from the step before
+(reward 0 in that step's dict: it did not act). A lost UAV leaves: the step in which it is lost
+returns it with ``terminations[agent] = True`` (and its last observation), and it is gone from
+``agents`` from then on. Actions given for absent agents are ignored. If every launched UAV is
+lost before the next launch, ``step`` runs the simulator on (nobody acts, nothing is measured)
+until a UAV is launched or the episode is truncated, so that ``agents`` is empty only once the
+episode is over; the infos are then those of the last simulator step (``t`` tells).
 
 Seeding: ``reset(seed=s)`` plays the simulator's episode ``s``; a ``reset()`` without a seed
 draws the next episode seed from a generator seeded by the last explicit seed (or by fresh
@@ -74,6 +87,7 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._n_actions = self._sim.n_actions
+        self._passed: list[tuple[int, int]] = []  # (burning, missed) of steps run on without agents
         self._layout = Layout(self.config, self._sim.observation_shape, obs_format)
         self.observation_spaces = {a: self._layout.space for a in self.possible_agents}
         self.action_spaces = {a: gymnasium.spaces.Discrete(self._n_actions) for a in self.possible_agents}
@@ -94,13 +108,23 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
             raise ValueError(f"unknown agent {agent!r}; the agents are {self.possible_agents}")
         return agent
 
-    def _observations(self, images: np.ndarray, vectors: np.ndarray) -> dict[str, Any]:
+    def _observations(self, images: np.ndarray, vectors: np.ndarray, agents: list[str] | None = None) -> dict:
+        """The observations of ``agents`` (default: every UAV)."""
         # "dict": views into the step's fresh arrays, no copy.
         present = self._sim.reachable() if self._layout.present else None
         return {
             a: self._layout.encode(images[i], vectors[i], None if present is None else present[i])
             for i, a in enumerate(self.possible_agents)
+            if agents is None or a in agents
         }
+
+    def _present(self) -> list[str] | None:
+        """The UAVs present now (they act in the next step); ``None`` in a world where no UAV
+        can be absent."""
+        presence = self._sim.presence()
+        if presence is None:
+            return None
+        return [a for a, p in zip(self.possible_agents, presence) if p]
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Starts an episode; ``options`` are accepted for API compatibility and unused."""
@@ -110,9 +134,10 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         else:
             episode = int(self._rng.integers(0, 2**63))
         images, vectors = self._sim.reset(episode)
-        self._episode, self._log = episode, []
-        self.agents = self.possible_agents[:]
-        return self._observations(images, vectors), {a: {"seed": episode} for a in self.agents}
+        self._episode, self._log, self._passed = episode, [], []
+        present = self._present()
+        self.agents = self.possible_agents[:] if present is None else present
+        return self._observations(images, vectors, present), {a: {"seed": episode} for a in self.agents}
 
     def _joint_action(self, actions: Any) -> list[int]:
         if not self.agents:
@@ -126,7 +151,11 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
         if missing:
             raise ValueError(f"missing actions for {missing}: every live agent needs one")
         joint = []
+        live = set(self.agents)
         for a in self.possible_agents:
+            if a not in live:  # absent (SPEC §10): the simulator ignores its action
+                joint.append(0)
+                continue
             value = actions[a]
             try:
                 action = operator.index(value)
@@ -141,22 +170,42 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
 
     def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
         """One UAV step for the whole team; returns observations, rewards, terminations,
-        truncations and infos, one entry per agent."""
+        truncations and infos, one entry per agent that acted or joined (see the module docs)."""
         joint = self._joint_action(actions)
-        images, vectors, t, reward, burning, missed, fire_miss, truncated, score, own_miss, own_score = self._sim.step(
-            joint
-        )
+        images, vectors, stats = self._sim.step(joint)
         self._log.append(joint)
-        agents = self.possible_agents
-        observations = self._observations(images, vectors)
-        rewards = dict.fromkeys(agents, float(reward))
-        terminations = dict.fromkeys(agents, False)
+        self._passed = []
+        present = self._present()
+        if present is None:
+            agents = self.possible_agents
+            observations = self._observations(images, vectors)
+            rewards = dict.fromkeys(agents, float(stats[1]))
+            terminations = dict.fromkeys(agents, False)
+        else:
+            acting = set(self.agents)
+            total = float(stats[1])
+            while not present and not stats[5]:  # nobody left to act before the next launch
+                self._passed.append((stats[2], stats[3]))
+                idle = [0] * len(self.possible_agents)
+                images, vectors, stats = self._sim.step(idle)
+                self._log.append(idle)
+                total += stats[1]
+                present = self._present() or []
+            now = set(present)
+            agents = [a for a in self.possible_agents if a in acting or a in now]
+            observations = self._observations(images, vectors, agents)
+            rewards = {a: total if a in acting else 0.0 for a in agents}
+            terminations = {a: a not in now for a in agents}
+        t, _, burning, missed, fire_miss, truncated, score, own_miss, own_score, false_flags, false_mean = stats
         truncations = dict.fromkeys(agents, truncated)
         info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
         info |= {"own_fire_miss": own_miss, "own_score": own_score}
+        info |= {"false_flags": false_flags, "false_flags_mean": false_mean}
         infos = {a: dict(info) for a in agents}
         if truncated:
             self.agents = []
+        elif present is not None:
+            self.agents = present
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
@@ -184,3 +233,9 @@ class FirefrontParallelEnv(Replayable, ParallelEnv):
     def score(self) -> float:
         """The score (eq. 5) of the current episode so far."""
         return self._sim.score
+
+    @property
+    def false_flags(self) -> float:
+        """The false flags (SPEC §10) of the current episode so far: the mean over its steps of
+        the share of flagged cells that have never burnt (0 when reports are the truth)."""
+        return self._sim.false_flags

@@ -34,7 +34,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _firefront
-from ._config import config_json, keyword_arguments
+from ._config import config_json, keyword_arguments, scenario_name
 from ._firefront import TEST_SEEDS
 
 __all__ = [
@@ -63,15 +63,21 @@ def _env_of(env: Any) -> Any:
 
 
 def _arrays(observations: Mapping[str, Any], env: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The team's ``(images [N, C, S, S], vectors [N, V])`` from an observation dict of ``env``."""
+    """The team's ``(images [N, C, S, S], vectors [N, V])`` from an observation dict of ``env``;
+    a UAV that is absent (SPEC §10) and has no observation there gets zeros (it does not act)."""
     if not isinstance(observations, Mapping):
         raise ValueError(f"observations must be a dict {{agent: observation}}, got {type(observations).__name__}")
-    missing = [a for a in env.possible_agents if a not in observations]
+    present = env._present()
+    required = env.possible_agents if present is None else present
+    missing = [a for a in required if a not in observations]
     if missing:
         raise ValueError(f"observations lack the agent(s) {missing}: a policy acts for the whole team")
-    decoded = [env._layout.decode(observations[a]) for a in env.possible_agents]
-    images = np.ascontiguousarray(np.stack([d[0] for d in decoded]), dtype=np.float32)
-    vectors = np.ascontiguousarray(np.stack([d[1] for d in decoded]), dtype=np.float32)
+    c, s, v = env._sim.observation_shape
+    images = np.zeros((len(env.possible_agents), c, s, s), np.float32)
+    vectors = np.zeros((len(env.possible_agents), v), np.float32)
+    for i, a in enumerate(env.possible_agents):
+        if a in observations:
+            images[i], vectors[i] = env._layout.decode(observations[a])
     return images, vectors
 
 
@@ -108,9 +114,14 @@ class Policy:
     def env_config(self, **overrides: Any) -> dict[str, Any]:
         """The keyword arguments of the env to run this policy in: the paper preset with
         ``overrides``, and a model's UAV type, observation config and (unless ``agents`` is
-        given) its trained team for a team model; ``ValueError`` if they do not fit."""
+        given) its trained team for a team model; ``ValueError`` if they do not fit. With a
+        ``scenario``, the ``overrides`` themselves (the scenario among them, so that its
+        per-episode ranges stay ranges) with the UAV type, team and observation deployed."""
         nested = json.loads(self._core.deployment_config(config_json(**overrides)))
-        return keyword_arguments(nested)
+        if "scenario" not in overrides:
+            return keyword_arguments(nested)
+        u, o = nested["uav"], nested["observation"]
+        return {**overrides, "uav": u["kind"], "agents": u["agents"], "size": o["size"], "scales": o["scales"]}
 
     def env(self, **overrides: Any) -> Any:
         """The ``parallel_env`` this policy runs in (see :meth:`env_config`), e.g.
@@ -242,7 +253,10 @@ class Evaluation:
     """A policy's evaluation (``firefront eval --json``'s fields): Table 5's row (:attr:`all`,
     :attr:`best`, :attr:`intermediate`, :attr:`worst`; lower is better), :attr:`interval` (the
     95 % percentile bootstrap interval of All, as ``firefront report``'s), the per-episode
-    :attr:`scores` in :attr:`seeds` order, and the per-step means over the episodes."""
+    :attr:`scores` in :attr:`seeds` order, the per-episode :attr:`own_scores` (SPEC §8) and
+    :attr:`false_flags` (SPEC §10: the mean over the episode's steps of the share of flagged
+    cells that have never burnt) with their mean :attr:`false_flags_mean`, the per-step means over
+    the episodes, and :attr:`scenario`, the scenario file's name (``None`` without one)."""
 
     policy: str
     uav: str
@@ -260,6 +274,10 @@ class Evaluation:
     burning_mean: list[float]
     missed_mean: list[float]
     seconds: float
+    own_scores: list[float]
+    false_flags: list[float]
+    false_flags_mean: float
+    scenario: str | None
     report: dict[str, Any] = field(repr=False)
 
     def __str__(self) -> str:
@@ -270,7 +288,9 @@ class Evaluation:
         )
 
 
-def _evaluation(report: dict[str, Any], uav: str, agents: int) -> Evaluation:
+def _evaluation(report: dict[str, Any], uav: str, agents: int, scenario: str | None) -> Evaluation:
+    if scenario is not None:
+        report["scenario"] = scenario  # as `firefront eval --json` names it
     s = report["summary"]
     return Evaluation(
         policy=report["policy"],
@@ -289,6 +309,10 @@ def _evaluation(report: dict[str, Any], uav: str, agents: int) -> Evaluation:
         burning_mean=report["burning_mean"],
         missed_mean=report["missed_mean"],
         seconds=report["seconds"],
+        own_scores=report["own_scores"],
+        false_flags=report["false_flags"],
+        false_flags_mean=report["false_flags_mean"],
+        scenario=scenario,
         report=report,
     )
 
@@ -313,6 +337,7 @@ def evaluate(
     progress: bool | None = None,
     name: str | None = None,
     env: Any = None,
+    scenario: str | os.PathLike | None = None,
     **config: Any,
 ) -> Evaluation:
     """Runs ``policy`` for ``episodes`` episodes of seeds ``first_seed …`` (default: the test
@@ -326,57 +351,65 @@ def evaluate(
     steps, e.g. the one a ``policy.bind(env)`` reads); without it ``uav``, ``agents`` and
     ``config`` (keyword arguments of the env) give it, and a trained model brings its UAV type
     and observation config, and a team model its team size unless ``agents`` is given.
-    ``ValueError`` for a scenario the policy does not fit.
+    ``scenario``, the path of a scenario file (SPEC §10, e.g. ``scenarios/sensing.toml``), is
+    applied as ``firefront eval --scenario`` applies it: over the paper preset, ``config`` on
+    top; for a :class:`Policy` the numbers then equal that command's on the same seeds.
+    ``ValueError`` for a world the policy does not fit.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if not 0 <= first_seed <= 2**64 - episodes:
         raise ValueError(f"first_seed {first_seed} + episodes {episodes} leaves the seed range [0, 2**64)")
     seeds = list(range(first_seed, first_seed + episodes))
-    scenario = dict(config)
+    world = dict(config)
     if uav is not None:
-        scenario["uav"] = uav
+        world["uav"] = uav
     if agents is not None:
-        scenario["agents"] = agents
+        world["agents"] = agents
+    if scenario is not None:
+        world["scenario"] = scenario
     if isinstance(policy, Policy):
         if threads is not None and threads < 1:
             raise ValueError(f"threads must be at least 1, got {threads}")
         if env is not None:
-            if scenario:
-                raise ValueError(f"give either env or its config ({', '.join(sorted(scenario))}), not both")
+            if world:
+                raise ValueError(f"give either env or its config ({', '.join(sorted(world))}), not both")
             policy.check(env)
-            cfg = json.dumps(env.config)
+            cfg = env._config_json  # the env's own overrides: a scenario's ranges included
         else:
-            cfg = policy._core.deployment_config(config_json(**scenario))
+            cfg = config_json(**world)
         report = json.loads(_firefront.evaluate(policy._core, cfg, seeds, threads or (os.cpu_count() or 1)))
-        env_cfg = json.loads(cfg)["uav"]
-        return _evaluation(report, env_cfg["kind"], env_cfg["agents"])
+        env_cfg = json.loads(policy._core.deployment_config(cfg))["uav"]
+        return _evaluation(report, env_cfg["kind"], env_cfg["agents"], scenario_name(cfg))
     if not callable(policy):
         raise ValueError(f"policy must be a firefront.Policy or a callable observations → actions, got {policy!r}")
     from .parallel import FirefrontParallelEnv
 
     if env is None:
-        scenario.setdefault("uav", "fixed-wing")
-        scenario.setdefault("agents", 3)
-        env = FirefrontParallelEnv(**scenario)
-    elif scenario:
-        raise ValueError(f"give either env or its config ({', '.join(sorted(scenario))}), not both")
+        world.setdefault("uav", "fixed-wing")
+        world.setdefault("agents", 3)
+        env = FirefrontParallelEnv(**world)
+    elif world:
+        raise ValueError(f"give either env or its config ({', '.join(sorted(world))}), not both")
     env = _env_of(env)
     show = sys.stderr.isatty() if progress is None else progress
-    scores, returns, burning, missed, own_scores = [], [], [], [], []
+    scores, returns, burning, missed, own_scores, false_flags = [], [], [], [], [], []
     start = time.perf_counter()
     for k, seed in enumerate(seeds):
         observations, _ = env.reset(seed=seed)
-        b, m, ret, own = [], [], 0, 0.0
+        b, m, ret = [], [], 0
         while env.agents:
             observations, rewards, _, _, infos = env.step(policy(observations))
-            info = infos[env.possible_agents[0]]
+            info = next(iter(infos.values()))
+            for passed in env._passed:  # steps the env ran on while no UAV was present
+                b.append(passed[0])
+                m.append(passed[1])
             b.append(info["burning"])
             m.append(info["missed"])
-            own = info["own_score"]
-            ret += int(rewards[env.possible_agents[0]])
+            ret += int(max(rewards.values()))  # the team reward (0 for a UAV that joined)
         scores.append(env.score)
-        own_scores.append(own)
+        own_scores.append(env._sim.own_score)
+        false_flags.append(env.false_flags)
         returns.append(ret)
         burning.append(b)
         missed.append(m)
@@ -384,5 +417,7 @@ def evaluate(
             _progress(k + 1, len(seeds), start)
     label = name or getattr(policy, "__name__", None) or type(policy).__name__
     seconds = time.perf_counter() - start
-    report = json.loads(_firefront.episodes_report(label, seeds, scores, returns, burning, missed, own_scores, seconds))
-    return _evaluation(report, env.kind, len(env.possible_agents))
+    report = json.loads(
+        _firefront.episodes_report(label, seeds, scores, returns, burning, missed, own_scores, false_flags, seconds)
+    )
+    return _evaluation(report, env.kind, len(env.possible_agents), scenario_name(env._config_json))

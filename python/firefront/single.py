@@ -2,10 +2,13 @@
 agent whose network is then copied to every UAV of a team).
 
 Observations are ``{"image", "vector"}`` of that UAV (see :mod:`firefront.spaces`), actions
-``Discrete(2)`` (fixed-wing) or ``Discrete(4)`` (multi-copter). The episode never terminates
-and is truncated after ``length`` steps. ``info`` holds ``t``, ``fire_miss``, ``score``,
-``burning``, ``missed``, ``own_fire_miss`` and ``own_score`` (SPEC §8: the UAV's own map, which
-alone is the team's, so the same values) after a step, the episode ``seed`` after a reset. Seeding follows
+``Discrete(2)`` (fixed-wing) or ``Discrete(4)`` (multi-copter). The episode is truncated after
+``length`` steps; it terminates (``terminated=True``) only when the UAV is lost (SPEC §10,
+``loss_rate`` above 0), never in the paper's world. ``info`` holds ``t``, ``fire_miss``,
+``score``, ``burning``, ``missed``, ``own_fire_miss`` and ``own_score`` (SPEC §8: the UAV's own
+map, which alone is the team's, so the same values), ``false_flags`` and ``false_flags_mean``
+(SPEC §10, as for :mod:`firefront.parallel`) after a step, the episode ``seed`` after a reset.
+Seeding follows
 Gymnasium: ``reset(seed=s)`` seeds ``np_random`` and plays the simulator's episode ``s``; a
 ``reset()`` without a seed plays an episode seed drawn from ``np_random``.
 
@@ -78,21 +81,23 @@ class FirefrontEnv(Replayable, gymnasium.Env):
     def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
         """One UAV step."""
         if self._over:
-            raise ValueError("the episode is over (truncated) or not started: call reset() before step()")
+            raise ValueError("the episode is over (truncated, or the UAV lost) or not started: call reset() first")
         try:
             a = operator.index(action)
         except TypeError:
             raise ValueError(f"the action must be an integer, got {action!r}") from None
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action {a} is out of range: a {self.kind} UAV has actions 0..{self.action_space.n}")
-        images, vectors, t, reward, burning, missed, fire_miss, truncated, score, own_miss, own_score = self._sim.step(
-            [a]
-        )
+        images, vectors, stats = self._sim.step([a])
+        t, reward, burning, missed, fire_miss, truncated, score, own_miss, own_score, false_flags, false_mean = stats
         self._log.append([a])
-        self._over = truncated
+        presence = self._sim.presence()
+        terminated = presence is not None and not presence[0]  # the UAV is lost (SPEC §10)
+        self._over = truncated or terminated
         info = {"t": t, "fire_miss": fire_miss, "score": score, "burning": burning, "missed": missed}
         info |= {"own_fire_miss": own_miss, "own_score": own_score}
-        return self._layout.encode(images[0], vectors[0]), float(reward), False, truncated, info
+        info |= {"false_flags": false_flags, "false_flags_mean": false_mean}
+        return self._layout.encode(images[0], vectors[0]), float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """The picture ``firefront render`` draws (see

@@ -18,11 +18,13 @@ even outside the forest every value is finite and inside its box.
 
 Under restricted communication (SPEC §8: ``comm_range`` finite or ``comm_loss`` above 0) the
 image is rendered from the UAV's own map, and the block of a teammate the UAV does not reach
-is zeros; the ``"dict"`` layout of a team (N > 1) then has a third key, ``present``:
-``MultiBinary(N − 1)`` (int8), 1 where the teammate block of the same index is present. The
-``"flat"`` and ``"image"`` layouts keep their shapes and carry no flags (a zero block is the
-only sign), so that their spaces do not depend on the communication setting. With perfect
-communication (the default) there is no ``present`` key and everything is as in the paper.
+is zeros; so is the block of a teammate that is absent (SPEC §10: not launched yet, or lost;
+``start_launch_interval`` above 0 or ``loss_rate`` above 0). In either world the ``"dict"``
+layout of a team (N > 1) has a third key, ``present``: ``MultiBinary(N − 1)`` (int8), 1 where
+the teammate block of the same index is present. The ``"flat"`` and ``"image"`` layouts keep
+their shapes and carry no flags (a zero block is the only sign), so that their spaces do not
+depend on these settings. With perfect communication and a fixed team (the default) there is
+no ``present`` key and everything is as in the paper.
 
 The global ``state`` (for centralised training) is belief and coverage of every cell, then
 ``[x, y, ψ, φ]`` per UAV: ``2 · height · width + 4 N`` floats; under restricted communication
@@ -114,12 +116,19 @@ def restricted(cfg: dict[str, Any]) -> bool:
     return comm is not None and not (comm["range"] == "inf" and comm["loss"] == 0)
 
 
+def team_changes(cfg: dict[str, Any]) -> bool:
+    """Whether UAVs can be absent in the resolved config (SPEC §10: launches or losses)."""
+    start = cfg.get("start") or {}
+    agents = cfg["uav"]["agents"]
+    return cfg["uav"].get("loss_rate", 0) > 0 or (start.get("launch_interval", 0) > 0 and agents > 1)
+
+
 class Layout:
     """One UAV's observation in the layout ``obs_format`` (one of :data:`OBS_FORMATS`), with
     ``lead`` extra leading dimensions in its space (a team axis): ``space``, and ``encode``,
     which turns the simulator's arrays into that layout. ``shape`` as for
     :func:`observation_space`. ``present`` says whether the layout carries the teammate
-    presence flags (``"dict"`` under restricted communication, N > 1)."""
+    presence flags (``"dict"`` under restricted communication or with team changes, N > 1)."""
 
     def __init__(
         self, cfg: dict[str, Any], shape: tuple[int, int, int], obs_format: str = "dict", lead: tuple[int, ...] = ()
@@ -136,7 +145,7 @@ class Layout:
         self._inv_width = np.divide(1.0, width, out=np.zeros_like(width), where=width > 0).astype(np.float32)
         c, s, v = self._channels, self._size, self._low.size
         others = cfg["uav"]["agents"] - 1
-        self.present = obs_format == "dict" and restricted(cfg) and others > 0
+        self.present = obs_format == "dict" and (restricted(cfg) or team_changes(cfg)) and others > 0
         if obs_format == "dict":
             self.space: spaces.Space = observation_space(cfg, shape, lead)
             if self.present:

@@ -14,9 +14,17 @@ truncated at the same step. Autoreset follows Gymnasium's default ``NEXT_STEP`` 
 observations with reward 0. ``reset(seed=s)`` plays episodes ``s, s + 1, …``; new episodes
 without an explicit seed take seeds drawn from ``np_random``. ``infos`` hold per
 sub-environment ``t``, ``fire_miss``, ``score``, ``burning``, ``missed``, ``own_fire_miss`` and
-``own_score`` (SPEC §8) after a step and ``seed`` after a reset, each with Gymnasium's ``_key``
-mask. Under restricted communication a team's ``"dict"`` observation also holds ``present``
-``(N, N − 1)`` (see :mod:`firefront.spaces`).
+``own_score`` (SPEC §8), ``false_flags`` and ``false_flags_mean`` (SPEC §10, as for
+:mod:`firefront.parallel`) after a step and ``seed`` after a reset, each with Gymnasium's
+``_key`` mask. Under restricted communication or with team changes a team's ``"dict"``
+observation also holds ``present`` ``(N, N − 1)`` (see :mod:`firefront.spaces`).
+
+Team changes (SPEC §10: launches, losses) keep the lockstep: a sub-environment whose UAVs are
+absent (not launched yet, or lost) runs on to the common truncation, never terminates early,
+and ignores the actions of its absent UAVs. In such a world the infos (after a reset and after
+every step) hold ``present``, ``(num_envs,)`` with ``agents=1`` or ``(num_envs, N)``, bool:
+which UAVs act in the next step; a learner masks the rows of absent UAVs with it (a lost UAV
+is absent from the step after its loss on: the step in which it is lost is its last row).
 
 ``obs_format="flat"`` or ``"image"`` gives one array per sub-environment instead of the dict
 (see :mod:`firefront.spaces`; with a team, one per UAV along the team axis). The vector env
@@ -110,11 +118,19 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
             infos[f"_{key}"] = np.ones(self.num_envs, dtype=np.bool_)
         return infos
 
+    def _presence(self) -> dict[str, np.ndarray]:
+        """``{"present": flags}`` in a world with team changes, else nothing."""
+        present = self._batch.presence()
+        if present is None:
+            return {}
+        return {"present": present[:, 0] if self.team == 1 else present}
+
     def _start(self, seeds: list[int]) -> tuple[dict, dict]:
         images, vectors = self._batch.reset(seeds)
         self._episode, self._log = seeds, []
         self._started, self._autoreset = True, False
-        return self._observations(images, vectors), self._infos(seed=np.array(seeds, dtype=np.uint64))
+        infos = self._infos(seed=np.array(seeds, dtype=np.uint64), **self._presence())
+        return self._observations(images, vectors), infos
 
     def _drawn_seeds(self) -> list[int]:
         return [int(s) for s in self.np_random.integers(0, 2**63, self.num_envs)]
@@ -152,9 +168,8 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
         if not np.issubdtype(a.dtype, np.integer):
             raise ValueError(f"actions must be integers, got dtype {a.dtype}")
         flat = np.array(a, dtype=np.int64).reshape(-1)  # a copy: the log must not alias the caller's array
-        images, vectors, rewards, fire_miss, burning, missed, truncated, scores, t, own_miss, own_scores = (
-            self._batch.step(flat)
-        )
+        images, vectors, stats = self._batch.step(flat)
+        rewards, fire_miss, burning, missed, truncated, scores, t, own_miss, own_scores, false_flags, false_mean = stats
         self._log.append(flat)
         self._autoreset = bool(truncated.all())
         infos = self._infos(
@@ -165,5 +180,8 @@ class FirefrontVectorEnv(Replayable, VectorEnv):
             missed=missed,
             own_fire_miss=own_miss,
             own_score=own_scores,
+            false_flags=false_flags,
+            false_flags_mean=false_mean,
+            **self._presence(),
         )
         return self._observations(images, vectors), rewards, np.zeros(self.num_envs, dtype=np.bool_), truncated, infos

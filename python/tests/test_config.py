@@ -1,5 +1,6 @@
-"""Every config value of SPEC (fire, wind, UAV, sensor, episode, observation) is reachable as a
-keyword argument, the paper preset is the default, and the values take effect."""
+"""Every config value of SPEC (fire, wind, UAV, sensor, episode, observation, and SPEC §8's and
+§10's) is reachable as a keyword argument, the paper preset is the default, and the values take
+effect."""
 
 from __future__ import annotations
 
@@ -37,6 +38,24 @@ OVERRIDES = {
     "comm_range": 30.0,
     "comm_loss": 0.1,
     "comm_relay": False,
+    # SPEC §10
+    "detection": 0.9,
+    "false_alarm": 0.01,
+    "detection_edge": 0.8,
+    "belief": "bayes",
+    "localisation_sigma": 1.5,
+    "localisation_correlation": 30.0,
+    "action_noise": 0.1,
+    "wind_drift": 0.2,
+    "loss_rate": 0.001,
+    "wind_change": 0.05,
+    "ignitions": 2,
+    "breaks": 3,
+    "break_width": 2,
+    "kappa_variation": 0.5,
+    "start_mode": "base",
+    "start_base": [10, 20],
+    "start_launch_interval": 10,
 }
 
 
@@ -65,7 +84,7 @@ def test_every_key_reaches_the_simulator():
     env.reset(seed=0)
     while env.agents:
         *_, infos = env.step(dict.fromkeys(env.agents, 1))
-    assert infos["uav_0"]["t"] == 49
+    assert next(iter(infos.values()))["t"] == 49
 
 
 def test_numpy_values_and_max_cycles():

@@ -8,7 +8,7 @@
 
 use firefront_sim::{EnvBatch, EnvError, StepInfo};
 use numpy::ndarray::{Ix3, Ix5};
-use numpy::{PyArray1, PyArray3, PyArray5, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArray5, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::pool::ObsPool;
@@ -18,13 +18,14 @@ use crate::{config, value_error};
 /// Batch observations: `(images, vectors)`.
 pub type BatchObs<'py> = (Bound<'py, PyArray5<f32>>, Bound<'py, PyArray3<f32>>);
 
-/// What `Batch.step` returns: images, vectors, then per environment the team reward,
-/// fire miss `M_t`, `burning_t`, `missed_t`, truncated and the score so far, and the step
-/// index `t` (the same in every environment: they run in lockstep), then per environment the
-/// own-map fire miss and own-map score so far (SPEC §8).
-pub type BatchStepOut<'py> = (
-    Bound<'py, PyArray5<f32>>,
-    Bound<'py, PyArray3<f32>>,
+/// What `Batch.step` returns: images, vectors, and the step's [`BatchStats`].
+pub type BatchStepOut<'py> = (Bound<'py, PyArray5<f32>>, Bound<'py, PyArray3<f32>>, BatchStats<'py>);
+
+/// Per environment the team reward, fire miss `M_t`, `burning_t`, `missed_t`, truncated and
+/// the score so far, then the step index `t` (the same in every environment: they run in
+/// lockstep), then per environment the own-map fire miss and own-map score so far (SPEC §8),
+/// the step's false flags and their mean so far (SPEC §10).
+pub type BatchStats<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<u32>>,
@@ -32,6 +33,8 @@ pub type BatchStepOut<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<f64>>,
     usize,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
 );
@@ -122,19 +125,36 @@ impl Batch {
             self.observe_fresh(py, |batch, is, vs| batch.step_slices(&actions, Some((is, vs)), &mut infos))?;
         let column = |f: fn(&StepInfo) -> f64| PyArray1::from_iter(py, infos.iter().map(f));
         let scores = PyArray1::from_iter(py, self.batch.envs().iter().map(|e| e.score()));
+        let envs = self.batch.envs();
         Ok((
             images,
             vectors,
-            column(|i| i.reward as f64),
-            column(|i| i.fire_miss),
-            PyArray1::from_iter(py, infos.iter().map(|i| i.burning)),
-            PyArray1::from_iter(py, infos.iter().map(|i| i.missed)),
-            PyArray1::from_iter(py, infos.iter().map(|i| i.truncated)),
-            scores,
-            infos[0].t,
-            column(|i| i.own_fire_miss),
-            PyArray1::from_iter(py, self.batch.envs().iter().map(|e| e.own_score())),
+            (
+                column(|i| i.reward as f64),
+                column(|i| i.fire_miss),
+                PyArray1::from_iter(py, infos.iter().map(|i| i.burning)),
+                PyArray1::from_iter(py, infos.iter().map(|i| i.missed)),
+                PyArray1::from_iter(py, infos.iter().map(|i| i.truncated)),
+                scores,
+                infos[0].t,
+                column(|i| i.own_fire_miss),
+                PyArray1::from_iter(py, envs.iter().map(|e| e.own_score())),
+                column(|i| i.false_flags),
+                PyArray1::from_iter(py, envs.iter().map(|e| e.false_flags())),
+            ),
         ))
+    }
+
+    /// `num_envs × agents` flags: which UAVs are present now (SPEC §10: launched and not lost),
+    /// i.e. act in the next step; `None` in a world where no UAV can be absent.
+    fn presence<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<bool>>> {
+        let envs = self.batch.envs();
+        if !envs.iter().any(|e| e.team_changes()) {
+            return None;
+        }
+        let n = self.batch.agents();
+        let flat: Vec<bool> = envs.iter().flat_map(|e| (0..n).map(|a| e.present(a))).collect();
+        Some(PyArray1::from_vec(py, flat).reshape([envs.len(), n]).expect("num_envs × agents flags"))
     }
 
     /// Under restricted communication, `num_envs × agents × (agents − 1)` flags: whether each

@@ -76,6 +76,20 @@ impl RustPolicy {
         })
     }
 
+    /// The config to run this policy in (see `deployment_config`), a scenario's ranges kept.
+    fn deployment(&self, overrides_json: &str) -> PyResult<EnvConfig> {
+        let scenario = config::parse(overrides_json)?;
+        match self.model() {
+            None => Ok(scenario),
+            Some(m) => {
+                let o: Value = serde_json::from_str(overrides_json).map_err(value_error)?;
+                let given = |field: &str| o.get("uav").and_then(|u| u.get(field)).is_some();
+                model::deployment_env(m.config(), scenario, given("kind"), given("agents"))
+                    .map_err(|e| value_error(format!("policy `{}`: {e}", m.name())))
+            }
+        }
+    }
+
     fn check_fits(&self, cfg: &EnvConfig) -> PyResult<()> {
         self.model().map_or(Ok(()), |m| m.check_env(cfg).map_err(value_error))
     }
@@ -214,20 +228,12 @@ impl RustPolicy {
     }
 
     /// The full environment config (JSON) to run this policy in: the paper preset with the
-    /// `overrides_json` (`{section: {field: value}}`) and a model's UAV type, observation and
-    /// default team (`firefront_learn::model::deployment_env`); `ValueError` if it does not fit.
+    /// `overrides_json` (`{section: {field: value}}`, and a scenario, see `config::parse`) and a
+    /// model's UAV type, observation and default team (`firefront_learn::model::deployment_env`);
+    /// `ValueError` if it does not fit. A scenario's per-episode ranges are not in the JSON:
+    /// `evaluate` takes the overrides themselves.
     fn deployment_config(&self, overrides_json: &str) -> PyResult<String> {
-        let scenario = config::parse(overrides_json)?;
-        let cfg = match self.model() {
-            None => scenario,
-            Some(m) => {
-                let o: Value = serde_json::from_str(overrides_json).map_err(value_error)?;
-                let given = |field: &str| o.get("uav").and_then(|u| u.get(field)).is_some();
-                model::deployment_env(m.config(), scenario, given("kind"), given("agents"))
-                    .map_err(|e| value_error(format!("policy `{}`: {e}", m.name())))?
-            }
-        };
-        Ok(serde_json::to_string(&cfg).expect("a config serialises"))
+        Ok(serde_json::to_string(&self.deployment(overrides_json)?).expect("a config serialises"))
     }
 
     /// The trained environment config of a model as JSON (its training team; `None` for a
@@ -298,9 +304,10 @@ impl RustPolicy {
     }
 }
 
-/// Runs `policy` on the environment `config_json` (a full config, see
-/// `RustPolicy.deployment_config`) for one episode per seed on `threads` threads, as
-/// `firefront eval` does; returns the report as JSON (`report_json`).
+/// Runs `policy` on the environment of `config_json` (overrides as for
+/// `RustPolicy.deployment_config`, a scenario included, deployed as that method does) for one
+/// episode per seed on `threads` threads, as `firefront eval` does; returns the report as JSON
+/// (`report_json`).
 #[pyfunction]
 pub fn evaluate(
     py: Python<'_>,
@@ -312,7 +319,7 @@ pub fn evaluate(
     if seeds.is_empty() {
         return Err(value_error("evaluate needs at least one episode"));
     }
-    let cfg = config::parse(config_json)?;
+    let cfg = policy.deployment(config_json)?;
     policy.check_fits(&cfg)?;
     let source = policy.source.clone();
     let factory = move || source.make();
@@ -323,8 +330,9 @@ pub fn evaluate(
 }
 
 /// The report of episodes run from Python (a Python policy's): per episode its seed, score,
-/// team return, per-step `burning_t` and `missed_t` and own-map score (SPEC §8; the score under
-/// perfect communication), in seed order; JSON as [`evaluate`].
+/// team return, per-step `burning_t` and `missed_t`, own-map score (SPEC §8; the score under
+/// perfect communication) and false flags (SPEC §10: the mean over its steps), in seed order;
+/// JSON as [`evaluate`].
 #[pyfunction]
 #[allow(clippy::too_many_arguments)] // one list per field of an episode
 pub fn episodes_report(
@@ -335,12 +343,15 @@ pub fn episodes_report(
     burning: Vec<Vec<u32>>,
     missed: Vec<Vec<u32>>,
     own_scores: Vec<f64>,
+    false_flags: Vec<f64>,
     seconds: f64,
 ) -> PyResult<String> {
     let k = seeds.len();
-    if k == 0 || [scores.len(), returns.len(), burning.len(), missed.len(), own_scores.len()].iter().any(|&l| l != k) {
+    let lens = [scores.len(), returns.len(), burning.len(), missed.len(), own_scores.len(), false_flags.len()];
+    if k == 0 || lens.iter().any(|&l| l != k) {
         return Err(value_error(
-            "episodes_report needs one seed, score, return and step list per episode (at least one)",
+            "episodes_report needs one seed, score, return, own score, false flags and step list per episode \
+             (at least one)",
         ));
     }
     let len = burning[0].len();
@@ -355,7 +366,7 @@ pub fn episodes_report(
             burning: burning[e].clone(),
             missed: missed[e].clone(),
             own_score: own_scores[e],
-            false_flags: 0.0,
+            false_flags: false_flags[e],
         })
         .collect();
     Ok(report_json(&report(name, &results, len, seconds)))

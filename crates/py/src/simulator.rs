@@ -18,11 +18,14 @@ use crate::{config, frame, value_error};
 /// Team observations: `(images, vectors)`.
 pub type Obs<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>);
 
-/// What `Simulator.step` returns: images, vectors, then `t`, team reward, `burning_t`,
-/// `missed_t`, fire miss `M_t`, truncated, the score so far, the own-map fire miss and the
-/// own-map score so far (SPEC §8; the fire miss and the score with perfect communication).
-pub type StepOut<'py> =
-    (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, usize, u32, u32, u32, f64, bool, f64, f64, f64);
+/// What `Simulator.step` returns: images, vectors, and the step's [`StepStats`].
+pub type StepOut<'py> = (Bound<'py, PyArray4<f32>>, Bound<'py, PyArray2<f32>>, StepStats);
+
+/// `t`, team reward, `burning_t`, `missed_t`, fire miss `M_t`, truncated, the score so far, the
+/// own-map fire miss and the own-map score so far (SPEC §8; the fire miss and the score with
+/// perfect communication), the step's false flags and their mean so far (SPEC §10; 0 when
+/// reports are the truth).
+pub type StepStats = (usize, u32, u32, u32, f64, bool, f64, f64, f64, f64, f64);
 
 /// Converts Python action integers to indices, rejecting those out of range with the
 /// simulator's wording; `what(i)` names the UAV of entry `i`.
@@ -143,19 +146,37 @@ impl Simulator {
         })?;
         self.trails.push(self.env.poses());
         self.last_miss = Some(info.fire_miss);
+        let env = &self.env;
         Ok((
             images,
             vectors,
-            info.t,
-            info.reward,
-            info.burning,
-            info.missed,
-            info.fire_miss,
-            info.truncated,
-            self.env.score(),
-            info.own_fire_miss,
-            self.env.own_score(),
+            (
+                info.t,
+                info.reward,
+                info.burning,
+                info.missed,
+                info.fire_miss,
+                info.truncated,
+                env.score(),
+                info.own_fire_miss,
+                env.own_score(),
+                info.false_flags,
+                env.false_flags(),
+            ),
         ))
+    }
+
+    /// Which UAVs are present now (SPEC §10: launched and not lost), i.e. act in the next
+    /// step; `None` in a world where no UAV can be absent.
+    fn presence(&self) -> Option<Vec<bool>> {
+        self.env.presence().map(<[bool]>::to_vec)
+    }
+
+    /// The false flags so far (SPEC §10): the mean over the steps taken of the share of
+    /// flagged cells that have never burnt; 0 when reports are the truth.
+    #[getter]
+    fn false_flags(&self) -> f64 {
+        self.env.false_flags()
     }
 
     /// Under restricted communication, `agents × (agents − 1)` flags: whether each UAV reaches

@@ -8,8 +8,9 @@ IEEE Access 2021), a Rust simulator with PettingZoo and Gymnasium interfaces.
   :func:`random_policy`, :func:`still_policy`, and :func:`evaluate`, the paper's Table 5 protocol
   (see :mod:`firefront.policy`); :func:`write_gif`: an episode of any policy as a GIF.
 
-Every config value of the simulator is a keyword argument, with the paper preset as default
-(see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
+Every config value of the simulator is a keyword argument, with the paper preset as default,
+SPEC §10's uncertain world included, and ``scenario=PATH`` reads a scenario file such as
+``scenarios/sensing.toml`` (see :mod:`firefront._config`). Registered as ``"firefront/Firefront-v0"`` with
 ``pettingzoo.make("parallel" | "aec", ...)`` and with ``gymnasium.make`` /
 ``gymnasium.make_vec``. See docs/python.md.
 

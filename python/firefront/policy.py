@@ -282,9 +282,12 @@ class Evaluation:
 
     def __str__(self) -> str:
         lo, hi = self.interval
+        where = f" in {self.scenario}" if self.scenario else ""
+        flags = f", false flags {self.false_flags_mean:.3f}" if self.false_flags_mean > 0 else ""
         return (
-            f"{self.policy}, {self.agents} {self.uav} UAV(s), {len(self.seeds)} episode(s): All {self.all:.3f} "
+            f"{self.policy}, {self.agents} {self.uav} UAV(s){where}, {len(self.seeds)} episode(s): All {self.all:.3f} "
             f"[{lo:.3f}, {hi:.3f}], Best {self.best:.3f}, Interm. {self.intermediate:.3f}, Worst {self.worst:.3f}"
+            f"{flags}"
         )
 
 

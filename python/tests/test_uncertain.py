@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import parallel_api_test
+from pettingzoo.test import api_test, parallel_api_test
 from test_config import OVERRIDES
 from test_rust_equality import cli_binary
 
 import firefront
+from firefront import _firefront
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
@@ -63,6 +64,30 @@ def test_every_spec10_key_is_a_keyword_and_reaches_the_config():
         for key, value in SPEC10.items():
             section, field = keys[key]
             assert env.config[section][field] == value, key
+
+
+@pytest.mark.parametrize("uav", ["fixed-wing", "multi-copter"])
+def test_the_wrappers_equal_the_rust_core_in_an_uncertain_world(uav):
+    """Every source of SPEC §10 but team changes on (a fixed team keeps the action table
+    simple): the parallel env's rewards, fire misses, false flags and last observations equal
+    the pure Rust rollout's for the same seed and actions, bit for bit."""
+    kw = {k: v for k, v in SPEC10.items() if k not in ("loss_rate", "start_launch_interval")}
+    env = firefront.parallel_env(uav=uav, length=60, **kw)
+    rng = np.random.default_rng(5)
+    actions = rng.integers(env.action_space("uav_0").n, size=(60, 3))
+    env.reset(seed=21)
+    infos = []
+    for row in actions:
+        observations, rewards, _, _, info = env.step(dict(zip(env.agents, row.tolist())))
+        infos.append((rewards["uav_0"], info["uav_0"]))
+    rust = _firefront.rollout(env._config_json, 21, actions)
+    assert [r for r, _ in infos] == rust["rewards"].tolist()
+    assert [i["fire_miss"] for _, i in infos] == rust["fire_miss"].tolist()
+    assert [i["false_flags"] for _, i in infos] == rust["false_flags"].tolist()
+    assert max(rust["false_flags"]) > 0 and infos[-1][1]["score"] == rust["score"]
+    for k, a in enumerate(env.possible_agents):
+        assert np.array_equal(observations[a]["image"], rust["images"][k])
+        assert np.array_equal(observations[a]["vector"], rust["vectors"][k])
 
 
 def test_docs_list_every_keyword():
@@ -134,6 +159,9 @@ def test_public_scenarios_load(path):
         env = firefront.parallel_env(scenario=path, detection=0.5)
         assert env.config["sensor"]["detection"] == 0.5
         assert env.config["sensor"]["false_alarm"] == _toml(path)["env"]["sensor"]["false_alarm"]
+        result = firefront.evaluate(firefront.still_policy(), scenario=path, episodes=1, length=30)
+        assert result.scenario == "sensing" and result.report["scenario"] == "sensing"
+        assert " in sensing, 1 episode(s)" in str(result)
 
 
 def _drawn(env, seed) -> dict:
@@ -201,6 +229,10 @@ def test_pettingzoo_api(uav, world):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # PettingZoo warns where keys and live agents differ
         parallel_api_test(firefront.parallel_env(uav=uav, **kw), num_cycles=400)
+    # The AEC env through PettingZoo's converter (which warns about the dict observations).
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        api_test(firefront.env(uav=uav, **kw), num_cycles=400)
 
 
 def test_agents_join_at_their_launch_and_leave_when_lost():
@@ -315,6 +347,7 @@ def test_policies_act_for_a_changing_team():
     assert in_python.false_flags == in_rust.false_flags and in_rust.false_flags_mean > 0
     assert in_python.fire_miss_mean == in_rust.fire_miss_mean
     assert in_python.returns == in_rust.returns
+    assert f"false flags {in_rust.false_flags_mean:.3f}" in str(in_rust)
 
 
 def _cli_eval(policy: str, scenario: Path, episodes: int, first_seed: int) -> dict:
@@ -340,8 +373,11 @@ def test_evaluate_with_a_scenario_equals_cli_eval(name):
     assert ours.fire_miss_mean == cli["fire_miss_mean"]
     assert ours.scenario == cli["scenario"] == name
     assert max(ours.false_flags) > 0
-    # The same through an env built with the scenario, and through a Python callable on it.
+    # The same through an env built with the scenario (by hand, or as the policy's), and
+    # through a Python callable on it.
     env = firefront.parallel_env(scenario=scenario)
+    deployed = firefront.heuristic_policy().env(scenario=scenario)
+    assert all(_drawn(deployed, seed) == _drawn(env, seed) for seed in (1_000_000_000, 1_000_000_001))
     assert (
         firefront.evaluate(firefront.heuristic_policy(), env=env, episodes=4, first_seed=1_000_000_000).scores
         == (cli["scores"])

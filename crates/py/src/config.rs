@@ -84,15 +84,13 @@ pub fn parse(overrides_json: &str) -> PyResult<EnvConfig> {
     // The scenario's own errors first, then the keyword arguments written into its [env].
     Scenario::parse(&scenario.name, &scenario.text).map_err(|e| scenario.error(e))?;
     let mut root: toml::Table = toml::from_str(&scenario.text).map_err(|e| value_error(e.to_string()))?;
+    let not_table = |what: &str| value_error(format!("scenario `{}`: `{what}` must be a table", scenario.file));
     let env = root.entry("env").or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let toml::Value::Table(env) = env else { unreachable!("Scenario::parse checked that `env` is a table") };
+    let env = env.as_table_mut().ok_or_else(|| not_table("env"))?;
     for (section, fields) in sections.iter() {
-        let Value::Object(fields) = fields else { unreachable!("checked above") };
         let entry = env.entry(section.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let toml::Value::Table(table) = entry else {
-            return Err(value_error(format!("scenario `{}`: `env.{section}` must be a table", scenario.file)));
-        };
-        for (field, value) in fields {
+        let table = entry.as_table_mut().ok_or_else(|| not_table(&format!("env.{section}")))?;
+        for (field, value) in fields.as_object().into_iter().flatten() {
             let key = format!("{section}.{field}");
             if value.is_null() {
                 table.remove(field);

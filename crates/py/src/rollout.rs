@@ -2,9 +2,10 @@
 //! the Python tests compare the wrappers against (same seed and actions must give the same
 //! rewards, fire misses and score, bit for bit), and the baseline of `python/bench.py`.
 //!
-//! A rollout returns a dict: `rewards`, `fire_miss`, `own_fire_miss`, `burning`, `missed` (one
-//! entry per step), `score`, `own_score`, and `images` / `vectors`, the observations after the last step; a policy rollout
-//! also the `actions` the policy chose (`steps × agents`).
+//! A rollout returns a dict: `rewards`, `fire_miss`, `own_fire_miss`, `false_flags`, `burning`,
+//! `missed` (one entry per step), `score`, `own_score`, and `images` / `vectors`, the
+//! observations after the last step; a policy rollout also the `actions` the policy chose
+//! (`steps × agents`).
 
 use std::time::Instant;
 
@@ -50,6 +51,7 @@ fn result_dict<'py>(py: Python<'py>, env: &mut Env, trace: Trace) -> PyResult<Bo
     d.set_item("score", env.score())?;
     d.set_item("own_fire_miss", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.own_fire_miss)))?;
     d.set_item("own_score", env.own_score())?;
+    d.set_item("false_flags", PyArray1::from_iter(py, trace.infos.iter().map(|i| i.false_flags)))?;
     d.set_item("images", PyArray1::from_vec(py, obs.images).reshape([n, s.channels, s.size, s.size])?)?;
     d.set_item("vectors", PyArray1::from_vec(py, obs.vectors).reshape([n, s.vector_len])?)?;
     if !trace.actions.is_empty() {

@@ -9,7 +9,7 @@
 //!
 //! | item | what |
 //! |---|---|
-//! | [`config`] | keyword-argument overrides (as JSON) → a validated `EnvConfig` |
+//! | [`config`] | keyword-argument overrides (as JSON, a scenario file's text among them) → a validated `EnvConfig` |
 //! | [`simulator::Simulator`] | one environment: reset, step, observe, state, RGB frame |
 //! | [`batch::Batch`] | many environments stepped in parallel in Rust (`EnvBatch`) |
 //! | [`policy::RustPolicy`], `policy::evaluate` | trained models (native network, no libtorch) and the baselines acting in Rust; Table 5's protocol |

@@ -224,6 +224,23 @@ impl Learner {
     /// the run's team sizes), storing every transition in that size's replay memory and taking
     /// the gradient steps the replay ratio calls for.
     pub fn play_episode(&mut self, env: &mut Env, seed: u64, obs: &mut Observations) -> Result<EpisodeStats> {
+        self.play(env, seed, obs, true)
+    }
+
+    /// Plays one episode of `seed` as [`Self::play_episode`] does (ε of the current frame count,
+    /// demonstrations, exploration) and stores its transitions, but neither counts its frames
+    /// nor takes a gradient step: how a run resumed from a light checkpoint refills its replay
+    /// memories with the resumed policy ([`crate::train::checkpoint::load_light`]).
+    pub fn refill_episode(&mut self, env: &mut Env, seed: u64, obs: &mut Observations) -> Result<EpisodeStats> {
+        self.play(env, seed, obs, false)
+    }
+
+    /// Frames stored in each replay memory, learner by learner, size by size.
+    pub fn replay_lens(&self) -> Vec<u64> {
+        self.units.iter().flat_map(|u| &u.replays).map(|r| r.len() as u64).collect()
+    }
+
+    fn play(&mut self, env: &mut Env, seed: u64, obs: &mut Observations, learn: bool) -> Result<EpisodeStats> {
         let mut explore = seeds::stream(seed, EXPLORATION_STREAM);
         let n_actions = env.n_actions();
         let agents = env.agents();
@@ -263,6 +280,9 @@ impl Learner {
             let reward = (info.reward as f64 * self.cfg.dqn.reward_scale) as f32;
             for u in &mut self.units {
                 u.replays[memory].push_step(env, &actions, reward, demo);
+            }
+            if !learn {
+                continue;
             }
             self.frames += 1;
             if self.frames >= self.cfg.dqn.learning_starts {

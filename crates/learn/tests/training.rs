@@ -132,6 +132,65 @@ fn resumed_run_continues_exactly_like_an_uninterrupted_one() {
     assert!(e.to_string().contains("`dqn`"), "{e}");
 }
 
+#[test]
+fn a_run_whose_full_checkpoint_is_lost_resumes_from_the_light_one() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(UavKind::FixedWing);
+    let config = write_config(dir.path(), &cfg);
+    let full = dir.path().join("full");
+    firefront_learn::train(&args(config.clone(), full.clone()), &mut NoProgress).unwrap();
+    // Interrupted after the checkpoint at episode 4; then its full checkpoint is lost.
+    let part = dir.path().join("part");
+    let mut a = args(config.clone(), part.clone());
+    a.episodes = Some(4);
+    firefront_learn::train(&a, &mut NoProgress).unwrap();
+    let light = part.join("checkpoint-light");
+    let (_, at4) = checkpoint::read_state_of(&part, checkpoint::Kind::Light).unwrap();
+    // Each episode stores 41 frames (its reset and 40 steps).
+    assert_eq!(at4.replay_lens, [4 * 41], "4 episodes stored");
+    let (_, full4) = checkpoint::read_state(&part).unwrap();
+    assert_eq!((at4.frames, at4.grad_steps, at4.adam_step), (full4.frames, full4.grad_steps, full4.adam_step));
+    // Networks, optimiser and state only: no replay memory, far smaller than the full checkpoint.
+    let size = |d: &Path| -> u64 { std::fs::read_dir(d).unwrap().map(|e| e.unwrap().metadata().unwrap().len()).sum() };
+    assert!(!light.join("replay.bin").exists());
+    assert!(size(&light) * 2 < size(&part.join("checkpoint")), "{} {}", size(&light), size(&part.join("checkpoint")));
+    std::fs::remove_dir_all(part.join("checkpoint")).unwrap();
+    // A fresh run into the directory is still refused; --resume takes the light checkpoint.
+    let e = firefront_learn::train(&args(config.clone(), part.clone()), &mut NoProgress).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+    let mut r = args(config, part.clone());
+    r.resume = true;
+    firefront_learn::train(&r, &mut NoProgress).unwrap();
+
+    let rows = |p: &Path| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(p.join("train.csv")).unwrap();
+        text.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect()
+    };
+    let (f, p) = (rows(&full), rows(&part));
+    assert_eq!(p.len(), 6);
+    // Columns: episode, seed, frames, grad_steps, epsilon (4: wall) and refill_frames (last).
+    let col = |r: &[String], i: usize| r[i].clone();
+    for (e, (rf, rp)) in f.iter().zip(&p).enumerate() {
+        // The counters and the schedule go on where they were: the same frames, gradient steps
+        // and ε as the uninterrupted run, episode by episode.
+        for i in [0, 1, 2, 3, 5] {
+            assert_eq!(col(rf, i), col(rp, i), "episode {} column {i}", e + 1);
+        }
+        // The refill: before episode 5 only, 4 episodes' 160 steps for the 164 frames held.
+        let refill: u64 = rp.last().unwrap().parse().unwrap();
+        assert_eq!(refill, if e == 4 { 4 * 40 } else { 0 }, "episode {}", e + 1);
+        assert_eq!(rf.last().unwrap(), "0");
+    }
+    // The memory was refilled and grown by episodes 5 and 6 (capacity 1000).
+    let (_, end) = checkpoint::read_state_of(&part, checkpoint::Kind::Light).unwrap();
+    assert_eq!((end.episode, end.replay_lens.as_slice()), (6, &[6 * 41][..]));
+    // Not bit-exact: the refilled memory differs, so the networks trained on it do.
+    let (_, net_full) = load_model(&full.join("model"), Device::Cpu).unwrap();
+    let (_, net_part) = load_model(&part.join("model"), Device::Cpu).unwrap();
+    assert_ne!(probe_q(&net_full[0]), probe_q(&net_part[0]));
+}
+
 /// The tiny config's VDN team of three multi-copters.
 fn tiny_team_of_three() -> TrainConfig {
     let mut cfg = tiny(UavKind::MultiCopter);
@@ -219,9 +278,9 @@ fn demonstrations_play_the_heuristic_are_marked_and_resume_exactly() {
     assert!(kinds.contains(&true) && kinds.contains(&false), "both kinds of episode: {kinds:?}");
     let dir = tempfile::tempdir().unwrap();
     let part = assert_resume_exact(&cfg, dir.path());
-    // The log marks them (its last column), through the resume too.
+    // The log marks them (its column `demonstration`, the last but one), through the resume too.
     let csv = std::fs::read_to_string(part.join("train.csv")).unwrap();
-    let marked: Vec<bool> = csv.lines().skip(1).map(|l| l.rsplit(',').next() == Some("1")).collect();
+    let marked: Vec<bool> = csv.lines().skip(1).map(|l| l.rsplit(',').nth(1) == Some("1")).collect();
     assert_eq!(marked, kinds, "{csv}");
 }
 

@@ -18,6 +18,15 @@
 //! memory is saved too, which is what makes a resumed run identical to an uninterrupted one;
 //! it costs about [`crate::replay::ReplayMemory::bytes`] of disk.
 //!
+//! Beside it, `OUT/checkpoint-light/` holds the same files and state without the replay
+//! memories (`online`, `target` and `adam.safetensors` and `state.json`: a few MB, where the
+//! full checkpoint of a large memory takes GBs), written at the same episodes
+//! ([`save`] writes both). A run whose full checkpoint is lost resumes from it
+//! ([`load_light`]): its networks, optimiser, counters (so the ε schedule) and generators
+//! continue where they were, but its replay memory starts empty and is refilled by the
+//! resumed policy (`firefront train --resume`, [`mod@crate::train`]), so the resumed run is not
+//! the uninterrupted one bit for bit; the full checkpoint stays the exact path.
+//!
 //! Writing is atomic: the files go to `OUT/checkpoint.tmp/`, the old checkpoint is renamed to
 //! `OUT/checkpoint.old/`, the new one into place, and the old one removed; a crash at any point
 //! leaves a complete checkpoint under one of the two names, which [`load`] finds. A missing,
@@ -64,6 +73,11 @@ pub struct TrainState {
     /// Generator states of INDI's learners `1 …` (learner 0's is above).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub more_rngs: Vec<RngState>,
+    /// The light checkpoint only: frames each replay memory held (learner by learner, team
+    /// size by team size, as [`Learner::replay_lens`] lists them), which a run resumed from it
+    /// refills; empty in the full checkpoint.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub replay_lens: Vec<u64>,
     /// Best validation score so far.
     pub best_validation: Option<f64>,
     /// Training wall-clock seconds so far (over all sessions).
@@ -163,18 +177,45 @@ fn crc_of(path: &Path) -> Result<u32> {
     Ok(crc32c::crc32c(&bytes))
 }
 
-/// Paths of a run's checkpoint directory, its temporary and its previous version.
-fn dirs(out: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    (out.join("checkpoint"), out.join("checkpoint.tmp"), out.join("checkpoint.old"))
+/// Which of a run's two checkpoints: the full one (with the replay memories, exact) or the
+/// light one beside it (without them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `OUT/checkpoint/`: everything, a resumed run is exact.
+    Full,
+    /// `OUT/checkpoint-light/`: everything but the replay memories.
+    Light,
 }
 
-/// Whether `out` holds a checkpoint (complete or being replaced).
+impl Kind {
+    /// The directory's name in the run directory.
+    pub fn dir_name(self) -> &'static str {
+        match self {
+            Kind::Full => "checkpoint",
+            Kind::Light => "checkpoint-light",
+        }
+    }
+}
+
+/// Paths of a run's checkpoint directory of `kind`, its temporary and its previous version.
+fn dirs(out: &Path, kind: Kind) -> (PathBuf, PathBuf, PathBuf) {
+    let name = kind.dir_name();
+    (out.join(name), out.join(format!("{name}.tmp")), out.join(format!("{name}.old")))
+}
+
+/// Whether `out` holds a full checkpoint (complete or being replaced).
 pub fn exists(out: &Path) -> bool {
-    let (cur, _, old) = dirs(out);
+    exists_of(out, Kind::Full)
+}
+
+/// Whether `out` holds a checkpoint of `kind` (complete or being replaced).
+pub fn exists_of(out: &Path, kind: Kind) -> bool {
+    let (cur, _, old) = dirs(out, kind);
     cur.join("state.json").is_file() || old.join("state.json").is_file()
 }
 
-/// Writes a checkpoint of `learner` after `episode` episodes into `out/checkpoint/`.
+/// Writes a checkpoint of `learner` after `episode` episodes into `out/checkpoint/`, then
+/// the light one (the same without the replay memories) into `out/checkpoint-light/`.
 pub fn save(
     out: &Path,
     learner: &Learner,
@@ -182,7 +223,22 @@ pub fn save(
     best_validation: Option<f64>,
     wall_seconds: f64,
 ) -> Result<()> {
-    let (cur, tmp, old) = dirs(out);
+    for kind in [Kind::Full, Kind::Light] {
+        save_kind(out, kind, learner, episode, best_validation, wall_seconds)?;
+    }
+    Ok(())
+}
+
+/// Writes the checkpoint of `kind` (the replay memories only in the full one).
+fn save_kind(
+    out: &Path,
+    kind: Kind,
+    learner: &Learner,
+    episode: u64,
+    best_validation: Option<f64>,
+    wall_seconds: f64,
+) -> Result<()> {
+    let (cur, tmp, old) = dirs(out, kind);
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).map_err(LearnError::io(&tmp))?;
     }
@@ -194,7 +250,7 @@ pub fn save(
     save_buffers(&all(|s| &s.target), &tmp.join("target.safetensors"))?;
     save_buffers(&all(|s| &s.moments), &tmp.join("adam.safetensors"))?;
     let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
-    for (k, u) in learner.units.iter().enumerate() {
+    for (k, u) in learner.units.iter().enumerate().filter(|_| kind == Kind::Full) {
         for (i, r) in u.replays.iter().enumerate() {
             let name = replay_file(k, i);
             r.save(&tmp.join(&name))?;
@@ -218,6 +274,7 @@ pub fn save(
         rng_stream: rng.stream,
         rng_word_pos: rng.word_pos,
         more_rngs: learner.units[1..].iter().map(|u| RngState::of(&u.rng)).collect(),
+        replay_lens: if kind == Kind::Light { learner.replay_lens() } else { Vec::new() },
         best_validation,
         wall_seconds,
         config: learner.cfg.to_toml(),
@@ -238,15 +295,21 @@ pub fn save(
     Ok(())
 }
 
-/// Reads `out`'s checkpoint state and verifies every file's CRC; returns the directory too.
+/// Reads `out`'s (full) checkpoint state and verifies every file's CRC; returns the directory too.
 pub fn read_state(out: &Path) -> Result<(PathBuf, TrainState)> {
-    let (cur, _, old) = dirs(out);
+    read_state_of(out, Kind::Full)
+}
+
+/// [`read_state`] of the checkpoint of `kind`.
+pub fn read_state_of(out: &Path, kind: Kind) -> Result<(PathBuf, TrainState)> {
+    let (cur, _, old) = dirs(out, kind);
     let dir = if cur.join("state.json").is_file() {
         cur
     } else if old.join("state.json").is_file() {
         old
     } else {
-        return Err(LearnError::corrupt(out, "no checkpoint here (expected checkpoint/state.json)"));
+        let why = format!("no checkpoint here (expected {}/state.json)", kind.dir_name());
+        return Err(LearnError::corrupt(out, why));
     };
     let path = dir.join("state.json");
     let text = std::fs::read(&path).map_err(LearnError::io(&path))?;
@@ -274,12 +337,35 @@ pub fn read_state(out: &Path) -> Result<(PathBuf, TrainState)> {
 /// Restores `learner` (freshly built from the same config) from `out`'s checkpoint; returns
 /// the state (episodes done, best validation, wall time).
 pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
-    let (dir, state) = read_state(out)?;
+    load_of(out, Kind::Full, learner)
+}
+
+/// Restores `learner` (freshly built from the same config) from `out`'s light checkpoint:
+/// as [`load`], but its replay memories stay as they are (empty in a fresh learner).
+pub fn load_light(out: &Path, learner: &mut Learner) -> Result<TrainState> {
+    load_of(out, Kind::Light, learner)
+}
+
+fn load_of(out: &Path, kind: Kind, learner: &mut Learner) -> Result<TrainState> {
+    let (dir, state) = read_state_of(out, kind)?;
     let state_path = dir.join("state.json");
     if state.more_rngs.len() + 1 != learner.units.len() {
         return Err(LearnError::corrupt(
             &state_path,
             format!("{} replay generators for {} learners", state.more_rngs.len() + 1, learner.units.len()),
+        ));
+    }
+    let memories = learner.replay_lens();
+    if kind == Kind::Light
+        && (state.replay_lens.len() != memories.len()
+            || state.replay_lens.iter().any(|&n| n > learner.cfg.replay.capacity as u64))
+    {
+        return Err(LearnError::corrupt(
+            &state_path,
+            format!(
+                "the light checkpoint needs the sizes of {} replay memories, each at most replay.capacity",
+                memories.len()
+            ),
         ));
     }
     let adam_path = dir.join("adam.safetensors");
@@ -312,7 +398,7 @@ pub fn load(out: &Path, learner: &mut Learner) -> Result<TrainState> {
     for (k, u) in learner.units.iter_mut().enumerate() {
         u.set_state(&files)
             .map_err(|e| LearnError::corrupt(&dir, format!("{e}: the checkpoint is not of this network config")))?;
-        for (i, r) in u.replays.iter_mut().enumerate() {
+        for (i, r) in u.replays.iter_mut().enumerate().filter(|_| kind == Kind::Full) {
             r.load(&dir.join(replay_file(k, i)))?;
         }
         u.rng = if k == 0 { &first } else { &state.more_rngs[k - 1] }.restore(&state_path)?;

@@ -7,9 +7,10 @@
 //! |---|---|
 //! | `config.toml` | the effective config |
 //! | `.lock` | the single-writer lock, held while a run writes here ([`crate::train::lock`]) |
-//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`) |
+//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`); `refill_frames` the frames played to refill the replay memory before the episode (after a resume from the light checkpoint, else 0) |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
 //! | `checkpoint/` | the latest checkpoint ([`crate::train::checkpoint`]), every `train.checkpoint_every` episodes |
+//! | `checkpoint-light/` | the same without the replay memories (a few MB), for `--resume` when `checkpoint/` is lost |
 //! | `model/` | the latest online network as a model directory ([`crate::policy`]) |
 //! | `best-model/` | the network with the best validation score so far |
 //!
@@ -18,6 +19,14 @@
 //! dropped, so the log reads as if the run had never stopped. A resumed run produces the same
 //! networks as an uninterrupted one (same seed, config and thread count). TensorBoard gets a new
 //! event file per session; the steps after the checkpoint appear twice there.
+//!
+//! Where `checkpoint/` is missing (lost with its disk, say) but `checkpoint-light/` is there,
+//! `--resume` takes the light one and says so: networks, optimiser, counters (so ε and the
+//! other schedules) and generators continue where they were; the replay memory, which the light
+//! checkpoint lacks, is refilled to the frames it held by episodes of the resumed policy (its ε,
+//! no gradient step, no frame counted; seeds apart from the training episodes'), and the first
+//! episode after it has their number in `refill_frames`. Training then goes on as usual, but not
+//! bit for bit as the uninterrupted run: the full checkpoint stays the exact path.
 //!
 //! Training episode `e` uses seed `train_seed(seed, e)` from the simulator's training range;
 //! validation uses the first `train.eval_episodes` validation seeds, greedy (on the native
@@ -55,6 +64,7 @@ use crate::dqn::Learner;
 use crate::method::controller::greedy_team;
 use crate::net::torch::QNetwork;
 use crate::policy::save_model;
+use crate::train::checkpoint::Kind;
 use crate::train::tfevents::EventWriter;
 
 /// What a training run reads, where it writes and what it runs on (`firefront train`'s options
@@ -65,11 +75,13 @@ pub struct TrainOptions {
     pub config: PathBuf,
     /// Output directory, created if missing; the module documentation lists what it holds.
     pub out: PathBuf,
-    /// Continue the run in `out` from its last checkpoint.
+    /// Continue the run in `out` from its last checkpoint (the full one, or where it is
+    /// missing the light one; see the module docs).
     pub resume: bool,
     /// Device name: `cpu`, `cuda`, `cuda:N` or `auto` (cuda when available), as [`parse_device`] reads it.
     pub device: String,
-    /// libtorch intra-op threads; `None` keeps `train.threads` of the config.
+    /// Learner threads (`train.threads`: the native network's passes, libtorch's intra-op
+    /// threads); `None` keeps the config's.
     pub threads: Option<usize>,
     /// Replaces `train.episodes` of the config (e.g. to extend a resumed run).
     pub episodes: Option<u64>,
@@ -199,7 +211,7 @@ fn validate_by(
     Ok(scores)
 }
 
-const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst,demonstration";
+const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst,demonstration,refill_frames";
 
 fn fmt(v: f64) -> String {
     if v.is_finite() { format!("{v:.6}") } else { String::new() }
@@ -230,6 +242,42 @@ fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
     }
     checkpoint::write_atomic(path, out.as_bytes())?;
     Ok(())
+}
+
+/// Stream of the seeds of the episodes that refill a run's replay memories after it resumed
+/// from a light checkpoint ([`refill`]): training seeds that the run's own episodes do not take.
+const REFILL_SEED_MIX: u64 = 0x5eed_0f11;
+
+/// Refills the replay memories of `learner`, resumed from a light checkpoint after `episode`
+/// episodes, to the frames `lens` they held then ([`crate::dqn::Learner::replay_lens`]): episodes
+/// of the resumed policy ([`crate::dqn::Learner::refill_episode`]: its ε, no gradient step, no
+/// frame counted) of seeds `train_seed(seed ^ REFILL_SEED_MIX, episode · 2^20 + k)`, each with
+/// the team size its seed draws, until every memory holds what it held. Returns the frames played.
+fn refill(
+    learner: &mut Learner,
+    cfg: &TrainConfig,
+    episode: u64,
+    lens: &[u64],
+    envs: &mut [(Env, Observations)],
+) -> anyhow::Result<u64> {
+    let t0 = Instant::now();
+    let mut played = 0u64;
+    for k in 0u64.. {
+        let short = learner.replay_lens().iter().zip(lens).any(|(now, then)| now < then);
+        if !short {
+            break;
+        }
+        let seed = train_seed(cfg.seed ^ REFILL_SEED_MIX, (episode << 20).wrapping_add(k));
+        let (env, obs) = &mut envs[team_size(envs.len(), seed)];
+        learner.refill_episode(env, seed, obs)?;
+        played += cfg.env.episode.length as u64;
+    }
+    tracing::info!(
+        "replay memory refilled by the resumed policy: {played} frames ({} stored) in {:.0} s",
+        lens.iter().sum::<u64>(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(played)
 }
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
@@ -278,10 +326,23 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     let _lock = crate::train::lock::RunLock::acquire(out)?;
     let mut learner = Learner::new(&cfg, device)?;
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
+    // With a light checkpoint: the frames each replay memory held, to refill.
+    let mut refill_to = None;
     if args.resume {
-        let (_, state) = checkpoint::read_state(out).context("--resume")?;
+        let light = !checkpoint::exists(out) && checkpoint::exists_of(out, Kind::Light);
+        let kind = if light { Kind::Light } else { Kind::Full };
+        let (_, state) = checkpoint::read_state_of(out, kind).context("--resume")?;
         check_same_run(&checkpoint::config_of(&state)?, &cfg)?;
-        let state = checkpoint::load(out, &mut learner)?;
+        let state =
+            if light { checkpoint::load_light(out, &mut learner)? } else { checkpoint::load(out, &mut learner)? };
+        if light {
+            tracing::warn!(
+                "{} has no full checkpoint: resuming from {}/ (networks, optimiser, counters and generators, no replay memory); the replay memory is refilled by the resumed policy, so the run does not continue bit for bit as it would have",
+                out.display(),
+                Kind::Light.dir_name()
+            );
+            refill_to = Some(state.replay_lens.clone());
+        }
         episode = state.episode;
         best = state.best_validation;
         wall_before = state.wall_seconds;
@@ -292,7 +353,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             learner.frames,
             learner.grad_steps
         );
-    } else if checkpoint::exists(out) {
+    } else if checkpoint::exists(out) || checkpoint::exists_of(out, Kind::Light) {
         bail!("{} already holds a training run: pass --resume to continue it, or choose another --out", out.display());
     } else if let Some(from) = &cfg.train.init_from {
         crate::train::curriculum::init_from(&mut learner, from)
@@ -342,6 +403,11 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         let obs = Observations::new(env.observation_shape(), env.agents());
         envs.push((env, obs));
     }
+    // Resumed from a light checkpoint: episodes of the resumed policy refill the replay.
+    let mut refill_frames = match &refill_to {
+        Some(lens) => refill(&mut learner, &cfg, episode, lens, &mut envs)?,
+        None => 0,
+    };
     let start = Instant::now();
     let mut recent: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
     let mut last_val = f64::NAN;
@@ -395,7 +461,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         let v = |f: fn(&Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
         writeln!(
             csv,
-            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{},{}",
+            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{},{},{}",
             learner.frames,
             learner.grad_steps,
             wall,
@@ -411,6 +477,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             fmt(v(|s| s.intermediate)),
             fmt(v(|s| s.worst)),
             u8::from(stats.demonstration),
+            std::mem::take(&mut refill_frames),
         )?;
         let mut scalars = vec![
             ("train/score", stats.score as f32),
@@ -473,14 +540,14 @@ mod tests {
     fn a_resumed_log_keeps_its_rows_and_gains_the_new_columns() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("train.csv");
-        let old = CSV_HEADER.strip_suffix(",demonstration").unwrap();
+        let old = CSV_HEADER.strip_suffix(",demonstration,refill_frames").unwrap();
         std::fs::write(&path, format!("{old}\n1,a\n2,b\n3,c\n")).unwrap();
         truncate_csv(&path, 2).unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,\n2,b,\n"));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,,\n2,b,,\n"));
         // The current header: rows as they were.
-        std::fs::write(&path, format!("{CSV_HEADER}\n1,a,0\n2,b,1\n")).unwrap();
+        std::fs::write(&path, format!("{CSV_HEADER}\n1,a,0,0\n2,b,1,0\n")).unwrap();
         truncate_csv(&path, 1).unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,0\n"));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,0,0\n"));
         std::fs::write(&path, "episode,other\n1,a\n").unwrap();
         let e = truncate_csv(&path, 1).unwrap_err().to_string();
         assert!(e.contains("unknown header `episode,other`"), "{e}");

@@ -90,7 +90,7 @@ pub fn assert_resume_exact(cfg: &TrainConfig, dir: &Path) -> PathBuf {
     // Simulate the kill: rows for an episode after the checkpoint that was never checkpointed.
     let csv = part.join("train.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
-    text.push_str("5,0,0,0,0,0,0,0,,,0,0,,,,,0\n");
+    text.push_str("5,0,0,0,0,0,0,0,,,0,0,,,,,0,0\n");
     std::fs::write(&csv, text).unwrap();
     let mut r = args(config, part.clone());
     r.resume = true;

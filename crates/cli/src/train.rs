@@ -18,13 +18,15 @@ pub struct TrainArgs {
     /// Output directory (created): train.csv, TensorBoard event file, checkpoint/, model/, best-model/.
     #[arg(long)]
     pub out: PathBuf,
-    /// Continue the run in OUT from its last checkpoint.
+    /// Continue the run in OUT from its last checkpoint (checkpoint/, or, where it is lost,
+    /// checkpoint-light/: then the replay memory is refilled by the resumed policy, not bit-exact).
     #[arg(long)]
     pub resume: bool,
     /// Device: cpu, cuda (fails when libtorch sees no GPU) or auto (cuda when available).
     #[arg(long, default_value = "cpu")]
     pub device: String,
-    /// libtorch intra-op threads [default: train.threads of the config].
+    /// Learner threads: the native network's passes (the same results at any count) and
+    /// libtorch's intra-op threads [default: train.threads of the config].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Override train.episodes of the config (e.g. to extend a resumed run).

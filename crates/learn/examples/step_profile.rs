@@ -9,6 +9,14 @@
 //! (`CLOCK_THREAD_CPUTIME_ID`), so another process on the same core does not inflate them;
 //! libtorch runs on this one thread. The replay's render cache is off: the profile stores no
 //! frames of its own, so every sampling would copy; `scripts/bench-step.sh` times training with it.
+//!
+//! `step_profile CONFIG STEPS BACKEND THREADS` (THREADS a list such as `1,2`) profiles one
+//! learner per thread count (`train.threads`), step by step in turn, on the wall-clock (the
+//! threads' work is not on the calling thread's CPU clock), and prints each part's speed-up
+//! over the first count, the serial fraction `f` that the whole step's speed-up `S` at `n`
+//! threads gives (Amdahl: `S = 1 / (f + (1 − f) / n)`) and the speed-ups it predicts for 8 and
+//! 16 cores. On a shared machine the wall-clock counts the other processes too: compare only
+//! the figures of one run.
 
 use std::path::PathBuf;
 
@@ -30,12 +38,15 @@ struct Profile {
     rng: ChaCha8Rng,
     /// Environment, acting, sampling, the whole train_step.
     times: [f64; 4],
+    /// The clock: the thread's CPU time, or the wall-clock (with several threads).
+    now: fn() -> f64,
 }
 
 impl Profile {
-    fn new(cfg: &TrainConfig, backend: Backend) -> anyhow::Result<Self> {
+    fn new(cfg: &TrainConfig, backend: Backend, threads: usize, now: fn() -> f64) -> anyhow::Result<Self> {
         let mut cfg = cfg.clone();
         cfg.dqn.backend = backend;
+        cfg.train.threads = threads;
         cfg.validate()?;
         let mut learner = Learner::new(&cfg, Device::Cpu)?;
         let mut env = Env::new(cfg.env.clone())?;
@@ -46,12 +57,13 @@ impl Profile {
         env.reset(99);
         let rng = learner.units[0].rng.clone();
         let actions = vec![0usize; env.agents()];
-        Ok(Self { cfg, learner, env, obs, actions, batch: Batch::default(), rng, times: [0.0; 4] })
+        Ok(Self { cfg, learner, env, obs, actions, batch: Batch::default(), rng, times: [0.0; 4], now })
     }
 
     fn step(&mut self) -> anyhow::Result<()> {
         let cfg = &self.cfg;
         let frames_per_step = (1.0 / cfg.dqn.replay_ratio).round().max(1.0) as usize;
+        let cpu_now = self.now;
         let secs = |t0: f64| cpu_now() - t0;
         for _ in 0..frames_per_step {
             if self.env.is_over() {
@@ -85,11 +97,12 @@ impl Profile {
         let ms = |t: f64| 1000.0 * t / steps as f64;
         let cfg = &self.cfg;
         println!(
-            "{} with {} UAV(s), batch {}, backend {:?}; per gradient step, {steps} steps:",
+            "{} with {} UAV(s), batch {}, backend {:?}, {} thread(s); per gradient step, {steps} steps:",
             cfg.method.name(),
             cfg.env.uav.agents,
             cfg.dqn.batch_size,
-            cfg.dqn.backend
+            cfg.dqn.backend,
+            cfg.train.threads
         );
         for (name, t) in [
             ("environment frames", t_env),
@@ -109,11 +122,43 @@ impl Profile {
         );
         (ms(t_net), ms(total))
     }
+
+    /// The parts' times: environment, acting, sampling, network, total.
+    fn parts(&self) -> [f64; 5] {
+        let [t_env, t_act, t_sample, t_step] = self.times;
+        [t_env, t_act, t_sample, t_step - t_sample, t_env + t_act + t_step]
+    }
+}
+
+/// Each part's speed-up at each thread count over the first profile's, and Amdahl's serial
+/// fraction and predictions from the whole step's.
+fn report_threads(profiles: &[Profile]) {
+    let base = profiles[0].parts();
+    println!(
+        "speed-up over {} thread(s): environment, acting, sampling, network, whole step",
+        profiles[0].cfg.train.threads
+    );
+    for p in &profiles[1..] {
+        let parts = p.parts();
+        let s: Vec<String> = base.iter().zip(parts).map(|(b, t)| format!("{:.2}x", b / t)).collect();
+        let (n, whole) = (p.cfg.train.threads as f64 / profiles[0].cfg.train.threads as f64, base[4] / parts[4]);
+        // S = 1 / (f + (1 − f) / n)  ⇒  f = (n / S − 1) / (n − 1).
+        let f = ((n / whole - 1.0) / (n - 1.0)).clamp(0.0, 1.0);
+        let amdahl = |cores: f64| 1.0 / (f + (1.0 - f) / cores);
+        println!(
+            "  {} threads: {}; serial fraction {:.3}, predicting {:.1}x on 8 cores and {:.1}x on 16",
+            p.cfg.train.threads,
+            s.join(" "),
+            f,
+            amdahl(8.0),
+            amdahl(16.0)
+        );
+    }
 }
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 2, "usage: step_profile CONFIG [STEPS] [tch|native|both]");
+    anyhow::ensure!(args.len() >= 2, "usage: step_profile CONFIG [STEPS] [tch|native|both] [THREADS,...]");
     let steps: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let mut cfg = TrainConfig::load(&PathBuf::from(&args[1]))?;
     cfg.dqn.learning_starts = u64::MAX;
@@ -127,13 +172,30 @@ fn main() -> anyhow::Result<()> {
         Some("both") => vec![Backend::Tch, Backend::Native],
         Some(other) => anyhow::bail!("backend `{other}`: expected tch, native or both"),
     };
-    let mut profiles = backends.iter().map(|&b| Profile::new(&cfg, b)).collect::<anyhow::Result<Vec<_>>>()?;
+    let threads: Vec<usize> = match args.get(4) {
+        Some(list) => list.split(',').map(str::parse).collect::<Result<_, _>>()?,
+        None => vec![1],
+    };
+    anyhow::ensure!(!threads.is_empty() && threads.iter().all(|&t| t >= 1), "THREADS: counts of at least 1");
+    let now: fn() -> f64 = if args.get(4).is_some() { wall_now } else { cpu_now };
+    let mut profiles = Vec::new();
+    for &b in &backends {
+        for &t in &threads {
+            profiles.push(Profile::new(&cfg, b, t, now)?);
+        }
+    }
     for _ in 0..steps {
         for p in &mut profiles {
             p.step()?;
         }
     }
     let figures: Vec<(f64, f64)> = profiles.iter().map(|p| p.report(steps)).collect();
+    if threads.len() > 1 {
+        for per_backend in profiles.chunks(threads.len()) {
+            report_threads(per_backend);
+        }
+        return Ok(());
+    }
     if let [(net_t, total_t), (net_n, total_n)] = figures[..] {
         let arch = cfg.arch()?;
         // Network rows per gradient step: transitions × UAV rows, over every learner.
@@ -148,6 +210,12 @@ fn main() -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Wall-clock seconds (monotonic).
+fn wall_now() -> f64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
 }
 
 /// CPU time of the calling thread, in seconds.

@@ -699,3 +699,84 @@ fn native_acting_equals_libtorch_acting() {
         }
     }
 }
+
+/// The files of a run directory that a run's results are, by relative path: every file but the
+/// lock and the TensorBoard events (which hold wall-clock times), with `train.csv`'s wall-clock
+/// and throughput columns (`wall_s`, `env_steps_per_s`, `grad_steps_per_s`) emptied, the
+/// checkpoints' `wall_seconds` zeroed and the configs' `train.threads` line dropped.
+fn run_files(out: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = Vec::new();
+    let mut dirs = vec![out.to_path_buf()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.strip_prefix(out).unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if name == "train.csv" {
+                let text = std::fs::read_to_string(&p).unwrap();
+                let rows: Vec<String> = text
+                    .lines()
+                    .map(|l| {
+                        let mut f: Vec<&str> = l.split(',').collect();
+                        for i in [4, 10, 11] {
+                            f[i] = "";
+                        }
+                        f.join(",")
+                    })
+                    .collect();
+                files.push((name, rows.join("\n").into_bytes()));
+            } else if name.ends_with("state.json") {
+                let mut state: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+                state["wall_seconds"] = 0.into();
+                state["config"] = without_threads(state["config"].as_str().unwrap()).into();
+                files.push((name, state.to_string().into_bytes()));
+            } else if name.ends_with("config.toml") {
+                files.push((name, without_threads(&std::fs::read_to_string(&p).unwrap()).into_bytes()));
+            } else if !name.starts_with("events.out.tfevents") && name != ".lock" {
+                files.push((name, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// A config's text without its `threads = …` line.
+fn without_threads(toml: &str) -> String {
+    toml.lines().filter(|l| !l.starts_with("threads = ")).collect::<Vec<_>>().join("\n")
+}
+
+#[test]
+fn native_training_gives_the_same_bits_at_one_two_and_three_threads() {
+    let _g = common::lock();
+    // A team of three with a batch of 16 transitions (48 rows, several chunks of images per
+    // pass), two direct-kernel blocks and an im2col block, so that every threaded part runs.
+    let mut cfg = common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3);
+    cfg.network.conv_channels = vec![8, 16, 16];
+    cfg.network.batch_norm = true;
+    cfg.dqn.backend = Backend::Native;
+    cfg.validate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let config = common::write_config(dir.path(), &cfg);
+    let run = |threads: usize| {
+        let out = dir.path().join(format!("threads{threads}"));
+        let mut a = common::args(config.clone(), out.clone());
+        a.threads = Some(threads);
+        firefront_learn::train(&a, &mut NoProgress).unwrap();
+        run_files(&out)
+    };
+    let one = run(1);
+    let names: Vec<&str> = one.iter().map(|(n, _)| n.as_str()).collect();
+    for want in ["train.csv", "model/model.safetensors", "checkpoint/online.safetensors", "checkpoint/replay.bin"] {
+        assert!(names.contains(&want), "{want} in {names:?}");
+    }
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert_eq!(other.len(), one.len(), "{threads} threads: the same files");
+        for ((n1, b1), (n2, b2)) in one.iter().zip(&other) {
+            assert_eq!(n1, n2);
+            assert!(b1 == b2, "{n1} differs between 1 and {threads} threads");
+        }
+    }
+}

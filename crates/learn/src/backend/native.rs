@@ -57,6 +57,8 @@ pub struct NativeLearner {
     q: Vec<f32>,
     best: Vec<usize>,
     dq: Vec<f32>,
+    /// The threads the passes' tasks run on (`train.threads`; the results do not depend on them).
+    pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl NativeLearner {
@@ -93,7 +95,14 @@ impl NativeLearner {
             q: Vec::new(),
             best: Vec::new(),
             dq: Vec::new(),
+            pool: thread_pool(1),
         }
+    }
+
+    /// The learner with its passes on `pool`.
+    pub fn on(mut self, pool: std::sync::Arc<rayon::ThreadPool>) -> Self {
+        self.pool = pool;
+        self
     }
 
     /// A learner unit of a run of `cfg`, or why the native backend cannot train it.
@@ -101,55 +110,22 @@ impl NativeLearner {
         let mixer = (cfg.method.parts().mixer == Mixer::Qmix).then(|| {
             MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::method::state::StateShape::of_run(cfg).len())
         });
-        Ok(Self::new(cfg.arch()?, mixer))
+        Ok(Self::new(cfg.arch()?, mixer).on(thread_pool(cfg.train.threads)))
     }
 }
 
-/// Adam's moments of the trainable `vars`, `m.<name>` and `v.<name>` in turn.
-fn export_moments(vars: &[Var], m: &[f32], v: &[f32], out: &mut Vec<Buffer>) {
-    for var in vars.iter().filter(|v| v.trainable) {
-        for (kind, src) in [("m", m), ("v", v)] {
-            let data = src[var.offset..var.offset + var.len()].to_vec();
-            out.push(Buffer { name: format!("{kind}.{}", var.name), shape: var.shape.clone(), data });
-        }
-    }
+/// A pool of `threads` threads (at least one) for a learner's parallel parts.
+///
+/// # Panics
+/// When the operating system refuses the threads.
+pub fn thread_pool(threads: usize) -> std::sync::Arc<rayon::ThreadPool> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build();
+    std::sync::Arc::new(pool.expect("the learner's threads start"))
 }
 
-/// Copies the buffer `name` of `from` into `dst`, checking its shape.
-fn import_one(from: &[Buffer], name: &str, var: &Var, dst: &mut [f32]) -> std::result::Result<(), String> {
-    let b = Buffer::find(from, name, &var.shape)?;
-    dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
-    Ok(())
-}
-
-fn import_vars(
-    vars: &[Var],
-    from: &[Buffer],
-    params: &mut [f32],
-    stats: &mut [f32],
-) -> std::result::Result<(), String> {
-    for var in vars {
-        import_one(from, &var.name, var, if var.trainable { &mut *params } else { &mut *stats })?;
-    }
-    Ok(())
-}
-
-fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -> std::result::Result<(), String> {
-    for var in vars.iter().filter(|v| v.trainable) {
-        import_one(from, &format!("m.{}", var.name), var, m)?;
-        import_one(from, &format!("v.{}", var.name), var, v)?;
-    }
-    Ok(())
-}
-
-impl QLearner for NativeLearner {
-    fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
-        let stats = Mode::Running(&self.online.stats);
-        let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
-        q.expect("observations fit the network of their own config").to_vec()
-    }
-
-    fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
+impl NativeLearner {
+    /// [`QLearner::step`] on the calling thread's pool.
+    fn step_here(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
         let n = b.per_transition.max(1);
         let transitions = b.rewards.len();
         let rows = transitions * n;
@@ -254,6 +230,59 @@ impl QLearner for NativeLearner {
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
         let margin_mean = (weight as f64 * margin_sum / rows as f64) as f32 as f64;
         StepStats { loss: mean(loss) + margin_mean, q_mean: mean(q_sum) }
+    }
+}
+
+/// Adam's moments of the trainable `vars`, `m.<name>` and `v.<name>` in turn.
+fn export_moments(vars: &[Var], m: &[f32], v: &[f32], out: &mut Vec<Buffer>) {
+    for var in vars.iter().filter(|v| v.trainable) {
+        for (kind, src) in [("m", m), ("v", v)] {
+            let data = src[var.offset..var.offset + var.len()].to_vec();
+            out.push(Buffer { name: format!("{kind}.{}", var.name), shape: var.shape.clone(), data });
+        }
+    }
+}
+
+/// Copies the buffer `name` of `from` into `dst`, checking its shape.
+fn import_one(from: &[Buffer], name: &str, var: &Var, dst: &mut [f32]) -> std::result::Result<(), String> {
+    let b = Buffer::find(from, name, &var.shape)?;
+    dst[var.offset..var.offset + var.len()].copy_from_slice(&b.data);
+    Ok(())
+}
+
+fn import_vars(
+    vars: &[Var],
+    from: &[Buffer],
+    params: &mut [f32],
+    stats: &mut [f32],
+) -> std::result::Result<(), String> {
+    for var in vars {
+        import_one(from, &var.name, var, if var.trainable { &mut *params } else { &mut *stats })?;
+    }
+    Ok(())
+}
+
+fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -> std::result::Result<(), String> {
+    for var in vars.iter().filter(|v| v.trainable) {
+        import_one(from, &format!("m.{}", var.name), var, m)?;
+        import_one(from, &format!("v.{}", var.name), var, v)?;
+    }
+    Ok(())
+}
+
+impl QLearner for NativeLearner {
+    fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let stats = Mode::Running(&self.online.stats);
+            let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
+            q.expect("observations fit the network of their own config").to_vec()
+        })
+    }
+
+    fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
+        let pool = self.pool.clone();
+        pool.install(|| self.step_here(b, cfg))
     }
 
     fn sync_target(&mut self) {

@@ -22,6 +22,12 @@ impl<'a> View<'a> {
         Self { data, rows, cols, rs: cols, cs: 1 }
     }
 
+    /// The `rows × cols` matrix at the start of `data` with row stride `rs` and column stride
+    /// `cs` (a block of columns of a wider matrix, say).
+    pub fn strided(data: &'a [f32], rows: usize, cols: usize, rs: usize, cs: usize) -> Self {
+        Self { data, rows, cols, rs, cs }
+    }
+
     /// The transpose (no copy).
     pub fn t(self) -> Self {
         Self { data: self.data, rows: self.cols, cols: self.rows, rs: self.cs, cs: self.rs }
@@ -40,6 +46,14 @@ impl<'a> View<'a> {
 /// When the shapes disagree or a view reaches past its slice: the callers size every buffer
 /// from one layout, so this is a bug, not bad input.
 pub fn gemm(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32]) {
+    gemm_part(a, b, beta, c, a.rows);
+}
+
+/// [`gemm`] of some rows of a product of `whole` rows (a task of a pass split by rows): the
+/// dot products or sgemm as the whole product would take them, so that the parts' results are
+/// the whole's bit for bit (each element of `C` is one row of `A` against one column of `B`,
+/// summed over the same `k` in the same order whatever rows are around it).
+pub fn gemm_part(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32], whole: usize) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     assert!(b.rows == k, "gemm: inner dimensions {k} and {} differ", b.rows);
     assert!(a.in_bounds() && b.in_bounds() && c.len() >= m * n, "gemm: a view reaches past its slice");
@@ -50,7 +64,7 @@ pub fn gemm(a: View<'_>, b: View<'_>, beta: f32, c: &mut [f32]) {
         c[..m * n].iter_mut().for_each(|x| *x *= beta);
         return;
     }
-    if m <= FEW_ROWS && a.cs == 1 && b.rs == 1 {
+    if whole <= FEW_ROWS && a.cs == 1 && b.rs == 1 {
         for (i, ci) in c[..m * n].chunks_exact_mut(n).enumerate() {
             let ai = &a.data[i * a.rs..i * a.rs + k];
             for (j, cij) in ci.iter_mut().enumerate() {

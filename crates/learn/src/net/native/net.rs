@@ -4,15 +4,26 @@
 //! `[rows, |A|]`. Internally the image is channels-last. A [`Cache`] holds every buffer (reused
 //! from call to call) and what the backward pass needs from the last forward pass; the
 //! backward pass returns every parameter's gradient, flat in [`Arch::vars`] order, for a
-//! gradient on the output rows. Everything runs on the calling thread in a fixed order, so the
-//! same inputs give bit-identical results.
+//! gradient on the output rows.
+//!
+//! The image blocks' work runs as rayon tasks on the pool the caller runs in (`train.threads`,
+//! [`crate::backend::native`]): the forward pass, and the input gradient of the backward
+//! pass, in tasks of whole images; the weight gradient of an im2col block, a sum over the
+//! images, in its fixed chunks of images accumulated in order, each chunk's product split by
+//! output channel. Every task computes what the one pass over the batch computes for its
+//! images or channels, in the same order (a row or column of a matrix product is summed the
+//! same whatever rows are around it, [`super::gemm::gemm_part`]), and the tasks depend on the
+//! shapes only, so the same inputs give bit-identical results at any thread count, and the
+//! same as a single pass. The rest (dense layers, batch norms, the direct kernels' weight
+//! gradient) runs on the calling thread in a fixed order.
 
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
-use super::gemm::{View, gemm};
+use super::gemm::{View, gemm, gemm_part};
 use super::team::TeamCache;
 use super::{conv, dense, fold};
 use crate::net::arch::{Arch, ConvBlock};
+use rayon::prelude::*;
 
 /// Inputs that do not fit the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -47,7 +58,6 @@ pub struct Cache {
     /// Backward scratch.
     grad_a: Vec<f32>,
     grad_b: Vec<f32>,
-    grad_cols: Vec<f32>,
     grad_packed: Vec<f32>,
     grad_out: Vec<f32>,
     /// The direct kernels' blocks ([`Arch::direct`]): the zero-bordered input and the
@@ -98,9 +108,56 @@ pub const DIRECT_MAX_C_IN: usize = 8;
 /// Floats of im2col rows per chunk of images: about 256 KiB, to stay in a core's L2 cache.
 const CHUNK_FLOATS: usize = 1 << 16;
 
-/// Calls `f(images, rows buffer)` for the batch's images in chunks of about [`CHUNK_FLOATS`]
-/// of `b`'s im2col rows (at least one image each), in order; the chunks depend only on the
-/// shapes.
+/// Images of a chunk of [`for_chunks`]: about [`CHUNK_FLOATS`] of `b`'s im2col rows, at
+/// least one image.
+fn chunk_images(b: &ConvBlock, k: usize, rows: usize) -> usize {
+    (CHUNK_FLOATS / (b.side * b.side * k * k * b.c_in)).clamp(1, rows.max(1))
+}
+
+/// A pass over `rows` images is split into at most this many tasks, which rayon runs on the
+/// threads of the pool it runs in (`train.threads`). The tasks depend on the shapes only,
+/// never on the thread count, and split only what is not summed over (images, output
+/// channels), so results do not depend on the threads either.
+const TASKS: usize = 16;
+
+/// Images per task of a pass over `rows` images of `floats` floats of work buffers each:
+/// [`TASKS`] tasks, of at least [`TASK_FLOATS`] floats each.
+fn task_images(rows: usize, floats: usize) -> usize {
+    rows.div_ceil(TASKS).max(TASK_FLOATS / floats.max(1)).clamp(1, rows.max(1))
+}
+
+/// The largest divisor of `n` (≥ 1) that is at most `cap` (1 when `cap` is 0).
+fn largest_divisor_at_most(n: usize, cap: usize) -> usize {
+    (1..=cap.min(n)).rev().find(|d| n.is_multiple_of(*d)).unwrap_or(1)
+}
+
+/// The least work of a task (floats of its buffers): smaller ones cost more to hand to a
+/// thread than to compute (acting's few rows run as one task).
+const TASK_FLOATS: usize = 1 << 13;
+
+/// Output channels of a task of a weight gradient split by output channel: a multiple of the
+/// matrix product's register tile (8), so every task runs the same kernels.
+const TASK_CHANNELS: usize = 8;
+
+thread_local! {
+    /// Each thread's im2col rows (of its task's images): contents unspecified, every user
+    /// overwrites what it reads.
+    static COLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Each thread's im2col rows' gradient.
+    static DCOLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Calls `f` with this thread's buffer `key` sized to `len` floats.
+fn with_scratch<R>(
+    key: &'static std::thread::LocalKey<std::cell::RefCell<Vec<f32>>>,
+    len: usize,
+    f: impl FnOnce(&mut [f32]) -> R,
+) -> R {
+    key.with(|v| f(sized(&mut v.borrow_mut(), len)))
+}
+
+/// Calls `f(images, rows buffer)` for the batch's images in chunks of [`chunk_images`], in
+/// order; the chunks depend only on the shapes.
 fn for_chunks(
     b: &ConvBlock,
     k: usize,
@@ -109,7 +166,7 @@ fn for_chunks(
     mut f: impl FnMut(std::ops::Range<usize>, &mut [f32]),
 ) {
     let per_image = b.side * b.side * k * k * b.c_in;
-    let step = (CHUNK_FLOATS / per_image).clamp(1, rows.max(1));
+    let step = chunk_images(b, k, rows);
     let buf = sized(cols, step * per_image);
     for start in (0..rows).step_by(step) {
         let imgs = start..(start + step).min(rows);
@@ -213,25 +270,46 @@ impl Arch {
             let po = b.out_side * b.out_side * b.c_out;
             let pooled = sized(&mut inputs[0], rows * po);
             let bias = &params[b.bias..b.bias + b.c_out];
+            // The images in tasks of `step` (by shape only), in parallel: each image's output
+            // is its own, so the tasks give the bits of one pass over the whole batch.
+            let px = b.side * b.side;
+            let input = &input[..rows * px * b.c_in];
             if self.direct(l) {
                 let sp = b.side + 2 * (k / 2);
                 let xpad = sized(&mut c.padded[l], rows * sp * sp * b.c_in);
-                direct::pad(rows, b.side, b.c_in, k / 2, &input[..rows * b.side * b.side * b.c_in], xpad);
-                direct::forward(Pass { n: rows, side: b.side, k, c_in: b.c_in }, xpad, &c.taps[l], beta != 0.0, out);
-                conv::relu_pool(b, self.pool, rows, out, bias, pooled);
+                let step = task_images(rows, sp * sp * b.c_in + px * b.c_out);
+                let taps = &c.taps[l][..];
+                (xpad.par_chunks_mut(step * sp * sp * b.c_in).zip(out.par_chunks_mut(step * px * b.c_out)))
+                    .zip(pooled.par_chunks_mut(step * po).zip(input.par_chunks(step * px * b.c_in)))
+                    .for_each(|((xpad, out), (pooled, x))| {
+                        let n = x.len() / (px * b.c_in);
+                        direct::pad(n, b.side, b.c_in, k / 2, x, xpad);
+                        direct::forward(Pass { n, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
+                        conv::relu_pool(b, self.pool, n, out, bias, pooled);
+                    });
                 continue;
             }
             // A few images at a time, so that their im2col rows are still in cache when the
             // product reads them.
-            for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
-                let (px, out) = (
-                    b.side * b.side,
-                    &mut out[imgs.start * b.side * b.side * b.c_out..imgs.end * b.side * b.side * b.c_out],
-                );
-                conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
-                gemm(View::rows(cols, imgs.len() * px, kkc), View::rows(packed, b.c_out, kkc).t(), beta, out);
-                conv::relu_pool(b, self.pool, imgs.len(), out, bias, &mut pooled[imgs.start * po..imgs.end * po]);
-            });
+            // Tasks of `step` images tile [`for_chunks`]' chunks, each product computed as its
+            // chunk's (`gemm_part`).
+            let chunk = chunk_images(b, k, rows);
+            let step = largest_divisor_at_most(chunk, task_images(rows, px * kkc));
+            let packed = &*packed;
+            (out.par_chunks_mut(step * px * b.c_out).zip(pooled.par_chunks_mut(step * po)))
+                .zip(input.par_chunks(step * px * b.c_in))
+                .enumerate()
+                .for_each(|(t, ((out, pooled), x))| {
+                    let n = x.len() / (px * b.c_in);
+                    let first = t * step / chunk * chunk;
+                    let whole = chunk.min(rows - first) * px;
+                    with_scratch(&COLS, n * px * kkc, |cols| {
+                        conv::im2col(b, k, n, x, cols);
+                        let w = View::rows(packed, b.c_out, kkc).t();
+                        gemm_part(View::rows(cols, n * px, kkc), w, beta, out, whole);
+                    });
+                    conv::relu_pool(b, self.pool, n, out, bias, pooled);
+                });
         }
         // Vector branch, on the rows' own part.
         let vectors = if let Some(t) = &self.team {
@@ -373,33 +451,49 @@ impl Arch {
                 direct::weight_grad(pass, &c.padded[l], dout, false, gt);
                 direct::packed_from_taps(b.c_out, kkc, gt, gpk);
                 if need_dx {
+                    // A "full" convolution of each image's output gradient: images in tasks.
                     let sp = b.side + 2 * (k / 2);
                     let dpad = sized(&mut c.grad_padded, rows * sp * sp * b.c_out);
-                    direct::pad(rows, b.side, b.c_out, k / 2, dout, dpad);
                     let wf = sized(&mut c.flipped, b.c_out * kkc);
                     direct::flip(k, b.c_in, b.c_out, &c.taps[l], wf);
-                    direct::forward(Pass { c_in: b.c_out, ..pass }, dpad, wf, false, dx);
+                    let wf = &*wf;
+                    let step = task_images(rows, sp * sp * b.c_out + px * b.c_in);
+                    (dpad.par_chunks_mut(step * sp * sp * b.c_out).zip(dout.par_chunks(step * px * b.c_out)))
+                        .zip(dx.par_chunks_mut(step * px * b.c_in))
+                        .for_each(|((dpad, dout), dx)| {
+                            let n = dout.len() / (px * b.c_out);
+                            direct::pad(n, b.side, b.c_out, k / 2, dout, dpad);
+                            direct::forward(Pass { n, c_in: b.c_out, ..pass }, dpad, wf, false, dx);
+                        });
                 }
             } else {
-                // The forward pass's chunks again: im2col recomputed while cached, ∂W
-                // accumulated chunk by chunk (in a fixed order), ∂x of each chunk's images.
-                let (grad_cols, packed) = (&mut c.grad_cols, &c.packed[l]);
+                // ∂x of each image, images in tasks, in parallel.
+                let packed = &c.packed[l][..];
+                if need_dx {
+                    let step = task_images(rows, px * (kkc + b.c_out + b.c_in));
+                    (dout.par_chunks(step * px * b.c_out).zip(dx.par_chunks_mut(step * px * b.c_in))).for_each(
+                        |(dout, dx)| {
+                            let n = dout.len() / (px * b.c_out);
+                            with_scratch(&DCOLS, n * px * kkc, |dcols| {
+                                gemm(View::rows(dout, n * px, b.c_out), View::rows(packed, b.c_out, kkc), 0.0, dcols);
+                                conv::col2im(b, k, n, dcols, dx);
+                            });
+                        },
+                    );
+                }
+                // ∂W: the forward pass's chunks, accumulated chunk by chunk in their order (the
+                // sum over images); each chunk's product split by output channel, in parallel.
                 for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
                     let m = imgs.len() * px;
                     conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
-                    let dv = View::rows(&dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out], m, b.c_out);
-                    gemm(dv.t(), View::rows(cols, m, kkc), if imgs.start == 0 { 0.0 } else { 1.0 }, gpk);
-                    if need_dx {
-                        let dcols = sized(grad_cols, m * kkc);
-                        gemm(dv, View::rows(packed, b.c_out, kkc), 0.0, dcols);
-                        conv::col2im(
-                            b,
-                            k,
-                            imgs.len(),
-                            dcols,
-                            &mut dx[imgs.start * px * b.c_in..imgs.end * px * b.c_in],
-                        );
-                    }
+                    let dv = &dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out];
+                    let beta = if imgs.start == 0 { 0.0 } else { 1.0 };
+                    let cols = &*cols;
+                    gpk.par_chunks_mut(TASK_CHANNELS * kkc).enumerate().for_each(|(t, g)| {
+                        let c0 = t * TASK_CHANNELS;
+                        let dvt = View::strided(&dv[c0..], m, g.len() / kkc, b.c_out, 1).t();
+                        gemm(dvt, View::rows(cols, m, kkc), beta, g);
+                    });
                 });
             }
             if l == 0 {

@@ -5,9 +5,9 @@
 //! rendering the batch's observations), and the network's part (forwards, backward, Adam) as the
 //! rest of `Learner::train_step`. BACKEND is `tch`, `native` or `both` (default: the config's
 //! `dqn.backend`); `both` alternates the two learners step by step in one run and prints the
-//! ratio. The replay is first filled with 4 random episodes. Times are the thread's CPU time
-//! (`CLOCK_THREAD_CPUTIME_ID`), so another process on the same core does not inflate them;
-//! libtorch runs on this one thread. The replay's render cache is off: the profile stores no
+//! ratio. The replay is first filled with 4 random episodes. Times are the process's CPU time
+//! (`CLOCK_PROCESS_CPUTIME_ID`: this thread's and the native learner's pool thread's), so
+//! another process on the same core does not inflate them; libtorch runs on one thread. The replay's render cache is off: the profile stores no
 //! frames of its own, so every sampling would copy; `scripts/bench-step.sh` times training with it.
 //!
 //! `step_profile CONFIG STEPS BACKEND THREADS` (THREADS a list such as `1,2`) profiles one
@@ -38,7 +38,7 @@ struct Profile {
     rng: ChaCha8Rng,
     /// Environment, acting, sampling, the whole train_step.
     times: [f64; 4],
-    /// The clock: the thread's CPU time, or the wall-clock (with several threads).
+    /// The clock: the process's CPU time, or the wall-clock (with several threads).
     now: fn() -> f64,
 }
 
@@ -218,10 +218,11 @@ fn wall_now() -> f64 {
     START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
 }
 
-/// CPU time of the calling thread, in seconds.
+/// CPU time of the process, in seconds: the calling thread's and the learner's pool thread's
+/// (which runs the native network's passes even at one thread), both of the profile alone.
 fn cpu_now() -> f64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: clock_gettime writes one timespec into the valid pointer given.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }

@@ -57,8 +57,9 @@ pub struct NativeLearner {
     q: Vec<f32>,
     best: Vec<usize>,
     dq: Vec<f32>,
-    /// The threads the passes' tasks run on (`train.threads`; the results do not depend on them).
-    pool: std::sync::Arc<rayon::ThreadPool>,
+    /// The threads the passes' tasks run on (`train.threads`; the results do not depend on
+    /// them); `None`: one, the calling thread.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl NativeLearner {
@@ -95,14 +96,23 @@ impl NativeLearner {
             q: Vec::new(),
             best: Vec::new(),
             dq: Vec::new(),
-            pool: thread_pool(1),
+            pool: None,
         }
     }
 
-    /// The learner with its passes on `pool`.
-    pub fn on(mut self, pool: std::sync::Arc<rayon::ThreadPool>) -> Self {
-        self.pool = pool;
+    /// The learner with its passes on `threads` threads (more than one: a pool of them; one:
+    /// the calling thread).
+    pub fn on_threads(mut self, threads: usize) -> Self {
+        self.pool = (threads > 1).then(|| thread_pool(threads));
         self
+    }
+
+    /// Runs `f` on the learner's threads.
+    fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| f(self)),
+            None => crate::net::native::net::serially(|| f(self)),
+        }
     }
 
     /// A learner unit of a run of `cfg`, or why the native backend cannot train it.
@@ -110,7 +120,7 @@ impl NativeLearner {
         let mixer = (cfg.method.parts().mixer == Mixer::Qmix).then(|| {
             MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::method::state::StateShape::of_run(cfg).len())
         });
-        Ok(Self::new(cfg.arch()?, mixer).on(thread_pool(cfg.train.threads)))
+        Ok(Self::new(cfg.arch()?, mixer).on_threads(cfg.train.threads))
     }
 }
 
@@ -272,8 +282,8 @@ fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -
 
 impl QLearner for NativeLearner {
     fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
-        let pool = self.pool.clone();
-        pool.install(|| {
+        // Acting's passes are of a few rows: on the calling thread, without a hand-over.
+        crate::net::native::net::serially(|| {
             let stats = Mode::Running(&self.online.stats);
             let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
             q.expect("observations fit the network of their own config").to_vec()
@@ -281,8 +291,7 @@ impl QLearner for NativeLearner {
     }
 
     fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
-        let pool = self.pool.clone();
-        pool.install(|| self.step_here(b, cfg))
+        self.on_pool(|me| me.step_here(b, cfg))
     }
 
     fn sync_target(&mut self) {

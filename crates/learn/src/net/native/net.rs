@@ -7,7 +7,7 @@
 //! gradient on the output rows.
 //!
 //! The image blocks' work runs as rayon tasks on the pool the caller runs in (`train.threads`,
-//! [`crate::backend::native`]): the forward pass, and the input gradient of the backward
+//! [`crate::backend::native`]; at one thread, in order on the calling thread, [`serially`]): the forward pass, and the input gradient of the backward
 //! pass, in tasks of whole images; the weight gradient of an im2col block, a sum over the
 //! images, in its fixed chunks of images accumulated in order, each chunk's product split by
 //! output channel. Every task computes what the one pass over the batch computes for its
@@ -121,8 +121,12 @@ fn chunk_images(b: &ConvBlock, k: usize, rows: usize) -> usize {
 const TASKS: usize = 16;
 
 /// Images per task of a pass over `rows` images of `floats` floats of work buffers each:
-/// [`TASKS`] tasks, of at least [`TASK_FLOATS`] floats each.
+/// [`TASKS`] tasks, of at least [`TASK_FLOATS`] floats each; one task [`serially`].
 fn task_images(rows: usize, floats: usize) -> usize {
+    if SERIAL.get() {
+        // One task: the fewest products (each packs its operands), the same bits.
+        return rows.max(1);
+    }
     rows.div_ceil(TASKS).max(TASK_FLOATS / floats.max(1)).clamp(1, rows.max(1))
 }
 
@@ -139,7 +143,28 @@ const TASK_FLOATS: usize = 1 << 13;
 /// matrix product's register tile (8), so every task runs the same kernels.
 const TASK_CHANNELS: usize = 8;
 
+/// Runs `f` on every task: in parallel on the current rayon pool, or in order on this thread
+/// inside [`serially`] (the learner at one thread, which so hands nothing to another thread).
+fn run_tasks<T: Send>(tasks: Vec<T>, f: impl Fn(T) + Sync + Send) {
+    if SERIAL.get() {
+        tasks.into_iter().for_each(f);
+    } else {
+        tasks.into_par_iter().for_each(f);
+    }
+}
+
+/// Runs `f` with every pass it makes on this thread, task by task in order (the same results
+/// as in parallel).
+pub fn serially<R>(f: impl FnOnce() -> R) -> R {
+    let before = SERIAL.replace(true);
+    let r = f();
+    SERIAL.set(before);
+    r
+}
+
 thread_local! {
+    /// Whether this thread runs its passes' tasks itself, in order ([`serially`]).
+    static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
     /// Each thread's im2col rows (of its task's images): contents unspecified, every user
     /// overwrites what it reads.
     static COLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
@@ -279,14 +304,14 @@ impl Arch {
                 let xpad = sized(&mut c.padded[l], rows * sp * sp * b.c_in);
                 let step = task_images(rows, sp * sp * b.c_in + px * b.c_out);
                 let taps = &c.taps[l][..];
-                (xpad.par_chunks_mut(step * sp * sp * b.c_in).zip(out.par_chunks_mut(step * px * b.c_out)))
-                    .zip(pooled.par_chunks_mut(step * po).zip(input.par_chunks(step * px * b.c_in)))
-                    .for_each(|((xpad, out), (pooled, x))| {
-                        let n = x.len() / (px * b.c_in);
-                        direct::pad(n, b.side, b.c_in, k / 2, x, xpad);
-                        direct::forward(Pass { n, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
-                        conv::relu_pool(b, self.pool, n, out, bias, pooled);
-                    });
+                let tasks = (xpad.chunks_mut(step * sp * sp * b.c_in).zip(out.chunks_mut(step * px * b.c_out)))
+                    .zip(pooled.chunks_mut(step * po).zip(input.chunks(step * px * b.c_in)));
+                run_tasks(tasks.collect(), |((xpad, out), (pooled, x))| {
+                    let n = x.len() / (px * b.c_in);
+                    direct::pad(n, b.side, b.c_in, k / 2, x, xpad);
+                    direct::forward(Pass { n, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
+                    conv::relu_pool(b, self.pool, n, out, bias, pooled);
+                });
                 continue;
             }
             // A few images at a time, so that their im2col rows are still in cache when the
@@ -296,20 +321,19 @@ impl Arch {
             let chunk = chunk_images(b, k, rows);
             let step = largest_divisor_at_most(chunk, task_images(rows, px * kkc));
             let packed = &*packed;
-            (out.par_chunks_mut(step * px * b.c_out).zip(pooled.par_chunks_mut(step * po)))
-                .zip(input.par_chunks(step * px * b.c_in))
-                .enumerate()
-                .for_each(|(t, ((out, pooled), x))| {
-                    let n = x.len() / (px * b.c_in);
-                    let first = t * step / chunk * chunk;
-                    let whole = chunk.min(rows - first) * px;
-                    with_scratch(&COLS, n * px * kkc, |cols| {
-                        conv::im2col(b, k, n, x, cols);
-                        let w = View::rows(packed, b.c_out, kkc).t();
-                        gemm_part(View::rows(cols, n * px, kkc), w, beta, out, whole);
-                    });
-                    conv::relu_pool(b, self.pool, n, out, bias, pooled);
+            let tasks = (out.chunks_mut(step * px * b.c_out).zip(pooled.chunks_mut(step * po)))
+                .zip(input.chunks(step * px * b.c_in));
+            run_tasks(tasks.enumerate().collect(), |(t, ((out, pooled), x))| {
+                let n = x.len() / (px * b.c_in);
+                let first = t * step / chunk * chunk;
+                let whole = chunk.min(rows - first) * px;
+                with_scratch(&COLS, n * px * kkc, |cols| {
+                    conv::im2col(b, k, n, x, cols);
+                    let w = View::rows(packed, b.c_out, kkc).t();
+                    gemm_part(View::rows(cols, n * px, kkc), w, beta, out, whole);
                 });
+                conv::relu_pool(b, self.pool, n, out, bias, pooled);
+            });
         }
         // Vector branch, on the rows' own part.
         let vectors = if let Some(t) = &self.team {
@@ -458,28 +482,28 @@ impl Arch {
                     direct::flip(k, b.c_in, b.c_out, &c.taps[l], wf);
                     let wf = &*wf;
                     let step = task_images(rows, sp * sp * b.c_out + px * b.c_in);
-                    (dpad.par_chunks_mut(step * sp * sp * b.c_out).zip(dout.par_chunks(step * px * b.c_out)))
-                        .zip(dx.par_chunks_mut(step * px * b.c_in))
-                        .for_each(|((dpad, dout), dx)| {
-                            let n = dout.len() / (px * b.c_out);
-                            direct::pad(n, b.side, b.c_out, k / 2, dout, dpad);
-                            direct::forward(Pass { n, c_in: b.c_out, ..pass }, dpad, wf, false, dx);
-                        });
+                    let tasks = (dpad.chunks_mut(step * sp * sp * b.c_out).zip(dout.chunks(step * px * b.c_out)))
+                        .zip(dx.chunks_mut(step * px * b.c_in));
+                    run_tasks(tasks.collect(), |((dpad, dout), dx)| {
+                        let n = dout.len() / (px * b.c_out);
+                        direct::pad(n, b.side, b.c_out, k / 2, dout, dpad);
+                        direct::forward(Pass { n, c_in: b.c_out, ..pass }, dpad, wf, false, dx);
+                    });
                 }
             } else {
                 // ∂x of each image, images in tasks, in parallel.
                 let packed = &c.packed[l][..];
                 if need_dx {
-                    let step = task_images(rows, px * (kkc + b.c_out + b.c_in));
-                    (dout.par_chunks(step * px * b.c_out).zip(dx.par_chunks_mut(step * px * b.c_in))).for_each(
-                        |(dout, dx)| {
-                            let n = dout.len() / (px * b.c_out);
-                            with_scratch(&DCOLS, n * px * kkc, |dcols| {
-                                gemm(View::rows(dout, n * px, b.c_out), View::rows(packed, b.c_out, kkc), 0.0, dcols);
-                                conv::col2im(b, k, n, dcols, dx);
-                            });
-                        },
-                    );
+                    // Tasks of at most a chunk of images, whose rows' gradient stays in cache.
+                    let step = task_images(rows, px * (kkc + b.c_out + b.c_in)).min(chunk_images(b, k, rows));
+                    let tasks = dout.chunks(step * px * b.c_out).zip(dx.chunks_mut(step * px * b.c_in));
+                    run_tasks(tasks.collect(), |(dout, dx)| {
+                        let n = dout.len() / (px * b.c_out);
+                        with_scratch(&DCOLS, n * px * kkc, |dcols| {
+                            gemm(View::rows(dout, n * px, b.c_out), View::rows(packed, b.c_out, kkc), 0.0, dcols);
+                            conv::col2im(b, k, n, dcols, dx);
+                        });
+                    });
                 }
                 // ∂W: the forward pass's chunks, accumulated chunk by chunk in their order (the
                 // sum over images); each chunk's product split by output channel, in parallel.
@@ -489,8 +513,9 @@ impl Arch {
                     let dv = &dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out];
                     let beta = if imgs.start == 0 { 0.0 } else { 1.0 };
                     let cols = &*cols;
-                    gpk.par_chunks_mut(TASK_CHANNELS * kkc).enumerate().for_each(|(t, g)| {
-                        let c0 = t * TASK_CHANNELS;
+                    let shard = if SERIAL.get() { b.c_out } else { TASK_CHANNELS };
+                    run_tasks(gpk.chunks_mut(shard * kkc).enumerate().collect(), |(t, g)| {
+                        let c0 = t * shard;
                         let dvt = View::strided(&dv[c0..], m, g.len() / kkc, b.c_out, 1).t();
                         gemm(dvt, View::rows(cols, m, kkc), beta, g);
                     });

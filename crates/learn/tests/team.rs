@@ -383,6 +383,26 @@ fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
     for f in ["model/model.safetensors", "checkpoint/replay.bin", "checkpoint/replay.0.size1.bin"] {
         assert_eq!(std::fs::read(full.join(f)).unwrap(), std::fs::read(part.join(f)).unwrap(), "{f}");
     }
+    // Its full checkpoint lost, the run goes on from the light one for 2 more episodes: both
+    // team sizes' memories are refilled to what they held, the first 6 rows stay as they were.
+    let (_, at6) = checkpoint::read_state_of(&part, checkpoint::Kind::Light).unwrap();
+    assert!(at6.replay_lens.len() == 2 && at6.replay_lens.iter().all(|&n| n > 0), "{:?}", at6.replay_lens);
+    let before = std::fs::read_to_string(part.join("train.csv")).unwrap();
+    std::fs::remove_dir_all(part.join("checkpoint")).unwrap();
+    let mut r = args(write_config(dir.path(), &cfg), part.clone());
+    (r.resume, r.episodes) = (true, Some(8));
+    firefront_learn::train(&r, &mut NoProgress).unwrap();
+    let after = std::fs::read_to_string(part.join("train.csv")).unwrap();
+    assert!(after.starts_with(&before), "{before}\n{after}");
+    let refill: Vec<u64> = after.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    // Whole refill episodes of the smallest memory's 6 episodes at least.
+    let episode = cfg.env.episode.length as u64;
+    assert_eq!(refill.len(), 8);
+    assert!(refill[6] >= 6 * episode && refill[6].is_multiple_of(episode) && refill[7] == 0, "{refill:?}");
+    let (_, at8) = checkpoint::read_state_of(&part, checkpoint::Kind::Light).unwrap();
+    assert_eq!(at8.episode, 8);
+    assert!(at8.replay_lens.iter().zip(&at6.replay_lens).all(|(now, then)| now >= then), "{at8:?}");
+
     // The model serves every team size, 1 to 16, through the deployed policy.
     let model = full.join("model");
     for n in [1, 2, 3, 9, 16] {

@@ -17,8 +17,9 @@
 //! `--resume` restores the checkpoint (networks, optimiser, replay memory, generator, counters)
 //! and continues with the next episode; rows of `train.csv` written after the checkpoint are
 //! dropped, so the log reads as if the run had never stopped. A resumed run produces the same
-//! networks as an uninterrupted one (same seed, config and thread count). TensorBoard gets a new
-//! event file per session; the steps after the checkpoint appear twice there.
+//! networks as an uninterrupted one (same seed and config; on libtorch also the same thread
+//! count, the native backend gives the same bits at any). TensorBoard gets a new event file per
+//! session; the steps after the checkpoint appear twice there.
 //!
 //! Where `checkpoint/` is missing (lost with its disk, say) but `checkpoint-light/` is there,
 //! `--resume` takes the light one and says so: networks, optimiser, counters (so ε and the

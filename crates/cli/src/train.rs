@@ -15,7 +15,7 @@ pub struct TrainArgs {
     /// Training config (TOML); every key is documented in crates/learn/src/config.rs, examples in configs/.
     #[arg(long)]
     pub config: PathBuf,
-    /// Output directory (created): train.csv, TensorBoard event file, checkpoint/, model/, best-model/.
+    /// Output directory (created): train.csv, TensorBoard event file, checkpoint/, checkpoint-light/, model/, best-model/.
     #[arg(long)]
     pub out: PathBuf,
     /// Continue the run in OUT from its last checkpoint (checkpoint/, or, where it is lost,

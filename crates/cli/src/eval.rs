@@ -16,7 +16,8 @@ use crate::paper;
 /// Intermediate (middle 80 %) and Worst (worst 10 %) of the score (fire miss, lower is better).
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// `still`, `random`, `heuristic`, or the path of a trained model.
+    /// `still`, `random`, `heuristic`, `oracle` (the heuristic's rule on the truth: a
+    /// perfect-information reference), or the path of a trained model.
     #[arg(long, default_value = "heuristic")]
     pub policy: String,
     #[command(flatten)]
@@ -38,8 +39,8 @@ pub struct EvalArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Also run the heuristic on the same seeds and print its row, and, for 3 UAVs, the
-    /// paper's Table 5 rows of this UAV type.
+    /// Also run the heuristic and the oracle (the heuristic's rule on the truth) on the same
+    /// seeds and print their rows, and, for 3 UAVs, the paper's Table 5 rows of this UAV type.
     #[arg(long)]
     pub compare: bool,
 }
@@ -65,6 +66,9 @@ struct JsonReport<'a> {
     /// The heuristic's Table 5 row on the same seeds (with --compare).
     #[serde(skip_serializing_if = "Option::is_none")]
     heuristic_summary: Option<Summary>,
+    /// The oracle's Table 5 row on the same seeds (with --compare).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    oracle_summary: Option<Summary>,
 }
 
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -87,7 +91,8 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     let report = evaluate(&cfg, factory.as_ref(), &seeds, threads, args.observe, &|| bar.inc(1))?;
-    let heuristic = if args.compare {
+    // The references on the same seeds and scenario, each as `--policy NAME` would run it.
+    let reference = |name: &str| -> Result<Summary> {
         let scenario = ScenarioArgs {
             uav: Some(cfg.uav.kind),
             agents: Some(cfg.uav.agents),
@@ -95,12 +100,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             scenario: args.scenario.scenario.clone(),
             comm: args.scenario.comm.clone(),
         };
-        let Resolved { config, factory, .. } = resolve_policy("heuristic", &scenario, &ActArgs::default())?;
+        let Resolved { config, factory, .. } = resolve_policy(name, &scenario, &ActArgs::default())?;
         bar.set_position(0);
-        Some(evaluate(&config, factory.as_ref(), &seeds, threads, false, &|| bar.inc(1))?.summary)
-    } else {
-        None
+        Ok(evaluate(&config, factory.as_ref(), &seeds, threads, false, &|| bar.inc(1))?.summary)
     };
+    let (heuristic, oracle) =
+        if args.compare { (Some(reference("heuristic")?), Some(reference("oracle")?)) } else { (None, None) };
     bar.finish_and_clear();
     if args.json {
         let out = JsonReport {
@@ -115,6 +120,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             spread,
             report: &report,
             heuristic_summary: heuristic,
+            oracle_summary: oracle,
         };
         println!("{}", serde_json::to_string(&out)?);
         return Ok(());
@@ -144,8 +150,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let f = firefront_sim::evaluation::summarize(&report.false_flags);
         row("false flags", [f.all, f.best, f.intermediate, f.worst], 3);
     }
-    if let Some(h) = heuristic {
+    if let (Some(h), Some(o)) = (heuristic, oracle) {
         row("heuristic", [h.all, h.best, h.intermediate, h.worst], 3);
+        row("oracle", [o.all, o.best, o.intermediate, o.worst], 3);
         if cfg.uav.agents == paper::TABLE5_AGENTS {
             for (method, kind, r) in paper::TABLE5 {
                 if kind == cfg.uav.kind {

@@ -110,11 +110,12 @@ fn render_writes_gifs() {
 }
 
 #[test]
-fn eval_compare_prints_the_heuristic_and_the_paper() {
+fn eval_compare_prints_the_heuristic_the_oracle_and_the_paper() {
     let out = firefront(&["eval", "--policy", "random", "--episodes", "2", "--compare"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("heuristic") && text.contains("paper MSTA") && text.contains("paper JOINT"), "{text}");
+    assert!(text.lines().any(|l| l.trim_start().starts_with("oracle ")), "{text}");
 }
 
 #[test]

@@ -5,22 +5,24 @@
 //! knows only the targets of the UAVs it reaches. Each step:
 //!
 //! 1. **Front.** The believed front is every cell flagged burning whose 8-neighbourhood holds a
-//!    cell not flagged burning: where the fire can spread to next. With an empty belief (before
-//!    the fire is found) the only target is the grid centre, where every episode's fire starts.
-//! 2. **Targets.** UAVs pick targets in index order. A front cell `c` is worth
-//!    `(age(c) + 1) / (dist(uav, c) + d_sight)`: stale front cells promise new burning cells,
-//!    near ones are cheap to reach, the ratio is new information per step of flight. A cell
-//!    within `2 · d_sight` of a target already taken by another UAV is worth a third, which
-//!    spreads the team along the front instead of stacking it on one spot.
+//!    cell not flagged burning: where the fire can spread to next; a cell's age is its coverage
+//!    age on the map. With an empty belief (before the fire is found) the only target is the
+//!    grid centre, where every episode's fire starts.
+//! 2. **Targets.** UAVs pick targets in index order, from their believed poses. A front cell
+//!    `c` is worth `(age(c) + 1) / (dist(uav, c) + d_sight)`: stale front cells promise new
+//!    burning cells, near ones are cheap to reach, the ratio is new information per step of
+//!    flight. A cell within `2 · d_sight` of a target already taken by another UAV it reaches is
+//!    worth a third, which spreads the team along the front instead of stacking it on one spot.
 //! 3. **Steering.** Multi-copter: one cell along the axis with the larger offset to the target.
 //!    Fixed-wing: a bank angle proportional to the heading error (full bank at 0.6 rad),
 //!    approached 5° per step.
-
-use std::f64::consts::PI;
+//!
+//! The rule is written once, in [`super::front`], and shared with the [`super::Oracle`], which
+//! applies it to the truth.
 
 use super::Policy;
+use super::front::{FrontCell, find_front, pick_target, sight_and_centre, steer};
 use crate::env::{Env, Observations};
-use crate::uav::{UavKind, wrap_angle};
 
 /// Front-following heuristic. The fields are its tuning; `Default` is what the README reports.
 #[derive(Debug, Clone)]
@@ -29,7 +31,7 @@ pub struct Heuristic {
     pub crowding_factor: f64,
     /// Heading error (radians) at which the fixed-wing asks for full bank.
     pub full_bank_error: f64,
-    front: Vec<(usize, usize, u32)>,
+    front: Vec<FrontCell>,
     targets: Vec<(f64, f64)>,
 }
 
@@ -42,24 +44,10 @@ impl Default for Heuristic {
 impl Heuristic {
     /// The believed front on the map UAV `agent` acts on.
     fn find_front(&mut self, env: &Env, agent: usize) {
-        self.front.clear();
         let cfg = &env.config().fire;
-        let (h, w) = (cfg.height, cfg.width);
         let map = env.map_of(agent);
         let b = map.belief();
-        for i in 0..h {
-            for j in 0..w {
-                let c = i * w + j;
-                if b[c] == 0 {
-                    continue;
-                }
-                let edge = (i.saturating_sub(1)..=(i + 1).min(h - 1))
-                    .any(|n| (j.saturating_sub(1)..=(j + 1).min(w - 1)).any(|m| b[n * w + m] == 0));
-                if edge {
-                    self.front.push((i, j, map.age(c)));
-                }
-            }
-        }
+        find_front(cfg.height, cfg.width, |c| b[c] != 0, |c| map.age(c), &mut self.front);
     }
 }
 
@@ -69,9 +57,7 @@ impl Policy for Heuristic {
     }
 
     fn act(&mut self, env: &Env, _obs: Option<&Observations>, actions: &mut [usize]) {
-        let cfg = env.config();
-        let d_sight = cfg.sensor.d_sight.max(1.0);
-        let centre = (cfg.fire.height as f64 / 2.0, cfg.fire.width as f64 / 2.0);
+        let (d_sight, centre) = sight_and_centre(env);
         self.targets.clear();
         // The UAV whose map `front` was found on. With one shared map every UAV sees the same
         // front; with relay, so do the UAVs of one connected component (their maps merged alike).
@@ -82,48 +68,13 @@ impl Policy for Heuristic {
                 self.find_front(env, a);
                 found_on = a;
             }
-            let mut best = (f64::NEG_INFINITY, centre);
-            for &(i, j, age) in &self.front {
-                let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-                let dist = (x - pose.x).hypot(y - pose.y);
-                let mut value = (age as f64 + 1.0) / (dist + d_sight);
-                let taken =
-                    |(b, t): (usize, &(f64, f64))| env.reaches(a, b) && (t.0 - x).hypot(t.1 - y) < 2.0 * d_sight;
-                if self.targets.iter().enumerate().any(taken) {
-                    value *= self.crowding_factor;
-                }
-                if value > best.0 {
-                    best = (value, (x, y));
-                }
-            }
-            self.targets.push(best.1);
+            let target = pick_target(&self.front, pose, d_sight, self.crowding_factor, centre, &self.targets, |b| {
+                env.reaches(a, b)
+            });
+            self.targets.push(target);
         }
-        let bank_max = env.dynamics().bank_max();
         for ((a, pose), target) in actions.iter_mut().zip(env.believed_poses()).zip(&self.targets) {
-            let (dx, dy) = (target.0 - pose.x, target.1 - pose.y);
-            *a = match env.kind() {
-                UavKind::MultiCopter => {
-                    if dx.abs() >= dy.abs() {
-                        if dx >= 0.0 { 0 } else { 2 }
-                    } else if dy >= 0.0 {
-                        1
-                    } else {
-                        3
-                    }
-                }
-                UavKind::FixedWing => {
-                    let error = wrap_angle(dy.atan2(dx) - pose.psi);
-                    let wanted = (error / self.full_bank_error).clamp(-1.0, 1.0) * bank_max;
-                    // Within half a bank step of the wanted angle, alternate to hold it.
-                    if (wanted - pose.phi).abs() < 2.5 * PI / 180.0 {
-                        env.t() % 2
-                    } else if wanted > pose.phi {
-                        1
-                    } else {
-                        0
-                    }
-                }
-            };
+            *a = steer(env, pose, *target, self.full_bank_error);
         }
     }
 }

@@ -5,12 +5,17 @@
 //!   fixed-wing keeps its wings level and flies straight on).
 //! - [`RandomPolicy`]: uniform random actions, from the episode's policy stream.
 //! - [`Heuristic`]: fly to the believed fire front and follow it (see its docs).
+//! - [`Oracle`]: the heuristic's rule on the truth (true front, true poses, every teammate): a
+//!   perfect-information reference (SPEC §10). The rule both realise is written once, in `front`.
 
+mod front;
 mod heuristic;
+mod oracle;
 mod random;
 mod still;
 
 pub use heuristic::Heuristic;
+pub use oracle::Oracle;
 pub use random::RandomPolicy;
 pub use still::Still;
 
@@ -39,7 +44,7 @@ pub trait Policy: Send {
 }
 
 /// The names `firefront eval --policy` accepts for the built-in policies.
-pub const BUILTIN: [&str; 3] = ["still", "random", "heuristic"];
+pub const BUILTIN: [&str; 4] = ["still", "random", "heuristic", "oracle"];
 
 /// A built-in policy by name, or `None` for an unknown name.
 pub fn builtin(name: &str) -> Option<Box<dyn Policy>> {
@@ -47,6 +52,7 @@ pub fn builtin(name: &str) -> Option<Box<dyn Policy>> {
         "still" => Some(Box::new(Still)),
         "random" => Some(Box::new(RandomPolicy::default())),
         "heuristic" => Some(Box::new(Heuristic::default())),
+        "oracle" => Some(Box::new(Oracle::default())),
         _ => None,
     }
 }

@@ -1,6 +1,7 @@
 //! Figures as SVG with plotters: the charts of `firefront plot` (a run's learning curve, paper
 //! Fig. 5, [`crate::plot`]) and of `firefront report` (learning curves, fire miss over time,
-//! scalability).
+//! scalability), and the heat map of `firefront suite` ([`heatmap_svg`]: ratio to the
+//! heuristic, policies × scenarios, the numbers in the cells).
 //!
 //! [`Panel`] describes one chart — lines, shaded bands, dashed horizontal reference lines, axis
 //! labels — and [`svg`] lays one or more panels side by side into a self-contained SVG. Only
@@ -264,6 +265,91 @@ fn tick(v: f64, decimals: usize) -> String {
 
 fn xml(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// A heat map of values around 1 (ratios): rows × columns, each cell coloured on a diverging
+/// scale in `log2` (green below 1, red above, white at 1, saturated at ½ and 2) with its value
+/// written in it; `None` is a grey cell marked "–".
+#[derive(Debug, Clone)]
+pub struct Heatmap {
+    /// Caption above the map.
+    pub title: String,
+    /// Row labels, top to bottom.
+    pub rows: Vec<String>,
+    /// Column labels, left to right.
+    pub columns: Vec<String>,
+    /// `values[row][column]`.
+    pub values: Vec<Vec<Option<f64>>>,
+}
+
+/// The colour of a ratio on the heat map's scale.
+fn ratio_colour(v: f64) -> RGBColor {
+    let t = (v.log2()).clamp(-1.0, 1.0);
+    let (to, s) = if t < 0.0 { ((44.0, 160.0, 44.0), -t) } else { ((214.0, 39.0, 40.0), t) };
+    let mix = |a: f64| (255.0 + (a - 255.0) * s * 0.8).round() as u8;
+    RGBColor(mix(to.0), mix(to.1), mix(to.2))
+}
+
+/// Draws `map` as a self-contained SVG. Its `<desc>` lists every cell as `row | column |
+/// value` (two decimals, `–` for none), which the tests read; the same map gives the same bytes.
+pub fn heatmap_svg(map: &Heatmap) -> anyhow::Result<String> {
+    if map.rows.is_empty() || map.columns.is_empty() {
+        bail!("a heat map needs at least one row and one column");
+    }
+    if map.values.len() != map.rows.len() || map.values.iter().any(|r| r.len() != map.columns.len()) {
+        bail!("a heat map needs one value per row and column");
+    }
+    let (cell_w, cell_h) = (84i32, 26i32);
+    let label_w = 12 + 7 * map.rows.iter().map(|r| r.chars().count()).max().unwrap_or(0) as i32;
+    let (top, bottom) = (64i32, 16i32);
+    let width = (label_w + cell_w * map.columns.len() as i32 + 16).max(24 + 8 * map.title.chars().count() as i32);
+    let height = top + cell_h * map.rows.len() as i32 + bottom;
+    let label = |v: Option<f64>| v.filter(|v| v.is_finite()).map_or_else(|| "–".to_string(), |v| format!("{v:.2}"));
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (width as u32, height as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let centred = |size: u32| {
+            TextStyle::from(("sans-serif", size).into_font()).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ))
+        };
+        root.draw(&Text::new(map.title.clone(), (width / 2, 16), centred(15))).map_err(err)?;
+        for (j, c) in map.columns.iter().enumerate() {
+            let x = label_w + cell_w * j as i32 + cell_w / 2;
+            root.draw(&Text::new(c.clone(), (x, top - 14), centred(12))).map_err(err)?;
+        }
+        let left = TextStyle::from(("sans-serif", 12).into_font()).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Right,
+            plotters::style::text_anchor::VPos::Center,
+        ));
+        for (i, (r, values)) in map.rows.iter().zip(&map.values).enumerate() {
+            let y0 = top + cell_h * i as i32;
+            root.draw(&Text::new(r.clone(), (label_w - 8, y0 + cell_h / 2), left.clone())).map_err(err)?;
+            for (j, v) in values.iter().enumerate() {
+                let x0 = label_w + cell_w * j as i32;
+                let fill = v.filter(|v| v.is_finite() && *v > 0.0).map_or(RGBColor(225, 225, 225), ratio_colour);
+                root.draw(&Rectangle::new([(x0, y0), (x0 + cell_w, y0 + cell_h)], fill.filled())).map_err(err)?;
+                root.draw(&Rectangle::new([(x0, y0), (x0 + cell_w, y0 + cell_h)], WHITE.stroke_width(1)))
+                    .map_err(err)?;
+                root.draw(&Text::new(label(*v), (x0 + cell_w / 2, y0 + cell_h / 2), centred(12))).map_err(err)?;
+            }
+        }
+        root.present().map_err(err)?;
+    }
+    let cells: Vec<String> = map
+        .rows
+        .iter()
+        .zip(&map.values)
+        .flat_map(|(r, vs)| map.columns.iter().zip(vs).map(move |(c, v)| xml(&format!("{r} | {c} | {}", label(*v)))))
+        .collect();
+    let at = out.find('>').map(|i| i + 1).unwrap_or(0);
+    out.insert_str(at, &format!("\n<desc>cells:\n{}\n</desc>", cells.join("\n")));
+    if !out.ends_with('\n') {
+        out.push('\n');
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

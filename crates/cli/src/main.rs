@@ -13,6 +13,7 @@ mod paper;
 mod plot;
 mod render;
 mod report;
+mod suite;
 mod train;
 mod train_log;
 
@@ -42,6 +43,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Evaluate every shipped model and the heuristic; write the results page (Table 5, Figs. 5–7).
     Report(report::ReportArgs),
+    /// Run policies × scenarios (SPEC §10) on the test seeds; ratios to the heuristic, a table, JSON and a heat map.
+    Suite(suite::SuiteArgs),
     // No doc comment here: clap would let it replace the doc of `InfoArgs`, which holds the long help.
     Info(info::InfoArgs),
 }
@@ -67,6 +70,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => train::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Suite(args) => suite::run(&args),
         Command::Info(args) => info::run(&args),
     };
     match result {

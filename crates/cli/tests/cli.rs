@@ -53,6 +53,7 @@ fn eval_json_has_the_documented_fields() {
     assert_eq!(v["missed_mean"].as_array().unwrap().len(), 320);
     assert!(v["env_steps_per_sec"].as_f64().unwrap() > 0.0);
     assert_eq!(v["seeds"][0], 5);
+    assert!(v.get("heuristic_summary").is_none() && v.get("oracle_summary").is_none(), "only with --compare");
     // Mean of the scores is "all".
     let mean = scores.iter().map(|s| s.as_f64().unwrap()).sum::<f64>() / 4.0;
     assert!((mean - v["summary"]["all"].as_f64().unwrap()).abs() < 1e-12);
@@ -211,8 +212,18 @@ fn report_on_a_tiny_config() {
         std::fs::copy(shipped_model().join(f), models.join("msta-s").join(f)).unwrap();
     }
     let out_md = dir.join("out/results.md");
+    // The Robustness section on two tiny scenarios (short episodes) at 3 UAVs.
+    std::fs::create_dir_all(dir.join("scenarios")).unwrap();
+    std::fs::write(dir.join("scenarios/calm.toml"), "[env.episode]\nlength = 60\n").unwrap();
+    std::fs::write(dir.join("scenarios/noisy.toml"), "[env.episode]\nlength = 60\n[env.sensor]\ndetection = 0.9\n")
+        .unwrap();
+    let scenarios = dir.join("scenarios");
     let args = [
         "report",
+        "--scenarios",
+        scenarios.to_str().unwrap(),
+        "--suite-agents",
+        "3",
         "--models",
         models.to_str().unwrap(),
         "--seeds",
@@ -258,12 +269,30 @@ fn report_on_a_tiny_config() {
         "msta-r --agents 3 --episodes 2",
         "msta-r`, trained under restricted communication (Fig. 8), here under perfect communication |",
         "msta-r --agents 3 --comm-range 10 --comm-loss 0 --episodes 2",
-        "--comm-ranges inf,10 --resamples 200`",
+        "--comm-ranges inf,10 --scenarios ",
+        "--suite-agents 3 --resamples 200`",
+        "## Robustness (SPEC §10): the scenario suite",
+        "### 3 fixed-wing UAVs",
+        "![ratio to the heuristic](results/robustness-fixed-wing-3.svg)",
+        "| msta-a | ",
+        "| msta-r | ",
+        "| oracle (reference) | ",
+        "| heuristic (denominator) | ",
+        "- Across the suite: `",
+        "- `calm`: `",
+        "- note: skipped, cannot be read: ",
+        "Reproduce: `firefront suite --uav fixed-wing --agents 3 --episodes 2 --scenarios ",
     ] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");
     }
     let figures = dir.join("out/results");
     let fig = |name: &str| std::fs::read_to_string(figures.join(name)).unwrap();
+    // The Robustness heat map: every model of the type (the unreadable one skipped), then the
+    // oracle, over both scenarios and the geometric mean.
+    let heat = fig("robustness-fixed-wing-3.svg");
+    let cells = heat.split("<desc>cells:\n").nth(1).unwrap().split("</desc>").next().unwrap();
+    let rows: Vec<&str> = cells.lines().map(|l| l.split(" | ").next().unwrap()).step_by(3).collect();
+    assert_eq!(rows, ["msta-a", "msta-b", "msta-r", "msta-s", "oracle (reference)"], "{cells}");
     // Fig. 5: one panel per method; the two seeds of one config as one mean curve (with its
     // band), the restricted-trained one on its own, then the three reference lines.
     let fig5 = series(&fig("fig5-fixed-wing.svg"));
@@ -282,18 +311,17 @@ fn report_on_a_tiny_config() {
         .collect();
     assert_eq!(series(&fig("fig8-fixed-wing.svg")), [lines.clone(), lines].concat());
     // Twice: the same bytes.
-    let first: Vec<Vec<u8>> =
-        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig8-fixed-wing.svg"]
-            .iter()
-            .map(|f| std::fs::read(dir.join("out").join(f)).unwrap())
-            .collect();
+    let files = [
+        "results.md",
+        "results/fig5-fixed-wing.svg",
+        "results/fig6-fixed-wing.svg",
+        "results/fig8-fixed-wing.svg",
+        "results/robustness-fixed-wing-3.svg",
+    ];
+    let first: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(dir.join("out").join(f)).unwrap()).collect();
     let out = firefront(&args);
     assert!(out.status.success());
-    for (k, f) in
-        ["results.md", "results/fig5-fixed-wing.svg", "results/fig6-fixed-wing.svg", "results/fig8-fixed-wing.svg"]
-            .iter()
-            .enumerate()
-    {
+    for (k, f) in files.iter().enumerate() {
         assert_eq!(first[k], std::fs::read(dir.join("out").join(f)).unwrap(), "{f} differs between two runs");
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -418,4 +446,185 @@ fn ensemble_writes_a_model_that_eval_runs() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
     }
+}
+
+/// Two tiny scenario files (short episodes) in a fresh directory: `a` (the paper's world) and
+/// `b` (noisy sensing).
+fn tiny_scenarios(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("firefront-suite-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("scenarios")).unwrap();
+    let short = "[env.episode]\nlength = 60\n";
+    std::fs::write(dir.join("scenarios/a.toml"), short).unwrap();
+    std::fs::write(
+        dir.join("scenarios/b.toml"),
+        format!("description = \"noisy\"\n{short}[env.sensor]\ndetection = 0.9\n"),
+    )
+    .unwrap();
+    dir
+}
+
+#[test]
+fn suite_writes_the_table_the_json_and_the_heat_map() {
+    let dir = tiny_scenarios("run");
+    let (scenarios, out_dir, md) = (dir.join("scenarios"), dir.join("figures"), dir.join("robustness.md"));
+    let common = [
+        "suite",
+        "--policies",
+        "heuristic,random",
+        "--scenarios",
+        scenarios.to_str().unwrap(),
+        "--episodes",
+        "4",
+        "--resamples",
+        "300",
+        "--threads",
+        "2",
+        "--quiet",
+    ];
+    let out = firefront(&[&common[..], &["--json"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = v["scenarios"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["a", "b"]);
+    let suite = &v["suites"][0];
+    assert_eq!((suite["uav"].as_str(), suite["agents"].as_u64()), (Some("fixed-wing"), Some(3)));
+    let rows = suite["rows"].as_array().unwrap();
+    let row_names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(row_names, ["heuristic", "random", "oracle"]);
+    assert_eq!(rows.iter().map(|r| r["reference"].as_bool().unwrap()).collect::<Vec<_>>(), [false, false, true]);
+    // The heuristic against itself: exactly 1, interval [1, 1], in every scenario and overall.
+    for c in rows[0]["cells"].as_array().unwrap() {
+        assert_eq!(c["ratio"].as_f64(), Some(1.0), "{c}");
+        assert_eq!(c["ratio_interval"], serde_json::json!([1.0, 1.0]), "{c}");
+    }
+    assert_eq!(rows[0]["overall"]["geomean_ratio"].as_f64(), Some(1.0));
+    assert_eq!(rows[0]["overall"]["geomean_interval"], serde_json::json!([1.0, 1.0]));
+    // Every cell is consistent: ratio = All / the heuristic's All on the same seeds, inside its
+    // interval; the heuristic's All is the suite's; the gap closed is (H − P) / (H − O) (to the
+    // last bits: serde_json's parser may round a decimal differently from the exact value).
+    for (r, row) in rows.iter().enumerate() {
+        for (k, c) in row["cells"].as_array().unwrap().iter().enumerate() {
+            let f = |key: &str| c[key].as_f64().unwrap();
+            assert!((f("ratio") - f("all") / f("heuristic_all")).abs() < 1e-12, "{c}");
+            assert_eq!(f("heuristic_all"), suite["heuristic"][k][0].as_f64().unwrap());
+            let (lo, hi) = (c["ratio_interval"][0].as_f64().unwrap(), c["ratio_interval"][1].as_f64().unwrap());
+            assert!(lo <= f("ratio") && f("ratio") <= hi, "row {r}: {c}");
+            let o = rows[2]["cells"][k]["all"].as_f64().unwrap();
+            match c["gap_closed"].as_f64() {
+                Some(g) => assert!((g - (f("heuristic_all") - f("all")) / (f("heuristic_all") - o)).abs() < 1e-12),
+                None => assert!(o >= f("heuristic_all"), "the gap is left empty only where the oracle does not win"),
+            }
+        }
+        let o = &row["overall"];
+        let worst = row["cells"].as_array().unwrap().iter().map(|c| c["ratio"].as_f64().unwrap()).fold(0.0, f64::max);
+        assert_eq!(o["worst_ratio"].as_f64(), Some(worst));
+        let (lo, hi) = (o["geomean_interval"][0].as_f64().unwrap(), o["geomean_interval"][1].as_f64().unwrap());
+        assert!(lo <= o["geomean_ratio"].as_f64().unwrap() && o["geomean_ratio"].as_f64().unwrap() <= hi, "{o}");
+    }
+    // The table and the figure, and the Markdown section linking it.
+    let args = [&common[..], &["--out", out_dir.to_str().unwrap(), "--markdown", md.to_str().unwrap()]].concat();
+    let out = firefront(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in ["suite: 3 fixed-wing UAV(s), 4 episode(s)", "All (mean score", "Ratio to the heuristic", "geo. mean"]
+    {
+        assert!(text.contains(needle), "missing `{needle}` in:\n{text}");
+    }
+    assert!(text.lines().any(|l| l.starts_with("heuristic ") && l.contains("1.000 [1.000, 1.000]")), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("oracle (reference)")), "{text}");
+    let svg = std::fs::read_to_string(out_dir.join("robustness-fixed-wing-3.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let cells = svg.split("<desc>cells:\n").nth(1).unwrap().split("</desc>").next().unwrap();
+    let cells: Vec<&str> = cells.lines().collect();
+    assert_eq!(cells.len(), 3 * 3, "3 rows × (2 scenarios + the geometric mean): {cells:?}");
+    assert_eq!(&cells[..3], ["heuristic | a | 1.00", "heuristic | b | 1.00", "heuristic | geo. mean | 1.00"]);
+    assert!(cells[6].starts_with("oracle (reference) | a | "), "{cells:?}");
+    let page = std::fs::read_to_string(&md).unwrap();
+    assert!(page.contains("![ratio to the heuristic](figures/robustness-fixed-wing-3.svg)"), "{page}");
+    assert!(page.contains("| heuristic | 1.000 [1.000, 1.000] | 1.000 [1.000, 1.000] |"), "{page}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn suite_skips_a_model_that_cannot_serve_and_refuses_one_named() {
+    let dir = tiny_scenarios("skip");
+    let models = dir.join("models");
+    let joint = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/joint-fixed-wing-cpu");
+    std::fs::create_dir_all(models.join("joint")).unwrap();
+    for f in ["config.toml", "model.safetensors"] {
+        std::fs::copy(joint.join(f), models.join("joint").join(f)).unwrap();
+    }
+    let scenarios = dir.join("scenarios/a.toml");
+    let base = ["suite", "--scenarios", scenarios.to_str().unwrap(), "--episodes", "2", "--resamples", "50", "--quiet"];
+    // By default: skipped with a note at 2 UAVs (JOINT serves only the team it was trained with).
+    let out = firefront(&[&base[..], &["--models", models.to_str().unwrap(), "--agents", "2", "--json"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let notes = v["suites"][0]["notes"].to_string();
+    assert!(notes.contains("`joint` skipped: serves only 3 UAVs"), "{notes}");
+    assert_eq!(v["suites"][0]["rows"].as_array().unwrap().len(), 1, "the oracle's row only");
+    // Named explicitly: an error.
+    let named = models.join("joint");
+    let out = firefront(&[&base[..], &["--policies", named.to_str().unwrap(), "--agents", "2"]].concat());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot serve any suite asked for"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn suite_bad_input_gives_clear_errors() {
+    let dir = tiny_scenarios("bad");
+    std::fs::write(dir.join("scenarios/typo.toml"), "[env.sensor]\ndetektion = 0.9\n").unwrap();
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    let path = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    let cases = [
+        (vec!["--scenarios".to_string(), path("missing.toml")], "no scenario file or directory".to_string()),
+        (vec!["--scenarios".into(), path("empty")], "no scenario files (*.toml)".into()),
+        (vec!["--scenarios".into(), path("scenarios/typo.toml")], "invalid scenario file".into()),
+        (
+            vec!["--scenarios".into(), path("scenarios/a.toml"), "--policies".into(), "nope".into()],
+            "unknown policy `nope`".into(),
+        ),
+        (vec!["--scenarios".into(), path("scenarios/a.toml"), "--episodes".into(), "0".into()], "--episodes".into()),
+        (vec!["--scenarios".into(), path("scenarios/a.toml"), "--agents".into(), "0".into()], "--agents".into()),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["suite".to_string(), "--quiet".into(), "--policies".into(), "heuristic".into()];
+        args.extend(extra.iter().cloned());
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = firefront(&args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&needle) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_oracle_beats_the_heuristic_at_nominal_with_multi_copters() {
+    // Measured (2026-12-22, 50 test seeds, 3 UAVs): multi-copter oracle 0.153 against the
+    // heuristic's 0.205; fixed-wing 0.216 against 0.214 (no better: a fixed-wing cannot hover
+    // over the front it knows). This test checks the multi-copter's on 12 seeds.
+    let nominal = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/nominal.toml");
+    let out = firefront(&[
+        "eval",
+        "--policy",
+        "oracle",
+        "--uav",
+        "multi-copter",
+        "--scenario",
+        nominal.to_str().unwrap(),
+        "--episodes",
+        "12",
+        "--compare",
+        "--json",
+        "--threads",
+        "2",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (oracle, heuristic) = (v["summary"]["all"].as_f64().unwrap(), v["heuristic_summary"]["all"].as_f64().unwrap());
+    assert_eq!(v["oracle_summary"], v["summary"], "--compare's oracle row is `--policy oracle`");
+    assert!(oracle <= heuristic, "oracle {oracle} against the heuristic's {heuristic}");
 }

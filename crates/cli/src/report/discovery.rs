@@ -79,6 +79,8 @@ impl Model {
     }
 }
 
+/// The model directories under `dir` (those holding `config.toml` and `model.safetensors`), by
+/// name; a directory that cannot be read is added to `problems` instead.
 pub fn discover(dir: &Path, problems: &mut Vec<String>) -> Result<Vec<Model>> {
     let entries =
         std::fs::read_dir(dir).with_context(|| format!("cannot read the models directory {}", dir.display()))?;
@@ -102,7 +104,8 @@ pub fn discover(dir: &Path, problems: &mut Vec<String>) -> Result<Vec<Model>> {
     Ok(models)
 }
 
-fn read_model(name: &str, path: &Path) -> Result<Model> {
+/// Reads the model directory `path` (its `config.toml`, weights and log), named `name`.
+pub fn read_model(name: &str, path: &Path) -> Result<Model> {
     let text = std::fs::read_to_string(path.join("config.toml"))?;
     let mut v: toml::Table = toml::from_str(&text).context("config.toml is not TOML")?;
     let get = |v: &toml::Table, keys: &[&str]| -> Option<toml::Value> {

@@ -211,8 +211,21 @@ fn evaluate_job(
 ) -> Result<EvalReport> {
     let scenario =
         ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, scenario: None, comm: comm.flags() };
+    evaluate_policy(policy, &scenario, seeds, threads, bar)
+}
+
+/// Runs `policy` (a built-in name or a model path, as `eval --policy`) in `scenario` on `seeds`,
+/// one tick of `bar` per episode: the evaluation of `firefront report` and `firefront suite`.
+/// A model that fails to load, refuses the world or panics gives an error instead of a result.
+pub fn evaluate_policy(
+    policy: &str,
+    scenario: &ScenarioArgs,
+    seeds: &[u64],
+    threads: usize,
+    bar: &ProgressBar,
+) -> Result<EvalReport> {
     let run = || -> Result<EvalReport> {
-        let Resolved { config, factory, .. } = resolve_policy(policy, &scenario, &ActArgs::default())?;
+        let Resolved { config, factory, .. } = resolve_policy(policy, scenario, &ActArgs::default())?;
         Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {

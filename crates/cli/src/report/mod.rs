@@ -1,7 +1,10 @@
 //! `firefront report`: evaluates every shipped model and the heuristic on the test seeds and
 //! writes the results page (docs/results.md) with its figures — paper Table 5, Fig. 5
 //! (learning curves), Fig. 6 (fire miss over time) and Fig. 7 (scalability) — and ours, Fig. 8
-//! (score and own-map fire miss against the communication range, SPEC §8).
+//! (score and own-map fire miss against the communication range, SPEC §8), and the
+//! "Robustness" section: [`crate::suite`] on the scenarios of `--scenarios` (SPEC §10) for every
+//! model, at each team size of `--suite-agents` the model serves, with one heat map per UAV type
+//! and team size.
 //!
 //! Models are the directories under `--models` holding `config.toml` and `model.safetensors`;
 //! their `config.toml` names the method (`method = "msta"`, `"vdn"`, …), the UAV type and the
@@ -27,8 +30,8 @@
 //! | [`jobs`] | the evaluations the page needs, each run once, and the `firefront eval` command of each |
 //! | [`page`] | the Markdown page and its figures |
 
-mod discovery;
-mod jobs;
+pub mod discovery;
+pub mod jobs;
 mod page;
 
 use std::path::PathBuf;
@@ -54,6 +57,12 @@ const DEFAULT_COMM_RANGES: &str = "inf,40,20,10,5";
 
 /// `--comm-losses`' default; the page's command line leaves it out when equal.
 const DEFAULT_COMM_LOSSES: &str = "0,0.5";
+
+/// `--scenarios`' default (the public suite, SPEC §10); the page's command line leaves it out.
+const DEFAULT_SCENARIOS: &str = "scenarios";
+
+/// `--suite-agents`' default (issue 32: 3 UAVs, and 9 for the models that serve 9).
+const DEFAULT_SUITE_AGENTS: &str = "3,9";
 
 /// Writes the results page: Table 5 with bootstrap intervals and the paper's figures, the
 /// learning curves, the fire miss over time and the scalability figure, and the commands that
@@ -88,6 +97,14 @@ pub struct ReportArgs {
     /// Link losses of Fig. 8, comma-separated, each in [0, 1) with at most three decimals.
     #[arg(long, value_delimiter = ',', default_value = DEFAULT_COMM_LOSSES, value_parser = parse_comm_loss)]
     pub comm_losses: Vec<u32>,
+    /// Scenario files or directories of the Robustness section (`firefront suite --scenarios`),
+    /// comma-separated.
+    #[arg(long, value_name = "DIR_OR_FILES", value_delimiter = ',', default_value = DEFAULT_SCENARIOS)]
+    pub scenarios: Vec<PathBuf>,
+    /// Team sizes of the Robustness section, comma-separated: one suite per UAV type and size,
+    /// each with the models that serve it.
+    #[arg(long, value_name = "N,…", value_delimiter = ',', default_value = DEFAULT_SUITE_AGENTS)]
+    pub suite_agents: Vec<usize>,
     /// Bootstrap resamples of the 95 % interval of All.
     #[arg(long, default_value_t = BOOTSTRAP_RESAMPLES)]
     pub resamples: usize,
@@ -136,6 +153,32 @@ fn comm_points(ranges: &[Option<u32>], losses: &[u32]) -> Vec<jobs::CommPoint> {
     losses.iter().flat_map(|&l| ranges.iter().map(move |&r| jobs::CommPoint { range: r, loss_permille: l })).collect()
 }
 
+/// The Robustness section: the suite of every model on `--scenarios` at `--suite-agents`, its
+/// heat maps written into `figures`.
+fn robustness(args: &ReportArgs, kinds: &[UavKind], threads: usize, figures: &std::path::Path) -> Result<String> {
+    let suite = crate::suite::SuiteArgs {
+        episodes: args.seeds,
+        first_seed: args.first_seed,
+        agents: args.suite_agents.clone(),
+        uav: kinds.to_vec(),
+        scenarios: args.scenarios.clone(),
+        policies: Vec::new(),
+        models: args.models.clone(),
+        resamples: args.resamples,
+        threads: Some(threads),
+        json: false,
+        out: Some(figures.to_path_buf()),
+        markdown: None,
+        quiet: args.quiet,
+    };
+    let report = crate::suite::build(&suite).context("the Robustness section")?;
+    crate::suite::write_figures(&report, figures)?;
+    let page_dir = args.out.parent().unwrap_or(std::path::Path::new(""));
+    let mut md = String::new();
+    crate::suite::markdown(&mut md, &report, figures, page_dir, &crate::suite::command_line(&suite), "##")?;
+    Ok(md)
+}
+
 /// Runs `firefront report`.
 pub fn run(args: &ReportArgs) -> Result<()> {
     if args.seeds == 0 {
@@ -166,6 +209,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let comms = comm_points(&args.comm_ranges, &args.comm_losses);
     let jobs = jobs::plan(&kinds, &sizes, &comms, &models, &reps);
     let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, &mut problems);
+    let robustness = robustness(args, &kinds, threads, &figures)?;
 
     std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
     let page = Page {
@@ -177,6 +221,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         reps: &reps,
         results: &results,
         figures: &figures,
+        robustness: &robustness,
     };
     let mut md = String::new();
     page.write(&mut md, &commands, &problems)?;

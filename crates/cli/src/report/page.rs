@@ -1,6 +1,7 @@
 //! The results page of `firefront report` as Markdown: Table 5 (with the training-seed rows),
-//! Figs. 5–8 (each an SVG drawn by [`crate::figure`] and a table beside it), the commands that
-//! reproduce every number, and what could not be evaluated.
+//! Figs. 5–8 (each an SVG drawn by [`crate::figure`] and a table beside it), the Robustness
+//! section ([`crate::suite`]), the commands that reproduce every number, and what could not be
+//! evaluated.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -15,7 +16,10 @@ use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, mean, std_dev};
 
 use super::discovery::{Model, comm_models, known_method, serves_any_size};
 use super::jobs::{BASELINES, CommPoint, Job, Outcome, Who};
-use super::{DEFAULT_COMM_LOSSES, DEFAULT_COMM_RANGES, DEFAULT_TEAM_SIZES, DEFAULT_UAV, ReportArgs, kind_rank};
+use super::{
+    DEFAULT_COMM_LOSSES, DEFAULT_COMM_RANGES, DEFAULT_SCENARIOS, DEFAULT_SUITE_AGENTS, DEFAULT_TEAM_SIZES, DEFAULT_UAV,
+    ReportArgs, kind_rank,
+};
 use crate::figure::{self, Band, Corner, Line, LineStyle, Panel};
 use crate::paper;
 
@@ -45,6 +49,8 @@ pub struct Page<'a> {
     pub reps: &'a [usize],
     pub results: &'a BTreeMap<Job, Outcome>,
     pub figures: &'a Path,
+    /// The Robustness section (`firefront suite` on every model), rendered.
+    pub robustness: &'a str,
 }
 
 fn f3(x: f64) -> String {
@@ -147,6 +153,7 @@ impl Page<'_> {
         self.figure6(md)?;
         self.figure7(md)?;
         self.figure8(md)?;
+        md.push_str(self.robustness);
         writeln!(md, "## Commands")?;
         writeln!(md)?;
         writeln!(
@@ -205,6 +212,14 @@ impl Page<'_> {
         let losses: Vec<String> = a.comm_losses.iter().map(|&l| (l as f64 / 1000.0).to_string()).collect();
         if losses.join(",") != DEFAULT_COMM_LOSSES {
             let _ = write!(c, " --comm-losses {}", losses.join(","));
+        }
+        let scenarios: Vec<String> = a.scenarios.iter().map(|p| p.display().to_string()).collect();
+        if scenarios.join(",") != DEFAULT_SCENARIOS {
+            let _ = write!(c, " --scenarios {}", scenarios.join(","));
+        }
+        let suite: Vec<String> = a.suite_agents.iter().map(|n| n.to_string()).collect();
+        if suite.join(",") != DEFAULT_SUITE_AGENTS {
+            let _ = write!(c, " --suite-agents {}", suite.join(","));
         }
         if a.resamples != BOOTSTRAP_RESAMPLES {
             let _ = write!(c, " --resamples {}", a.resamples);

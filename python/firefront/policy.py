@@ -200,6 +200,13 @@ def heuristic_policy() -> Policy:
     return Policy(_firefront.RustPolicy.builtin("heuristic"))
 
 
+def oracle_policy() -> Policy:
+    """The perfect-information reference (``firefront eval --policy oracle``): the heuristic's
+    rule acting on the truth (the true fire, true positions, every present teammate, no sensing
+    error), what knowledge alone buys beside the heuristic (SPEC §10)."""
+    return Policy(_firefront.RustPolicy.builtin("oracle"))
+
+
 def random_policy() -> Policy:
     """Uniform random actions drawn from each episode seed's policy stream, so that an episode
     replays exactly and :func:`evaluate` equals ``firefront eval --policy random``."""

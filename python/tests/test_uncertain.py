@@ -357,9 +357,20 @@ def _cli_eval(policy: str, scenario: Path, episodes: int, first_seed: int) -> di
     cmd = [str(binary), "eval", "--policy", policy, "--scenario", str(scenario), "--json"]
     cmd += ["--episodes", str(episodes), "--first-seed", str(first_seed), "--threads", "1"]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    if run.returncode != 0:
-        pytest.skip(f"`{' '.join(cmd[1:])}` is not supported by this CLI build: {run.stderr.strip()[-300:]}")
+    assert run.returncode == 0, f"`{' '.join(cmd[1:])}` failed: {run.stderr.strip()[-300:]}"
     return json.loads(run.stdout)
+
+
+def test_the_oracle_policy_equals_cli_eval_and_sees_the_truth():
+    scenario = ROOT / "scenarios" / "sensing.toml"
+    cli = _cli_eval("oracle", scenario, 3, 1_000_000_000)
+    ours = firefront.evaluate(firefront.oracle_policy(), scenario=scenario, episodes=3, first_seed=1_000_000_000)
+    assert ours.policy == "oracle" and ours.scores == cli["scores"]
+    # Acting on the truth, the oracle is not fooled by false alarms as the heuristic is.
+    heuristic = firefront.evaluate(
+        firefront.heuristic_policy(), scenario=scenario, episodes=3, first_seed=1_000_000_000
+    )
+    assert ours.all < heuristic.all
 
 
 @pytest.mark.parametrize("name", ["sensing", "field"])

@@ -92,7 +92,9 @@ fn render_draws_an_uncertain_world_and_joint_refuses_losses() {
 #[test]
 fn training_refuses_worlds_the_replay_cannot_rebuild() {
     let dir = tempfile::tempdir().unwrap();
-    for (scenario, key) in [("scenarios/gnss.toml", "localisation.sigma"), ("scenarios/attrition.toml", "uav.loss_rate")] {
+    for (scenario, key) in
+        [("scenarios/gnss.toml", "localisation.sigma"), ("scenarios/attrition.toml", "uav.loss_rate")]
+    {
         let out = firefront(&[
             "train",
             "--config",

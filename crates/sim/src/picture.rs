@@ -482,7 +482,9 @@ impl Canvas {
         // Absent UAVs (not launched yet, or lost; SPEC §10) are not drawn.
         let present: Vec<usize> = (0..env.agents()).filter(|&a| env.present(a)).collect();
         let poses: Vec<Pose> = present.iter().map(|&a| env.poses()[a]).collect();
-        let trails: Vec<VecDeque<(f64, f64)>> = present.iter().map(|&a| trails.as_slice()[a].clone()).collect();
+        // A caller may keep no trails at all (an empty `Trails`).
+        let trails: Vec<VecDeque<(f64, f64)>> =
+            present.iter().filter_map(|&a| trails.as_slice().get(a).cloned()).collect();
         draw_uavs(self, cfg, &poses, &trails);
         if !cfg.localisation.is_exact() {
             for &a in &present {

@@ -372,3 +372,24 @@ fn bad_values_name_their_key() {
     c.sensor.false_alarm = 0.2;
     assert_eq!(key(c), "sensor.detection");
 }
+
+#[test]
+fn pictures_of_an_uncertain_world_draw_present_uavs_and_believed_positions() {
+    use firefront_sim::picture::{BELIEVED, Canvas, MapView, Trails, episode_title};
+    let mut c = cfg(UavKind::MultiCopter, 3);
+    c.start.mode = StartMode::Base;
+    c.start.launch_interval = 4;
+    c.localisation.sigma = 2.0;
+    let mut env = Env::new(c.clone()).unwrap();
+    env.reset(2);
+    for _ in 0..6 {
+        env.step(&[1, 1, 1]).unwrap();
+    }
+    let title = episode_title(&c, 2, None, env.t(), None, env.score(), env.own_score());
+    // With the trails kept and without any (the Python simulator keeps none until asked).
+    for trails in [Trails::new(env.poses()), Trails::default()] {
+        let mut canvas = Canvas::for_episode(&c, 2, None, 2);
+        canvas.draw_episode(&env, &trails, &title, MapView::Team);
+        assert!(canvas.px.contains(&BELIEVED), "the believed positions are drawn");
+    }
+}

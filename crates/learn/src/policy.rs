@@ -67,11 +67,6 @@ impl QPolicy {
             observation: cfg.env.observation.clone(),
         }
     }
-
-    /// The (first) network.
-    pub fn network(&self) -> &QNetwork {
-        &self.nets[0]
-    }
 }
 
 impl Policy for QPolicy {

@@ -299,9 +299,8 @@ fn unsupported_networks_are_errors() {
     let w = Weights::zeros(&arch);
     let mut cache = Cache::default();
     assert!(arch.forward(&w.params, Mode::Running(&w.stats), &[0.0; 10], &[0.0; 8], 1, &mut cache).is_err());
-    let mut dq = vec![0.0; 3];
+    let dq = vec![0.0; 3];
     assert!(arch.backward(&w.params, &mut cache, &dq, &mut dq.clone()).is_err());
-    dq.clear();
 }
 
 // ---- The native gradient step (dqn.backend = "native") against libtorch's. ----

@@ -50,7 +50,6 @@ fn tiny_training_run_end_to_end() {
     // Deploy N = 3 copies: one batched forward pass per step over the 3 UAVs.
     let (mut policy, mut env_cfg) = load_policy(&out.join("model"), Device::Cpu).unwrap();
     assert_eq!(env_cfg.uav.agents, 1);
-    assert!(policy.needs_observations());
     env_cfg.uav.agents = 3;
     let report = firefront_sim::evaluation::evaluate(
         &env_cfg,
@@ -71,7 +70,19 @@ fn tiny_training_run_end_to_end() {
     env.observe(&mut obs).unwrap();
     let mut a = [9usize; 3];
     policy.act(&env, Some(&obs), &mut a);
-    assert!(a.iter().all(|&x| x < 2));
+    // The argmax of each UAV's row of Q-values, from the same network run natively.
+    let native = std::sync::Arc::new(firefront_learn::NativeModel::load(&out.join("model")).unwrap());
+    let mut passes = Vec::new();
+    let mut b = [9usize; 3];
+    firefront_learn::NativePolicy::new(native).act_recording(&env, &obs, &mut b, Some(&mut passes));
+    let q = &passes[0].q;
+    let n = q.len() / 3;
+    let argmax: Vec<usize> = q
+        .chunks_exact(n)
+        .map(|row| (0..n).max_by(|&i, &j| row[i].total_cmp(&row[j]).then(j.cmp(&i))).unwrap())
+        .collect();
+    assert_eq!(a.to_vec(), argmax, "libtorch's policy takes each UAV's argmax");
+    assert_eq!(b.to_vec(), argmax);
 }
 
 #[test]

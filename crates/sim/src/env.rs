@@ -604,13 +604,6 @@ impl Env {
         }
     }
 
-    /// UAV `agent`'s own map, mutable, for hand-built scenarios and tests (`None` with perfect
-    /// communication or an agent out of range).
-    pub fn own_map_mut(&mut self, agent: usize) -> Option<&mut BeliefMap> {
-        let comm = self.comm.as_mut()?;
-        (agent < self.poses.len()).then(|| comm.map_mut(agent))
-    }
-
     /// Mutable belief map, for hand-built scenarios and tests.
     pub fn belief_map_mut(&mut self) -> &mut BeliefMap {
         self.grid_stale = true;

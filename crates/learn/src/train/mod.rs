@@ -63,8 +63,6 @@ use tch::Device;
 use crate::config::TrainConfig;
 use crate::dqn::Learner;
 use crate::error::LearnError;
-use crate::method::controller::greedy_team;
-use crate::net::torch::QNetwork;
 use crate::policy::save_model;
 use crate::train::checkpoint::Kind;
 use crate::train::tfevents::EventWriter;
@@ -146,22 +144,6 @@ pub fn train_seed(seed: u64, episode: u64) -> u64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^= z >> 31;
     TRAIN_SEEDS.start + z % (TRAIN_SEEDS.end - TRAIN_SEEDS.start)
-}
-
-/// Validation scores of the greedy network(s) `nets` of a run of `cfg`: one episode per seed
-/// of the first `episodes` validation seeds, with a team of `agents`.
-pub fn validate(
-    nets: &[&QNetwork],
-    cfg: &TrainConfig,
-    episodes: usize,
-    agents: usize,
-) -> crate::error::Result<Vec<f64>> {
-    let input = crate::net::features::VectorInput::new(cfg);
-    validate_by(cfg, episodes, agents, |env, obs, actions| {
-        greedy_team(cfg.method, cfg.act.spread, &input, env, obs, actions, |k, images, vectors, rows| {
-            nets[k].q_values(images, vectors, rows)
-        })
-    })
 }
 
 /// Stream of an episode's team-size draw ([`team_size`]): one the simulator does not use.

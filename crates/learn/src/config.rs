@@ -825,8 +825,7 @@ fn check_learnable_world(env: &firefront_sim::EnvConfig) -> Result<()> {
     if !env.localisation.is_exact() {
         return refuse("localisation.sigma", "the replay memory re-renders frames from true poses, not believed ones");
     }
-    if firefront_sim::roster::Roster::changes(&env.start, env.uav.loss_rate, env.uav.agents) {
-        let key = if env.uav.loss_rate > 0.0 { "uav.loss_rate" } else { "start.launch_interval" };
+    if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents) {
         return refuse(key, "the replay memory does not store which UAVs were present (launches, losses)");
     }
     Ok(())

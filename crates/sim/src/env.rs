@@ -283,7 +283,14 @@ impl Env {
         }
         self.detected_now += reward;
         let own_missed = if self.comm.is_some() { self.exchange(t) } else { None };
-        // 5. count against the fire as it is during this step
+        Ok(self.finish_step(t, reward, own_missed, 0.0))
+    }
+
+    /// Steps 5 and 6 of both worlds' steps: `missed_t` and the fire misses counted against
+    /// the fire as it is during step `t` (`own_missed`: `Σ_a missed_t^a` under §8), then the
+    /// fire step if one is due.
+    #[inline]
+    fn finish_step(&mut self, t: usize, reward: u32, own_missed: Option<u64>, false_flags: f64) -> StepInfo {
         let missed = self.burning_now - self.detected_now;
         self.missed_sum += missed as u64;
         let fire_miss = self.fraction(missed as u64);
@@ -295,14 +302,13 @@ impl Env {
             None => fire_miss,
         };
         let burning = self.burning_now;
-        // 6. fire step
         self.t += 1;
         let truncated = self.t >= self.cfg.episode.length;
         // A fire step due after the last UAV step would be observed by nobody.
         if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
             self.advance_fire();
         }
-        Ok(StepInfo { t, reward, burning, missed, fire_miss, own_fire_miss, false_flags: 0.0, truncated })
+        StepInfo { t, reward, burning, missed, fire_miss, own_fire_miss, false_flags, truncated }
     }
 
     /// Restricted communication in step `t`: every UAV measures into its own map, links are
@@ -331,7 +337,12 @@ impl Env {
         self.fire_index += 1;
         let (ign, ext) = self.timeline.events(self.fire_index);
         let belief = self.map.belief();
-        // An igniting cell has never burnt, so its belief is 0: it is missed until seen.
+        // An igniting cell has never burnt, so in the paper's world its belief is 0: it is
+        // missed until seen. Where reports can be wrong (SPEC §10) a false alarm may have
+        // flagged it already: then it is detected, and no longer a false flag.
+        if let Some(u) = self.uncertain.as_mut() {
+            u.ignite(ign, belief, &mut self.detected_now);
+        }
         for &c in ext {
             self.detected_now -= belief[c as usize] as u32;
         }

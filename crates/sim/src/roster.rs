@@ -97,7 +97,19 @@ impl Roster {
 
     /// Whether any UAV can ever be absent under this config.
     pub fn changes(start: &StartConfig, loss_rate: f64, agents: usize) -> bool {
-        loss_rate > 0.0 || (start.launch_interval > 0 && agents > 1)
+        Self::changing_key(start, loss_rate, agents).is_some()
+    }
+
+    /// The key that makes UAVs come and go (`uav.loss_rate` first, else
+    /// `start.launch_interval`), for errors that name it; `None` for a fixed team.
+    pub fn changing_key(start: &StartConfig, loss_rate: f64, agents: usize) -> Option<&'static str> {
+        if loss_rate > 0.0 {
+            Some("uav.loss_rate")
+        } else if start.launch_interval > 0 && agents > 1 {
+            Some("start.launch_interval")
+        } else {
+            None
+        }
     }
 
     /// Starts the episode of `seed`: UAV 0 (and all, without launches) present.

@@ -254,12 +254,6 @@ fn set(table: &mut Table, key: &str, v: Value) {
     }
 }
 
-/// Reads a scenario file's text into the paper preset (for tests and tools that only need the
-/// fixed overrides): [`Scenario::parse`] then [`Scenario::apply`].
-pub fn paper_with(name: &str, text: &str) -> Result<EnvConfig, ConfigError> {
-    Scenario::parse(name, text)?.apply(&EnvConfig::default())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

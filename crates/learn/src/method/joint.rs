@@ -63,10 +63,9 @@ pub fn decode(mut joint: usize, n_actions: usize, out: &mut [usize]) {
 /// JOINT's one head chooses every UAV's action at once: it needs the whole team present at
 /// every step, so it refuses a world with launches or losses (SPEC §10).
 pub fn check_fixed_team(env: &EnvConfig) -> Result<()> {
-    if firefront_sim::roster::Roster::changes(&env.start, env.uav.loss_rate, env.uav.agents) {
-        let key = if env.uav.loss_rate > 0.0 { "env.uav.loss_rate" } else { "env.start.launch_interval" };
+    if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents) {
         return Err(LearnError::config(
-            key,
+            format!("env.{key}"),
             "JOINT chooses the whole team's action with one head and needs every UAV present at every step: \
              it cannot act in a world with launches or losses (use VDN, QMIX, INDI or MSTA)",
         ));

@@ -97,6 +97,23 @@ impl Uncertain {
     pub(super) fn present(&self, a: usize) -> bool {
         self.roster.as_ref().is_none_or(|r| r.present(a))
     }
+
+    /// The poses links are drawn from: `poses`, absent UAVs at NaN (no link, no relay).
+    fn set_link_poses(&mut self, poses: &[Pose]) {
+        for (a, (lp, p)) in self.link_poses.iter_mut().zip(poses).enumerate() {
+            let present = self.roster.as_ref().is_none_or(|r| r.present(a));
+            *lp = if present { *p } else { Pose { x: f64::NAN, ..*p } };
+        }
+    }
+
+    /// The cells igniting at a fire step: a flagged one is detected now, no longer a false flag.
+    pub(super) fn ignite(&mut self, ign: &[u32], belief: &[u8], detected: &mut u32) {
+        for &c in ign {
+            let f = belief[c as usize] as u32;
+            *detected += f;
+            self.flagged_unburnt -= f;
+        }
+    }
 }
 
 impl Env {
@@ -145,9 +162,7 @@ impl Env {
 
     fn draw_start_links(&mut self) {
         let (Some(u), Some(comm)) = (self.uncertain.as_mut(), self.comm.as_mut()) else { return };
-        for (a, (lp, p)) in u.link_poses.iter_mut().zip(&self.poses).enumerate() {
-            *lp = if u.roster.as_ref().is_none_or(|r| r.present(a)) { *p } else { Pose { x: f64::NAN, ..*p } };
-        }
+        u.set_link_poses(&self.poses);
         comm.reset(self.seed, &u.link_poses);
         self.refresh_views();
     }
@@ -169,7 +184,7 @@ impl Env {
         for (a, (pose, &chosen)) in self.poses.iter_mut().zip(actions).enumerate() {
             let (swap, pick): (f64, f64) = (u.action_rng.random(), u.action_rng.random());
             let push: f64 = u.drift_rng.random();
-            if !u.roster.as_ref().is_none_or(|r| r.present(a)) {
+            if !u.present(a) {
                 continue;
             }
             let action = if swap < noise { ((pick * n_actions as f64) as usize).min(n_actions - 1) } else { chosen };
@@ -273,9 +288,7 @@ impl Env {
             });
         }
         let own_missed = self.comm.is_some().then(|| {
-            for (a, (lp, p)) in u.link_poses.iter_mut().zip(&self.poses).enumerate() {
-                *lp = if u.roster.as_ref().is_none_or(|r| r.present(a)) { *p } else { Pose { x: f64::NAN, ..*p } };
-            }
+            u.set_link_poses(&self.poses);
             let comm = self.comm.as_mut().expect("restricted");
             comm.exchange(&u.link_poses);
             comm.missed(&self.state)
@@ -290,52 +303,8 @@ impl Env {
         let share = if u.flagged == 0 { 0.0 } else { u.flagged_unburnt as f64 / u.flagged as f64 };
         u.false_flag_sum += share;
         self.refresh_views();
-        let missed = self.burning_now - self.detected_now;
-        self.missed_sum += missed as u64;
-        let fire_miss = self.fraction(missed as u64);
-        let own_fire_miss = match own_missed {
-            Some(m) => {
-                self.own_missed_sum += m;
-                self.mean_fraction(m)
-            }
-            None => fire_miss,
-        };
-        let burning_count = self.burning_now;
         // 6. fire step
-        self.t += 1;
-        let truncated = self.t >= self.cfg.episode.length;
-        if self.t.is_multiple_of(self.cfg.episode.fire_update_every) && !truncated {
-            self.advance_fire_uncertain();
-        }
-        Ok(StepInfo {
-            t,
-            reward,
-            burning: burning_count,
-            missed,
-            fire_miss,
-            own_fire_miss,
-            false_flags: share,
-            truncated,
-        })
-    }
-
-    /// The fire step when flags need not be truth: an igniting cell may already be flagged (a
-    /// false alarm), and then is detected, and no longer a false flag.
-    fn advance_fire_uncertain(&mut self) {
-        self.fire_index += 1;
-        let (ign, ext) = self.timeline.events(self.fire_index);
-        let belief = self.map.belief();
-        let u = self.uncertain.as_mut().expect("an uncertain world");
-        for &c in ign {
-            let f = belief[c as usize] as u32;
-            self.detected_now += f;
-            u.flagged_unburnt -= f;
-        }
-        for &c in ext {
-            self.detected_now -= belief[c as usize] as u32;
-        }
-        self.burning_now = self.burning_now + ign.len() as u32 - ext.len() as u32;
-        self.timeline.apply(self.fire_index, &mut self.state);
+        Ok(self.finish_step(t, reward, own_missed, share))
     }
 
     /// The map the team's reports go into under the config's belief rule.

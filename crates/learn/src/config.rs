@@ -147,6 +147,12 @@ pub struct DqnConfig {
     pub replay_ratio: f64,
     /// Frames played before the first gradient step (ours).
     pub learning_starts: u64,
+    /// Learning-rate warm-up (ours): gradient step `k` (from 1) uses
+    /// `learning_rate · min(1, k / warmup_steps)`. For fine-tuning (`train.init_from`): Adam's
+    /// moments start at zero, so its first steps are full-size whatever the gradient, and they
+    /// undo a trained network before the moments settle (docs/learning.md). 0: none.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub warmup_steps: u64,
     /// Threshold δ of the Huber loss on the TD error.
     pub huber_delta: f64,
     /// Rewards are multiplied by this before learning (1.0: the raw count of newly detected
@@ -190,6 +196,7 @@ impl Default for DqnConfig {
             target_update_every: 1000,
             replay_ratio: 1.0,
             learning_starts: 10_000,
+            warmup_steps: 0,
             huber_delta: 1.0,
             reward_scale: 1.0,
             grad_clip_norm: 0.0,
@@ -327,6 +334,19 @@ pub struct RunConfig {
     /// serve any team size). Cannot change on `--resume`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub team_sizes: Vec<usize>,
+    /// Training over a distribution of worlds (SPEC §10, ours): scenario files
+    /// (`scenarios/`, [`firefront_sim::scenario`]) with weights, e.g.
+    /// `scenarios = [{ file = "scenarios/nominal.toml", weight = 1 }, { file = "scenarios/train/links.toml", weight = 2 }]`.
+    /// Each training episode draws one world by the weights from the episode seed's own
+    /// stream, then the world's ranges from the same seed ([`crate::train::worlds`]); each
+    /// applies over `env`, whose UAV type, team, grid, footprint, observation and episode it may
+    /// not change. Validation then plays its seeds in the same mixture (each validation seed
+    /// draws its world as a training seed does) and in `env` itself, and the model is chosen on
+    /// the mean of both. The files are kept in `OUT/worlds/`; cannot change on `--resume`, nor
+    /// be combined with `firefront train --scenario`. A relative path is taken from the working
+    /// directory. Empty: every episode in `env`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub scenarios: Vec<ScenarioShare>,
     /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
     /// resumed run loses at most this many episodes.
     pub checkpoint_every: u64,
@@ -360,6 +380,20 @@ pub struct RunConfig {
     pub freeze_batch_norm: bool,
 }
 
+/// One world of `train.scenarios`: a scenario file and its weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioShare {
+    /// The scenario file (TOML, SPEC §10).
+    pub file: std::path::PathBuf,
+    /// Its weight (> 0): the share of episodes it gets is its weight over the sum of weights.
+    pub weight: f64,
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
+}
+
 fn is_one(x: &f64) -> bool {
     *x == 1.0
 }
@@ -373,6 +407,7 @@ impl Default for RunConfig {
             eval_agents: 3,
             eval_sizes: Vec::new(),
             team_sizes: Vec::new(),
+            scenarios: Vec::new(),
             checkpoint_every: 50,
             threads: 1,
             init_from: None,
@@ -663,6 +698,7 @@ impl TrainConfig {
             "dqn.replay_ratio",
             format!("must be in (0, 64], got {}", d.replay_ratio),
         )?;
+        check(d.warmup_steps <= 100_000_000, "dqn.warmup_steps", "at most 100 000 000")?;
         positive(d.huber_delta, "dqn.huber_delta")?;
         positive(d.reward_scale, "dqn.reward_scale")?;
         check(
@@ -733,6 +769,14 @@ impl TrainConfig {
                     self.method.name(),
                     self.network.teammates.name()
                 ),
+            )?;
+        }
+        check(t.scenarios.len() <= 64, "train.scenarios", format!("at most 64 worlds, got {}", t.scenarios.len()))?;
+        for (k, share) in t.scenarios.iter().enumerate() {
+            check(
+                share.weight.is_finite() && share.weight > 0.0 && share.weight <= 1e6,
+                "train.scenarios",
+                format!("[{k}] ({}): weight must be in (0, 1e6], got {}", share.file.display(), share.weight),
             )?;
         }
         check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;

@@ -19,6 +19,7 @@
 //!                 y ← r + γ^k · (1 − terminal) · mix_target(Q_target(o'_i, a*_i) over i; state s')
 //!                                                     (truncation at 320 is not terminal: y bootstraps)
 //!                 minimise Huber(mix(Q_online(o_i, a_i) over i; state s) − y) with Adam
+//!                     (learning rate × min(1, step / warmup_steps) with dqn.warmup_steps)
 //!                     + λ · mean_i demo · (max_a [Q_online(o_i, a) + l · (a ≠ a_i)] − Q_online(o_i, a_i))
 //!                                                     (DQfD's margin: demonstrations only)
 //!                 every target_update_every gradient steps: Q_target ← Q_online, mix_target ← mix
@@ -190,6 +191,12 @@ impl Learner {
         })
     }
 
+    /// Keeps per-UAV maps in every replay memory (a run over several worlds of which some
+    /// restrict communication, [`crate::train::worlds`]); before the first episode.
+    pub fn keep_own_maps(&mut self) {
+        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_own_maps);
+    }
+
     /// The device of the networks.
     pub fn device(&self) -> Device {
         self.device
@@ -334,7 +341,10 @@ impl Learner {
             })?;
             used.push(k);
         }
-        let step = StepConfig::of(&self.cfg);
+        let mut step = StepConfig::of(&self.cfg);
+        if self.cfg.dqn.warmup_steps > 0 {
+            step.lr *= ((self.grad_steps + 1) as f64 / self.cfg.dqn.warmup_steps as f64).min(1.0);
+        }
         let joint = self.cfg.method.parts().agents == Agents::Joint;
         let n_actions = self.cfg.env.uav.kind.n_actions();
         let (mut loss_sum, mut q_sum) = (0.0, 0.0);

@@ -381,3 +381,33 @@ fn shipped_configs_parse_and_paper_configs_are_the_paper_preset() {
     }
     assert!(n >= 4, "expected the MSTA configs for both UAV types and presets, found {n}");
 }
+
+#[test]
+fn a_warm_up_scales_the_first_steps_down() {
+    let _g = lock();
+    // Two learners from the same seed, one warming up over far more steps than it takes: its
+    // first gradient steps move the network by a small fraction of the other's.
+    let cfg = tiny(UavKind::FixedWing);
+    let mut slow = cfg.clone();
+    slow.dqn.warmup_steps = 1_000_000;
+    slow.validate().unwrap();
+    let moved = |cfg: &TrainConfig| -> f64 {
+        let mut learner = Learner::new(cfg, Device::Cpu).unwrap();
+        let before = learner.model_variables();
+        let mut env = Env::new(cfg.env.clone()).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), 1);
+        let stats = learner.play_episode(&mut env, 11, &mut obs).unwrap();
+        assert!(stats.grad_steps > 0);
+        let after = learner.model_variables();
+        // The trained parameters only: batch norm's running statistics follow the data.
+        let trained =
+            |b: &&firefront_learn::backend::Buffer| !b.name.contains("running") && !b.name.contains("num_batches");
+        (before.iter().filter(trained).zip(after.iter().filter(trained)))
+            .flat_map(|(a, b)| a.data.iter().zip(&b.data))
+            .map(|(x, y)| (x - y).abs() as f64)
+            .sum()
+    };
+    let (full, warm) = (moved(&cfg), moved(&slow));
+    assert!(full > 0.0 && warm > 0.0, "both learn: {full} {warm}");
+    assert!(warm < full / 100.0, "warm-up moved {warm}, no warm-up {full}");
+}

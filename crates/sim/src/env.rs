@@ -556,6 +556,17 @@ impl Env {
         self.comm.as_ref().is_none_or(|c| c.reaches(a, b)) && self.present(a) && self.present(b)
     }
 
+    /// UAV `agent`'s reports of the last step (0 or 1 per cell of its footprint, in
+    /// [`crate::sensing::for_each_span`] order), where they can differ from what the team map
+    /// holds there: with noisy sensing under restricted communication (SPEC §8, §10), where
+    /// two UAVs seeing one cell may report it differently and each keeps its own. `None` in
+    /// every other world (the team map's cells of the footprint are the reports); empty after a
+    /// reset and for an absent UAV.
+    pub fn reports_of(&self, agent: usize) -> Option<&[u8]> {
+        let u = self.uncertain.as_ref().filter(|u| u.keeps_reports)?;
+        u.reports.get(agent).map(Vec::as_slice)
+    }
+
     /// Whether UAV `a` is present now (SPEC §10: launched and not lost); always true without
     /// launches and losses.
     pub fn present(&self, a: usize) -> bool {

@@ -208,6 +208,7 @@ impl QLearner for TorchLearner {
         Adam::zero_grad(&mut self.params);
         loss.backward();
         let scale = td::clip_scale(Adam::grad_norm(&self.params), cfg.grad_clip_norm);
+        self.adam.lr = cfg.lr;
         self.adam.update(&self.params, scale);
         StepStats { loss: loss.double_value(&[]), q_mean }
     }

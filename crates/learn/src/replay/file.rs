@@ -1,7 +1,9 @@
 //! The on-disk format of a replay memory (a checkpoint's `replay.bin`): a magic, the layout and
 //! the counters, then the rings of `store.rs` as little-endian arrays. The scratch maps and the
 //! render cache are not saved: they are rebuilt from the rings. Under restricted communication a
-//! tagged section with the per-UAV rings (`own.rs`) follows, and where the memory holds
+//! tagged section with the per-UAV rings (`own.rs`) follows, then where some frames were not
+//! restricted (a run over several worlds, `train.scenarios`) a tagged section with each frame's
+//! flag (absent: every frame restricted, as in every file written before), and where the memory holds
 //! demonstrations (`demo`) a tagged section with their flags (absent: none, as in every file
 //! written before demonstrations). Checkpoints already written must keep loading, so the order
 //! and widths here change only with a new magic (now `FFRPLY01`).
@@ -17,6 +19,8 @@ use crate::error::{LearnError, Result};
 const MAGIC: &[u8; 8] = b"FFRPLY01";
 /// Starts the per-UAV section (`own.rs`) that follows the rings under restricted communication.
 const OWN: &[u8; 8] = b"FFOWN001";
+/// Starts the per-frame restricted flags (`own.rs`), written only when some frame was not.
+const MIXED: &[u8; 8] = b"FFMIXD01";
 /// Starts the demonstration flags, the last section, written only when a flag is set.
 const DEMO: &[u8; 8] = b"FFDEMO01";
 
@@ -66,6 +70,10 @@ impl ReplayMemory {
             put(&own.reach)?;
             put(&own.kf_belief)?;
             put(&own.kf_age)?;
+            if own.restricted.iter().any(|&r| r != 1) {
+                put(MIXED)?;
+                put(&own.restricted)?;
+            }
         }
         if self.demo.iter().any(|&d| d != 0) {
             put(DEMO)?;
@@ -135,9 +143,22 @@ impl ReplayMemory {
             }
             None => None,
         };
-        // What follows the rings: nothing, or the demonstration flags.
+        // What follows the rings: the restricted flags (with per-UAV rings), the demonstration
+        // flags, both or nothing.
         let mut rest = Vec::new();
         r.read_to_end(&mut rest).map_err(|e| corrupt(format!("replay file unreadable ({e})")))?;
+        let mut restricted = self.own.as_ref().map(|o| vec![1u8; o.restricted.len()]);
+        if let (Some(flags), Some(tail)) = (restricted.as_mut(), rest.strip_prefix(MIXED.as_slice())) {
+            if tail.len() < flags.len() {
+                return Err(corrupt("replay file truncated (restricted flags)".into()));
+            }
+            if tail[..flags.len()].iter().any(|&f| f > 1) {
+                return Err(corrupt("replay file has a restricted flag other than 0 or 1".into()));
+            }
+            let n = flags.len();
+            flags.copy_from_slice(&tail[..n]);
+            rest.drain(..MIXED.len() + n);
+        }
         let demo = match rest.strip_prefix(DEMO.as_slice()) {
             None if rest.is_empty() => vec![0; self.demo.len()],
             Some(flags) if flags.len() == self.demo.len() => flags.to_vec(),
@@ -159,8 +180,8 @@ impl ReplayMemory {
         self.kf_frame = kf_frame.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
         self.kf_belief = kf_belief;
         self.kf_age = kf_age;
-        if let (Some(o), Some((reach, kf_belief, kf_age))) = (self.own.as_mut(), own) {
-            (o.reach, o.kf_belief, o.kf_age) = (reach, kf_belief, kf_age);
+        if let (Some(o), Some((reach, kf_belief, kf_age)), Some(flags)) = (self.own.as_mut(), own, restricted) {
+            (o.reach, o.kf_belief, o.kf_age, o.restricted) = (reach, kf_belief, kf_age, flags);
         }
         self.total = total;
         self.kf_total = kf_total;

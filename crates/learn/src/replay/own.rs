@@ -13,7 +13,11 @@
 //! state, is rebuilt as without restriction (the team knowledge: centralised training).
 //!
 //! With perfect communication none of this exists (`ReplayMemory::own` is `None`), and the
-//! memory is byte for byte what it was.
+//! memory is byte for byte what it was. A run over several worlds (`train.scenarios`) whose
+//! worlds restrict communication only in some episodes keeps these rings for all
+//! ([`ReplayMemory::with_own_maps`]) and flags each frame restricted or not: a frame of an
+//! unrestricted episode is rebuilt and rendered from the team map alone, every teammate reached,
+//! as a memory without per-UAV maps renders it.
 
 use firefront_sim::Env;
 use firefront_sim::belief::BeliefMap;
@@ -33,6 +37,11 @@ pub(super) struct Own {
     pub(super) kf_belief: Vec<u8>,
     /// Per keyframe, per UAV: its map's coverage ages.
     pub(super) kf_age: Vec<u8>,
+    /// Per frame (ring of `cap`): 1 where communication was restricted in its episode (its own
+    /// maps and links are stored), 0 where it was not (the team map serves every UAV).
+    pub(super) restricted: Vec<u8>,
+    /// Whether the frame in the scratch buffers is a restricted one (its own maps rebuilt).
+    pub(super) active: bool,
     /// Scratch: each UAV's map of the frame being rebuilt, and the merge's second set.
     maps: Vec<BeliefMap>,
     merged: Vec<BeliefMap>,
@@ -48,6 +57,8 @@ impl Own {
         Self {
             reach_bytes,
             reach: vec![0; cap * reach_bytes],
+            restricted: vec![1; cap],
+            active: false,
             kf_belief: vec![0; kf_cap * agents * cells.div_ceil(8)],
             kf_age: vec![0; kf_cap * agents * cells],
             maps: vec![BeliefMap::new(cells); agents],
@@ -58,7 +69,12 @@ impl Own {
 
     /// Bytes the rings take (the scratch maps not counted, as the team scratch is not).
     pub(super) fn bytes(&self) -> usize {
-        self.reach.len() + self.kf_belief.len() + self.kf_age.len()
+        self.reach.len() + self.restricted.len() + self.kf_belief.len() + self.kf_age.len()
+    }
+
+    /// Whether ring slot `slot` holds a frame of a restricted episode.
+    pub(super) fn restricted_at(&self, slot: usize) -> bool {
+        self.restricted[slot] == 1
     }
 
     /// UAV `a`'s own map of the frame being rebuilt.
@@ -96,8 +112,13 @@ impl ReplayMemory {
     pub(super) fn write_own(&mut self, env: &Env, slot: usize, keyframe: Option<usize>) {
         let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
         let Some(own) = self.own.as_mut() else { return };
+        own.restricted[slot] = u8::from(env.is_restricted());
         let bits = &mut own.reach[slot * own.reach_bytes..(slot + 1) * own.reach_bytes];
         bits.fill(0);
+        if !env.is_restricted() {
+            // Nothing of its own to keep: the team map serves every UAV (rebuild and render).
+            return;
+        }
         for i in 0..n * n {
             bits[i / 8] |= (env.reaches(i / n, i % n) as u8) << (i % 8);
         }
@@ -113,10 +134,15 @@ impl ReplayMemory {
         }
     }
 
-    /// Loads keyframe `k` (of a frame at step `tk`) into the scratch own maps.
-    pub(super) fn load_own(&mut self, k: usize, tk: i32) {
+    /// Loads keyframe `k` (of a frame at step `tk`, in ring slot `slot`) into the scratch own
+    /// maps, where that frame's episode restricted communication; marks whether it did.
+    pub(super) fn load_own(&mut self, slot: usize, k: usize, tk: i32) {
         let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
         let Some(own) = self.own.as_mut() else { return };
+        own.active = own.restricted_at(slot);
+        if !own.active {
+            return;
+        }
         for (a, map) in own.maps.iter_mut().enumerate() {
             let bits = &own.kf_belief[(k * n + a) * bb..(k * n + a + 1) * bb];
             let ages = &own.kf_age[(k * n + a) * cells..(k * n + a + 1) * cells];
@@ -135,8 +161,13 @@ impl ReplayMemory {
     pub(super) fn own_flags(&mut self, slot: usize, vectors: &mut [f32], vl: usize, reach: &mut [bool]) {
         let (n, kind, rendered) = (self.agents, self.kind, self.rendered());
         let Some(own) = self.own.as_mut() else { return };
-        own.unpack(slot);
         let rl = n - 1;
+        if !own.restricted_at(slot) {
+            // Every teammate reached, its block as the environment wrote it.
+            reach[..rendered.len() * rl].fill(true);
+            return;
+        }
+        own.unpack(slot);
         for (k, a) in rendered.enumerate() {
             let (out, vector) = (&mut reach[k * rl..(k + 1) * rl], &mut vectors[k * vl..(k + 1) * vl]);
             let row = &own.matrix[a * n..(a + 1) * n];

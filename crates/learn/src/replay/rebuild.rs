@@ -30,7 +30,7 @@ impl ReplayMemory {
         for (seen, &a) in self.scratch.seen.iter_mut().zip(ages) {
             *seen = if a as u32 >= MAX_AGE { NEVER } else { tk - 1 - a as i32 };
         }
-        self.load_own(k, tk);
+        self.load_own(slot, k, tk);
         for f in kf + 1..=l {
             self.apply_delta(f);
         }
@@ -48,7 +48,7 @@ impl ReplayMemory {
             let off = (slot * self.agents + a) * self.meas_bytes;
             let bits = &self.meas[off..off + self.meas_bytes];
             let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
-            let mut own = self.own.as_mut().map(|own| own.map_at_step(a, now));
+            let mut own = self.own.as_mut().filter(|own| own.active).map(|own| own.map_at_step(a, now));
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
                 let cells = i * w + j0..i * w + j1 + 1;
@@ -62,7 +62,7 @@ impl ReplayMemory {
                 }
             });
         }
-        if let Some(own) = self.own.as_mut() {
+        if let Some(own) = self.own.as_mut().filter(|own| own.active) {
             own.merge_step(slot);
         }
     }

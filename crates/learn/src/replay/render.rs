@@ -81,7 +81,7 @@ impl ReplayMemory {
         let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let il = self.shape.image_len();
-        match &self.own {
+        match self.own.as_ref().filter(|own| own.active) {
             // Each UAV's image from its own map (SPEC §8).
             Some(own) => {
                 for (k, a) in self.rendered().enumerate() {

@@ -134,6 +134,18 @@ impl ReplayMemory {
         }
     }
 
+    /// Keeps per-UAV maps (`own.rs`) whatever `env_cfg` of [`Self::new`] said: for a run over
+    /// several worlds (`train.scenarios`) of which some restrict communication (SPEC §8). Each
+    /// frame then renders as its episode's world did: from the own maps where communication was
+    /// restricted, from the team map where it was not.
+    /// Call before the first push (a memory's frames are all of one kind until then).
+    pub fn keep_own_maps(&mut self) {
+        if self.own.is_none() {
+            let cells = self.height * self.width;
+            self.own = Some(Own::new(self.agents, cells, self.cap, self.kf_cap));
+        }
+    }
+
     /// Frames that can be stored.
     pub fn capacity(&self) -> usize {
         self.cap
@@ -238,9 +250,14 @@ impl ReplayMemory {
             let off = (slot * self.agents + a) * self.meas_bytes;
             let bits = &mut self.meas[off..off + self.meas_bytes];
             bits.fill(0);
+            // The UAV's own reports where they may differ from the team map's cells (noisy
+            // sensing under §8): replayed in UAV order they also rebuild the team map, whose
+            // cell is the last report.
+            let reports = env.reports_of(a).filter(|r| !r.is_empty());
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
                 for &b in &belief[i * w + j0..=i * w + j1] {
+                    let b = reports.map_or(b, |rep| rep[n]);
                     bits[n / 8] |= (b & 1) << (n % 8);
                     n += 1;
                 }

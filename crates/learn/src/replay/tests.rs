@@ -21,10 +21,19 @@ type Rendered = (u64, Vec<f32>, Vec<f32>, Vec<bool>);
 /// Plays `episodes` random episodes, storing frames, and checks that every stored frame
 /// renders exactly like the environment did.
 fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize) {
-    let mut env = Env::new(env_cfg.clone()).unwrap();
-    let mut mem = ReplayMemory::new(&env_cfg, cap, key_every);
-    let shape = env.observation_shape();
-    let n = env.agents();
+    round_trip_worlds(&[env_cfg], cap, key_every, episodes);
+}
+
+/// [`round_trip`] with episode `e` in world `e mod worlds.len()` (a run over several worlds,
+/// `train.scenarios`): one memory, per-UAV maps kept where any world restricts communication.
+fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episodes: usize) {
+    let mut envs: Vec<Env> = worlds.iter().map(|w| Env::new(w.clone()).unwrap()).collect();
+    let mut mem = ReplayMemory::new(&worlds[0], cap, key_every);
+    if worlds.iter().any(|w| !w.comm.is_full()) {
+        mem.keep_own_maps();
+    }
+    let shape = envs[0].observation_shape();
+    let n = envs[0].agents();
     let mut obs = Observations::new(shape, n);
     let mut rendered: Vec<Rendered> = Vec::new();
     let flags = |obs: &Observations| obs.reachable().map(<[bool]>::to_vec).unwrap_or_default();
@@ -33,8 +42,9 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let mut actions = vec![0usize; n];
     for ep in 0..episodes {
+        let env = &mut envs[ep % worlds.len()];
         env.reset(100 + ep as u64);
-        mem.push_reset(&env);
+        mem.push_reset(env);
         env.observe(&mut obs).unwrap();
         rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         while !env.is_over() {
@@ -43,7 +53,7 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
             }
             let info = env.step(&actions).unwrap();
             rewards.push((mem.total_frames() - 1, Some(info.reward as f32)));
-            mem.push_step(&env, &actions, info.reward as f32, false);
+            mem.push_step(env, &actions, info.reward as f32, false);
             env.observe(&mut obs).unwrap();
             rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         }
@@ -89,9 +99,12 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
             assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
             assert_eq!(&batch.next_vectors[b * n * vl..(b + 1) * n * vl], &s2.2[..]);
             let rl = mem.reach_len();
-            assert_eq!(rl * n, s.3.len(), "flags per transition");
-            assert_eq!(&batch.reach[b * n * rl..(b + 1) * n * rl], &s.3[..], "teammate flags of frame {l}");
-            assert_eq!(&batch.next_reach[b * n * rl..(b + 1) * n * rl], &s2.3[..]);
+            // An unrestricted frame (no flags from the environment) in a memory of several
+            // worlds: every teammate reached.
+            let want = |f: &[bool]| if f.is_empty() { vec![true; rl * n] } else { f.to_vec() };
+            assert_eq!(rl * n, want(&s.3).len(), "flags per transition");
+            assert_eq!(&batch.reach[b * n * rl..(b + 1) * n * rl], &want(&s.3)[..], "teammate flags of frame {l}");
+            assert_eq!(&batch.next_reach[b * n * rl..(b + 1) * n * rl], &want(&s2.3)[..]);
             assert_eq!(batch.terminal[b], 0.0);
         }
     }
@@ -122,6 +135,60 @@ fn round_trip_restricted_own_maps() {
     let obs = || ObservationConfig { size: 16, scales: vec![1, 4] };
     round_trip(restricted(cfg(UavKind::MultiCopter, 3, obs()), 20.0, 0.2, true), 900, 8, 3);
     round_trip(restricted(cfg(UavKind::FixedWing, 4, obs()), 30.0, 0.3, false), 500, 16, 2);
+}
+
+#[test]
+fn round_trip_worlds_with_and_without_restriction() {
+    // A run over several worlds (train.scenarios): episodes with perfect communication and
+    // under restriction in one memory, each frame rendered as its own world rendered it, across
+    // keyframes and a wrapped ring; and the §10 sources the replay stores as bits (noisy
+    // sensing with the last rule, gusts, fire shifts).
+    let obs = || ObservationConfig { size: 16, scales: vec![1, 4] };
+    let full = cfg(UavKind::MultiCopter, 3, obs());
+    let mut noisy = restricted(full.clone(), 15.0, 0.1, true);
+    noisy.sensor.detection = 0.9;
+    noisy.sensor.false_alarm = 0.01;
+    noisy.uav.action_noise = 0.1;
+    noisy.fire.ignitions = 2;
+    round_trip_worlds(&[full.clone(), noisy, restricted(full.clone(), 25.0, 0.0, false)], 1100, 8, 4);
+    let fw = cfg(UavKind::FixedWing, 2, obs());
+    round_trip_worlds(&[restricted(fw.clone(), 20.0, 0.2, true), fw], 500, 16, 3);
+}
+
+#[test]
+fn mixed_memory_saves_its_restricted_flags() {
+    let c = restricted(cfg(UavKind::FixedWing, 2, ObservationConfig { size: 8, scales: vec![4] }), 15.0, 0.1, true);
+    let mut full = c.clone();
+    full.comm = firefront_sim::CommConfig::default();
+    let mut mem = ReplayMemory::new(&full, 400, 16);
+    mem.keep_own_maps();
+    for (seed, world) in [(3, &c), (4, &full)] {
+        let mut env = Env::new(world.clone()).unwrap();
+        env.reset(seed);
+        mem.push_reset(&env);
+        for k in 0..150 {
+            let a = [k % 2, (k / 4) % 2];
+            let info = env.step(&a).unwrap();
+            mem.push_step(&env, &a, info.reward as f32, false);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("replay.bin");
+    mem.save(&p).unwrap();
+    let mut back = ReplayMemory::new(&full, 400, 16);
+    back.keep_own_maps();
+    back.load(&p).unwrap();
+    let (mut r1, mut b1, mut b2) = (rand_chacha::ChaCha8Rng::seed_from_u64(2), Batch::default(), Batch::default());
+    let mut r2 = r1.clone();
+    assert!(mem.sample(64, 3, 0.9, &mut r1, &mut b1));
+    assert!(back.sample(64, 3, 0.9, &mut r2, &mut b2));
+    assert_eq!((&b1.images, &b1.vectors, &b1.reach), (&b2.images, &b2.vectors, &b2.reach));
+    // Both kinds of frame were sampled: some UAV missed a teammate, and some frames reached all.
+    assert!(b1.reach.iter().any(|&r| !r) && b1.reach.chunks(2).any(|f| f.iter().all(|&r| r)));
+    // Without its flags the file reads as all restricted: a different memory, so the flags
+    // are what was saved (the section is there).
+    let bytes = std::fs::read(&p).unwrap();
+    assert!(bytes.windows(8).any(|w| w == b"FFMIXD01"));
 }
 
 #[test]

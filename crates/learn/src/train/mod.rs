@@ -7,6 +7,7 @@
 //! |---|---|
 //! | `config.toml` | the effective config |
 //! | `.lock` | the single-writer lock, held while a run writes here ([`crate::train::lock`]) |
+//! | `worlds/` | with `train.scenarios`, the scenario files the run trains in, which `--resume` reads ([`crate::train::worlds`]) |
 //! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`); `refill_frames` the frames played to refill the replay memory before the episode (after a resume from the light checkpoint, else 0) |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
 //! | `checkpoint/` | the latest checkpoint ([`crate::train::checkpoint`]), every `train.checkpoint_every` episodes |
@@ -43,12 +44,14 @@
 //! | [`schedule`] | the ε schedule |
 //! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
 //! | [`tfevents`] | TensorBoard event files |
+//! | [`worlds`] | the worlds a run trains in: one, or a mixture of scenarios (`train.scenarios`) |
 
 pub mod checkpoint;
 pub mod curriculum;
 pub mod lock;
 pub mod schedule;
 pub mod tfevents;
+pub mod worlds;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -171,26 +174,33 @@ fn mean_summary(all: &[Summary]) -> Summary {
     }
 }
 
-/// [`validate`] with the greedy actions of `act` (the training loop's: [`Learner::greedy`],
-/// on the native copies of the networks with `dqn.backend = "native"`).
+/// The scores of the first `episodes` validation seeds with `agents` UAVs, greedy by `act` (the
+/// training loop's: [`Learner::greedy`], on the native copies of the networks with
+/// `dqn.backend = "native"`), each seed in the world of `worlds` that it draws
+/// ([`worlds::Worlds::pick`]; the one world without a mixture).
 fn validate_by(
-    cfg: &TrainConfig,
+    worlds: &worlds::Worlds,
     episodes: usize,
     agents: usize,
     mut act: impl FnMut(&Env, &Observations, &mut [usize]),
 ) -> crate::error::Result<Vec<f64>> {
-    let mut env_cfg = cfg.env.clone();
-    env_cfg.uav.agents = agents;
-    let mut env = Env::new(env_cfg)?;
-    let shape = env.observation_shape();
+    let mut envs = Vec::with_capacity(worlds.envs.len());
+    for w in &worlds.envs {
+        let mut env_cfg = w.clone();
+        env_cfg.uav.agents = agents;
+        envs.push(Env::new(env_cfg)?);
+    }
+    let shape = envs[0].observation_shape();
     let mut obs = Observations::new(shape, agents);
     let mut actions = vec![0usize; agents];
     let mut scores = Vec::with_capacity(episodes);
     for k in 0..episodes {
-        env.reset(VALIDATION_SEEDS.start + k as u64);
+        let seed = VALIDATION_SEEDS.start + k as u64;
+        let env = &mut envs[worlds.pick(seed)];
+        env.reset(seed);
         while !env.is_over() {
             env.observe(&mut obs)?;
-            act(&env, &obs, &mut actions);
+            act(env, &obs, &mut actions);
             env.step(&actions)?;
         }
         scores.push(env.score());
@@ -239,13 +249,15 @@ const REFILL_SEED_MIX: u64 = 0x5eed_0f11;
 /// episodes, to the frames `lens` they held then ([`crate::dqn::Learner::replay_lens`]): episodes
 /// of the resumed policy ([`crate::dqn::Learner::refill_episode`]: its ε, no gradient step, no
 /// frame counted) of seeds `train_seed(seed ^ REFILL_SEED_MIX, episode · 2^20 + k)`, each with
-/// the team size its seed draws, until every memory holds what it held. Returns the frames played.
+/// the team size and world its seed draws, until every memory holds what it held. Returns the
+/// frames played.
 fn refill(
     learner: &mut Learner,
     cfg: &TrainConfig,
+    worlds: &worlds::Worlds,
     episode: u64,
     lens: &[u64],
-    envs: &mut [(Env, Observations)],
+    envs: &mut [Vec<(Env, Observations)>],
 ) -> anyhow::Result<u64> {
     let t0 = Instant::now();
     let mut played = 0u64;
@@ -255,7 +267,7 @@ fn refill(
             break;
         }
         let seed = train_seed(cfg.seed ^ REFILL_SEED_MIX, (episode << 20).wrapping_add(k));
-        let (env, obs) = &mut envs[team_size(envs.len(), seed)];
+        let (env, obs) = &mut envs[team_size(envs.len(), seed)][worlds.pick(seed)];
         learner.refill_episode(env, seed, obs)?;
         played += cfg.env.episode.length as u64;
     }
@@ -269,7 +281,7 @@ fn refill(
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
 fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
-    let sections: [(&str, bool); 11] = [
+    let sections: [(&str, bool); 12] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
         // A scenario's draws are not in the checkpoint's config: they come from the run's own
@@ -285,6 +297,8 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
         ("demo", old.demo == new.demo),
         // One replay memory per team size: the checkpoint's memories are the old sizes'.
         ("train.team_sizes", old.team_sizes() == new.team_sizes()),
+        // The worlds' frames are in the memories, their draws in the episodes still to come.
+        ("train.scenarios", old.train.scenarios == new.train.scenarios),
     ];
     for (name, same) in sections {
         if !same {
@@ -340,6 +354,16 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         cfg.env = scenario.apply(&cfg.env).map_err(LearnError::from_env)?;
     }
     cfg.validate()?;
+    if scenario.is_some() && !cfg.train.scenarios.is_empty() {
+        bail!(
+            "--scenario: the config trains over train.scenarios already; name the scenario there (with a weight) instead"
+        );
+    }
+    let worlds = if scenario.is_some() {
+        worlds::Worlds::single(&cfg.env)
+    } else {
+        worlds::Worlds::of_run(&cfg, out, args.resume)?
+    };
     if let Some((_, Some(text))) = &scenario {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         if !checkpoint::exists(out) {
@@ -353,6 +377,9 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     // One writer per run directory, for the whole run (released when the process ends).
     let _lock = crate::train::lock::RunLock::acquire(out)?;
     let mut learner = Learner::new(&cfg, device)?;
+    if worlds.restricts_any() {
+        learner.keep_own_maps();
+    }
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     // With a light checkpoint: the frames each replay memory held, to refill.
     let mut refill_to = None;
@@ -388,6 +415,12 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             .with_context(|| format!("train.init_from = {}", from.display()))?;
         tracing::info!("agent network(s) start from the model {} (train.init_from)", from.display());
     }
+    if !args.resume {
+        worlds::Worlds::keep(&cfg, out)?;
+    }
+    if worlds.is_mixture() {
+        tracing::info!("training over {} worlds: {}", worlds.names.len(), worlds.names.join(", "));
+    }
     checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let csv_path = out.join("train.csv");
     let fresh_csv = !csv_path.is_file() || !args.resume;
@@ -421,19 +454,27 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     );
     progress.start(episode, cfg.train.episodes);
 
-    // One environment per team size of the run; episode `e` plays `team_size(cfg, e)`'s.
+    // One environment per team size and world of the run; episode `e` plays that of its
+    // seed's team size and world.
     let sizes = cfg.team_sizes();
     let mut envs = Vec::with_capacity(sizes.len());
     for &n in &sizes {
-        let mut env_cfg = cfg.env.clone();
-        env_cfg.uav.agents = n;
-        let env = Env::new(env_cfg)?;
-        let obs = Observations::new(env.observation_shape(), env.agents());
-        envs.push((env, obs));
+        let mut per_world = Vec::with_capacity(worlds.envs.len());
+        for w in &worlds.envs {
+            let mut env_cfg = w.clone();
+            env_cfg.uav.agents = n;
+            let env = Env::new(env_cfg)?;
+            let obs = Observations::new(env.observation_shape(), env.agents());
+            per_world.push((env, obs));
+        }
+        envs.push(per_world);
     }
+    // Validation: the run's worlds, and with a mixture the config's own world beside them.
+    let nominal = worlds::Worlds::single(&cfg.env);
+    let val_worlds: Vec<&worlds::Worlds> = if worlds.is_mixture() { vec![&worlds, &nominal] } else { vec![&worlds] };
     // Resumed from a light checkpoint: episodes of the resumed policy refill the replay.
     let mut refill_frames = match &refill_to {
-        Some(lens) => refill(&mut learner, &cfg, episode, lens, &mut envs)?,
+        Some(lens) => refill(&mut learner, &cfg, &worlds, episode, lens, &mut envs)?,
         None => 0,
     };
     let start = Instant::now();
@@ -442,7 +483,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     while episode < cfg.train.episodes {
         let seed = train_seed(cfg.seed, episode);
         let t0 = Instant::now();
-        let (env, obs) = &mut envs[team_size(sizes.len(), seed)];
+        let (env, obs) = &mut envs[team_size(sizes.len(), seed)][worlds.pick(seed)];
         let stats = learner.play_episode(env, seed, obs)?;
         let dt = t0.elapsed().as_secs_f64().max(1e-9);
         episode += 1;
@@ -459,11 +500,23 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
 
         let (mut val, mut val_sizes) = (None, Vec::new());
         if cfg.train.eval_every > 0 && (episode % cfg.train.eval_every == 0 || episode == cfg.train.episodes) {
-            // Each validation team size's summary, and their mean.
+            // Each validation team size's summary (with a mixture the mean of the mixture's
+            // and the config's own world's), and their mean.
             let mut per_size = Vec::new();
             for n in cfg.eval_sizes() {
-                let scores = validate_by(&cfg, cfg.train.eval_episodes, n, |env, obs, a| learner.greedy(env, obs, a))?;
-                per_size.push((n, summarize(&scores)));
+                let mut per_world = Vec::with_capacity(val_worlds.len());
+                for w in &val_worlds {
+                    let scores = validate_by(w, cfg.train.eval_episodes, n, |env, obs, a| learner.greedy(env, obs, a))?;
+                    per_world.push(summarize(&scores));
+                }
+                if worlds.is_mixture() {
+                    tracing::info!(
+                        "episode {episode}: validation with {n} UAVs: mixture All {:.4}, env All {:.4}",
+                        per_world[0].all,
+                        per_world[1].all
+                    );
+                }
+                per_size.push((n, mean_summary(&per_world)));
             }
             let summaries: Vec<Summary> = per_size.iter().map(|(_, s)| *s).collect();
             let s = mean_summary(&summaries);

@@ -60,6 +60,12 @@ pub(super) struct Uncertain {
     flagged_unburnt: u32,
     /// `Σ_t` of the share of flagged cells that have never burnt.
     pub(super) false_flag_sum: f64,
+    /// Whether each UAV's reports of a step are kept (noisy sensing under §8: the UAVs' own
+    /// maps then differ in more than the merges, which a replay memory must know).
+    pub(super) keeps_reports: bool,
+    /// Per UAV, its reports of the last step (0 or 1, its footprint in
+    /// [`for_each_span`] order); empty at reset, for an absent UAV, or when not kept.
+    pub(super) reports: Vec<Vec<u8>>,
 }
 
 impl Uncertain {
@@ -89,6 +95,8 @@ impl Uncertain {
                 flagged: 0,
                 flagged_unburnt: 0,
                 false_flag_sum: 0.0,
+                keeps_reports: cfg.sensor.is_noisy() && !cfg.comm.is_full(),
+                reports: vec![Vec::new(); n],
             })
         })
     }
@@ -127,6 +135,7 @@ impl Env {
         u.rewarded_at.fill(i32::MIN);
         u.alarm_gap = gap(&mut u.sensor_rng, self.cfg.sensor.false_alarm);
         (u.flagged, u.flagged_unburnt, u.false_flag_sum) = (0, 0, 0.0);
+        u.reports.iter_mut().for_each(Vec::clear);
         let f = &self.cfg.fire;
         if self.cfg.start.mode == StartMode::Base {
             let p = base_pose(self.cfg.start.base, f.height, f.width);
@@ -223,15 +232,18 @@ impl Env {
         let burning = CellState::Burning as u8;
         let unburnt = CellState::Unburnt as u8;
         let mut reward = 0u32;
+        u.reports.iter_mut().for_each(Vec::clear);
         for a in 0..self.poses.len() {
             if !u.present(a) {
                 continue;
             }
+            let kept = u.keeps_reports.then(|| &mut u.reports[a]);
             let (sx, sy) = u.error.as_ref().map_or((0, 0), |e| e.shift(a));
             let (cx, cy) = (self.poses[a].x + sx as f64, self.poses[a].y + sy as f64);
             let (state, map) = (&self.state, &mut self.map);
             let mut own = self.comm.as_mut().map(|c| c.map_mut(a));
             let (rng, rewarded, skip) = (&mut u.sensor_rng, &mut u.rewarded_at, &mut u.alarm_gap);
+            let mut kept = kept;
             let (flagged, flagged_unburnt, detected) = (&mut u.flagged, &mut u.flagged_unburnt, &mut self.detected_now);
             for_each_span(cx, cy, r, h, w, |i, j0, j1| {
                 let ti = i as i64 - sx;
@@ -254,6 +266,9 @@ impl Env {
                         pfa > 0.0
                     };
                     let c = i * w + j;
+                    if let Some(k) = kept.as_deref_mut() {
+                        k.push(report as u8);
+                    }
                     let before = map.report(c, report as u8);
                     let after = map.belief()[c];
                     if before != after {

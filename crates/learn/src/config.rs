@@ -866,9 +866,6 @@ fn check_learnable_world(env: &firefront_sim::EnvConfig) -> Result<()> {
     if !env.sensor.belief.is_last() {
         return refuse("sensor.belief", "the replay memory stores belief bits, not the bayes rule's log-odds");
     }
-    if !env.localisation.is_exact() {
-        return refuse("localisation.sigma", "the replay memory re-renders frames from true poses, not believed ones");
-    }
     if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents) {
         return refuse(key, "the replay memory does not store which UAVs were present (launches, losses)");
     }

@@ -197,6 +197,12 @@ impl Learner {
         self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_own_maps);
     }
 
+    /// Keeps believed poses in every replay memory (a run over several worlds of which some
+    /// have position error, [`crate::train::worlds`]); before the first episode.
+    pub fn keep_believed_poses(&mut self) {
+        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_believed_poses);
+    }
+
     /// The device of the networks.
     pub fn device(&self) -> Device {
         self.device

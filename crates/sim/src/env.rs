@@ -597,6 +597,13 @@ impl Env {
         self.uncertain.as_ref().and_then(|u| u.error.as_ref()).map_or((0.0, 0.0), |e| e.error(a))
     }
 
+    /// The whole cells `(s_x, s_y)` by which UAV `a`'s reports of the last step were shifted:
+    /// its position error rounded (SPEC §10); `(0, 0)` when localisation is exact. Its reports
+    /// cover the footprint of its true position shifted by them.
+    pub fn report_shift(&self, a: usize) -> (i64, i64) {
+        self.uncertain.as_ref().and_then(|u| u.error.as_ref()).map_or((0, 0), |e| e.shift(a))
+    }
+
     /// Whether this is a world with any of SPEC §10's sources acting during the episode.
     pub fn is_uncertain(&self) -> bool {
         self.uncertain.is_some()

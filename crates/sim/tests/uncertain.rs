@@ -393,3 +393,51 @@ fn pictures_of_an_uncertain_world_draw_present_uavs_and_believed_positions() {
         assert!(canvas.px.contains(&BELIEVED), "the believed positions are drawn");
     }
 }
+
+#[test]
+fn a_burning_cell_earns_reward_once_per_episode() {
+    // Under noisy sensing a missed detection unflags a burning cell and the next report flags
+    // it again; that pays nothing (docs/model.md §10), so an episode's reward is at most the
+    // cells that ever burnt in it.
+    let mut noisy = cfg(UavKind::MultiCopter, 3);
+    noisy.sensor.detection = 0.6;
+    let mut env = Env::new(noisy).unwrap();
+    let mut h = Heuristic::default();
+    let mut a = vec![0; 3];
+    for seed in 0..3 {
+        env.reset(seed);
+        let mut burnt = std::collections::HashSet::new();
+        let (mut reward, mut unflagged) = (0u64, 0u64);
+        while !env.is_over() {
+            h.act(&env, None, &mut a);
+            let before: Vec<u8> = env.belief_map().belief().to_vec();
+            reward += env.step(&a).unwrap().reward as u64;
+            let burning = CellState::Burning as u8;
+            let states = env.cell_states();
+            unflagged += (0..states.len())
+                .filter(|&c| before[c] == 1 && env.belief_map().belief()[c] == 0 && states[c] == burning)
+                .count() as u64;
+            burnt.extend((0..states.len()).filter(|&c| states[c] == burning));
+        }
+        assert!(unflagged > 50, "seed {seed}: the test needs missed detections of burning cells ({unflagged})");
+        assert!(
+            reward > 0 && reward <= burnt.len() as u64,
+            "seed {seed}: reward {reward}, cells burnt {}",
+            burnt.len()
+        );
+    }
+    // With truthful reports on the uncertain world's step, the paper's reward step by step.
+    let paper = cfg(UavKind::FixedWing, 3);
+    let mut truthful = paper.clone();
+    truthful.uav.action_noise = 1e-300;
+    let (mut p, mut t) = (Env::new(paper).unwrap(), Env::new(truthful).unwrap());
+    assert!(t.is_uncertain() && !p.is_uncertain());
+    for seed in 0..3 {
+        p.reset(seed);
+        t.reset(seed);
+        while !p.is_over() {
+            h.act(&p, None, &mut a);
+            assert_eq!(p.step(&a).unwrap().reward, t.step(&a).unwrap().reward, "seed {seed}");
+        }
+    }
+}

@@ -3,7 +3,8 @@
 //! render cache are not saved: they are rebuilt from the rings. Under restricted communication a
 //! tagged section with the per-UAV rings (`own.rs`) follows, then where some frames were not
 //! restricted (a run over several worlds, `train.scenarios`) a tagged section with each frame's
-//! flag (absent: every frame restricted, as in every file written before), and where the memory holds
+//! flag (absent: every frame restricted, as in every file written before); under position error
+//! (SPEC §10) a tagged section with the believed poses; and where the memory holds
 //! demonstrations (`demo`) a tagged section with their flags (absent: none, as in every file
 //! written before demonstrations). Checkpoints already written must keep loading, so the order
 //! and widths here change only with a new magic (now `FFRPLY01`).
@@ -21,6 +22,8 @@ const MAGIC: &[u8; 8] = b"FFRPLY01";
 const OWN: &[u8; 8] = b"FFOWN001";
 /// Starts the per-frame restricted flags (`own.rs`), written only when some frame was not.
 const MIXED: &[u8; 8] = b"FFMIXD01";
+/// Starts the believed poses, written when the memory keeps them (position error, SPEC §10).
+const BELIEVED: &[u8; 8] = b"FFBELV01";
 /// Starts the demonstration flags, the last section, written only when a flag is set.
 const DEMO: &[u8; 8] = b"FFDEMO01";
 
@@ -49,8 +52,7 @@ impl ReplayMemory {
         buf.extend(self.key.iter().flat_map(|v| v.to_le_bytes()));
         put(&buf)?;
         buf.clear();
-        buf.extend(self.poses.iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).flat_map(|v| v.to_le_bytes()));
-        put(&buf)?;
+        put(&pose_bytes(&self.poses))?;
         buf.clear();
         buf.extend(self.last_actions.iter().map(|&v| v as u8));
         put(&buf)?;
@@ -74,6 +76,10 @@ impl ReplayMemory {
                 put(MIXED)?;
                 put(&own.restricted)?;
             }
+        }
+        if !self.believed.is_empty() {
+            put(BELIEVED)?;
+            put(&pose_bytes(&self.believed))?;
         }
         if self.demo.iter().any(|&d| d != 0) {
             put(DEMO)?;
@@ -159,6 +165,22 @@ impl ReplayMemory {
             flags.copy_from_slice(&tail[..n]);
             rest.drain(..MIXED.len() + n);
         }
+        let believed = if self.believed.is_empty() {
+            Vec::new()
+        } else {
+            let n = self.believed.len() * 32;
+            match rest.strip_prefix(BELIEVED.as_slice()) {
+                Some(tail) if tail.len() >= n => {
+                    let poses = poses_of(&tail[..n]);
+                    rest.drain(..BELIEVED.len() + n);
+                    poses
+                }
+                Some(_) => return Err(corrupt("replay file truncated (believed poses)".into())),
+                None => {
+                    return Err(corrupt("replay file holds no believed poses, which position error needs".into()));
+                }
+            }
+        };
         let demo = match rest.strip_prefix(DEMO.as_slice()) {
             None if rest.is_empty() => vec![0; self.demo.len()],
             Some(flags) if flags.len() == self.demo.len() => flags.to_vec(),
@@ -169,8 +191,8 @@ impl ReplayMemory {
         };
         self.t = t.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
         self.key = key.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
-        let f: Vec<f64> = poses.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
-        self.poses = f.chunks_exact(4).map(|p| Pose { x: p[0], y: p[1], psi: p[2], phi: p[3] }).collect();
+        self.poses = poses_of(&poses);
+        self.believed = believed;
         self.last_actions = last.into_iter().map(|v| v as i8).collect();
         self.meas = meas;
         self.actions = actions;
@@ -189,4 +211,15 @@ impl ReplayMemory {
         self.cache_frame.fill(u64::MAX);
         Ok(())
     }
+}
+
+/// Poses as little-endian `x, y, ψ, φ` f64s.
+fn pose_bytes(poses: &[Pose]) -> Vec<u8> {
+    poses.iter().flat_map(|p| [p.x, p.y, p.psi, p.phi]).flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// The poses of [`pose_bytes`]'s bytes (a multiple of 32 long).
+fn poses_of(bytes: &[u8]) -> Vec<Pose> {
+    let f: Vec<f64> = bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
+    f.chunks_exact(4).map(|p| Pose { x: p[0], y: p[1], psi: p[2], phi: p[3] }).collect()
 }

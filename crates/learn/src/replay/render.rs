@@ -55,7 +55,8 @@ impl ReplayMemory {
     pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
         let (vl, rendered) = (self.shape.vector_len, self.rendered());
         let slot = (l % self.cap as u64) as usize;
-        let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
+        let poses = if self.believed.is_empty() { &self.poses } else { &self.believed };
+        let poses = &poses[slot * self.agents..(slot + 1) * self.agents];
         let last = &mut self.scratch.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
@@ -79,6 +80,9 @@ impl ReplayMemory {
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
         let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
+        // Images from where each UAV believed it was; the global state from the true poses.
+        let seen_from = if self.believed.is_empty() { &self.poses } else { &self.believed };
+        let seen_from = &seen_from[slot * self.agents..(slot + 1) * self.agents];
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let il = self.shape.image_len();
         match self.own.as_ref().filter(|own| own.active) {
@@ -86,13 +90,13 @@ impl ReplayMemory {
             Some(own) => {
                 for (k, a) in self.rendered().enumerate() {
                     self.renderer.prepare(own.map(a));
-                    self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+                    self.renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
                 }
             }
             None => {
                 self.renderer.prepare_from(&cells);
                 for (k, a) in self.rendered().enumerate() {
-                    self.renderer.render(self.kind, &poses[a], &mut images[k * il..(k + 1) * il]);
+                    self.renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
                 }
             }
         }

@@ -28,7 +28,8 @@ pub struct Batch {
     pub reach: Vec<bool>,
     /// The flags of the next state.
     pub next_reach: Vec<bool>,
-    /// UAV poses of the state, `[size, agents]`.
+    /// UAV poses of the state, `[size, agents]`: the believed ones under position error (SPEC
+    /// §10), as the network's pose input took them.
     pub poses: Vec<Pose>,
     /// UAV poses of the next state.
     pub next_poses: Vec<Pose>,
@@ -141,8 +142,8 @@ impl ReplayMemory {
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
-                batch.poses[b * n + a] = self.poses[slot * team + first + a];
-                batch.next_poses[b * n + a] = self.poses[next * team + first + a];
+                batch.poses[b * n + a] = self.view_poses(slot)[first + a];
+                batch.next_poses[b * n + a] = self.view_poses(next)[first + a];
             }
             batch.rewards[b] = ret as f32;
             batch.discounts[b] = disc as f32;

@@ -41,7 +41,13 @@ pub struct ReplayMemory {
     // per frame, ring of `cap`
     pub(super) t: Vec<u16>,
     pub(super) key: Vec<u64>,
+    /// The pose each UAV's footprint of reports was measured from: its true pose, shifted by
+    /// its rounded position error under SPEC §10's localisation (`Env::report_shift`).
     pub(super) poses: Vec<Pose>,
+    /// Under position error (SPEC §10), the poses each UAV believed it had: what its
+    /// observation and the network's pose input were drawn from. Empty when localisation is
+    /// exact in every world of the run (the poses above serve both).
+    pub(super) believed: Vec<Pose>,
     pub(super) last_actions: Vec<i8>,
     pub(super) meas: Vec<u8>,
     pub(super) actions: Vec<u8>,
@@ -105,6 +111,11 @@ impl ReplayMemory {
             t: vec![0; capacity],
             key: vec![0; capacity],
             poses: vec![Pose::default(); capacity * agents],
+            believed: if env_cfg.localisation.is_exact() {
+                Vec::new()
+            } else {
+                vec![Pose::default(); capacity * agents]
+            },
             last_actions: vec![0; capacity * agents],
             meas: vec![0; capacity * agents * meas_bytes],
             actions: vec![0; capacity * agents],
@@ -146,6 +157,22 @@ impl ReplayMemory {
         }
     }
 
+    /// Keeps each UAV's believed pose per frame whatever `env_cfg` of [`Self::new`] said: for a
+    /// run over several worlds of which some have position error (SPEC §10). Before the first
+    /// push.
+    pub fn keep_believed_poses(&mut self) {
+        if self.believed.is_empty() {
+            self.believed = vec![Pose::default(); self.cap * self.agents];
+        }
+    }
+
+    /// The poses frame slot `slot`'s observations are drawn from: the believed ones where the
+    /// memory keeps them, else the true ones.
+    pub(super) fn view_poses(&self, slot: usize) -> &[Pose] {
+        let poses = if self.believed.is_empty() { &self.poses } else { &self.believed };
+        &poses[slot * self.agents..(slot + 1) * self.agents]
+    }
+
     /// Frames that can be stored.
     pub fn capacity(&self) -> usize {
         self.cap
@@ -175,7 +202,7 @@ impl ReplayMemory {
     pub fn bytes(&self) -> usize {
         self.t.len() * 2
             + self.key.len() * 8
-            + self.poses.len() * std::mem::size_of::<Pose>()
+            + (self.poses.len() + self.believed.len()) * std::mem::size_of::<Pose>()
             + self.last_actions.len()
             + self.meas.len()
             + self.actions.len()
@@ -244,7 +271,12 @@ impl ReplayMemory {
         self.rewards[slot] = 0.0;
         let (h, w, r) = (self.height, self.width, self.d_sight);
         for (a, (pose, &last)) in env.poses().iter().zip(env.last_actions()).enumerate() {
+            let (sx, sy) = env.report_shift(a);
+            let pose = &Pose { x: pose.x + sx as f64, y: pose.y + sy as f64, ..*pose };
             self.poses[slot * self.agents + a] = *pose;
+            if !self.believed.is_empty() {
+                self.believed[slot * self.agents + a] = env.believed_poses()[a];
+            }
             self.last_actions[slot * self.agents + a] = last as i8;
             self.actions[slot * self.agents + a] = 0;
             let off = (slot * self.agents + a) * self.meas_bytes;

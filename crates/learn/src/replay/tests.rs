@@ -28,14 +28,23 @@ fn round_trip(env_cfg: EnvConfig, cap: usize, key_every: usize, episodes: usize)
 /// `train.scenarios`): one memory, per-UAV maps kept where any world restricts communication.
 fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episodes: usize) {
     let mut envs: Vec<Env> = worlds.iter().map(|w| Env::new(w.clone()).unwrap()).collect();
-    let mut mem = ReplayMemory::new(&worlds[0], cap, key_every);
-    if worlds.iter().any(|w| !w.comm.is_full()) {
-        mem.keep_own_maps();
-    }
+    let memory = || {
+        let mut mem = ReplayMemory::new(&worlds[0], cap, key_every);
+        if worlds.iter().any(|w| !w.comm.is_full()) {
+            mem.keep_own_maps();
+        }
+        if worlds.iter().any(|w| !w.localisation.is_exact()) {
+            mem.keep_believed_poses();
+        }
+        mem
+    };
+    let mut mem = memory();
     let shape = envs[0].observation_shape();
     let n = envs[0].agents();
     let mut obs = Observations::new(shape, n);
     let mut rendered: Vec<Rendered> = Vec::new();
+    // The poses the network's pose input takes at each rendered frame (the believed ones).
+    let mut believed: Vec<Vec<firefront_sim::Pose>> = Vec::new();
     let flags = |obs: &Observations| obs.reachable().map(<[bool]>::to_vec).unwrap_or_default();
     // Reward of the transition leaving each frame; None for an episode's last frame.
     let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
@@ -47,6 +56,7 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
         mem.push_reset(env);
         env.observe(&mut obs).unwrap();
         rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
+        believed.push(env.believed_poses().to_vec());
         while !env.is_over() {
             for a in actions.iter_mut() {
                 *a = rng.random_range(0..env.n_actions());
@@ -56,6 +66,7 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             mem.push_step(env, &actions, info.reward as f32, false);
             env.observe(&mut obs).unwrap();
             rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
+            believed.push(env.believed_poses().to_vec());
         }
         rewards.push((mem.total_frames() - 1, None));
     }
@@ -92,8 +103,10 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             assert_eq!(steps, k, "frame {l}, n_step {n_step}");
             assert!((batch.rewards[b] as f64 - ret).abs() < 1e-4 * (1.0 + ret), "frame {l}");
             assert!((batch.discounts[b] as f64 - disc).abs() < 1e-6, "frame {l}");
-            let s = rendered.iter().find(|r| r.0 == l).unwrap();
-            let s2 = rendered.iter().find(|r| r.0 == l + k).unwrap();
+            let at = |f: u64| rendered.iter().position(|r| r.0 == f).unwrap();
+            let (s, s2) = (&rendered[at(l)], &rendered[at(l + k)]);
+            assert_eq!(&batch.poses[b * n..(b + 1) * n], &believed[at(l)][..], "poses of frame {l}");
+            assert_eq!(&batch.next_poses[b * n..(b + 1) * n], &believed[at(l + k)][..]);
             assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
             assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
             assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
@@ -108,6 +121,17 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             assert_eq!(batch.terminal[b], 0.0);
         }
     }
+    // The file round trip samples the same transitions.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("replay.bin");
+    mem.save(&path).unwrap();
+    let mut back = memory();
+    back.load(&path).unwrap();
+    let (mut b1, mut b2) = (Batch::default(), Batch::default());
+    let (mut r1, mut r2) = (rand_chacha::ChaCha8Rng::seed_from_u64(9), rand_chacha::ChaCha8Rng::seed_from_u64(9));
+    assert!(mem.sample(32, 3, gamma, &mut r1, &mut b1) && back.sample(32, 3, gamma, &mut r2, &mut b2));
+    assert_eq!((&b1.images, &b1.vectors, &b1.reach, &b1.poses), (&b2.images, &b2.vectors, &b2.reach, &b2.poses));
+    assert_eq!((&b1.next_images, &b1.next_poses, &b1.rewards), (&b2.next_images, &b2.next_poses, &b2.rewards));
 }
 
 #[test]
@@ -153,6 +177,25 @@ fn round_trip_worlds_with_and_without_restriction() {
     round_trip_worlds(&[full.clone(), noisy, restricted(full.clone(), 25.0, 0.0, false)], 1100, 8, 4);
     let fw = cfg(UavKind::FixedWing, 2, obs());
     round_trip_worlds(&[restricted(fw.clone(), 20.0, 0.2, true), fw], 500, 16, 3);
+}
+
+#[test]
+fn round_trip_position_error() {
+    // SPEC §10's position error: reports at the footprint shifted by the rounded error, images
+    // and vectors from the believed poses; alone, with noisy sensing under restriction, and in
+    // a memory beside exact worlds.
+    let obs = || ObservationConfig { size: 16, scales: vec![1, 4] };
+    let mut gnss = cfg(UavKind::FixedWing, 3, obs());
+    gnss.localisation.sigma = 1.5;
+    gnss.localisation.correlation = 30.0;
+    round_trip(gnss.clone(), 700, 16, 3);
+    let mut all = restricted(gnss.clone(), 20.0, 0.1, true);
+    all.sensor.detection = 0.9;
+    all.sensor.false_alarm = 0.01;
+    let mut mc = cfg(UavKind::MultiCopter, 3, obs());
+    mc.localisation = gnss.localisation.clone();
+    round_trip_worlds(&[cfg(UavKind::FixedWing, 3, obs()), all, gnss], 1100, 8, 4);
+    round_trip(mc, 500, 8, 2);
 }
 
 #[test]

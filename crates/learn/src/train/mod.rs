@@ -380,6 +380,9 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     if worlds.restricts_any() {
         learner.keep_own_maps();
     }
+    if worlds.localises_any() {
+        learner.keep_believed_poses();
+    }
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     // With a light checkpoint: the frames each replay memory held, to refill.
     let mut refill_to = None;

@@ -11,7 +11,8 @@
 //!
 //! Where some worlds restrict communication (SPEC §8) and others do not, the replay memories
 //! keep per-UAV maps for all and render each frame as its world did
-//! ([`crate::replay::ReplayMemory::keep_own_maps`]).
+//! ([`crate::replay::ReplayMemory::keep_own_maps`]); where some have position error, they keep
+//! the believed poses ([`crate::replay::ReplayMemory::keep_believed_poses`]).
 
 use std::path::{Path, PathBuf};
 
@@ -61,6 +62,13 @@ impl Worlds {
     /// Whether any world restricts communication in some episodes (SPEC §8), drawn or not.
     pub fn restricts_any(&self) -> bool {
         self.envs.iter().any(|e| !e.comm.is_full() || e.draws.0.iter().any(|d| d.key.starts_with("comm.")))
+    }
+
+    /// Whether any world has position error in some episodes (SPEC §10), drawn or not.
+    pub fn localises_any(&self) -> bool {
+        self.envs
+            .iter()
+            .any(|e| !e.localisation.is_exact() || e.draws.0.iter().any(|d| d.key.starts_with("localisation.")))
     }
 
     /// The worlds of `cfg.train.scenarios` for the run in `out`: the files named there on a new

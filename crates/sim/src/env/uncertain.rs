@@ -18,8 +18,12 @@
 //!
 //! Every source draws from its own stream (the ids in [`crate::seeds`]) a number of values that
 //! does not depend on what the UAVs do, so switching one source on changes nothing the others
-//! draw. The reward is the number of truly burning cells that the step's reports flag for the
-//! first time since they were last unflagged: the paper's reward when reports are the truth.
+//! draw. The reward is the number of truly burning cells that the step's reports flag in the
+//! team map for the first time in the episode. With truthful reports this is the paper's reward
+//! (a burning cell, once flagged, stays flagged until it is seen burnt out, and no cell burns
+//! twice); under noise, the paper's rule read literally ("flagged now, not flagged before")
+//! pays again for every missed detection corrected, and a team learns to stare at the fire
+//! (docs/model.md §10).
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -53,7 +57,7 @@ pub(super) struct Uncertain {
     /// Cells that do not burn still to be reported before the next false alarm: the gaps
     /// between false alarms are drawn (geometric), not one uniform per cell.
     alarm_gap: u64,
-    /// The step at which each cell last earned reward (distinct cells per step).
+    /// The step at which each cell earned its reward (`i32::MIN`: not yet this episode).
     rewarded_at: Vec<i32>,
     /// Cells flagged burning in the team map, and those of them that have never burnt.
     flagged: u32,
@@ -287,7 +291,7 @@ impl Env {
                         } else if state[c] == burning {
                             if up {
                                 *detected += 1;
-                                if rewarded[c] != t as i32 {
+                                if rewarded[c] == i32::MIN {
                                     rewarded[c] = t as i32;
                                     reward += 1;
                                 }

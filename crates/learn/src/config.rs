@@ -639,7 +639,7 @@ impl TrainConfig {
             }
         })?;
         self.method.check_env(&self.env)?;
-        check_learnable_world(&self.env)?;
+        check_learnable_world(&self.env, self.method)?;
 
         let n = &self.network;
         check(n.conv_channels.iter().all(|&c| c <= 1024), "network.conv_channels", "each at most 1024")?;
@@ -855,19 +855,28 @@ impl TrainConfig {
     }
 }
 
-/// The sources of SPEC §10 that the replay memory cannot yet rebuild a frame of: it stores belief
-/// bits (not `bayes` log-odds), renders from the poses it stores (the true ones, not the
-/// believed) and holds no presence flags. Training in such a world is refused naming the key;
-/// deployment and evaluation there work.
-fn check_learnable_world(env: &firefront_sim::EnvConfig) -> Result<()> {
+/// The sources of SPEC §10 that training cannot use yet: the replay memory stores belief bits,
+/// not the `bayes` rule's log-odds; and where UAVs come and go (launches, losses) only the
+/// methods that mix a team's values can leave the absent ones out (VDN, QMIX), not a UAV
+/// trained alone (MSTA) nor INDI's per-UAV learners (JOINT refuses such a world anyway).
+/// Training in such a world is refused naming the key; deployment and evaluation there work.
+fn check_learnable_world(env: &firefront_sim::EnvConfig, method: Method) -> Result<()> {
     let refuse = |key: &str, why: &str| {
         Err(LearnError::config(format!("env.{key}"), format!("training here is not supported yet: {why}")))
     };
     if !env.sensor.belief.is_last() {
         return refuse("sensor.belief", "the replay memory stores belief bits, not the bayes rule's log-odds");
     }
-    if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents) {
-        return refuse(key, "the replay memory does not store which UAVs were present (launches, losses)");
+    if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents)
+        && !matches!(method, Method::Vdn | Method::Qmix)
+    {
+        return refuse(
+            key,
+            &format!(
+                "UAVs come and go here, which only VDN and QMIX can train with (their mix leaves the absent out); not {}",
+                method.name()
+            ),
+        );
     }
     Ok(())
 }

@@ -94,6 +94,11 @@ pub struct Unit {
 }
 
 impl Unit {
+    /// The batch of its last gradient step (empty before the first).
+    pub fn last_batch(&self) -> &Batch {
+        &self.batch
+    }
+
     /// The unit's state under its file names (`prefix` applied; moments `m.<prefix><name>`).
     pub fn state(&self) -> UnitState {
         let mut s = self.q.export();
@@ -201,6 +206,12 @@ impl Learner {
     /// have position error, [`crate::train::worlds`]); before the first episode.
     pub fn keep_believed_poses(&mut self) {
         self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_believed_poses);
+    }
+
+    /// Keeps who is present at each frame in every replay memory (a run over several worlds of
+    /// which some launch or lose UAVs, [`crate::train::worlds`]); before the first episode.
+    pub fn keep_presence(&mut self) {
+        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_presence);
     }
 
     /// The device of the networks.
@@ -383,6 +394,8 @@ impl Learner {
                 states: &b.states[..bs * sl],
                 next_states: &b.next_states[..bs * sl],
                 demo: &b.demo[..bs],
+                present: &b.present,
+                next_present: &b.next_present,
             };
             let s = u.q.step(&batch, &step);
             loss_sum += s.loss;

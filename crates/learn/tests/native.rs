@@ -412,6 +412,25 @@ fn native_team_steps_equal_the_libtorch_steps() {
 }
 
 #[test]
+fn team_steps_with_uavs_coming_and_going_equal_the_libtorch_steps() {
+    // SPEC §10's launches and losses: absent UAVs' values left out of VDN's sum and QMIX's mix,
+    // at the state and at the next state, on both backends alike.
+    for m in [Method::Vdn, Method::Qmix] {
+        let mut cfg = deep_sets_team(UavKind::MultiCopter, m, 3);
+        cfg.mixer.per_agent = m == Method::Qmix;
+        cfg.env.start.mode = firefront_sim::roster::StartMode::Base;
+        cfg.env.start.launch_interval = 15;
+        cfg.env.uav.loss_rate = 0.02;
+        cfg.validate().unwrap();
+        // The batches hold absent UAVs: the masks are exercised.
+        let (t, _, _, _) = stepped_pair(&cfg, 1);
+        let b = t.units[0].last_batch();
+        assert!(b.present.contains(&0.0) && b.present.contains(&1.0), "{:?}", b.present);
+        check_step(&cfg);
+    }
+}
+
+#[test]
 fn per_agent_mixer_matches_libtorch_at_every_team_size() {
     use firefront_learn::config::MixerConfig;
     use firefront_learn::net::native::mixer::MixerCache;
@@ -565,8 +584,9 @@ fn checkpoints_written_by_one_backend_resume_on_the_other() {
 
 /// One gradient step against the scalar reference of `backend::td` on a hand-made batch: no
 /// batch norm (so the training pass is the evaluation pass the reference reads), VDN's sum of
-/// 2 UAVs, target = online at the start; without demonstrations, and with two of the four
-/// transitions demonstrations under DQfD's margin loss.
+/// 2 UAVs, target = online at the start; without demonstrations, with two of the four
+/// transitions demonstrations under DQfD's margin loss, and with UAVs absent at some states and
+/// next states (SPEC §10: their values left out of the sums, their rows without margin loss).
 #[test]
 fn each_backends_step_equals_the_scalar_reference() {
     use firefront_learn::backend::{StepBatch, StepConfig, td};
@@ -587,7 +607,14 @@ fn each_backends_step_equals_the_scalar_reference() {
     let (rewards, terminal, discounts) =
         (vec![1.0, -2.0, 0.5, 3.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.9, 0.9, 0.81, 0.9]);
     let step = StepConfig::of(&cfg);
-    for demo in [vec![], vec![1.0, 0.0, 1.0, 0.0]] {
+    let (present, next_present) =
+        (vec![1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0], vec![1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0]);
+    for (demo, present, next_present) in [
+        (vec![], vec![], vec![]),
+        (vec![1.0, 0.0, 1.0, 0.0], vec![], vec![]),
+        (vec![1.0, 1.0, 0.0, 1.0], present, next_present),
+    ] {
+        let here = |p: &[f32], r: usize| if p.is_empty() { 1.0 } else { p[r] };
         let batch = StepBatch {
             per_transition: n,
             images: &images,
@@ -601,6 +628,8 @@ fn each_backends_step_equals_the_scalar_reference() {
             states: &[],
             next_states: &[],
             demo: &demo,
+            present: &present,
+            next_present: &next_present,
         };
         let mut after = Vec::new();
         for backend in [Backend::Tch, Backend::Native] {
@@ -612,13 +641,16 @@ fn each_backends_step_equals_the_scalar_reference() {
             let (mut loss, mut q_mean, mut margin) = (0.0f64, 0.0f64, 0.0f64);
             for k in 0..t {
                 let rws = k * n..(k + 1) * n;
-                let q_sa: f32 = rws.clone().map(|r| qs[r * na + actions[r] as usize]).sum();
-                let next: f32 = rws.clone().map(|r| qn[r * na + td::first_argmax(&qn[r * na..(r + 1) * na])]).sum();
+                let q_sa: f32 = rws.clone().map(|r| qs[r * na + actions[r] as usize] * here(&present, r)).sum();
+                let next: f32 = rws
+                    .clone()
+                    .map(|r| qn[r * na + td::first_argmax(&qn[r * na..(r + 1) * na])] * here(&next_present, r))
+                    .sum();
                 let y = td::target(rewards[k], terminal[k], discounts[k], next);
                 loss += td::huber(q_sa - y, step.huber_delta as f32) as f64 / t as f64;
                 q_mean += q_sa as f64 / t as f64;
                 if demo.get(k) == Some(&1.0) {
-                    for r in rws {
+                    for r in rws.filter(|&r| here(&present, r) > 0.0) {
                         let (m, _) =
                             td::margin_loss(&qs[r * na..(r + 1) * na], actions[r] as usize, step.demo_margin as f32);
                         margin += m as f64;
@@ -643,7 +675,7 @@ fn each_backends_step_equals_the_scalar_reference() {
         }
         // The same update on both backends (the margin's gradient included).
         for (a, b) in after[0].online.iter().zip(&after[1].online) {
-            assert_close(&format!("demo {demo:?}: {}", a.name), &b.data, &a.data, 1e-4);
+            assert_close(&format!("demo {demo:?}, present {present:?}: {}", a.name), &b.data, &a.data, 1e-4);
         }
     }
 }

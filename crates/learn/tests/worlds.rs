@@ -22,8 +22,9 @@ fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// A VDN team of three multi-copters trained in three worlds: the config's own, short links
-/// (§8) with noisy sensing, and gusts with fire shifts drawn per episode.
+/// A VDN team of three multi-copters trained in four worlds: the config's own, short links
+/// (§8) with noisy sensing, gusts with fire shifts drawn per episode, and UAVs launched from a
+/// base and lost, with position error (SPEC §10).
 fn mixture(dir: &Path) -> TrainConfig {
     let mut cfg = tiny_team(UavKind::MultiCopter, firefront_learn::Method::Vdn, 3);
     let nominal = scenario(dir, "nominal", "");
@@ -33,8 +34,13 @@ fn mixture(dir: &Path) -> TrainConfig {
         "[env.comm]\nrange = [4.0, 12.0]\nloss = 0.1\n[env.sensor]\ndetection = 0.9\nfalse_alarm = 0.01\n",
     );
     let gusts = scenario(dir, "gusts", "[env.uav]\naction_noise = [0.0, 0.2]\n[env.fire]\nignitions = [1, 2]\n");
+    let field = scenario(
+        dir,
+        "field",
+        "[env.start]\nmode = \"base\"\nlaunch_interval = [2, 6]\n[env.uav]\nloss_rate = 0.02\n[env.localisation]\nsigma = 1.0\n",
+    );
     let share = |file: PathBuf, weight| ScenarioShare { file, weight };
-    cfg.train.scenarios = vec![share(nominal, 1.0), share(links, 2.0), share(gusts, 1.0)];
+    cfg.train.scenarios = vec![share(nominal, 1.0), share(links, 2.0), share(gusts, 1.0), share(field, 2.0)];
     cfg.validate().unwrap();
     cfg
 }
@@ -46,17 +52,20 @@ fn a_run_over_several_worlds_plays_them_all_and_resumes_exactly() {
     let cfg = mixture(dir.path());
     // The tiny run's six episodes play more than one world, restricted and not.
     let worlds = Worlds::of_run(&cfg, &dir.path().join("unused"), false).unwrap();
-    assert_eq!(worlds.names, ["nominal", "links", "gusts"]);
-    assert!(worlds.restricts_any());
+    assert_eq!(worlds.names, ["nominal", "links", "gusts", "field"]);
+    assert!(worlds.restricts_any() && worlds.localises_any() && worlds.changes_any());
     let picked: Vec<usize> = (0..cfg.train.episodes).map(|e| worlds.pick(train_seed(cfg.seed, e))).collect();
-    assert!(picked.contains(&1) && picked.iter().any(|&w| w != 1), "worlds of the six episodes: {picked:?}");
+    assert!(
+        picked.contains(&1) && picked.contains(&3) && picked.iter().any(|&w| w != 1 && w != 3),
+        "worlds of the six episodes: {picked:?}"
+    );
     // Exact through a resume: the replay memory's frames of both kinds, the worlds' draws.
     let part = assert_resume_exact(&cfg, dir.path());
     let kept: Vec<String> = std::fs::read_dir(part.join("worlds"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(kept.len(), 3, "{kept:?}");
+    assert_eq!(kept.len(), 4, "{kept:?}");
     assert!(kept.contains(&"01-links.toml".to_string()), "{kept:?}");
 
     // A world's file changed since: --resume refuses, naming it.
@@ -104,6 +113,16 @@ fn bad_mixtures_are_refused_naming_the_key() {
     let bayes = scenario(dir.path(), "bayes", "[env.sensor]\nbelief = \"bayes\"\n");
     let e = run(&with(bayes, 1.0), None);
     assert!(e.contains("sensor.belief"), "{e}");
+    // UAVs coming and going, for a method that cannot leave the absent out of its mix.
+    let mut msta = cfg.clone();
+    msta.method = firefront_learn::Method::Msta;
+    msta.env.uav.agents = 1;
+    msta.train.eval_agents = 1;
+    msta.train.scenarios.retain(|s| s.file.ends_with("nominal.toml"));
+    let losses = scenario(dir.path(), "losses", "[env.uav]\nloss_rate = 0.01\n");
+    msta.train.scenarios.push(ScenarioShare { file: losses, weight: 1.0 });
+    let e = run(&msta, None);
+    assert!(e.contains("uav.loss_rate") && e.contains("VDN and QMIX"), "{e}");
     // --scenario beside a mixture.
     let e = run(&cfg, Some(cfg.train.scenarios[1].file.clone()));
     assert!(e.contains("--scenario") && e.contains("train.scenarios"), "{e}");

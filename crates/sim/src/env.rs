@@ -550,6 +550,13 @@ impl Env {
         self.comm.as_ref().map_or(&self.map, |c| c.map(agent))
     }
 
+    /// Whether UAVs `a` and `b` merged their maps in the last step (directly or by relay, SPEC
+    /// §8), whoever is present now: a UAV lost in that step took part in its exchange. Always
+    /// true with perfect communication.
+    pub fn exchanged(&self, a: usize, b: usize) -> bool {
+        self.comm.as_ref().is_none_or(|c| c.reaches(a, b))
+    }
+
     /// Whether UAV `a` reaches UAV `b` this step (directly or by relay); always true with
     /// perfect communication.
     pub fn reaches(&self, a: usize, b: usize) -> bool {

@@ -103,6 +103,13 @@ pub struct StepBatch<'a> {
     /// 1 where a transition is a demonstration (the heuristic's actions, `demo`) `[transitions]`;
     /// empty: none is.
     pub demo: &'a [f32],
+    /// Where UAVs come and go (SPEC §10), 1 for each row whose UAV is present at the state
+    /// `[rows]`: an absent UAV's Q-value is left out of the mix (taken as 0 by the sum and by
+    /// QMIX's first layer, which is a weighted sum), its row gets no gradient and no margin
+    /// loss. Empty: every UAV is present.
+    pub present: &'a [f32],
+    /// The same at the next state: the target mixes the present UAVs' values only.
+    pub next_present: &'a [f32],
 }
 
 /// What a gradient step uses besides the batch (from `[dqn]` and `[train]`).

@@ -168,8 +168,10 @@ impl NativeLearner {
         let q_target = arch.forward(&self.target.params, stats, b.next_images, b.next_vectors, rows, &mut self.eval);
         let q_target = q_target.expect(fits);
         // The mixed values of the chosen actions and of the next greedy actions, per transition.
-        let chosen = |r: usize| self.q[r * na + b.actions[r] as usize];
-        let next_value = |r: usize| q_target[r * na + self.best[r]];
+        // An absent UAV's value is 0 in the mix (SPEC §10; `StepBatch::present`).
+        let here = |p: &[f32], r: usize| if p.is_empty() { 1.0 } else { p[r] };
+        let chosen = |r: usize| self.q[r * na + b.actions[r] as usize] * here(b.present, r);
+        let next_value = |r: usize| q_target[r * na + self.best[r]] * here(b.next_present, r);
         let (q_sa, next): (Vec<f32>, Vec<f32>) = match &mut self.mixer {
             None => (0..transitions)
                 .map(|t| {
@@ -200,14 +202,14 @@ impl NativeLearner {
         match &mut self.mixer {
             None => {
                 for r in 0..rows {
-                    self.dq[r * na + b.actions[r] as usize] += dy[r / n];
+                    self.dq[r * na + b.actions[r] as usize] += dy[r / n] * here(b.present, r);
                 }
             }
             Some(mx) => {
                 let mut dq = vec![0.0f32; rows];
                 mx.arch.backward(&mx.online, &mut mx.train, b.states, &dy, &mut mx.grads, &mut dq);
                 for (r, g) in dq.into_iter().enumerate() {
-                    self.dq[r * na + b.actions[r] as usize] += g;
+                    self.dq[r * na + b.actions[r] as usize] += g * here(b.present, r);
                 }
             }
         }
@@ -216,7 +218,7 @@ impl NativeLearner {
         let mut margin_sum = 0.0f64;
         if weight > 0.0 && !b.demo.is_empty() {
             let g = weight / rows as f32;
-            for r in (0..rows).filter(|&r| b.demo[r / n] > 0.0) {
+            for r in (0..rows).filter(|&r| b.demo[r / n] > 0.0 && here(b.present, r) > 0.0) {
                 let a_e = b.actions[r] as usize;
                 let (l, best) = td::margin_loss(&self.q[r * na..(r + 1) * na], a_e, margin);
                 margin_sum += l as f64;

@@ -26,13 +26,19 @@ pub fn double_dqn_targets(
     q_next_online: &Tensor,
     q_next_target: &Tensor,
     next_state: Option<&Tensor>,
+    next_present: Option<&Tensor>,
     rewards: &Tensor,
     terminal: &Tensor,
     discounts: &Tensor,
     n: i64,
 ) -> Tensor {
     let a_star = q_next_online.argmax(1, true);
-    let q_next = mixer.mix(&q_next_target.gather(1, &a_star, false).view([-1, n]), next_state);
+    let chosen = q_next_target.gather(1, &a_star, false).view([-1, n]);
+    let chosen = match next_present {
+        Some(p) => chosen * p,
+        None => chosen,
+    };
+    let q_next = mixer.mix(&chosen, next_state);
     rewards + (1.0 - terminal) * q_next * discounts
 }
 
@@ -89,12 +95,21 @@ impl TorchLearner {
 
     /// DQfD's margin loss ([`td::margin_loss`]) of each UAV row of a demonstration, averaged over
     /// all `q`'s rows and weighted by `λ`; `None` without demonstrations in the batch.
-    fn margin_loss(&self, q: &Tensor, actions: &Tensor, demo: &[f32], n: usize, cfg: &StepConfig) -> Option<Tensor> {
+    fn margin_loss(
+        &self,
+        q: &Tensor,
+        actions: &Tensor,
+        demo: &[f32],
+        present: &[f32],
+        n: usize,
+        cfg: &StepConfig,
+    ) -> Option<Tensor> {
         if cfg.demo_weight <= 0.0 || !demo.iter().any(|&d| d > 0.0) {
             return None;
         }
         let rows = demo.len() * n;
-        let demo_rows: Vec<f32> = (0..rows).map(|r| demo[r / n]).collect();
+        let demo_rows: Vec<f32> =
+            (0..rows).map(|r| demo[r / n] * if present.is_empty() { 1.0 } else { present[r] }).collect();
         let own = Tensor::zeros_like(q).scatter_value(1, actions, 1.0);
         let lifted: Tensor = q + own.neg().g_add_scalar(1.0) * cfg.demo_margin;
         let (best, _) = lifted.max_dim(1, false);
@@ -183,6 +198,13 @@ impl QLearner for TorchLearner {
         // in training mode (batch statistics, running ones updated) unless frozen.
         let q = self.online.forward(&x, &v, !cfg.freeze_batch_norm);
         let q_chosen = q.gather(1, &actions, false).view([t as i64, n as i64]);
+        // An absent UAV's value is 0 in the mix (SPEC §10; `StepBatch::present`).
+        let presence = |p: &[f32]| (!p.is_empty()).then(|| self.tensor(p, &[t as i64, n as i64]));
+        let (present, next_present) = (presence(b.present), presence(b.next_present));
+        let q_chosen = match &present {
+            Some(p) => q_chosen * p,
+            None => q_chosen,
+        };
         let q_sa = self.mixer.mix(&q_chosen, state.as_ref());
         let y = tch::no_grad(|| {
             let q_next_online = self.online.forward(&x_next, &v_next, false);
@@ -193,6 +215,7 @@ impl QLearner for TorchLearner {
                 &q_next_online,
                 &q_next_target,
                 nt.as_ref(),
+                next_present.as_ref(),
                 &rewards,
                 &terminal,
                 &discounts,
@@ -200,7 +223,7 @@ impl QLearner for TorchLearner {
             )
         });
         let huber = q_sa.huber_loss(&y, Reduction::Mean, cfg.huber_delta);
-        let loss = match self.margin_loss(&q, &actions, b.demo, n, cfg) {
+        let loss = match self.margin_loss(&q, &actions, b.demo, b.present, n, cfg) {
             Some(margin) => huber + margin,
             None => huber,
         };
@@ -260,7 +283,8 @@ mod tests {
         let rewards = Tensor::from_slice(&[1.0f32, 2.0]);
         let terminal = Tensor::from_slice(&[0.0f32, 1.0]);
         let discounts = Tensor::from_slice(&[0.9f32, 0.9]);
-        let y = double_dqn_targets(&TeamMixer::None, &q_online, &q_target, None, &rewards, &terminal, &discounts, 1);
+        let y =
+            double_dqn_targets(&TeamMixer::None, &q_online, &q_target, None, None, &rewards, &terminal, &discounts, 1);
         let y: Vec<f32> = Vec::try_from(y).unwrap();
         // Row 0: online argmax = action 1 → target 20 → 1 + 0.9 · 20 = 19.
         // Row 1: terminal → 2. (A truncated step has terminal = 0 and bootstraps like row 0.)
@@ -284,7 +308,8 @@ mod tests {
         let rewards = Tensor::from_slice(&[1.0f32, -1.0]);
         let terminal = Tensor::from_slice(&[0.0f32, 0.0]);
         let discounts = Tensor::from_slice(&[0.5f32, 0.25]);
-        let y = double_dqn_targets(&TeamMixer::Sum, &q_online, &q_target, None, &rewards, &terminal, &discounts, 3);
+        let y =
+            double_dqn_targets(&TeamMixer::Sum, &q_online, &q_target, None, None, &rewards, &terminal, &discounts, 3);
         let y: Vec<f32> = Vec::try_from(y).unwrap();
         // Per UAV: online argmax, its target value; summed over the UAVs, then discounted.
         let want0 = 1.0 + 0.5 * (20.0 + 30.0 + 60.0);

@@ -4,7 +4,8 @@
 //! tagged section with the per-UAV rings (`own.rs`) follows, then where some frames were not
 //! restricted (a run over several worlds, `train.scenarios`) a tagged section with each frame's
 //! flag (absent: every frame restricted, as in every file written before); under position error
-//! (SPEC §10) a tagged section with the believed poses; and where the memory holds
+//! (SPEC §10) a tagged section with the believed poses (after the presence flags, where UAVs
+//! come and go); and where the memory holds
 //! demonstrations (`demo`) a tagged section with their flags (absent: none, as in every file
 //! written before demonstrations). Checkpoints already written must keep loading, so the order
 //! and widths here change only with a new magic (now `FFRPLY01`).
@@ -22,6 +23,8 @@ const MAGIC: &[u8; 8] = b"FFRPLY01";
 const OWN: &[u8; 8] = b"FFOWN001";
 /// Starts the per-frame restricted flags (`own.rs`), written only when some frame was not.
 const MIXED: &[u8; 8] = b"FFMIXD01";
+/// Starts the presence flags, written when the memory keeps them (team changes, SPEC §10).
+const PRESENT: &[u8; 8] = b"FFPRES01";
 /// Starts the believed poses, written when the memory keeps them (position error, SPEC §10).
 const BELIEVED: &[u8; 8] = b"FFBELV01";
 /// Starts the demonstration flags, the last section, written only when a flag is set.
@@ -76,6 +79,10 @@ impl ReplayMemory {
                 put(MIXED)?;
                 put(&own.restricted)?;
             }
+        }
+        if !self.present.is_empty() {
+            put(PRESENT)?;
+            put(&self.present)?;
         }
         if !self.believed.is_empty() {
             put(BELIEVED)?;
@@ -165,6 +172,20 @@ impl ReplayMemory {
             flags.copy_from_slice(&tail[..n]);
             rest.drain(..MIXED.len() + n);
         }
+        let present = if self.present.is_empty() {
+            Vec::new()
+        } else {
+            let n = self.present.len();
+            match rest.strip_prefix(PRESENT.as_slice()) {
+                Some(tail) if tail.len() >= n && tail[..n].iter().all(|&p| p <= 1) => {
+                    let flags = tail[..n].to_vec();
+                    rest.drain(..PRESENT.len() + n);
+                    flags
+                }
+                Some(_) => return Err(corrupt("replay file truncated or corrupt (presence flags)".into())),
+                None => return Err(corrupt("replay file holds no presence flags, which team changes need".into())),
+            }
+        };
         let believed = if self.believed.is_empty() {
             Vec::new()
         } else {
@@ -193,6 +214,7 @@ impl ReplayMemory {
         self.key = key.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8"))).collect();
         self.poses = poses_of(&poses);
         self.believed = believed;
+        self.present = present;
         self.last_actions = last.into_iter().map(|v| v as i8).collect();
         self.meas = meas;
         self.actions = actions;

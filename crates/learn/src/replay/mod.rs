@@ -40,6 +40,14 @@
 //! who reached whom at every frame and each UAV's map at every keyframe, rebuilds the own maps
 //! with the environment's merge, and renders each UAV's observation from its own (`own.rs`).
 //!
+//! In the worlds of SPEC §10 the memory also stores, where they apply: each UAV's own reports
+//! under noisy sensing with restriction; the believed poses under position error (observations
+//! are drawn from them, reports from the true pose shifted by the rounded error); who is present
+//! at each frame where UAVs come and go (an absent UAV measures nothing and is in no teammate's
+//! observation, [`Batch::present`]). A run over several worlds keeps what any of them needs
+//! ([`ReplayMemory::keep_own_maps`], [`ReplayMemory::keep_believed_poses`],
+//! [`ReplayMemory::keep_presence`]).
+//!
 //! Where memory allows ([`ReplayMemory::with_cache`], [`crate::config::ReplayConfig::cache_mib`])
 //! a frame's render (its images, and its global state) is kept the first time the frame is
 //! sampled, so that later samplings of it copy instead of rebuilding and rendering: the same

@@ -119,8 +119,9 @@ impl ReplayMemory {
             // Nothing of its own to keep: the team map serves every UAV (rebuild and render).
             return;
         }
+        // The step's merges, whoever is present now (a UAV lost in the step took part).
         for i in 0..n * n {
-            bits[i / 8] |= (env.reaches(i / n, i % n) as u8) << (i % 8);
+            bits[i / 8] |= (env.exchanged(i / n, i % n) as u8) << (i % 8);
         }
         let Some(k) = keyframe else { return };
         for a in 0..n {
@@ -158,21 +159,21 @@ impl ReplayMemory {
     /// `reach` (`agents − 1` each, the other UAVs in index order: as `Observations::reachable`),
     /// and zeroes the blocks of its vector (`vl` floats each in `vectors`) it did not reach.
     /// Nothing with perfect communication.
+    /// A teammate block is present where the UAV reached that teammate (every teammate, in an
+    /// unrestricted frame) and the teammate is present at the frame (SPEC §10).
     pub(super) fn own_flags(&mut self, slot: usize, vectors: &mut [f32], vl: usize, reach: &mut [bool]) {
         let (n, kind, rendered) = (self.agents, self.kind, self.rendered());
+        let present: Vec<bool> = (0..n).map(|b| self.present_at(slot, b)).collect();
         let Some(own) = self.own.as_mut() else { return };
         let rl = n - 1;
-        if !own.restricted_at(slot) {
-            // Every teammate reached, its block as the environment wrote it.
-            reach[..rendered.len() * rl].fill(true);
-            return;
+        let restricted = own.restricted_at(slot);
+        if restricted {
+            own.unpack(slot);
         }
-        own.unpack(slot);
         for (k, a) in rendered.enumerate() {
             let (out, vector) = (&mut reach[k * rl..(k + 1) * rl], &mut vectors[k * vl..(k + 1) * vl]);
-            let row = &own.matrix[a * n..(a + 1) * n];
-            for (o, (_, &r)) in out.iter_mut().zip(row.iter().enumerate().filter(|&(b, _)| b != a)) {
-                *o = r;
+            for (o, b) in out.iter_mut().zip((0..n).filter(|&b| b != a)) {
+                *o = (!restricted || own.matrix[a * n + b]) && present[b];
             }
             hide_unreachable(kind, out, vector);
         }

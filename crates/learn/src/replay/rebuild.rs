@@ -1,6 +1,6 @@
 //! Keyframes and deltas → a frame's maps: the belief and coverage of a stored frame, rebuilt in
 //! the scratch buffers from its keyframe by replaying the measurements of the frames in between,
-//! as [`firefront_sim::belief::BeliefMap`] evolved them, and under restricted communication each
+//! as [`firefront_sim::belief::BeliefMap`] evolved them (an absent UAV measures nothing), and under restricted communication each
 //! UAV's own map with them (`own.rs`); `render.rs` then draws the observations from the rebuilt maps.
 
 use firefront_sim::belief::MAX_AGE;
@@ -43,12 +43,18 @@ impl ReplayMemory {
         let slot = (f % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
         let (h, w, r) = (self.height, self.width, self.d_sight);
+        // The UAVs that reported in the step to frame f: those present at the frame before.
+        let before = ((f - 1) % self.cap as u64) as usize;
         for a in 0..self.agents {
+            // Every own map's step begins (its ages go on); an absent UAV's measures nothing.
+            let mut own = self.own.as_mut().filter(|own| own.active).map(|own| own.map_at_step(a, now));
+            if !self.present.is_empty() && self.present[before * self.agents + a] == 0 {
+                continue;
+            }
             let pose = self.poses[slot * self.agents + a];
             let off = (slot * self.agents + a) * self.meas_bytes;
             let bits = &self.meas[off..off + self.meas_bytes];
             let (belief, seen) = (&mut self.scratch.belief, &mut self.scratch.seen);
-            let mut own = self.own.as_mut().filter(|own| own.active).map(|own| own.map_at_step(a, now));
             let mut n = 0usize;
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
                 let cells = i * w + j0..i * w + j1 + 1;

@@ -33,6 +33,11 @@ pub struct Batch {
     pub poses: Vec<Pose>,
     /// UAV poses of the next state.
     pub next_poses: Vec<Pose>,
+    /// In worlds where UAVs come and go (SPEC §10), 1 where the UAV is present at the state
+    /// (it acts from it), `[size, agents]`; empty where every UAV always is.
+    pub present: Vec<f32>,
+    /// The same at the next state.
+    pub next_present: Vec<f32>,
     /// Actions taken, `[size, agents]`.
     pub actions: Vec<i64>,
     /// Team rewards, `[size]`: with n-step returns the discounted sum
@@ -104,6 +109,9 @@ impl ReplayMemory {
         batch.terminal.clear();
         batch.terminal.resize(size, 0.0);
         batch.demo.resize(size, 0.0);
+        let presence = if self.present.is_empty() { 0 } else { size * n };
+        batch.present.resize(presence, 1.0);
+        batch.next_present.resize(presence, 1.0);
         let mut images = std::mem::take(&mut batch.images);
         let mut next_images = std::mem::take(&mut batch.next_images);
         let mut vectors = std::mem::take(&mut batch.vectors);
@@ -142,6 +150,10 @@ impl ReplayMemory {
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
+                if presence > 0 {
+                    batch.present[b * n + a] = f32::from(u8::from(self.present_at(slot, first + a)));
+                    batch.next_present[b * n + a] = f32::from(u8::from(self.present_at(next, first + a)));
+                }
                 batch.poses[b * n + a] = self.view_poses(slot)[first + a];
                 batch.next_poses[b * n + a] = self.view_poses(next)[first + a];
             }

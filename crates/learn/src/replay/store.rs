@@ -48,6 +48,10 @@ pub struct ReplayMemory {
     /// observation and the network's pose input were drawn from. Empty when localisation is
     /// exact in every world of the run (the poses above serve both).
     pub(super) believed: Vec<Pose>,
+    /// In worlds where UAVs come and go (SPEC §10: launches, losses), 1 where the UAV is
+    /// present at the frame (it acts from it and is in the observations drawn at it). Empty
+    /// where every UAV is always present.
+    pub(super) present: Vec<u8>,
     pub(super) last_actions: Vec<i8>,
     pub(super) meas: Vec<u8>,
     pub(super) actions: Vec<u8>,
@@ -97,6 +101,7 @@ impl ReplayMemory {
         let meas_bytes = footprint_bound(env_cfg.sensor.d_sight).div_ceil(8);
         let belief_bytes = cells.div_ceil(8);
         let shape = ObservationShape::of(env_cfg);
+        let changes = firefront_sim::roster::Roster::changes(&env_cfg.start, env_cfg.uav.loss_rate, agents);
         Self {
             cap: capacity,
             key_every,
@@ -116,6 +121,7 @@ impl ReplayMemory {
             } else {
                 vec![Pose::default(); capacity * agents]
             },
+            present: if changes { vec![1; capacity * agents] } else { Vec::new() },
             last_actions: vec![0; capacity * agents],
             meas: vec![0; capacity * agents * meas_bytes],
             actions: vec![0; capacity * agents],
@@ -141,7 +147,8 @@ impl ReplayMemory {
             cache_budget: 0,
             cache: Vec::new(),
             cache_frame: Vec::new(),
-            own: (!env_cfg.comm.is_full()).then(|| Own::new(agents, cells, capacity, kf_cap)),
+            // Team changes need the per-frame teammate flags, which these rings hold.
+            own: (!env_cfg.comm.is_full() || changes).then(|| Own::new(agents, cells, capacity, kf_cap)),
         }
     }
 
@@ -164,6 +171,21 @@ impl ReplayMemory {
         if self.believed.is_empty() {
             self.believed = vec![Pose::default(); self.cap * self.agents];
         }
+    }
+
+    /// Keeps who is present at each frame whatever `env_cfg` of [`Self::new`] said (and the
+    /// per-UAV rings, whose teammate flags it needs): for a run over several worlds of which
+    /// some launch or lose UAVs (SPEC §10). Before the first push.
+    pub fn keep_presence(&mut self) {
+        self.keep_own_maps();
+        if self.present.is_empty() {
+            self.present = vec![1; self.cap * self.agents];
+        }
+    }
+
+    /// Whether UAV `a` is present at ring slot `slot` (always, where the memory keeps no presence).
+    pub(super) fn present_at(&self, slot: usize, a: usize) -> bool {
+        self.present.is_empty() || self.present[slot * self.agents + a] == 1
     }
 
     /// The poses frame slot `slot`'s observations are drawn from: the believed ones where the
@@ -203,6 +225,7 @@ impl ReplayMemory {
         self.t.len() * 2
             + self.key.len() * 8
             + (self.poses.len() + self.believed.len()) * std::mem::size_of::<Pose>()
+            + self.present.len()
             + self.last_actions.len()
             + self.meas.len()
             + self.actions.len()
@@ -276,6 +299,9 @@ impl ReplayMemory {
             self.poses[slot * self.agents + a] = *pose;
             if !self.believed.is_empty() {
                 self.believed[slot * self.agents + a] = env.believed_poses()[a];
+            }
+            if !self.present.is_empty() {
+                self.present[slot * self.agents + a] = u8::from(env.present(a));
             }
             self.last_actions[slot * self.agents + a] = last as i8;
             self.actions[slot * self.agents + a] = 0;

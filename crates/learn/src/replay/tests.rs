@@ -36,6 +36,9 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
         if worlds.iter().any(|w| !w.localisation.is_exact()) {
             mem.keep_believed_poses();
         }
+        if worlds.iter().any(|w| firefront_sim::roster::Roster::changes(&w.start, w.uav.loss_rate, w.uav.agents)) {
+            mem.keep_presence();
+        }
         mem
     };
     let mut mem = memory();
@@ -45,6 +48,8 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
     let mut rendered: Vec<Rendered> = Vec::new();
     // The poses the network's pose input takes at each rendered frame (the believed ones).
     let mut believed: Vec<Vec<firefront_sim::Pose>> = Vec::new();
+    // Who was present at each rendered frame.
+    let mut presence: Vec<Vec<bool>> = Vec::new();
     let flags = |obs: &Observations| obs.reachable().map(<[bool]>::to_vec).unwrap_or_default();
     // Reward of the transition leaving each frame; None for an episode's last frame.
     let mut rewards: Vec<(u64, Option<f32>)> = Vec::new();
@@ -57,6 +62,7 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
         env.observe(&mut obs).unwrap();
         rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
         believed.push(env.believed_poses().to_vec());
+        presence.push((0..n).map(|a| env.present(a)).collect());
         while !env.is_over() {
             for a in actions.iter_mut() {
                 *a = rng.random_range(0..env.n_actions());
@@ -67,6 +73,7 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             env.observe(&mut obs).unwrap();
             rendered.push((mem.total_frames() - 1, obs.images.clone(), obs.vectors.clone(), flags(&obs)));
             believed.push(env.believed_poses().to_vec());
+            presence.push((0..n).map(|a| env.present(a)).collect());
         }
         rewards.push((mem.total_frames() - 1, None));
     }
@@ -107,6 +114,13 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             let (s, s2) = (&rendered[at(l)], &rendered[at(l + k)]);
             assert_eq!(&batch.poses[b * n..(b + 1) * n], &believed[at(l)][..], "poses of frame {l}");
             assert_eq!(&batch.next_poses[b * n..(b + 1) * n], &believed[at(l + k)][..]);
+            let flags = |p: &[bool]| p.iter().map(|&x| f32::from(u8::from(x))).collect::<Vec<f32>>();
+            if batch.present.is_empty() {
+                assert!(presence[at(l)].iter().chain(&presence[at(l + k)]).all(|&p| p), "frame {l}");
+            } else {
+                assert_eq!(&batch.present[b * n..(b + 1) * n], &flags(&presence[at(l)])[..], "presence of frame {l}");
+                assert_eq!(&batch.next_present[b * n..(b + 1) * n], &flags(&presence[at(l + k)])[..]);
+            }
             assert_eq!(&batch.images[b * n * il..(b + 1) * n * il], &s.1[..]);
             assert_eq!(&batch.vectors[b * n * vl..(b + 1) * n * vl], &s.2[..]);
             assert_eq!(&batch.next_images[b * n * il..(b + 1) * n * il], &s2.1[..]);
@@ -196,6 +210,27 @@ fn round_trip_position_error() {
     mc.localisation = gnss.localisation.clone();
     round_trip_worlds(&[cfg(UavKind::FixedWing, 3, obs()), all, gnss], 1100, 8, 4);
     round_trip(mc, 500, 8, 2);
+}
+
+#[test]
+fn round_trip_team_changes() {
+    // SPEC §10's launches and losses: an absent UAV measures nothing and is in no teammate's
+    // observation, a UAV lost in a step still took part in its exchange; with restriction,
+    // noise and position error, and beside a world where every UAV is always present. The
+    // sampled presence flags are the environment's.
+    let obs = || ObservationConfig { size: 16, scales: vec![1, 4] };
+    let mut base = cfg(UavKind::MultiCopter, 4, obs());
+    base.start.mode = firefront_sim::roster::StartMode::Base;
+    base.start.launch_interval = 7;
+    base.uav.loss_rate = 0.01;
+    round_trip(base.clone(), 800, 8, 3);
+    let mut all = restricted(base.clone(), 20.0, 0.1, true);
+    all.sensor.detection = 0.9;
+    all.localisation.sigma = 1.0;
+    let mut fw = cfg(UavKind::FixedWing, 3, obs());
+    fw.uav.loss_rate = 0.02;
+    round_trip_worlds(&[cfg(UavKind::MultiCopter, 4, obs()), all, base], 1100, 8, 4);
+    round_trip(fw, 700, 16, 2);
 }
 
 #[test]

@@ -383,6 +383,9 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     if worlds.localises_any() {
         learner.keep_believed_poses();
     }
+    if worlds.changes_any() {
+        learner.keep_presence();
+    }
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     // With a light checkpoint: the frames each replay memory held, to refill.
     let mut refill_to = None;

@@ -12,7 +12,8 @@
 //! Where some worlds restrict communication (SPEC §8) and others do not, the replay memories
 //! keep per-UAV maps for all and render each frame as its world did
 //! ([`crate::replay::ReplayMemory::keep_own_maps`]); where some have position error, they keep
-//! the believed poses ([`crate::replay::ReplayMemory::keep_believed_poses`]).
+//! the believed poses ([`crate::replay::ReplayMemory::keep_believed_poses`]); where some launch
+//! or lose UAVs, who is present at each frame ([`crate::replay::ReplayMemory::keep_presence`]).
 
 use std::path::{Path, PathBuf};
 
@@ -69,6 +70,15 @@ impl Worlds {
         self.envs
             .iter()
             .any(|e| !e.localisation.is_exact() || e.draws.0.iter().any(|d| d.key.starts_with("localisation.")))
+    }
+
+    /// Whether UAVs come and go in any world in some episodes (SPEC §10: launches, losses),
+    /// drawn or not.
+    pub fn changes_any(&self) -> bool {
+        self.envs.iter().any(|e| {
+            firefront_sim::roster::Roster::changes(&e.start, e.uav.loss_rate, e.uav.agents)
+                || e.draws.0.iter().any(|d| d.key.starts_with("start.") || d.key == "uav.loss_rate")
+        })
     }
 
     /// The worlds of `cfg.train.scenarios` for the run in `out`: the files named there on a new

@@ -161,11 +161,20 @@ impl BeliefMap {
         if !self.log_odds.is_empty() {
             return self.merge_log_odds(other);
         }
-        for ((b, s), (&ob, &os)) in
-            self.belief.iter_mut().zip(self.seen_at.iter_mut()).zip(other.belief.iter().zip(&other.seen_at))
-        {
-            if (os, ob) > (*s, *b) {
-                (*b, *s) = (ob, os);
+        // The entry of the more recent measurement (then the larger belief) wins, as the tuple
+        // order `(seen, belief)` says. Maps that merged one step ago differ only where they
+        // measured since, so blocks of cells that are equal in both (a memory compare) are
+        // skipped; the others are merged cell by cell, branch-free.
+        const BLOCK: usize = 64;
+        let blocks = self.belief.chunks_mut(BLOCK).zip(self.seen_at.chunks_mut(BLOCK));
+        for ((bb, sb), (ob, os)) in blocks.zip(other.belief.chunks(BLOCK).zip(other.seen_at.chunks(BLOCK))) {
+            if *sb == *os && *bb == *ob {
+                continue;
+            }
+            for ((b, s), (&ob, &os)) in bb.iter_mut().zip(sb.iter_mut()).zip(ob.iter().zip(os)) {
+                let take = (os > *s) | ((os == *s) & (ob > *b));
+                *b = if take { ob } else { *b };
+                *s = if take { os } else { *s };
             }
         }
     }

@@ -47,6 +47,9 @@ pub struct Comm {
     blocks: Vec<bool>,
     /// Connected-component label per UAV (relay).
     label: Vec<usize>,
+    /// The cells burning now, in no particular order: the own maps' fire misses are counted
+    /// over them, not over the whole grid (kept by [`Self::fire_reset`], [`Self::fire_stepped`]).
+    burning: Vec<u32>,
 }
 
 impl Comm {
@@ -63,6 +66,7 @@ impl Comm {
             reach: vec![false; agents * agents],
             blocks: vec![false; agents * agents.saturating_sub(1)],
             label: vec![0; agents],
+            burning: Vec::new(),
         }
     }
 
@@ -84,6 +88,20 @@ impl Comm {
         }
         self.rng = seeds::stream(seed, seeds::COMM_STREAM);
         self.draw_links(poses);
+    }
+
+    /// The fire of a new episode: `state` ([`crate::timeline::CellState`] per cell).
+    pub fn fire_reset(&mut self, state: &[u8]) {
+        let burning = crate::timeline::CellState::Burning as u8;
+        self.burning.clear();
+        self.burning.extend((0..state.len() as u32).filter(|&c| state[c as usize] == burning));
+    }
+
+    /// The fire has stepped to `state`, the cells `ignited` having caught fire.
+    pub fn fire_stepped(&mut self, state: &[u8], ignited: &[u32]) {
+        let burning = crate::timeline::CellState::Burning as u8;
+        self.burning.retain(|&c| state[c as usize] == burning);
+        self.burning.extend_from_slice(ignited);
     }
 
     /// Marks the start of UAV step `t`'s measurements in every map.
@@ -176,10 +194,12 @@ impl Comm {
         &self.blocks
     }
 
-    /// `Σ_a missed_t^a`: cells burning in `state` and not flagged burning, summed over the UAVs'
-    /// own maps.
-    pub fn missed(&self, state: &[u8]) -> u64 {
-        self.maps.iter().map(|m| m.missed(state) as u64).sum()
+    /// `Σ_a missed_t^a`: cells burning now and not flagged burning, summed over the UAVs' own
+    /// maps (the same count as [`BeliefMap::missed`] over the grid's state, over the burning
+    /// cells only).
+    pub fn missed(&self) -> u64 {
+        let missed = |m: &BeliefMap| self.burning.iter().filter(|&&c| m.belief()[c as usize] == 0).count() as u64;
+        self.maps.iter().map(missed).sum()
     }
 }
 
@@ -194,23 +214,42 @@ pub fn merge_reached(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[
     // merges are done. A UAV that reaches no other keeps its map (no copy, no allocation:
     // this runs every step and every replayed frame under restriction).
     let merges = |a: usize| reach[a * n..(a + 1) * n].iter().filter(|&&r| r).count() >= 2;
+    let row = |a: usize| &reach[a * n..(a + 1) * n];
+    // A component: every UAV of the row reaches exactly the row (always with relay). Reach is
+    // symmetric, so no UAV outside a component reads its maps: its first UAV merges the others
+    // into its own map in place, and the others copy the result (one copy fewer, no swaps).
+    let component = |a: usize| row(a).iter().enumerate().all(|(b, &r)| !r || row(b) == row(a));
+    // The UAVs whose merge went to the scratch maps (n ≤ 64: a bit each, no allocation).
+    let mut swapped = 0u64;
     for a in (0..n).filter(|&a| merges(a)) {
-        let row = &reach[a * n..(a + 1) * n];
-        // UAVs that reach the same set merge the same maps (with relay, a component): the first
-        // one's result serves all.
-        let first = row.iter().position(|&r| r).expect("a UAV reaches itself");
-        if first < a && reach[first * n..(first + 1) * n] == *row {
+        let first = row(a).iter().position(|&r| r).expect("a UAV reaches itself");
+        if component(a) {
+            if first == a {
+                let (head, tail) = maps.split_at_mut(a + 1);
+                for (b, _) in row(a).iter().enumerate().filter(|&(b, &r)| r && b > a) {
+                    head[a].merge_in(&tail[b - a - 1]);
+                }
+            } else {
+                let (done, rest) = maps.split_at_mut(a);
+                rest[0].clone_from(&done[first]);
+            }
+            continue;
+        }
+        // Reach sets that overlap (no relay): merge into the scratch maps from the maps as on
+        // entry. UAVs that reach the same set merge the same maps: the first one's result serves all.
+        if first < a && row(first) == row(a) {
             let (done, rest) = merged.split_at_mut(a);
             rest[0].clone_from(&done[first]);
         } else {
             let out = &mut merged[a];
             out.clone_from(&maps[a]);
-            for (b, _) in row.iter().enumerate().filter(|&(b, &r)| r && b != a) {
+            for (b, _) in row(a).iter().enumerate().filter(|&(b, &r)| r && b != a) {
                 out.merge_in(&maps[b]);
             }
         }
+        swapped |= 1 << a;
     }
-    for a in (0..n).filter(|&a| merges(a)) {
+    for a in (0..n).filter(|&a| swapped >> a & 1 == 1) {
         std::mem::swap(&mut maps[a], &mut merged[a]);
     }
 }

@@ -228,6 +228,7 @@ impl Env {
         self.last_actions.fill(-1);
         if let Some(comm) = &mut self.comm {
             comm.reset(seed, &self.poses);
+            comm.fire_reset(&self.state);
         }
         self.t = 0;
         self.burning_now = self.timeline.burning_count(self.fire_index);
@@ -330,7 +331,7 @@ impl Env {
             });
         }
         comm.exchange(&self.poses);
-        Some(comm.missed(&self.state))
+        Some(comm.missed())
     }
 
     fn advance_fire(&mut self) {
@@ -348,6 +349,9 @@ impl Env {
         }
         self.burning_now = self.burning_now + ign.len() as u32 - ext.len() as u32;
         self.timeline.apply(self.fire_index, &mut self.state);
+        if let Some(comm) = &mut self.comm {
+            comm.fire_stepped(&self.state, ign);
+        }
     }
 
     fn fraction(&self, missed: u64) -> f64 {

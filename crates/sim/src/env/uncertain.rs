@@ -310,7 +310,7 @@ impl Env {
             u.set_link_poses(&self.poses);
             let comm = self.comm.as_mut().expect("restricted");
             comm.exchange(&u.link_poses);
-            comm.missed(&self.state)
+            comm.missed()
         });
         // 4. losses
         if let Some(r) = &mut u.roster {

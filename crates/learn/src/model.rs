@@ -10,7 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::backend::Buffer;
+use crate::backend::buffer::Buffer;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
 

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use crate::backend::Buffer;
+use crate::backend::buffer::Buffer;
 use crate::error::{LearnError, Result};
 
 /// Every tensor of the safetensors file at `path`, sorted by name; `Err` names the file and

@@ -8,6 +8,7 @@
 //! | [`torch`] | libtorch (tch) | [`crate::net::torch::QNetwork`], [`crate::net::torch::mixer`] and [`crate::backend::adam`]: CPU or CUDA, the paper preset |
 //! | [`crate::net::native`] | native Rust | flat `f32` buffers, [`crate::backend::native::NativeLearner`]: CPU, no tch type |
 //! | [`td`] | both | the DQN target, Huber loss and gradient-clip scale as scalar functions, the reference both backends are tested against |
+//! | [`buffer`] | both | the named `f32` [`Buffer`] their states are exchanged in (a leaf module) |
 //!
 //! The backend is chosen once, when the learner is built ([`build`]); the two exchange their
 //! whole state as named `f32` [`Buffer`]s ([`UnitState`]), which is what checkpoints and model
@@ -15,6 +16,7 @@
 
 #[cfg(feature = "torch")]
 pub mod adam;
+pub mod buffer;
 pub mod native;
 pub mod td;
 #[cfg(feature = "torch")]
@@ -26,40 +28,7 @@ use crate::config::TrainConfig;
 #[cfg(feature = "torch")]
 use crate::error::{LearnError, Result};
 
-/// A named `f32` buffer: one variable of a network or mixer (weights, batch-norm running
-/// statistics) or one optimiser moment, with libtorch's name, shape and row-major layout.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Buffer {
-    /// Name as in files: `conv0.weight`, `agent1.out.bias`, `mixer.hyper_w1.0.weight`,
-    /// `m.conv0.weight` (Adam's first moment of `conv0.weight`).
-    pub name: String,
-    /// Shape, as libtorch's.
-    pub shape: Vec<usize>,
-    /// The values, row-major.
-    pub data: Vec<f32>,
-}
-
-impl Buffer {
-    /// Number of scalars.
-    pub fn len(&self) -> usize {
-        self.data.len()
-    }
-
-    /// Whether the buffer holds no scalar.
-    pub fn is_empty(&self) -> bool {
-        self.data.is_empty()
-    }
-
-    /// The buffer named `name` in `from`, checked to have `shape`; `Err` says which is missing
-    /// or misshapen (what every import reports).
-    pub fn find<'a>(from: &'a [Buffer], name: &str, shape: &[usize]) -> Result<&'a Buffer, String> {
-        let b = from.iter().find(|b| b.name == name).ok_or_else(|| format!("`{name}` missing"))?;
-        if b.shape != shape {
-            return Err(format!("`{name}` has shape {:?}, expected {shape:?}", b.shape));
-        }
-        Ok(b)
-    }
-}
+pub use buffer::Buffer;
 
 /// Everything a learner unit holds between gradient steps.
 #[derive(Debug, Clone, PartialEq)]

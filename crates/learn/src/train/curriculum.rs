@@ -27,7 +27,7 @@
 
 use std::path::Path;
 
-use crate::backend::Buffer;
+use crate::backend::buffer::Buffer;
 use crate::config::Teammates;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};

@@ -2,7 +2,7 @@
 //! trainable parameters and the batch-norm running statistics, and their exchange with named
 //! [`Buffer`]s (what [`crate::backend::QLearner::export`] gives and checkpoints hold).
 
-use crate::backend::Buffer;
+use crate::backend::buffer::Buffer;
 use crate::net::arch::{Arch, Var};
 
 /// Parameters and running statistics of one network.

@@ -90,20 +90,25 @@ fn render_draws_an_uncertain_world_and_joint_refuses_losses() {
 }
 
 #[test]
-fn training_refuses_worlds_the_replay_cannot_rebuild() {
+fn training_refuses_worlds_it_cannot_learn_in() {
+    // The bayes rule (the replay memory stores belief bits, not log-odds), and UAVs that come
+    // and go for a method that cannot leave the absent out of its mix (MSTA).
     let dir = tempfile::tempdir().unwrap();
-    for (scenario, key) in
-        [("scenarios/gnss.toml", "localisation.sigma"), ("scenarios/attrition.toml", "uav.loss_rate")]
-    {
+    let bayes = dir.path().join("bayes.toml");
+    std::fs::write(&bayes, "[env.sensor]\ndetection = 0.9\nbelief = \"bayes\"\n").unwrap();
+    for (config, scenario, key) in [
+        ("configs/qmix-fixed-wing-cpu.toml", bayes.to_str().unwrap().to_string(), "sensor.belief"),
+        ("configs/msta-fixed-wing-cpu.toml", repo("scenarios/attrition.toml"), "uav.loss_rate"),
+    ] {
         let out = firefront(&[
             "train",
             "--config",
-            &repo("configs/qmix-fixed-wing-cpu.toml"),
+            &repo(config),
             "--out",
             dir.path().join("run").to_str().unwrap(),
             "--quiet",
             "--scenario",
-            &repo(scenario),
+            &scenario,
         ]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && err.contains(key) && err.contains("not supported yet"), "{scenario}: {err}");

@@ -422,10 +422,14 @@ fn team_steps_with_uavs_coming_and_going_equal_the_libtorch_steps() {
         cfg.env.start.launch_interval = 15;
         cfg.env.uav.loss_rate = 0.02;
         cfg.validate().unwrap();
-        // The batches hold absent UAVs: the masks are exercised.
-        let (t, _, _, _) = stepped_pair(&cfg, 1);
-        let b = t.units[0].last_batch();
-        assert!(b.present.contains(&0.0) && b.present.contains(&1.0), "{:?}", b.present);
+        // The batches hold absent UAVs: the masks are exercised (under the lock that
+        // check_step takes too: libtorch's generator is process-global).
+        {
+            let _g = common::lock();
+            let (t, _, _, _) = stepped_pair(&cfg, 1);
+            let b = t.units[0].last_batch();
+            assert!(b.present.contains(&0.0) && b.present.contains(&1.0), "{:?}", b.present);
+        }
         check_step(&cfg);
     }
 }

@@ -15,7 +15,7 @@
 //! With perfect communication none of this exists (`ReplayMemory::own` is `None`), and the
 //! memory is byte for byte what it was. A run over several worlds (`train.scenarios`) whose
 //! worlds restrict communication only in some episodes keeps these rings for all
-//! ([`ReplayMemory::with_own_maps`]) and flags each frame restricted or not: a frame of an
+//! ([`ReplayMemory::keep_own_maps`]) and flags each frame restricted or not: a frame of an
 //! unrestricted episode is rebuilt and rendered from the team map alone, every teammate reached,
 //! as a memory without per-UAV maps renders it.
 
@@ -163,7 +163,10 @@ impl ReplayMemory {
     /// unrestricted frame) and the teammate is present at the frame (SPEC §10).
     pub(super) fn own_flags(&mut self, slot: usize, vectors: &mut [f32], vl: usize, reach: &mut [bool]) {
         let (n, kind, rendered) = (self.agents, self.kind, self.rendered());
-        let present: Vec<bool> = (0..n).map(|b| self.present_at(slot, b)).collect();
+        // No allocation here: this runs for every sampled frame. (A field, not `present_at`,
+        // beside the mutable borrow of `own`.)
+        let present = &self.present;
+        let here = |b: usize| present.is_empty() || present[slot * n + b] == 1;
         let Some(own) = self.own.as_mut() else { return };
         let rl = n - 1;
         let restricted = own.restricted_at(slot);
@@ -173,7 +176,7 @@ impl ReplayMemory {
         for (k, a) in rendered.enumerate() {
             let (out, vector) = (&mut reach[k * rl..(k + 1) * rl], &mut vectors[k * vl..(k + 1) * vl]);
             for (o, b) in out.iter_mut().zip((0..n).filter(|&b| b != a)) {
-                *o = (!restricted || own.matrix[a * n + b]) && present[b];
+                *o = (!restricted || own.matrix[a * n + b]) && here(b);
             }
             hide_unreachable(kind, out, vector);
         }

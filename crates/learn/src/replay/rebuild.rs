@@ -48,6 +48,7 @@ impl ReplayMemory {
         for a in 0..self.agents {
             // Every own map's step begins (its ages go on); an absent UAV's measures nothing.
             let mut own = self.own.as_mut().filter(|own| own.active).map(|own| own.map_at_step(a, now));
+            // (`present_at` inline: `own` borrows the memory mutably.)
             if !self.present.is_empty() && self.present[before * self.agents + a] == 0 {
                 continue;
             }

@@ -6,7 +6,7 @@
 use firefront_sim::belief::SeenCells;
 use firefront_sim::observation::write_vector;
 
-use super::store::ReplayMemory;
+use super::store::{ReplayMemory, view_poses};
 use crate::method::state::StateShape;
 
 impl ReplayMemory {
@@ -55,8 +55,7 @@ impl ReplayMemory {
     pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
         let (vl, rendered) = (self.shape.vector_len, self.rendered());
         let slot = (l % self.cap as u64) as usize;
-        let poses = if self.believed.is_empty() { &self.poses } else { &self.believed };
-        let poses = &poses[slot * self.agents..(slot + 1) * self.agents];
+        let poses = view_poses(&self.poses, &self.believed, slot, self.agents);
         let last = &mut self.scratch.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
@@ -81,8 +80,7 @@ impl ReplayMemory {
         let now = self.t[slot] as i32 - 1;
         let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
         // Images from where each UAV believed it was; the global state from the true poses.
-        let seen_from = if self.believed.is_empty() { &self.poses } else { &self.believed };
-        let seen_from = &seen_from[slot * self.agents..(slot + 1) * self.agents];
+        let seen_from = view_poses(&self.poses, &self.believed, slot, self.agents);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let il = self.shape.image_len();
         match self.own.as_ref().filter(|own| own.active) {

@@ -82,6 +82,13 @@ pub struct ReplayMemory {
     pub(super) own: Option<Own>,
 }
 
+/// [`ReplayMemory::view_poses`] from the two rings, for callers that hold another field of
+/// the memory mutably.
+pub(super) fn view_poses<'a>(poses: &'a [Pose], believed: &'a [Pose], slot: usize, agents: usize) -> &'a [Pose] {
+    let poses = if believed.is_empty() { poses } else { believed };
+    &poses[slot * agents..(slot + 1) * agents]
+}
+
 /// Upper bound of the cells a disk of radius `r` covers on the grid.
 fn footprint_bound(r: f64) -> usize {
     let side = (2.0 * r).floor() as usize + 2;
@@ -191,8 +198,7 @@ impl ReplayMemory {
     /// The poses frame slot `slot`'s observations are drawn from: the believed ones where the
     /// memory keeps them, else the true ones.
     pub(super) fn view_poses(&self, slot: usize) -> &[Pose] {
-        let poses = if self.believed.is_empty() { &self.poses } else { &self.believed };
-        &poses[slot * self.agents..(slot + 1) * self.agents]
+        view_poses(&self.poses, &self.believed, slot, self.agents)
     }
 
     /// Frames that can be stored.

@@ -125,17 +125,7 @@ impl Worlds {
             envs.push(env);
             weights.push(share.weight);
         }
-        let total: f64 = weights.iter().sum();
-        let mut acc = 0.0;
-        let mut cumulative: Vec<f64> = weights
-            .iter()
-            .map(|w| {
-                acc += w / total;
-                acc
-            })
-            .collect();
-        *cumulative.last_mut().expect("at least one world") = 1.0;
-        Ok(Self { names, envs, cumulative })
+        Ok(Self { names, envs, cumulative: cumulative(&weights) })
     }
 
     /// Keeps the text of every file of `cfg.train.scenarios` in `out/worlds/` (a new run only;
@@ -153,6 +143,23 @@ impl Worlds {
         }
         Ok(())
     }
+}
+
+/// The cumulative normalised `weights` (positive), the last exactly 1.
+fn cumulative(weights: &[f64]) -> Vec<f64> {
+    let total: f64 = weights.iter().sum();
+    let mut acc = 0.0;
+    let mut out: Vec<f64> = weights
+        .iter()
+        .map(|w| {
+            acc += w / total;
+            acc
+        })
+        .collect();
+    if let Some(last) = out.last_mut() {
+        *last = 1.0;
+    }
+    out
 }
 
 /// The name of world `k`'s kept file: its index and its file's name (two worlds may share a stem).
@@ -188,20 +195,10 @@ mod tests {
     use super::*;
 
     fn mixture(weights: &[f64]) -> Worlds {
-        let env = EnvConfig::default();
-        let mut acc = 0.0;
-        let total: f64 = weights.iter().sum();
-        let cumulative = weights
-            .iter()
-            .map(|w| {
-                acc += w / total;
-                acc
-            })
-            .collect();
         Worlds {
             names: (0..weights.len()).map(|k| format!("w{k}")).collect(),
-            envs: vec![env; weights.len()],
-            cumulative,
+            envs: vec![EnvConfig::default(); weights.len()],
+            cumulative: cumulative(weights),
         }
     }
 

@@ -196,24 +196,6 @@ impl Learner {
         })
     }
 
-    /// Keeps per-UAV maps in every replay memory (a run over several worlds of which some
-    /// restrict communication, [`crate::train::worlds`]); before the first episode.
-    pub fn keep_own_maps(&mut self) {
-        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_own_maps);
-    }
-
-    /// Keeps believed poses in every replay memory (a run over several worlds of which some
-    /// have position error, [`crate::train::worlds`]); before the first episode.
-    pub fn keep_believed_poses(&mut self) {
-        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_believed_poses);
-    }
-
-    /// Keeps who is present at each frame in every replay memory (a run over several worlds of
-    /// which some launch or lose UAVs, [`crate::train::worlds`]); before the first episode.
-    pub fn keep_presence(&mut self) {
-        self.units.iter_mut().flat_map(|u| &mut u.replays).for_each(ReplayMemory::keep_presence);
-    }
-
     /// The device of the networks.
     pub fn device(&self) -> Device {
         self.device

@@ -185,10 +185,8 @@ fn validate_by(
     mut act: impl FnMut(&Env, &Observations, &mut [usize]),
 ) -> crate::error::Result<Vec<f64>> {
     let mut envs = Vec::with_capacity(worlds.envs.len());
-    for w in &worlds.envs {
-        let mut env_cfg = w.clone();
-        env_cfg.uav.agents = agents;
-        envs.push(Env::new(env_cfg)?);
+    for k in 0..worlds.envs.len() {
+        envs.push(worlds.env(k, agents)?);
     }
     let shape = envs[0].observation_shape();
     let mut obs = Observations::new(shape, agents);
@@ -377,15 +375,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     // One writer per run directory, for the whole run (released when the process ends).
     let _lock = crate::train::lock::RunLock::acquire(out)?;
     let mut learner = Learner::new(&cfg, device)?;
-    if worlds.restricts_any() {
-        learner.keep_own_maps();
-    }
-    if worlds.localises_any() {
-        learner.keep_believed_poses();
-    }
-    if worlds.changes_any() {
-        learner.keep_presence();
-    }
+    worlds.prepare(&mut learner);
     let (mut episode, mut best, mut wall_before) = (0u64, None, 0.0);
     // With a light checkpoint: the frames each replay memory held, to refill.
     let mut refill_to = None;
@@ -466,10 +456,8 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     let mut envs = Vec::with_capacity(sizes.len());
     for &n in &sizes {
         let mut per_world = Vec::with_capacity(worlds.envs.len());
-        for w in &worlds.envs {
-            let mut env_cfg = w.clone();
-            env_cfg.uav.agents = n;
-            let env = Env::new(env_cfg)?;
+        for k in 0..worlds.envs.len() {
+            let env = worlds.env(k, n)?;
             let obs = Observations::new(env.observation_shape(), env.agents());
             per_world.push((env, obs));
         }

@@ -11,7 +11,7 @@
 //!
 //! Where some worlds restrict communication (SPEC §8) and others do not, the replay memories
 //! keep per-UAV maps for all and render each frame as its world did
-//! ([`crate::replay::ReplayMemory::keep_own_maps`]); where some have position error, they keep
+//! ([`Worlds::prepare`], [`crate::replay::ReplayMemory::keep_own_maps`]); where some have position error, they keep
 //! the believed poses ([`crate::replay::ReplayMemory::keep_believed_poses`]); where some launch
 //! or lose UAVs, who is present at each frame ([`crate::replay::ReplayMemory::keep_presence`]).
 
@@ -79,6 +79,29 @@ impl Worlds {
             firefront_sim::roster::Roster::changes(&e.start, e.uav.loss_rate, e.uav.agents)
                 || e.draws.0.iter().any(|d| d.key.starts_with("start.") || d.key == "uav.loss_rate")
         })
+    }
+
+    /// Makes every replay memory of `learner` keep what any world needs (per-UAV maps, believed
+    /// poses, presence); before the first episode.
+    pub fn prepare(&self, learner: &mut crate::dqn::Learner) {
+        for replay in learner.units.iter_mut().flat_map(|u| &mut u.replays) {
+            if self.restricts_any() {
+                replay.keep_own_maps();
+            }
+            if self.localises_any() {
+                replay.keep_believed_poses();
+            }
+            if self.changes_any() {
+                replay.keep_presence();
+            }
+        }
+    }
+
+    /// World `k`'s environment with `agents` UAVs.
+    pub fn env(&self, k: usize, agents: usize) -> crate::error::Result<firefront_sim::Env> {
+        let mut cfg = self.envs[k].clone();
+        cfg.uav.agents = agents;
+        Ok(firefront_sim::Env::new(cfg)?)
     }
 
     /// The worlds of `cfg.train.scenarios` for the run in `out`: the files named there on a new

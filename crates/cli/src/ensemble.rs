@@ -27,7 +27,7 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         bail!("{} exists: write an ensemble into a new directory", args.out.display());
     }
     let (cfg, vars) = firefront_learn::model::ensemble(&args.members).context("cannot build the ensemble")?;
-    firefront_learn::policy::save_model(&args.out, &cfg, &vars)
+    firefront_learn::model::save(&args.out, &cfg, &vars)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     eprintln!("wrote {} ({} members)", args.out.display(), args.members.len());
     Ok(())

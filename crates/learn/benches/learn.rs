@@ -20,9 +20,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use firefront_learn::Method;
 use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
-use firefront_learn::policy::greedy_actions;
-use firefront_learn::presets;
 use firefront_learn::replay::Batch;
+use firefront_learn::{NativeModel, NativePolicy, presets};
+use firefront_sim::policy::Policy;
 use firefront_sim::{CommConfig, Env, Observations, UavKind};
 use tch::Device;
 
@@ -91,16 +91,20 @@ fn bench(c: &mut Criterion) {
             let mut native = filled(&native_cfg, 4);
             g.bench_function(format!("gradient_step_{bsz}_native"), |b| b.iter(|| native.train_step().unwrap()));
         }
-        // One UAV's decision: render + one forward pass, as when deployed.
+        // One UAV's decision: render + one forward pass, as when deployed (the learner's network
+        // as a model directory, on the native network).
         let mut env = Env::new(cfg.env.clone()).unwrap();
         env.reset(7);
         let mut obs = Observations::new(env.observation_shape(), 1);
         let mut act = [0usize];
-        let net = learner.network_of(0, false);
+        let dir = tempfile::tempdir().unwrap();
+        firefront_learn::model::save(dir.path(), &cfg, &learner.model_variables()).unwrap();
+        let mut policy = NativePolicy::new(std::sync::Arc::new(NativeModel::load(dir.path()).unwrap()));
+        policy.reset(&env).unwrap();
         g.bench_function("inference_one_uav_decision", |b| {
             b.iter(|| {
                 env.observe(&mut obs).unwrap();
-                greedy_actions(&net, &learner.input, &env, &obs, &mut act);
+                policy.act(&env, Some(&obs), &mut act);
             })
         });
         g.bench_function("env_step_with_render", |b| {

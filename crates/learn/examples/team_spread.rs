@@ -7,15 +7,19 @@
 //! together from then on, which the multi-copter's grid moves make likely.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
+use firefront_learn::{NativeModel, NativePolicy};
+use firefront_sim::policy::Policy;
 use firefront_sim::seeds::VALIDATION_SEEDS;
 use firefront_sim::{Env, Observations};
-use tch::Device;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() >= 4, "usage: team_spread MODEL_DIR AGENTS EPISODES [FIRST_SEED]");
-    let (mut policy, mut cfg) = firefront_learn::load_policy(&PathBuf::from(&args[1]), Device::Cpu)?;
+    let model = Arc::new(NativeModel::load(&PathBuf::from(&args[1]))?);
+    let mut cfg = model.config().env.clone();
+    let mut policy = NativePolicy::new(model);
     cfg.uav.agents = args[2].parse()?;
     let episodes: u64 = args[3].parse()?;
     let first = args.get(4).map(|s| s.parse()).transpose()?.unwrap_or(VALIDATION_SEEDS.start);
@@ -25,6 +29,7 @@ fn main() -> anyhow::Result<()> {
     let (mut close_sum, mut score_sum) = (0.0, 0.0);
     for k in 0..episodes {
         env.reset(first + k);
+        policy.reset(&env)?;
         let (mut close, mut steps) = (0u32, 0u32);
         while !env.is_over() {
             env.observe(&mut obs)?;

@@ -12,9 +12,8 @@
 //! | [`net`] | the Q-network: one description, libtorch's and the native implementation |
 //! | [`backend`] | the one interface to a learner unit's networks and optimiser, on libtorch or native |
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
-//! | [`policy`] | trained networks on libtorch as [`firefront_sim::Policy`]s; [`load_policy`] |
-//! | [`model`], [`safetensors`] | model directories (config and weights), read without libtorch |
-//! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`], without libtorch ([`NativeModel::load`], one [`NativePolicy`] per worker thread) |
+//! | [`model`], [`safetensors`], [`atomic`] | model directories (config and weights), read and written without libtorch; files written whole |
+//! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`]: the one deployment path, without libtorch ([`NativeModel::load`], one [`NativePolicy`] per worker thread) |
 //! | [`onnx`] | a model's Q-network as an ONNX file (batch norm folded), for deployment |
 //! | [`mod@train`] | a training run, as `firefront train` runs it ([`TrainOptions`] in, [`Progress`] out): checkpoints, the run lock, the ε schedule, the curriculum, logs |
 //! | [`config`], [`presets`], [`error`] | the TOML training config (paper preset as default), its presets, errors |
@@ -25,6 +24,7 @@
 //! description and native network, [`method`], [`model`], [`native_policy`], [`onnx`] — and
 //! nothing links libtorch.
 
+pub mod atomic;
 pub mod backend;
 pub mod config;
 #[cfg(feature = "torch")]
@@ -35,8 +35,6 @@ pub mod model;
 pub mod native_policy;
 pub mod net;
 pub mod onnx;
-#[cfg(feature = "torch")]
-pub mod policy;
 pub mod presets;
 #[cfg(feature = "torch")]
 pub mod replay;
@@ -49,8 +47,6 @@ pub use error::LearnError;
 pub use method::Method;
 pub use model::model_serves;
 pub use native_policy::{NativeModel, NativePolicy};
-#[cfg(feature = "torch")]
-pub use policy::{QPolicy, load_policy};
 #[cfg(feature = "torch")]
 pub use tch::Device;
 #[cfg(feature = "torch")]

@@ -2,7 +2,8 @@
 //! say. A **model directory** holds `model.safetensors` (the online agent network(s): one, or
 //! INDI's one per UAV prefixed `agent<i>.`) and `config.toml` (the whole [`TrainConfig`] it was
 //! trained with). Training writes one as `OUT/model/` and `OUT/best-model/`; `models/` ships
-//! some. [`crate::native_policy`] runs one on the native network, [`crate::policy`] on libtorch.
+//! some ([`save`]: no libtorch needed). [`crate::native_policy`] runs one on the native network, the
+//! one deployment path (the CLI, the Python package, the ONNX export, the curriculum's warm start).
 //!
 //! An **ensemble** directory (`firefront ensemble`) has the same two files: the members' shared
 //! `config.toml` (the first member's) and every member's variables prefixed `member<m>.`. Its
@@ -18,6 +19,15 @@ use crate::error::{LearnError, Result};
 pub const MODEL_FILE: &str = "model.safetensors";
 /// File of the training config in a model directory.
 pub const CONFIG_FILE: &str = "config.toml";
+
+/// Writes a model directory: the variables of the network(s) (INDI's prefixed `agent<i>.`, as
+/// the learner's `model_variables` names them; an ensemble's `member<m>.`) and the
+/// config they were trained with, each file written whole ([`crate::atomic`]).
+pub fn save(dir: &Path, cfg: &TrainConfig, vars: &[Buffer]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(LearnError::io(dir))?;
+    crate::safetensors::write(&dir.join(MODEL_FILE), vars)?;
+    crate::atomic::write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml().as_bytes())
+}
 
 /// The model directory a path names: the directory itself, or the directory of a
 /// `model.safetensors` file.
@@ -93,7 +103,7 @@ pub fn network_vars(vars: &[Buffer], m: usize, members: usize, k: usize, n: usiz
 }
 
 /// An ensemble of the model directories `paths` (two or more): the first one's config and every
-/// member's variables prefixed `member<m>.`, as [`crate::policy::save_model`] writes them. The
+/// member's variables prefixed `member<m>.`, as [`save`] writes them. The
 /// members must share their config but for `seed`, `[train]` and `dqn.backend` (how they were
 /// trained, not what they are); `Err` names the first that does not, or one that is an ensemble.
 pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {

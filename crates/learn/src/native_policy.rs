@@ -4,7 +4,7 @@
 //! [`NativeModel`] is a model directory ([`crate::model`]) read into the native network's flat
 //! buffers: its config, its [`Arch`] and one [`Weights`] per agent network (INDI: one per UAV).
 //! [`NativePolicy`] acts with it as a [`Policy`] through the same agent controller as
-//! libtorch's [`crate::policy::QPolicy`] ([`greedy_team`]): one batched forward pass per
+//! training's validation ([`greedy_team`]): one batched forward pass per
 //! shared network, batch norms in inference mode, the first maximum as the greedy action. Its
 //! [`NativePolicy::act_recording`] also hands out each forward pass's inputs and Q-values, for
 //! `policy.q_values` and for checking an exported ONNX file.

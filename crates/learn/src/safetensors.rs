@@ -1,8 +1,12 @@
-//! A reader of safetensors files (what model directories and checkpoints hold) without
+//! Safetensors files (what model directories and checkpoints hold), read and written without
 //! libtorch: an 8-byte little-endian header length, a JSON header
 //! `{name: {"dtype", "shape", "data_offsets": [begin, end]}, "__metadata__": {…}}`, then the
 //! raw little-endian data, offsets counted from its start. Only `F32` tensors are accepted
 //! (every variable the learner writes is one).
+//!
+//! [`encode`] writes what the `safetensors` crate (libtorch's writer in `tch`) writes, byte for
+//! byte: tensors sorted by name, their data in that order, no `__metadata__`, the header padded
+//! with spaces to a multiple of 8 bytes (tested against libtorch's writer, `tests/deploy.rs`).
 
 use std::path::Path;
 
@@ -11,9 +15,46 @@ use serde_json::Value;
 use crate::backend::buffer::Buffer;
 use crate::error::{LearnError, Result};
 
+/// Writes `buffers` as the safetensors file `path`, through a temporary file renamed into place
+/// (a reader never sees a partial file).
+pub fn write(path: &Path, buffers: &[Buffer]) -> Result<()> {
+    crate::atomic::write_atomic(path, &encode(buffers))
+}
+
+/// The bytes of a safetensors file of `buffers`.
+pub fn encode(buffers: &[Buffer]) -> Vec<u8> {
+    let mut sorted: Vec<&Buffer> = buffers.iter().collect();
+    sorted.sort_by(|a, b| a.name.cmp(&b.name));
+    let mut header = String::from("{");
+    let mut offset = 0usize;
+    for (i, b) in sorted.iter().enumerate() {
+        let shape: Vec<String> = b.shape.iter().map(usize::to_string).collect();
+        let end = offset + 4 * b.data.len();
+        let name = serde_json::to_string(&b.name).expect("a string serialises");
+        let sep = if i == 0 { "" } else { "," };
+        header +=
+            &format!(r#"{sep}{name}:{{"dtype":"F32","shape":[{}],"data_offsets":[{offset},{end}]}}"#, shape.join(","));
+        offset = end;
+    }
+    header.push('}');
+    while header.len() % 8 != 0 {
+        header.push(' ');
+    }
+    let mut out = Vec::with_capacity(8 + header.len() + offset);
+    out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for b in sorted {
+        out.extend(b.data.iter().flat_map(|v| v.to_le_bytes()));
+    }
+    out
+}
+
 /// Every tensor of the safetensors file at `path`, sorted by name; `Err` names the file and
 /// what is wrong with it.
 pub fn read(path: &Path) -> Result<Vec<Buffer>> {
+    if !path.is_file() {
+        return Err(LearnError::corrupt(path, "file missing"));
+    }
     let bytes = std::fs::read(path).map_err(LearnError::io(path))?;
     parse(&bytes).map_err(|why| LearnError::corrupt(path, format!("unreadable safetensors file: {why}")))
 }
@@ -75,6 +116,26 @@ mod tests {
         assert_eq!(t.len(), 2);
         assert_eq!((t[0].name.as_str(), t[0].shape.clone(), t[0].data.clone()), ("a", vec![2], vec![1.0, 2.0]));
         assert_eq!((t[1].name.as_str(), t[1].shape.clone(), t[1].data.clone()), ("w", vec![1, 2], vec![3.0, -0.5]));
+    }
+
+    #[test]
+    fn encode_round_trips() {
+        let b = |name: &str, shape: Vec<usize>, data: Vec<f32>| Buffer { name: name.into(), shape, data };
+        let bufs = vec![
+            b("w\"q", vec![1, 2], vec![3.0, -0.5]),
+            b("a", vec![2], vec![1.0, f32::NAN]),
+            b("s", vec![], vec![7.0]),
+        ];
+        let bytes = encode(&bufs);
+        let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        assert_eq!(n % 8, 0, "the header is padded to 8 bytes");
+        let back = parse(&bytes).unwrap();
+        let names: Vec<&str> = back.iter().map(|b| b.name.as_str()).collect();
+        assert_eq!(names, ["a", "s", "w\"q"]);
+        assert_eq!(back[1], bufs[2]);
+        assert_eq!(back[2], bufs[0]);
+        assert!(back[0].data[1].is_nan() && back[0].data[0] == 1.0);
+        assert_eq!(encode(&back), bytes, "the same buffers in another order give the same file");
     }
 
     #[test]

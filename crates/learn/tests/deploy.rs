@@ -1,15 +1,17 @@
 //! The deployed network without libtorch ([`firefront_learn::native_policy`],
-//! [`firefront_learn::safetensors`], [`firefront_learn::model`]) against the libtorch path it
-//! replaces for deployment: the safetensors reader gives every shipped model's variables as
-//! libtorch's reader does; the native policy's Q-values on the observations of real episodes
+//! [`firefront_learn::safetensors`], [`firefront_learn::model`]) against libtorch: the
+//! safetensors reader gives every shipped model's variables as libtorch's reader does, and its
+//! writer libtorch's bytes; the native policy's Q-values on the observations of real episodes
 //! equal `QNetwork`'s to fp32 tolerance; the deployment environment follows the model; and the
 //! ONNX export is a well-formed file whose initializers hold the model's weights.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+mod common;
+
+use common::torch_policy::load_model;
 use firefront_learn::native_policy::{NativeModel, NativePolicy};
-use firefront_learn::policy::load_model;
 use firefront_learn::{Device, model};
 use firefront_sim::{Env, EnvConfig, Observations, UavKind};
 
@@ -28,9 +30,47 @@ fn safetensors_reader_equals_libtorchs() {
     for m in all {
         let file = m.join(model::MODEL_FILE);
         let ours = firefront_learn::safetensors::read(&file).unwrap();
-        let mut theirs = firefront_learn::train::checkpoint::read_buffers(&file).unwrap();
+        let mut theirs: Vec<firefront_learn::backend::Buffer> = tch::Tensor::read_safetensors(&file)
+            .unwrap()
+            .into_iter()
+            .map(|(name, t)| {
+                let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
+                let n = t.numel();
+                let mut data = vec![0.0f32; n];
+                t.copy_data(&mut data, n);
+                firefront_learn::backend::Buffer { name, shape, data }
+            })
+            .collect();
         theirs.sort_by(|a, b| a.name.cmp(&b.name));
         assert_eq!(ours, theirs, "{}", m.display());
+    }
+}
+
+#[test]
+fn safetensors_writer_writes_libtorchs_bytes() {
+    // Every shipped model, and a checkpoint's Adam moments (names `m.` and `v.`), written by
+    // libtorch's writer (tch) and by ours.
+    let dir = tempfile::tempdir().unwrap();
+    for m in models() {
+        let vars = firefront_learn::safetensors::read(&m.join(model::MODEL_FILE)).unwrap();
+        let moments: Vec<_> = (vars.iter().take(3))
+            .flat_map(|b| {
+                ["m.", "v."].map(|p| firefront_learn::backend::Buffer { name: format!("{p}{}", b.name), ..b.clone() })
+            })
+            .collect();
+        for set in [vars, moments] {
+            let tensors: Vec<(String, tch::Tensor)> = (set.iter().rev())
+                .map(|b| {
+                    let dims: Vec<i64> = b.shape.iter().map(|&d| d as i64).collect();
+                    (b.name.clone(), tch::Tensor::from_slice(&b.data).view(dims.as_slice()))
+                })
+                .collect();
+            let theirs = dir.path().join("theirs.safetensors");
+            tch::Tensor::write_safetensors(&tensors, &theirs).unwrap();
+            let ours = dir.path().join("ours.safetensors");
+            firefront_learn::safetensors::write(&ours, &set).unwrap();
+            assert!(std::fs::read(&theirs).unwrap() == std::fs::read(&ours).unwrap(), "{}", m.display());
+        }
     }
 }
 
@@ -140,7 +180,7 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     let write = |name: &str, members: &[PathBuf]| {
         let (cfg, vars) = model::ensemble(members).unwrap();
         let out = dir.path().join(name);
-        firefront_learn::policy::save_model(&out, &cfg, &vars).unwrap();
+        model::save(&out, &cfg, &vars).unwrap();
         Arc::new(NativeModel::load(&out).unwrap())
     };
     let twice = write("twice", &[one.clone(), one.clone()]);
@@ -182,13 +222,21 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     assert_ne!(score(&pair), score(&m1), "the second member changes the team");
 
     // What an ensemble refuses: one member, members of other configs, an ensemble as a member,
-    // libtorch (training's init_from, QPolicy) and the ONNX export.
+    // libtorch (the parity tests' loader) and the ONNX export; training's `train.init_from`
+    // refuses one too.
+    let init_from = |path: &Path| {
+        let mut cfg = m1.config().clone();
+        cfg.replay.capacity = cfg.dqn.batch_size;
+        let mut learner = firefront_learn::dqn::Learner::new(&cfg, Device::Cpu).unwrap();
+        firefront_learn::train::curriculum::init_from(&mut learner, path).unwrap_err().to_string()
+    };
     let refusals = [
         (model::ensemble(std::slice::from_ref(&one)).unwrap_err().to_string(), "two or more"),
         (model::ensemble(&[one.clone(), shipped("msta-fixed-wing-cpu")]).unwrap_err().to_string(), "another config"),
         (model::ensemble(&[one.clone(), dir.path().join("pair")]).unwrap_err().to_string(), "an ensemble already"),
         (load_model(&dir.path().join("pair"), Device::Cpu).err().unwrap().to_string(), "native network only"),
         (firefront_learn::onnx::export(&pair, 0).unwrap_err().to_string(), "export one member"),
+        (init_from(&dir.path().join("pair")), "start from one of its members"),
     ];
     for (e, needle) in refusals {
         assert!(e.contains(needle), "{needle}: {e}");

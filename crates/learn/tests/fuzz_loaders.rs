@@ -1,7 +1,7 @@
 //! Fuzzing of the loaders that read files a user can hand over (issue 10, item 6): the training
-//! config ([`TrainConfig::from_toml_str`]), the model directory ([`load_model`], and the native
-//! loader `NativeModel::load` with its own safetensors reader; `config.toml` +
-//! `model.safetensors`) and the checkpoint ([`checkpoint::read_state`], [`checkpoint::config_of`]
+//! config ([`TrainConfig::from_toml_str`]), the model directory (`NativeModel::load`, the one
+//! deployment path, and the libtorch loader of the parity tests, which must agree with it on
+//! what they accept; `config.toml` + `model.safetensors`) and the checkpoint ([`checkpoint::read_state`], [`checkpoint::config_of`]
 //! and [`checkpoint::load`], `state.json` + safetensors + `replay.bin`). docs/fuzzing.md says how
 //! to run them, what they found and what was fixed.
 //!
@@ -24,6 +24,8 @@
 //! a long run is `FIREFRONT_FUZZ_SECS=600 cargo test --release -p firefront-learn --test
 //! fuzz_loaders -- TARGET`. `FIREFRONT_FUZZ_REPLAY=DIR` runs one saved input instead.
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -32,10 +34,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, Once};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use common::torch_policy::load_model;
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
+use firefront_learn::model::{CONFIG_FILE, MODEL_FILE, save as save_model};
 use firefront_learn::net::torch::QNetwork;
-use firefront_learn::policy::{CONFIG_FILE, MODEL_FILE, load_model, load_policy, save_model};
 use firefront_learn::train::checkpoint;
 use firefront_learn::{LearnError, presets};
 use firefront_sim::{Env, Observations, UavKind};
@@ -842,14 +845,24 @@ fn fuzz_model_dir() {
         // The native loader (deployment: the CLI's eval and the Python package) on its own
         // safetensors reader: any outcome but a panic or a huge allocation.
         let native = firefront_learn::native_policy::NativeModel::load(&path);
-        let (cfg, nets) = load_model(&path, Device::Cpu)?;
-        if let Ok(native) = native {
-            assert_eq!(native.config(), &cfg, "both loaders read the same config");
+        let torch = load_model(&path, Device::Cpu);
+        // The two loaders accept the same single models (an ensemble runs natively only).
+        let single = native.as_ref().is_ok_and(|m| m.members() == 1);
+        assert_eq!(
+            single,
+            torch.is_ok(),
+            "native {:?} against libtorch {:?}",
+            native.as_ref().err(),
+            torch.as_ref().err()
+        );
+        let native = native?;
+        if let Ok((cfg, nets)) = &torch {
+            assert_eq!(native.config(), cfg, "both loaders read the same config");
+            nets.iter().for_each(forward_once);
         }
-        nets.iter().for_each(forward_once);
-        // The same through the file's path and as a policy.
-        let (_, env) = load_policy(&path.join(MODEL_FILE), Device::Cpu)?;
-        assert_eq!(env, cfg.env);
+        // The same through the file's path.
+        let again = firefront_learn::native_policy::NativeModel::load(&path.join(MODEL_FILE))?;
+        assert_eq!(again.config(), native.config());
         Ok(())
     });
 }

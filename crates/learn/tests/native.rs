@@ -517,8 +517,8 @@ fn native_training_resumes_exactly() {
         &mut NoProgress,
     )
     .unwrap();
-    let (_, a) = firefront_learn::policy::load_model(&dir.path().join("full/model"), Device::Cpu).unwrap();
-    let (_, b) = firefront_learn::policy::load_model(&again.path().join("full/model"), Device::Cpu).unwrap();
+    let (_, a) = common::torch_policy::load_model(&dir.path().join("full/model"), Device::Cpu).unwrap();
+    let (_, b) = common::torch_policy::load_model(&again.path().join("full/model"), Device::Cpu).unwrap();
     assert_eq!(common::probe_q(&a[0]), common::probe_q(&b[0]));
 }
 

@@ -5,13 +5,14 @@
 
 mod common;
 
-use common::{args, assert_resume_exact, lock, probe_q, tiny, tiny_team, write_config};
+use common::torch_policy::{load_model, load_policy};
+use common::{args, assert_resume_exact, deployed, lock, probe_q, tiny, tiny_team, write_config};
 use firefront_learn::config::Teammates;
 use firefront_learn::dqn::Learner;
+use firefront_learn::model::save as save_model;
 use firefront_learn::net::features::VectorInput;
-use firefront_learn::policy::{load_model, save_model};
 use firefront_learn::train::checkpoint;
-use firefront_learn::{Method, NoProgress, load_policy, model_serves};
+use firefront_learn::{Method, NoProgress, model_serves};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::{Device, Kind, Tensor};
 
@@ -49,10 +50,10 @@ fn every_team_method_trains_and_deploys() {
         let (mcfg, nets) = load_model(&model, Device::Cpu).unwrap();
         assert_eq!((mcfg.method, mcfg.env.uav.agents), (method, 3));
         assert_eq!(nets.len(), if method == Method::Indi { 3 } else { 1 });
-        let (_, env_cfg) = load_policy(&model, Device::Cpu).unwrap();
+        let (_, env_cfg) = deployed(&model);
         let report = firefront_sim::evaluation::evaluate(
             &env_cfg,
-            &|| load_policy(&model, Device::Cpu).unwrap().0,
+            &|| deployed(&model).0,
             &[1_000_000_000, 1_000_000_001],
             1,
             false,
@@ -66,15 +67,8 @@ fn every_team_method_trains_and_deploys() {
                 model_serves(&model, 5).unwrap();
                 let mut five = env_cfg.clone();
                 five.uav.agents = 5;
-                let r = firefront_sim::evaluation::evaluate(
-                    &five,
-                    &|| load_policy(&model, Device::Cpu).unwrap().0,
-                    &[7],
-                    1,
-                    false,
-                    &|| {},
-                )
-                .unwrap();
+                let r =
+                    firefront_sim::evaluation::evaluate(&five, &|| deployed(&model).0, &[7], 1, false, &|| {}).unwrap();
                 assert!((0.0..=1.0).contains(&r.summary.all));
             }
             _ => {
@@ -407,17 +401,11 @@ fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
     let model = full.join("model");
     for n in [1, 2, 3, 9, 16] {
         model_serves(&model, n).unwrap();
-        let (_, mut env_cfg) = load_policy(&model, Device::Cpu).unwrap();
+        let (_, mut env_cfg) = deployed(&model);
         env_cfg.uav.agents = n;
-        let r = firefront_sim::evaluation::evaluate(
-            &env_cfg,
-            &|| load_policy(&model, Device::Cpu).unwrap().0,
-            &[1_000_000_000],
-            1,
-            false,
-            &|| {},
-        )
-        .unwrap();
+        let r =
+            firefront_sim::evaluation::evaluate(&env_cfg, &|| deployed(&model).0, &[1_000_000_000], 1, false, &|| {})
+                .unwrap();
         assert!((0.0..=1.0).contains(&r.summary.all), "{n} UAVs: {}", r.summary.all);
     }
     // Validation with 1 and 3 UAVs: the log's validation columns are their means.

@@ -8,13 +8,14 @@ mod common;
 
 use std::path::Path;
 
-use common::{args, assert_resume_exact, lock, probe_q, tiny, write_config};
+use common::torch_policy::{greedy_actions, load_model, load_policy};
+use common::{args, assert_resume_exact, deployed, lock, probe_q, tiny, write_config};
 
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
-use firefront_learn::policy::{greedy_actions, load_model, save_model};
+use firefront_learn::model::save as save_model;
 use firefront_learn::train::checkpoint;
-use firefront_learn::{NoProgress, load_policy, presets};
+use firefront_learn::{NoProgress, presets};
 use firefront_sim::{Env, Observations, Policy, UavKind};
 use tch::Device;
 
@@ -53,7 +54,7 @@ fn tiny_training_run_end_to_end() {
     env_cfg.uav.agents = 3;
     let report = firefront_sim::evaluation::evaluate(
         &env_cfg,
-        &|| load_policy(&out.join("model"), Device::Cpu).unwrap().0,
+        &|| deployed(&out.join("model")).0,
         &[1_000_000_000, 1_000_000_001],
         1,
         false,
@@ -334,11 +335,11 @@ fn corrupt_or_truncated_checkpoints_give_clear_errors() {
     save_model(&m, &cfg, &learner.model_variables()).unwrap();
     let mb = std::fs::read(m.join("model.safetensors")).unwrap();
     std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
-    let e = load_policy(&m, Device::Cpu).err().expect("truncated model is refused").to_string();
+    let e = firefront_learn::NativeModel::load(&m).err().expect("truncated model is refused").to_string();
     assert!(e.contains("model.safetensors"), "{e}");
     // A model directory without its config.
     std::fs::remove_file(m.join("config.toml")).unwrap();
-    let e = load_policy(&m, Device::Cpu).err().expect("config is required").to_string();
+    let e = firefront_learn::NativeModel::load(&m).err().expect("config is required").to_string();
     assert!(e.contains("config.toml"), "{e}");
 }
 

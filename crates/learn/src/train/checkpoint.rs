@@ -33,18 +33,18 @@
 //! truncated or altered file fails its CRC check with an error naming it.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tch::Tensor;
 
+use crate::atomic::write_atomic;
 use crate::backend::{Buffer, UnitState};
 use crate::config::TrainConfig;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
+use crate::safetensors;
 
 /// Version of the checkpoint layout.
 pub const VERSION: u32 = 1;
@@ -125,53 +125,6 @@ impl RngState {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(LearnError::io(&tmp))?;
-    f.write_all(bytes).map_err(LearnError::io(&tmp))?;
-    f.sync_all().map_err(LearnError::io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(LearnError::io(path))
-}
-
-/// Saves named buffers as safetensors (atomically).
-pub fn save_buffers(buffers: &[Buffer], path: &Path) -> Result<()> {
-    let tmp = path.with_extension("safetensors.tmp");
-    let tensors: Vec<(String, Tensor)> = buffers
-        .iter()
-        .map(|b| {
-            let dims: Vec<i64> = b.shape.iter().map(|&d| d as i64).collect();
-            (b.name.clone(), Tensor::from_slice(&b.data).view(dims.as_slice()))
-        })
-        .collect();
-    Tensor::write_safetensors(&tensors, &tmp)?;
-    std::fs::rename(&tmp, path).map_err(LearnError::io(path))
-}
-
-/// Reads every tensor of a safetensors file as `f32` buffers; `Err` names the file (missing,
-/// unreadable, or a tensor that is not `f32`).
-pub fn read_buffers(path: &Path) -> Result<Vec<Buffer>> {
-    if !path.is_file() {
-        return Err(LearnError::corrupt(path, "file missing"));
-    }
-    let tensors = Tensor::read_safetensors(path)
-        .map_err(|e| LearnError::corrupt(path, format!("unreadable safetensors file: {e}")))?;
-    tensors
-        .into_iter()
-        .map(|(name, t)| {
-            if t.kind() != tch::Kind::Float {
-                return Err(LearnError::corrupt(path, format!("variable `{name}` is {:?}, not f32", t.kind())));
-            }
-            let t = t.contiguous();
-            let shape: Vec<usize> = t.size().iter().map(|&d| d as usize).collect();
-            let n = shape.iter().product();
-            let mut data = vec![0.0f32; n];
-            t.copy_data(&mut data, n);
-            Ok(Buffer { name, shape, data })
-        })
-        .collect()
-}
-
 fn crc_of(path: &Path) -> Result<u32> {
     let bytes = std::fs::read(path).map_err(LearnError::io(path))?;
     Ok(crc32c::crc32c(&bytes))
@@ -246,9 +199,9 @@ fn save_kind(
     let states = learner.states();
     let all =
         |part: fn(&UnitState) -> &Vec<Buffer>| -> Vec<Buffer> { states.iter().flat_map(|s| part(s).clone()).collect() };
-    save_buffers(&all(|s| &s.online), &tmp.join("online.safetensors"))?;
-    save_buffers(&all(|s| &s.target), &tmp.join("target.safetensors"))?;
-    save_buffers(&all(|s| &s.moments), &tmp.join("adam.safetensors"))?;
+    safetensors::write(&tmp.join("online.safetensors"), &all(|s| &s.online))?;
+    safetensors::write(&tmp.join("target.safetensors"), &all(|s| &s.target))?;
+    safetensors::write(&tmp.join("adam.safetensors"), &all(|s| &s.moments))?;
     let mut names = vec!["online.safetensors".to_string(), "target.safetensors".into(), "adam.safetensors".into()];
     for (k, u) in learner.units.iter().enumerate().filter(|_| kind == Kind::Full) {
         for (i, r) in u.replays.iter().enumerate() {
@@ -388,9 +341,9 @@ fn load_of(out: &Path, kind: Kind, learner: &mut Learner) -> Result<TrainState> 
         ));
     }
     let files = UnitState {
-        online: read_buffers(&dir.join("online.safetensors"))?,
-        target: read_buffers(&dir.join("target.safetensors"))?,
-        moments: read_buffers(&adam_path)?,
+        online: safetensors::read(&dir.join("online.safetensors"))?,
+        target: safetensors::read(&dir.join("target.safetensors"))?,
+        moments: safetensors::read(&adam_path)?,
         adam_step: state.adam_step,
     };
     let first =

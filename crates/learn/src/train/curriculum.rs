@@ -32,13 +32,25 @@ use crate::config::Teammates;
 use crate::dqn::Learner;
 use crate::error::{LearnError, Result};
 use crate::method::Method;
+use crate::native_policy::NativeModel;
 use crate::net::arch::QUERY;
-use crate::policy::load_model;
 
 /// Starts `learner`'s agent network(s) from the MSTA model directory at `path`, or (fine-tuning)
 /// from a VDN or QMIX model with the run's network.
 pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
-    let (mcfg, nets) = load_model(path, learner.device())?;
+    let model = NativeModel::load(path)?;
+    if model.members() > 1 {
+        return Err(LearnError::config(
+            "train.init_from",
+            format!(
+                "{} is an ensemble of {} models, which runs on the native network only (firefront eval, \
+                 firefront.load_policy); start from one of its members instead",
+                path.display(),
+                model.members()
+            ),
+        ));
+    }
+    let mcfg = model.config();
     let cfg = &learner.cfg;
     let mismatch = |what: &str| {
         LearnError::config(
@@ -84,7 +96,7 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     if team_less(&mcfg.network) != team_less(&cfg.network) || (fine_tune && !tunes_into) {
         return Err(mismatch("network config ([network])"));
     }
-    let src = crate::backend::torch::network_buffers(&nets[0]);
+    let src = model.weights()[0].to_buffers(model.arch());
     let scale = cfg.train.init_scale;
     for u in &mut learner.units {
         let mut state = u.q.export();

@@ -66,7 +66,7 @@ use tch::Device;
 use crate::config::TrainConfig;
 use crate::dqn::Learner;
 use crate::error::LearnError;
-use crate::policy::save_model;
+use crate::model::save as save_model;
 use crate::train::checkpoint::Kind;
 use crate::train::tfevents::EventWriter;
 
@@ -235,7 +235,7 @@ fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
             out.push('\n');
         }
     }
-    checkpoint::write_atomic(path, out.as_bytes())?;
+    crate::atomic::write_atomic(path, out.as_bytes())?;
     Ok(())
 }
 
@@ -417,7 +417,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     if worlds.is_mixture() {
         tracing::info!("training over {} worlds: {}", worlds.names.len(), worlds.names.join(", "));
     }
-    checkpoint::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
+    crate::atomic::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let csv_path = out.join("train.csv");
     let fresh_csv = !csv_path.is_file() || !args.resume;
     let mut csv = std::fs::OpenOptions::new()

@@ -162,7 +162,7 @@ impl Worlds {
         for (k, share) in cfg.train.scenarios.iter().enumerate() {
             let kept = dir.join(kept_name(k, &share.file));
             let text = read(&share.file)?;
-            crate::train::checkpoint::write_atomic(&kept, text.as_bytes())?;
+            crate::atomic::write_atomic(&kept, text.as_bytes())?;
         }
         Ok(())
     }

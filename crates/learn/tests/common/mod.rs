@@ -6,11 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+pub mod torch_policy;
+
 use firefront_learn::config::TrainConfig;
-use firefront_learn::policy::load_model;
-use firefront_learn::{NoProgress, TrainOptions, presets};
-use firefront_sim::UavKind;
+use firefront_learn::{NativeModel, NativePolicy, NoProgress, TrainOptions, presets};
+use firefront_sim::{EnvConfig, Policy, UavKind};
 use tch::{Device, Kind, Tensor};
+use torch_policy::load_model;
 
 static LOCK: Mutex<()> = Mutex::new(());
 
@@ -18,6 +20,14 @@ pub fn lock() -> std::sync::MutexGuard<'static, ()> {
     let g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
     tch::set_num_threads(1);
     g
+}
+
+/// The model directory at `path` as deployed (the native network), and the environment config
+/// it was trained in.
+pub fn deployed(path: &Path) -> (Box<dyn Policy>, EnvConfig) {
+    let model = std::sync::Arc::new(NativeModel::load(path).unwrap());
+    let env = model.config().env.clone();
+    (Box::new(NativePolicy::new(model)), env)
 }
 
 pub fn tiny(kind: UavKind) -> TrainConfig {

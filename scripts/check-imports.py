@@ -162,8 +162,9 @@ def py_graph(pkg):
         for a in re.findall(r"^\s*from\s+(?:\.|firefront\.)(\w+)\s+import", text, re.M):
             if a in mods and a != m:
                 g[m].add(a)
-        for names in re.findall(r"^\s*from\s+(?:\.|firefront)\s+import\s+\(?([\w\s,]+)\)?", text, re.M):
-            for a in re.findall(r"\w+", names):
+        for paren, plain in re.findall(r"^\s*from\s+(?:\.|firefront)\s+import\s+(?:\(([^)]*)\)|([\w ,]+))", text, re.M):
+            names = paren or plain
+            for a in re.findall(r"\w+", re.sub(r"#[^\n]*", "", names)):
                 if a in mods and a != m:
                     g[m].add(a)
                 elif a not in known and m != "__init__":

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command: installs what is missing (scripts/setup.sh), checks the house style
-# (rustfmt.toml's formatting, no ordinal history in docs/, models/ and configs/, clippy with
-# warnings as errors on every target of the workspace, rustdoc's links),
+# (rustfmt.toml's formatting, no ordinal history in docs/, models/ and configs/, no import
+# circles, clippy with warnings as errors on every target of the workspace, rustdoc's links),
 # runs every Rust test of the workspace (simulator, learner, CLI), then the Python package's lint
 # (ruff) and tests, whose sweep test runs the `firefront` binary that `cargo test` has just built
 # (target/debug, test profile).
@@ -16,6 +16,8 @@ phase "cargo fmt --all --check"
 cargo fmt --all --check
 phase "docs speak of the project (scripts/check-doc-history.sh)"
 "$here/check-doc-history.sh"
+phase "no module imports one that imports it back (scripts/check-imports.py)"
+python3 "$here/check-imports.py"
 phase "cargo clippy --workspace --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 phase "cargo doc --workspace --no-deps (warnings as errors)"

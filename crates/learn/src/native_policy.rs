@@ -26,13 +26,6 @@ use crate::net::arch::Arch;
 use crate::net::features::VectorInput;
 use crate::net::native::{Cache, Mode, Weights};
 
-/// Why the native network cannot run a model of `cfg`, if it cannot: it runs every network
-/// that [`Arch`] describes (batch norm in inference mode), so today only an invalid network is
-/// refused; `Err` names the config key.
-pub fn native_runs(cfg: &TrainConfig) -> Result<Arch> {
-    cfg.arch()
-}
-
 /// A model directory on the native network.
 #[derive(Debug)]
 pub struct NativeModel {
@@ -49,7 +42,7 @@ impl NativeModel {
     /// what is missing, invalid, or not runnable natively.
     pub fn load(path: &Path) -> Result<Self> {
         let (cfg, weights) = model::open(path)?;
-        let arch = native_runs(&cfg)?;
+        let arch = cfg.arch()?;
         let n = cfg.method.networks(cfg.env.uav.agents);
         let vars = crate::safetensors::read(&weights)?;
         let members = model::members(&vars).map_err(|e| LearnError::corrupt(&weights, e))?;

@@ -754,8 +754,8 @@ fn run_files(out: &std::path::Path) -> Vec<(String, Vec<u8>)> {
                     .lines()
                     .map(|l| {
                         let mut f: Vec<&str> = l.split(',').collect();
-                        for i in [4, 10, 11] {
-                            f[i] = "";
+                        for name in ["wall_s", "env_steps_per_s", "grad_steps_per_s"] {
+                            f[common::col(name)] = "";
                         }
                         f.join(",")
                     })

@@ -6,7 +6,7 @@
 mod common;
 
 use common::torch_policy::{load_model, load_policy};
-use common::{args, assert_resume_exact, deployed, lock, probe_q, tiny, tiny_team, write_config};
+use common::{args, assert_resume_exact, col, deployed, lock, probe_q, tiny, tiny_team, write_config};
 use firefront_learn::config::Teammates;
 use firefront_learn::dqn::Learner;
 use firefront_learn::model::save as save_model;
@@ -39,11 +39,12 @@ fn every_team_method_trains_and_deploys() {
         firefront_learn::train(&args(write_config(dir.path(), &cfg), out.clone()), &mut NoProgress).unwrap();
         let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
         let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
-        assert_eq!(last[2], "240", "{method:?}: frames");
-        assert!(last[3].parse::<u64>().unwrap() > 50, "{method:?}: gradient steps {}", last[3]);
-        let loss: f64 = last[8].parse().unwrap();
+        assert_eq!(last[col("frames")], "240", "{method:?}: frames");
+        let steps = last[col("grad_steps")];
+        assert!(steps.parse::<u64>().unwrap() > 50, "{method:?}: gradient steps {steps}");
+        let loss: f64 = last[col("loss")].parse().unwrap();
         assert!(loss.is_finite(), "{method:?}: loss {loss}");
-        let val: f64 = last[12].parse().unwrap();
+        let val: f64 = last[col("val_all")].parse().unwrap();
         assert!((0.0..=1.0).contains(&val), "{method:?}: validation {val}");
         // The model records its method and team; it is evaluated with its team size.
         let model = out.join("best-model");
@@ -388,7 +389,8 @@ fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
     firefront_learn::train(&r, &mut NoProgress).unwrap();
     let after = std::fs::read_to_string(part.join("train.csv")).unwrap();
     assert!(after.starts_with(&before), "{before}\n{after}");
-    let refill: Vec<u64> = after.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    let refill: Vec<u64> =
+        after.lines().skip(1).map(|l| l.split(',').nth(col("refill_frames")).unwrap().parse().unwrap()).collect();
     // Whole refill episodes of the smallest memory's 6 episodes at least.
     let episode = cfg.env.episode.length as u64;
     assert_eq!(refill.len(), 8);
@@ -411,7 +413,7 @@ fn a_team_size_curriculum_mixes_team_sizes_and_resumes_exactly() {
     // Validation with 1 and 3 UAVs: the log's validation columns are their means.
     let log = std::fs::read_to_string(full.join("train.csv")).unwrap();
     let row: Vec<&str> = log.lines().nth(2).unwrap().split(',').collect();
-    assert!(row[12].parse::<f64>().unwrap() > 0.0, "{row:?}");
+    assert!(row[col("val_all")].parse::<f64>().unwrap() > 0.0, "{row:?}");
 }
 
 #[test]

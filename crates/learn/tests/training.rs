@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 
 use common::torch_policy::{greedy_actions, load_model, load_policy};
-use common::{args, assert_resume_exact, deployed, lock, probe_q, tiny, write_config};
+use common::{args, assert_resume_exact, col, deployed, lock, probe_q, tiny, write_config};
 
 use firefront_learn::config::TrainConfig;
 use firefront_learn::dqn::Learner;
@@ -31,9 +31,10 @@ fn tiny_training_run_end_to_end() {
     assert_eq!(rows.len(), 1 + 6, "{csv}");
     assert!(rows[0].starts_with("episode,seed,frames"));
     let last: Vec<&str> = rows[6].split(',').collect();
-    assert_eq!(last[2], "240"); // frames
-    assert!(last[3].parse::<u64>().unwrap() > 50, "gradient steps taken: {}", last[3]);
-    assert!(!last[12].is_empty(), "validation at the last episode");
+    let at = |name| last[col(name)];
+    assert_eq!(at("frames"), "240");
+    assert!(at("grad_steps").parse::<u64>().unwrap() > 50, "gradient steps taken: {}", at("grad_steps"));
+    assert!(!at("val_all").is_empty(), "validation at the last episode");
     assert!(
         std::fs::read_dir(&out).unwrap().any(|e| e
             .unwrap()
@@ -181,18 +182,16 @@ fn a_run_whose_full_checkpoint_is_lost_resumes_from_the_light_one() {
     };
     let (f, p) = (rows(&full), rows(&part));
     assert_eq!(p.len(), 6);
-    // Columns: episode, seed, frames, grad_steps, epsilon (4: wall) and refill_frames (last).
-    let col = |r: &[String], i: usize| r[i].clone();
     for (e, (rf, rp)) in f.iter().zip(&p).enumerate() {
         // The counters and the schedule go on where they were: the same frames, gradient steps
         // and ε as the uninterrupted run, episode by episode.
-        for i in [0, 1, 2, 3, 5] {
-            assert_eq!(col(rf, i), col(rp, i), "episode {} column {i}", e + 1);
+        for name in ["episode", "seed", "frames", "grad_steps", "epsilon"] {
+            assert_eq!(rf[col(name)], rp[col(name)], "episode {} column {name}", e + 1);
         }
         // The refill: before episode 5 only, 4 episodes' 160 steps for the 164 frames held.
-        let refill: u64 = rp.last().unwrap().parse().unwrap();
+        let refill: u64 = rp[col("refill_frames")].parse().unwrap();
         assert_eq!(refill, if e == 4 { 4 * 40 } else { 0 }, "episode {}", e + 1);
-        assert_eq!(rf.last().unwrap(), "0");
+        assert_eq!(rf[col("refill_frames")], "0");
     }
     // The memory was refilled and grown by episodes 5 and 6 (capacity 1000).
     let (_, end) = checkpoint::read_state_of(&part, checkpoint::Kind::Light).unwrap();
@@ -290,9 +289,9 @@ fn demonstrations_play_the_heuristic_are_marked_and_resume_exactly() {
     assert!(kinds.contains(&true) && kinds.contains(&false), "both kinds of episode: {kinds:?}");
     let dir = tempfile::tempdir().unwrap();
     let part = assert_resume_exact(&cfg, dir.path());
-    // The log marks them (its column `demonstration`, the last but one), through the resume too.
+    // The log marks them (its column `demonstration`), through the resume too.
     let csv = std::fs::read_to_string(part.join("train.csv")).unwrap();
-    let marked: Vec<bool> = csv.lines().skip(1).map(|l| l.rsplit(',').nth(1) == Some("1")).collect();
+    let marked: Vec<bool> = csv.lines().skip(1).map(|l| l.split(',').nth(col("demonstration")) == Some("1")).collect();
     assert_eq!(marked, kinds, "{csv}");
 }
 
@@ -335,11 +334,11 @@ fn corrupt_or_truncated_checkpoints_give_clear_errors() {
     save_model(&m, &cfg, &learner.model_variables()).unwrap();
     let mb = std::fs::read(m.join("model.safetensors")).unwrap();
     std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
-    let e = firefront_learn::NativeModel::load(&m).err().expect("truncated model is refused").to_string();
+    let e = firefront_learn::NativeModel::load(&m).expect_err("truncated model is refused").to_string();
     assert!(e.contains("model.safetensors"), "{e}");
     // A model directory without its config.
     std::fs::remove_file(m.join("config.toml")).unwrap();
-    let e = firefront_learn::NativeModel::load(&m).err().expect("config is required").to_string();
+    let e = firefront_learn::NativeModel::load(&m).expect_err("config is required").to_string();
     assert!(e.contains("config.toml"), "{e}");
 }
 

@@ -1,166 +1,23 @@
 //! Configuration of one monitoring scenario: fire, wind, UAVs, sensor, episode and observation.
 //!
-//! Every number of SPEC.md §1–5 and §8 is a field here; `Default` is the **paper preset** (Table 4 of
-//! the paper). The doc comment of each field is the reference for the TOML config files and the
+//! Every number of SPEC.md §1–5 and §8–10 is a field of a section here; `Default` is the **paper
+//! preset** (Table 4 of the paper). A section read by one room lives beside it and is re-exported
+//! here: [`FireConfig`] in `fire/config.rs`, [`UavConfig`] in `uav.rs`, the position error's,
+//! the launch base's and the belief rule's beside their code. The doc comment of each field is the reference for the TOML config files and the
 //! Python keyword arguments. [`EnvConfig::validate`] rejects out-of-range values naming the key,
 //! so that a bad config is an error at load time, never a panic or a silent wrong answer later.
 
 use serde::{Deserialize, Serialize};
 
+use crate::defaults::{is_one_f64, is_zero};
 use crate::error::{ConfigError, check, finite_pos, prob};
-use crate::fire::Cardinal;
 use crate::uav::UavKind;
 
 pub use crate::belief::BeliefRule;
+pub use crate::fire::{Cardinal, FireConfig};
 pub use crate::localisation::LocalisationConfig;
 pub use crate::roster::{StartConfig, StartMode};
-
-/// The stochastic wildfire of SPEC §1 (paper §III-A, Algorithm 1, eqs. 1–2).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FireConfig {
-    /// Grid extent along axis 0 (`i`, "x", north), in cells of 10 m.
-    pub height: usize,
-    /// Grid extent along axis 1 (`j`, "y", east), in cells of 10 m.
-    pub width: usize,
-    /// Smallest initial fuel of a cell (inclusive); drawn uniformly per cell per episode.
-    pub fuel_min: u8,
-    /// Largest initial fuel of a cell (inclusive).
-    pub fuel_max: u8,
-    /// Side of the square block of cells burning at the start, centred on the grid
-    /// (the paper's 5 × 5 block `48..=52 × 48..=52` on a 100 × 100 grid).
-    pub initial_fire_size: usize,
-    /// Largest wind speed `w_max`; the speed is uniform in `[0, w_max]`, the direction one of the
-    /// four cardinal directions, constant for an episode.
-    pub wind_max: f64,
-    /// Ignition factor κ of eqs. (2b)–(2c).
-    pub kappa: f64,
-    /// Maximum ignition distance `d_max` in cells: a burning cell can ignite cells with
-    /// `0 < ‖d‖ < d_max` (2.5 gives exactly 20 neighbour offsets).
-    pub d_max: f64,
-    /// Fixes the wind speed instead of drawing it (the draw still happens, so the rest of the
-    /// episode's randomness is unchanged); e.g. 0 for a fire without wind.
-    pub wind_speed: Option<f64>,
-    /// Fixes the wind direction (`north`, `east`, `south`, `west`) instead of drawing it.
-    pub wind_direction: Option<Cardinal>,
-    /// Probability in [0, 1] per fire step that the wind is drawn again after the step, as at
-    /// the start (speed uniform in `[0, wind_max]`, one of four directions; `wind_speed` and
-    /// `wind_direction`, when set, still fix theirs); the next step spreads under the new wind
-    /// (SPEC §10). 0 (the default): the paper's constant wind.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub wind_change: f64,
-    /// Number of initial fire blocks of side `initial_fire_size`, 1 to 16: the first at the
-    /// centre, the others uniform among the positions inside the grid at Chebyshev distance
-    /// ≥ 2 · `initial_fire_size` from every other block (a block's side apart; SPEC §10).
-    #[serde(skip_serializing_if = "is_one")]
-    pub ignitions: usize,
-    /// Number of fire breaks, 0 to 32: straight lines of cells without fuel across the grid,
-    /// each through a uniform point at a uniform angle; they spare the initial fire blocks, and
-    /// the fire can jump them (`d_max`; SPEC §10).
-    #[serde(skip_serializing_if = "is_zero_usize")]
-    pub breaks: usize,
-    /// Width of a fire break in cells, ≥ 1: the cells whose centre lies less than half of it
-    /// from the break's line.
-    #[serde(skip_serializing_if = "is_one")]
-    pub break_width: usize,
-    /// Variation `v` of κ over the forest, in [0, 3]: κ of a cell is `κ · exp(v · z)`, `z` a
-    /// smooth random field of mean 0 and variance 1 over the grid (correlation length 10
-    /// cells), drawn per episode; a burning cell ignites a candidate with the candidate's κ
-    /// (SPEC §10). 0 (the default): the paper's uniform κ.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub kappa_variation: f64,
-}
-
-// Defaults of the SPEC §10 keys are not written, so configs without them round-trip unchanged.
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
-fn is_zero_usize(v: &usize) -> bool {
-    *v == 0
-}
-
-fn is_one(v: &usize) -> bool {
-    *v == 1
-}
-
-impl Default for FireConfig {
-    fn default() -> Self {
-        Self {
-            height: 100,
-            width: 100,
-            fuel_min: 15,
-            fuel_max: 20,
-            initial_fire_size: 5,
-            wind_max: 1.0,
-            kappa: 0.05,
-            d_max: 2.5,
-            wind_speed: None,
-            wind_direction: None,
-            wind_change: 0.0,
-            ignitions: 1,
-            breaks: 0,
-            break_width: 1,
-            kappa_variation: 0.0,
-        }
-    }
-}
-
-/// The UAV team of SPEC §3 (paper §III-B).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct UavConfig {
-    /// UAV model: `fixed-wing` (2 actions: bank ±5°) or `multi-copter` (4 actions: N, E, S, W).
-    pub kind: UavKind,
-    /// Number of UAVs in the team, N.
-    pub agents: usize,
-    /// Airspeed in m/s (fixed-wing). At 20 m/s and 0.5 s per step a UAV covers one cell per step.
-    pub speed: f64,
-    /// Edge of one grid cell in metres.
-    pub cell_size: f64,
-    /// Duration of one UAV step in seconds.
-    pub step_duration: f64,
-    /// Euler sub-steps per UAV step when integrating the fixed-wing motion (eq. 3).
-    pub substeps: usize,
-    /// Bank-angle change of one fixed-wing action, in degrees.
-    pub bank_step_deg: f64,
-    /// Largest absolute bank angle of the fixed-wing, in degrees.
-    pub bank_max_deg: f64,
-    /// Standard gravity in m/s², for the fixed-wing turn rate `ψ̇ = (g / v) tan φ`.
-    pub gravity: f64,
-    /// Probability in [0, 1] that the executed action is drawn uniformly instead of the chosen
-    /// one (gusts, control faults; SPEC §10), per UAV and step.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub action_noise: f64,
-    /// Cells per step per unit of wind speed that each UAV is pushed downwind (SPEC §10):
-    /// the fixed-wing continuously after its move; the multi-copter as the probability of a
-    /// one-cell push in the wind's direction after its move (so at most 1 per unit wind).
-    #[serde(skip_serializing_if = "is_zero")]
-    pub wind_drift: f64,
-    /// Probability in [0, 1) per UAV and step that the UAV is lost: it is absent from then on;
-    /// what it had shared stays shared (SPEC §10).
-    #[serde(skip_serializing_if = "is_zero")]
-    pub loss_rate: f64,
-}
-
-impl Default for UavConfig {
-    fn default() -> Self {
-        Self {
-            kind: UavKind::FixedWing,
-            agents: 3,
-            speed: 20.0,
-            cell_size: 10.0,
-            step_duration: 0.5,
-            substeps: 5,
-            bank_step_deg: 5.0,
-            bank_max_deg: 50.0,
-            gravity: 9.81,
-            action_noise: 0.0,
-            wind_drift: 0.0,
-            loss_rate: 0.0,
-        }
-    }
-}
+pub use crate::uav::UavConfig;
 
 /// The downward-looking thermal camera of SPEC §4, and its errors (SPEC §10).
 ///
@@ -202,10 +59,6 @@ impl SensorConfig {
     pub fn is_noisy(&self) -> bool {
         self.detection < 1.0 || self.false_alarm > 0.0 || self.detection_edge < 1.0
     }
-}
-
-fn is_one_f64(v: &f64) -> bool {
-    *v == 1.0
 }
 
 /// Episode timing of SPEC §2.

@@ -28,7 +28,7 @@
 
 use rand::RngExt;
 
-use crate::config::FireConfig;
+use crate::fire::FireConfig;
 use crate::seeds;
 
 /// Uniform tries of an ignition block's position before the exact draw among all valid ones.

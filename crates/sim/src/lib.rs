@@ -39,6 +39,7 @@ pub mod batch;
 pub mod belief;
 pub mod comm;
 pub mod config;
+mod defaults;
 pub mod env;
 pub mod error;
 pub mod evaluation;

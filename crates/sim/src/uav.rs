@@ -16,7 +16,64 @@ use std::str::FromStr;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{FireConfig, UavConfig};
+use crate::defaults::is_zero;
+use crate::fire::FireConfig;
+
+/// The UAV team of SPEC §3 (paper §III-B).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UavConfig {
+    /// UAV model: `fixed-wing` (2 actions: bank ±5°) or `multi-copter` (4 actions: N, E, S, W).
+    pub kind: UavKind,
+    /// Number of UAVs in the team, N.
+    pub agents: usize,
+    /// Airspeed in m/s (fixed-wing). At 20 m/s and 0.5 s per step a UAV covers one cell per step.
+    pub speed: f64,
+    /// Edge of one grid cell in metres.
+    pub cell_size: f64,
+    /// Duration of one UAV step in seconds.
+    pub step_duration: f64,
+    /// Euler sub-steps per UAV step when integrating the fixed-wing motion (eq. 3).
+    pub substeps: usize,
+    /// Bank-angle change of one fixed-wing action, in degrees.
+    pub bank_step_deg: f64,
+    /// Largest absolute bank angle of the fixed-wing, in degrees.
+    pub bank_max_deg: f64,
+    /// Standard gravity in m/s², for the fixed-wing turn rate `ψ̇ = (g / v) tan φ`.
+    pub gravity: f64,
+    /// Probability in [0, 1] that the executed action is drawn uniformly instead of the chosen
+    /// one (gusts, control faults; SPEC §10), per UAV and step.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub action_noise: f64,
+    /// Cells per step per unit of wind speed that each UAV is pushed downwind (SPEC §10):
+    /// the fixed-wing continuously after its move; the multi-copter as the probability of a
+    /// one-cell push in the wind's direction after its move (so at most 1 per unit wind).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wind_drift: f64,
+    /// Probability in [0, 1) per UAV and step that the UAV is lost: it is absent from then on;
+    /// what it had shared stays shared (SPEC §10).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub loss_rate: f64,
+}
+
+impl Default for UavConfig {
+    fn default() -> Self {
+        Self {
+            kind: UavKind::FixedWing,
+            agents: 3,
+            speed: 20.0,
+            cell_size: 10.0,
+            step_duration: 0.5,
+            substeps: 5,
+            bank_step_deg: 5.0,
+            bank_max_deg: 50.0,
+            gravity: 9.81,
+            action_noise: 0.0,
+            wind_drift: 0.0,
+            loss_rate: 0.0,
+        }
+    }
+}
 
 /// The UAV model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

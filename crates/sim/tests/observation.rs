@@ -153,10 +153,8 @@ fn rotated_path_agrees_with_axis_aligned_path() {
         let (mut mc, mut fw) = (mk(UavKind::MultiCopter), mk(UavKind::FixedWing));
         for t in 0..30 {
             mc.step(&[t % 4]).unwrap();
-            let p = mc.poses()[0];
-            // Copy the copter's map into the fixed-wing env by walking it identically.
-            fw.set_poses(&[Pose { x: p.x, y: p.y, psi: 0.0, phi: 0.0 }]).unwrap();
         }
+        // The copter's map, cell by cell, into the fixed-wing env: both render the same map.
         for (k, &c) in mc.belief_map().belief().iter().enumerate() {
             let age = mc.belief_map().age(k);
             fw.belief_map_mut().set(k, c, age);

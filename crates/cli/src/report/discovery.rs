@@ -258,8 +258,7 @@ mod tests {
         let e = model(&dir, "e", sets);
         let var = |name: &str| Buffer { name: name.into(), shape: vec![1], data: vec![0.0] };
         let file = dir.join("e").join("model.safetensors");
-        firefront_learn::train::checkpoint::save_buffers(&[var("member0.out.bias"), var("member1.out.bias")], &file)
-            .unwrap();
+        firefront_learn::safetensors::write(&file, &[var("member0.out.bias"), var("member1.out.bias")]).unwrap();
         models.push(read_model("e", &dir.join("e")).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
         assert_eq!((models[0].members, e.members, models[2].members), (1, 1, 2));

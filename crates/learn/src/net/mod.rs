@@ -11,6 +11,7 @@
 //! weights by plain copies ([`crate::backend::Buffer`]).
 
 pub mod arch;
+pub mod config;
 pub mod features;
 pub mod native;
 #[cfg(feature = "torch")]

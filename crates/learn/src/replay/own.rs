@@ -12,6 +12,10 @@
 //! reached ([`Batch::reach`](super::Batch::reach)); the team map, and with it QMIX's global
 //! state, is rebuilt as without restriction (the team knowledge: centralised training).
 //!
+//! The memory (`store.rs`) holds an [`Own`] and calls it at each stored frame ([`Own::write`]),
+//! each rebuild from a keyframe ([`Own::load`]) and each rendered vector ([`Own::flags`]); `Own`
+//! knows nothing of the memory around it.
+//!
 //! With perfect communication none of this exists (`ReplayMemory::own` is `None`), and the
 //! memory is byte for byte what it was. A run over several worlds (`train.scenarios`) whose
 //! worlds restrict communication only in some episodes keeps these rings for all
@@ -24,11 +28,13 @@ use firefront_sim::belief::BeliefMap;
 use firefront_sim::comm::merge_reached;
 use firefront_sim::observation::hide_unreachable;
 
-use super::store::ReplayMemory;
-
 /// The per-UAV part of a memory under restricted communication. See the module docs.
 #[derive(Debug, Clone)]
 pub(super) struct Own {
+    /// UAVs of the team.
+    agents: usize,
+    /// Cells of the grid.
+    cells: usize,
     /// Bytes of one frame's reach bits (`agents × agents`, row-major).
     pub(super) reach_bytes: usize,
     /// Per frame (ring of `cap`): who reached whom in the step that led to it.
@@ -55,6 +61,8 @@ impl Own {
     pub(super) fn new(agents: usize, cells: usize, cap: usize, kf_cap: usize) -> Self {
         let reach_bytes = (agents * agents).div_ceil(8);
         Self {
+            agents,
+            cells,
             reach_bytes,
             reach: vec![0; cap * reach_bytes],
             restricted: vec![1; cap],
@@ -106,12 +114,12 @@ impl Own {
     }
 }
 
-impl ReplayMemory {
+impl Own {
     /// Stores, for the frame in ring slot `slot`, who reaches whom in `env` now, and, when the
     /// frame is keyframe `k`, every UAV's own map.
-    pub(super) fn write_own(&mut self, env: &Env, slot: usize, keyframe: Option<usize>) {
-        let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
-        let Some(own) = self.own.as_mut() else { return };
+    pub(super) fn write(&mut self, env: &Env, slot: usize, keyframe: Option<usize>) {
+        let (n, cells, bb) = (self.agents, self.cells, self.cells.div_ceil(8));
+        let own = self;
         own.restricted[slot] = u8::from(env.is_restricted());
         let bits = &mut own.reach[slot * own.reach_bytes..(slot + 1) * own.reach_bytes];
         bits.fill(0);
@@ -137,9 +145,9 @@ impl ReplayMemory {
 
     /// Loads keyframe `k` (of a frame at step `tk`, in ring slot `slot`) into the scratch own
     /// maps, where that frame's episode restricted communication; marks whether it did.
-    pub(super) fn load_own(&mut self, slot: usize, k: usize, tk: i32) {
-        let (n, cells, bb) = (self.agents, self.scratch.belief.len(), self.belief_bytes);
-        let Some(own) = self.own.as_mut() else { return };
+    pub(super) fn load(&mut self, slot: usize, k: usize, tk: i32) {
+        let (n, cells, bb) = (self.agents, self.cells, self.cells.div_ceil(8));
+        let own = self;
         own.active = own.restricted_at(slot);
         if !own.active {
             return;
@@ -155,19 +163,27 @@ impl ReplayMemory {
         }
     }
 
-    /// Writes the teammate flags of each rendered UAV at the frame in ring slot `slot` into
-    /// `reach` (`agents − 1` each, the other UAVs in index order: as `Observations::reachable`),
-    /// and zeroes the blocks of its vector (`vl` floats each in `vectors`) it did not reach.
-    /// Nothing with perfect communication.
-    /// A teammate block is present where the UAV reached that teammate (every teammate, in an
-    /// unrestricted frame) and the teammate is present at the frame (SPEC §10).
-    pub(super) fn own_flags(&mut self, slot: usize, vectors: &mut [f32], vl: usize, reach: &mut [bool]) {
-        let (n, kind, rendered) = (self.agents, self.kind, self.rendered());
-        // No allocation here: this runs for every sampled frame. (A field, not `present_at`,
-        // beside the mutable borrow of `own`.)
-        let present = &self.present;
+    /// Writes the teammate flags of each `rendered` UAV (of `kind`) at the frame in ring slot
+    /// `slot` into `reach` (`agents − 1` each, the other UAVs in index order: as
+    /// `Observations::reachable`), and zeroes the blocks of its vector (`vl` floats each in
+    /// `vectors`) it did not reach. A teammate block is present where the UAV reached that
+    /// teammate (every teammate, in an unrestricted frame) and the teammate is present at the
+    /// frame (`present`: the memory's presence ring, empty where every UAV always is; SPEC §10).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn flags(
+        &mut self,
+        slot: usize,
+        kind: firefront_sim::UavKind,
+        rendered: std::ops::Range<usize>,
+        present: &[u8],
+        vectors: &mut [f32],
+        vl: usize,
+        reach: &mut [bool],
+    ) {
+        let n = self.agents;
+        // No allocation here: this runs for every sampled frame.
         let here = |b: usize| present.is_empty() || present[slot * n + b] == 1;
-        let Some(own) = self.own.as_mut() else { return };
+        let own = self;
         let rl = n - 1;
         let restricted = own.restricted_at(slot);
         if restricted {

@@ -30,7 +30,9 @@ impl ReplayMemory {
         for (seen, &a) in self.scratch.seen.iter_mut().zip(ages) {
             *seen = if a as u32 >= MAX_AGE { NEVER } else { tk - 1 - a as i32 };
         }
-        self.load_own(slot, k, tk);
+        if let Some(own) = self.own.as_mut() {
+            own.load(slot, k, tk);
+        }
         for f in kf + 1..=l {
             self.apply_delta(f);
         }

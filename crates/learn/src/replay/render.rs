@@ -59,10 +59,13 @@ impl ReplayMemory {
         let last = &mut self.scratch.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
-        for (k, a) in rendered.enumerate() {
+        for (k, a) in rendered.clone().enumerate() {
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
-        self.own_flags(slot, vectors, vl, reach);
+        // Nothing with perfect communication (no per-UAV part).
+        if let Some(own) = self.own.as_mut() {
+            own.flags(slot, self.kind, rendered, &self.present, vectors, vl, reach);
+        }
     }
 
     /// Renders the observation of every rendered UAV of logical frame `l` (whose maps are in

@@ -328,7 +328,9 @@ impl ReplayMemory {
             });
             debug_assert!(n <= self.meas_bytes * 8);
         }
-        self.write_own(env, slot, keyframe);
+        if let Some(own) = self.own.as_mut() {
+            own.write(env, slot, keyframe);
+        }
         self.total += 1;
     }
 

@@ -8,11 +8,11 @@
 //! | `config.toml` | the effective config |
 //! | `.lock` | the single-writer lock, held while a run writes here ([`crate::train::lock`]) |
 //! | `worlds/` | with `train.scenarios`, the scenario files the run trains in, which `--resume` reads ([`crate::train::worlds`]) |
-//! | `train.csv` | one row per episode: score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`); `refill_frames` the frames played to refill the replay memory before the episode (after a resume from the light checkpoint, else 0) |
+//! | `train.csv` | one row per episode ([`log::COLUMNS`]): score, return, loss, ε, throughput; validation columns every `train.eval_every` episodes; `demonstration` 1 for an episode the heuristic played (`[demo]`); `refill_frames` the frames played to refill the replay memory before the episode (after a resume from the light checkpoint, else 0) |
 //! | `events.out.tfevents.*` | the same scalars for TensorBoard (`tensorboard --logdir OUT`) |
 //! | `checkpoint/` | the latest checkpoint ([`crate::train::checkpoint`]), every `train.checkpoint_every` episodes |
 //! | `checkpoint-light/` | the same without the replay memories (a few MB), for `--resume` when `checkpoint/` is lost |
-//! | `model/` | the latest online network as a model directory ([`crate::policy`]) |
+//! | `model/` | the latest online network as a model directory ([`crate::model`]) |
 //! | `best-model/` | the network with the best validation score so far |
 //!
 //! `--resume` restores the checkpoint (networks, optimiser, replay memory, generator, counters)
@@ -41,6 +41,7 @@
 //! |---|---|
 //! | [`checkpoint`] | atomic, verified checkpoints for `--resume` |
 //! | [`lock`] | the run directory's single-writer lock |
+//! | [`mod@log`] | `train.csv` (its columns named once) and the TensorBoard scalars |
 //! | [`schedule`] | the ε schedule |
 //! | [`curriculum`] | `train.init_from`: a team method started from an MSTA model |
 //! | [`tfevents`] | TensorBoard event files |
@@ -49,11 +50,11 @@
 pub mod checkpoint;
 pub mod curriculum;
 pub mod lock;
+pub mod log;
 pub mod schedule;
 pub mod tfevents;
 pub mod worlds;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -68,7 +69,6 @@ use crate::dqn::Learner;
 use crate::error::LearnError;
 use crate::model::save as save_model;
 use crate::train::checkpoint::Kind;
-use crate::train::tfevents::EventWriter;
 
 /// What a training run reads, where it writes and what it runs on (`firefront train`'s options
 /// less those of the command line itself).
@@ -204,39 +204,6 @@ fn validate_by(
         scores.push(env.score());
     }
     Ok(scores)
-}
-
-const CSV_HEADER: &str = "episode,seed,frames,grad_steps,wall_s,epsilon,score,return,loss,q_mean,env_steps_per_s,grad_steps_per_s,val_all,val_best,val_intermediate,val_worst,demonstration,refill_frames";
-
-fn fmt(v: f64) -> String {
-    if v.is_finite() { format!("{v:.6}") } else { String::new() }
-}
-
-/// Keeps the rows of `train.csv` up to episode `last` (a resumed run drops what came after its
-/// checkpoint). A log written before columns were added at the end of [`CSV_HEADER`] gets the
-/// current header, and its rows empty fields in the new columns (unknown), so the rows that the
-/// resumed run appends match the header.
-fn truncate_csv(path: &Path, last: u64) -> anyhow::Result<()> {
-    if !path.is_file() {
-        return Ok(());
-    }
-    let text = std::fs::read_to_string(path)?;
-    let header = text.lines().next().unwrap_or_default();
-    let missing = match CSV_HEADER.strip_prefix(header) {
-        _ if header.is_empty() => 0,
-        Some(rest) if rest.is_empty() || rest.starts_with(',') => rest.matches(',').count(),
-        _ => bail!("{}: unknown header `{header}`; expected `{CSV_HEADER}`", path.display()),
-    };
-    let mut out = format!("{CSV_HEADER}\n");
-    for line in text.lines().skip(1) {
-        if line.split(',').next().and_then(|e| e.parse::<u64>().ok()).is_some_and(|e| e <= last) {
-            out.push_str(line);
-            out.push_str(&",".repeat(missing));
-            out.push('\n');
-        }
-    }
-    crate::atomic::write_atomic(path, out.as_bytes())?;
-    Ok(())
 }
 
 /// Stream of the seeds of the episodes that refill a run's replay memories after it resumed
@@ -397,7 +364,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         episode = state.episode;
         best = state.best_validation;
         wall_before = state.wall_seconds;
-        truncate_csv(&out.join("train.csv"), episode)?;
+        log::truncate(&out.join("train.csv"), episode)?;
         tracing::info!(
             "resumed {} at episode {episode} ({} frames, {} gradient steps)",
             out.display(),
@@ -418,19 +385,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         tracing::info!("training over {} worlds: {}", worlds.names.len(), worlds.names.join(", "));
     }
     crate::atomic::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
-    let csv_path = out.join("train.csv");
-    let fresh_csv = !csv_path.is_file() || !args.resume;
-    let mut csv = std::fs::OpenOptions::new()
-        .create(true)
-        .write(true)
-        .append(!fresh_csv)
-        .truncate(fresh_csv)
-        .open(&csv_path)
-        .with_context(|| format!("opening {}", csv_path.display()))?;
-    if fresh_csv {
-        writeln!(csv, "{CSV_HEADER}")?;
-    }
-    let mut events = EventWriter::create(out)?;
+    let mut logs = log::Log::open(out, args.resume)?;
 
     tracing::info!(
         "training {} with {} UAVs on {:?} ({:?} backend): {} episodes, {} parameters, replay {} team transitions ({:.0} B each, {:.0} MiB; render cache {})",
@@ -533,50 +488,24 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             val = Some(s);
         }
         let wall = wall_before + start.elapsed().as_secs_f64();
-        let v = |f: fn(&Summary) -> f64| val.as_ref().map(f).unwrap_or(f64::NAN);
-        writeln!(
-            csv,
-            "{episode},{seed},{},{},{:.1},{:.6},{:.6},{},{},{},{:.1},{:.2},{},{},{},{},{},{}",
-            learner.frames,
-            learner.grad_steps,
-            wall,
-            stats.epsilon,
-            stats.score,
-            stats.team_return,
-            fmt(stats.loss),
-            fmt(stats.q_mean),
-            sps,
-            gps,
-            fmt(v(|s| s.all)),
-            fmt(v(|s| s.best)),
-            fmt(v(|s| s.intermediate)),
-            fmt(v(|s| s.worst)),
-            u8::from(stats.demonstration),
-            std::mem::take(&mut refill_frames),
-        )?;
-        let mut scalars = vec![
-            ("train/score", stats.score as f32),
-            ("train/return", stats.team_return as f32),
-            ("train/loss", stats.loss as f32),
-            ("train/q_mean", stats.q_mean as f32),
-            ("train/epsilon", stats.epsilon as f32),
-            ("perf/env_steps_per_s", sps as f32),
-            ("perf/grad_steps_per_s", gps as f32),
-        ];
-        // Per validation size, where there are several.
-        let size_tags: Vec<(String, f32)> = match val_sizes.len() {
-            0 | 1 => Vec::new(),
-            _ => val_sizes.iter().map(|(n, a)| (format!("validation/all_{n}_uavs"), *a as f32)).collect(),
+        let row = log::Row {
+            episode,
+            seed,
+            frames: learner.frames,
+            grad_steps: learner.grad_steps,
+            wall_s: wall,
+            epsilon: stats.epsilon,
+            score: stats.score,
+            team_return: stats.team_return,
+            loss: stats.loss,
+            q_mean: stats.q_mean,
+            env_steps_per_s: sps,
+            grad_steps_per_s: gps,
+            validation: val,
+            demonstration: stats.demonstration,
+            refill_frames: std::mem::take(&mut refill_frames),
         };
-        if let Some(s) = &val {
-            for (tag, v) in &size_tags {
-                scalars.push((tag.as_str(), *v));
-            }
-            scalars.push(("validation/all", s.all as f32));
-            scalars.push(("validation/best", s.best as f32));
-            scalars.push(("validation/worst", s.worst as f32));
-        }
-        events.scalars(episode as i64, &scalars)?;
+        logs.write(&row, &val_sizes)?;
         progress.episode(
             episode,
             cfg.train.episodes,
@@ -586,16 +515,14 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             ),
         );
         if episode % cfg.train.checkpoint_every == 0 || episode == cfg.train.episodes {
-            csv.flush()?;
-            events.flush()?;
+            logs.flush()?;
             save_model(&out.join("model"), &cfg, &learner.model_variables())?;
             checkpoint::save(out, &learner, episode, best, wall)?;
             tracing::debug!("checkpoint at episode {episode}");
         }
     }
     progress.finish();
-    csv.flush()?;
-    events.flush()?;
+    logs.flush()?;
     tracing::info!(
         "done: {episode} episodes, {} frames, {} gradient steps in {:.0} s; best validation {:.4}; model in {}",
         learner.frames,
@@ -605,26 +532,4 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
         out.join("model").display()
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_resumed_log_keeps_its_rows_and_gains_the_new_columns() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("train.csv");
-        let old = CSV_HEADER.strip_suffix(",demonstration,refill_frames").unwrap();
-        std::fs::write(&path, format!("{old}\n1,a\n2,b\n3,c\n")).unwrap();
-        truncate_csv(&path, 2).unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,,\n2,b,,\n"));
-        // The current header: rows as they were.
-        std::fs::write(&path, format!("{CSV_HEADER}\n1,a,0,0\n2,b,1,0\n")).unwrap();
-        truncate_csv(&path, 1).unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{CSV_HEADER}\n1,a,0,0\n"));
-        std::fs::write(&path, "episode,other\n1,a\n").unwrap();
-        let e = truncate_csv(&path, 1).unwrap_err().to_string();
-        assert!(e.contains("unknown header `episode,other`"), "{e}");
-    }
 }

@@ -30,6 +30,11 @@ pub fn deployed(path: &Path) -> (Box<dyn Policy>, EnvConfig) {
     (Box::new(NativePolicy::new(model)), env)
 }
 
+/// The index of `train.csv`'s column `name` (the log's schema, `train::log::COLUMNS`).
+pub fn col(name: &str) -> usize {
+    firefront_learn::train::log::column(name).unwrap_or_else(|| panic!("train.csv has no column `{name}`"))
+}
+
 pub fn tiny(kind: UavKind) -> TrainConfig {
     let mut c = presets::tiny(kind);
     c.seed = 3;
@@ -119,8 +124,10 @@ pub fn assert_resume_exact(cfg: &TrainConfig, dir: &Path) -> PathBuf {
             .unwrap()
             .lines()
             .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                [&f[..4], &f[5..10], &f[12..]].concat().join(",")
+                let timing = ["wall_s", "env_steps_per_s", "grad_steps_per_s"].map(col);
+                let f: Vec<&str> =
+                    l.split(',').enumerate().filter(|(i, _)| !timing.contains(i)).map(|(_, v)| v).collect();
+                f.join(",")
             })
             .collect()
     };

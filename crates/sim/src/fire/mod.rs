@@ -24,8 +24,10 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use crate::config::FireConfig;
 use crate::layout::Layout;
+
+mod config;
+pub use config::FireConfig;
 
 /// One of the four cardinal wind directions: where the wind blows *to*.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -201,7 +201,9 @@ fn main() -> anyhow::Result<()> {
         // Network rows per gradient step: transitions × UAV rows, over every learner.
         let p = &profiles[1];
         let rows = p.batch.size * p.batch.agents * p.learner.units.len();
-        let gflop = 5.0 * 2.0 * arch.macs_per_row() as f64 * rows as f64 / 1e9;
+        // Each row's teammate blocks (the trained team's), where the network embeds them.
+        let teammates = if arch.team.is_some() { cfg.env.uav.agents.saturating_sub(1) } else { 0 };
+        let gflop = 5.0 * 2.0 * arch.macs_per_row(teammates) as f64 * rows as f64 / 1e9;
         println!("native vs tch: network {:.2}x faster, whole step {:.2}x faster", net_t / net_n, total_t / total_n);
         println!(
             "network maths {gflop:.3} GFLOP per step (5 passes' worth, as torch_cpu_step.py counts): tch {:.1} GFLOP/s, native {:.1} GFLOP/s",

@@ -180,7 +180,7 @@ impl Learner {
                     .collect();
                 let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
                 rng.set_stream(REPLAY_STREAM + u as u64);
-                let prefix = if n_units > 1 { format!("agent{u}.") } else { String::new() };
+                let prefix = crate::model::agent_prefix(u, n_units);
                 let (vectors, next_vectors, actions) = (Vec::new(), Vec::new(), Vec::new());
                 Unit { prefix, q, replays, rng, batch: Batch::default(), vectors, next_vectors, actions }
             })

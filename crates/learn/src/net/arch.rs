@@ -151,6 +151,26 @@ pub struct TeamEncoder {
 /// Name of the attention's query layer ([`TeamEncoder::query`]).
 pub const QUERY: &str = "team_query";
 
+/// The layers' names, as model files and libtorch's `QNetwork` name their variables
+/// (`<name>.weight`, `<name>.bias`, a batch norm's `running_mean` and `running_var`), numbered
+/// from 0 where a layer is one of several (`conv0`, `vec1`, …).
+pub mod names {
+    /// The image input's batch norm.
+    pub const IMG_BN: &str = "img_bn";
+    /// The vector input's batch norm.
+    pub const VEC_BN: &str = "vec_bn";
+    /// Convolution blocks `conv0`, `conv1`, ….
+    pub const CONV: &str = "conv";
+    /// The vector branch's dense layers.
+    pub const VEC: &str = "vec";
+    /// The teammate embedding's dense layers.
+    pub const TEAM: &str = "team";
+    /// The head's dense layers.
+    pub const HEAD: &str = "head";
+    /// The output layer.
+    pub const OUT: &str = "out";
+}
+
 impl TeamEncoder {
     /// Features per block that the embedding reads.
     pub fn features(&self) -> usize {
@@ -192,6 +212,67 @@ pub struct Arch {
     pub n_stats: usize,
 }
 
+/// The variables of a network as [`Arch::new`] walks its layers: listed in layer order, each
+/// layer holding its variables' indices in the list until [`VarList::laid_out`] gives the
+/// offsets (sorted-name order, parameters and statistics in their own buffers).
+#[derive(Default)]
+struct VarList {
+    specs: Vec<(String, Vec<usize>, bool)>,
+}
+
+impl VarList {
+    /// Lists a variable; its index in the list.
+    fn var(&mut self, name: String, shape: Vec<usize>, trainable: bool) -> usize {
+        self.specs.push((name, shape, trainable));
+        self.specs.len() - 1
+    }
+
+    /// A batch norm `name` over `n` features.
+    fn batch_norm(&mut self, name: &str, n: usize) -> BatchNorm {
+        let mut v = |part: &str, trainable| self.var(format!("{name}.{part}"), vec![n], trainable);
+        BatchNorm {
+            n,
+            weight: v("weight", true),
+            bias: v("bias", true),
+            mean: v("running_mean", false),
+            var: v("running_var", false),
+        }
+    }
+
+    /// Dense ReLU layers `<prefix>0`, `<prefix>1`, … of `widths` after `n_in` inputs.
+    fn dense(&mut self, prefix: &str, widths: &[usize], mut n_in: usize) -> Vec<Dense> {
+        let mut layers = Vec::with_capacity(widths.len());
+        for (i, &w) in widths.iter().enumerate() {
+            let weight = self.var(format!("{prefix}{i}.weight"), vec![w, n_in], true);
+            let bias = self.var(format!("{prefix}{i}.bias"), vec![w], true);
+            layers.push(Dense { n_in, n_out: w, weight, bias, relu: true });
+            n_in = w;
+        }
+        layers
+    }
+
+    /// The variables sorted by name with their offsets, the offset of each listed variable (by
+    /// its index in the list), and the parameter and statistic counts.
+    fn laid_out(self) -> (Vec<Var>, Vec<usize>, usize, usize) {
+        let mut order: Vec<usize> = (0..self.specs.len()).collect();
+        order.sort_by(|&a, &b| self.specs[a].0.cmp(&self.specs[b].0));
+        let (mut n_params, mut n_stats) = (0, 0);
+        let mut offsets = vec![0; self.specs.len()];
+        let mut specs: Vec<Option<(String, Vec<usize>, bool)>> = self.specs.into_iter().map(Some).collect();
+        let vars = order
+            .into_iter()
+            .map(|i| {
+                let (name, shape, trainable) = specs[i].take().expect("each variable once");
+                let counter = if trainable { &mut n_params } else { &mut n_stats };
+                offsets[i] = *counter;
+                *counter += shape.iter().product::<usize>();
+                Var { name, shape, offset: offsets[i], trainable }
+            })
+            .collect();
+        (vars, offsets, n_params, n_stats)
+    }
+}
+
 impl Arch {
     /// The network that `cfg` describes for inputs and outputs `shape`, or why there is none
     /// (the error names the config key): the structural checks of a network config live here.
@@ -227,126 +308,58 @@ impl Arch {
                 ),
             );
         }
-        // Shapes by name, then offsets in sorted-name order.
+        // One walk over the layers: each layer with its variables listed (offsets hold the
+        // variables' indices in the list), then offsets in sorted-name order patched in.
         let k = cfg.kernel;
-        let mut specs: Vec<(String, Vec<usize>, bool)> = Vec::new();
-        let bn = |name: &str, n: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
-            for (v, trainable) in [("weight", true), ("bias", true), ("running_mean", false), ("running_var", false)] {
-                specs.push((format!("{name}.{v}"), vec![n], trainable));
-            }
-        };
-        if cfg.batch_norm {
-            bn("img_bn", shape.channels, &mut specs);
-            bn("vec_bn", shape.vector_len, &mut specs);
-        }
-        let mut c_in = shape.channels;
-        for (i, &c) in cfg.conv_channels.iter().enumerate() {
-            specs.push((format!("conv{i}.weight"), vec![c, c_in, k, k], true));
-            specs.push((format!("conv{i}.bias"), vec![c], true));
-            c_in = c;
-        }
-        let side = feature_side(shape.size, cfg.pool, cfg.conv_channels.len());
-        let dense_specs =
-            |prefix: &str, widths: &[usize], mut n_in: usize, specs: &mut Vec<(String, Vec<usize>, bool)>| {
-                for (i, &w) in widths.iter().enumerate() {
-                    specs.push((format!("{prefix}{i}.weight"), vec![w, n_in], true));
-                    specs.push((format!("{prefix}{i}.bias"), vec![w], true));
-                    n_in = w;
-                }
-                n_in
-            };
-        let v_out = dense_specs("vec", &cfg.vector_layers, shape.vector_len, &mut specs);
-        let t_out = if shape.team_block > 0 {
-            let e = dense_specs("team", &cfg.team_layers, shape.team_block - 1, &mut specs);
-            if cfg.teammates == Teammates::Attention {
-                specs.push((format!("{QUERY}.weight"), vec![e, shape.vector_len], true));
-                specs.push((format!("{QUERY}.bias"), vec![e], true));
-            }
-            2 * e
-        } else {
-            0
-        };
-        let h_out = dense_specs("head", &cfg.head_layers, c_in * side * side + v_out + t_out, &mut specs);
-        specs.push(("out.weight".into(), vec![shape.n_actions, h_out], true));
-        specs.push(("out.bias".into(), vec![shape.n_actions], true));
-        specs.sort_by(|a, b| a.0.cmp(&b.0));
-        let (mut n_params, mut n_stats) = (0, 0);
-        let vars: Vec<Var> = specs
-            .into_iter()
-            .map(|(name, shape, trainable)| {
-                let counter = if trainable { &mut n_params } else { &mut n_stats };
-                let offset = *counter;
-                *counter += shape.iter().product::<usize>();
-                Var { name, shape, offset, trainable }
-            })
-            .collect();
-        let at = |name: String| {
-            vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("every layer's variables were listed")
-        };
-        let batch_norm = |name: &str, n: usize| BatchNorm {
-            n,
-            weight: at(format!("{name}.weight")),
-            bias: at(format!("{name}.bias")),
-            mean: at(format!("{name}.running_mean")),
-            var: at(format!("{name}.running_var")),
-        };
-        let (img_bn, vec_bn) = if cfg.batch_norm {
-            (Some(batch_norm("img_bn", shape.channels)), Some(batch_norm("vec_bn", shape.vector_len)))
+        let mut list = VarList::default();
+        let (mut img_bn, mut vec_bn) = if cfg.batch_norm {
+            (
+                Some(list.batch_norm(names::IMG_BN, shape.channels)),
+                Some(list.batch_norm(names::VEC_BN, shape.vector_len)),
+            )
         } else {
             (None, None)
         };
         let (mut convs, mut c_in, mut s) = (Vec::new(), shape.channels, shape.size);
         for (i, &c) in cfg.conv_channels.iter().enumerate() {
             let out_side = s / cfg.pool;
-            convs.push(ConvBlock {
-                c_in,
-                c_out: c,
-                side: s,
-                out_side,
-                weight: at(format!("conv{i}.weight")),
-                bias: at(format!("conv{i}.bias")),
-            });
+            let weight = list.var(format!("{}{i}.weight", names::CONV), vec![c, c_in, k, k], true);
+            let bias = list.var(format!("{}{i}.bias", names::CONV), vec![c], true);
+            convs.push(ConvBlock { c_in, c_out: c, side: s, out_side, weight, bias });
             (c_in, s) = (c, out_side);
         }
-        let dense = |prefix: &str, widths: &[usize], mut n_in: usize| -> Vec<Dense> {
-            widths
-                .iter()
-                .enumerate()
-                .map(|(i, &w)| {
-                    let d = Dense {
-                        n_in,
-                        n_out: w,
-                        weight: at(format!("{prefix}{i}.weight")),
-                        bias: at(format!("{prefix}{i}.bias")),
-                        relu: true,
-                    };
-                    n_in = w;
-                    d
-                })
-                .collect()
-        };
-        let vec = dense("vec", &cfg.vector_layers, shape.vector_len);
-        let team = (shape.team_block > 0).then(|| {
-            let layers = dense("team", &cfg.team_layers, shape.team_block - 1);
-            // E as the variable specs above derive it (`Arch::new` refuses an empty embedding).
+        let side = feature_side(shape.size, cfg.pool, cfg.conv_channels.len());
+        let mut vec = list.dense(names::VEC, &cfg.vector_layers, shape.vector_len);
+        let v_out = vec.last().map_or(shape.vector_len, |d| d.n_out);
+        let mut team = (shape.team_block > 0).then(|| {
+            let layers = list.dense(names::TEAM, &cfg.team_layers, shape.team_block - 1);
+            // E (`Arch::new` refuses an empty embedding).
             let e = layers.last().map_or(shape.team_block - 1, |d| d.n_out);
-            let query = (cfg.teammates == Teammates::Attention).then(|| Dense {
-                n_in: shape.vector_len,
-                n_out: e,
-                weight: at(format!("{QUERY}.weight")),
-                bias: at(format!("{QUERY}.bias")),
-                relu: false,
+            let query = (cfg.teammates == Teammates::Attention).then(|| {
+                let weight = list.var(format!("{QUERY}.weight"), vec![e, shape.vector_len], true);
+                let bias = list.var(format!("{QUERY}.bias"), vec![e], true);
+                Dense { n_in: shape.vector_len, n_out: e, weight, bias, relu: false }
             });
             TeamEncoder { block: shape.team_block, layers, query }
         });
-        let mut head = dense("head", &cfg.head_layers, c_in * side * side + v_out + t_out);
-        head.push(Dense {
-            n_in: h_out,
-            n_out: shape.n_actions,
-            weight: at("out.weight".into()),
-            bias: at("out.bias".into()),
-            relu: false,
-        });
+        let t_out = team.as_ref().map_or(0, |t| 2 * t.layers.last().map_or(t.block - 1, |d| d.n_out));
+        let mut head = list.dense(names::HEAD, &cfg.head_layers, c_in * side * side + v_out + t_out);
+        let h_out = head.last().map_or(c_in * side * side + v_out + t_out, |d| d.n_out);
+        let weight = list.var(format!("{}.weight", names::OUT), vec![shape.n_actions, h_out], true);
+        let bias = list.var(format!("{}.bias", names::OUT), vec![shape.n_actions], true);
+        head.push(Dense { n_in: h_out, n_out: shape.n_actions, weight, bias, relu: false });
+        let (vars, offsets, n_params, n_stats) = list.laid_out();
+        let at = |i: &mut usize| *i = offsets[*i];
+        for bn in img_bn.iter_mut().chain(vec_bn.iter_mut()) {
+            [&mut bn.weight, &mut bn.bias, &mut bn.mean, &mut bn.var].into_iter().for_each(at);
+        }
+        for c in &mut convs {
+            [&mut c.weight, &mut c.bias].into_iter().for_each(at);
+        }
+        let team_dense = team.iter_mut().flat_map(|t| t.layers.iter_mut().chain(t.query.iter_mut()));
+        for d in vec.iter_mut().chain(team_dense).chain(head.iter_mut()) {
+            [&mut d.weight, &mut d.bias].into_iter().for_each(at);
+        }
         Ok(Self { shape, kernel: k, pool: cfg.pool, img_bn, vec_bn, convs, vec, team, head, vars, n_params, n_stats })
     }
 
@@ -387,11 +400,20 @@ impl Arch {
         self.shape.channels * self.shape.size * self.shape.size
     }
 
-    /// Multiply-adds of one forward pass per input row (convolutions and dense layers).
-    pub fn macs_per_row(&self) -> usize {
+    /// Multiply-adds of one forward pass per input row (convolutions and dense layers) whose
+    /// vector holds `teammates` teammate blocks: the teammate embedding runs once per block, and
+    /// the attention's query once per row and its scores once per block (none without an
+    /// embedding, where `teammates` is ignored).
+    pub fn macs_per_row(&self, teammates: usize) -> usize {
         let conv: usize =
             self.convs.iter().map(|c| c.side * c.side * c.c_out * c.c_in * self.kernel * self.kernel).sum();
         let dense: usize = self.vec.iter().chain(&self.head).map(|d| d.n_in * d.n_out).sum();
-        conv + dense
+        let team = self.team.as_ref().map_or(0, |t| {
+            let per_block: usize = t.layers.iter().map(|d| d.n_in * d.n_out).sum();
+            let e = t.layers.last().map_or(0, |d| d.n_out);
+            let query = t.query.map_or(0, |q| q.n_in * q.n_out + 2 * teammates * e);
+            teammates * per_block + query
+        });
+        conv + dense + team
     }
 }

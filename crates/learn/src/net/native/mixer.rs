@@ -18,8 +18,10 @@ use super::dense;
 use crate::config::MixerConfig;
 use crate::method::state::POSE_LEN;
 use crate::net::arch::{Dense, Var};
+use crate::net::mixer::{MixerLayer, MixerShape};
 
-/// The layout of a QMIX mixer for `agents` UAVs and states of `state_len` floats.
+/// The layout of a QMIX mixer for `agents` UAVs and states of `state_len` floats: the layers of
+/// its [`MixerShape`] in one flat buffer.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MixerArch {
     /// UAVs mixed (`N`).
@@ -47,25 +49,10 @@ pub struct MixerArch {
 impl MixerArch {
     /// The layout of `QmixNet::new(cfg, agents, state_len, _)`.
     pub fn new(cfg: &MixerConfig, agents: usize, state_len: usize) -> Self {
-        let (h, e) = (cfg.hyper_hidden, cfg.embed);
-        let per_agent = cfg.per_agent.then(|| state_len - POSE_LEN * agents);
-        // The hypernetworks' inputs: the state, or its pooled global part (and a pose).
-        let (s, w1_in, w1_out) = match per_agent {
-            Some(maps) => (maps + POSE_LEN, maps + 2 * POSE_LEN, e),
-            None => (state_len, state_len, agents * e),
-        };
-        // (layer name, inputs, outputs, ReLU after it)
-        let layers = [
-            ("hyper_b1", s, e, false),
-            ("hyper_w1.0", w1_in, h, true),
-            ("hyper_w1.1", h, w1_out, false),
-            ("hyper_w2.0", s, h, true),
-            ("hyper_w2.1", h, e, false),
-            ("value.0", s, e, true),
-            ("value.1", e, 1, false),
-        ];
+        let shape = MixerShape::new(cfg, agents, state_len);
+        let layers = shape.layers;
         let mut specs: Vec<(String, Vec<usize>)> = Vec::new();
-        for (name, n_in, n_out, _) in layers {
+        for MixerLayer { name, n_in, n_out, .. } in layers {
             specs.push((format!("mixer.{name}.weight"), vec![n_out, n_in]));
             specs.push((format!("mixer.{name}.bias"), vec![n_out]));
         }
@@ -81,7 +68,7 @@ impl MixerArch {
             .collect();
         let at = |name: String| vars.iter().find(|v| v.name == name).map(|v| v.offset).expect("listed above");
         let dense = |k: usize| {
-            let (name, n_in, n_out, relu) = layers[k];
+            let MixerLayer { name, n_in, n_out, relu } = layers[k];
             Dense {
                 n_in,
                 n_out,
@@ -92,9 +79,9 @@ impl MixerArch {
         };
         Self {
             agents,
-            embed: e,
+            embed: shape.embed,
             state_len,
-            per_agent,
+            per_agent: shape.per_agent,
             b1: dense(0),
             w1: [dense(1), dense(2)],
             w2: [dense(3), dense(4)],

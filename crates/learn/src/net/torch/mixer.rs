@@ -19,6 +19,7 @@ use tch::{Device, Kind, Tensor};
 use crate::config::MixerConfig;
 use crate::method::Mixer;
 use crate::method::state::POSE_LEN;
+use crate::net::mixer::MixerShape;
 
 /// QMIX's mixing network and its hypernetworks.
 #[derive(Debug)]
@@ -49,19 +50,23 @@ impl QmixNet {
     pub fn new(cfg: &MixerConfig, agents: usize, state_len: usize, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
-        let (s, n, e, h) = (state_len as i64, agents as i64, cfg.embed as i64, cfg.hyper_hidden as i64);
-        let pose = POSE_LEN as i64;
-        let per_agent = cfg.per_agent.then_some(s - pose * n);
-        // The hypernetworks' inputs: the state, or its pooled global part (and a pose).
-        let (g, w1_in, w1_out) = match per_agent {
-            Some(maps) => (maps + pose, maps + 2 * pose, e),
-            None => (s, s, n * e),
+        let shape = MixerShape::new(cfg, agents, state_len);
+        let layer = |name: &str| {
+            let l = shape.layer(name);
+            (l.n_in as i64, l.n_out as i64)
         };
-        let w1 = two_layer(&root / "hyper_w1", w1_in, h, w1_out);
-        let b1 = nn::linear(&root / "hyper_b1", g, e, Default::default());
-        let w2 = two_layer(&root / "hyper_w2", g, h, e);
-        let v = two_layer(&root / "value", g, e, 1);
-        let net = Self { vs, agents: n, per_agent, embed: e, w1, b1, w2, v };
+        // Two layers with a ReLU between them, as the shape says (`<name>.0`, `<name>.1`).
+        let two = |name: &str| {
+            let ((n_in, hidden), (_, n_out)) = (layer(&format!("{name}.0")), layer(&format!("{name}.1")));
+            two_layer(&root / name, n_in, hidden, n_out)
+        };
+        // Created in this order (w1, b1, w2, value): libtorch draws their initial values so.
+        let w1 = two("hyper_w1");
+        let (b1_in, b1_out) = layer("hyper_b1");
+        let b1 = nn::linear(&root / "hyper_b1", b1_in, b1_out, Default::default());
+        let (w2, v) = (two("hyper_w2"), two("value"));
+        let (agents, per_agent, embed) = (agents as i64, shape.per_agent.map(|m| m as i64), shape.embed as i64);
+        let net = Self { vs, agents, per_agent, embed, w1, b1, w2, v };
         if cfg.start_as_sum {
             net.start_as_sum();
         }

@@ -20,7 +20,7 @@ use tch::{Device, Tensor};
 pub mod mixer;
 
 use crate::config::NetworkConfig;
-use crate::net::arch::{Arch, Dense, QUERY};
+use crate::net::arch::{Arch, Dense, QUERY, names};
 
 pub use crate::net::arch::{NetShape, feature_side};
 
@@ -55,18 +55,18 @@ impl QNetwork {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
         let bn = nn::BatchNormConfig::default();
-        let img_bn = arch.img_bn.map(|b| nn::batch_norm2d(&root / "img_bn", b.n as i64, bn));
-        let vec_bn = arch.vec_bn.map(|b| nn::batch_norm1d(&root / "vec_bn", b.n as i64, bn));
+        let img_bn = arch.img_bn.map(|b| nn::batch_norm2d(&root / names::IMG_BN, b.n as i64, bn));
+        let vec_bn = arch.vec_bn.map(|b| nn::batch_norm1d(&root / names::VEC_BN, b.n as i64, bn));
         let k = arch.kernel as i64;
         let conv_cfg = nn::ConvConfig { padding: k / 2, ..Default::default() };
         let convs = (arch.convs.iter().enumerate())
-            .map(|(i, b)| nn::conv2d(&root / format!("conv{i}"), b.c_in as i64, b.c_out as i64, k, conv_cfg))
+            .map(|(i, b)| nn::conv2d(&root / format!("{}{i}", names::CONV), b.c_in as i64, b.c_out as i64, k, conv_cfg))
             .collect();
         let linear =
             |name: String, d: &Dense| nn::linear(&root / name, d.n_in as i64, d.n_out as i64, Default::default());
-        let vec_layers = arch.vec.iter().enumerate().map(|(i, d)| linear(format!("vec{i}"), d)).collect();
+        let vec_layers = arch.vec.iter().enumerate().map(|(i, d)| linear(format!("{}{i}", names::VEC), d)).collect();
         let team = (arch.team.iter().flat_map(|t| t.layers.iter().enumerate()))
-            .map(|(i, d)| linear(format!("team{i}"), d))
+            .map(|(i, d)| linear(format!("{}{i}", names::TEAM), d))
             .collect();
         // Zero, drawing nothing: a fresh attention pool is the mean.
         let zero = nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true };
@@ -74,8 +74,8 @@ impl QNetwork {
             .map(|d| nn::linear(&root / QUERY, d.n_in as i64, d.n_out as i64, zero))
             .next();
         let (out, head) = arch.head.split_last().expect("the output layer");
-        let head = head.iter().enumerate().map(|(i, d)| linear(format!("head{i}"), d)).collect();
-        let out = linear("out".into(), out);
+        let head = head.iter().enumerate().map(|(i, d)| linear(format!("{}{i}", names::HEAD), d)).collect();
+        let out = linear(names::OUT.into(), out);
         Self {
             vs,
             shape: arch.shape,

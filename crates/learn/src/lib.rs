@@ -12,6 +12,7 @@
 //! | [`net`] | the Q-network: one description, libtorch's and the native implementation |
 //! | [`backend`] | the one interface to a learner unit's networks and optimiser, on libtorch or native |
 //! | [`replay`] | the compact replay memory of team steps (rendered on sampling) |
+//! | [`checkpoint_state`] | a checkpoint's `state.json` and files, read and checked without libtorch (written and restored in [`mod@train`]'s `checkpoint`) |
 //! | [`model`], [`safetensors`], [`atomic`] | model directories (config and weights), read and written without libtorch; files written whole |
 //! | [`native_policy`] | a model directory on the native network as a [`firefront_sim::Policy`]: the one deployment path, without libtorch ([`NativeModel::load`], one [`NativePolicy`] per worker thread) |
 //! | [`onnx`] | a model's Q-network as an ONNX file (batch norm folded), for deployment |
@@ -21,11 +22,13 @@
 //! Builds link libtorch (PyTorch 2.13.0 from the project's `.venv`, see scripts/setup.sh, with
 //! `LIBTORCH_USE_PYTORCH=1`); build.rs embeds an rpath to it. Without the default feature
 //! `torch` (the Python wheel's build) only the deployed network is built — [`config`], [`net`]'s
-//! description and native network, [`method`], [`model`], [`native_policy`], [`onnx`] — and
-//! nothing links libtorch.
+//! description and native network, [`method`], [`model`], [`native_policy`], [`onnx`] — with
+//! the [`replay`] memory and a checkpoint's files as read ([`checkpoint_state`], for the
+//! `cargo fuzz` targets of fuzz/), and nothing links libtorch.
 
 pub mod atomic;
 pub mod backend;
+pub mod checkpoint_state;
 pub mod config;
 #[cfg(feature = "torch")]
 pub mod dqn;
@@ -36,7 +39,6 @@ pub mod native_policy;
 pub mod net;
 pub mod onnx;
 pub mod presets;
-#[cfg(feature = "torch")]
 pub mod replay;
 pub mod safetensors;
 #[cfg(feature = "torch")]

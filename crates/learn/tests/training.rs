@@ -335,11 +335,11 @@ fn corrupt_or_truncated_checkpoints_give_clear_errors() {
     save_model(&m, &cfg, &learner.model_variables()).unwrap();
     let mb = std::fs::read(m.join("model.safetensors")).unwrap();
     std::fs::write(m.join("model.safetensors"), &mb[..mb.len() - 100]).unwrap();
-    let e = firefront_learn::NativeModel::load(&m).err().expect("truncated model is refused").to_string();
+    let e = firefront_learn::NativeModel::load(&m).expect_err("truncated model is refused").to_string();
     assert!(e.contains("model.safetensors"), "{e}");
     // A model directory without its config.
     std::fs::remove_file(m.join("config.toml")).unwrap();
-    let e = firefront_learn::NativeModel::load(&m).err().expect("config is required").to_string();
+    let e = firefront_learn::NativeModel::load(&m).expect_err("config is required").to_string();
     assert!(e.contains("config.toml"), "{e}");
 }
 

@@ -231,6 +231,52 @@ impl ReplayMemory {
         self.kf_total = kf_total;
         self.scratch_frame = None;
         self.cache_frame.fill(u64::MAX);
+        if let Err(why) = self.check_frames() {
+            // Leave no memory that sampling could trip over: an empty one.
+            (self.total, self.kf_total) = (0, 0);
+            return Err(corrupt(why));
+        }
+        Ok(())
+    }
+
+    /// Checks what sampling relies on in the frames just loaded, so that a corrupt file is an
+    /// error here rather than a panic, a hang or a wrong render later (found by the `replay`
+    /// target of `cargo fuzz`, fuzz/: a frame's keyframe index pointing at a keyframe of frame
+    /// `u64::MAX` overflowed in the rebuild's loop over the frames since it). For every stored
+    /// frame: its keyframe has been written; where that keyframe is still in its ring, it lies at
+    /// most `keyframe_every − 1` frames before the frame; a frame continued by the next (`has_next`
+    /// 1, the only other value 0) has the next one on the same keyframe or the one after;
+    /// actions are below the UAV type's action count.
+    fn check_frames(&self) -> std::result::Result<(), String> {
+        let n_actions = self.kind.n_actions();
+        let (cap, kf_cap) = (self.cap as u64, self.kf_cap as u64);
+        let in_ring = self.kf_total.saturating_sub(kf_cap);
+        for l in self.oldest()..self.total {
+            let slot = (l % cap) as usize;
+            let k = self.key[slot];
+            if k >= self.kf_total {
+                return Err(format!("replay frame {l} refers to keyframe {k} of {}", self.kf_total));
+            }
+            let kf = self.kf_frame[(k % kf_cap) as usize];
+            if k >= in_ring && !(kf <= l && l - kf < self.key_every as u64) {
+                return Err(format!("replay frame {l}'s keyframe {k} is at frame {kf}"));
+            }
+            match self.has_next[slot] {
+                0 => {}
+                1 if l + 1 < self.total => {
+                    let next = self.key[((l + 1) % cap) as usize];
+                    if next != k && next != k + 1 {
+                        return Err(format!("replay frame {l} (keyframe {k}) is continued on keyframe {next}"));
+                    }
+                }
+                1 => {}
+                f => return Err(format!("replay frame {l} has a next-frame flag of {f}")),
+            }
+            let actions = &self.actions[slot * self.agents..(slot + 1) * self.agents];
+            if let Some(a) = actions.iter().find(|&&a| a as usize >= n_actions) {
+                return Err(format!("replay frame {l} has action {a} of {n_actions}"));
+            }
+        }
         Ok(())
     }
 }

@@ -491,3 +491,42 @@ fn save_load_and_truncation() {
     let e = ReplayMemory::new(&c, 400, 16).load(&p).unwrap_err();
     assert!(e.to_string().contains("truncated"), "{e}");
 }
+
+/// Corrupt frames that a file's layout does not show are refused on loading, each with an
+/// error naming the frame, and leave the memory empty: found by the `replay` target of
+/// `cargo fuzz` (fuzz/), where a keyframe of frame `u64::MAX` overflowed in the rebuild.
+#[test]
+fn load_refuses_inconsistent_frames() {
+    let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
+    let mut env = Env::new(c.clone()).unwrap();
+    let mut mem = ReplayMemory::new(&c, 400, 16);
+    env.reset(3);
+    mem.push_reset(&env);
+    for k in 0..100 {
+        let info = env.step(&[k % 2]).unwrap();
+        mem.push_step(&env, &[k % 2], info.reward as f32, false);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("replay.bin");
+    type Corrupt = fn(&mut ReplayMemory);
+    let cases: [(Corrupt, &str); 7] = [
+        (|m| m.kf_frame[0] = u64::MAX, "replay frame 0's keyframe 0 is at frame 18446744073709551615"),
+        (|m| m.key[5] = 99, "replay frame 4 (keyframe 0) is continued on keyframe 99"),
+        (|m| (m.key[100], m.has_next[99]) = (99, 0), "replay frame 100 refers to keyframe 99 of 7"),
+        (|m| m.key[17] = 3, "replay frame 16 (keyframe 1) is continued on keyframe 3"),
+        (|m| m.kf_frame[6] = 80, "replay frame 96's keyframe 6 is at frame 80"),
+        (|m| m.has_next[3] = 2, "replay frame 3 has a next-frame flag of 2"),
+        (|m| m.actions[10] = 7, "replay frame 10 has action 7 of 2"),
+    ];
+    for (corrupt, why) in cases {
+        let mut bad = mem.clone();
+        corrupt(&mut bad);
+        bad.save(&p).unwrap();
+        let mut back = ReplayMemory::new(&c, 400, 16);
+        let e = back.load(&p).unwrap_err().to_string();
+        assert!(e.contains(why), "{e}");
+        assert!(back.is_empty());
+    }
+    mem.save(&p).unwrap();
+    ReplayMemory::new(&c, 400, 16).load(&p).unwrap();
+}

@@ -3,7 +3,7 @@
 //! libtorch: `read_state_of` (the state, its version, every file's CRC-32C), `config_of`, the
 //! learner-count and light-checkpoint checks of `checkpoint::load`, `TrainState::check_counters`,
 //! the three safetensors files imported into the native learner of the run (each unit's
-//! variables by its prefix, as `Unit::set_state` does), the replay memories loaded, the samplers'
+//! variables by its prefix, `UnitState::of_prefix`, as `Unit::set_state` does), the replay memories loaded, the samplers'
 //! generators restored. The input is a directory (`firefront_fuzz::checkpoint_files`: a flags
 //! byte, whether to rewrite the recorded CRCs to match and which checkpoint, then the files).
 //! Any input is read or is a `LearnError`, never a panic.
@@ -11,7 +11,7 @@
 
 use firefront_fuzz::{checkpoint_files, replay_memory, scratch};
 use firefront_learn::backend::native::NativeLearner;
-use firefront_learn::backend::{Buffer, QLearner, UnitState};
+use firefront_learn::backend::{QLearner, UnitState};
 use firefront_learn::checkpoint_state::{Kind, config_of, read_state_of};
 use firefront_learn::safetensors;
 use libfuzzer_sys::fuzz_target;
@@ -56,22 +56,7 @@ fn read(out: &std::path::Path, kind: Kind) -> Option<()> {
     }
     for k in 0..units {
         let prefix = if units > 1 { format!("agent{k}.") } else { String::new() };
-        let strip = |bufs: &[Buffer], at: usize| -> Vec<Buffer> {
-            bufs.iter()
-                .filter(|b| b.name[at.min(b.name.len())..].starts_with(&prefix))
-                .map(|b| {
-                    let mut b = b.clone();
-                    b.name.replace_range(at..at + prefix.len(), "");
-                    b
-                })
-                .collect()
-        };
-        let mine = UnitState {
-            online: strip(&files.online, 0),
-            target: strip(&files.target, 0),
-            moments: strip(&files.moments, 2),
-            adam_step: files.adam_step,
-        };
+        let mine = files.of_prefix(&prefix);
         let mut learner = NativeLearner::for_run(&cfg).ok()?;
         learner.import(&mine).ok()?;
         if kind == Kind::Full {

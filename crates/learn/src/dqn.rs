@@ -113,23 +113,7 @@ impl Unit {
 
     /// Replaces the unit's state by `s`, named as [`Self::state`] names it.
     pub fn set_state(&mut self, s: &UnitState) -> std::result::Result<(), String> {
-        let strip = |bufs: &[Buffer], at: usize| -> Vec<Buffer> {
-            bufs.iter()
-                .filter(|b| b.name[at.min(b.name.len())..].starts_with(&self.prefix))
-                .map(|b| {
-                    let mut b = b.clone();
-                    b.name.replace_range(at..at + self.prefix.len(), "");
-                    b
-                })
-                .collect()
-        };
-        let mine = UnitState {
-            online: strip(&s.online, 0),
-            target: strip(&s.target, 0),
-            moments: strip(&s.moments, 2),
-            adam_step: s.adam_step,
-        };
-        self.q.import(&mine)
+        self.q.import(&s.of_prefix(&self.prefix))
     }
 }
 

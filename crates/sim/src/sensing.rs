@@ -13,8 +13,10 @@ pub fn for_each_span(x: f64, y: f64, r: f64, height: usize, width: usize, mut sp
     // Rows whose centre is within r: x − 0.5 − r ≤ i ≤ x − 0.5 + r.
     let i_lo = (x - 0.5 - r).ceil().max(0.0);
     let i_hi = (x - 0.5 + r).floor().min(height as f64 - 1.0);
-    // Also false for NaN positions, which measure nothing.
-    if i_lo.partial_cmp(&i_hi).is_none_or(|o| o.is_gt()) {
+    // NaN positions measure nothing: `max` and `min` drop a NaN, so the bounds alone would span
+    // the whole grid (found by the `replay` target of `cargo fuzz`, fuzz/, on a replay file's
+    // stored pose).
+    if x.is_nan() || y.is_nan() || i_lo.partial_cmp(&i_hi).is_none_or(|o| o.is_gt()) {
         return;
     }
     for i in i_lo as usize..=i_hi as usize {
@@ -37,4 +39,24 @@ pub fn for_each_span(x: f64, y: f64, r: f64, height: usize, width: usize, mut sp
 pub fn sees(x: f64, y: f64, r: f64, i: usize, j: usize) -> bool {
     let (dx, dy) = (i as f64 + 0.5 - x, j as f64 + 0.5 - y);
     dx * dx + dy * dy <= r * r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A NaN coordinate measures nothing, whichever it is; an infinite one is off the grid.
+    #[test]
+    fn nan_and_infinite_positions_measure_nothing() {
+        for (x, y) in
+            [(f64::NAN, 5.0), (5.0, f64::NAN), (f64::NAN, f64::NAN), (5.0, f64::INFINITY), (5.0, -f64::INFINITY)]
+        {
+            let mut cells = 0;
+            for_each_span(x, y, 3.0, 10, 10, |_, j0, j1| cells += j1 + 1 - j0);
+            assert_eq!(cells, 0, "({x}, {y})");
+        }
+        let mut cells = 0;
+        for_each_span(5.0, 5.0, 3.0, 10, 10, |_, j0, j1| cells += j1 + 1 - j0);
+        assert!(cells > 0);
+    }
 }

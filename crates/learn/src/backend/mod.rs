@@ -44,6 +44,32 @@ pub struct UnitState {
     pub adam_step: i64,
 }
 
+impl UnitState {
+    /// The buffers of the unit whose names start with `prefix` (INDI's `agent<i>.`; empty: all),
+    /// the prefix taken off (after the `m.` / `v.` of the moments), as a unit imports them from
+    /// a checkpoint. A name too short or not split at a character boundary there is not the
+    /// unit's (found by the `checkpoint` target of `cargo fuzz`, fuzz/: a moment's name with a
+    /// multi-byte character at byte 1 panicked in the slicing, as did one shorter than the `m.`).
+    pub fn of_prefix(&self, prefix: &str) -> UnitState {
+        let strip = |bufs: &[Buffer], at: usize| -> Vec<Buffer> {
+            bufs.iter()
+                .filter(|b| b.name.get(at..).is_some_and(|rest| rest.starts_with(prefix)))
+                .map(|b| {
+                    let mut b = b.clone();
+                    b.name.replace_range(at..at + prefix.len(), "");
+                    b
+                })
+                .collect()
+        };
+        UnitState {
+            online: strip(&self.online, 0),
+            target: strip(&self.target, 0),
+            moments: strip(&self.moments, 2),
+            adam_step: self.adam_step,
+        }
+    }
+}
+
 /// One learner unit's batch as network inputs: `rows = transitions · per_transition` rows.
 #[derive(Debug, Clone, Copy)]
 pub struct StepBatch<'a> {
@@ -176,4 +202,29 @@ pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLear
             Ok(Box::new(n) as Box<dyn QLearner>)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn of_prefix_takes_the_units_buffers_and_refuses_odd_names() {
+        let buf = |name: &str| Buffer { name: name.into(), shape: vec![1], data: vec![0.0] };
+        let s = UnitState {
+            online: vec![buf("agent0.conv0.weight"), buf("agent1.conv0.weight")],
+            target: vec![buf("agent0.conv0.weight")],
+            // A name with a two-byte character at byte 1, and one shorter than the `m.`.
+            moments: vec![buf("m.agent0.conv0.weight"), buf("m\u{357}agent0."), buf("m")],
+            adam_step: 3,
+        };
+        let mine = s.of_prefix("agent0.");
+        let names = |b: &[Buffer]| b.iter().map(|b| b.name.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&mine.online), ["conv0.weight"]);
+        assert_eq!(names(&mine.target), ["conv0.weight"]);
+        assert_eq!(names(&mine.moments), ["m.conv0.weight"]);
+        assert_eq!(mine.adam_step, 3);
+        // Without a prefix (one unit) too: the old slicing panicked on the short `m`.
+        assert_eq!(names(&s.of_prefix("").moments), ["m.agent0.conv0.weight"]);
+    }
 }

@@ -246,7 +246,7 @@ impl ReplayMemory {
     /// frame: its keyframe has been written; where that keyframe is still in its ring, it lies at
     /// most `keyframe_every − 1` frames before the frame; a frame continued by the next (`has_next`
     /// 1, the only other value 0) has the next one on the same keyframe or the one after;
-    /// actions are below the UAV type's action count.
+    /// poses (stored and believed) are finite; actions are below the UAV type's action count.
     fn check_frames(&self) -> std::result::Result<(), String> {
         let n_actions = self.kind.n_actions();
         let (cap, kf_cap) = (self.cap as u64, self.kf_cap as u64);
@@ -272,7 +272,16 @@ impl ReplayMemory {
                 1 => {}
                 f => return Err(format!("replay frame {l} has a next-frame flag of {f}")),
             }
-            let actions = &self.actions[slot * self.agents..(slot + 1) * self.agents];
+            let poses = slot * self.agents..(slot + 1) * self.agents;
+            let believed = self.believed.get(poses.clone()).unwrap_or_default();
+            if let Some(p) = self.poses[poses.clone()]
+                .iter()
+                .chain(believed)
+                .find(|p| ![p.x, p.y, p.psi, p.phi].iter().all(|v| v.is_finite()))
+            {
+                return Err(format!("replay frame {l} has a pose that is not finite: {p:?}"));
+            }
+            let actions = &self.actions[poses];
             if let Some(a) = actions.iter().find(|&&a| a as usize >= n_actions) {
                 return Err(format!("replay frame {l} has action {a} of {n_actions}"));
             }

@@ -509,7 +509,7 @@ fn load_refuses_inconsistent_frames() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("replay.bin");
     type Corrupt = fn(&mut ReplayMemory);
-    let cases: [(Corrupt, &str); 7] = [
+    let cases: [(Corrupt, &str); 8] = [
         (|m| m.kf_frame[0] = u64::MAX, "replay frame 0's keyframe 0 is at frame 18446744073709551615"),
         (|m| m.key[5] = 99, "replay frame 4 (keyframe 0) is continued on keyframe 99"),
         (|m| (m.key[100], m.has_next[99]) = (99, 0), "replay frame 100 refers to keyframe 99 of 7"),
@@ -517,6 +517,7 @@ fn load_refuses_inconsistent_frames() {
         (|m| m.kf_frame[6] = 80, "replay frame 96's keyframe 6 is at frame 80"),
         (|m| m.has_next[3] = 2, "replay frame 3 has a next-frame flag of 2"),
         (|m| m.actions[10] = 7, "replay frame 10 has action 7 of 2"),
+        (|m| m.poses[12].y = f64::NAN, "replay frame 12 has a pose that is not finite"),
     ];
     for (corrupt, why) in cases {
         let mut bad = mem.clone();

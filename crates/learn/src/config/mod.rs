@@ -485,6 +485,32 @@ mod tests {
     }
 
     #[test]
+    fn a_world_that_loses_uavs_in_some_episodes_is_refused_to_msta() {
+        let mut cfg = TrainConfig::default();
+        cfg.env.draws = firefront_sim::config::Draws(vec![firefront_sim::config::Draw {
+            key: "uav.loss_rate".into(),
+            lo: 0.0,
+            hi: 0.01,
+            integer: false,
+        }]);
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("env.uav.loss_rate") && e.contains("msta"), "{e}");
+        let vdn = TrainConfig { method: Method::Vdn, ..cfg.clone() };
+        let vdn = TrainConfig {
+            env: EnvConfig {
+                uav: firefront_sim::config::UavConfig { agents: 3, ..vdn.env.uav.clone() },
+                ..vdn.env.clone()
+            },
+            train: RunConfig { eval_agents: 3, ..vdn.train.clone() },
+            ..vdn
+        };
+        vdn.validate().unwrap();
+        // A range that never loses a UAV is the paper's world.
+        cfg.env.draws.0[0].hi = 0.0;
+        cfg.validate().unwrap();
+    }
+
+    #[test]
     fn unknown_key_is_named() {
         let e = TrainConfig::from_toml_str("[dqn]\ngama = 0.9\n", Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("gama"), "{e}");

@@ -272,7 +272,19 @@ fn check_learnable_world(env: &firefront_sim::EnvConfig, method: Method) -> Resu
     if !env.sensor.belief.is_last() {
         return refuse("sensor.belief", "the replay memory stores belief bits, not the bayes rule's log-odds");
     }
-    if let Some(key) = firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents)
+    // A scenario's range counts by its high end: some of its episodes lose or launch UAVs.
+    let drawn = |key: &str| env.draws.0.iter().any(|d| d.key == key && d.hi > 0.0);
+    let changing =
+        firefront_sim::roster::Roster::changing_key(&env.start, env.uav.loss_rate, env.uav.agents).or_else(|| {
+            if drawn("uav.loss_rate") {
+                Some("uav.loss_rate")
+            } else if drawn("start.launch_interval") && env.uav.agents > 1 {
+                Some("start.launch_interval")
+            } else {
+                None
+            }
+        });
+    if let Some(key) = changing
         && !matches!(method, Method::Vdn | Method::Qmix)
     {
         return refuse(

@@ -5,15 +5,12 @@
 //! own environment.
 #![no_main]
 
-use firefront_fuzz::{CONFIG_FILE, MODEL_FILE, act_briefly, scratch, split_model, write_dir};
+use firefront_fuzz::{MODEL_FILE, act_briefly, load_model};
 use firefront_learn::NativeModel;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((config, weights)) = split_model(data) else { return };
-    let dir = scratch("model").join("m");
-    write_dir(&dir, &[(CONFIG_FILE, config), (MODEL_FILE, weights)]);
-    let Ok(model) = NativeModel::load(&dir) else { return };
+    let Some((dir, model)) = load_model("model", data) else { return };
     let again = NativeModel::load(&dir.join(MODEL_FILE)).expect("a model loads through its weights file too");
     assert_eq!(again.config(), model.config());
     act_briefly(model);

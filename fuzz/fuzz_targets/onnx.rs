@@ -6,15 +6,12 @@
 //! node input computed before it, the output computed).
 #![no_main]
 
-use firefront_fuzz::{CONFIG_FILE, MODEL_FILE, check_onnx, scratch, split_model, write_dir};
-use firefront_learn::{NativeModel, onnx};
+use firefront_fuzz::{check_onnx, load_model};
+use firefront_learn::onnx;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((config, weights)) = split_model(data) else { return };
-    let dir = scratch("onnx").join("m");
-    write_dir(&dir, &[(CONFIG_FILE, config), (MODEL_FILE, weights)]);
-    let Ok(model) = NativeModel::load(&dir) else { return };
+    let Some((_, model)) = load_model("onnx", data) else { return };
     if model.arch().n_params > 2_000_000 {
         return;
     }

@@ -54,6 +54,17 @@ pub fn split_model(data: &[u8]) -> Option<(&[u8], &[u8])> {
     Some(rest.split_at(n))
 }
 
+/// The model directory of a `model`-style input ([`split_model`]) written into `target`'s
+/// scratch directory, and the model if `NativeModel::load` accepts it (the `model` and `onnx`
+/// targets' start).
+pub fn load_model(target: &str, data: &[u8]) -> Option<(PathBuf, NativeModel)> {
+    let (config, weights) = split_model(data)?;
+    let dir = scratch(target).join("m");
+    write_dir(&dir, &[(CONFIG_FILE, config), (MODEL_FILE, weights)]);
+    let model = NativeModel::load(&dir).ok()?;
+    Some((dir, model))
+}
+
 /// A checkpoint's input: a flags byte, then entries of one byte (the file, an index into
 /// [`CHECKPOINT_FILES`] modulo 5), a little-endian `u32` length and that many bytes (capped at
 /// what is there). A file named twice keeps its last entry. Flags: bit 0, rewrite

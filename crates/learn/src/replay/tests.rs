@@ -443,17 +443,24 @@ fn paper_memory_fits_in_4_gib() {
     assert!(mem.bytes_per_transition() < 600.0, "{} B", mem.bytes_per_transition());
 }
 
-#[test]
-fn save_load_and_truncation() {
-    let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
+/// A memory of 400 frames holding one 100-step fixed-wing episode of seed 3 (actions alternating),
+/// step `k` pushed as a demonstration where `demo(k)`.
+fn one_episode(c: &EnvConfig, demo: impl Fn(usize) -> bool) -> ReplayMemory {
     let mut env = Env::new(c.clone()).unwrap();
-    let mut mem = ReplayMemory::new(&c, 400, 16);
+    let mut mem = ReplayMemory::new(c, 400, 16);
     env.reset(3);
     mem.push_reset(&env);
     for k in 0..100 {
         let info = env.step(&[k % 2]).unwrap();
-        mem.push_step(&env, &[k % 2], info.reward as f32, k % 3 == 0);
+        mem.push_step(&env, &[k % 2], info.reward as f32, demo(k));
     }
+    mem
+}
+
+#[test]
+fn save_load_and_truncation() {
+    let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
+    let mut mem = one_episode(&c, |k| k % 3 == 0);
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("replay.bin");
     mem.save(&p).unwrap();
@@ -476,13 +483,7 @@ fn save_load_and_truncation() {
     assert!(want.contains(&1.0) && want.contains(&0.0));
     // A memory without demonstrations writes no flags: the file of every earlier version.
     let plain = dir.path().join("plain.bin");
-    let mut none = ReplayMemory::new(&c, 400, 16);
-    env.reset(3);
-    none.push_reset(&env);
-    for k in 0..100 {
-        let info = env.step(&[k % 2]).unwrap();
-        none.push_step(&env, &[k % 2], info.reward as f32, false);
-    }
+    let none = one_episode(&c, |_| false);
     none.save(&plain).unwrap();
     let (with, without) = (std::fs::metadata(&p).unwrap().len(), std::fs::metadata(&plain).unwrap().len());
     assert_eq!(with, without + 8 + 400);
@@ -498,14 +499,7 @@ fn save_load_and_truncation() {
 #[test]
 fn load_refuses_inconsistent_frames() {
     let c = cfg(UavKind::FixedWing, 1, ObservationConfig { size: 8, scales: vec![4] });
-    let mut env = Env::new(c.clone()).unwrap();
-    let mut mem = ReplayMemory::new(&c, 400, 16);
-    env.reset(3);
-    mem.push_reset(&env);
-    for k in 0..100 {
-        let info = env.step(&[k % 2]).unwrap();
-        mem.push_step(&env, &[k % 2], info.reward as f32, false);
-    }
+    let mem = one_episode(&c, |_| false);
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("replay.bin");
     type Corrupt = fn(&mut ReplayMemory);

@@ -103,7 +103,12 @@ fn setup() {
         std::panic::set_hook(Box::new(|info| {
             let msg = info.payload().downcast_ref::<String>().cloned().or_else(|| info.payload().downcast_ref::<&str>().map(|s| s.to_string()));
             let at = info.location().map(|l| format!("{}:{}", l.file(), l.line())).unwrap_or_default();
-            LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("{} (at {at})", msg.unwrap_or_default())));
+            let msg = format!("{} (at {at})", msg.unwrap_or_default());
+            // Outside an attempt (the harness or a mutator) a panic fails the test: say why.
+            if !IN_ATTEMPT.with(|a| a.get()) {
+                eprintln!("panic outside a fuzz input: {msg}");
+            }
+            LAST_PANIC.with(|p| *p.borrow_mut() = Some(msg));
         }));
         let mapped = std::fs::read_to_string("/proc/self/status")
             .ok()
@@ -132,6 +137,8 @@ fn setup() {
 thread_local! {
     /// The message and place of this thread's last panic (the hook keeps it instead of printing).
     static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+    /// Whether this thread is running a target on an input (its panics are findings, kept).
+    static IN_ATTEMPT: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 type Watch = (&'static str, Arc<AtomicU64>);
@@ -621,7 +628,9 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
     let attempt = |input: &Input| -> Result<String, String> {
         write_input(&current, input);
         watch.store(now_secs(), Ordering::Relaxed);
+        IN_ATTEMPT.with(|a| a.set(true));
         let r = catch_unwind(AssertUnwindSafe(|| run(input)));
+        IN_ATTEMPT.with(|a| a.set(false));
         watch.store(0, Ordering::Relaxed);
         r.map(|r| outcome(&r)).map_err(|_| LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default())
     };
@@ -644,6 +653,8 @@ fn fuzz(target: &'static str, seeds: Vec<Input>, mutate: &Mutate, run: &Run) {
     }
     let secs: f64 = std::env::var("FIREFRONT_FUZZ_SECS").ok().and_then(|s| s.parse().ok()).unwrap_or(8.0);
     let seed: u64 = std::env::var("FIREFRONT_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or_else(now_secs);
+    // Printed first, so that a run the harness itself fails on can be repeated.
+    eprintln!("fuzz {target}: seed {seed} (FIREFRONT_FUZZ_SEED={seed} repeats it)");
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let start = Instant::now();
     let mut outcomes: BTreeMap<String, u64> = BTreeMap::new();

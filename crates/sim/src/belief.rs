@@ -171,11 +171,7 @@ impl BeliefMap {
             if *sb == *os && *bb == *ob {
                 continue;
             }
-            for ((b, s), (&ob, &os)) in bb.iter_mut().zip(sb.iter_mut()).zip(ob.iter().zip(os)) {
-                let take = (os > *s) | ((os == *s) & (ob > *b));
-                *b = if take { ob } else { *b };
-                *s = if take { os } else { *s };
-            }
+            merge_cells(bb, sb, ob, os);
         }
     }
 
@@ -183,10 +179,33 @@ impl BeliefMap {
     /// more recent report wins, so evidence is never counted twice.
     fn merge_log_odds(&mut self, other: &BeliefMap) {
         for c in 0..self.belief.len() {
-            let (os, ol) = (other.seen_at[c], other.log_odds.get(c).copied().unwrap_or(0.0));
-            if (os, ol) > (self.seen_at[c], self.log_odds[c]) {
-                (self.belief[c], self.seen_at[c], self.log_odds[c]) = (other.belief[c], os, ol);
-            }
+            self.merge_log_odds_cell(other, c);
+        }
+    }
+
+    #[inline]
+    fn merge_log_odds_cell(&mut self, other: &BeliefMap, c: usize) {
+        let (os, ol) = (other.seen_at[c], other.log_odds.get(c).copied().unwrap_or(0.0));
+        if (os, ol) > (self.seen_at[c], self.log_odds[c]) {
+            (self.belief[c], self.seen_at[c], self.log_odds[c]) = (other.belief[c], os, ol);
+        }
+    }
+
+    /// [`Self::merge_in`] of the cells `first..=last` alone (the rest left as they are).
+    pub fn merge_range(&mut self, other: &BeliefMap, first: usize, last: usize) {
+        if !self.log_odds.is_empty() {
+            return (first..=last).for_each(|c| self.merge_log_odds_cell(other, c));
+        }
+        let (bb, sb) = (&mut self.belief[first..=last], &mut self.seen_at[first..=last]);
+        merge_cells(bb, sb, &other.belief[first..=last], &other.seen_at[first..=last]);
+    }
+
+    /// Copies `other`'s cells `first..=last` (belief, step, log-odds) into this map.
+    pub fn copy_range(&mut self, other: &BeliefMap, first: usize, last: usize) {
+        self.belief[first..=last].copy_from_slice(&other.belief[first..=last]);
+        self.seen_at[first..=last].copy_from_slice(&other.seen_at[first..=last]);
+        if !self.log_odds.is_empty() {
+            self.log_odds[first..=last].copy_from_slice(&other.log_odds[first..=last]);
         }
     }
 
@@ -205,6 +224,17 @@ impl BeliefMap {
     /// Whether the map has no cells.
     pub fn is_empty(&self) -> bool {
         self.belief.is_empty()
+    }
+}
+
+/// The `last` rule's merge of cells (beliefs `bb`, steps `sb`) with others' (`ob`, `os`):
+/// per cell the larger `(step, belief)`, branch-free.
+#[inline]
+fn merge_cells(bb: &mut [u8], sb: &mut [i32], ob: &[u8], os: &[i32]) {
+    for ((b, s), (&ob, &os)) in bb.iter_mut().zip(sb.iter_mut()).zip(ob.iter().zip(os)) {
+        let take = (os > *s) | ((os == *s) & (ob > *b));
+        *b = if take { ob } else { *b };
+        *s = if take { os } else { *s };
     }
 }
 

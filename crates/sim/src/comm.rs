@@ -19,6 +19,8 @@
 //! whom each UAV reaches. The team's merged knowledge is the environment's shared map, kept as
 //! without restriction (every measurement lands in it), so reward and score do not change.
 
+mod synced;
+
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -26,6 +28,7 @@ use crate::belief::BeliefMap;
 use crate::config::CommConfig;
 use crate::seeds;
 use crate::uav::Pose;
+use synced::Synced;
 
 /// The per-UAV maps and the links of the current step.
 #[derive(Debug, Clone)]
@@ -50,6 +53,34 @@ pub struct Comm {
     /// The cells burning now, in no particular order: the own maps' fire misses are counted
     /// over them, not over the whole grid (kept by [`Self::fire_reset`], [`Self::fire_stepped`]).
     burning: Vec<u32>,
+    /// What the maps have in common since their last merges, so that a component that merges
+    /// again merges only the cells written since.
+    synced: Synced,
+    /// Per UAV, a UAV whose map equals its own (the first of its merged component) from this
+    /// step's merge until the next step's measurements; else itself.
+    same: Vec<usize>,
+}
+
+/// UAV `a`'s own map, to measure one step's cells into: the cells written are recorded for
+/// the next merge ([`Comm::own`]).
+pub struct OwnMap<'a> {
+    map: &'a mut BeliefMap,
+    synced: &'a mut Synced,
+    a: usize,
+}
+
+impl OwnMap<'_> {
+    /// The cells `first..=last` are about to be written.
+    #[inline]
+    pub fn wrote(&mut self, first: usize, last: usize) {
+        self.synced.wrote(self.a, first, last);
+    }
+
+    /// The map, to measure or report the cells announced with [`Self::wrote`] into.
+    #[inline]
+    pub fn map(&mut self) -> &mut BeliefMap {
+        self.map
+    }
 }
 
 impl Comm {
@@ -67,6 +98,8 @@ impl Comm {
             blocks: vec![false; agents * agents.saturating_sub(1)],
             label: vec![0; agents],
             burning: Vec::new(),
+            synced: Synced::new(agents, cells),
+            same: (0..agents).collect(),
         }
     }
 
@@ -78,6 +111,7 @@ impl Comm {
             m.clone_from(proto);
             m.clear();
         }
+        self.synced.reset();
     }
 
     /// Starts the episode of `seed`: empty maps, the link stream restarted, the links of the
@@ -86,6 +120,8 @@ impl Comm {
         for m in &mut self.maps {
             m.clear();
         }
+        self.synced.reset();
+        self.forget_same();
         self.rng = seeds::stream(seed, seeds::COMM_STREAM);
         self.draw_links(poses);
     }
@@ -109,18 +145,59 @@ impl Comm {
         for m in &mut self.maps {
             m.begin_step(t);
         }
+        self.forget_same();
     }
 
-    /// UAV `a`'s own map, to measure into.
+    /// The maps are about to change: none is known equal to another.
+    fn forget_same(&mut self) {
+        for (a, s) in self.same.iter_mut().enumerate() {
+            *s = a;
+        }
+    }
+
+    /// UAV `a`'s own map, to change in any way (the next merge of its component then reads
+    /// every cell); [`Self::own`] is the measurements' way.
     pub fn map_mut(&mut self, a: usize) -> &mut BeliefMap {
+        self.synced.untracked(a);
+        self.forget_same();
         &mut self.maps[a]
+    }
+
+    /// UAV `a`'s own map, to measure this step's cells into.
+    pub fn own(&mut self, a: usize) -> OwnMap<'_> {
+        OwnMap { map: &mut self.maps[a], synced: &mut self.synced, a }
     }
 
     /// After the measurements: draws this step's links and merges the maps of the UAVs that
     /// reach each other.
     pub fn exchange(&mut self, poses: &[Pose]) {
         self.draw_links(poses);
-        merge_reached(&mut self.maps, &mut self.merged, &self.reach);
+        let n = self.maps.len();
+        let reach = &self.reach;
+        let members =
+            |a: usize| row_of(reach, n, a).iter().enumerate().filter(|&(_, &r)| r).fold(0u64, |m, (b, _)| m | 1 << b);
+        // Components whose UAVs merged together last (nothing else written since) merge over
+        // the cells written since alone; the others over the whole grid.
+        let mut done = 0u64;
+        for a in (0..n).filter(|&a| merges(reach, n, a) && is_component(reach, n, a) && first_of(reach, n, a) == a) {
+            let m = members(a);
+            if self.synced.incremental(m) {
+                self.synced.merge(&mut self.maps, a, m);
+                done |= m;
+            }
+        }
+        merge_reached_but(&mut self.maps, &mut self.merged, reach, done);
+        for a in (0..n).filter(|&a| merges(reach, n, a)) {
+            if is_component(reach, n, a) {
+                let first = first_of(reach, n, a);
+                self.same[a] = first;
+                if first == a {
+                    self.synced.joined(members(a));
+                }
+            } else {
+                self.synced.joined(1 << a);
+            }
+        }
     }
 
     fn draw_links(&mut self, poses: &[Pose]) {
@@ -199,7 +276,12 @@ impl Comm {
     /// cells only).
     pub fn missed(&self) -> u64 {
         let missed = |m: &BeliefMap| self.burning.iter().filter(|&&c| m.belief()[c as usize] == 0).count() as u64;
-        self.maps.iter().map(missed).sum()
+        // A component's merged maps are equal: counted once (n ≤ 64).
+        let mut counts = [0u64; 64];
+        for (a, &s) in self.same.iter().enumerate() {
+            counts[a] = if s == a { missed(&self.maps[a]) } else { counts[s] };
+        }
+        counts[..self.maps.len()].iter().sum()
     }
 }
 
@@ -208,22 +290,46 @@ impl Comm {
 /// the diagonal) flags. `merged` is scratch of `n` maps of the same size. The environment's
 /// [`Comm::exchange`] and the replay memory's rebuild of per-UAV maps both merge through here.
 pub fn merge_reached(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[bool]) {
+    merge_reached_but(maps, merged, reach, 0);
+}
+
+/// The row of UAV `a` in `reach` (`n × n`).
+fn row_of(reach: &[bool], n: usize, a: usize) -> &[bool] {
+    &reach[a * n..(a + 1) * n]
+}
+
+/// Whether UAV `a` reaches another, and so merges.
+fn merges(reach: &[bool], n: usize, a: usize) -> bool {
+    row_of(reach, n, a).iter().filter(|&&r| r).count() >= 2
+}
+
+/// The first UAV that `a` reaches (itself or one before it).
+fn first_of(reach: &[bool], n: usize, a: usize) -> usize {
+    row_of(reach, n, a).iter().position(|&r| r).expect("a UAV reaches itself")
+}
+
+/// Whether UAV `a`'s row is a component: every UAV of the row reaches exactly the row (always
+/// with relay). Reach is symmetric, so no UAV outside a component reads its maps.
+fn is_component(reach: &[bool], n: usize, a: usize) -> bool {
+    let row = |a: usize| row_of(reach, n, a);
+    row(a).iter().enumerate().all(|(b, &r)| !r || row(b) == row(a))
+}
+
+/// [`merge_reached`] but for the UAVs flagged in `skip` (whole components, merged already).
+fn merge_reached_but(maps: &mut [BeliefMap], merged: &mut [BeliefMap], reach: &[bool], skip: u64) {
     let n = maps.len();
     debug_assert!(merged.len() == n && reach.len() == n * n);
     // Every merge reads the maps as they were on entry; they are replaced only once all
     // merges are done. A UAV that reaches no other keeps its map (no copy, no allocation:
     // this runs every step and every replayed frame under restriction).
-    let merges = |a: usize| reach[a * n..(a + 1) * n].iter().filter(|&&r| r).count() >= 2;
-    let row = |a: usize| &reach[a * n..(a + 1) * n];
-    // A component: every UAV of the row reaches exactly the row (always with relay). Reach is
-    // symmetric, so no UAV outside a component reads its maps: its first UAV merges the others
-    // into its own map in place, and the others copy the result (one copy fewer, no swaps).
-    let component = |a: usize| row(a).iter().enumerate().all(|(b, &r)| !r || row(b) == row(a));
+    let row = |a: usize| row_of(reach, n, a);
+    // A component's first UAV merges the others into its own map in place, and the others copy
+    // the result (one copy fewer, no swaps).
     // The UAVs whose merge went to the scratch maps (n ≤ 64: a bit each, no allocation).
     let mut swapped = 0u64;
-    for a in (0..n).filter(|&a| merges(a)) {
-        let first = row(a).iter().position(|&r| r).expect("a UAV reaches itself");
-        if component(a) {
+    for a in (0..n).filter(|&a| skip >> a & 1 == 0 && merges(reach, n, a)) {
+        let first = first_of(reach, n, a);
+        if is_component(reach, n, a) {
             if first == a {
                 let (head, tail) = maps.split_at_mut(a + 1);
                 for (b, _) in row(a).iter().enumerate().filter(|&(b, &r)| r && b > a) {

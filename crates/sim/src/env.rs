@@ -322,10 +322,12 @@ impl Env {
         comm.begin_step(t as i32);
         let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, self.cfg.sensor.d_sight);
         for (a, pose) in self.poses.iter().enumerate() {
-            let (state, map) = (&self.state, comm.map_mut(a));
+            let (state, mut own) = (&self.state, comm.own(a));
             for_each_span(pose.x, pose.y, r, h, w, |i, j0, j1| {
-                let first = i * w + j0;
-                for (c, &s) in (first..).zip(&state[first..=i * w + j1]) {
+                let (first, last) = (i * w + j0, i * w + j1);
+                own.wrote(first, last);
+                let map = own.map();
+                for (c, &s) in (first..).zip(&state[first..=last]) {
                     map.measure(c, (s == CellState::Burning as u8) as u8);
                 }
             });

@@ -245,11 +245,14 @@ impl Env {
             let (sx, sy) = u.error.as_ref().map_or((0, 0), |e| e.shift(a));
             let (cx, cy) = (self.poses[a].x + sx as f64, self.poses[a].y + sy as f64);
             let (state, map) = (&self.state, &mut self.map);
-            let mut own = self.comm.as_mut().map(|c| c.map_mut(a));
+            let mut own = self.comm.as_mut().map(|c| c.own(a));
             let (rng, rewarded, skip) = (&mut u.sensor_rng, &mut u.rewarded_at, &mut u.alarm_gap);
             let mut kept = kept;
             let (flagged, flagged_unburnt, detected) = (&mut u.flagged, &mut u.flagged_unburnt, &mut self.detected_now);
             for_each_span(cx, cy, r, h, w, |i, j0, j1| {
+                if let Some(o) = own.as_mut() {
+                    o.wrote(i * w + j0, i * w + j1);
+                }
                 let ti = i as i64 - sx;
                 for j in j0..=j1 {
                     let tj = j as i64 - sy;
@@ -300,8 +303,8 @@ impl Env {
                             }
                         }
                     }
-                    if let Some(m) = own.as_deref_mut() {
-                        m.report(c, report as u8);
+                    if let Some(o) = own.as_mut() {
+                        o.map().report(c, report as u8);
                     }
                 }
             });

@@ -107,6 +107,32 @@ impl BeliefMap {
         before
     }
 
+    /// [`Self::report`] of the cells `first..first + reports.len()` in order, calling
+    /// `changed(c, flagged)` for every cell whose flag a report changes; under `last` one copy
+    /// and one fill of the run's slices.
+    #[inline]
+    pub fn report_run(&mut self, first: usize, reports: &[u8], mut changed: impl FnMut(usize, bool)) {
+        let end = first + reports.len();
+        if !self.log_odds.is_empty() {
+            for (c, &r) in (first..end).zip(reports) {
+                if self.report(c, r) != self.belief[c] {
+                    changed(c, self.belief[c] == 1);
+                }
+            }
+            return;
+        }
+        let belief = &mut self.belief[first..end];
+        if *belief != *reports {
+            for ((c, &b), &r) in (first..).zip(belief.iter()).zip(reports) {
+                if b != r {
+                    changed(c, r == 1);
+                }
+            }
+        }
+        belief.copy_from_slice(reports);
+        self.seen_at[first..end].fill(self.now);
+    }
+
     /// Marks the start of UAV step `t`'s measurements.
     #[inline]
     pub fn begin_step(&mut self, t: i32) {

@@ -32,6 +32,7 @@
 //! [`Env::score`] once the episode is over. Bad calls return an [`EnvError`]; nothing panics on
 //! user input. The same seed and config give the same episode, bit for bit.
 
+mod reports;
 mod uncertain;
 
 use crate::belief::BeliefMap;

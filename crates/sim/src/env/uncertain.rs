@@ -28,6 +28,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
+use super::reports::{Draws, Row, gap, report_row};
 use super::{Env, StepInfo};
 use crate::belief::BeliefMap;
 use crate::config::EnvConfig;
@@ -70,6 +71,8 @@ pub(super) struct Uncertain {
     /// Per UAV, its reports of the last step (0 or 1, its footprint in
     /// [`for_each_span`] order); empty at reset, for an absent UAV, or when not kept.
     pub(super) reports: Vec<Vec<u8>>,
+    /// Scratch: one footprint row's reports.
+    row: Vec<u8>,
 }
 
 impl Uncertain {
@@ -101,6 +104,7 @@ impl Uncertain {
                 false_flag_sum: 0.0,
                 keeps_reports: cfg.sensor.is_noisy() && !cfg.comm.is_full(),
                 reports: vec![Vec::new(); n],
+                row: Vec::new(),
             })
         })
     }
@@ -231,8 +235,6 @@ impl Env {
         self.grid_stale = true;
         let s = &self.cfg.sensor;
         let (h, w, r) = (self.cfg.fire.height, self.cfg.fire.width, s.d_sight);
-        let noisy = s.is_noisy();
-        let (pd, pfa, edge) = (s.detection, s.false_alarm, s.detection_edge);
         let burning = CellState::Burning as u8;
         let unburnt = CellState::Unburnt as u8;
         let mut reward = 0u32;
@@ -241,71 +243,49 @@ impl Env {
             if !u.present(a) {
                 continue;
             }
-            let kept = u.keeps_reports.then(|| &mut u.reports[a]);
-            let (sx, sy) = u.error.as_ref().map_or((0, 0), |e| e.shift(a));
-            let (cx, cy) = (self.poses[a].x + sx as f64, self.poses[a].y + sy as f64);
+            let shift = u.error.as_ref().map_or((0, 0), |e| e.shift(a));
+            let centre = (self.poses[a].x + shift.0 as f64, self.poses[a].y + shift.1 as f64);
             let (state, map) = (&self.state, &mut self.map);
             let mut own = self.comm.as_mut().map(|c| c.own(a));
             let (rng, rewarded, skip) = (&mut u.sensor_rng, &mut u.rewarded_at, &mut u.alarm_gap);
-            let mut kept = kept;
+            let mut kept = u.keeps_reports.then(|| &mut u.reports[a]);
+            let row = &mut u.row;
             let (flagged, flagged_unburnt, detected) = (&mut u.flagged, &mut u.flagged_unburnt, &mut self.detected_now);
-            for_each_span(cx, cy, r, h, w, |i, j0, j1| {
-                if let Some(o) = own.as_mut() {
-                    o.wrote(i * w + j0, i * w + j1);
+            for_each_span(centre.0, centre.1, r, h, w, |i, j0, j1| {
+                let (first, last) = (i * w + j0, i * w + j1);
+                row.resize(j1 + 1 - j0, 0);
+                let span = Row { i, j0, j1, centre, shift };
+                report_row(s, state, (h, w), &span, Draws { rng: &mut *rng, gap: &mut *skip }, row);
+                if let Some(k) = kept.as_deref_mut() {
+                    k.extend_from_slice(row);
                 }
-                let ti = i as i64 - sx;
-                for j in j0..=j1 {
-                    let tj = j as i64 - sy;
-                    let on_grid = ti >= 0 && tj >= 0 && (ti as usize) < h && (tj as usize) < w;
-                    let truth = on_grid && state[ti as usize * w + tj as usize] == burning;
-                    let report = if !noisy {
-                        truth
-                    } else if truth {
-                        let (di, dj) = (i as f64 + 0.5 - cx, j as f64 + 0.5 - cy);
-                        let share = if r > 0.0 { (di.hypot(dj) / r).min(1.0) } else { 0.0 };
-                        rng.random::<f64>() < pd * (1.0 - (1.0 - edge) * share)
-                    } else if *skip > 0 {
-                        *skip -= 1;
-                        false
+                map.report_run(first, row, |c, up| {
+                    if up {
+                        *flagged += 1;
                     } else {
-                        // A false alarm; the gap to the next one, over the cells that do not burn.
-                        *skip = gap(rng, pfa);
-                        pfa > 0.0
-                    };
-                    let c = i * w + j;
-                    if let Some(k) = kept.as_deref_mut() {
-                        k.push(report as u8);
+                        *flagged -= 1;
                     }
-                    let before = map.report(c, report as u8);
-                    let after = map.belief()[c];
-                    if before != after {
-                        let up = after == 1;
+                    if state[c] == unburnt {
                         if up {
-                            *flagged += 1;
+                            *flagged_unburnt += 1;
                         } else {
-                            *flagged -= 1;
+                            *flagged_unburnt -= 1;
                         }
-                        if state[c] == unburnt {
-                            if up {
-                                *flagged_unburnt += 1;
-                            } else {
-                                *flagged_unburnt -= 1;
+                    } else if state[c] == burning {
+                        if up {
+                            *detected += 1;
+                            if rewarded[c] == i32::MIN {
+                                rewarded[c] = t as i32;
+                                reward += 1;
                             }
-                        } else if state[c] == burning {
-                            if up {
-                                *detected += 1;
-                                if rewarded[c] == i32::MIN {
-                                    rewarded[c] = t as i32;
-                                    reward += 1;
-                                }
-                            } else {
-                                *detected -= 1;
-                            }
+                        } else {
+                            *detected -= 1;
                         }
                     }
-                    if let Some(o) = own.as_mut() {
-                        o.map().report(c, report as u8);
-                    }
+                });
+                if let Some(o) = own.as_mut() {
+                    o.wrote(first, last);
+                    o.map().report_run(first, row, |_, _| {});
                 }
             });
         }
@@ -334,19 +314,4 @@ impl Env {
         let s = &cfg.sensor;
         BeliefMap::with_rule(cfg.fire.height * cfg.fire.width, s.belief, s.detection, s.false_alarm)
     }
-}
-
-/// The number of failures before the first success of Bernoulli(`p`) trials, drawn by
-/// inversion from one uniform (`u64::MAX` for `p = 0`: never).
-fn gap(rng: &mut ChaCha8Rng, p: f64) -> u64 {
-    if p <= 0.0 {
-        return u64::MAX;
-    }
-    if p >= 1.0 {
-        return 0;
-    }
-    // 1 − u in (0, 1]: the logarithm is finite.
-    let u = 1.0 - rng.random::<f64>();
-    let k = (u.ln() / (1.0 - p).ln()).floor();
-    if k >= u64::MAX as f64 { u64::MAX } else { k as u64 }
 }

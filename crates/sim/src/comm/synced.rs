@@ -182,8 +182,8 @@ mod tests {
                 comm.fire_reset(&state);
                 let missed: u64 = reference.iter().map(|m| m.missed(&state) as u64).sum();
                 assert_eq!(comm.missed(), missed, "seed {seed}, step {t}");
-                for a in 0..n {
-                    assert!(same(&comm.maps[a], &reference[a]), "seed {seed}, step {t}, UAV {a}");
+                for (a, (m, r)) in comm.maps.iter().zip(&reference).enumerate() {
+                    assert!(same(m, r), "seed {seed}, step {t}, UAV {a}");
                 }
             }
         }

@@ -78,8 +78,10 @@ impl Profile {
             self.times[0] += secs(t);
         }
         let t = cpu_now();
+        let pool = self.learner.pool();
         for u in &mut self.learner.units {
-            u.replays[0].sample(cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma, &mut self.rng, &mut self.batch);
+            let (size, n_step, gamma) = (cfg.dqn.batch_size, cfg.dqn.n_step, cfg.dqn.gamma);
+            u.replays[0].sample_on(pool.as_deref(), size, n_step, gamma, &mut self.rng, &mut self.batch);
         }
         self.times[2] += secs(t);
         let t = cpu_now();

@@ -133,6 +133,9 @@ pub struct Learner {
     pub grad_steps: u64,
     /// Fractional gradient steps owed (replay ratio accumulator).
     pub credit: f64,
+    /// The run's threads beyond the calling one (`train.threads` > 1): the replay sampling's
+    /// tasks and the native networks' passes run on them; `None`: one thread, the calling one.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl Learner {
@@ -141,7 +144,8 @@ impl Learner {
     pub fn new(cfg: &TrainConfig, device: Device) -> Result<Self> {
         let env = &cfg.env;
         let parts = cfg.method.parts();
-        let nets = backend::build(cfg, device)?;
+        let pool = (cfg.train.threads > 1).then(|| backend::native::thread_pool(cfg.train.threads));
+        let nets = backend::build(cfg, device, pool.as_ref())?;
         let n_units = nets.len();
         let units = nets
             .into_iter()
@@ -177,7 +181,14 @@ impl Learner {
             frames: 0,
             grad_steps: 0,
             credit: 0.0,
+            pool,
         })
+    }
+
+    /// The run's pool of threads (`train.threads` > 1), on which sampling and the native
+    /// networks' passes run; `None` at one thread.
+    pub fn pool(&self) -> Option<std::sync::Arc<rayon::ThreadPool>> {
+        self.pool.clone()
     }
 
     /// The device of the networks.
@@ -315,12 +326,13 @@ impl Learner {
     pub fn train_step(&mut self) -> Option<(f64, f64)> {
         let (bsz, n_step, gamma) = (self.cfg.dqn.batch_size, self.cfg.dqn.n_step, self.cfg.dqn.gamma);
         let mut used = Vec::with_capacity(self.units.len());
+        let pool = self.pool.as_deref();
         for u in &mut self.units {
             let n = u.replays.len();
             let first = (self.grad_steps % n as u64) as usize;
             let k = (0..n).map(|i| (first + i) % n).find(|&k| {
                 let r = &mut u.replays[k];
-                r.len() > bsz && r.sample(bsz, n_step, gamma, &mut u.rng, &mut u.batch)
+                r.len() > bsz && r.sample_on(pool, bsz, n_step, gamma, &mut u.rng, &mut u.batch)
             })?;
             used.push(k);
         }

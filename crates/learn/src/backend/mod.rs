@@ -186,9 +186,14 @@ pub trait QLearner: std::fmt::Debug {
 /// The learner units of a run of `cfg` (one, or one per UAV for INDI), on the backend that
 /// `dqn.backend` gives for `device` ([`TrainConfig::backend_on`]). Every unit starts from
 /// libtorch's default initialisation drawn from the run seed (mixers first, then each unit's
-/// online and target network), so both backends start from the same weights.
+/// online and target network), so both backends start from the same weights. Native units run
+/// their passes on `pool`, the run's threads (`None`: one, the calling thread).
 #[cfg(feature = "torch")]
-pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLearner>>> {
+pub fn build(
+    cfg: &TrainConfig,
+    device: tch::Device,
+    pool: Option<&std::sync::Arc<rayon::ThreadPool>>,
+) -> Result<Vec<Box<dyn QLearner>>> {
     let backend = cfg.backend_on(device)?;
     let torch = torch::TorchLearner::build_all(cfg, device);
     if backend == Backend::Tch {
@@ -197,7 +202,7 @@ pub fn build(cfg: &TrainConfig, device: tch::Device) -> Result<Vec<Box<dyn QLear
     torch
         .into_iter()
         .map(|u| {
-            let mut n = crate::backend::native::NativeLearner::for_run(cfg)?;
+            let mut n = crate::backend::native::NativeLearner::for_run(cfg, pool.cloned())?;
             n.import(&u.export()).map_err(|e| LearnError::config("dqn.backend", e))?;
             Ok(Box::new(n) as Box<dyn QLearner>)
         })

@@ -102,8 +102,13 @@ impl NativeLearner {
 
     /// The learner with its passes on `threads` threads (more than one: a pool of them; one:
     /// the calling thread).
-    pub fn on_threads(mut self, threads: usize) -> Self {
-        self.pool = (threads > 1).then(|| thread_pool(threads));
+    pub fn on_threads(self, threads: usize) -> Self {
+        self.with_pool((threads > 1).then(|| thread_pool(threads)))
+    }
+
+    /// The learner with its passes on `pool` (`None`: the calling thread).
+    pub fn with_pool(mut self, pool: Option<std::sync::Arc<rayon::ThreadPool>>) -> Self {
+        self.pool = pool;
         self
     }
 
@@ -115,12 +120,13 @@ impl NativeLearner {
         }
     }
 
-    /// A learner unit of a run of `cfg`, or why the native backend cannot train it.
-    pub fn for_run(cfg: &TrainConfig) -> Result<Self> {
+    /// A learner unit of a run of `cfg` on the run's `pool` (`None`: one thread, the calling
+    /// one), or why the native backend cannot train it.
+    pub fn for_run(cfg: &TrainConfig, pool: Option<std::sync::Arc<rayon::ThreadPool>>) -> Result<Self> {
         let mixer = (cfg.method.parts().mixer == Mixer::Qmix).then(|| {
             MixerArch::new(&cfg.mixer, cfg.env.uav.agents, crate::method::state::StateShape::of_run(cfg).len())
         });
-        Ok(Self::new(cfg.arch()?, mixer).on_threads(cfg.train.threads))
+        Ok(Self::new(cfg.arch()?, mixer).with_pool(pool))
     }
 }
 

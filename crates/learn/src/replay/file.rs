@@ -42,7 +42,7 @@ impl ReplayMemory {
             self.cap as u64,
             self.key_every as u64,
             self.agents as u64,
-            self.scratch.belief.len() as u64,
+            (self.height * self.width) as u64,
             self.kf_cap as u64,
             self.meas_bytes as u64,
             self.total,
@@ -121,7 +121,7 @@ impl ReplayMemory {
             self.cap as u64,
             self.key_every as u64,
             self.agents as u64,
-            self.scratch.belief.len() as u64,
+            (self.height * self.width) as u64,
             self.kf_cap as u64,
             self.meas_bytes as u64,
         ];
@@ -229,8 +229,10 @@ impl ReplayMemory {
         }
         self.total = total;
         self.kf_total = kf_total;
-        self.scratch_frame = None;
-        self.cache_frame.fill(u64::MAX);
+        for s in &mut self.scratch {
+            s.frame = None;
+        }
+        self.cache.clear();
         if let Err(why) = self.check_frames() {
             // Leave no memory that sampling could trip over: an empty one.
             (self.total, self.kf_total) = (0, 0);

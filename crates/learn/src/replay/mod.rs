@@ -61,6 +61,8 @@
 //! | `render.rs` | what a frame renders (the team, a view, the global state), and the rendering |
 //! | `cache.rs` | the render cache, and a frame taken from it or rebuilt and rendered |
 //! | `sample.rs` | n-step sampling into a [`Batch`] |
+//! | `scratch.rs` | a sampling task's buffers: the maps being rebuilt, the renderer |
+//! | `tasks.rs` | a batch's frames rendered in tasks side by side, the same bits at any thread count |
 //! | `file.rs` | the on-disk format ([`ReplayMemory::save`], [`ReplayMemory::load`]) |
 //! | `tests.rs` | every stored frame and sampled transition renders as the environment did |
 //!
@@ -74,7 +76,9 @@ mod own;
 mod rebuild;
 mod render;
 mod sample;
+mod scratch;
 mod store;
+mod tasks;
 #[cfg(test)]
 mod tests;
 

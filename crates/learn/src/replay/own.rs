@@ -12,9 +12,11 @@
 //! reached ([`Batch::reach`](super::Batch::reach)); the team map, and with it QMIX's global
 //! state, is rebuilt as without restriction (the team knowledge: centralised training).
 //!
-//! The memory (`store.rs`) holds an [`Own`] and calls it at each stored frame ([`Own::write`]),
-//! each rebuild from a keyframe ([`Own::load`]) and each rendered vector ([`Own::flags`]); `Own`
-//! knows nothing of the memory around it.
+//! The memory (`store.rs`) holds an [`Own`], the rings, and calls it at each stored frame
+//! ([`Own::write`]); each sampling task's scratch (`scratch.rs`) holds an [`OwnMaps`], the maps
+//! being rebuilt, loaded from a keyframe ([`OwnMaps::load`]) and asked for each rendered
+//! vector's flags ([`OwnMaps::flags`]), reading the rings only, so that tasks rebuild side by
+//! side. Neither knows anything of the memory around it.
 //!
 //! With perfect communication none of this exists (`ReplayMemory::own` is `None`), and the
 //! memory is byte for byte what it was. A run over several worlds (`train.scenarios`) whose
@@ -46,12 +48,18 @@ pub(super) struct Own {
     /// Per frame (ring of `cap`): 1 where communication was restricted in its episode (its own
     /// maps and links are stored), 0 where it was not (the team map serves every UAV).
     pub(super) restricted: Vec<u8>,
+}
+
+/// A sampling task's per-UAV maps of the frame it rebuilds (part of its `Scratch`), read
+/// from the memory's [`Own`].
+#[derive(Debug, Clone)]
+pub(super) struct OwnMaps {
     /// Whether the frame in the scratch buffers is a restricted one (its own maps rebuilt).
     pub(super) active: bool,
-    /// Scratch: each UAV's map of the frame being rebuilt, and the merge's second set.
+    /// Each UAV's map of the frame being rebuilt, and the merge's second set.
     maps: Vec<BeliefMap>,
     merged: Vec<BeliefMap>,
-    /// Scratch: the reach matrix of one frame, unpacked.
+    /// The reach matrix of one frame, unpacked.
     matrix: Vec<bool>,
 }
 
@@ -66,12 +74,8 @@ impl Own {
             reach_bytes,
             reach: vec![0; cap * reach_bytes],
             restricted: vec![1; cap],
-            active: false,
             kf_belief: vec![0; kf_cap * agents * cells.div_ceil(8)],
             kf_age: vec![0; kf_cap * agents * cells],
-            maps: vec![BeliefMap::new(cells); agents],
-            merged: vec![BeliefMap::new(cells); agents],
-            matrix: vec![false; agents * agents],
         }
     }
 
@@ -83,6 +87,19 @@ impl Own {
     /// Whether ring slot `slot` holds a frame of a restricted episode.
     pub(super) fn restricted_at(&self, slot: usize) -> bool {
         self.restricted[slot] == 1
+    }
+
+}
+
+impl OwnMaps {
+    /// The scratch maps of a team of `agents` UAVs over `cells` cells.
+    pub(super) fn new(agents: usize, cells: usize) -> Self {
+        Self {
+            active: false,
+            maps: vec![BeliefMap::new(cells); agents],
+            merged: vec![BeliefMap::new(cells); agents],
+            matrix: vec![false; agents * agents],
+        }
     }
 
     /// UAV `a`'s own map of the frame being rebuilt.
@@ -98,16 +115,17 @@ impl Own {
         map
     }
 
-    /// Ends the replay of the step that led to the frame in ring slot `slot`, every UAV having
-    /// measured: the maps of the UAVs that reached each other merge, as in the environment.
-    pub(super) fn merge_step(&mut self, slot: usize) {
-        self.unpack(slot);
+    /// Ends the replay of the step that led to the frame in ring slot `slot` of `own`, every
+    /// UAV having measured: the maps of the UAVs that reached each other merge, as in the
+    /// environment.
+    pub(super) fn merge_step(&mut self, own: &Own, slot: usize) {
+        self.unpack(own, slot);
         merge_reached(&mut self.maps, &mut self.merged, &self.matrix);
     }
 
-    /// Unpacks the reach bits of ring slot `slot` into `self.matrix`.
-    fn unpack(&mut self, slot: usize) {
-        let bits = &self.reach[slot * self.reach_bytes..(slot + 1) * self.reach_bytes];
+    /// Unpacks the reach bits of ring slot `slot` of `own` into `self.matrix`.
+    fn unpack(&mut self, own: &Own, slot: usize) {
+        let bits = &own.reach[slot * own.reach_bytes..(slot + 1) * own.reach_bytes];
         for (i, r) in self.matrix.iter_mut().enumerate() {
             *r = (bits[i / 8] >> (i % 8)) & 1 == 1;
         }
@@ -142,17 +160,18 @@ impl Own {
             map.ages_into(&mut own.kf_age[(k * n + a) * cells..(k * n + a + 1) * cells]);
         }
     }
+}
 
-    /// Loads keyframe `k` (of a frame at step `tk`, in ring slot `slot`) into the scratch own
+impl OwnMaps {
+    /// Loads keyframe `k` of `own` (of a frame at step `tk`, in ring slot `slot`) into these
     /// maps, where that frame's episode restricted communication; marks whether it did.
-    pub(super) fn load(&mut self, slot: usize, k: usize, tk: i32) {
-        let (n, cells, bb) = (self.agents, self.cells, self.cells.div_ceil(8));
-        let own = self;
-        own.active = own.restricted_at(slot);
-        if !own.active {
+    pub(super) fn load(&mut self, own: &Own, slot: usize, k: usize, tk: i32) {
+        let (n, cells, bb) = (own.agents, own.cells, own.cells.div_ceil(8));
+        self.active = own.restricted_at(slot);
+        if !self.active {
             return;
         }
-        for (a, map) in own.maps.iter_mut().enumerate() {
+        for (a, map) in self.maps.iter_mut().enumerate() {
             let bits = &own.kf_belief[(k * n + a) * bb..(k * n + a + 1) * bb];
             let ages = &own.kf_age[(k * n + a) * cells..(k * n + a + 1) * cells];
             map.clear();
@@ -164,7 +183,7 @@ impl Own {
     }
 
     /// Writes the teammate flags of each `rendered` UAV (of `kind`) at the frame in ring slot
-    /// `slot` into `reach` (`agents − 1` each, the other UAVs in index order: as
+    /// `slot` of `own` into `reach` (`agents − 1` each, the other UAVs in index order: as
     /// `Observations::reachable`), and zeroes the blocks of its vector (`vl` floats each in
     /// `vectors`) it did not reach. A teammate block is present where the UAV reached that
     /// teammate (every teammate, in an unrestricted frame) and the teammate is present at the
@@ -172,6 +191,7 @@ impl Own {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn flags(
         &mut self,
+        own: &Own,
         slot: usize,
         kind: firefront_sim::UavKind,
         rendered: std::ops::Range<usize>,
@@ -180,19 +200,18 @@ impl Own {
         vl: usize,
         reach: &mut [bool],
     ) {
-        let n = self.agents;
+        let n = own.agents;
         // No allocation here: this runs for every sampled frame.
         let here = |b: usize| present.is_empty() || present[slot * n + b] == 1;
-        let own = self;
         let rl = n - 1;
         let restricted = own.restricted_at(slot);
         if restricted {
-            own.unpack(slot);
+            self.unpack(own, slot);
         }
         for (k, a) in rendered.enumerate() {
             let (out, vector) = (&mut reach[k * rl..(k + 1) * rl], &mut vectors[k * vl..(k + 1) * vl]);
             for (o, b) in out.iter_mut().zip((0..n).filter(|&b| b != a)) {
-                *o = (!restricted || own.matrix[a * n + b]) && here(b);
+                *o = (!restricted || self.matrix[a * n + b]) && here(b);
             }
             hide_unreachable(kind, out, vector);
         }

@@ -1,11 +1,12 @@
 //! What a frame renders, and the rendering: every UAV's observation or, with a view, one UAV's
 //! (an INDI learner's), and the global state (QMIX's), drawn from the maps that `rebuild.rs`
-//! left in the scratch buffers the way the environment draws them, so bit for bit the same;
+//! left in a task's scratch buffers the way the environment draws them, so bit for bit the same;
 //! under restricted communication each UAV's image from its own map (`own.rs`).
 
 use firefront_sim::belief::SeenCells;
 use firefront_sim::observation::write_vector;
 
+use super::scratch::Scratch;
 use super::store::{ReplayMemory, view_poses};
 use crate::method::state::StateShape;
 
@@ -52,60 +53,63 @@ impl ReplayMemory {
     /// Writes the vector observation of every rendered UAV of logical frame `l`, and under
     /// restricted communication the flags of the teammates each reached into `reach`
     /// ([`Self::reach_len`] per UAV), their blocks zeroed as the environment zeroes them.
-    pub(super) fn write_vectors(&mut self, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
+    pub(super) fn write_vectors(&self, s: &mut Scratch, l: u64, vectors: &mut [f32], reach: &mut [bool]) {
         let (vl, rendered) = (self.shape.vector_len, self.rendered());
         let slot = (l % self.cap as u64) as usize;
-        let poses = view_poses(&self.poses, &self.believed, slot, self.agents);
-        let last = &mut self.scratch.last_actions;
+        let poses = self.view_poses(slot);
+        let last = &mut s.last_actions;
         last.clear();
         last.extend(self.last_actions[slot * self.agents..(slot + 1) * self.agents].iter().map(|&a| a as i32));
         for (k, a) in rendered.clone().enumerate() {
             write_vector(self.kind, poses, last, a, &mut vectors[k * vl..(k + 1) * vl]);
         }
         // Nothing with perfect communication (no per-UAV part).
-        if let Some(own) = self.own.as_mut() {
-            own.flags(slot, self.kind, rendered, &self.present, vectors, vl, reach);
+        if let (Some(own), Some(maps)) = (self.own.as_ref(), s.own.as_mut()) {
+            maps.flags(own, slot, self.kind, rendered, &self.present, vectors, vl, reach);
         }
     }
 
     /// Renders the observation of every rendered UAV of logical frame `l` (whose maps are in
-    /// the scratch buffers) into `images`, `vectors` and `reach`, and its global state into `state`.
+    /// the scratch buffers `s`) into `images`, `vectors` and `reach`, and its global state into
+    /// `state`.
     pub(super) fn render(
-        &mut self,
+        &self,
+        s: &mut Scratch,
         l: u64,
         images: &mut [f32],
         vectors: &mut [f32],
         reach: &mut [bool],
         state: Option<&mut [f32]>,
     ) {
-        self.write_vectors(l, vectors, reach);
+        self.write_vectors(s, l, vectors, reach);
         let slot = (l % self.cap as u64) as usize;
         let now = self.t[slot] as i32 - 1;
-        let cells = SeenCells::new(&self.scratch.belief, &self.scratch.seen, now);
+        let cells = SeenCells::new(&s.belief, &s.seen, now);
         // Images from where each UAV believed it was; the global state from the true poses.
         let seen_from = view_poses(&self.poses, &self.believed, slot, self.agents);
         let poses = &self.poses[slot * self.agents..(slot + 1) * self.agents];
         let il = self.shape.image_len();
-        match self.own.as_ref().filter(|own| own.active) {
+        let renderer = &mut s.renderer;
+        match s.own.as_ref().filter(|own| own.active) {
             // Each UAV's image from its own map (SPEC §8).
             Some(own) => {
                 for (k, a) in self.rendered().enumerate() {
-                    self.renderer.prepare(own.map(a));
-                    self.renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
+                    renderer.prepare(own.map(a));
+                    renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
                 }
             }
             None => {
-                self.renderer.prepare_from(&cells);
+                renderer.prepare_from(&cells);
                 for (k, a) in self.rendered().enumerate() {
-                    self.renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
+                    renderer.render(self.kind, &seen_from[a], &mut images[k * il..(k + 1) * il]);
                 }
             }
         }
         if let (Some(shape), Some(out)) = (self.state, state) {
-            for (c, age) in self.scratch.age.iter_mut().enumerate() {
+            for (c, age) in s.age.iter_mut().enumerate() {
                 *age = cells.age(c) as u8;
             }
-            shape.write(&self.scratch.belief, &self.scratch.age, poses, out);
+            shape.write(&s.belief, &s.age, poses, out);
         }
     }
 
@@ -123,9 +127,11 @@ impl ReplayMemory {
         {
             return false;
         }
-        self.rebuild(l);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        self.rebuild(&mut scratch[0], l);
         let mut reach = vec![false; self.sampled_agents() * self.reach_len()];
-        self.render(l, images, vectors, &mut reach, None);
+        self.render(&mut scratch[0], l, images, vectors, &mut reach, None);
+        self.scratch = scratch;
         true
     }
 }

@@ -1,11 +1,13 @@
-//! n-step sampling into a [`Batch`]: transitions drawn uniformly from those stored, their
-//! discounted rewards summed over up to `n_step` steps of the episode, and both ends rendered
-//! through `cache.rs`.
+//! n-step sampling into a [`Batch`]: transitions drawn uniformly from those stored, in order
+//! from the sampler's generator, their discounted rewards summed over up to `n_step` steps of
+//! the episode, and both ends rendered through `cache.rs`, in tasks side by side (`tasks.rs`)
+//! where a pool is given.
 
 use firefront_sim::Pose;
 use rand::RngExt;
 
 use super::store::ReplayMemory;
+use super::tasks::Ends;
 
 /// Sampled transitions, as flat buffers ready to become tensors.
 #[derive(Debug, Clone, Default)]
@@ -69,7 +71,22 @@ impl ReplayMemory {
         rng: &mut impl rand::Rng,
         batch: &mut Batch,
     ) -> bool {
-        self.sample_spans(size, n_step, gamma, rng, batch, |_, _| {})
+        self.sample_spans_on(None, size, n_step, gamma, rng, batch, |_, _| {})
+    }
+
+    /// [`Self::sample`] with the batch's frames rebuilt and rendered in tasks on `pool` (`None`:
+    /// on the calling thread, in order). The transitions are drawn as without a pool and the
+    /// tasks depend on `size` only, so the batch is the same, bit for bit, at any thread count.
+    pub fn sample_on(
+        &mut self,
+        pool: Option<&rayon::ThreadPool>,
+        size: usize,
+        n_step: usize,
+        gamma: f64,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+    ) -> bool {
+        self.sample_spans_on(pool, size, n_step, gamma, rng, batch, |_, _| {})
     }
 
     /// [`Self::sample`], telling `span` the first frame `l` and the steps `k` of each sampled
@@ -77,6 +94,21 @@ impl ReplayMemory {
     /// the environment's record, training needs only the rewards and discounts.
     pub(super) fn sample_spans(
         &mut self,
+        size: usize,
+        n_step: usize,
+        gamma: f64,
+        rng: &mut impl rand::Rng,
+        batch: &mut Batch,
+        span: impl FnMut(u64, u64),
+    ) -> bool {
+        self.sample_spans_on(None, size, n_step, gamma, rng, batch, span)
+    }
+
+    /// [`Self::sample_spans`] on `pool` ([`Self::sample_on`]).
+    #[allow(clippy::too_many_arguments)]
+    fn sample_spans_on(
+        &mut self,
+        pool: Option<&rayon::ThreadPool>,
         size: usize,
         n_step: usize,
         gamma: f64,
@@ -112,14 +144,9 @@ impl ReplayMemory {
         let presence = if self.present.is_empty() { 0 } else { size * n };
         batch.present.resize(presence, 1.0);
         batch.next_present.resize(presence, 1.0);
-        let mut images = std::mem::take(&mut batch.images);
-        let mut next_images = std::mem::take(&mut batch.next_images);
-        let mut vectors = std::mem::take(&mut batch.vectors);
-        let mut next_vectors = std::mem::take(&mut batch.next_vectors);
-        let mut states = std::mem::take(&mut batch.states);
-        let mut next_states = std::mem::take(&mut batch.next_states);
-        let mut reach = std::mem::take(&mut batch.reach);
-        let mut next_reach = std::mem::take(&mut batch.next_reach);
+        // The draws, in batch order from the one generator; the frames are rendered after.
+        let mut spans = std::mem::take(&mut self.spans);
+        spans.clear();
         for b in 0..size {
             let l = loop {
                 let l = rng.random_range(lo..self.total);
@@ -139,14 +166,6 @@ impl ReplayMemory {
                 disc *= gamma;
                 k += 1;
             }
-            let (img, vec, st) = (b * n * il..(b + 1) * n * il, b * n * vl..(b + 1) * n * vl, b * sl..(b + 1) * sl);
-            let re = b * n * rl..(b + 1) * n * rl;
-            let (i, v, r, s) =
-                (&mut images[img.clone()], &mut vectors[vec.clone()], &mut reach[re.clone()], &mut states[st.clone()]);
-            self.frame_into(l, None, i, v, r, s);
-            let (i, v, r, s) =
-                (&mut next_images[img], &mut next_vectors[vec], &mut next_reach[re], &mut next_states[st]);
-            self.frame_into(l + k, Some(l), i, v, r, s);
             let next = ((l + k) % self.cap as u64) as usize;
             for a in 0..n {
                 batch.actions[b * n + a] = self.actions[slot * team + first + a] as i64;
@@ -161,15 +180,23 @@ impl ReplayMemory {
             batch.discounts[b] = disc as f32;
             batch.demo[b] = self.demo[slot] as f32;
             span(l, k);
+            spans.push((l, k));
         }
-        batch.images = images;
-        batch.next_images = next_images;
-        batch.vectors = vectors;
-        batch.next_vectors = next_vectors;
-        batch.states = states;
-        batch.next_states = next_states;
-        batch.reach = reach;
-        batch.next_reach = next_reach;
+        let ends = Ends {
+            images: &mut batch.images,
+            next_images: &mut batch.next_images,
+            vectors: &mut batch.vectors,
+            next_vectors: &mut batch.next_vectors,
+            reach: &mut batch.reach,
+            next_reach: &mut batch.next_reach,
+            states: &mut batch.states,
+            next_states: &mut batch.next_states,
+        };
+        match pool {
+            None => self.render_serially(&spans, ends),
+            Some(pool) => self.render_in_tasks(pool, &spans, ends),
+        }
+        self.spans = spans;
         true
     }
 }

@@ -1,29 +1,21 @@
 //! The ring of compact team steps: the [`ReplayMemory`] itself, the frames and keyframes that
 //! [`ReplayMemory::push_reset`] and [`ReplayMemory::push_step`] write into its rings, and which
 //! of the stored transitions are still whole (their keyframe not yet overwritten) and can be
-//! sampled. The struct also holds the other files' buffers (the scratch maps of `rebuild.rs`,
-//! the renderer and view of `render.rs`, the cache of `cache.rs`) so that every file of
+//! sampled. The struct also holds the other files' buffers (the sampling tasks' scratch of
+//! `scratch.rs`, the view of `render.rs`, the cache of `cache.rs`) so that every file of
 //! [`super`] is an `impl` block of the one memory.
 
 use firefront_sim::observation::Renderer;
 use firefront_sim::sensing::for_each_span;
 use firefront_sim::{Env, EnvConfig, ObservationShape, Pose, UavKind};
 
-use super::own::Own;
+use super::cache::RenderCache;
+use super::own::{Own, OwnMaps};
+use super::scratch::Scratch;
 use crate::method::state::StateShape;
 
 /// `seen` of a cell never measured: far enough in the past that its age saturates.
 pub(super) const NEVER: i32 = i32::MIN / 2;
-
-/// Belief and coverage of one frame, being rebuilt (`rebuild.rs`).
-#[derive(Debug, Clone)]
-pub(super) struct Scratch {
-    pub(super) belief: Vec<u8>,
-    pub(super) seen: Vec<i32>,
-    /// Coverage ages, for the global state only.
-    pub(super) age: Vec<u8>,
-    pub(super) last_actions: Vec<i32>,
-}
 
 /// The compact replay memory. See the module docs.
 #[derive(Debug, Clone)]
@@ -66,18 +58,20 @@ pub struct ReplayMemory {
     pub(super) kf_age: Vec<u8>,
     pub(super) total: u64,
     pub(super) kf_total: u64,
-    pub(super) renderer: Renderer,
-    pub(super) scratch: Scratch,
-    /// The logical frame whose belief and coverage the scratch buffers hold.
-    pub(super) scratch_frame: Option<u64>,
+    /// One sampling task's buffers each (`scratch.rs`, `tasks.rs`); never empty, the first
+    /// serving serial work.
+    pub(super) scratch: Vec<Scratch>,
+    /// The sampled transitions of the last batch, its first frame and steps each (`sample.rs`).
+    pub(super) spans: Vec<(u64, u64)>,
+    /// Per transition of the last batch sampled in parallel, whether its state and its next
+    /// state were rendered rather than copied from the cache (`tasks.rs`).
+    pub(super) fresh: Vec<[bool; 2]>,
     pub(super) view: Option<usize>,
     pub(super) state: Option<StateShape>,
     /// Bytes the render cache may take ([`Self::with_cache`]; 0: none).
     pub(super) cache_budget: usize,
-    /// Renders kept by slot, [`Self::entry_len`] floats each (empty: no cache).
-    pub(super) cache: Vec<f32>,
-    /// The logical frame whose render each slot of `cache` holds (`u64::MAX`: none).
-    pub(super) cache_frame: Vec<u64>,
+    /// Renders kept by slot (`cache.rs`).
+    pub(super) cache: RenderCache,
     /// Under restricted communication, the per-UAV maps' link history and keyframes (`own.rs`).
     pub(super) own: Option<Own>,
 }
@@ -141,22 +135,28 @@ impl ReplayMemory {
             kf_age: vec![0; kf_cap * cells],
             total: 0,
             kf_total: 0,
-            renderer: Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
-            scratch: Scratch {
-                belief: vec![0; cells],
-                seen: vec![NEVER; cells],
-                age: vec![0; cells],
-                last_actions: Vec::new(),
-            },
-            scratch_frame: None,
+            scratch: vec![Scratch::new(
+                cells,
+                Renderer::new(&env_cfg.observation, env_cfg.fire.height, env_cfg.fire.width),
+            )],
+            spans: Vec::new(),
+            fresh: Vec::new(),
             view: None,
             state: None,
             cache_budget: 0,
-            cache: Vec::new(),
-            cache_frame: Vec::new(),
-            // Team changes need the per-frame teammate flags, which these rings hold.
-            own: (!env_cfg.comm.is_full() || changes).then(|| Own::new(agents, cells, capacity, kf_cap)),
+            cache: RenderCache::default(),
+            own: None,
         }
+        .with_own_maps_if(!env_cfg.comm.is_full() || changes)
+    }
+
+    /// The memory with per-UAV rings and maps (`own.rs`) where `keep`: under restricted
+    /// communication, and with team changes, which need the per-frame teammate flags.
+    fn with_own_maps_if(mut self, keep: bool) -> Self {
+        if keep {
+            self.keep_own_maps();
+        }
+        self
     }
 
     /// Keeps per-UAV maps (`own.rs`) whatever `env_cfg` of [`Self::new`] said: for a run over
@@ -165,9 +165,12 @@ impl ReplayMemory {
     /// restricted, from the team map where it was not.
     /// Call before the first push (a memory's frames are all of one kind until then).
     pub fn keep_own_maps(&mut self) {
+        let (cells, agents) = (self.height * self.width, self.agents);
         if self.own.is_none() {
-            let cells = self.height * self.width;
             self.own = Some(Own::new(self.agents, cells, self.cap, self.kf_cap));
+        }
+        for s in &mut self.scratch {
+            s.own.get_or_insert_with(|| OwnMaps::new(agents, cells));
         }
     }
 

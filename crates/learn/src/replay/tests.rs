@@ -1,6 +1,7 @@
 //! Tests of the replay memory ([`super`]): every stored frame and sampled transition renders,
 //! bit for bit, as the environment rendered it, with views, global states, n-step spans, the
-//! render cache and the file round trip; and the paper's memory fits its budget.
+//! render cache and the file round trip; a batch sampled in tasks on 1, 2 or 3 threads is the
+//! serial one, bit for bit; and the paper's memory fits its budget.
 
 use firefront_sim::{Env, EnvConfig, ObservationConfig, Observations, UavKind};
 use rand::{RngExt, SeedableRng};
@@ -17,6 +18,55 @@ fn cfg(kind: UavKind, agents: usize, obs: ObservationConfig) -> EnvConfig {
 /// A frame as the environment rendered it: frame, images, vectors, teammate flags (empty with
 /// perfect communication).
 type Rendered = (u64, Vec<f32>, Vec<f32>, Vec<bool>);
+
+/// Checks that `a` and `b` are the same batch, bit for bit.
+fn assert_same_batch(a: &Batch, b: &Batch, what: &str) {
+    let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<u32>>();
+    assert_eq!((a.size, a.agents), (b.size, b.agents), "{what}: shape");
+    for (name, x, y) in [
+        ("images", &a.images, &b.images),
+        ("next images", &a.next_images, &b.next_images),
+        ("vectors", &a.vectors, &b.vectors),
+        ("next vectors", &a.next_vectors, &b.next_vectors),
+        ("states", &a.states, &b.states),
+        ("next states", &a.next_states, &b.next_states),
+        ("present", &a.present, &b.present),
+        ("next present", &a.next_present, &b.next_present),
+        ("rewards", &a.rewards, &b.rewards),
+        ("discounts", &a.discounts, &b.discounts),
+        ("terminal", &a.terminal, &b.terminal),
+        ("demo", &a.demo, &b.demo),
+    ] {
+        assert!(bits(x) == bits(y), "{what}: {name}");
+    }
+    assert_eq!((&a.reach, &a.next_reach), (&b.reach, &b.next_reach), "{what}: teammate flags");
+    assert_eq!((&a.poses, &a.next_poses), (&b.poses, &b.next_poses), "{what}: poses");
+    assert_eq!(a.actions, b.actions, "{what}: actions");
+}
+
+/// Samples copies of `mem`, from generators of `seed`, three batches each of 64, 37 and 5
+/// transitions of up to `n_step` steps: on the calling thread, and in tasks on pools of 1, 2
+/// and 3 threads; every batch is the serial one, bit for bit (through the render cache too,
+/// where `mem` has one, and the tasks' scratch reused from batch to batch).
+fn tasks_sample_the_same_bits(mem: &ReplayMemory, n_step: usize, seed: u64) {
+    let sample = |pool: Option<&rayon::ThreadPool>| {
+        let (mut m, mut rng) = (mem.clone(), rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+        let mut batches = Vec::new();
+        for size in [64, 37, 5, 64, 37, 5, 64, 37, 5] {
+            let mut b = Batch::default();
+            assert!(m.sample_on(pool, size, n_step, 0.9, &mut rng, &mut b));
+            batches.push(b);
+        }
+        batches
+    };
+    let serial = sample(None);
+    for threads in 1..=3 {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for (k, (a, b)) in serial.iter().zip(sample(Some(&pool))).enumerate() {
+            assert_same_batch(a, &b, &format!("batch {k} on {threads} thread(s)"));
+        }
+    }
+}
 
 /// Plays `episodes` random episodes, storing frames, and checks that every stored frame
 /// renders exactly like the environment did.
@@ -135,6 +185,9 @@ fn round_trip_worlds(worlds: &[EnvConfig], cap: usize, key_every: usize, episode
             assert_eq!(batch.terminal[b], 0.0);
         }
     }
+    // In tasks on several threads, with the render cache and without: the same bits.
+    tasks_sample_the_same_bits(&mem, 5, 21);
+    tasks_sample_the_same_bits(&mem.clone().with_cache(1 << 30), 5, 22);
     // The file round trip samples the same transitions.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("replay.bin");
@@ -429,9 +482,12 @@ fn cached_renders_sample_the_same_bits() {
             }
         }
     }
-    for [_, b] in &mems {
-        let kept = b.cache_frame.iter().filter(|&&f| f != u64::MAX).count();
+    for [a, b] in &mems {
+        let kept = b.cache.frames.iter().filter(|&&f| f != u64::MAX).count();
         assert!(kept > 100, "{kept} renders kept");
+        // In tasks, the global state and a view, with a cache already full and without one.
+        tasks_sample_the_same_bits(a, 5, 23);
+        tasks_sample_the_same_bits(b, 5, 23);
     }
 }
 

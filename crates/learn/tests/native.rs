@@ -782,18 +782,11 @@ fn without_threads(toml: &str) -> String {
     toml.lines().filter(|l| !l.starts_with("threads = ")).collect::<Vec<_>>().join("\n")
 }
 
-#[test]
-fn native_training_gives_the_same_bits_at_one_two_and_three_threads() {
-    let _g = common::lock();
-    // A team of three with a batch of 16 transitions (48 rows, several chunks of images per
-    // pass), two direct-kernel blocks and an im2col block, so that every threaded part runs.
-    let mut cfg = common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3);
-    cfg.network.conv_channels = vec![8, 16, 16];
-    cfg.network.batch_norm = true;
-    cfg.dqn.backend = Backend::Native;
-    cfg.validate().unwrap();
+/// Trains `cfg` at 1, 2 and 3 threads (`--threads`) and checks that every file of the runs
+/// (models, checkpoints with their replay memories, the log without its timings) is the same.
+fn assert_same_bits_at_one_two_and_three_threads(cfg: &TrainConfig) {
     let dir = tempfile::tempdir().unwrap();
-    let config = common::write_config(dir.path(), &cfg);
+    let config = common::write_config(dir.path(), cfg);
     let run = |threads: usize| {
         let out = dir.path().join(format!("threads{threads}"));
         let mut a = common::args(config.clone(), out.clone());
@@ -813,5 +806,37 @@ fn native_training_gives_the_same_bits_at_one_two_and_three_threads() {
             assert_eq!(n1, n2);
             assert!(b1 == b2, "{n1} differs between 1 and {threads} threads");
         }
+    }
+}
+
+#[test]
+fn native_training_gives_the_same_bits_at_one_two_and_three_threads() {
+    let _g = common::lock();
+    // A team of three with a batch of 16 transitions (48 rows, several chunks of images per
+    // pass), two direct-kernel blocks and an im2col block, so that every threaded part runs;
+    // the replay sampled in tasks, through its render cache.
+    let mut cfg = common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3);
+    cfg.network.conv_channels = vec![8, 16, 16];
+    cfg.network.batch_norm = true;
+    cfg.dqn.backend = Backend::Native;
+    cfg.validate().unwrap();
+    assert_same_bits_at_one_two_and_three_threads(&cfg);
+}
+
+#[test]
+fn native_qmix_under_restriction_and_losses_gives_the_same_bits_at_one_two_and_three_threads() {
+    let _g = common::lock();
+    // The replay paths that sampling in tasks adds scratch for: QMIX's global states, each
+    // UAV's own map under restricted communication, UAVs lost (presence flags); with the
+    // render cache and without.
+    let mut cfg = common::tiny_team(UavKind::FixedWing, Method::Qmix, 3);
+    cfg.env.comm = firefront_sim::CommConfig { range: 25.0, loss: 0.1, relay: true };
+    cfg.env.uav.loss_rate = 0.01;
+    cfg.dqn.backend = Backend::Native;
+    cfg.dqn.n_step = 3;
+    for cache_mib in [0, 64] {
+        cfg.replay.cache_mib = cache_mib;
+        cfg.validate().unwrap();
+        assert_same_bits_at_one_two_and_three_threads(&cfg);
     }
 }

@@ -92,6 +92,7 @@ impl ReplayMemory {
     /// [`Self::sample`], telling `span` the first frame `l` and the steps `k` of each sampled
     /// transition in batch order, which a batch does not carry: the tests check them against
     /// the environment's record, training needs only the rewards and discounts.
+    #[cfg(test)]
     pub(super) fn sample_spans(
         &mut self,
         size: usize,

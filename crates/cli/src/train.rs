@@ -25,8 +25,9 @@ pub struct TrainArgs {
     /// Device: cpu, cuda (fails when libtorch sees no GPU) or auto (cuda when available).
     #[arg(long, default_value = "cpu")]
     pub device: String,
-    /// Learner threads: the native network's passes (the same results at any count) and
-    /// libtorch's intra-op threads [default: train.threads of the config].
+    /// Learner threads: the replay sampling's renders and the native network's passes (the
+    /// same results at any count) and libtorch's intra-op threads [default: train.threads of
+    /// the config].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Override train.episodes of the config (e.g. to extend a resumed run).

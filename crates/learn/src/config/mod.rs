@@ -223,12 +223,14 @@ pub struct RunConfig {
     /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
     /// resumed run loses at most this many episodes.
     pub checkpoint_every: u64,
-    /// Threads of the learner (`--threads` overrides): libtorch's intra-op threads, and on the
-    /// native backend the threads that the network's forward and backward passes run their
-    /// tasks on (images and output channels, split by the shapes only, never by this count,
+    /// Threads of the learner (`--threads` overrides): libtorch's intra-op threads; on both
+    /// backends the threads that the replay sampling rebuilds and renders a batch's frames on
+    /// (in tasks of batch positions fixed by the batch size, [`crate::replay`]); and on the
+    /// native backend those that the network's forward and backward passes run their tasks on
+    /// (images and output channels, split by the shapes only, never by this count,
     /// [`crate::net::native::net`]), so that a run gives the same models, logs and checkpoints,
     /// bit for bit, at any thread count; libtorch's results may depend on it. The environment
-    /// steps and the replay sampling stay on one thread.
+    /// steps and the validation episodes stay on one thread.
     pub threads: usize,
     /// Curriculum (paper §VIII, ours): start the agent network(s) of a team method from this
     /// trained MSTA model directory (same network and observation config, same UAV kind),

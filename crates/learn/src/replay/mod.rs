@@ -53,6 +53,12 @@
 //! sampled, so that later samplings of it copy instead of rebuilding and rendering: the same
 //! bits, since a frame always renders the same way.
 //!
+//! [`ReplayMemory::sample_on`] renders a batch's frames in tasks on a rayon pool (the run's
+//! `train.threads`): the transitions are drawn first, in order from the one generator, then
+//! rebuilt and rendered in tasks of consecutive batch positions fixed by the batch size, each in
+//! scratch buffers of its own, so a batch is the same, bit for bit, at any thread count and the
+//! same as a serial sampling's ([`ReplayMemory::sample`]).
+//!
 //! | file | what |
 //! |---|---|
 //! | `store.rs` | the [`ReplayMemory`]: its rings of frames and keyframes, written step by step, and which transitions can be sampled |

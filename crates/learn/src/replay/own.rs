@@ -88,7 +88,6 @@ impl Own {
     pub(super) fn restricted_at(&self, slot: usize) -> bool {
         self.restricted[slot] == 1
     }
-
 }
 
 impl OwnMaps {

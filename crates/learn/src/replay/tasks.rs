@@ -6,8 +6,8 @@
 //! the next state walks on from the state's maps as in a serial sampling. A frame's render
 //! depends on the stored frames only (`tests.rs`), so the batch is the same, bit for bit, at any
 //! thread count and the same as a serial sampling's. What the tasks rendered is kept in the
-//! cache afterwards, in batch order: a frame two tasks both render is rendered twice, to the same
-//! bits, where the serial sampling copies it the second time. Without a pool the whole batch is
+//! cache afterwards, in batch order: a frame sampled twice in one batch is rendered twice, to
+//! the same bits, where the serial sampling copies it the second time. Without a pool the whole batch is
 //! one run on the calling thread, in order, keeping each render at once: the serial sampling.
 
 use rayon::prelude::*;
@@ -87,16 +87,24 @@ impl ReplayMemory {
     }
 
     /// Renders the state and the next state of the transitions `spans` (first frame, steps) into
-    /// `ends`, one after the other in `s`; returns per transition whether each end was rendered
-    /// rather than copied from `cache`.
-    fn render_run(&self, s: &mut Scratch, cache: &RenderCache, spans: &[(u64, u64)], ends: Ends<'_>, fresh: &mut [[bool; 2]]) {
+    /// `ends`, one after the other in `s`, and into `fresh` per transition whether each end was
+    /// rendered rather than copied from `cache`.
+    fn render_run(
+        &self,
+        s: &mut Scratch,
+        cache: &RenderCache,
+        spans: &[(u64, u64)],
+        ends: Ends<'_>,
+        fresh: &mut [[bool; 2]],
+    ) {
         let n = self.lens();
         let mut rest = ends;
         for (&(l, k), fresh) in spans.iter().zip(fresh) {
             let (e, tail) = rest.split(1, n);
             rest = tail;
             fresh[0] = self.frame_into(s, cache, l, None, e.images, e.vectors, e.reach, e.states);
-            fresh[1] = self.frame_into(s, cache, l + k, Some(l), e.next_images, e.next_vectors, e.next_reach, e.next_states);
+            fresh[1] =
+                self.frame_into(s, cache, l + k, Some(l), e.next_images, e.next_vectors, e.next_reach, e.next_states);
         }
     }
 

@@ -83,8 +83,8 @@ pub struct TrainOptions {
     pub resume: bool,
     /// Device name: `cpu`, `cuda`, `cuda:N` or `auto` (cuda when available), as [`parse_device`] reads it.
     pub device: String,
-    /// Learner threads (`train.threads`: the native network's passes, libtorch's intra-op
-    /// threads); `None` keeps the config's.
+    /// Learner threads (`train.threads`: the replay sampling's renders, the native network's
+    /// passes, libtorch's intra-op threads); `None` keeps the config's.
     pub threads: Option<usize>,
     /// Replaces `train.episodes` of the config (e.g. to extend a resumed run).
     pub episodes: Option<u64>,

@@ -64,16 +64,17 @@
 //! | `store.rs` | the [`ReplayMemory`]: its rings of frames and keyframes, written step by step, and which transitions can be sampled |
 //! | `rebuild.rs` | keyframe and measurements since → a frame's belief and coverage |
 //! | `own.rs` | restricted communication: the link history and per-UAV keyframes, the own maps rebuilt |
-//! | `render.rs` | what a frame renders (the team, a view, the global state), and the rendering |
-//! | `cache.rs` | the render cache, and a frame taken from it or rebuilt and rendered |
+//! | `render.rs` | what a frame renders (the team, a view, the global state), the rendering, and the render cache's size |
+//! | `cache.rs` | the render cache |
 //! | `sample.rs` | n-step sampling into a [`Batch`] |
 //! | `scratch.rs` | a sampling task's buffers: the maps being rebuilt, the renderer |
-//! | `tasks.rs` | a batch's frames rendered in tasks side by side, the same bits at any thread count |
+//! | `tasks.rs` | a batch's frames (each from the cache or rebuilt and rendered) in tasks side by side, the same bits at any thread count |
 //! | `file.rs` | the on-disk format ([`ReplayMemory::save`], [`ReplayMemory::load`]) |
 //! | `tests.rs` | every stored frame and sampled transition renders as the environment did |
 //!
 //! The files are `impl` blocks of the one [`ReplayMemory`] (defined in `store.rs`), so each
-//! reads the fields it needs; the file format depends on the store's layout, not the other
+//! reads the fields it needs (`own.rs`, `scratch.rs` and `cache.rs` define the parts it holds,
+//! which know nothing of it); the file format depends on the store's layout, not the other
 //! way round.
 
 mod cache;

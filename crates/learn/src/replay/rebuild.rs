@@ -6,8 +6,8 @@
 use firefront_sim::belief::MAX_AGE;
 use firefront_sim::sensing::for_each_span;
 
-use super::scratch::Scratch;
-use super::store::{NEVER, ReplayMemory};
+use super::scratch::{NEVER, Scratch};
+use super::store::ReplayMemory;
 
 impl ReplayMemory {
     /// Rebuilds the belief and coverage of logical frame `l` into the scratch buffers `s`.

@@ -1,11 +1,13 @@
 //! What a frame renders, and the rendering: every UAV's observation or, with a view, one UAV's
 //! (an INDI learner's), and the global state (QMIX's), drawn from the maps that `rebuild.rs`
 //! left in a task's scratch buffers the way the environment draws them, so bit for bit the same;
-//! under restricted communication each UAV's image from its own map (`own.rs`).
+//! under restricted communication each UAV's image from its own map (`own.rs`); and the render
+//! cache's size, which what a frame renders sets (`cache.rs`).
 
 use firefront_sim::belief::SeenCells;
 use firefront_sim::observation::write_vector;
 
+use super::cache::RenderCache;
 use super::scratch::Scratch;
 use super::store::{ReplayMemory, view_poses};
 use crate::method::state::StateShape;
@@ -133,5 +135,35 @@ impl ReplayMemory {
         self.render(&mut scratch[0], l, images, vectors, &mut reach, None);
         self.scratch = scratch;
         true
+    }
+}
+
+impl ReplayMemory {
+    /// Keeps the render of every sampled frame if all `capacity` of them fit in `budget` bytes
+    /// (see the module docs), in any order with [`Self::with_view`] and [`Self::with_state`].
+    pub fn with_cache(mut self, budget: usize) -> Self {
+        self.cache_budget = budget;
+        self.size_cache();
+        self
+    }
+
+    /// (Re)allocates the render cache for the budget and what a render now holds.
+    pub(super) fn size_cache(&mut self) {
+        self.cache = RenderCache::sized(self.cap, self.entry_len(), self.cache_budget);
+    }
+
+    /// Whether sampled renders are kept.
+    pub fn caches(&self) -> bool {
+        self.cache.is_on()
+    }
+
+    /// Bytes the render cache takes when every frame has been sampled (0 without one).
+    pub fn cache_bytes(&self) -> usize {
+        self.cache.bytes()
+    }
+
+    /// Floats of one frame's render: the rendered UAVs' images, then the global state.
+    fn entry_len(&self) -> usize {
+        self.rendered().len() * self.shape.image_len() + self.state_len()
     }
 }

@@ -7,7 +7,9 @@
 use firefront_sim::observation::Renderer;
 
 use super::own::OwnMaps;
-use super::store::NEVER;
+
+/// `seen` of a cell never measured: far enough in the past that its age saturates.
+pub(super) const NEVER: i32 = i32::MIN / 2;
 
 /// Belief and coverage of one frame being rebuilt, and what renders it.
 #[derive(Debug, Clone)]

@@ -14,9 +14,6 @@ use super::own::{Own, OwnMaps};
 use super::scratch::Scratch;
 use crate::method::state::StateShape;
 
-/// `seen` of a cell never measured: far enough in the past that its age saturates.
-pub(super) const NEVER: i32 = i32::MIN / 2;
-
 /// The compact replay memory. See the module docs.
 #[derive(Debug, Clone)]
 pub struct ReplayMemory {

@@ -9,6 +9,7 @@
 //! cache afterwards, in batch order: a frame sampled twice in one batch is rendered twice, to
 //! the same bits, where the serial sampling copies it the second time. Without a pool the whole batch is
 //! one run on the calling thread, in order, keeping each render at once: the serial sampling.
+//! Every frame comes through `frame_into`: from the cache, or rebuilt and rendered.
 
 use rayon::prelude::*;
 
@@ -173,5 +174,42 @@ impl ReplayMemory {
             }
         }
         (self.scratch, self.cache, self.fresh) = (scratch, cache, fresh);
+    }
+
+    /// Writes logical frame `f`'s observations (and teammate flags) and global state into the
+    /// slices: copied from `cache` when it holds them, else rebuilt in `s` (walking on from
+    /// frame `from` of the same episode when `s` holds it) and rendered. Returns whether it
+    /// rendered, so that the caller keeps the render ([`RenderCache::keep`]).
+    #[allow(clippy::too_many_arguments)]
+    fn frame_into(
+        &self,
+        s: &mut Scratch,
+        cache: &RenderCache,
+        f: u64,
+        from: Option<u64>,
+        images: &mut [f32],
+        vectors: &mut [f32],
+        reach: &mut [bool],
+        state: &mut [f32],
+    ) -> bool {
+        let slot = (f % self.cap as u64) as usize;
+        if let Some(entry) = cache.get(slot, f) {
+            let il = images.len();
+            images.copy_from_slice(&entry[..il]);
+            state.copy_from_slice(&entry[il..]);
+            self.write_vectors(s, f, vectors, reach);
+            return false;
+        }
+        match from {
+            Some(l) if s.frame == Some(l) => {
+                for g in l + 1..=f {
+                    self.apply_delta(s, g);
+                }
+                s.frame = Some(f);
+            }
+            _ => self.rebuild(s, f),
+        }
+        self.render(s, f, images, vectors, reach, Some(state));
+        true
     }
 }

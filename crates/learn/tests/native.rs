@@ -814,8 +814,10 @@ fn native_training_gives_the_same_bits_at_one_two_and_three_threads() {
     let _g = common::lock();
     // A team of three with a batch of 16 transitions (48 rows, several chunks of images per
     // pass), two direct-kernel blocks and an im2col block, so that every threaded part runs;
-    // the replay sampled in tasks, through its render cache.
+    // the replay sampled in tasks, through its render cache; five validation episodes, in
+    // three tasks on copies of the networks at two and three threads.
     let mut cfg = common::tiny_team(UavKind::MultiCopter, Method::Vdn, 3);
+    cfg.train.eval_episodes = 5;
     cfg.network.conv_channels = vec![8, 16, 16];
     cfg.network.batch_norm = true;
     cfg.dqn.backend = Backend::Native;

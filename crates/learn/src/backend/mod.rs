@@ -181,6 +181,12 @@ pub trait QLearner: std::fmt::Debug {
 
     /// Trainable scalars of the network and the mixer.
     fn parameter_count(&self) -> usize;
+
+    /// A copy of the online network that several threads act with at once, giving
+    /// [`Self::q_values`]' Q-values bit for bit; `None` where the backend has none (libtorch).
+    fn actor(&self) -> Option<crate::net::native::Actor> {
+        None
+    }
 }
 
 /// The learner units of a run of `cfg` (one, or one per UAV for INDI), on the backend that

@@ -229,8 +229,10 @@ pub struct RunConfig {
     /// native backend those that the network's forward and backward passes run their tasks on
     /// (images and output channels, split by the shapes only, never by this count,
     /// [`crate::net::native::net`]), so that a run gives the same models, logs and checkpoints,
-    /// bit for bit, at any thread count; libtorch's results may depend on it. The environment
-    /// steps and the validation episodes stay on one thread.
+    /// bit for bit, at any thread count; libtorch's results may depend on it. On the native
+    /// backend the validation episodes also run on them, in tasks of two seeds each, on copies
+    /// of the networks that act as the learner does. The training episodes' environment steps
+    /// and acting stay on one thread.
     pub threads: usize,
     /// Curriculum (paper §VIII, ours): start the agent network(s) of a team method from this
     /// trained MSTA model directory (same network and observation config, same UAV kind),

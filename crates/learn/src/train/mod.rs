@@ -182,23 +182,70 @@ fn validate_by(
     worlds: &worlds::Worlds,
     episodes: usize,
     agents: usize,
+    act: impl FnMut(&Env, &Observations, &mut [usize]),
+) -> crate::error::Result<Vec<f64>> {
+    play_seeds(worlds, 0..episodes, agents, act)
+}
+
+/// Validation episodes per task of [`validate_in_tasks`]: fixed, never the thread count.
+const VALIDATION_TASK: usize = 2;
+
+/// [`validate_by`]'s scores with the episodes in tasks of [`VALIDATION_TASK`] consecutive seeds
+/// on `pool`, each task in environments of its own, greedy by `team` (the learner's networks,
+/// copied: [`Learner::greedy_copies`]). An episode is a function of its seed and world and the
+/// copies act as the learner does, so the scores are [`validate_by`]'s, bit for bit, in seed order.
+fn validate_in_tasks(
+    pool: &rayon::ThreadPool,
+    team: &crate::dqn::GreedyTeam,
+    worlds: &worlds::Worlds,
+    episodes: usize,
+    agents: usize,
+) -> crate::error::Result<Vec<f64>> {
+    use rayon::prelude::*;
+    let tasks: Vec<std::ops::Range<usize>> =
+        (0..episodes).step_by(VALIDATION_TASK).map(|k| k..(k + VALIDATION_TASK).min(episodes)).collect();
+    let parts: Vec<crate::error::Result<Vec<f64>>> = pool.install(|| {
+        tasks
+            .into_par_iter()
+            .map(|seeds| {
+                let mut caches = team.caches();
+                play_seeds(worlds, seeds, agents, |env, obs, a| team.act(&mut caches, env, obs, a))
+            })
+            .collect()
+    });
+    let mut scores = Vec::with_capacity(episodes);
+    for part in parts {
+        scores.extend(part?);
+    }
+    Ok(scores)
+}
+
+/// The scores of validation seeds `VALIDATION_SEEDS.start + k`, `k` in `seeds`, each in the
+/// world of `worlds` that it draws, greedy by `act`; a world's environment is made when a
+/// seed first needs it.
+fn play_seeds(
+    worlds: &worlds::Worlds,
+    seeds: std::ops::Range<usize>,
+    agents: usize,
     mut act: impl FnMut(&Env, &Observations, &mut [usize]),
 ) -> crate::error::Result<Vec<f64>> {
-    let mut envs = Vec::with_capacity(worlds.envs.len());
-    for k in 0..worlds.envs.len() {
-        envs.push(worlds.env(k, agents)?);
-    }
-    let shape = envs[0].observation_shape();
-    let mut obs = Observations::new(shape, agents);
+    let mut envs: Vec<Option<Env>> = (0..worlds.envs.len()).map(|_| None).collect();
+    let mut obs: Option<Observations> = None;
     let mut actions = vec![0usize; agents];
-    let mut scores = Vec::with_capacity(episodes);
-    for k in 0..episodes {
+    let mut scores = Vec::with_capacity(seeds.len());
+    for k in seeds {
         let seed = VALIDATION_SEEDS.start + k as u64;
-        let env = &mut envs[worlds.pick(seed)];
+        let w = worlds.pick(seed);
+        let env = match &mut envs[w] {
+            Some(env) => env,
+            slot => slot.insert(worlds.env(w, agents)?),
+        };
+        // Every world of a run has the config's observation shape.
+        let obs = obs.get_or_insert_with(|| Observations::new(env.observation_shape(), agents));
         env.reset(seed);
         while !env.is_over() {
-            env.observe(&mut obs)?;
-            act(env, &obs, &mut actions);
+            env.observe(obs)?;
+            act(env, obs, &mut actions);
             env.step(&actions)?;
         }
         scores.push(env.score());
@@ -452,10 +499,17 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
             // Each validation team size's summary (with a mixture the mean of the mixture's
             // and the config's own world's), and their mean.
             let mut per_size = Vec::new();
+            // With several threads and native networks, the episodes in parallel on copies of
+            // the networks (the same scores).
+            let copies = learner.greedy_copies();
             for n in cfg.eval_sizes() {
                 let mut per_world = Vec::with_capacity(val_worlds.len());
                 for w in &val_worlds {
-                    let scores = validate_by(w, cfg.train.eval_episodes, n, |env, obs, a| learner.greedy(env, obs, a))?;
+                    let episodes = cfg.train.eval_episodes;
+                    let scores = match &copies {
+                        Some((pool, team)) => validate_in_tasks(pool, team, w, episodes, n)?,
+                        None => validate_by(w, episodes, n, |env, obs, a| learner.greedy(env, obs, a))?,
+                    };
                     per_world.push(summarize(&scores));
                 }
                 if worlds.is_mixture() {

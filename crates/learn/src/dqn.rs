@@ -131,9 +131,10 @@ pub struct GreedyTeam {
 }
 
 impl GreedyTeam {
-    /// One pass buffer per network, for one thread.
+    /// One pass buffer per network, for one thread (keeping its repacked weights from pass to
+    /// pass, as the learner's own acting does).
     pub fn caches(&self) -> Vec<Cache> {
-        self.actors.iter().map(|_| Cache::default()).collect()
+        self.actors.iter().map(|_| Cache::reusing_weights()).collect()
     }
 
     /// The greedy actions of every UAV of `env` from `obs`, as [`greedy_team`] computes them.

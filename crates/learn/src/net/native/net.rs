@@ -9,10 +9,11 @@
 //! The image blocks' work runs as rayon tasks on the pool the caller runs in (`train.threads`,
 //! [`crate::backend::native`]; at one thread, in order on the calling thread, [`serially`]): the forward pass, and the input gradient of the backward
 //! pass, in tasks of whole images; the weight gradient of an im2col block, a sum over the
-//! images, in its fixed chunks of images accumulated in order, each chunk's product split by
-//! output channel. Every task computes what the one pass over the batch computes for its
-//! images or channels, in the same order (a row or column of a matrix product is summed the
-//! same whatever rows are around it, [`super::gemm::gemm_part`]), and the tasks depend on the
+//! images, in its fixed chunks of images accumulated in order, each chunk's im2col rows written
+//! image by image and its product split by columns of those rows. Every task computes what the
+//! one pass over the batch computes for its images or columns, in the same order (an element of
+//! a matrix product is one row against one column, summed the same whatever rows and columns are
+//! around it, [`super::gemm::gemm_part`]), and the tasks depend on the
 //! shapes only, so the same inputs give bit-identical results at any thread count, and the
 //! same as a single pass. The rest (dense layers, batch norms, the direct kernels' weight
 //! gradient) runs on the calling thread in a fixed order.
@@ -59,6 +60,9 @@ pub struct Cache {
     grad_a: Vec<f32>,
     grad_b: Vec<f32>,
     grad_packed: Vec<f32>,
+    /// An im2col block's weight gradient in column blocks of [`TASK_COLUMNS`] (`[C_out, w]`
+    /// each), one per task of the parallel backward pass.
+    grad_blocks: Vec<Vec<f32>>,
     grad_out: Vec<f32>,
     /// The direct kernels' blocks ([`Arch::direct`]): the zero-bordered input and the
     /// taps-major weight per block; the weight gradient, the bordered output gradient and the
@@ -139,9 +143,10 @@ fn largest_divisor_at_most(n: usize, cap: usize) -> usize {
 /// thread than to compute (acting's few rows run as one task).
 const TASK_FLOATS: usize = 1 << 13;
 
-/// Output channels of a task of a weight gradient split by output channel: a multiple of the
-/// matrix product's register tile (8), so every task runs the same kernels.
-const TASK_CHANNELS: usize = 8;
+/// Columns of a task of an im2col block's weight gradient, split by the columns of the im2col
+/// rows: two of the matrix product's register tiles (16 columns on AVX-512, 8 on AVX2), so the
+/// tasks' tiles are the whole product's.
+const TASK_COLUMNS: usize = 32;
 
 /// Runs `f` on every task: in parallel on the current rayon pool, or in order on this thread
 /// inside [`serially`] (the learner at one thread, which so hands nothing to another thread).
@@ -506,20 +511,47 @@ impl Arch {
                     });
                 }
                 // ∂W: the forward pass's chunks, accumulated chunk by chunk in their order (the
-                // sum over images); each chunk's product split by output channel, in parallel.
+                // sum over images). In parallel, a chunk's im2col rows are written image by
+                // image and its product is split by columns of those rows (`C_in · k²`), each
+                // task accumulating its block of ∂W in a buffer of its own, copied into place
+                // after the last chunk: every row is packed by one task only, and each element
+                // is the same row against the same column, summed in the same order.
+                let serial = SERIAL.get();
+                let blocks = if serial { 0 } else { kkc.div_ceil(TASK_COLUMNS) };
+                sized_list(&mut c.grad_blocks, blocks);
+                for (t, blk) in c.grad_blocks.iter_mut().enumerate() {
+                    let w = TASK_COLUMNS.min(kkc - t * TASK_COLUMNS);
+                    sized(blk, b.c_out * w);
+                }
+                let grad_blocks = &mut c.grad_blocks;
                 for_chunks(b, k, rows, &mut c.cols, |imgs, cols| {
                     let m = imgs.len() * px;
-                    conv::im2col(b, k, imgs.len(), &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in], cols);
+                    let x = &input[imgs.start * px * b.c_in..imgs.end * px * b.c_in];
                     let dv = &dout[imgs.start * px * b.c_out..imgs.end * px * b.c_out];
                     let beta = if imgs.start == 0 { 0.0 } else { 1.0 };
+                    if serial {
+                        conv::im2col(b, k, imgs.len(), x, cols);
+                        let dvt = View::strided(dv, m, b.c_out, b.c_out, 1).t();
+                        gemm(dvt, View::rows(cols, m, kkc), beta, gpk);
+                        return;
+                    }
+                    let per = px * kkc;
+                    run_tasks(cols.chunks_mut(per).zip(x.chunks(px * b.c_in)).collect(), |(rows, x)| {
+                        conv::im2col(b, k, 1, x, rows);
+                    });
                     let cols = &*cols;
-                    let shard = if SERIAL.get() { b.c_out } else { TASK_CHANNELS };
-                    run_tasks(gpk.chunks_mut(shard * kkc).enumerate().collect(), |(t, g)| {
-                        let c0 = t * shard;
-                        let dvt = View::strided(&dv[c0..], m, g.len() / kkc, b.c_out, 1).t();
-                        gemm(dvt, View::rows(cols, m, kkc), beta, g);
+                    run_tasks(grad_blocks.iter_mut().enumerate().collect(), |(t, g)| {
+                        let (j0, w) = (t * TASK_COLUMNS, g.len() / b.c_out);
+                        let dvt = View::strided(dv, m, b.c_out, b.c_out, 1).t();
+                        gemm(dvt, View::strided(&cols[j0..], m, w, kkc, 1), beta, g);
                     });
                 });
+                for (t, g) in c.grad_blocks.iter().enumerate() {
+                    let (j0, w) = (t * TASK_COLUMNS, g.len() / b.c_out);
+                    for (dst, src) in gpk.chunks_exact_mut(kkc).zip(g.chunks_exact(w)) {
+                        dst[j0..j0 + w].copy_from_slice(src);
+                    }
+                }
             }
             if l == 0 {
                 // The image is data: no input gradient; the batch norm's come from the fold.

@@ -227,7 +227,7 @@ pub struct RunConfig {
     /// backends the threads that the replay sampling rebuilds and renders a batch's frames on
     /// (in tasks of batch positions fixed by the batch size, [`crate::replay`]); and on the
     /// native backend those that the network's forward and backward passes run their tasks on
-    /// (images and output channels, split by the shapes only, never by this count,
+    /// (images and columns, split by the shapes only, never by this count,
     /// [`crate::net::native::net`]), so that a run gives the same models, logs and checkpoints,
     /// bit for bit, at any thread count; libtorch's results may depend on it. On the native
     /// backend the validation episodes also run on them, in tasks of two seeds each, on copies

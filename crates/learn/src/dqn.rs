@@ -46,8 +46,8 @@ use crate::error::Result;
 use crate::method::controller::{greedy_team, output_actions};
 use crate::method::state::StateShape;
 use crate::method::{Agents, Replays};
+use crate::native_policy::NativeModel;
 use crate::net::features::VectorInput;
-use crate::net::native::{Actor, Cache};
 use crate::replay::{Batch, ReplayMemory};
 use crate::train::schedule;
 
@@ -115,33 +115,6 @@ impl Unit {
     /// Replaces the unit's state by `s`, named as [`Self::state`] names it.
     pub fn set_state(&mut self, s: &UnitState) -> std::result::Result<(), String> {
         self.q.import(&s.of_prefix(&self.prefix))
-    }
-}
-
-/// A learner's greedy team on read-only copies of its online networks
-/// ([`Learner::greedy_copies`]): its actions are [`Learner::greedy`]'s, bit for bit, and any
-/// number of threads act with it at once, each with its own [`GreedyTeam::caches`].
-#[derive(Debug, Clone)]
-pub struct GreedyTeam {
-    method: crate::method::Method,
-    spread: Option<u32>,
-    input: VectorInput,
-    /// One per learner unit.
-    actors: Vec<Actor>,
-}
-
-impl GreedyTeam {
-    /// One pass buffer per network, for one thread (keeping its repacked weights from pass to
-    /// pass, as the learner's own acting does).
-    pub fn caches(&self) -> Vec<Cache> {
-        self.actors.iter().map(|_| Cache::reusing_weights()).collect()
-    }
-
-    /// The greedy actions of every UAV of `env` from `obs`, as [`greedy_team`] computes them.
-    pub fn act(&self, caches: &mut [Cache], env: &Env, obs: &Observations, out: &mut [usize]) {
-        greedy_team(self.method, self.spread, &self.input, env, obs, out, |k, images, vectors, rows| {
-            self.actors[k].q_values(&mut caches[k], images, vectors, rows)
-        });
     }
 }
 
@@ -347,14 +320,15 @@ impl Learner {
         });
     }
 
-    /// The greedy team of [`Self::greedy`] on copies of the online networks, which several
-    /// threads act with at once (the validation episodes in parallel); `None` unless every unit
-    /// is on the native backend, or with one thread (no pool to act on).
-    pub fn greedy_copies(&self) -> Option<(std::sync::Arc<rayon::ThreadPool>, GreedyTeam)> {
+    /// The online networks as a deployed model ([`NativeModel`]), whose
+    /// [`crate::native_policy::NativePolicy`] acts as [`Self::greedy`] does, bit for bit, from
+    /// any number of threads at once (the validation episodes in parallel), with the run's
+    /// threads; `None` unless every unit is on the native backend, or with one thread.
+    pub fn greedy_copies(&self) -> Option<(std::sync::Arc<rayon::ThreadPool>, std::sync::Arc<NativeModel>)> {
         let pool = self.pool.clone()?;
-        let actors = self.units.iter().map(|u| u.q.actor()).collect::<Option<Vec<_>>>()?;
-        let team = GreedyTeam { method: self.cfg.method, spread: self.cfg.act.spread, input: self.input, actors };
-        Some((pool, team))
+        let nets = self.units.iter().map(|u| u.q.native_online()).collect::<Option<Vec<_>>>()?;
+        let model = NativeModel::of_networks(&self.cfg, nets).ok()?;
+        Some((pool, std::sync::Arc::new(model)))
     }
 
     /// One gradient step of every learner on a sampled batch each; returns the (Huber loss,

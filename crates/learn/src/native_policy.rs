@@ -59,6 +59,13 @@ impl NativeModel {
         Ok(Self { name: model::model_name(&cfg, path), input: VectorInput::new(&cfg), cfg, arch, nets })
     }
 
+    /// A single model of `cfg` with one set of networks `nets` (one per agent network, as
+    /// [`crate::dqn::Learner`]'s units hold them): a learner's networks, deployed.
+    pub fn of_networks(cfg: &TrainConfig, nets: Vec<Weights>) -> Result<Self> {
+        let name = format!("{}:training", cfg.method.name());
+        Ok(Self { name, input: VectorInput::new(cfg), arch: cfg.arch()?, cfg: cfg.clone(), nets: vec![nets] })
+    }
+
     /// Ensemble members (1 for a single model; [`crate::model`]): the team acts on the mean of
     /// their Q-values.
     pub fn members(&self) -> usize {

@@ -182,9 +182,10 @@ pub trait QLearner: std::fmt::Debug {
     /// Trainable scalars of the network and the mixer.
     fn parameter_count(&self) -> usize;
 
-    /// A copy of the online network that several threads act with at once, giving
-    /// [`Self::q_values`]' Q-values bit for bit; `None` where the backend has none (libtorch).
-    fn actor(&self) -> Option<crate::net::native::Actor> {
+    /// A copy of the online network's weights on the native network, which gives
+    /// [`Self::q_values`]' Q-values bit for bit ([`crate::native_policy::NativePolicy`]);
+    /// `None` where the backend is not native (libtorch).
+    fn native_online(&self) -> Option<crate::net::native::Weights> {
         None
     }
 }

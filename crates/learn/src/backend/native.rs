@@ -15,7 +15,6 @@ use crate::config::TrainConfig;
 use crate::error::Result;
 use crate::method::Mixer;
 use crate::net::arch::{Arch, Var};
-use crate::net::native::actor::{self, Actor};
 use crate::net::native::adam::{self, Hyper};
 use crate::net::native::batchnorm::Mode;
 use crate::net::native::mixer::{MixerArch, MixerCache};
@@ -292,11 +291,15 @@ fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -
 impl QLearner for NativeLearner {
     fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
         // Acting's passes are of a few rows: on the calling thread, without a hand-over.
-        actor::q_values(&self.arch, &self.online, &mut self.act, images, vectors, rows)
+        crate::net::native::net::serially(|| {
+            let stats = Mode::Running(&self.online.stats);
+            let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
+            q.expect("observations fit the network of their own config").to_vec()
+        })
     }
 
-    fn actor(&self) -> Option<Actor> {
-        Some(Actor { arch: self.arch.clone(), weights: self.online.clone() })
+    fn native_online(&self) -> Option<Weights> {
+        Some(self.online.clone())
     }
 
     fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {

@@ -68,6 +68,7 @@ use crate::config::TrainConfig;
 use crate::dqn::Learner;
 use crate::error::LearnError;
 use crate::model::save as save_model;
+use crate::native_policy::NativePolicy;
 use crate::train::checkpoint::Kind;
 
 /// What a training run reads, where it writes and what it runs on (`firefront train`'s options
@@ -191,12 +192,13 @@ fn validate_by(
 const VALIDATION_TASK: usize = 2;
 
 /// [`validate_by`]'s scores with the episodes in tasks of [`VALIDATION_TASK`] consecutive seeds
-/// on `pool`, each task in environments of its own, greedy by `team` (the learner's networks,
-/// copied: [`Learner::greedy_copies`]). An episode is a function of its seed and world and the
-/// copies act as the learner does, so the scores are [`validate_by`]'s, bit for bit, in seed order.
+/// on `pool`, each task in environments of its own, greedy by a [`NativePolicy`] of `model` (the
+/// learner's networks, copied: [`Learner::greedy_copies`]). An episode is a function of its seed
+/// and world and the copies act as the learner does, so the scores are [`validate_by`]'s, bit for
+/// bit, in seed order.
 fn validate_in_tasks(
     pool: &rayon::ThreadPool,
-    team: &crate::dqn::GreedyTeam,
+    model: &std::sync::Arc<crate::native_policy::NativeModel>,
     worlds: &worlds::Worlds,
     episodes: usize,
     agents: usize,
@@ -208,8 +210,8 @@ fn validate_in_tasks(
         tasks
             .into_par_iter()
             .map(|seeds| {
-                let mut caches = team.caches();
-                play_seeds(worlds, seeds, agents, |env, obs, a| team.act(&mut caches, env, obs, a))
+                let mut policy = NativePolicy::new(model.clone());
+                play_seeds(worlds, seeds, agents, |env, obs, a| policy.act_recording(env, obs, a, None))
             })
             .collect()
     });
@@ -507,7 +509,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
                 for w in &val_worlds {
                     let episodes = cfg.train.eval_episodes;
                     let scores = match &copies {
-                        Some((pool, team)) => validate_in_tasks(pool, team, w, episodes, n)?,
+                        Some((pool, model)) => validate_in_tasks(pool, model, w, episodes, n)?,
                         None => validate_by(w, episodes, n, |env, obs, a| learner.greedy(env, obs, a))?,
                     };
                     per_world.push(summarize(&scores));

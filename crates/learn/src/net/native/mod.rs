@@ -18,14 +18,12 @@
 //! | [`dense`] | dense layers and their gradients |
 //! | [`team`] | the shared teammate embedding (DeepSets) and its gradients |
 //! | [`net`] | the whole network's forward and backward passes |
-//! | [`actor`] | a read-only copy of a network that several threads act with at once |
 //! | [`mixer`] | QMIX's mixing network and its gradients |
 //! | [`adam`] | Adam over flat buffers, as [`crate::backend::adam`] |
 //!
 //! The weights keep libtorch's variable names, shapes and memory layouts, so a native learner
 //! exchanges its state with a libtorch one of the same config by plain copies.
 
-pub mod actor;
 pub mod adam;
 pub mod batchnorm;
 pub mod conv;
@@ -38,7 +36,6 @@ pub mod net;
 pub mod team;
 pub mod weights;
 
-pub use actor::Actor;
 pub use batchnorm::Mode;
 pub use mixer::MixerArch;
 pub use net::{BadInput, Cache};

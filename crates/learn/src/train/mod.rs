@@ -175,26 +175,13 @@ fn mean_summary(all: &[Summary]) -> Summary {
     }
 }
 
-/// The scores of the first `episodes` validation seeds with `agents` UAVs, greedy by `act` (the
-/// training loop's: [`Learner::greedy`], on the native copies of the networks with
-/// `dqn.backend = "native"`), each seed in the world of `worlds` that it draws
-/// ([`worlds::Worlds::pick`]; the one world without a mixture).
-fn validate_by(
-    worlds: &worlds::Worlds,
-    episodes: usize,
-    agents: usize,
-    act: impl FnMut(&Env, &Observations, &mut [usize]),
-) -> crate::error::Result<Vec<f64>> {
-    play_seeds(worlds, 0..episodes, agents, act)
-}
-
 /// Validation episodes per task of [`validate_in_tasks`]: fixed, never the thread count.
 const VALIDATION_TASK: usize = 2;
 
-/// [`validate_by`]'s scores with the episodes in tasks of [`VALIDATION_TASK`] consecutive seeds
+/// The scores of the first `episodes` validation seeds ([`play_seeds`]) with the episodes in tasks of [`VALIDATION_TASK`] consecutive seeds
 /// on `pool`, each task in environments of its own, greedy by a [`NativePolicy`] of `model` (the
 /// learner's networks, copied: [`Learner::greedy_copies`]). An episode is a function of its seed
-/// and world and the copies act as the learner does, so the scores are [`validate_by`]'s, bit for
+/// and world and the copies act as the learner does, so the scores are those of one thread, bit for
 /// bit, in seed order.
 fn validate_in_tasks(
     pool: &rayon::ThreadPool,
@@ -222,9 +209,10 @@ fn validate_in_tasks(
     Ok(scores)
 }
 
-/// The scores of validation seeds `VALIDATION_SEEDS.start + k`, `k` in `seeds`, each in the
-/// world of `worlds` that it draws, greedy by `act`; a world's environment is made when a
-/// seed first needs it.
+/// The scores of validation seeds `VALIDATION_SEEDS.start + k`, `k` in `seeds`, with `agents`
+/// UAVs, greedy by `act` (the training loop's: [`Learner::greedy`]), each seed in the world of
+/// `worlds` that it draws ([`worlds::Worlds::pick`]; the one world without a mixture); a world's
+/// environment is made when a seed first needs it.
 fn play_seeds(
     worlds: &worlds::Worlds,
     seeds: std::ops::Range<usize>,
@@ -510,7 +498,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
                     let episodes = cfg.train.eval_episodes;
                     let scores = match &copies {
                         Some((pool, model)) => validate_in_tasks(pool, model, w, episodes, n)?,
-                        None => validate_by(w, episodes, n, |env, obs, a| learner.greedy(env, obs, a))?,
+                        None => play_seeds(w, 0..episodes, n, |env, obs, a| learner.greedy(env, obs, a))?,
                     };
                     per_world.push(summarize(&scores));
                 }

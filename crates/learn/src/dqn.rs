@@ -22,6 +22,8 @@
 //!                     (learning rate × min(1, step / warmup_steps) with dqn.warmup_steps)
 //!                     + λ · mean_i demo · (max_a [Q_online(o_i, a) + l · (a ≠ a_i)] − Q_online(o_i, a_i))
 //!                                                     (DQfD's margin: demonstrations only)
+//!                     + λ_d(step) · mean over present i and all a of
+//!                         Huber(Q_online(o_i, a) − Q_teacher(o_i, a))     (distillation: [distill] only)
 //!                 every target_update_every gradient steps: Q_target ← Q_online, mix_target ← mix
 //! ```
 //!
@@ -42,6 +44,7 @@ use tch::Device;
 
 use crate::backend::{self, Buffer, QLearner, StepBatch, StepConfig, UnitState};
 use crate::config::TrainConfig;
+use crate::distill::Teacher;
 use crate::error::Result;
 use crate::method::controller::{greedy_team, output_actions};
 use crate::method::state::StateShape;
@@ -137,6 +140,8 @@ pub struct Learner {
     /// The run's threads beyond the calling one (`train.threads` > 1): the replay sampling's
     /// tasks and the native networks' passes run on them; `None`: one thread, the calling one.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// Distillation's teacher (`[distill]`); `None`: SPEC §6's loss alone.
+    teacher: Option<Teacher>,
 }
 
 impl Learner {
@@ -146,6 +151,13 @@ impl Learner {
         let env = &cfg.env;
         let parts = cfg.method.parts();
         let pool = (cfg.train.threads > 1).then(|| backend::native::thread_pool(cfg.train.threads));
+        let teacher = Teacher::load(cfg)?;
+        if teacher.is_some() && cfg.backend_on(device)? != crate::config::Backend::Native {
+            return Err(crate::error::LearnError::config(
+                "distill.teacher",
+                "distillation runs on the native backend: set dqn.backend = \"native\" (on the CPU)",
+            ));
+        }
         let nets = backend::build(cfg, device, pool.as_ref())?;
         let n_units = nets.len();
         let units = nets
@@ -183,6 +195,7 @@ impl Learner {
             grad_steps: 0,
             credit: 0.0,
             pool,
+            teacher,
         })
     }
 
@@ -190,6 +203,11 @@ impl Learner {
     /// networks' passes run; `None` at one thread.
     pub fn pool(&self) -> Option<std::sync::Arc<rayon::ThreadPool>> {
         self.pool.clone()
+    }
+
+    /// Distillation's teacher, by name (`[distill]`); `None` without one.
+    pub fn teacher(&self) -> Option<&str> {
+        self.teacher.as_ref().map(Teacher::name)
     }
 
     /// The device of the networks.
@@ -349,6 +367,7 @@ impl Learner {
             used.push(k);
         }
         let mut step = StepConfig::of(&self.cfg);
+        step.distill_weight = self.cfg.distill.weight_at(self.grad_steps);
         if self.cfg.dqn.warmup_steps > 0 {
             step.lr *= ((self.grad_steps + 1) as f64 / self.cfg.dqn.warmup_steps as f64).min(1.0);
         }
@@ -371,9 +390,14 @@ impl Learner {
             self.input.fill(&b.next_vectors[..rows * vl], vl, &b.next_poses[..rows], next, &mut u.next_vectors);
             u.actions.clear();
             output_actions(joint, &b.actions, bs, n, n_actions, &mut u.actions);
+            let images = &b.images[..rows * il];
+            let teacher = match &mut self.teacher {
+                Some(t) if step.distill_weight > 0.0 => t.q_values(self.pool.as_ref(), images, &u.vectors, rows),
+                _ => Vec::new(),
+            };
             let batch = StepBatch {
                 per_transition: if joint { 1 } else { n },
-                images: &b.images[..rows * il],
+                images,
                 vectors: &u.vectors,
                 next_images: &b.next_images[..rows * il],
                 next_vectors: &u.next_vectors,
@@ -386,6 +410,7 @@ impl Learner {
                 demo: &b.demo[..bs],
                 present: &b.present,
                 next_present: &b.next_present,
+                teacher: &teacher,
             };
             let s = u.q.step(&batch, &step);
             loss_sum += s.loss;

@@ -31,6 +31,7 @@ pub mod backend;
 pub mod checkpoint_state;
 pub mod config;
 #[cfg(feature = "torch")]
+pub mod distill;
 pub mod dqn;
 pub mod error;
 pub mod method;

@@ -66,6 +66,42 @@ impl NativeModel {
         Ok(Self { name, input: VectorInput::new(cfg), arch: cfg.arch()?, cfg: cfg.clone(), nets: vec![nets] })
     }
 
+    /// Pass buffers for [`Self::q_values`]: one per member and agent network.
+    pub fn caches(&self) -> Vec<Vec<Cache>> {
+        self.nets.iter().map(|nets| nets.iter().map(|_| Cache::reusing_weights()).collect()).collect()
+    }
+
+    /// Agent network `k`'s Q-values `[rows, outputs]` on the input rows (images `[rows, C, S, S]`,
+    /// vectors `[rows, V]`), batch norms in inference mode: the mean of the members' Q-values,
+    /// summed in member order (one member: its network's, exactly). `caches` from
+    /// [`Self::caches`].
+    ///
+    /// # Panics
+    /// Where the inputs are not of the model's shapes (its users check the environment or the
+    /// run against the model first).
+    pub fn q_values(
+        &self,
+        k: usize,
+        images: &[f32],
+        vectors: &[f32],
+        rows: usize,
+        caches: &mut [Vec<Cache>],
+    ) -> Vec<f32> {
+        let mut member_q = self.nets.iter().zip(caches.iter_mut()).map(|(nets, caches)| {
+            let w = &nets[k];
+            let q = self.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
+            q.expect("inputs of the model's shapes, checked when its environment or run started")
+        });
+        let mut q = member_q.next().expect("a model has one member or more").to_vec();
+        for qm in member_q {
+            q.iter_mut().zip(qm).for_each(|(a, b)| *a += b);
+        }
+        // The mean; x / 1 is x exactly, so a single model's Q-values are its network's.
+        let members = self.nets.len() as f32;
+        q.iter_mut().for_each(|a| *a /= members);
+        q
+    }
+
     /// Ensemble members (1 for a single model; [`crate::model`]): the team acts on the mean of
     /// their Q-values.
     pub fn members(&self) -> usize {
@@ -163,7 +199,7 @@ pub struct Pass {
 impl NativePolicy {
     /// Deploys `model` (shared between the policies of worker threads).
     pub fn new(model: Arc<NativeModel>) -> Self {
-        let caches = model.nets.iter().map(|nets| nets.iter().map(|_| Cache::reusing_weights()).collect()).collect();
+        let caches = model.caches();
         Self { model, caches }
     }
 
@@ -185,18 +221,7 @@ impl NativePolicy {
         let (model, caches) = (&*self.model, &mut self.caches);
         let cfg = &model.cfg;
         greedy_team(cfg.method, cfg.act.spread, &model.input, env, obs, actions, |k, images, vectors, rows| {
-            let mut member_q = model.nets.iter().zip(caches.iter_mut()).map(|(nets, caches)| {
-                let w = &nets[k];
-                let q = model.arch.forward(&w.params, Mode::Running(&w.stats), images, vectors, rows, &mut caches[k]);
-                q.expect("the environment was checked to fit the model when the episode started")
-            });
-            let mut q = member_q.next().expect("a model has one member or more").to_vec();
-            for qm in member_q {
-                q.iter_mut().zip(qm).for_each(|(a, b)| *a += b);
-            }
-            // The mean; x / 1 is x exactly, so a single model's Q-values are its network's.
-            let members = model.nets.len() as f32;
-            q.iter_mut().for_each(|a| *a /= members);
+            let q = model.q_values(k, images, vectors, rows, caches);
             if let Some(passes) = record.as_deref_mut() {
                 passes.push(Pass { net: k, rows, images: images.to_vec(), vectors: vectors.to_vec(), q: q.clone() });
             }

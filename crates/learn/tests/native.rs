@@ -634,6 +634,7 @@ fn each_backends_step_equals_the_scalar_reference() {
             demo: &demo,
             present: &present,
             next_present: &next_present,
+            teacher: &[],
         };
         let mut after = Vec::new();
         for backend in [Backend::Tch, Backend::Native] {

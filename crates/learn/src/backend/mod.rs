@@ -105,6 +105,9 @@ pub struct StepBatch<'a> {
     pub present: &'a [f32],
     /// The same at the next state: the target mixes the present UAVs' values only.
     pub next_present: &'a [f32],
+    /// The teacher's Q-values on the states `[rows, outputs]` (`[distill]`,
+    /// [`crate::distill::Teacher`]); empty: no distillation loss.
+    pub teacher: &'a [f32],
 }
 
 /// What a gradient step uses besides the batch (from `[dqn]` and `[train]`).
@@ -128,6 +131,9 @@ pub struct StepConfig {
     pub demo_margin: f64,
     /// The margin loss's weight `λ` (`demo.weight`; 0: no margin loss).
     pub demo_weight: f64,
+    /// The distillation loss's weight `λ` at this step (`distill.weight`, decayed over
+    /// `distill.decay_steps`; 0: none), applied where the batch has the teacher's Q-values.
+    pub distill_weight: f64,
 }
 
 impl StepConfig {
@@ -144,6 +150,7 @@ impl StepConfig {
             freeze_batch_norm: cfg.train.freeze_batch_norm,
             demo_margin: cfg.demo.margin,
             demo_weight: cfg.demo.weight,
+            distill_weight: cfg.distill.weight_at(0),
         }
     }
 }
@@ -152,7 +159,8 @@ impl StepConfig {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepStats {
     /// The mean Huber loss of the batch, plus `λ` times the mean margin loss of its UAV rows
-    /// (demonstrations only: [`td::margin_loss`]).
+    /// (demonstrations only: [`td::margin_loss`]), plus distillation's `λ` times its mean Huber
+    /// loss against the teacher (with one).
     pub loss: f64,
     /// The mean mixed Q(s, a) of the batch.
     pub q_mean: f64,
@@ -166,7 +174,8 @@ pub trait QLearner: std::fmt::Debug {
 
     /// One gradient step on `batch`: double-DQN targets from the target copies, the mean Huber
     /// loss of the mixed Q(s, a) (plus `λ` times the mean margin loss of the demonstrations' UAV
-    /// rows, [`td::margin_loss`]), its gradient clipped by global norm, one Adam update.
+    /// rows, [`td::margin_loss`], and distillation's loss where the batch has the teacher's
+    /// Q-values: native backend only), its gradient clipped by global norm, one Adam update.
     fn step(&mut self, batch: &StepBatch<'_>, cfg: &StepConfig) -> StepStats;
 
     /// The target network and mixer become copies of the online ones.

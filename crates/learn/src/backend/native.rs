@@ -232,6 +232,24 @@ impl NativeLearner {
                 self.dq[r * na + a_e] -= g;
             }
         }
+        // Distillation (`[distill]`): each present UAV row's every Q-value pulled towards the
+        // teacher's, a Huber loss averaged over those rows and the actions.
+        let lambda = cfg.distill_weight as f32;
+        let mut distill = 0.0f64;
+        if lambda > 0.0 && !b.teacher.is_empty() {
+            assert_eq!(b.teacher.len(), rows * na, "the teacher's Q-values are the batch's rows' outputs");
+            let taught: Vec<usize> = (0..rows).filter(|&r| here(b.present, r) > 0.0).collect();
+            let per = (taught.len() * na).max(1) as f32;
+            let mut sum = 0.0f64;
+            for r in taught {
+                for a in r * na..(r + 1) * na {
+                    let d = self.q[a] - b.teacher[a];
+                    sum += td::huber(d, delta) as f64;
+                    self.dq[a] += lambda * td::huber_grad(d, delta) / per;
+                }
+            }
+            distill = (lambda as f64 * sum / per as f64) as f32 as f64;
+        }
         arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads).expect(fits);
         // Global norm over the network's gradients, then the mixer's (libtorch's order).
         let mut sum_sq = adam::sum_squares(&arch.vars, &self.grads);
@@ -247,7 +265,7 @@ impl NativeLearner {
         }
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
         let margin_mean = (weight as f64 * margin_sum / rows as f64) as f32 as f64;
-        StepStats { loss: mean(loss) + margin_mean, q_mean: mean(q_sum) }
+        StepStats { loss: mean(loss) + margin_mean + distill, q_mean: mean(q_sum) }
     }
 }
 

@@ -183,6 +183,10 @@ impl QLearner for TorchLearner {
     }
 
     fn step(&mut self, b: &StepBatch<'_>, cfg: &StepConfig) -> StepStats {
+        assert!(
+            b.teacher.is_empty() || cfg.distill_weight == 0.0,
+            "distillation runs on the native backend only (the learner refuses it on libtorch)"
+        );
         let (t, n) = (b.rewards.len(), b.per_transition.max(1));
         let rows = t * n;
         let (x, v) = self.online.input_tensors(b.images, b.vectors, rows);

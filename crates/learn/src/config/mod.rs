@@ -344,6 +344,53 @@ impl DemoConfig {
     }
 }
 
+/// Distillation (ours, issue 34; policy distillation, Rusu et al. 2016, kept beside the TD loss
+/// as in kickstarting, Schmitt et al. 2018): a trained team, the teacher, gives its Q-values on
+/// every sampled state, and the gradient step adds to the TD loss `λ` times the mean over the
+/// batch's present UAV rows and the actions of the Huber loss (`dqn.huber_delta`) of
+/// `Q_online(o, a) − Q_teacher(o, a)`. It is how one network learns what an ensemble knows (the
+/// teacher may be one: its members' mean) in the worlds the run trains in, while the TD loss
+/// goes on improving it. Unset (the default): SPEC §6's double DQN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DistillConfig {
+    /// The teacher: a model directory (`models/NAME`, or its `model.safetensors`) of one shared
+    /// agent network or an ensemble of them, on the native network, trained on the run's
+    /// observation and vector input (its config's `[env.observation]` and the network's inputs
+    /// must be the run's). Unset: no distillation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub teacher: Option<std::path::PathBuf>,
+    /// The weight `λ` of the distillation loss at the first gradient step, in the units of the
+    /// Huber TD loss (a UAV row's TD gradient is at most `1 / transitions`, its distillation
+    /// gradient summed over the actions at most `λ / rows`).
+    pub weight: f64,
+    /// Gradient steps over which `λ` falls linearly to 0, counted from the run's first step
+    /// (a fine-tuning run's own); 0: `λ` stays `weight`.
+    pub decay_steps: u64,
+}
+
+impl Default for DistillConfig {
+    fn default() -> Self {
+        Self { teacher: None, weight: 1.0, decay_steps: 0 }
+    }
+}
+
+impl DistillConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// `λ` at gradient step `step` (from 0): `weight`, falling linearly to 0 over
+    /// `decay_steps`; 0 without a teacher.
+    pub fn weight_at(&self, step: u64) -> f64 {
+        match (&self.teacher, self.decay_steps) {
+            (None, _) => 0.0,
+            (Some(_), 0) => self.weight,
+            (Some(_), n) => self.weight * (1.0 - step as f64 / n as f64).max(0.0),
+        }
+    }
+}
+
 /// How a team turns its Q-values into actions (ours, issue 18): in training's greedy steps,
 /// in validation and wherever the model is deployed.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -396,6 +443,9 @@ pub struct TrainConfig {
     /// Demonstrations by the heuristic and DQfD's margin loss on them (ours; absent: none).
     #[serde(skip_serializing_if = "DemoConfig::is_default")]
     pub demo: DemoConfig,
+    /// Distillation of a trained team's Q-values (ours; absent: none).
+    #[serde(skip_serializing_if = "DistillConfig::is_default")]
+    pub distill: DistillConfig,
 }
 
 impl Default for TrainConfig {
@@ -414,6 +464,7 @@ impl Default for TrainConfig {
             train: RunConfig::default(),
             act: ActConfig::default(),
             demo: DemoConfig::default(),
+            distill: DistillConfig::default(),
         }
     }
 }

@@ -137,6 +137,20 @@ impl TrainConfig {
             format!("each must be one of the run's team sizes {sizes:?}, got {:?}", demo.sizes),
         )?;
 
+        let ds = &self.distill;
+        non_negative(ds.weight, "distill.weight")?;
+        check(ds.decay_steps <= 1_000_000_000, "distill.decay_steps", "at most 1 000 000 000")?;
+        if ds.teacher.is_some() {
+            check(
+                matches!(self.method, Method::Msta | Method::Vdn | Method::Qmix),
+                "distill.teacher",
+                format!(
+                    "distillation needs one network shared by the UAVs (MSTA, VDN, QMIX), not {}",
+                    self.method.name()
+                ),
+            )?;
+        }
+
         let r = &self.replay;
         check(
             r.capacity >= d.batch_size,

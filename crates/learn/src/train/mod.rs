@@ -421,6 +421,14 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     if worlds.is_mixture() {
         tracing::info!("training over {} worlds: {}", worlds.names.len(), worlds.names.join(", "));
     }
+    if let Some(teacher) = learner.teacher() {
+        let d = &cfg.distill;
+        let decay = match d.decay_steps {
+            0 => "constant".to_string(),
+            n => format!("falling to 0 over {n} gradient steps"),
+        };
+        tracing::info!("distilling the teacher {teacher}: distill.weight {} ({decay})", d.weight);
+    }
     crate::atomic::write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let mut logs = log::Log::open(out, args.resume)?;
 

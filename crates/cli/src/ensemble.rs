@@ -15,9 +15,9 @@ pub struct EnsembleArgs {
     /// The model directory to write (it must not exist yet).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// The members: two or more model directories of one config that differ only in how they
-    /// were trained (seed, `[train]`, `dqn.backend`), e.g. the training seeds of
-    /// `scripts/train-seeds.sh`.
+    /// The members: two or more model directories that differ only in how they were trained
+    /// (seed, `[train]`, `[dqn]`, `[exploration]`, `[replay]`, `[demo]`, `[distill]`), e.g. the
+    /// training seeds of `scripts/train-seeds.sh`.
     #[arg(required = true, num_args = 2.., value_name = "MODEL")]
     pub members: Vec<PathBuf>,
 }

@@ -104,8 +104,10 @@ pub fn network_vars(vars: &[Buffer], m: usize, members: usize, k: usize, n: usiz
 
 /// An ensemble of the model directories `paths` (two or more): the first one's config and every
 /// member's variables prefixed `member<m>.`, as [`save`] writes them. The
-/// members must share their config but for `seed`, `[train]` and `dqn.backend` (how they were
-/// trained, not what they are); `Err` names the first that does not, or one that is an ensemble.
+/// members must share their config but for what only training reads (`seed`, `[train]`,
+/// `[dqn]`, `[exploration]`, `[replay]`, `[demo]`, `[distill]`: how they were trained, not
+/// what they are: the environment, observation, network, method and `[act]` are the same);
+/// `Err` names the first that does not, or one that is an ensemble.
 pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
     if paths.len() < 2 {
         return Err(LearnError::config("members", "an ensemble needs two or more model directories"));
@@ -115,7 +117,11 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
     let what = |c: &TrainConfig| TrainConfig {
         seed: first.seed,
         train: first.train.clone(),
-        dqn: crate::config::DqnConfig { backend: first.dqn.backend, ..c.dqn.clone() },
+        dqn: first.dqn.clone(),
+        exploration: first.exploration.clone(),
+        replay: first.replay.clone(),
+        demo: first.demo.clone(),
+        distill: first.distill.clone(),
         ..c.clone()
     };
     let mut out = Vec::new();
@@ -124,8 +130,9 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
             return Err(LearnError::config(
                 "members",
                 format!(
-                    "{} was trained with another config than {} (beyond seed, [train] and dqn.backend): an \
-                     ensemble averages models that differ only in how they were trained",
+                    "{} differs from {} beyond how it was trained (seed, [train], [dqn], [exploration], [replay], \
+                     [demo], [distill]): an ensemble averages models of one environment, observation, network, \
+                     method and [act]",
                     path.display(),
                     paths[0].display()
                 ),

@@ -232,7 +232,10 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     };
     let refusals = [
         (model::ensemble(std::slice::from_ref(&one)).unwrap_err().to_string(), "two or more"),
-        (model::ensemble(&[one.clone(), shipped("msta-fixed-wing-cpu")]).unwrap_err().to_string(), "another config"),
+        (
+            model::ensemble(&[one.clone(), shipped("msta-fixed-wing-cpu")]).unwrap_err().to_string(),
+            "beyond how it was trained",
+        ),
         (model::ensemble(&[one.clone(), dir.path().join("pair")]).unwrap_err().to_string(), "an ensemble already"),
         (load_model(&dir.path().join("pair"), Device::Cpu).err().unwrap().to_string(), "native network only"),
         (firefront_learn::onnx::export(&pair, 0).unwrap_err().to_string(), "export one member"),
@@ -241,4 +244,12 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     for (e, needle) in refusals {
         assert!(e.contains(needle), "{needle}: {e}");
     }
+    // Members trained differently (their [dqn], [exploration], [demo] and worlds) but of one
+    // environment, observation, network, method and [act] join; one that acts otherwise (no
+    // spreading) does not.
+    let general = shipped("vdn-multi-copter-cpu-general");
+    let (_, vars) = model::ensemble(&[general.clone(), one.clone()]).unwrap();
+    assert!(vars.iter().any(|b| b.name.starts_with("member1.")));
+    let e = model::ensemble(&[general, shipped("vdn-multi-copter-cpu-sets")]).unwrap_err().to_string();
+    assert!(e.contains("beyond how it was trained"), "{e}");
 }

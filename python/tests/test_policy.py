@@ -335,7 +335,7 @@ def test_onnx_export_equals_the_native_network(model, tmp_path):
         model = attention_model(tmp_path)
     policy = firefront.load_policy(model)
     if policy.members > 1:
-        with pytest.raises(ValueError, match="ensemble of 2 models: export one member"):
+        with pytest.raises(ValueError, match=r"ensemble of \d+ models: export one member"):
             policy.export_onnx(tmp_path / "ensemble.onnx")
         return
     # A teammate embedding reads one block per teammate: one file serves every team size.

@@ -30,8 +30,8 @@ pub mod atomic;
 pub mod backend;
 pub mod checkpoint_state;
 pub mod config;
-#[cfg(feature = "torch")]
 pub mod distill;
+#[cfg(feature = "torch")]
 pub mod dqn;
 pub mod error;
 pub mod method;

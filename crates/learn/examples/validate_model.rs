@@ -12,30 +12,21 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use firefront_learn::TrainConfig;
+use firefront_learn::train::play_seeds;
 use firefront_learn::train::worlds::Worlds;
 use firefront_learn::{NativeModel, NativePolicy};
-use firefront_sim::policy::Policy;
-use firefront_sim::seeds::VALIDATION_SEEDS;
-use firefront_sim::{Env, Observations};
 
-/// Mean All of the first `episodes` validation seeds with `agents` UAVs in `worlds`.
+/// Mean All of the first `episodes` validation seeds with `agents` UAVs in `worlds`, as
+/// training's validation plays them ([`play_seeds`]).
 fn mean_all(worlds: &Worlds, policy: &mut NativePolicy, episodes: u64, agents: usize) -> anyhow::Result<f64> {
-    let mut sum = 0.0;
-    for k in 0..episodes {
-        let seed = VALIDATION_SEEDS.start + k;
-        let mut env: Env = worlds.env(worlds.pick(seed), agents)?;
-        let mut obs = Observations::new(env.observation_shape(), agents);
-        let mut actions = vec![0; agents];
-        env.reset(seed);
-        policy.reset(&env)?;
-        while !env.is_over() {
-            env.observe(&mut obs)?;
-            policy.act(&env, Some(&obs), &mut actions);
-            env.step(&actions)?;
-        }
-        sum += env.score();
+    for world in &worlds.envs {
+        let mut env = world.clone();
+        env.uav.agents = agents;
+        policy.model().check_env(&env)?;
     }
-    Ok(sum / episodes as f64)
+    let scores =
+        play_seeds(worlds, 0..episodes as usize, agents, |env, obs, a| policy.act_recording(env, obs, a, None))?;
+    Ok(scores.iter().sum::<f64>() / episodes as f64)
 }
 
 fn main() -> anyhow::Result<()> {

@@ -238,10 +238,10 @@ impl NativeLearner {
         let mut distill = 0.0f64;
         if lambda > 0.0 && !b.teacher.is_empty() {
             assert_eq!(b.teacher.len(), rows * na, "the teacher's Q-values are the batch's rows' outputs");
-            let taught: Vec<usize> = (0..rows).filter(|&r| here(b.present, r) > 0.0).collect();
-            let per = (taught.len() * na).max(1) as f32;
+            let taught = || (0..rows).filter(|&r| here(b.present, r) > 0.0);
+            let per = (taught().count() * na).max(1) as f32;
             let mut sum = 0.0f64;
-            for r in taught {
+            for r in taught() {
                 for a in r * na..(r + 1) * na {
                     let d = self.q[a] - b.teacher[a];
                     sum += td::huber(d, delta) as f64;

@@ -213,7 +213,7 @@ fn validate_in_tasks(
 /// UAVs, greedy by `act` (the training loop's: [`Learner::greedy`]), each seed in the world of
 /// `worlds` that it draws ([`worlds::Worlds::pick`]; the one world without a mixture); a world's
 /// environment is made when a seed first needs it.
-fn play_seeds(
+pub fn play_seeds(
     worlds: &worlds::Worlds,
     seeds: std::ops::Range<usize>,
     agents: usize,

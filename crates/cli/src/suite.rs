@@ -39,6 +39,7 @@ use serde::Serialize;
 
 use crate::common::{CommArgs, ScenarioArgs, parse_kind};
 use crate::figure::{self, Heatmap};
+use crate::report::cache::EvalCache;
 use crate::report::discovery::{Model, discover, read_model};
 use crate::report::jobs::evaluate_policy;
 
@@ -78,6 +79,11 @@ pub struct SuiteArgs {
     /// Worker threads [default: one per core].
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Keep each evaluation in DIR as it finishes and read it from there when run again (the
+    /// cache of `firefront report`: keyed by this binary, the policy's files, the world and the
+    /// seeds) [default: no cache].
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
@@ -222,6 +228,12 @@ pub fn run(args: &SuiteArgs) -> Result<()> {
 
 /// Checks the arguments, runs every suite and computes its statistics.
 pub fn build(args: &SuiteArgs) -> Result<SuiteReport> {
+    let cache = args.cache.as_deref().map(EvalCache::open).transpose()?;
+    build_with(args, cache.as_ref())
+}
+
+/// [`build`] with the evaluation cache `cache` (`--cache` is not read).
+pub fn build_with(args: &SuiteArgs, cache: Option<&EvalCache>) -> Result<SuiteReport> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
@@ -310,7 +322,7 @@ pub fn build(args: &SuiteArgs) -> Result<SuiteReport> {
                         scenario: Some(s.file.clone()),
                         comm: CommArgs::default(),
                     };
-                    match evaluate_policy(policy, &world, &seeds, threads, &bar) {
+                    match evaluate_policy(policy, &world, &seeds, threads, cache, &bar) {
                         Ok(r) => Some(r),
                         Err(e) => {
                             bar.inc(seeds.len() as u64);

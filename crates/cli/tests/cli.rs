@@ -218,8 +218,11 @@ fn report_on_a_tiny_config() {
     std::fs::write(dir.join("scenarios/noisy.toml"), "[env.episode]\nlength = 60\n[env.sensor]\ndetection = 0.9\n")
         .unwrap();
     let scenarios = dir.join("scenarios");
+    let cache = dir.join("cache");
     let args = [
         "report",
+        "--cache",
+        cache.to_str().unwrap(),
         "--scenarios",
         scenarios.to_str().unwrap(),
         "--suite-agents",
@@ -319,10 +322,28 @@ fn report_on_a_tiny_config() {
         "results/robustness-fixed-wing-3.svg",
     ];
     let first: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(dir.join("out").join(f)).unwrap()).collect();
-    let out = firefront(&args);
-    assert!(out.status.success());
-    for (k, f) in files.iter().enumerate() {
-        assert_eq!(first[k], std::fs::read(dir.join("out").join(f)).unwrap(), "{f} differs between two runs");
+    // Every evaluation was kept in the cache; the second run reads them all (no entry is written
+    // again) and the third, with --no-cache, evaluates afresh: the same bytes each time.
+    let entries = || {
+        let mut e: Vec<_> = std::fs::read_dir(&cache)
+            .unwrap()
+            .map(|e| e.unwrap())
+            .map(|e| (e.file_name(), e.metadata().unwrap().modified().unwrap()))
+            .collect();
+        e.sort();
+        e
+    };
+    let kept = entries();
+    assert!(kept.len() > 20, "{} cache entries", kept.len());
+    let no_cache: Vec<&str> =
+        args.iter().copied().filter(|a| *a != "--cache" && *a != cache.to_str().unwrap()).collect();
+    for run in [args.to_vec(), [no_cache, vec!["--no-cache"]].concat()] {
+        let out = firefront(&run);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        for (k, f) in files.iter().enumerate() {
+            assert_eq!(first[k], std::fs::read(dir.join("out").join(f)).unwrap(), "{f} differs between two runs");
+        }
+        assert_eq!(entries(), kept, "the cache changed");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

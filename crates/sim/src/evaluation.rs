@@ -15,7 +15,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::EnvConfig;
 use crate::env::{Env, Observations};
@@ -24,7 +24,7 @@ use crate::policy::Policy;
 use crate::stats::mean;
 
 /// Paper Table 5 row.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Mean over all episodes.
     pub all: f64,
@@ -111,7 +111,7 @@ pub fn run_episode(
 }
 
 /// Results of an evaluation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvalReport {
     /// Policy name.
     pub policy: String,

@@ -10,6 +10,7 @@ use firefront_sim::evaluation::{EvalReport, Summary, evaluate};
 use firefront_sim::stats::{BOOTSTRAP_SEED, bootstrap_mean_interval};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use super::cache::EvalCache;
 use super::discovery::{Model, comm_models, serves_any_size};
 use super::{ReportArgs, kind_rank};
 use crate::common::{ActArgs, CommArgs, Resolved, ScenarioArgs, resolve_policy};
@@ -123,6 +124,7 @@ pub fn run_all(
     models: &[Model],
     args: &ReportArgs,
     threads: usize,
+    cache: Option<&EvalCache>,
     problems: &mut Vec<String>,
 ) -> (BTreeMap<Job, Outcome>, Vec<String>) {
     let bar = if args.quiet {
@@ -148,7 +150,14 @@ pub fn run_all(
         bar.set_message(format!("{label}, {} {kind}", job.agents));
         let with_uav = !matches!(job.who, Who::Model(_));
         let command = eval_command(&policy, kind, job.agents, job.comm, args, with_uav);
-        match evaluate_job(&policy, kind, job.agents, job.comm, &seeds, threads, &bar) {
+        let world = ScenarioArgs {
+            uav: Some(kind),
+            agents: Some(job.agents),
+            env_config: None,
+            scenario: None,
+            comm: job.comm.flags(),
+        };
+        match evaluate_policy(&policy, &world, &seeds, threads, cache, &bar) {
             Ok(report) => {
                 let interval = bootstrap_mean_interval(&report.scores, args.resamples, 0.95, BOOTSTRAP_SEED);
                 let own_interval = bootstrap_mean_interval(&report.own_scores, args.resamples, 0.95, BOOTSTRAP_SEED);
@@ -198,35 +207,33 @@ fn eval_command(
     )
 }
 
-/// Runs one evaluation; a model that fails to load, refuses the team size or panics gives an
-/// error instead of a result.
-fn evaluate_job(
-    policy: &str,
-    kind: UavKind,
-    agents: usize,
-    comm: CommPoint,
-    seeds: &[u64],
-    threads: usize,
-    bar: &ProgressBar,
-) -> Result<EvalReport> {
-    let scenario =
-        ScenarioArgs { uav: Some(kind), agents: Some(agents), env_config: None, scenario: None, comm: comm.flags() };
-    evaluate_policy(policy, &scenario, seeds, threads, bar)
-}
-
 /// Runs `policy` (a built-in name or a model path, as `eval --policy`) in `scenario` on `seeds`,
 /// one tick of `bar` per episode: the evaluation of `firefront report` and `firefront suite`.
 /// A model that fails to load, refuses the world or panics gives an error instead of a result.
+/// With `cache`, an evaluation kept there is read instead of run (its episodes ticked at once),
+/// and one that runs is kept.
 pub fn evaluate_policy(
     policy: &str,
     scenario: &ScenarioArgs,
     seeds: &[u64],
     threads: usize,
+    cache: Option<&EvalCache>,
     bar: &ProgressBar,
 ) -> Result<EvalReport> {
     let run = || -> Result<EvalReport> {
-        let Resolved { config, factory, .. } = resolve_policy(policy, scenario, &ActArgs::default())?;
-        Ok(evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?)
+        let Resolved { config, factory, spread } = resolve_policy(policy, scenario, &ActArgs::default())?;
+        let key = cache.map(|c| c.key(policy, spread, &config, seeds)).transpose()?;
+        if let (Some(cache), Some(key)) = (cache, &key)
+            && let Some(report) = cache.get(key)
+        {
+            bar.inc(seeds.len() as u64);
+            return Ok(report);
+        }
+        let report = evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?;
+        if let (Some(cache), Some(key)) = (cache, &key) {
+            cache.put(key, &report)?;
+        }
+        Ok(report)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
         Ok(r) => r,

@@ -26,10 +26,12 @@
 //!
 //! | file | what |
 //! |---|---|
+//! | [`cache`] | the evaluations kept on disk (`--cache`), so that an interrupted report goes on where it stopped |
 //! | [`discovery`] | the model directories under `--models`, and the model that represents each method |
 //! | [`jobs`] | the evaluations the page needs, each run once, and the `firefront eval` command of each |
 //! | [`page`] | the Markdown page and its figures |
 
+pub mod cache;
 pub mod discovery;
 pub mod jobs;
 mod page;
@@ -42,6 +44,7 @@ use firefront_sim::UavKind;
 use firefront_sim::seeds::TEST_SEEDS;
 use firefront_sim::stats::BOOTSTRAP_RESAMPLES;
 
+use self::cache::EvalCache;
 use self::discovery::{discover, representatives};
 use self::page::Page;
 use crate::common::parse_kind;
@@ -111,6 +114,14 @@ pub struct ReportArgs {
     /// Worker threads [default: one per core].
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Directory where each evaluation is kept as it finishes, keyed by this binary, the
+    /// policy's files, the world and the seeds: a report interrupted, or run again after a
+    /// model was added, evaluates only what is not there yet.
+    #[arg(long, value_name = "DIR", default_value = "runs/report-cache")]
+    pub cache: PathBuf,
+    /// Evaluate everything afresh, reading and writing no cache.
+    #[arg(long)]
+    pub no_cache: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -155,7 +166,13 @@ fn comm_points(ranges: &[Option<u32>], losses: &[u32]) -> Vec<jobs::CommPoint> {
 
 /// The Robustness section: the suite of every model on `--scenarios` at `--suite-agents`, its
 /// heat maps written into `figures`.
-fn robustness(args: &ReportArgs, kinds: &[UavKind], threads: usize, figures: &std::path::Path) -> Result<String> {
+fn robustness(
+    args: &ReportArgs,
+    kinds: &[UavKind],
+    threads: usize,
+    cache: Option<&EvalCache>,
+    figures: &std::path::Path,
+) -> Result<String> {
     let suite = crate::suite::SuiteArgs {
         episodes: args.seeds,
         first_seed: args.first_seed,
@@ -166,12 +183,13 @@ fn robustness(args: &ReportArgs, kinds: &[UavKind], threads: usize, figures: &st
         models: args.models.clone(),
         resamples: args.resamples,
         threads: Some(threads),
+        cache: None,
         json: false,
         out: Some(figures.to_path_buf()),
         markdown: None,
         quiet: args.quiet,
     };
-    let report = crate::suite::build(&suite).context("the Robustness section")?;
+    let report = crate::suite::build_with(&suite, cache).context("the Robustness section")?;
     crate::suite::write_figures(&report, figures)?;
     let page_dir = args.out.parent().unwrap_or(std::path::Path::new(""));
     let mut md = String::new();
@@ -208,8 +226,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
 
     let comms = comm_points(&args.comm_ranges, &args.comm_losses);
     let jobs = jobs::plan(&kinds, &sizes, &comms, &models, &reps);
-    let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, &mut problems);
-    let robustness = robustness(args, &kinds, threads, &figures)?;
+    let cache = if args.no_cache { None } else { Some(EvalCache::open(&args.cache)?) };
+    let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, cache.as_ref(), &mut problems);
+    let robustness = robustness(args, &kinds, threads, cache.as_ref(), &figures)?;
 
     std::fs::create_dir_all(&figures).with_context(|| format!("cannot create {}", figures.display()))?;
     let page = Page {

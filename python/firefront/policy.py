@@ -113,15 +113,19 @@ class Policy:
 
     def env_config(self, **overrides: Any) -> dict[str, Any]:
         """The keyword arguments of the env to run this policy in: the paper preset with
-        ``overrides``, and a model's UAV type, observation config and (unless ``agents`` is
-        given) its trained team for a team model; ``ValueError`` if they do not fit. With a
-        ``scenario``, the ``overrides`` themselves (the scenario among them, so that its
-        per-episode ranges stay ranges) with the UAV type, team and observation deployed."""
+        ``overrides``, and a model's UAV type, observation config, belief rule where it has one
+        (``[act] belief``) and (unless ``agents`` is given) its trained team for a team model;
+        ``ValueError`` if they do not fit. With a ``scenario``, the ``overrides`` themselves (the
+        scenario among them, so that its per-episode ranges stay ranges) with the UAV type,
+        team, observation and belief rule deployed."""
         nested = json.loads(self._core.deployment_config(config_json(**overrides)))
         if "scenario" not in overrides:
             return keyword_arguments(nested)
         u, o = nested["uav"], nested["observation"]
-        return {**overrides, "uav": u["kind"], "agents": u["agents"], "size": o["size"], "scales": o["scales"]}
+        # The belief rule too: a model's [act] belief replaces the world's.
+        belief = nested.get("sensor", {}).get("belief", "last")
+        deployed = {"uav": u["kind"], "agents": u["agents"], "size": o["size"], "scales": o["scales"], "belief": belief}
+        return {**overrides, **deployed}
 
     def env(self, **overrides: Any) -> Any:
         """The ``parallel_env`` this policy runs in (see :meth:`env_config`), e.g.
@@ -181,18 +185,26 @@ class Policy:
         return Path(path)
 
 
-def load_policy(path: str | os.PathLike, spread: int | None | str = "model") -> Policy:
+def load_policy(path: str | os.PathLike, spread: int | None | str = "model", belief: str = "model") -> Policy:
     """The model directory at ``path`` (or its ``model.safetensors``) as a :class:`Policy` on
     the native network; ``ValueError`` names what is missing or wrong.
 
     ``spread`` is how the team acts, a deployment choice that leaves the network as trained:
     ``"model"`` (the default) the config's ``[act] spread``, ``None`` each UAV's argmax (the
-    paper's), an integer ``R`` spreading at separation ``R`` cells (``firefront eval --spread``)."""
+    paper's), an integer ``R`` spreading at separation ``R`` cells (``firefront eval --spread``).
+
+    ``belief`` is the team's belief rule where it is deployed (SPEC §10; ``firefront eval
+    --belief``): ``"model"`` (the default) the config's ``[act] belief``, ``"world"`` the
+    environment's ``sensor.belief``, ``"last"`` or ``"bayes"``. :meth:`Policy.env_config`,
+    :meth:`Policy.env` and :func:`evaluate` apply it."""
+    if belief not in ("model", "world", "last", "bayes"):
+        raise ValueError(f'belief must be "model", "world", "last" or "bayes", got {belief!r}')
+    rule = None if belief == "model" else belief
     if spread == "model":
-        return Policy(_firefront.RustPolicy.load(str(path)))
+        return Policy(_firefront.RustPolicy.load(str(path), False, None, rule))
     if spread is not None and (isinstance(spread, bool) or not isinstance(spread, int) or spread < 0):
         raise ValueError(f'spread must be "model", None or a separation in cells, got {spread!r}')
-    return Policy(_firefront.RustPolicy.load(str(path), True, spread))
+    return Policy(_firefront.RustPolicy.load(str(path), True, spread, rule))
 
 
 def heuristic_policy() -> Policy:

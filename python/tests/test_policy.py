@@ -114,6 +114,26 @@ def test_spreading_is_a_deployment_choice():
         firefront.load_policy(ROOT / "models/joint-fixed-wing-cpu", spread=3)
 
 
+def test_the_belief_rule_is_a_deployment_choice():
+    # The team's belief rule (SPEC §10, [act] belief) replaces the world's where the model flies.
+    model = ROOT / "models/qmix-fixed-wing-cpu-general"
+    noisy = dict(detection=0.8, false_alarm=0.02, length=60)
+
+    def scores(rule="model", **world):
+        policy = firefront.load_policy(model, belief=rule)
+        return firefront.evaluate(policy, episodes=2, threads=1, **noisy, **world).scores
+
+    bayes = scores("bayes")
+    assert bayes == scores("world", belief="bayes") == scores("bayes", belief="last")
+    assert bayes != scores("last") and scores("last") == scores("world") == scores("last", belief="bayes")
+    policy = firefront.load_policy(model, belief="bayes")
+    assert policy.config["act"]["belief"] == "bayes"
+    assert policy.env_config(scenario=str(ROOT / "scenarios/sensing.toml"))["belief"] == "bayes"
+    assert policy.env_config(**noisy)["belief"] == "bayes"
+    with pytest.raises(ValueError, match="belief must be"):
+        firefront.load_policy(model, belief="kalman")
+
+
 @pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
 def test_evaluate_equals_cli_eval(model):
     ours = firefront.evaluate(firefront.load_policy(model), agents=3, episodes=MODEL_SEEDS, threads=2)

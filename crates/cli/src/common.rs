@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use firefront_sim::belief::BeliefRule;
 use firefront_sim::config::CommOverride;
 use firefront_sim::policy::{self, Policy};
 use firefront_sim::{EnvConfig, UavKind};
@@ -42,6 +43,20 @@ pub struct ActArgs {
     /// Deploy a trained model with each UAV's argmax (the paper's rule), without spreading.
     #[arg(long, conflicts_with = "spread")]
     pub no_spread: bool,
+    /// Deploy a trained model with this belief rule, `last` or `bayes` (the config key
+    /// `act.belief`, SPEC §10) instead of its config's [default: the model's, else the world's
+    /// `sensor.belief`].
+    #[arg(long, value_name = "RULE", value_parser = parse_belief)]
+    pub belief: Option<BeliefRule>,
+}
+
+/// `--belief`: `last` or `bayes`.
+fn parse_belief(s: &str) -> std::result::Result<BeliefRule, String> {
+    match s {
+        "last" => Ok(BeliefRule::Last),
+        "bayes" => Ok(BeliefRule::Bayes),
+        _ => Err(format!("expected `last` or `bayes`, got `{s}`")),
+    }
 }
 
 impl ActArgs {
@@ -128,6 +143,11 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs, act: &ActArgs) -> Res
         if act.spread_override().is_some() {
             bail!("--spread and --no-spread apply to a trained model, not the built-in policy `{name}`");
         }
+        if act.belief.is_some() {
+            bail!(
+                "--belief applies to a trained model; the built-in policy `{name}` plays the world's rule (`sensor.belief` in --scenario or --env-config)"
+            );
+        }
         let name = name.to_string();
         let factory: PolicyFactory = Box::new(move || policy::builtin(&name).expect("checked to be a built-in"));
         return Ok(Resolved { config: scenario.config()?, spread: None, factory });
@@ -142,6 +162,9 @@ pub fn resolve_policy(name: &str, scenario: &ScenarioArgs, act: &ActArgs) -> Res
         .with_context(|| format!("cannot load the model {}", path.display()))?;
     if let Some(spread) = act.spread_override() {
         model = model.with_spread(spread).context("--spread")?;
+    }
+    if let Some(rule) = act.belief {
+        model = model.with_belief(Some(rule));
     }
     let spread = model.config().act.spread;
     let model = std::sync::Arc::new(model);

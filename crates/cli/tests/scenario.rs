@@ -114,3 +114,35 @@ fn training_refuses_worlds_it_cannot_learn_in() {
         assert!(!out.status.success() && err.contains(key) && err.contains("not supported yet"), "{scenario}: {err}");
     }
 }
+
+/// `--belief` deploys a model with the team's belief rule (`act.belief`): the same episodes as
+/// a world whose `sensor.belief` is that rule, other episodes than the world's own "last" under
+/// noisy sensing; a built-in policy refuses it, naming where its rule is set.
+#[test]
+fn belief_deploys_a_model_with_the_teams_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let noisy = "[env.episode]\nlength = 60\n[env.sensor]\ndetection = 0.8\nfalse_alarm = 0.02\n";
+    let last = dir.path().join("last.toml");
+    let bayes = dir.path().join("bayes.toml");
+    std::fs::write(&last, noisy).unwrap();
+    std::fs::write(&bayes, format!("{noisy}belief = \"bayes\"\n")).unwrap();
+    let model = repo("models/qmix-fixed-wing-cpu-general");
+    let run = |scenario: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["eval", "--policy", &model, "--episodes", "2", "--threads", "1", "--json", "--scenario"];
+        args.push(scenario.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let out = firefront(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["scores"].clone()
+    };
+    let flown = run(&last, &["--belief", "bayes"]);
+    assert_eq!(flown, run(&bayes, &[]));
+    assert_ne!(flown, run(&last, &[]));
+    assert_eq!(run(&bayes, &["--belief", "last"]), run(&last, &[]));
+    let out = firefront(&["eval", "--policy", "heuristic", "--episodes", "1", "--belief", "bayes"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("sensor.belief"), "{err}");
+    let out = firefront(&["eval", "--policy", &model, "--episodes", "1", "--belief", "kalman"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("`last` or `bayes`"), "{err}");
+}

@@ -174,7 +174,8 @@ pub fn check_grid(trained: &TrainConfig, env: &firefront_sim::EnvConfig, name: &
 }
 
 /// The environment a model of `trained` deploys in: `scenario` (the paper preset, a config
-/// file, keyword arguments) with the model's UAV type and observation config. The team is
+/// file, keyword arguments) with the model's UAV type and observation config, and its belief
+/// rule where it has one (`act.belief`). The team is
 /// `scenario`'s when `agents_given`, else a team model's own trained team (the natural
 /// default), else `scenario`'s. `Err` when `scenario` asks for another UAV type (`kind_given`),
 /// a team the model does not serve, or another grid where the model reads positions ([`check_grid`]).
@@ -198,6 +199,9 @@ pub fn deployment_env(
     check_grid(trained, &scenario, "the model")?;
     scenario.uav.kind = t.uav.kind;
     scenario.observation = t.observation.clone();
+    if let Some(rule) = trained.act.belief {
+        scenario.sensor.belief = rule;
+    }
     scenario.validate().map_err(LearnError::from_env)?;
     Ok(scenario)
 }

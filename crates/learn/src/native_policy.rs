@@ -119,6 +119,13 @@ impl NativeModel {
         Ok(self)
     }
 
+    /// Deploys the model with the belief rule `rule` instead of its config's `act.belief`
+    /// (`None`: the world's `sensor.belief`).
+    pub fn with_belief(mut self, rule: Option<firefront_sim::belief::BeliefRule>) -> Self {
+        self.cfg.act.belief = rule;
+        self
+    }
+
     /// The report name, `method:directory`.
     pub fn name(&self) -> &str {
         &self.name

@@ -13,6 +13,7 @@ mod common;
 use common::torch_policy::load_model;
 use firefront_learn::native_policy::{NativeModel, NativePolicy};
 use firefront_learn::{Device, model};
+use firefront_sim::belief::BeliefRule;
 use firefront_sim::{Env, EnvConfig, Observations, UavKind};
 
 fn models() -> Vec<PathBuf> {
@@ -111,6 +112,11 @@ fn native_policy_q_values_equal_libtorchs_on_episodes() {
     }
 }
 
+/// The model's deployment world for `scenario`'s team (nothing but the belief rule differs).
+fn cfg_with_agents(m: &NativeModel, scenario: &EnvConfig) -> EnvConfig {
+    model::deployment_env(m.config(), scenario.clone(), false, true).unwrap()
+}
+
 #[test]
 fn deployment_env_follows_the_model() {
     let path = models().into_iter().find(|p| p.ends_with("vdn-multi-copter-cpu")).unwrap();
@@ -121,6 +127,20 @@ fn deployment_env_follows_the_model() {
     assert_eq!((cfg.uav.kind, cfg.uav.agents), (UavKind::MultiCopter, 3), "a team model's own team by default");
     assert_eq!(cfg.observation, m.config().env.observation);
     assert_eq!(model::deployment_env(m.config(), scenario.clone(), false, true).unwrap().uav.agents, 5);
+    // The team's belief rule (act.belief) replaces the world's; unset, the world's stays.
+    assert_eq!(cfg.sensor.belief, BeliefRule::Last);
+    let mut bayes_world = scenario.clone();
+    bayes_world.sensor.belief = BeliefRule::Bayes;
+    assert_eq!(
+        model::deployment_env(m.config(), bayes_world.clone(), false, true).unwrap().sensor.belief,
+        BeliefRule::Bayes
+    );
+    let last = NativeModel::load(&path).unwrap().with_belief(Some(BeliefRule::Last));
+    assert_eq!(model::deployment_env(last.config(), bayes_world, false, true).unwrap().sensor.belief, BeliefRule::Last);
+    let bayes = NativeModel::load(&path).unwrap().with_belief(Some(BeliefRule::Bayes));
+    let deployed = model::deployment_env(bayes.config(), scenario.clone(), false, true).unwrap();
+    assert_eq!(deployed.sensor.belief, BeliefRule::Bayes);
+    assert_eq!(EnvConfig { sensor: scenario.sensor.clone(), ..deployed }, cfg_with_agents(&m, &scenario));
     let e = model::deployment_env(m.config(), scenario, true, true).unwrap_err().to_string();
     assert!(e.contains("trained for multi-copter UAVs, not fixed-wing"), "{e}");
     let indi = NativeModel::load(&models().into_iter().find(|p| p.ends_with("indi-fixed-wing-cpu")).unwrap()).unwrap();

@@ -17,6 +17,7 @@ use std::sync::{Arc, Mutex};
 use firefront_learn::method::Agents;
 use firefront_learn::model;
 use firefront_learn::native_policy::{NativeModel, NativePolicy, Pass};
+use firefront_sim::belief::BeliefRule;
 use firefront_sim::evaluation::{EpisodeResult, EvalReport, report};
 use firefront_sim::policy::{self, Policy};
 use firefront_sim::stats::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, bootstrap_mean_interval};
@@ -158,14 +159,28 @@ fn report_json(r: &EvalReport) -> String {
 impl RustPolicy {
     /// The model directory at `path` (or its `model.safetensors`) on the native network; with
     /// `override_spread`, deployed with spreading `spread` (`None`: argmax) instead of its
-    /// config's. `ValueError` says what is missing, invalid or not runnable natively.
+    /// config's; with `belief` (`"last"`, `"bayes"`, or `"world"` for the world's rule), with
+    /// that belief rule instead of its config's `act.belief`. `ValueError` says what is
+    /// missing, invalid or not runnable natively.
     #[staticmethod]
-    #[pyo3(signature = (path, override_spread = false, spread = None))]
-    fn load(path: PathBuf, override_spread: bool, spread: Option<u32>) -> PyResult<Self> {
+    #[pyo3(signature = (path, override_spread = false, spread = None, belief = None))]
+    fn load(path: PathBuf, override_spread: bool, spread: Option<u32>, belief: Option<&str>) -> PyResult<Self> {
         let mut m = NativeModel::load(&path)
             .map_err(|e| value_error(format!("cannot load the model {}: {e}", path.display())))?;
         if override_spread {
             m = m.with_spread(spread).map_err(|e| value_error(format!("spread: {e}")))?;
+        }
+        if let Some(rule) = belief {
+            m = m.with_belief(match rule {
+                "world" => None,
+                "last" => Some(BeliefRule::Last),
+                "bayes" => Some(BeliefRule::Bayes),
+                _ => {
+                    return Err(value_error(format!(
+                        "belief must be \"model\", \"world\", \"last\" or \"bayes\", got {rule:?}"
+                    )));
+                }
+            });
         }
         Ok(Self::of(Source::Model(Arc::new(m))))
     }

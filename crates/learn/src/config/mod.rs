@@ -391,8 +391,9 @@ impl DistillConfig {
     }
 }
 
-/// How a team turns its Q-values into actions (ours, issue 18): in training's greedy steps,
-/// in validation and wherever the model is deployed.
+/// How a team acts (ours): how it turns its Q-values into actions (issue 18), in training's
+/// greedy steps, in validation and wherever the model is deployed; and the belief rule it flies
+/// with (issue 34), where it is deployed.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActConfig {
@@ -404,6 +405,15 @@ pub struct ActConfig {
     /// rest of the episode. Not for JOINT, whose joint argmax is one decision.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub spread: Option<u32>,
+    /// Ours (issue 34): the team's belief rule where the model is deployed, `"last"` or
+    /// `"bayes"` (SPEC §10: a property of the team, not of the world), in place of the world's
+    /// `sensor.belief`. Unset (the default): the world's. **Deployment only**: training and
+    /// validation episodes play their worlds' own rule (the replay memory keeps belief bits, not
+    /// log-odds, so training cannot use `"bayes"`), and the key changes no trained bit. With
+    /// exact sensing (Pd = 1, Pfa = 0) the two rules give the same maps, so `"bayes"` changes
+    /// only what a noisy sensor's team believes (docs/learning.md, "The belief rule").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub belief: Option<firefront_sim::belief::BeliefRule>,
 }
 
 impl ActConfig {
@@ -535,7 +545,7 @@ mod tests {
         // The paper's argmax writes no [act] table (configs before it read the same); spreading
         // round-trips.
         assert!(!c.to_toml().contains("[act]"));
-        let s = TrainConfig { act: ActConfig { spread: Some(3) }, ..c };
+        let s = TrainConfig { act: ActConfig { spread: Some(3), belief: None }, ..c };
         assert_eq!(TrainConfig::from_toml_str(&s.to_toml(), Path::new("x.toml")).unwrap(), s);
     }
 

@@ -154,6 +154,14 @@ impl Page<'_> {
         self.figure7(md)?;
         self.figure8(md)?;
         md.push_str(self.robustness);
+        // The section's reading, written by hand beside the page (docs/robustness.md), if any.
+        let reading = self.args.out.with_file_name("robustness.md");
+        if reading.is_file() {
+            writeln!(
+                md,
+                "What these tables say, which team to fly in which conditions: [robustness.md](robustness.md).\n"
+            )?;
+        }
         writeln!(md, "## Commands")?;
         writeln!(md)?;
         writeln!(

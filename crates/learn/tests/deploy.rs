@@ -267,7 +267,17 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     // Members trained differently (their [dqn], [exploration], [demo] and worlds) but of one
     // environment, observation, network, method and [act] join; one that acts otherwise (no
     // spreading) does not.
-    let general = shipped("vdn-multi-copter-cpu-general");
+    // The shipped generalist flies with the Bayes rule (`[act] belief`), its members' do not:
+    // refused; the same network on the world's rule joins.
+    let shipped_general = shipped("vdn-multi-copter-cpu-general");
+    let e = model::ensemble(&[shipped_general.clone(), one.clone()]).unwrap_err().to_string();
+    assert!(e.contains("beyond how it was trained"), "{e}");
+    let general = dir.path().join("general");
+    std::fs::create_dir_all(&general).unwrap();
+    std::fs::copy(shipped_general.join(model::MODEL_FILE), general.join(model::MODEL_FILE)).unwrap();
+    let cfg = std::fs::read_to_string(shipped_general.join("config.toml")).unwrap();
+    assert!(cfg.contains("belief = \"bayes\"\n"));
+    std::fs::write(general.join("config.toml"), cfg.replace("belief = \"bayes\"\n", "")).unwrap();
     let (_, vars) = model::ensemble(&[general.clone(), one.clone()]).unwrap();
     assert!(vars.iter().any(|b| b.name.starts_with("member1.")));
     let e = model::ensemble(&[general, shipped("vdn-multi-copter-cpu-sets")]).unwrap_err().to_string();

@@ -696,7 +696,10 @@ fn native_acting_equals_libtorch_acting() {
         common::tiny_team(UavKind::MultiCopter, Method::Joint, 2),
         deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3),
         // Spreading: the greedy actions from both backends' Q-values through one rule.
-        TrainConfig { act: ActConfig { spread: Some(2), belief: None }, ..deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3) },
+        TrainConfig {
+            act: ActConfig { spread: Some(2), belief: None },
+            ..deep_sets_team(UavKind::MultiCopter, Method::Vdn, 3)
+        },
     ] {
         // A trained native learner, whose libtorch networks hold the same weights.
         let (_, mut n, _, _) = stepped_pair(&cfg, 3);

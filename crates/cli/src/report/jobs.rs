@@ -230,8 +230,11 @@ pub fn evaluate_policy(
             return Ok(report);
         }
         let report = evaluate(&config, factory.as_ref(), seeds, threads, false, &|| bar.inc(1))?;
-        if let (Some(cache), Some(key)) = (cache, &key) {
-            cache.put(key, &report)?;
+        // A cache that cannot be written costs the next run this evaluation, never this result.
+        if let (Some(cache), Some(key)) = (cache, &key)
+            && let Err(e) = cache.put(key, &report)
+        {
+            bar.suspend(|| eprintln!("warning: the evaluation cache: {e:#}"));
         }
         Ok(report)
     };

@@ -226,7 +226,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
 
     let comms = comm_points(&args.comm_ranges, &args.comm_losses);
     let jobs = jobs::plan(&kinds, &sizes, &comms, &models, &reps);
-    let cache = if args.no_cache { None } else { Some(EvalCache::open(&args.cache)?) };
+    let cache = if args.no_cache {
+        None
+    } else {
+        Some(EvalCache::open(&args.cache).context("--cache (--no-cache runs without one)")?)
+    };
     let (results, commands) = jobs::run_all(&jobs, &kinds, &models, args, threads, cache.as_ref(), &mut problems);
     let robustness = robustness(args, &kinds, threads, cache.as_ref(), &figures)?;
 

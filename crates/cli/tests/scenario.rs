@@ -115,9 +115,9 @@ fn training_refuses_worlds_it_cannot_learn_in() {
     }
 }
 
-/// `--belief` deploys a model with the team's belief rule (`act.belief`): the same episodes as
-/// a world whose `sensor.belief` is that rule, other episodes than the world's own "last" under
-/// noisy sensing; a built-in policy refuses it, naming where its rule is set.
+/// `--belief` deploys a model with the team's belief rule (`act.belief`) whatever the world's
+/// `sensor.belief`: under noisy sensing "bayes" and "last" give other episodes, and a model's own
+/// `[act] belief` is its default; a built-in policy refuses it, naming where its rule is set.
 #[test]
 fn belief_deploys_a_model_with_the_teams_rule() {
     let dir = tempfile::tempdir().unwrap();
@@ -136,9 +136,12 @@ fn belief_deploys_a_model_with_the_teams_rule() {
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["scores"].clone()
     };
     let flown = run(&last, &["--belief", "bayes"]);
-    assert_eq!(flown, run(&bayes, &[]));
-    assert_ne!(flown, run(&last, &[]));
-    assert_eq!(run(&bayes, &["--belief", "last"]), run(&last, &[]));
+    assert_eq!(flown, run(&bayes, &["--belief", "bayes"]));
+    // The shipped generalist's own rule is the Bayes rule ([act] belief).
+    assert_eq!(flown, run(&last, &[]));
+    let paper = run(&last, &["--belief", "last"]);
+    assert_ne!(flown, paper);
+    assert_eq!(run(&bayes, &["--belief", "last"]), paper);
     let out = firefront(&["eval", "--policy", "heuristic", "--episodes", "1", "--belief", "bayes"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("sensor.belief"), "{err}");

@@ -197,9 +197,7 @@ def load_policy(path: str | os.PathLike, spread: int | None | str = "model", bel
     --belief``): ``"model"`` (the default) the config's ``[act] belief``, ``"world"`` the
     environment's ``sensor.belief``, ``"last"`` or ``"bayes"``. :meth:`Policy.env_config`,
     :meth:`Policy.env` and :func:`evaluate` apply it."""
-    if belief not in ("model", "world", "last", "bayes"):
-        raise ValueError(f'belief must be "model", "world", "last" or "bayes", got {belief!r}')
-    rule = None if belief == "model" else belief
+    rule = None if belief == "model" else belief  # the core checks the name
     if spread == "model":
         return Policy(_firefront.RustPolicy.load(str(path), False, None, rule))
     if spread is not None and (isinstance(spread, bool) or not isinstance(spread, int) or spread < 0):

@@ -46,17 +46,8 @@ pub struct ActArgs {
     /// Deploy a trained model with this belief rule, `last` or `bayes` (the config key
     /// `act.belief`, SPEC §10) instead of its config's [default: the model's, else the world's
     /// `sensor.belief`].
-    #[arg(long, value_name = "RULE", value_parser = parse_belief)]
+    #[arg(long, value_name = "RULE", value_parser = str::parse::<BeliefRule>)]
     pub belief: Option<BeliefRule>,
-}
-
-/// `--belief`: `last` or `bayes`.
-fn parse_belief(s: &str) -> std::result::Result<BeliefRule, String> {
-    match s {
-        "last" => Ok(BeliefRule::Last),
-        "bayes" => Ok(BeliefRule::Bayes),
-        _ => Err(format!("expected `last` or `bayes`, got `{s}`")),
-    }
 }
 
 impl ActArgs {

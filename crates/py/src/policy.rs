@@ -171,16 +171,13 @@ impl RustPolicy {
             m = m.with_spread(spread).map_err(|e| value_error(format!("spread: {e}")))?;
         }
         if let Some(rule) = belief {
-            m = m.with_belief(match rule {
+            let rule = match rule {
                 "world" => None,
-                "last" => Some(BeliefRule::Last),
-                "bayes" => Some(BeliefRule::Bayes),
-                _ => {
-                    return Err(value_error(format!(
-                        "belief must be \"model\", \"world\", \"last\" or \"bayes\", got {rule:?}"
-                    )));
-                }
-            });
+                name => Some(name.parse::<BeliefRule>().map_err(|e| {
+                    value_error(format!("belief must be \"model\", \"world\", \"last\" or \"bayes\": {e}"))
+                })?),
+            };
+            m = m.with_belief(rule);
         }
         Ok(Self::of(Source::Model(Arc::new(m))))
     }

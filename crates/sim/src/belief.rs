@@ -29,6 +29,18 @@ pub enum BeliefRule {
     Bayes,
 }
 
+/// The config's names, `last` and `bayes` (the command line's `--belief`, Python's `belief=`).
+impl std::str::FromStr for BeliefRule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "last" => Ok(BeliefRule::Last),
+            "bayes" => Ok(BeliefRule::Bayes),
+            _ => Err(format!("expected `last` or `bayes`, got `{s}`")),
+        }
+    }
+}
+
 impl BeliefRule {
     /// Whether this is the paper's rule (and then not written in configs).
     pub fn is_last(&self) -> bool {

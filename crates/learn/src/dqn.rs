@@ -95,6 +95,8 @@ pub struct Unit {
     vectors: Vec<f32>,
     next_vectors: Vec<f32>,
     actions: Vec<i64>,
+    /// The rows the teacher teaches (`distill.linked_only`); empty: every present row.
+    taught: Vec<f32>,
 }
 
 impl Unit {
@@ -182,8 +184,8 @@ impl Learner {
                 let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
                 rng.set_stream(REPLAY_STREAM + u as u64);
                 let prefix = crate::model::agent_prefix(u, n_units);
-                let (vectors, next_vectors, actions) = (Vec::new(), Vec::new(), Vec::new());
-                Unit { prefix, q, replays, rng, batch: Batch::default(), vectors, next_vectors, actions }
+                let (vectors, next_vectors, actions, taught) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                Unit { prefix, q, replays, rng, batch: Batch::default(), vectors, next_vectors, actions, taught }
             })
             .collect();
         Ok(Self {
@@ -395,6 +397,13 @@ impl Learner {
                 Some(t) if step.distill_weight > 0.0 => t.q_values(self.pool.as_ref(), images, &u.vectors, rows),
                 _ => Vec::new(),
             };
+            u.taught.clear();
+            if self.cfg.distill.linked_only && !teacher.is_empty() && !b.reach.is_empty() {
+                // A row is taught where its UAV's teammate flags are all set.
+                let per = b.reach.len() / rows;
+                u.taught
+                    .extend((0..rows).map(|r| f32::from(u8::from(b.reach[r * per..(r + 1) * per].iter().all(|&f| f)))));
+            }
             let batch = StepBatch {
                 per_transition: if joint { 1 } else { n },
                 images,
@@ -411,6 +420,7 @@ impl Learner {
                 present: &b.present,
                 next_present: &b.next_present,
                 teacher: &teacher,
+                taught: &u.taught,
             };
             let s = u.q.step(&batch, &step);
             loss_sum += s.loss;

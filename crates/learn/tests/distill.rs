@@ -27,6 +27,16 @@ fn teacher_of(cfg: &TrainConfig, dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
+/// The student (seed 3) with a teacher of its own inputs (a fresh network of seed 4) in `dir`.
+fn taught_student(dir: &std::path::Path) -> TrainConfig {
+    let mut cfg = student();
+    cfg.seed = 4;
+    let teacher = teacher_of(&cfg, dir);
+    cfg.seed = 3;
+    cfg.distill.teacher = Some(teacher);
+    cfg
+}
+
 /// The step with a teacher adds `λ` times the mean Huber loss of every present row's Q-values
 /// against the teacher's (computed here by hand) to the loss of the same step without one, and
 /// its update moves the Q-values towards the teacher's; with `λ = 0` the update is the one
@@ -67,6 +77,7 @@ fn the_distillation_loss_is_the_reference_and_pulls_towards_the_teacher() {
         present: &present,
         next_present: &[],
         teacher: &[],
+        taught: &[],
     };
     let taught = StepBatch { teacher: &teacher, ..base };
     let (mut plain, mut zero, mut pulled) = (fresh(), fresh(), fresh());
@@ -91,6 +102,54 @@ fn the_distillation_loss_is_the_reference_and_pulls_towards_the_teacher() {
     };
     let (g_plain, g_pulled) = (gap(&mut plain), gap(&mut pulled));
     assert!(g_pulled < g_plain, "distance to the teacher {g_pulled} with it, {g_plain} without");
+    // Rows left untaught (`distill.linked_only`) drop out of the mean, the absent row stays out;
+    // every row taught is the step without a mask, bit for bit.
+    let mask = vec![1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
+    let masked = StepBatch { teacher: &teacher, taught: &mask, ..base };
+    let with_mask = fresh().units[0].q.step(&masked, &step);
+    let kept: Vec<usize> = (0..rows).filter(|&r| present[r] > 0.0 && mask[r] > 0.0).collect();
+    let sum: f64 =
+        kept.iter().flat_map(|&r| r * na..(r + 1) * na).map(|a| td::huber(q0[a] - teacher[a], 0.3) as f64).sum();
+    let expected = without.loss + 4.0 * sum / (kept.len() * na) as f64;
+    assert!((with_mask.loss - expected).abs() <= 1e-5 * expected, "loss {} vs reference {expected}", with_mask.loss);
+    let all = vec![1.0; rows];
+    let (mut a, mut b) = (fresh(), fresh());
+    a.units[0].q.step(&StepBatch { teacher: &teacher, taught: &all, ..base }, &step);
+    b.units[0].q.step(&taught, &step);
+    assert_eq!(a.states(), b.states(), "a mask of ones is no mask");
+}
+
+/// `distill.linked_only` teaches the rows whose UAV reached every teammate: under links that
+/// are down half the time, the run differs from the one teaching every row; with perfect links it
+/// is that run, bit for bit.
+#[test]
+fn linked_only_teaches_the_rows_that_see_every_teammate() {
+    let _g = common::lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = taught_student(dir.path());
+    cfg.distill.weight = 8.0;
+    let play = |cfg: &TrainConfig| {
+        let mut l = Learner::new(cfg, Device::Cpu).unwrap();
+        let mut env = Env::new(cfg.env.clone()).unwrap();
+        let mut obs = Observations::new(env.observation_shape(), env.agents());
+        l.play_episode(&mut env, 7, &mut obs).unwrap();
+        let reach = l.units[0].last_batch().reach.clone();
+        (l.states(), reach)
+    };
+    let linked = |c: &TrainConfig| {
+        let mut c = c.clone();
+        c.distill.linked_only = true;
+        c
+    };
+    let (all, reach) = play(&cfg);
+    assert!(reach.is_empty(), "perfect links: no teammate flags");
+    assert_eq!(play(&linked(&cfg)).0, all, "perfect links: every row is taught");
+    let mut short = cfg.clone();
+    short.env.comm.loss = 0.5;
+    short.validate().unwrap();
+    let (all, reach) = play(&short);
+    assert!(reach.iter().any(|&f| f) && reach.iter().any(|&f| !f), "links that reach some teammates: {reach:?}");
+    assert_ne!(play(&linked(&short)).0, all, "the cut rows are not taught");
 }
 
 /// A run with a teacher trains (the teacher a model of the run's own inputs, here a fresh
@@ -100,11 +159,7 @@ fn the_distillation_loss_is_the_reference_and_pulls_towards_the_teacher() {
 fn a_run_with_a_teacher_trains_and_misfits_are_refused() {
     let _g = common::lock();
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = student();
-    cfg.seed = 4;
-    let teacher = teacher_of(&cfg, dir.path());
-    cfg.seed = 3;
-    cfg.distill.teacher = Some(teacher.clone());
+    let mut cfg = taught_student(dir.path());
     cfg.distill.weight = 2.0;
     cfg.distill.decay_steps = 10;
     cfg.validate().unwrap();

@@ -635,6 +635,7 @@ fn each_backends_step_equals_the_scalar_reference() {
             present: &present,
             next_present: &next_present,
             teacher: &[],
+            taught: &[],
         };
         let mut after = Vec::new();
         for backend in [Backend::Tch, Backend::Native] {

@@ -108,6 +108,9 @@ pub struct StepBatch<'a> {
     /// The teacher's Q-values on the states `[rows, outputs]` (`[distill]`,
     /// [`crate::distill::Teacher`]); empty: no distillation loss.
     pub teacher: &'a [f32],
+    /// 1 for each row the teacher teaches `[rows]` (`distill.linked_only`: the rows whose UAV
+    /// sees every teammate), of the present ones; empty: every present row.
+    pub taught: &'a [f32],
 }
 
 /// What a gradient step uses besides the batch (from `[dqn]` and `[train]`).

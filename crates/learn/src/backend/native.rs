@@ -232,13 +232,13 @@ impl NativeLearner {
                 self.dq[r * na + a_e] -= g;
             }
         }
-        // Distillation (`[distill]`): each present UAV row's every Q-value pulled towards the
-        // teacher's, a Huber loss averaged over those rows and the actions.
+        // Distillation (`[distill]`): each present (and taught) UAV row's every Q-value pulled
+        // towards the teacher's, a Huber loss averaged over those rows and the actions.
         let lambda = cfg.distill_weight as f32;
         let mut distill = 0.0f64;
         if lambda > 0.0 && !b.teacher.is_empty() {
             assert_eq!(b.teacher.len(), rows * na, "the teacher's Q-values are the batch's rows' outputs");
-            let taught = || (0..rows).filter(|&r| here(b.present, r) > 0.0);
+            let taught = || (0..rows).filter(|&r| here(b.present, r) > 0.0 && here(b.taught, r) > 0.0);
             let per = (taught().count() * na).max(1) as f32;
             let mut sum = 0.0f64;
             for r in taught() {

@@ -367,11 +367,16 @@ pub struct DistillConfig {
     /// Gradient steps over which `λ` falls linearly to 0, counted from the run's first step
     /// (a fine-tuning run's own); 0: `λ` stays `weight`.
     pub decay_steps: u64,
+    /// Teach only the rows whose UAV sees every teammate at the state (each reached and
+    /// present: SPEC §8 and §10), the states of a teacher trained with perfect links and whole
+    /// teams; the other rows learn from the TD loss alone. `false` (the default): every present
+    /// row. Nothing changes in a run whose worlds all have perfect links and whole teams.
+    pub linked_only: bool,
 }
 
 impl Default for DistillConfig {
     fn default() -> Self {
-        Self { teacher: None, weight: 1.0, decay_steps: 0 }
+        Self { teacher: None, weight: 1.0, decay_steps: 0, linked_only: false }
     }
 }
 

@@ -4,8 +4,7 @@
 //! share: broadcasting a bias into every row and summing columns (in `f64`, in row order, so
 //! the result does not depend on anything but the data).
 
-use super::gemm::{View, gemm, gemm_part};
-use super::net::{run_tasks, task_images};
+use super::gemm::{View, gemm};
 use crate::net::arch::Dense;
 
 /// Every row of `y` (`[rows, bias.len()]`) set to `bias`.
@@ -32,17 +31,11 @@ pub fn col_sums(m: &[f32], out: &mut [f32]) {
 pub fn forward(d: &Dense, params: &[f32], x: &[f32], n: usize, y: &mut [f32]) {
     let y = &mut y[..n * d.n_out];
     let (w, b) = (&params[d.weight..d.weight + d.n_out * d.n_in], &params[d.bias..d.bias + d.n_out]);
-    // Each row's output is its own: rows in tasks, in parallel on the learner's pool, each
-    // product taking the whole product's path (`gemm_part`).
-    let step = task_images(n, d.n_in + d.n_out);
-    let tasks = y.chunks_mut(step * d.n_out).zip(x[..n * d.n_in].chunks(step * d.n_in));
-    run_tasks(tasks.collect(), |(y, x)| {
-        fill_rows(y, b);
-        gemm_part(View::rows(x, x.len() / d.n_in, d.n_in), View::rows(w, d.n_out, d.n_in).t(), 1.0, y, n);
-        if d.relu {
-            y.iter_mut().for_each(|v| *v = v.max(0.0));
-        }
-    });
+    fill_rows(y, b);
+    gemm(View::rows(x, n, d.n_in), View::rows(w, d.n_out, d.n_in).t(), 1.0, y);
+    if d.relu {
+        y.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
 }
 
 /// Gradients of `d` from the output gradient `dy` (masked in place by the ReLU of the output

@@ -288,14 +288,13 @@ impl Arch {
                     direct::taps_major(b.c_out, kkc, packed, sized(&mut c.taps[l], b.c_out * kkc));
                 }
             }
-            // The folded batch norm's border term starts each image's output (in its task).
-            let border = &c.border[..if folded { b.side * b.side * b.c_out } else { 0 }];
-            let start = |out: &mut [f32]| {
-                if folded {
-                    out.chunks_exact_mut(border.len()).for_each(|o| o.copy_from_slice(border));
-                }
+            let beta = if folded {
+                let border = &c.border[..b.side * b.side * b.c_out];
+                out.chunks_exact_mut(border.len()).for_each(|o| o.copy_from_slice(border));
+                1.0
+            } else {
+                0.0
             };
-            let beta = if folded { 1.0 } else { 0.0 };
             let (pooled_all, inputs) = c.pooled.split_at_mut(l);
             let input: &[f32] = if l == 0 { &c.img } else { &pooled_all[l - 1] };
             let po = b.out_side * b.out_side * b.c_out;
@@ -314,7 +313,6 @@ impl Arch {
                     .zip(pooled.chunks_mut(step * po).zip(input.chunks(step * px * b.c_in)));
                 run_tasks(tasks.collect(), |((xpad, out), (pooled, x))| {
                     let n = x.len() / (px * b.c_in);
-                    start(out);
                     direct::pad(n, b.side, b.c_in, k / 2, x, xpad);
                     direct::forward(Pass { n, side: b.side, k, c_in: b.c_in }, xpad, taps, beta != 0.0, out);
                     conv::relu_pool(b, self.pool, n, out, bias, pooled);
@@ -334,7 +332,6 @@ impl Arch {
                 let n = x.len() / (px * b.c_in);
                 let first = t * step / chunk * chunk;
                 let whole = chunk.min(rows - first) * px;
-                start(out);
                 with_scratch(&COLS, n * px * kkc, |cols| {
                     conv::im2col(b, k, n, x, cols);
                     let w = View::rows(packed, b.c_out, kkc).t();

@@ -5,7 +5,6 @@
 //! clipping scale; and the sum of squares that the gradient's global L2 norm is taken of.
 
 use crate::net::arch::Var;
-use crate::net::native::net::run_tasks;
 
 /// Adam's hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,22 +28,14 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
     let (b1, b2, one_b1, one_b2) = (h.beta1 as f32, h.beta2 as f32, (1.0 - h.beta1) as f32, (1.0 - h.beta2) as f32);
     let (bc2, eps, lr_bc1, scale) = (bc2 as f32, h.eps as f32, (h.lr / bc1) as f32, grad_scale as f32);
     let scaled = grad_scale != 1.0;
-    // Each parameter's update is its own: chunks in tasks, in parallel on the learner's pool.
-    let tasks = (params.chunks_mut(TASK_PARAMS).zip(grads.chunks(TASK_PARAMS)))
-        .zip(m.chunks_mut(TASK_PARAMS).zip(v.chunks_mut(TASK_PARAMS)));
-    run_tasks(tasks.collect(), |((params, grads), (m, v))| {
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
-            let g = if scaled { g * scale } else { g };
-            *m = *m * b1 + g * one_b1;
-            *v = *v * b2 + g * g * one_b2;
-            let denom = (*v / bc2).sqrt() + eps;
-            *p -= *m / denom * lr_bc1;
-        }
-    });
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let g = if scaled { g * scale } else { g };
+        *m = *m * b1 + g * one_b1;
+        *v = *v * b2 + g * g * one_b2;
+        let denom = (*v / bc2).sqrt() + eps;
+        *p -= *m / denom * lr_bc1;
+    }
 }
-
-/// Parameters per task of [`update`].
-const TASK_PARAMS: usize = 1 << 15;
 
 /// The sum of squares of the trainable variables' gradients, each variable's in `f64` and
 /// then their sum, as [`crate::backend::adam::Adam::grad_norm`] adds them up before its square root.

@@ -7,7 +7,6 @@
 //! affine parameters need gradients here (the inputs are data): `∂γ = Σ ∂y · x̂`, `∂β = Σ ∂y`.
 
 use crate::net::arch::BatchNorm;
-use crate::net::native::net::{run_tasks, task_images};
 
 /// tch's `BatchNormConfig::default().momentum`.
 pub const MOMENTUM: f64 = 0.1;
@@ -94,19 +93,14 @@ pub fn normalise(
     hw: usize,
     xhat: &mut [f32],
 ) {
-    let stats: Vec<(f32, f32)> = (0..c).map(|ch| moments(bn, &mut mode, x, n, c, hw, ch)).collect();
-    // Each image's x̂ is its own: images in tasks, in parallel on the learner's pool.
-    let step = task_images(n, c * hw);
-    let tasks = xhat[..n * hw * c].chunks_mut(step * hw * c).zip(x[..n * c * hw].chunks(step * c * hw));
-    run_tasks(tasks.collect(), |(xhat, x)| {
-        for (xh, x) in xhat.chunks_exact_mut(hw * c).zip(x.chunks_exact(c * hw)) {
-            for (ch, &(mean, invstd)) in stats.iter().enumerate() {
-                for (i, &v) in x[ch * hw..(ch + 1) * hw].iter().enumerate() {
-                    xh[i * c + ch] = (v - mean) * invstd;
-                }
+    for ch in 0..c {
+        let (mean, invstd) = moments(bn, &mut mode, x, n, c, hw, ch);
+        for b in 0..n {
+            for (i, &v) in x[(b * c + ch) * hw..(b * c + ch + 1) * hw].iter().enumerate() {
+                xhat[(b * hw + i) * c + ch] = (v - mean) * invstd;
             }
         }
-    });
+    }
 }
 
 /// Normalises `x` (`[n, c, hw]`) into `y = γ x̂ + β` and keeps `x̂` in `xhat` if given (both

@@ -126,7 +126,7 @@ const TASKS: usize = 16;
 
 /// Images per task of a pass over `rows` images of `floats` floats of work buffers each:
 /// [`TASKS`] tasks, of at least [`TASK_FLOATS`] floats each; one task [`serially`].
-pub(crate) fn task_images(rows: usize, floats: usize) -> usize {
+fn task_images(rows: usize, floats: usize) -> usize {
     if SERIAL.get() {
         // One task: the fewest products (each packs its operands), the same bits.
         return rows.max(1);
@@ -150,7 +150,7 @@ const TASK_COLUMNS: usize = 32;
 
 /// Runs `f` on every task: in parallel on the current rayon pool, or in order on this thread
 /// inside [`serially`] (the learner at one thread, which so hands nothing to another thread).
-pub(crate) fn run_tasks<T: Send>(tasks: Vec<T>, f: impl Fn(T) + Sync + Send) {
+fn run_tasks<T: Send>(tasks: Vec<T>, f: impl Fn(T) + Sync + Send) {
     if SERIAL.get() {
         tasks.into_iter().for_each(f);
     } else {
@@ -459,15 +459,16 @@ impl Arch {
         for (l, b) in self.convs.iter().enumerate().rev() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let dout = sized(&mut dout, p * b.c_out);
-            // Each image's gradient is its own: images in tasks, in parallel.
-            let (px, po) = (b.side * b.side * b.c_out, b.out_side * b.out_side * b.c_out);
-            let step = task_images(rows, px);
-            let bias = &params[b.bias..b.bias + b.c_out];
-            let tasks = (dout.chunks_mut(step * px).zip(c.conv_out[l][..rows * px].chunks(step * px)))
-                .zip(c.pooled[l][..rows * po].chunks(step * po).zip(gp[..rows * po].chunks(step * po)));
-            run_tasks(tasks.collect(), |((dout, out), (pooled, dpooled))| {
-                conv::relu_pool_backward(b, self.pool, out.len() / px, out, bias, pooled, dpooled, dout);
-            });
+            conv::relu_pool_backward(
+                b,
+                self.pool,
+                rows,
+                &c.conv_out[l],
+                &params[b.bias..b.bias + b.c_out],
+                &c.pooled[l],
+                &gp,
+                dout,
+            );
             dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
             let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
             let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };

@@ -400,9 +400,9 @@ impl Learner {
             u.taught.clear();
             if self.cfg.distill.linked_only && !teacher.is_empty() && !b.reach.is_empty() {
                 // A row is taught where its UAV's teammate flags are all set.
-                let per = b.reach.len() / rows;
-                u.taught
-                    .extend((0..rows).map(|r| f32::from(u8::from(b.reach[r * per..(r + 1) * per].iter().all(|&f| f)))));
+                let taught =
+                    b.reach[..rows * replay.reach_len()].chunks(replay.reach_len()).map(|f| f.iter().all(|&f| f));
+                u.taught.extend(taught.map(|t| f32::from(u8::from(t))));
             }
             let batch = StepBatch {
                 per_transition: if joint { 1 } else { n },

@@ -37,6 +37,16 @@ fn taught_student(dir: &std::path::Path) -> TrainConfig {
     cfg
 }
 
+/// A fresh learner of `cfg` after one training episode (seed 7) that took gradient steps.
+fn played(cfg: &TrainConfig) -> Learner {
+    let mut l = Learner::new(cfg, Device::Cpu).unwrap();
+    let mut env = Env::new(cfg.env.clone()).unwrap();
+    let mut obs = Observations::new(env.observation_shape(), env.agents());
+    let stats = l.play_episode(&mut env, 7, &mut obs).unwrap();
+    assert!(stats.grad_steps > 0 && stats.loss.is_finite(), "{stats:?}");
+    l
+}
+
 /// The step with a teacher adds `λ` times the mean Huber loss of every present row's Q-values
 /// against the teacher's (computed here by hand) to the loss of the same step without one, and
 /// its update moves the Q-values towards the teacher's; with `λ = 0` the update is the one
@@ -129,12 +139,8 @@ fn linked_only_teaches_the_rows_that_see_every_teammate() {
     let mut cfg = taught_student(dir.path());
     cfg.distill.weight = 8.0;
     let play = |cfg: &TrainConfig| {
-        let mut l = Learner::new(cfg, Device::Cpu).unwrap();
-        let mut env = Env::new(cfg.env.clone()).unwrap();
-        let mut obs = Observations::new(env.observation_shape(), env.agents());
-        l.play_episode(&mut env, 7, &mut obs).unwrap();
-        let reach = l.units[0].last_batch().reach.clone();
-        (l.states(), reach)
+        let l = played(cfg);
+        (l.states(), l.units[0].last_batch().reach.clone())
     };
     let linked = |c: &TrainConfig| {
         let mut c = c.clone();
@@ -177,17 +183,9 @@ fn a_run_with_a_teacher_trains_and_misfits_are_refused() {
     }
     assert_eq!(logs[0], logs[1], "the same model at one and two threads");
     // It learnt with the teacher: a learner stepped with it differs from one stepped without.
-    let play = |cfg: &TrainConfig| {
-        let mut l = Learner::new(cfg, Device::Cpu).unwrap();
-        let mut env = Env::new(cfg.env.clone()).unwrap();
-        let mut obs = Observations::new(env.observation_shape(), env.agents());
-        let stats = l.play_episode(&mut env, 7, &mut obs).unwrap();
-        assert!(stats.grad_steps > 0 && stats.loss.is_finite(), "{stats:?}");
-        l.states()
-    };
     let mut plain = cfg.clone();
     plain.distill = Default::default();
-    assert_ne!(play(&cfg), play(&plain), "the teacher changes the update");
+    assert_ne!(played(&cfg).states(), played(&plain).states(), "the teacher changes the update");
 
     let refused = |c: &TrainConfig, why: &str| {
         let e = c

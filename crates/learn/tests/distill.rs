@@ -206,6 +206,13 @@ fn a_run_with_a_teacher_trains_and_misfits_are_refused() {
     refused(&with(&|c| c.distill.teacher = Some(dir.path().join("nowhere"))), "a missing teacher");
     refused(&with(&|c| c.dqn.backend = Backend::Tch), "libtorch");
     refused(&with(&|c| c.method = Method::Indi), "INDI");
+    refused(
+        &with(&|c| {
+            c.distill = Default::default();
+            c.distill.linked_only = true;
+        }),
+        "linked_only without a teacher",
+    );
     // A teacher of the other UAV type, and one of another observation.
     let mut mc = common::tiny_team(UavKind::MultiCopter, Method::Vdn, 2);
     mc.network.batch_norm = false;

@@ -371,6 +371,7 @@ pub struct DistillConfig {
     /// present: SPEC §8 and §10), the states of a teacher trained with perfect links and whole
     /// teams; the other rows learn from the TD loss alone. `false` (the default): every present
     /// row. Nothing changes in a run whose worlds all have perfect links and whole teams.
+    /// Refused without a `teacher`.
     pub linked_only: bool,
 }
 

@@ -140,6 +140,12 @@ impl TrainConfig {
         let ds = &self.distill;
         non_negative(ds.weight, "distill.weight")?;
         check(ds.decay_steps <= 1_000_000_000, "distill.decay_steps", "at most 1 000 000 000")?;
+        // Without a teacher there is no pull to restrict: say so rather than train as if it held.
+        check(
+            ds.teacher.is_some() || !ds.linked_only,
+            "distill.linked_only",
+            "restricts the teacher's pull: set distill.teacher, or leave it unset",
+        )?;
         if ds.teacher.is_some() {
             check(
                 matches!(self.method, Method::Msta | Method::Vdn | Method::Qmix),

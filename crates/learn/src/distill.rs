@@ -5,7 +5,9 @@
 //!
 //! The teacher sees exactly the inputs the student does, so it must have been trained on the
 //! run's observation, vector input and UAV type; [`Teacher::load`] refuses any other, naming
-//! `distill.teacher`. It reads no random number and changes nothing the run draws: a run with a
+//! `distill.teacher`. One difference is bridged: a teacher without the reached-teammate count
+//! (`network.link_count_input`) teaches a run with it, its rows the student's with that column
+//! left out (it carries nothing the teacher was trained to read). It reads no random number and changes nothing the run draws: a run with a
 //! teacher samples, acts and validates as one without, only its gradient differs.
 
 use std::sync::Arc;
@@ -21,6 +23,9 @@ use crate::net::native::Cache;
 pub struct Teacher {
     model: NativeModel,
     caches: Vec<Vec<Cache>>,
+    /// Where the teacher lacks the run's reached-teammate count: the column of each student row
+    /// left out of the teacher's, and the buffer of the teacher's rows.
+    uncounted: Option<(usize, Vec<f32>)>,
 }
 
 impl Teacher {
@@ -42,9 +47,16 @@ impl Teacher {
         if taught.env.observation != cfg.env.observation {
             return misfit("was trained on another observation ([env.observation])");
         }
-        if *model.input() != VectorInput::new(cfg) {
-            return misfit("has another vector input ([network] pose, centre and teammate inputs)");
-        }
+        let input = VectorInput::new(cfg);
+        let uncounted = input.without_link_count();
+        let uncounted = if *model.input() == input {
+            None
+        } else if input.link_count_input && *model.input() == uncounted {
+            // The count is the last of the UAV's own features.
+            Some((input.own_features() - 1, Vec::new()))
+        } else {
+            return misfit("has another vector input ([network] pose, centre, link count and teammate inputs)");
+        };
         if model.weights().len() != 1 {
             return misfit("has one network per UAV (INDI)");
         }
@@ -52,7 +64,7 @@ impl Teacher {
             return misfit("has another action set (JOINT's joint actions)");
         }
         let caches = model.caches();
-        Ok(Some(Self { model, caches }))
+        Ok(Some(Self { model, caches, uncounted }))
     }
 
     /// The teacher's name in reports (`method:directory`).
@@ -70,6 +82,18 @@ impl Teacher {
         rows: usize,
     ) -> Vec<f32> {
         let (model, caches) = (&self.model, &mut self.caches);
+        let vectors = match &mut self.uncounted {
+            Some((col, rows_out)) => {
+                let len = vectors.len() / rows.max(1);
+                rows_out.clear();
+                for row in vectors.chunks_exact(len) {
+                    rows_out.extend_from_slice(&row[..*col]);
+                    rows_out.extend_from_slice(&row[*col + 1..]);
+                }
+                &rows_out[..]
+            }
+            None => vectors,
+        };
         let pass = || model.q_values(0, images, vectors, rows, caches);
         match pool {
             Some(pool) => pool.install(pass),

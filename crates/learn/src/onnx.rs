@@ -289,6 +289,10 @@ fn vector_layout(model: &NativeModel) -> String {
     if i.centre_input {
         parts.push("forest centre: distance / longer side, cos and sin of its bearing from the heading".into());
     }
+    if i.link_count_input {
+        parts
+            .push(format!("the number of other UAVs the UAV reaches now / {}", crate::net::features::LINK_COUNT_SCALE));
+    }
     if i.others > 0 {
         parts.push(format!("the {} nearest other UAVs' 4-number blocks, nearest first, zero-padded", i.others));
     }

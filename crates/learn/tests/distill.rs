@@ -5,6 +5,8 @@ mod common;
 
 use firefront_learn::config::{Backend, TrainConfig};
 use firefront_learn::dqn::Learner;
+use firefront_learn::native_policy::NativeModel;
+use firefront_learn::net::features::VectorInput;
 use firefront_learn::{Method, NoProgress};
 use firefront_sim::{Env, Observations, UavKind};
 use tch::Device;
@@ -222,4 +224,46 @@ fn a_run_with_a_teacher_trains_and_misfits_are_refused() {
     wide.env.observation.size += 2;
     let wide_teacher = teacher_of(&wide, &dir.path().join("wide"));
     refused(&with(&|c| c.distill.teacher = Some(wide_teacher.clone())), "another observation");
+}
+
+/// A teacher without the reached-teammate count teaches a run with it: its Q-values on the
+/// run's rows are its own on those rows with the count left out; a teacher with it does not
+/// teach a run without it.
+#[test]
+fn a_teacher_without_the_link_count_reads_the_rows_without_it() {
+    let _g = common::lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut plain = student();
+    plain.network.teammates = firefront_learn::config::Teammates::DeepSets;
+    plain.seed = 4;
+    let teacher = teacher_of(&plain, dir.path());
+    let mut cfg = plain.clone();
+    cfg.seed = 3;
+    cfg.network.link_count_input = true;
+    cfg.distill.teacher = Some(teacher.clone());
+    cfg.validate().unwrap();
+    let mut t = firefront_learn::distill::Teacher::load(&cfg).unwrap().unwrap();
+    let (with, without) = (VectorInput::new(&cfg), VectorInput::new(&plain));
+    assert_eq!(with.own_features(), without.own_features() + 1);
+    // Two rows of one teammate block each: the count (here 1/8) after the own features.
+    let model = NativeModel::load(&teacher).unwrap();
+    let s = model.arch().shape;
+    let rows = 2;
+    let images: Vec<f32> = (0..rows * s.channels * s.size * s.size).map(|k| (k % 7) as f32 / 7.0).collect();
+    let (own, block) = (without.own_features(), without.team_block());
+    let bare: Vec<f32> = (0..rows * (own + block)).map(|k| (k % 5) as f32 / 5.0).collect();
+    let mut counted = Vec::new();
+    for row in bare.chunks_exact(own + block) {
+        counted.extend_from_slice(&row[..own]);
+        counted.push(1.0 / 8.0);
+        counted.extend_from_slice(&row[own..]);
+    }
+    let want = model.q_values(0, &images, &bare, rows, &mut model.caches());
+    assert_eq!(t.q_values(None, &images, &counted, rows), want);
+    // The other way round is refused, naming the key.
+    let counted_teacher = teacher_of(&cfg, &dir.path().join("counted"));
+    let mut back = plain.clone();
+    back.distill.teacher = Some(counted_teacher);
+    let e = firefront_learn::distill::Teacher::load(&back).unwrap_err().to_string();
+    assert!(e.contains("distill.teacher") && e.contains("vector input"), "{e}");
 }

@@ -259,6 +259,39 @@ fn curriculum_starts_team_networks_from_the_msta_model() {
             assert!((g - w).abs() <= 1e-5 * (1.0 + w.abs()), "attention from deep-sets: {g} vs {w}");
         }
     }
+    // A deep-sets model into a network that also reads the reached-teammate count: the count,
+    // the last own feature, starts with zero weights, so whatever it holds the first Q-values
+    // are the model's (to float rounding: the vector layer's sums are one term longer).
+    let mut count_cfg = qcfg.clone();
+    count_cfg.network.link_count_input = true;
+    let mut counted = Learner::new(&count_cfg, Device::Cpu).unwrap();
+    firefront_learn::train::curriculum::init_from(&mut counted, &qmodel).unwrap();
+    let c_in = VectorInput::new(&count_cfg);
+    assert_eq!(c_in.len(), vl + 1);
+    let mut c_rows = Vec::new();
+    for (r, row) in rows.chunks_exact(vl + 2 * tb).enumerate() {
+        c_rows.extend_from_slice(&row[..vl]);
+        c_rows.push(r as f32 * 0.25);
+        c_rows.extend_from_slice(&row[vl..]);
+    }
+    let c_vec = Tensor::from_slice(&c_rows).view([5, (vl + 1 + 2 * tb) as i64]);
+    for target in [false, true] {
+        let got: Vec<f32> =
+            Vec::try_from(tch::no_grad(|| counted.network_of(0, target).forward(&img, &c_vec, false)).flatten(0, -1))
+                .unwrap();
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-5 * (1.0 + w.abs()), "count from no count: {g} vs {w}");
+        }
+    }
+    // Not where the teammates' blocks follow the own features in the vector branch (the
+    // nearest layout): the count would not be the last column there.
+    let mut near_cfg = tiny_team(UavKind::FixedWing, Method::Vdn, 3);
+    let near_model = dir.path().join("nearest");
+    save_model(&near_model, &near_cfg, &Learner::new(&near_cfg, Device::Cpu).unwrap().model_variables()).unwrap();
+    near_cfg.network.link_count_input = true;
+    let mut near = Learner::new(&near_cfg, Device::Cpu).unwrap();
+    let e = firefront_learn::train::curriculum::init_from(&mut near, &near_model).unwrap_err().to_string();
+    assert!(e.contains("train.init_from") && e.contains("[network]"), "{e}");
     // Not the other way: a deep-sets network has no place for the attention's query.
     let att_model = dir.path().join("attention");
     save_model(&att_model, &att_cfg, &att.model_variables()).unwrap();

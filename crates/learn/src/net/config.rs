@@ -29,6 +29,14 @@ pub struct NetworkConfig {
     /// (`d / max(H, W), cos Δβ, sin Δβ`) to the vector input (ours, not in the paper: see
     /// [`crate::net::features`]). Paper: false.
     pub centre_input: bool,
+    /// Append the number of teammates the UAV reaches now, over 8 (the teammates of a 9-UAV
+    /// team), to the vector input (ours, issue 34; see [`crate::net::features`]): the teammate
+    /// pools (mean and max) hide how many teammates are present, so without it a deep-sets
+    /// network cannot tell a team of 3 from one of 9, or full links from cut ones. A VDN or
+    /// QMIX model without it fine-tunes into a network with it (the new input's weights start
+    /// at zero). Paper: false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub link_count_input: bool,
     /// How a team network reads its teammates' blocks of the vector observation (SPEC §9):
     /// `"nearest"` (the first team networks): the trained team's `N − 1` nearest blocks,
     /// concatenated into the vector branch, cut off beyond and zero-padded below; `"deep-sets"`
@@ -99,6 +107,7 @@ impl Default for NetworkConfig {
             head_layers: vec![256],
             pose_input: false,
             centre_input: false,
+            link_count_input: false,
             teammates: Teammates::Nearest,
             team_layers: TEAM_LAYERS.to_vec(),
         }

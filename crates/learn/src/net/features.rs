@@ -19,6 +19,11 @@
 //! "Heading" here is the image's up direction: the fixed-wing's ψ, and north for the
 //! multi-copter, whose drawn ψ steers nothing (SPEC §3) and is ignored.
 //!
+//! With [`crate::config::NetworkConfig::link_count_input`] (ours, issue 34) one feature follows:
+//! the number of teammates the UAV reaches now (reached under SPEC §8 and present under §10;
+//! every other UAV with perfect communication) over [`LINK_COUNT_SCALE`]. The deep-sets pools
+//! are a mean and a maximum, which hide how many teammates there are.
+//!
 //! The **team part** comes last: the networks of the team methods (VDN, QMIX, INDI, JOINT) see
 //! the other UAVs' four-number blocks of the vector observation (SPEC §5), `others` of them
 //! (the trained team size minus one), **nearest first**, zero-padded when the team is smaller.
@@ -54,6 +59,10 @@ pub const POSE_FEATURES: usize = 4;
 /// Number of forest-centre features appended with `centre_input`.
 pub const CENTRE_FEATURES: usize = 3;
 
+/// What the reached-teammate count is divided by (`link_count_input`): the teammates of a
+/// 9-UAV team, the largest the shipped teams train with.
+pub const LINK_COUNT_SCALE: f32 = 8.0;
+
 /// Floats per other UAV in the vector observation.
 pub const OTHER_LEN: usize = 4;
 
@@ -78,6 +87,8 @@ pub struct VectorInput {
     pub pose_input: bool,
     /// Whether the forest-centre features follow (after the pose features, if any).
     pub centre_input: bool,
+    /// Whether the reached-teammate count follows (after the centre features, if any).
+    pub link_count_input: bool,
     /// How the team part is laid out: `others` nearest blocks, or every teammate's block for
     /// the shared embedding.
     pub teammates: Teammates,
@@ -94,11 +105,17 @@ impl VectorInput {
             others: cfg.method.other_uavs_seen(cfg.env.uav.agents),
             pose_input: cfg.network.pose_input,
             centre_input: cfg.network.centre_input,
+            link_count_input: cfg.network.link_count_input,
             teammates: cfg.network.teammates,
             kind: cfg.env.uav.kind,
             height: cfg.env.fire.height as f64,
             width: cfg.env.fire.width as f64,
         }
+    }
+
+    /// The same layout without the reached-teammate count.
+    pub fn without_link_count(&self) -> Self {
+        Self { link_count_input: false, ..*self }
     }
 
     /// Floats of the UAV's own part of the input (what the vector branch reads with the
@@ -107,6 +124,7 @@ impl VectorInput {
         self.own_len
             + if self.pose_input { POSE_FEATURES } else { 0 }
             + if self.centre_input { CENTRE_FEATURES } else { 0 }
+            + usize::from(self.link_count_input)
     }
 
     /// Length of the network's vector input: with the deep-sets team part, its fixed part (the
@@ -166,6 +184,10 @@ impl VectorInput {
                 out.extend_from_slice(&[d as f32, c as f32, s as f32]);
             }
             let present = reach.map(|r| &r[a * blocks..(a + 1) * blocks]);
+            if self.link_count_input {
+                let reached = present.map_or(blocks, |p| p.iter().filter(|&&r| r).count());
+                out.push(reached as f32 / LINK_COUNT_SCALE);
+            }
             match self.teammates {
                 Teammates::Nearest if self.others > 0 => self.fill_others(&v[self.own_len..], present, out),
                 Teammates::Nearest => {}
@@ -338,6 +360,32 @@ mod tests {
         assert_eq!(out.len(), want.len());
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-6, "{out:?}");
+        }
+    }
+
+    #[test]
+    fn link_count_follows_the_own_features() {
+        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
+        cfg.method = crate::Method::Vdn;
+        cfg.env.uav.agents = 3;
+        cfg.network.pose_input = false;
+        cfg.network.teammates = Teammates::DeepSets;
+        cfg.network.link_count_input = true;
+        let input = VectorInput::new(&cfg);
+        assert_eq!((input.len(), input.own_features()), (2, 2));
+        assert_eq!(input.without_link_count().len(), 1);
+        let v = [0.5, 30.0, 0.0, 0.0, 0.1, 10.0, 0.0, 0.0, 0.2];
+        let mut out = Vec::new();
+        // Perfect communication: both teammates; then one of them reached; then none.
+        for (reach, count) in [(None, 2.0), (Some([false, true]), 1.0), (Some([false, false]), 0.0)] {
+            out.clear();
+            input.fill(&v, 9, &[Pose::default()], reach.as_ref().map(|r| &r[..]), &mut out);
+            assert_eq!(out.len(), 2 + 2 * 7);
+            assert_eq!(out[..2], [0.5, count / LINK_COUNT_SCALE], "{reach:?}");
+            // The teammate blocks are as without the count.
+            let mut plain = Vec::new();
+            input.without_link_count().fill(&v, 9, &[Pose::default()], reach.as_ref().map(|r| &r[..]), &mut plain);
+            assert_eq!(out[2..], plain[1..]);
         }
     }
 

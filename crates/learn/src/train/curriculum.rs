@@ -23,7 +23,10 @@
 //! initialisation (`mixer.start_as_sum`: VDN's sum, so a VDN model's first team values are its own).
 //! A deep-sets model also fine-tunes into the same network with `network.teammates =
 //! "attention"`: the attention's query layer starts at zero, where the attention pool is the
-//! mean, so the first Q-values are the model's (to float rounding).
+//! mean, so the first Q-values are the model's (to float rounding). A model without
+//! `network.link_count_input` fine-tunes into a network with it (teammates embedded) the same
+//! way as the curriculum widens: the vector batch norm's new entry starts at its identity and the
+//! first vector layer's new column at zero, so the first Q-values are the model's.
 
 use std::path::Path;
 
@@ -90,10 +93,17 @@ pub fn init_from(learner: &mut Learner, path: &Path) -> Result<()> {
     // (whose query layer, the one variable it lacks, starts at zero: the mean).
     let pooled_as =
         |n: &crate::config::NetworkConfig, teammates| crate::config::NetworkConfig { teammates, ..n.clone() };
-    let tunes_into = mcfg.network == cfg.network
+    // A model without the reached-teammate count fine-tunes into a network with it: with the
+    // teammates embedded, the count is the vector branch's last input, a column that starts at
+    // zero (`widen_into`).
+    let counted = |n: &crate::config::NetworkConfig| {
+        let adds = !n.link_count_input && cfg.network.link_count_input && cfg.network.teammates.embeds();
+        crate::config::NetworkConfig { link_count_input: n.link_count_input || adds, ..n.clone() }
+    };
+    let tunes_into = counted(&mcfg.network) == cfg.network
         || (mcfg.network.teammates == Teammates::DeepSets
-            && pooled_as(&mcfg.network, Teammates::Attention) == cfg.network);
-    if team_less(&mcfg.network) != team_less(&cfg.network) || (fine_tune && !tunes_into) {
+            && pooled_as(&counted(&mcfg.network), Teammates::Attention) == cfg.network);
+    if team_less(&counted(&mcfg.network)) != team_less(&cfg.network) || (fine_tune && !tunes_into) {
         return Err(mismatch("network config ([network])"));
     }
     let src = model.weights()[0].to_buffers(model.arch());

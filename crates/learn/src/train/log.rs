@@ -59,7 +59,8 @@ pub struct Row {
     pub frames: u64,
     /// Gradient steps so far.
     pub grad_steps: u64,
-    /// Seconds of training so far (all sessions of the run).
+    /// Seconds of training so far (all sessions of the run), written to the millisecond: the
+    /// thread benchmark (`scripts/bench-threads.sh`) divides short runs' gradient steps by it.
     pub wall_s: f64,
     /// ε of the episode.
     pub epsilon: f64,
@@ -97,7 +98,7 @@ impl Row {
             self.seed.to_string(),
             self.frames.to_string(),
             self.grad_steps.to_string(),
-            format!("{:.1}", self.wall_s),
+            format!("{:.3}", self.wall_s),
             format!("{:.6}", self.epsilon),
             format!("{:.6}", self.score),
             self.team_return.to_string(),
@@ -242,7 +243,7 @@ mod tests {
         };
         let f = row.fields();
         let at = |name| f[column(name).unwrap()].as_str();
-        assert_eq!((at("episode"), at("seed"), at("frames"), at("wall_s")), ("7", "42", "2240", "12.3"));
+        assert_eq!((at("episode"), at("seed"), at("frames"), at("wall_s")), ("7", "42", "2240", "12.340"));
         assert_eq!((at("loss"), at("q_mean"), at("val_all"), at("demonstration")), ("", "2.000000", "", "1"));
         assert_eq!(column("refill_frames"), Some(COLUMNS.len() - 1));
         assert_eq!(column("nope"), None);

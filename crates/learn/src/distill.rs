@@ -7,8 +7,9 @@
 //! run's observation, vector input and UAV type; [`Teacher::load`] refuses any other, naming
 //! `distill.teacher`. One difference is bridged: a teacher without the reached-teammate count
 //! (`network.link_count_input`) teaches a run with it, its rows the student's with that column
-//! left out (it carries nothing the teacher was trained to read). It reads no random number and changes nothing the run draws: a run with a
-//! teacher samples, acts and validates as one without, only its gradient differs.
+//! left out (it carries nothing the teacher was trained to read). The teacher reads no random
+//! number and changes nothing the run draws: a run with a teacher samples, acts and validates
+//! as one without, only its gradient differs.
 
 use std::sync::Arc;
 

@@ -245,7 +245,7 @@ fn a_teacher_without_the_link_count_reads_the_rows_without_it() {
     let mut t = firefront_learn::distill::Teacher::load(&cfg).unwrap().unwrap();
     let (with, without) = (VectorInput::new(&cfg), VectorInput::new(&plain));
     assert_eq!(with.own_features(), without.own_features() + 1);
-    // Two rows of one teammate block each: the count (here 1/8) after the own features.
+    // Two rows of one teammate block each: the count (here one teammate) after the own features.
     let model = NativeModel::load(&teacher).unwrap();
     let s = model.arch().shape;
     let rows = 2;
@@ -255,7 +255,7 @@ fn a_teacher_without_the_link_count_reads_the_rows_without_it() {
     let mut counted = Vec::new();
     for row in bare.chunks_exact(own + block) {
         counted.extend_from_slice(&row[..own]);
-        counted.push(1.0 / 8.0);
+        counted.push(1.0 / firefront_learn::net::features::LINK_COUNT_SCALE);
         counted.extend_from_slice(&row[own..]);
     }
     let want = model.q_values(0, &images, &bare, rows, &mut model.caches());

@@ -52,9 +52,8 @@ impl Teacher {
         let uncounted = input.without_link_count();
         let uncounted = if *model.input() == input {
             None
-        } else if input.link_count_input && *model.input() == uncounted {
-            // The count is the last of the UAV's own features.
-            Some((input.own_features() - 1, Vec::new()))
+        } else if *model.input() == uncounted {
+            input.link_count_column().map(|col| (col, Vec::new()))
         } else {
             return misfit("has another vector input ([network] pose, centre, link count and teammate inputs)");
         };
@@ -85,8 +84,9 @@ impl Teacher {
         let (model, caches) = (&self.model, &mut self.caches);
         let vectors = match &mut self.uncounted {
             Some((col, rows_out)) => {
-                let len = vectors.len() / rows.max(1);
                 rows_out.clear();
+                // No rows, no columns to leave out.
+                let len = vectors.len().checked_div(rows).unwrap_or(0).max(1);
                 for row in vectors.chunks_exact(len) {
                     rows_out.extend_from_slice(&row[..*col]);
                     rows_out.extend_from_slice(&row[*col + 1..]);

@@ -118,6 +118,12 @@ impl VectorInput {
         Self { link_count_input: false, ..*self }
     }
 
+    /// Where the reached-teammate count sits in a row: the last of the UAV's own features
+    /// (`None` without it).
+    pub fn link_count_column(&self) -> Option<usize> {
+        self.link_count_input.then(|| self.own_features() - 1)
+    }
+
     /// Floats of the UAV's own part of the input (what the vector branch reads with the
     /// deep-sets team part).
     pub fn own_features(&self) -> usize {
@@ -273,12 +279,20 @@ mod tests {
         assert_eq!(out, vec![0.0, 9.0]);
     }
 
-    #[test]
-    fn team_part_nearest_first_and_padded() {
+    /// A 3-UAV fixed-wing VDN team of the CPU preset without pose features, its teammates read
+    /// as `teammates`.
+    fn team_of_three(teammates: Teammates) -> TrainConfig {
         let mut cfg = crate::presets::cpu(UavKind::FixedWing);
         cfg.method = crate::Method::Vdn;
         cfg.env.uav.agents = 3;
         cfg.network.pose_input = false;
+        cfg.network.teammates = teammates;
+        cfg
+    }
+
+    #[test]
+    fn team_part_nearest_first_and_padded() {
+        let cfg = team_of_three(Teammates::Nearest);
         let input = VectorInput::new(&cfg);
         assert_eq!((input.others, input.len()), (2, 1 + 8));
         // Own φ = 0.5, then two others at d = 30 and d = 10: the nearer comes first.
@@ -321,11 +335,7 @@ mod tests {
 
     #[test]
     fn deep_sets_team_part_has_every_teammate_rewritten() {
-        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
-        cfg.method = crate::Method::Vdn;
-        cfg.env.uav.agents = 3;
-        cfg.network.pose_input = false;
-        cfg.network.teammates = Teammates::DeepSets;
+        let mut cfg = team_of_three(Teammates::DeepSets);
         let input = VectorInput::new(&cfg);
         assert_eq!((input.len(), input.team_block()), (1, 7));
         // Own φ, then [d, Δβ, Δψ, φ_j] for two teammates, in the observation's order; a
@@ -365,14 +375,11 @@ mod tests {
 
     #[test]
     fn link_count_follows_the_own_features() {
-        let mut cfg = crate::presets::cpu(UavKind::FixedWing);
-        cfg.method = crate::Method::Vdn;
-        cfg.env.uav.agents = 3;
-        cfg.network.pose_input = false;
-        cfg.network.teammates = Teammates::DeepSets;
+        let mut cfg = team_of_three(Teammates::DeepSets);
         cfg.network.link_count_input = true;
         let input = VectorInput::new(&cfg);
-        assert_eq!((input.len(), input.own_features()), (2, 2));
+        assert_eq!((input.len(), input.own_features(), input.link_count_column()), (2, 2, Some(1)));
+        assert_eq!(input.without_link_count().link_count_column(), None);
         assert_eq!(input.without_link_count().len(), 1);
         let v = [0.5, 30.0, 0.0, 0.0, 0.1, 10.0, 0.0, 0.0, 0.2];
         let mut out = Vec::new();

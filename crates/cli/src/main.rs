@@ -33,7 +33,7 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Write a trained model's Q-network as an ONNX file (batch norm folded, config in the metadata).
     Export(export::ExportArgs),
-    /// Join training seeds of one config into one team that acts on the mean of their Q-values.
+    /// Join models of one config into one team: the mean of their Q-values, or (--average) of their weights.
     Ensemble(ensemble::EnsembleArgs),
     /// Write an animated GIF of one episode (fire, belief, UAVs and their sensor footprint).
     Render(render::RenderArgs),

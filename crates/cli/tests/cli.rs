@@ -457,6 +457,15 @@ fn ensemble_writes_a_model_that_eval_runs() {
     assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
     let v: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
     assert_eq!(v["policy"], "vdn:both");
+    // --average: one network, which exports as any other.
+    let soup = dir.path().join("soup");
+    let s = soup.to_str().unwrap();
+    let run = firefront(&["ensemble", "--average", "--out", s, a, b]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("one network, the mean of 2 members"));
+    let onnx = dir.path().join("soup.onnx");
+    let export = firefront(&["export", "--onnx", onnx.to_str().unwrap(), "--policy", s]);
+    assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
     for (args, needle) in [
         (&["ensemble", "--out", o, a, b][..], "exists"),
         (&["ensemble", "--out", "/tmp/firefront-never", a][..], "2 values required"),

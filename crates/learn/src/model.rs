@@ -7,7 +7,9 @@
 //!
 //! An **ensemble** directory (`firefront ensemble`) has the same two files: the members' shared
 //! `config.toml` (the first member's) and every member's variables prefixed `member<m>.`. Its
-//! team acts on the mean of the members' Q-values; it runs on the native network only.
+//! team acts on the mean of the members' Q-values; it runs on the native network only. An
+//! **average** (`firefront ensemble --average`, [`average`]) is one network whose weights are
+//! the members' mean: a plain model directory.
 
 use std::path::{Path, PathBuf};
 
@@ -102,18 +104,18 @@ pub fn network_vars(vars: &[Buffer], m: usize, members: usize, k: usize, n: usiz
         .collect()
 }
 
-/// An ensemble of the model directories `paths` (two or more): the first one's config and every
-/// member's variables prefixed `member<m>.`, as [`save`] writes them. The
-/// members must share their config but for what only training reads (`seed`, `[train]`,
-/// `[dqn]`, `[exploration]`, `[replay]`, `[demo]`, `[distill]`: how they were trained, not
-/// what they are: the environment, observation, network, method and `[act]` are the same);
-/// `Err` names the first that does not, or one that is an ensemble.
-pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
+/// The opened members of an ensemble or an average of the model directories `paths` (two or
+/// more), each with its variables: the members must share their config but for what only
+/// training reads (`seed`, `[train]`, `[dqn]`, `[exploration]`, `[replay]`, `[demo]`,
+/// `[distill]`: how they were trained, not what they are: the environment, observation,
+/// network, method and `[act]` are the same); `Err` names the first that does not, or one that
+/// is an ensemble.
+fn open_members(paths: &[PathBuf], what_for: &str) -> Result<Vec<(TrainConfig, Vec<Buffer>)>> {
     if paths.len() < 2 {
-        return Err(LearnError::config("members", "an ensemble needs two or more model directories"));
+        return Err(LearnError::config("members", format!("{what_for} needs two or more model directories")));
     }
     let opened = paths.iter().map(|p| open(p)).collect::<Result<Vec<_>>>()?;
-    let first = &opened[0].0;
+    let first = opened[0].0.clone();
     let what = |c: &TrainConfig| TrainConfig {
         seed: first.seed,
         train: first.train.clone(),
@@ -125,27 +127,80 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
         ..c.clone()
     };
     let mut out = Vec::new();
-    for (m, (path, (cfg, weights))) in paths.iter().zip(&opened).enumerate() {
-        if what(cfg) != what(first) {
+    for (path, (cfg, weights)) in paths.iter().zip(opened) {
+        if what(&cfg) != what(&first) {
             return Err(LearnError::config(
                 "members",
                 format!(
                     "{} differs from {} beyond how it was trained (seed, [train], [dqn], [exploration], [replay], \
-                     [demo], [distill]): an ensemble averages models of one environment, observation, network, \
+                     [demo], [distill]): {what_for} joins models of one environment, observation, network, \
                      method and [act]",
                     path.display(),
                     paths[0].display()
                 ),
             ));
         }
-        let vars = crate::safetensors::read(weights)?;
-        if members(&vars).map_err(|e| LearnError::corrupt(weights, e))? > 1 {
+        let vars = crate::safetensors::read(&weights)?;
+        if members(&vars).map_err(|e| LearnError::corrupt(&weights, e))? > 1 {
             return Err(LearnError::config("members", format!("{} is an ensemble already", path.display())));
         }
+        out.push((cfg, vars));
+    }
+    Ok(out)
+}
+
+/// An ensemble of the model directories `paths` (two or more, as [`open_members`] checks them):
+/// the first one's config and every member's variables prefixed `member<m>.`, as [`save`] writes
+/// them.
+pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
+    let opened = open_members(paths, "an ensemble")?;
+    let cfg = opened[0].0.clone();
+    let mut out = Vec::new();
+    for (m, (_, vars)) in opened.into_iter().enumerate() {
         let prefix = member_prefix(m, paths.len());
         out.extend(vars.into_iter().map(|b| Buffer { name: format!("{prefix}{}", b.name), ..b }));
     }
-    Ok((first.clone(), out))
+    Ok((cfg, out))
+}
+
+/// One network whose every variable is the mean of the members' (a uniform **model soup**,
+/// Wortsman et al. 2022): the model directories `paths` (two or more, as [`open_members`]
+/// checks them, and with the same variables of the same shapes), the first one's config. Each
+/// value is the members' sum in their order in `f64`, divided by their number, rounded once
+/// to `f32`; so the average of copies of one model is that model, bit for bit. The batch
+/// norms' running statistics are averaged as the weights are. Deployed, it costs one
+/// network's pass, where an ensemble costs one per member; it is a network, so it fine-tunes,
+/// exports and runs on libtorch as any other. Averaging helps only for networks near each
+/// other (fine-tuned from one start): members trained apart average to nonsense.
+pub fn average(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
+    let opened = open_members(paths, "an average")?;
+    let (cfg, first) = &opened[0];
+    let mut sums: Vec<Vec<f64>> = first.iter().map(|b| b.data.iter().map(|&v| f64::from(v)).collect()).collect();
+    for (path, (_, vars)) in paths.iter().zip(&opened).skip(1) {
+        let mismatch = |detail: String| {
+            LearnError::config(
+                "members",
+                format!("{} has other variables than {}: {detail}", path.display(), paths[0].display()),
+            )
+        };
+        if vars.len() != first.len() {
+            return Err(mismatch(format!("{} variables against {}", vars.len(), first.len())));
+        }
+        for ((sum, want), b) in sums.iter_mut().zip(first).zip(vars) {
+            if b.name != want.name || b.shape != want.shape {
+                return Err(mismatch(format!(
+                    "`{}` of shape {:?} where `{}` of shape {:?} is",
+                    b.name, b.shape, want.name, want.shape
+                )));
+            }
+            sum.iter_mut().zip(&b.data).for_each(|(s, &v)| *s += f64::from(v));
+        }
+    }
+    let n = paths.len() as f64;
+    let vars = (first.iter().zip(sums))
+        .map(|(b, sum)| Buffer { data: sum.into_iter().map(|s| (s / n) as f32).collect(), ..b.clone() })
+        .collect();
+    Ok((cfg.clone(), vars))
 }
 
 /// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not

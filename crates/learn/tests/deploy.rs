@@ -193,6 +193,54 @@ fn shipped(name: &str) -> PathBuf {
 }
 
 #[test]
+fn an_average_is_one_network_of_the_members_mean_weights() {
+    let base = "vdn-multi-copter-cpu-sets-spread-msta-demo";
+    let (one, two) = (shipped(base), shipped(&format!("{base}-seed2")));
+    let dir = tempfile::tempdir().unwrap();
+    let read = |p: &Path| firefront_learn::safetensors::read(&p.join(model::MODEL_FILE)).unwrap();
+    // A model averaged with itself is the model, bit for bit; it deploys as one network.
+    let (cfg, twice) = model::average(&[one.clone(), one.clone(), one.clone()]).unwrap();
+    assert_eq!(twice, read(&one));
+    let (_, pair) = model::average(&[one.clone(), two.clone()]).unwrap();
+    let (a, b) = (read(&one), read(&two));
+    assert_eq!(pair.len(), a.len());
+    let mut differ = 0;
+    for (p, (a, b)) in pair.iter().zip(a.iter().zip(&b)) {
+        assert_eq!((&p.name, &p.shape), (&a.name, &a.shape));
+        for (p, (a, b)) in p.data.iter().zip(a.data.iter().zip(&b.data)) {
+            assert_eq!(*p, ((f64::from(*a) + f64::from(*b)) / 2.0) as f32);
+            differ += usize::from(p != a);
+        }
+    }
+    assert!(differ > 1000, "the members differ, so does their mean from the first ({differ} values)");
+    let out = dir.path().join("pair");
+    model::save(&out, &cfg, &pair).unwrap();
+    let m = NativeModel::load(&out).unwrap();
+    assert_eq!(m.members(), 1, "an average is a single network");
+    firefront_learn::onnx::export(&m, 0).unwrap();
+    // What it refuses: one member, an ensemble, members of other configs, and other variables
+    // (a member whose output layer has been reshaped by hand).
+    let (ecfg, evars) = model::ensemble(&[one.clone(), two.clone()]).unwrap();
+    model::save(&dir.path().join("ens"), &ecfg, &evars).unwrap();
+    let mut odd = read(&two);
+    let out_w = odd.iter_mut().find(|b| b.name == "out.weight").unwrap();
+    out_w.shape = vec![out_w.shape[1], out_w.shape[0]];
+    model::save(&dir.path().join("odd"), &cfg, &odd).unwrap();
+    let refusals = [
+        (model::average(std::slice::from_ref(&one)).unwrap_err().to_string(), "two or more"),
+        (model::average(&[one.clone(), dir.path().join("ens")]).unwrap_err().to_string(), "an ensemble already"),
+        (
+            model::average(&[one.clone(), shipped("msta-fixed-wing-cpu")]).unwrap_err().to_string(),
+            "beyond how it was trained",
+        ),
+        (model::average(&[one.clone(), dir.path().join("odd")]).unwrap_err().to_string(), "`out.weight` of shape"),
+    ];
+    for (e, needle) in refusals {
+        assert!(e.contains(needle), "{needle}: {e}");
+    }
+}
+
+#[test]
 fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
     let base = "vdn-multi-copter-cpu-sets-spread-msta-demo";
     let (one, two) = (shipped(base), shipped(&format!("{base}-seed2")));

@@ -20,7 +20,8 @@ pub struct EnsembleArgs {
     /// Average the members' weights into one network (a uniform model soup) instead of their
     /// Q-values: for networks fine-tuned from one start, whose weights stay near each other;
     /// members trained apart (different training seeds from scratch) average to a network that
-    /// plays badly. Every member must have the same variables of the same shapes.
+    /// plays badly. Every member must have the same variables of the same shapes; their
+    /// `[act]` may differ (the average flies with the first member's).
     #[arg(long)]
     pub average: bool,
     /// The members: two or more model directories that differ only in how they were trained

@@ -108,9 +108,10 @@ pub fn network_vars(vars: &[Buffer], m: usize, members: usize, k: usize, n: usiz
 /// more), each with its variables: the members must share their config but for what only
 /// training reads (`seed`, `[train]`, `[dqn]`, `[exploration]`, `[replay]`, `[demo]`,
 /// `[distill]`: how they were trained, not what they are: the environment, observation,
-/// network, method and `[act]` are the same); `Err` names the first that does not, or one that
-/// is an ensemble.
-fn open_members(paths: &[PathBuf], what_for: &str) -> Result<Vec<(TrainConfig, Vec<Buffer>)>> {
+/// network and method are the same) and, with `any_act`, `[act]` (an average flies with the
+/// first member's rule; an ensemble's members act as one, so theirs must agree); `Err` names
+/// the first that does not, or one that is an ensemble.
+fn open_members(paths: &[PathBuf], what_for: &str, any_act: bool) -> Result<Vec<(TrainConfig, Vec<Buffer>)>> {
     if paths.len() < 2 {
         return Err(LearnError::config("members", format!("{what_for} needs two or more model directories")));
     }
@@ -124,7 +125,13 @@ fn open_members(paths: &[PathBuf], what_for: &str) -> Result<Vec<(TrainConfig, V
         replay: first.replay.clone(),
         demo: first.demo.clone(),
         distill: first.distill.clone(),
+        act: if any_act { first.act.clone() } else { c.act.clone() },
         ..c.clone()
+    };
+    let (trained, same) = if any_act {
+        ("[demo], [distill], [act]", "network and method")
+    } else {
+        ("[demo], [distill]", "network, method and [act]")
     };
     let mut out = Vec::new();
     for (path, (cfg, weights)) in paths.iter().zip(opened) {
@@ -133,8 +140,7 @@ fn open_members(paths: &[PathBuf], what_for: &str) -> Result<Vec<(TrainConfig, V
                 "members",
                 format!(
                     "{} differs from {} beyond how it was trained (seed, [train], [dqn], [exploration], [replay], \
-                     [demo], [distill]): {what_for} joins models of one environment, observation, network, \
-                     method and [act]",
+                     {trained}): {what_for} joins models of one environment, observation, {same}",
                     path.display(),
                     paths[0].display()
                 ),
@@ -153,7 +159,7 @@ fn open_members(paths: &[PathBuf], what_for: &str) -> Result<Vec<(TrainConfig, V
 /// the first one's config and every member's variables prefixed `member<m>.`, as [`save`] writes
 /// them.
 pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
-    let opened = open_members(paths, "an ensemble")?;
+    let opened = open_members(paths, "an ensemble", false)?;
     let cfg = opened[0].0.clone();
     let mut out = Vec::new();
     for (m, (_, vars)) in opened.into_iter().enumerate() {
@@ -165,7 +171,8 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
 
 /// One network whose every variable is the mean of the members' (a uniform **model soup**,
 /// Wortsman et al. 2022): the model directories `paths` (two or more, as [`open_members`]
-/// checks them, and with the same variables of the same shapes), the first one's config. Each
+/// checks them, `[act]` free, and with the same variables of the same shapes), the first one's
+/// config, so it flies with the first member's `[act]`. Each
 /// value is the members' sum in their order in `f64`, divided by their number, rounded once
 /// to `f32`; so the average of copies of one model is that model, bit for bit. The batch
 /// norms' running statistics are averaged as the weights are. Deployed, it costs one
@@ -173,7 +180,7 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
 /// exports and runs on libtorch as any other. Averaging helps only for networks near each
 /// other (fine-tuned from one start): members trained apart average to nonsense.
 pub fn average(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
-    let opened = open_members(paths, "an average")?;
+    let opened = open_members(paths, "an average", true)?;
     let (cfg, first) = &opened[0];
     let mut sums: Vec<Vec<f64>> = first.iter().map(|b| b.data.iter().map(|&v| f64::from(v)).collect()).collect();
     for (path, (_, vars)) in paths.iter().zip(&opened).skip(1) {

@@ -213,6 +213,13 @@ fn an_average_is_one_network_of_the_members_mean_weights() {
         }
     }
     assert!(differ > 1000, "the members differ, so does their mean from the first ({differ} values)");
+    // A member flying another rule ([act]) joins: the average flies with the first's.
+    let (mut other, _) = model::open(&two).unwrap();
+    assert!(other.act.spread.is_some());
+    other.act.spread = None;
+    model::save(&dir.path().join("argmax"), &other, &b).unwrap();
+    let (acfg, avars) = model::average(&[one.clone(), dir.path().join("argmax")]).unwrap();
+    assert_eq!((acfg, avars), (cfg.clone(), pair.clone()));
     let out = dir.path().join("pair");
     model::save(&out, &cfg, &pair).unwrap();
     let m = NativeModel::load(&out).unwrap();

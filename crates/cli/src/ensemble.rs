@@ -2,7 +2,8 @@
 //! (`firefront_learn::model::ensemble`): the team acts on the mean of the members' Q-values, on
 //! the native network (`firefront eval`, `firefront.load_policy`); deploying it costs one forward
 //! pass per member. With `--average`, one network whose weights are the members' mean
-//! (`firefront_learn::model::average`, a model soup): a plain model directory, one pass.
+//! (`firefront_learn::model::average`, a model soup): a plain model directory, one pass, with
+//! `average.toml` naming its members.
 
 use std::path::PathBuf;
 
@@ -42,6 +43,10 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
     };
     firefront_learn::model::save(&args.out, &cfg, &vars)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
+    if args.average {
+        firefront_learn::model::save_average_members(&args.out, &args.members)
+            .with_context(|| format!("cannot write {}", args.out.display()))?;
+    }
     let what = if args.average { "one network, the mean of" } else { "an ensemble of" };
     eprintln!("wrote {} ({what} {} members)", args.out.display(), args.members.len());
     Ok(())

@@ -463,6 +463,8 @@ fn ensemble_writes_a_model_that_eval_runs() {
     let run = firefront(&["ensemble", "--average", "--out", s, a, b]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(String::from_utf8_lossy(&run.stderr).contains("one network, the mean of 2 members"));
+    let named = firefront_learn::model::average_members(&soup).unwrap().unwrap();
+    assert_eq!(named, [a, b], "average.toml names the members as given");
     let onnx = dir.path().join("soup.onnx");
     let export = firefront(&["export", "--onnx", onnx.to_str().unwrap(), "--policy", s]);
     assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));

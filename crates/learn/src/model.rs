@@ -9,7 +9,7 @@
 //! `config.toml` (the first member's) and every member's variables prefixed `member<m>.`. Its
 //! team acts on the mean of the members' Q-values; it runs on the native network only. An
 //! **average** (`firefront ensemble --average`, [`average`]) is one network whose weights are
-//! the members' mean: a plain model directory.
+//! the members' mean: a plain model directory, plus [`AVERAGE_FILE`] naming its members.
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +21,10 @@ use crate::error::{LearnError, Result};
 pub const MODEL_FILE: &str = "model.safetensors";
 /// File of the training config in a model directory.
 pub const CONFIG_FILE: &str = "config.toml";
+/// File of an average's members in its model directory (`members = ["DIR", …]`, as given to
+/// [`average`]): its `config.toml` is the first member's, so this file is what says the network
+/// was not trained with it (`firefront report` reads it).
+pub const AVERAGE_FILE: &str = "average.toml";
 
 /// Writes a model directory: the variables of the network(s) (INDI's prefixed `agent<i>.`, as
 /// the learner's `model_variables` names them; an ensemble's `member<m>.`) and the
@@ -208,6 +212,29 @@ pub fn average(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
         .map(|(b, sum)| Buffer { data: sum.into_iter().map(|s| (s / n) as f32).collect(), ..b.clone() })
         .collect();
     Ok((cfg.clone(), vars))
+}
+
+/// Writes [`AVERAGE_FILE`] into the model directory `dir` of an average of `members`.
+pub fn save_average_members(dir: &Path, members: &[PathBuf]) -> Result<()> {
+    let list: Vec<toml::Value> = members.iter().map(|p| toml::Value::String(p.display().to_string())).collect();
+    let table = toml::Table::from_iter([("members".to_string(), toml::Value::Array(list))]);
+    let body = toml::to_string(&table).map_err(|e| LearnError::config("members", e.to_string()))?;
+    let text = format!(
+        "# One network, the mean of these models' weights (`firefront ensemble --average`); config.toml is the first's.\n{body}"
+    );
+    crate::atomic::write_atomic(&dir.join(AVERAGE_FILE), text.as_bytes())
+}
+
+/// The members an average's model directory `dir` names ([`AVERAGE_FILE`]); `None` for a
+/// model that is not an average; `Err` for a file that does not say.
+pub fn average_members(dir: &Path) -> Result<Option<Vec<String>>> {
+    let file = dir.join(AVERAGE_FILE);
+    let Ok(text) = std::fs::read_to_string(&file) else { return Ok(None) };
+    let bad = || LearnError::corrupt(&file, "expected `members = [\"DIR\", …]` (two or more)");
+    let t: toml::Table = toml::from_str(&text).map_err(|_| bad())?;
+    let members = t.get("members").and_then(|m| m.as_array()).ok_or_else(bad)?;
+    let names: Option<Vec<String>> = members.iter().map(|m| m.as_str().map(str::to_string)).collect();
+    names.filter(|n| n.len() >= 2).map(Some).ok_or_else(bad)
 }
 
 /// Whether the model directory at `path` serves a team of `agents` UAVs; `Err` says why not

@@ -53,6 +53,10 @@ pub struct Model {
     /// Ensemble members (`firefront ensemble`; 1 for a single model): an ensemble shares its
     /// members' config but is a variant of its own, never one of their training seeds.
     pub members: usize,
+    /// Networks averaged into this one (`firefront ensemble --average`, its `average.toml`; 0
+    /// for a trained network): it carries its first member's config but was not trained with
+    /// it, so it is never a training seed of that config either.
+    pub averaged: usize,
 }
 
 impl Model {
@@ -157,6 +161,10 @@ pub fn read_model(name: &str, path: &Path) -> Result<Model> {
     if members > 1 {
         key.insert("ensemble".into(), toml::Value::Integer(members as i64));
     }
+    let averaged = firefront_learn::model::average_members(path)?.map_or(0, |m| m.len());
+    if averaged > 0 {
+        key.insert("average".into(), toml::Value::Integer(averaged as i64));
+    }
     let group_key = toml::to_string(&key).unwrap_or_default();
     let log = if path.join("train.csv").is_file() { Some(TrainLog::read(&path.join("train.csv"))?) } else { None };
     let shipped_episode = match std::fs::read_to_string(path.join("shipped.toml")) {
@@ -184,6 +192,7 @@ pub fn read_model(name: &str, path: &Path) -> Result<Model> {
         multi_size,
         spreads,
         members,
+        averaged,
     })
 }
 
@@ -265,6 +274,24 @@ mod tests {
         assert_eq!(models[0].group_key, models[1].group_key, "two training seeds");
         assert_ne!(models[0].group_key, models[2].group_key);
         assert_eq!(representatives(&models), vec![0, 2]);
+    }
+
+    #[test]
+    fn an_average_is_not_a_training_seed_of_its_first_members_config() {
+        let dir = std::env::temp_dir().join(format!("firefront-discovery-average-{}", std::process::id()));
+        let sets = "method = \"vdn\"\n[env.uav]\nkind = \"multi-copter\"\nagents = 3\n";
+        let a = model(&dir, "a", sets);
+        let s = model(&dir, "s", sets);
+        let members = [dir.join("a"), dir.join("b")];
+        firefront_learn::model::save_average_members(&dir.join("s"), &members).unwrap();
+        let soup = read_model("s", &dir.join("s")).unwrap();
+        std::fs::write(dir.join("s").join(firefront_learn::model::AVERAGE_FILE), "members = 3\n").unwrap();
+        let bad = read_model("s", &dir.join("s")).unwrap_err();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!((a.averaged, s.averaged, soup.averaged), (0, 0, 2));
+        assert_eq!(a.group_key, s.group_key, "the same config, no average.toml: two training seeds");
+        assert_ne!(a.group_key, soup.group_key);
+        assert!(format!("{bad:#}").contains("members = "), "{bad:#}");
     }
 
     #[test]

@@ -272,6 +272,7 @@ impl Page<'_> {
                         minutes(we)
                     ),
                     None if m.members > 1 => "its members' runs (their rows)".into(),
+                    None if m.averaged > 0 => "its members' runs (its README)".into(),
                     None => "—".into(),
                 };
                 let [al, b, im, w] = row4(&o.summary);
@@ -287,6 +288,8 @@ impl Page<'_> {
                     ", trained under restricted communication (Fig. 8), here under perfect communication".to_string()
                 } else if m.members > 1 {
                     format!(", an ensemble of {} training seeds acting on their mean Q-values", m.members)
+                } else if m.averaged > 0 {
+                    format!(", one network averaging the weights of {} fine-tuned networks", m.averaged)
                 } else {
                     String::new()
                 };

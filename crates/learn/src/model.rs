@@ -159,7 +159,7 @@ fn open_members(paths: &[PathBuf], what_for: &str, any_act: bool) -> Result<Vec<
     Ok(out)
 }
 
-/// An ensemble of the model directories `paths` (two or more, as [`open_members`] checks them):
+/// An ensemble of the model directories `paths` (two or more, as `open_members` checks them):
 /// the first one's config and every member's variables prefixed `member<m>.`, as [`save`] writes
 /// them.
 pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
@@ -174,7 +174,7 @@ pub fn ensemble(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
 }
 
 /// One network whose every variable is the mean of the members' (a uniform **model soup**,
-/// Wortsman et al. 2022): the model directories `paths` (two or more, as [`open_members`]
+/// Wortsman et al. 2022): the model directories `paths` (two or more, as `open_members`
 /// checks them, `[act]` free, and with the same variables of the same shapes), the first one's
 /// config, so it flies with the first member's `[act]`. Each
 /// value is the members' sum in their order in `f64`, divided by their number, rounded once

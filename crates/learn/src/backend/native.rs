@@ -8,7 +8,9 @@
 //! demonstrations, [`td::margin_loss`]), its backward pass through
 //! the mixer ([`crate::net::native::mixer`]: none, VDN's sum, QMIX) and the network, global gradient-norm
 //! clipping and Adam. It needs no tch type: it exchanges its state as
-//! [`crate::backend::Buffer`]s.
+//! [`crate::backend::Buffer`]s. On several threads the target network's pass runs beside the
+//! two online passes (it reads nothing they write), so each fills the other's serial parts.
+//! [`crate::net::native::net`] says why no bit depends on the threads.
 
 use crate::backend::{Buffer, QLearner, StepBatch, StepConfig, StepStats, UnitState, td};
 use crate::config::TrainConfig;
@@ -18,7 +20,7 @@ use crate::net::arch::{Arch, Var};
 use crate::net::native::adam::{self, Hyper};
 use crate::net::native::batchnorm::Mode;
 use crate::net::native::mixer::{MixerArch, MixerCache};
-use crate::net::native::net::Cache;
+use crate::net::native::net::{Cache, both};
 use crate::net::native::weights::{Weights, buffers};
 
 /// QMIX's mixer on flat buffers: online and target parameters, Adam's moments, gradients.
@@ -52,6 +54,8 @@ pub struct NativeLearner {
     grads: Vec<f32>,
     train: Cache,
     eval: Cache,
+    /// The target network's pass (beside the online passes on several threads).
+    target_eval: Cache,
     /// Acting's forward passes: many between two steps, with the same weights.
     act: Cache,
     q: Vec<f32>,
@@ -92,6 +96,7 @@ impl NativeLearner {
             grads,
             train: Cache::default(),
             eval: Cache::default(),
+            target_eval: Cache::default(),
             act: Cache::reusing_weights(),
             q: Vec::new(),
             best: Vec::new(),
@@ -154,25 +159,35 @@ impl NativeLearner {
         assert!(!cfg.freeze_batch_norm, "the native backend trains batch norm in training mode (config validation)");
         let arch = &self.arch;
         let fits = "the sampled batch fits the network of its own config";
-        // Q(s, ·) in training mode (moves the online running statistics first).
-        let q = arch.forward(
-            &self.online.params,
-            Mode::Batch(&mut self.online.stats),
-            b.images,
-            b.vectors,
-            rows,
-            &mut self.train,
+        let (online, train, eval, q_sa_rows, best) =
+            (&mut self.online, &mut self.train, &mut self.eval, &mut self.q, &mut self.best);
+        // The target network's pass reads nothing the online passes write: on several threads
+        // it runs beside them (`both`), filling the other's waits for its serial parts.
+        let ((), q_target) = both(
+            || {
+                // Q(s, ·) in training mode (moves the online running statistics first).
+                let q = arch.forward(&online.params, Mode::Batch(&mut online.stats), b.images, b.vectors, rows, train);
+                q_sa_rows.clear();
+                q_sa_rows.extend_from_slice(q.expect(fits));
+                // a*: each next-state row's first argmax under the online network.
+                let stats = Mode::Running(&online.stats);
+                let q_next = arch.forward(&online.params, stats, b.next_images, b.next_vectors, rows, eval);
+                best.clear();
+                best.extend(q_next.expect(fits).chunks_exact(na).map(td::first_argmax));
+            },
+            || {
+                let stats = Mode::Running(&self.target.stats);
+                let q = arch.forward(
+                    &self.target.params,
+                    stats,
+                    b.next_images,
+                    b.next_vectors,
+                    rows,
+                    &mut self.target_eval,
+                );
+                q.expect(fits)
+            },
         );
-        self.q.clear();
-        self.q.extend_from_slice(q.expect(fits));
-        // a*: each next-state row's first argmax under the online network.
-        let stats = Mode::Running(&self.online.stats);
-        let q_next = arch.forward(&self.online.params, stats, b.next_images, b.next_vectors, rows, &mut self.eval);
-        self.best.clear();
-        self.best.extend(q_next.expect(fits).chunks_exact(na).map(td::first_argmax));
-        let stats = Mode::Running(&self.target.stats);
-        let q_target = arch.forward(&self.target.params, stats, b.next_images, b.next_vectors, rows, &mut self.eval);
-        let q_target = q_target.expect(fits);
         // The mixed values of the chosen actions and of the next greedy actions, per transition.
         // An absent UAV's value is 0 in the mix (SPEC §10; `StepBatch::present`).
         let here = |p: &[f32], r: usize| if p.is_empty() { 1.0 } else { p[r] };
@@ -251,18 +266,28 @@ impl NativeLearner {
             distill = (lambda as f64 * sum / per as f64) as f32 as f64;
         }
         arch.backward(&self.online.params, &mut self.train, &self.dq, &mut self.grads).expect(fits);
-        // Global norm over the network's gradients, then the mixer's (libtorch's order).
-        let mut sum_sq = adam::sum_squares(&arch.vars, &self.grads);
-        if let Some(mx) = &self.mixer {
-            sum_sq += adam::sum_squares(&mx.arch.vars, &mx.grads);
+        // Global norm over the network's gradients, then the mixer's (libtorch's order; the two
+        // sums side by side on several threads, added in that order).
+        let (mut sum_sq, mixer_sq) = both(
+            || adam::sum_squares(&arch.vars, &self.grads),
+            || self.mixer.as_ref().map(|mx| adam::sum_squares(&mx.arch.vars, &mx.grads)),
+        );
+        if let Some(s) = mixer_sq {
+            sum_sq += s;
         }
         let scale = td::clip_scale(sum_sq.sqrt(), cfg.grad_clip_norm);
         let h = Hyper { lr: cfg.lr, beta1: cfg.beta1, beta2: cfg.beta2, eps: cfg.eps };
         self.adam_step += 1;
-        adam::update(&h, self.adam_step, &mut self.online.params, &self.grads, &mut self.m, &mut self.v, scale);
-        if let Some(mx) = &mut self.mixer {
-            adam::update(&h, self.adam_step, &mut mx.online, &mx.grads, &mut mx.m, &mut mx.v, scale);
-        }
+        let step = self.adam_step;
+        let (online, grads, m, v) = (&mut self.online.params, &self.grads, &mut self.m, &mut self.v);
+        both(
+            || adam::update(&h, step, online, grads, m, v, scale),
+            || {
+                if let Some(mx) = &mut self.mixer {
+                    adam::update(&h, step, &mut mx.online, &mx.grads, &mut mx.m, &mut mx.v, scale);
+                }
+            },
+        );
         let mean = |s: f64| (s / transitions as f64) as f32 as f64;
         let margin_mean = (weight as f64 * margin_sum / rows as f64) as f32 as f64;
         StepStats { loss: mean(loss) + margin_mean + distill, q_mean: mean(q_sum) }

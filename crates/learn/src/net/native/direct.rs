@@ -100,16 +100,37 @@ pub fn forward(p: Pass, xpad: &[f32], w: &[f32], accumulate: bool, out: &mut [f3
 /// # Panics
 /// As [`forward`].
 pub fn weight_grad(p: Pass, xpad: &[f32], dout: &[f32], accumulate: bool, g: &mut [f32]) {
-    let c_out = g.len() / (p.k * p.k * p.c_in);
-    assert!(supports(c_out) && g.len() == p.k * p.k * p.c_in * c_out, "direct::weight_grad: {c_out} output channels");
+    weight_grad_taps(p, xpad, dout, accumulate, 0..p.k * p.k, g);
+}
+
+/// [`weight_grad`]'s rows of the taps `taps` (`g`: `[taps.len()·c_in, C_out]`), each computed
+/// as [`weight_grad`] computes it: a tap's rows depend on nothing but the tap, so a pass split
+/// into tasks of taps gives the same bits.
+///
+/// # Panics
+/// As [`weight_grad`], and when `taps` reaches past the `k·k` taps.
+pub fn weight_grad_taps(
+    p: Pass,
+    xpad: &[f32],
+    dout: &[f32],
+    accumulate: bool,
+    taps: std::ops::Range<usize>,
+    g: &mut [f32],
+) {
+    let rows = taps.len() * p.c_in;
+    let c_out = g.len() / rows.max(1);
+    assert!(
+        supports(c_out) && g.len() == rows * c_out && taps.end <= p.k * p.k,
+        "direct::weight_grad: {c_out} output channels, taps {taps:?}"
+    );
     assert!(xpad.len() >= p.n * p.padded_side().pow(2) * p.c_in && dout.len() >= p.n * p.side * p.side * c_out);
-    run(p, xpad, accumulate, Op::WeightGrad { dout, g });
+    run(p, xpad, accumulate, Op::WeightGrad { dout, g, taps });
 }
 
 /// What a pass computes, with its operands (checked by the caller).
 enum Op<'a> {
     Forward { w: &'a [f32], out: &'a mut [f32] },
-    WeightGrad { dout: &'a [f32], g: &'a mut [f32] },
+    WeightGrad { dout: &'a [f32], g: &'a mut [f32], taps: std::ops::Range<usize> },
 }
 
 /// Runs `op` compiled for AVX2 + FMA where the CPU has them, else for the baseline.
@@ -159,7 +180,9 @@ fn run_any<const FMA: bool>(p: Pass, xpad: &[f32], accumulate: bool, op: Op) {
     let kkc = p.k * p.k * p.c_in;
     match op {
         Op::Forward { w, out } => by_width!(w.len() / kkc, forward_co(p, xpad, w, accumulate, out)),
-        Op::WeightGrad { dout, g } => by_width!(g.len() / kkc, weight_grad_co(p, xpad, dout, accumulate, g)),
+        Op::WeightGrad { dout, g, taps } => {
+            by_width!(g.len() / (taps.len() * p.c_in), weight_grad_co(p, xpad, dout, accumulate, taps, g))
+        }
     }
 }
 
@@ -253,11 +276,14 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
     xpad: &[f32],
     dout: &[f32],
     accumulate: bool,
+    taps: std::ops::Range<usize>,
     g: &mut [f32],
 ) {
     let (k, s, sp, ci) = (p.k, p.side, p.padded_side(), p.c_in);
+    // `g` holds the rows of `taps` only.
+    let t0 = taps.start;
     // R input channels of one tap at a time, over every pixel of every image.
-    for t in 0..k * k {
+    for t in taps {
         let (ky, kx) = (t / k, t % k);
         let mut c0 = 0;
         while c0 < ci {
@@ -265,7 +291,7 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
             let mut acc = [[0.0f32; CO]; R];
             if accumulate {
                 for (r, a) in acc.iter_mut().enumerate().take(r_here) {
-                    a.copy_from_slice(&g[(t * ci + c0 + r) * CO..(t * ci + c0 + r + 1) * CO]);
+                    a.copy_from_slice(&g[((t - t0) * ci + c0 + r) * CO..((t - t0) * ci + c0 + r + 1) * CO]);
                 }
             }
             for img in 0..p.n {
@@ -286,7 +312,7 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
                 }
             }
             for (r, a) in acc.iter().enumerate().take(r_here) {
-                g[(t * ci + c0 + r) * CO..(t * ci + c0 + r + 1) * CO].copy_from_slice(a);
+                g[((t - t0) * ci + c0 + r) * CO..((t - t0) * ci + c0 + r + 1) * CO].copy_from_slice(a);
             }
             c0 += r_here;
         }
@@ -396,6 +422,15 @@ mod tests {
             let mut g2 = vec![1.0; k * k * ci * co];
             weight_grad(p, &xpad, &dout, true, &mut g2);
             close("accumulated weight gradient", &g2, &want_gw.iter().map(|v| v + 1.0).collect::<Vec<_>>());
+            // One tap at a time (the tasks of the parallel backward pass): the same bits.
+            let mut by_tap = vec![0.0; k * k * ci * co];
+            for (t, rows) in by_tap.chunks_mut(ci * co).enumerate() {
+                weight_grad_taps(p, &xpad, &dout, false, t..t + 1, rows);
+            }
+            assert_eq!(
+                by_tap.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                g.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
             if supports(ci) {
                 let mut dpad = vec![0.0; n * sp * sp * co];
                 super::pad(n, s, co, pad, &dout, &mut dpad);

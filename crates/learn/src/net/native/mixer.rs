@@ -13,8 +13,12 @@
 //! `[pᵢ, g]` (its pose block and the pooled global part `g = [maps, mean_j p_j]`) and gives that
 //! UAV's `W₁ⁱ [E]`, the other hypernetworks read `g`, and `N` is each call's. [`MixerArch`] lays the variables out in one flat buffer in sorted-name order, as
 //! [`crate::net::torch::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
+//!
+//! The four hypernetworks read the state alone and own their variables, so on several threads
+//! their passes run side by side ([`super::net::both`]), each computing what it computes alone.
 
 use super::dense;
+use super::net::both;
 use crate::config::MixerConfig;
 use crate::method::state::POSE_LEN;
 use crate::net::arch::{Dense, Var};
@@ -135,13 +139,31 @@ impl MixerArch {
             Some(_) => (&c.x[..], &c.g[..], t * n),
             None => (&s[..t * self.state_len], &s[..t * self.state_len], t),
         };
-        layer(&self.w1[0], xw, w_rows, &mut c.h1);
-        layer(&self.w1[1], &c.h1, w_rows, &mut c.w1);
-        layer(&self.b1, xg, t, &mut c.b1);
-        layer(&self.w2[0], xg, t, &mut c.h2);
-        layer(&self.w2[1], &c.h2, t, &mut c.w2);
-        layer(&self.value[0], xg, t, &mut c.hv);
-        layer(&self.value[1], &c.hv, t, &mut c.v);
+        // The four hypernetworks read the state alone: on several threads, side by side.
+        let (h1, w1, b1, h2, w2, hv, v) = (&mut c.h1, &mut c.w1, &mut c.b1, &mut c.h2, &mut c.w2, &mut c.hv, &mut c.v);
+        both(
+            || {
+                both(
+                    || {
+                        layer(&self.w1[0], xw, w_rows, h1);
+                        layer(&self.w1[1], h1, w_rows, w1);
+                    },
+                    || layer(&self.b1, xg, t, b1),
+                )
+            },
+            || {
+                both(
+                    || {
+                        layer(&self.w2[0], xg, t, h2);
+                        layer(&self.w2[1], h2, t, w2);
+                    },
+                    || {
+                        layer(&self.value[0], xg, t, hv);
+                        layer(&self.value[1], hv, t, v);
+                    },
+                )
+            },
+        );
         c.pre.resize(t * e, 0.0);
         c.hidden.resize(t * e, 0.0);
         c.y.resize(t, 0.0);
@@ -211,16 +233,70 @@ impl MixerArch {
             Some(_) => (&c.x[..], &c.g[..], t * n),
             None => (&s[..t * self.state_len], &s[..t * self.state_len], t),
         };
-        let two =
-            |l: &[Dense; 2], x: &[f32], rows: usize, h: &[f32], out: &[f32], d_out: &mut [f32], grads: &mut [f32]| {
-                let mut dh = vec![0.0f32; rows * l[0].n_out];
-                dense::backward(&l[1], params, h, out, d_out, rows, grads, Some(&mut dh));
-                dense::backward(&l[0], params, x, h, &mut dh, rows, grads, None);
-            };
-        two(&self.w1, xw, w_rows, &c.h1, &c.w1, &mut dw1, grads);
-        two(&self.w2, xg, t, &c.h2, &c.w2, &mut dw2, grads);
-        two(&self.value, xg, t, &c.hv, &c.v, &mut dv, grads);
-        dense::backward(&self.b1, params, xg, &c.b1, &mut db1, t, grads, None);
+        // Each hypernetwork's gradients are its own variables': on several threads, side by
+        // side, each on its part of the parameters and gradients (offsets rebased).
+        let [gb1, gw1, gw2, gv] = self.branches(params, grads);
+        let two = |l: &[Dense; 2], x: &[f32], rows: usize, h: &[f32], out: &[f32], d_out: &mut [f32], g: Part| {
+            let (l1, l0) = (g.rebase(&l[1]), g.rebase(&l[0]));
+            let mut dh = vec![0.0f32; rows * l0.n_out];
+            dense::backward(&l1, g.params, h, out, d_out, rows, g.grads, Some(&mut dh));
+            dense::backward(&l0, g.params, x, h, &mut dh, rows, g.grads, None);
+        };
+        let (cw1, ch1, ch2, cw2, chv, cv, cb1) = (&c.w1, &c.h1, &c.h2, &c.w2, &c.hv, &c.v, &c.b1);
+        both(
+            || {
+                both(
+                    || two(&self.w1, xw, w_rows, ch1, cw1, &mut dw1, gw1),
+                    || two(&self.w2, xg, t, ch2, cw2, &mut dw2, gw2),
+                )
+            },
+            || {
+                both(
+                    || two(&self.value, xg, t, chv, cv, &mut dv, gv),
+                    || {
+                        let l = gb1.rebase(&self.b1);
+                        dense::backward(&l, gb1.params, xg, cb1, &mut db1, t, gb1.grads, None);
+                    },
+                )
+            },
+        );
+    }
+
+    /// The parameters and gradients of `hyper_b1`, `hyper_w1`, `hyper_w2` and `value`, in that
+    /// order: each hypernetwork's variables lie together (sorted names), apart from the others'.
+    fn branches<'a>(&self, params: &'a [f32], grads: &'a mut [f32]) -> [Part<'a>; 4] {
+        let span = |ls: &[Dense]| {
+            let lo = ls.iter().map(|d| d.weight.min(d.bias)).min().expect("a layer");
+            let hi = ls.iter().map(|d| (d.weight + d.n_out * d.n_in).max(d.bias + d.n_out)).max().expect("a layer");
+            lo..hi
+        };
+        let spans = [span(&[self.b1]), span(&self.w1), span(&self.w2), span(&self.value)];
+        assert!(
+            spans.windows(2).all(|w| w[0].end <= w[1].start) && spans[3].end <= grads.len(),
+            "the mixer's hypernetworks lie apart in name order"
+        );
+        let mut rest = grads;
+        let mut at = 0;
+        spans.map(|r| {
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(r.start - at);
+            let (mine, tail) = tail.split_at_mut(r.len());
+            (rest, at) = (tail, r.end);
+            Part { offset: r.start, params: &params[r.clone()], grads: mine }
+        })
+    }
+}
+
+/// One hypernetwork's part of the mixer's parameters and gradients, from `offset` on.
+struct Part<'a> {
+    offset: usize,
+    params: &'a [f32],
+    grads: &'a mut [f32],
+}
+
+impl Part<'_> {
+    /// Layer `d` with its offsets into this part.
+    fn rebase(&self, d: &Dense) -> Dense {
+        Dense { weight: d.weight - self.offset, bias: d.bias - self.offset, ..*d }
     }
 }
 

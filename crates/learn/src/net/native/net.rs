@@ -15,8 +15,10 @@
 //! a matrix product is one row against one column, summed the same whatever rows and columns are
 //! around it, [`super::gemm::gemm_part`]), and the tasks depend on the
 //! shapes only, so the same inputs give bit-identical results at any thread count, and the
-//! same as a single pass. The rest (dense layers, batch norms, the direct kernels' weight
-//! gradient) runs on the calling thread in a fixed order.
+//! same as a single pass. The direct kernels' weight gradient (a sum over the images too) runs
+//! in tasks of one tap each, and the ReLU and max-pool backward in tasks of images. The rest
+//! (dense layers, batch norms) runs on the calling thread in
+//! a fixed order; the learner runs the target network's pass beside the online ones ([`both`]).
 
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
@@ -155,6 +157,18 @@ fn run_tasks<T: Send>(tasks: Vec<T>, f: impl Fn(T) + Sync + Send) {
         tasks.into_iter().for_each(f);
     } else {
         tasks.into_par_iter().for_each(f);
+    }
+}
+
+/// `(a(), b())`: at the same time on the current rayon pool (each may hand its passes' tasks
+/// to the other's thread), or `a` then `b` on this thread inside [`serially`]. For work whose
+/// results do not depend on each other's, so the order changes no bit.
+pub fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    if SERIAL.get() {
+        let a = a();
+        (a, b())
+    } else {
+        rayon::join(a, b)
     }
 }
 
@@ -459,16 +473,19 @@ impl Arch {
         for (l, b) in self.convs.iter().enumerate().rev() {
             let (p, kkc) = (rows * b.side * b.side, k * k * b.c_in);
             let dout = sized(&mut dout, p * b.c_out);
-            conv::relu_pool_backward(
-                b,
-                self.pool,
-                rows,
-                &c.conv_out[l],
-                &params[b.bias..b.bias + b.c_out],
-                &c.pooled[l],
-                &gp,
-                dout,
-            );
+            // Each image's gradient through its ReLU and max-pool is its own: images in tasks.
+            let (per_out, per_pooled) = (b.side * b.side * b.c_out, b.out_side * b.out_side * b.c_out);
+            let step = task_images(rows, 2 * (per_out + per_pooled));
+            let bias = &params[b.bias..b.bias + b.c_out];
+            let outs = c.conv_out[l][..rows * per_out].chunks(step * per_out);
+            let pooled = c.pooled[l][..rows * per_pooled].chunks(step * per_pooled);
+            let tasks = dout
+                .chunks_mut(step * per_out)
+                .zip(outs)
+                .zip(pooled.zip(gp[..rows * per_pooled].chunks(step * per_pooled)));
+            run_tasks(tasks.collect(), |((d, o), (pl, g))| {
+                conv::relu_pool_backward(b, self.pool, d.len() / per_out, o, bias, pl, g, d);
+            });
             dense::col_sums(dout, &mut grads[b.bias..b.bias + b.c_out]);
             let gpk = sized(&mut c.grad_packed, b.c_out * kkc);
             let input: &[f32] = if l == 0 { &c.img } else { &c.pooled[l - 1] };
@@ -477,7 +494,11 @@ impl Arch {
             if self.direct(l) {
                 let pass = Pass { n: rows, side: b.side, k, c_in: b.c_in };
                 let gt = sized(&mut c.grad_taps, b.c_out * kkc);
-                direct::weight_grad(pass, &c.padded[l], dout, false, gt);
+                // A sum over the images: split by taps, each task one tap's rows.
+                let (xpad, dv) = (&c.padded[l][..], &*dout);
+                run_tasks(gt.chunks_mut(b.c_in * b.c_out).enumerate().collect(), |(t, g)| {
+                    direct::weight_grad_taps(pass, xpad, dv, false, t..t + 1, g);
+                });
                 direct::packed_from_taps(b.c_out, kkc, gt, gpk);
                 if need_dx {
                     // A "full" convolution of each image's output gradient: images in tasks.

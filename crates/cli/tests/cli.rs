@@ -464,7 +464,18 @@ fn ensemble_writes_a_model_that_eval_runs() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(String::from_utf8_lossy(&run.stderr).contains("one network, the mean of 2 members"));
     let named = firefront_learn::model::average_members(&soup).unwrap().unwrap();
-    assert_eq!(named, [a, b], "average.toml names the members as given");
+    let canonical = |p: &Path| std::fs::canonicalize(p).unwrap();
+    let found: Vec<PathBuf> = named.iter().map(|m| canonical(&soup.join(m))).collect();
+    assert_eq!(
+        found,
+        [canonical(&one), canonical(&two)],
+        "average.toml names the members from its directory: {named:?}"
+    );
+    assert!(named.iter().all(|m| m.starts_with("../")), "{named:?}");
+    let staged = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains("staging"));
+    assert_eq!(staged.count(), 0, "the staging directory took --out's name");
     let onnx = dir.path().join("soup.onnx");
     let export = firefront(&["export", "--onnx", onnx.to_str().unwrap(), "--policy", s]);
     assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));

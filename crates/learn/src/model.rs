@@ -214,9 +214,17 @@ pub fn average(paths: &[PathBuf]) -> Result<(TrainConfig, Vec<Buffer>)> {
     Ok((cfg.clone(), vars))
 }
 
-/// Writes [`AVERAGE_FILE`] into the model directory `dir` of an average of `members`.
+/// Writes [`AVERAGE_FILE`] into the model directory `dir` (which exists) of an average of
+/// `members`, each named by its path from `dir` (`../…`), so that the file says where the members
+/// are whatever the working directory; a member on no common root with `dir` keeps its
+/// absolute path.
 pub fn save_average_members(dir: &Path, members: &[PathBuf]) -> Result<()> {
-    let list: Vec<toml::Value> = members.iter().map(|p| toml::Value::String(p.display().to_string())).collect();
+    let here = std::fs::canonicalize(dir).map_err(LearnError::io(dir))?;
+    let mut list = Vec::with_capacity(members.len());
+    for m in members {
+        let there = std::fs::canonicalize(model_dir(m)).map_err(LearnError::io(m))?;
+        list.push(toml::Value::String(relative_path(&here, &there).display().to_string()));
+    }
     let table = toml::Table::from_iter([("members".to_string(), toml::Value::Array(list))]);
     let body = toml::to_string(&table).map_err(|e| LearnError::config("members", e.to_string()))?;
     let text = format!(
@@ -225,7 +233,21 @@ pub fn save_average_members(dir: &Path, members: &[PathBuf]) -> Result<()> {
     crate::atomic::write_atomic(&dir.join(AVERAGE_FILE), text.as_bytes())
 }
 
-/// The members an average's model directory `dir` names ([`AVERAGE_FILE`]); `None` for a
+/// The path from the directory `from` to `to`, both absolute and canonical: `..` for each of
+/// `from`'s components past their common prefix, then the rest of `to`.
+fn relative_path(from: &Path, to: &Path) -> PathBuf {
+    let (a, b): (Vec<_>, Vec<_>) = (from.components().collect(), to.components().collect());
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return to.to_path_buf();
+    }
+    let mut rel: PathBuf = a[common..].iter().map(|_| std::path::Component::ParentDir).collect();
+    rel.extend(&b[common..]);
+    if rel.as_os_str().is_empty() { PathBuf::from(".") } else { rel }
+}
+
+/// The members an average's model directory `dir` names ([`AVERAGE_FILE`], paths from `dir`);
+/// `None` for a
 /// model that is not an average; `Err` for a file that does not say.
 pub fn average_members(dir: &Path) -> Result<Option<Vec<String>>> {
     let file = dir.join(AVERAGE_FILE);
@@ -298,6 +320,18 @@ pub fn deployment_env(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn relative_paths_climb_to_the_common_prefix() {
+        let rel = |a: &str, b: &str| relative_path(Path::new(a), Path::new(b));
+        assert_eq!(rel("/r/models/soup", "/r/models/distilled"), PathBuf::from("../distilled"));
+        assert_eq!(
+            rel("/r/models/soup", "/r/checkpoints/x/best-model"),
+            PathBuf::from("../../checkpoints/x/best-model")
+        );
+        assert_eq!(rel("/r/models/soup", "/r/models/soup"), PathBuf::from("."));
+        assert_eq!(rel("/r/a", "/r/a/b"), PathBuf::from("b"));
+    }
 
     fn vars(names: &[&str]) -> Vec<Buffer> {
         names.iter().map(|n| Buffer { name: n.to_string(), shape: vec![1], data: vec![0.0] }).collect()

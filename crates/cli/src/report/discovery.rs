@@ -282,7 +282,7 @@ mod tests {
         let sets = "method = \"vdn\"\n[env.uav]\nkind = \"multi-copter\"\nagents = 3\n";
         let a = model(&dir, "a", sets);
         let s = model(&dir, "s", sets);
-        let members = [dir.join("a"), dir.join("b")];
+        let members = [dir.join("a"), dir.join("s")];
         firefront_learn::model::save_average_members(&dir.join("s"), &members).unwrap();
         let soup = read_model("s", &dir.join("s")).unwrap();
         std::fs::write(dir.join("s").join(firefront_learn::model::AVERAGE_FILE), "members = 3\n").unwrap();

@@ -41,22 +41,13 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
     } else {
         firefront_learn::model::ensemble(&args.members).context("cannot build the ensemble")?
     };
-    // Every file into a staging directory beside `--out`, which then takes its name: a failure
-    // on the way leaves no model directory that lacks a file.
-    let name = args.out.file_name().with_context(|| format!("{} names no directory", args.out.display()))?;
-    let staging = args.out.with_file_name(format!(".{}.staging-{}", name.to_string_lossy(), std::process::id()));
-    let written = (|| {
-        firefront_learn::model::save(&staging, &cfg, &vars)?;
-        if args.average {
-            // Member paths are written from `--out`, which the staging directory sits beside.
-            firefront_learn::model::save_average_members(&staging, &args.members)?;
-        }
-        std::fs::rename(&staging, &args.out).map_err(firefront_learn::LearnError::io(&args.out))
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_dir_all(&staging);
-        return Err(e).with_context(|| format!("cannot write {}", args.out.display()));
-    }
+    // Written whole: a failure leaves no model directory that lacks a file.
+    firefront_learn::atomic::new_dir(&args.out, |dir| {
+        firefront_learn::model::save(dir, &cfg, &vars)?;
+        // Member paths from the staging directory are those from `--out`: it sits beside it.
+        if args.average { firefront_learn::model::save_average_members(dir, &args.members) } else { Ok(()) }
+    })
+    .with_context(|| format!("cannot write {}", args.out.display()))?;
     let what = if args.average { "one network, the mean of" } else { "an ensemble of" };
     eprintln!("wrote {} ({what} {} members)", args.out.display(), args.members.len());
     Ok(())

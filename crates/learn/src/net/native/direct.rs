@@ -280,7 +280,6 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
     g: &mut [f32],
 ) {
     let (k, s, sp, ci) = (p.k, p.side, p.padded_side(), p.c_in);
-    // `g` holds the rows of `taps` only.
     let t0 = taps.start;
     // R input channels of one tap at a time, over every pixel of every image.
     for t in taps {
@@ -289,9 +288,11 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
         while c0 < ci {
             let r_here = R.min(ci - c0);
             let mut acc = [[0.0f32; CO]; R];
+            // Row r of this tile in `g`, which holds the rows of `taps` only.
+            let row = |r: usize| ((t - t0) * ci + c0 + r) * CO..((t - t0) * ci + c0 + r + 1) * CO;
             if accumulate {
                 for (r, a) in acc.iter_mut().enumerate().take(r_here) {
-                    a.copy_from_slice(&g[((t - t0) * ci + c0 + r) * CO..((t - t0) * ci + c0 + r + 1) * CO]);
+                    a.copy_from_slice(&g[row(r)]);
                 }
             }
             for img in 0..p.n {
@@ -312,7 +313,7 @@ fn weight_grad_co<const CO: usize, const R: usize, const FMA: bool>(
                 }
             }
             for (r, a) in acc.iter().enumerate().take(r_here) {
-                g[((t - t0) * ci + c0 + r) * CO..((t - t0) * ci + c0 + r + 1) * CO].copy_from_slice(a);
+                g[row(r)].copy_from_slice(a);
             }
             c0 += r_here;
         }

@@ -48,6 +48,9 @@ pub struct MixerArch {
     pub vars: Vec<Var>,
     /// Scalars (all trainable).
     pub n_params: usize,
+    /// The parameter ranges of `hyper_b1`, `hyper_w1`, `hyper_w2` and `value`, in that order:
+    /// each hypernetwork's variables lie together (sorted names), apart from the others'.
+    branches: [std::ops::Range<usize>; 4],
 }
 
 impl MixerArch {
@@ -81,17 +84,29 @@ impl MixerArch {
                 relu,
             }
         };
+        let (b1, w1, w2, value) = (dense(0), [dense(1), dense(2)], [dense(3), dense(4)], [dense(5), dense(6)]);
+        let span = |ls: &[Dense]| {
+            let lo = ls.iter().map(|d| d.weight.min(d.bias)).min().expect("a layer");
+            let hi = ls.iter().map(|d| (d.weight + d.n_out * d.n_in).max(d.bias + d.n_out)).max().expect("a layer");
+            lo..hi
+        };
+        let branches = [span(&[b1]), span(&w1), span(&w2), span(&value)];
+        assert!(
+            branches.windows(2).all(|w| w[0].end <= w[1].start) && branches[3].end <= n_params,
+            "the mixer's hypernetworks lie apart in name order"
+        );
         Self {
             agents,
             embed: shape.embed,
             state_len,
             per_agent: shape.per_agent,
-            b1: dense(0),
-            w1: [dense(1), dense(2)],
-            w2: [dense(3), dense(4)],
-            value: [dense(5), dense(6)],
+            b1,
+            w1,
+            w2,
+            value,
             vars,
             n_params,
+            branches,
         }
     }
 
@@ -141,29 +156,19 @@ impl MixerArch {
         };
         // The four hypernetworks read the state alone: on several threads, side by side.
         let (h1, w1, b1, h2, w2, hv, v) = (&mut c.h1, &mut c.w1, &mut c.b1, &mut c.h2, &mut c.w2, &mut c.hv, &mut c.v);
-        both(
-            || {
-                both(
-                    || {
-                        layer(&self.w1[0], xw, w_rows, h1);
-                        layer(&self.w1[1], h1, w_rows, w1);
-                    },
-                    || layer(&self.b1, xg, t, b1),
-                )
-            },
-            || {
-                both(
-                    || {
-                        layer(&self.w2[0], xg, t, h2);
-                        layer(&self.w2[1], h2, t, w2);
-                    },
-                    || {
-                        layer(&self.value[0], xg, t, hv);
-                        layer(&self.value[1], hv, t, v);
-                    },
-                )
-            },
-        );
+        let w1_pass = || {
+            layer(&self.w1[0], xw, w_rows, h1);
+            layer(&self.w1[1], h1, w_rows, w1);
+        };
+        let w2_pass = || {
+            layer(&self.w2[0], xg, t, h2);
+            layer(&self.w2[1], h2, t, w2);
+        };
+        let value_pass = || {
+            layer(&self.value[0], xg, t, hv);
+            layer(&self.value[1], hv, t, v);
+        };
+        both(|| both(w1_pass, || layer(&self.b1, xg, t, b1)), || both(w2_pass, value_pass));
         c.pre.resize(t * e, 0.0);
         c.hidden.resize(t * e, 0.0);
         c.y.resize(t, 0.0);
@@ -235,7 +240,7 @@ impl MixerArch {
         };
         // Each hypernetwork's gradients are its own variables': on several threads, side by
         // side, each on its part of the parameters and gradients (offsets rebased).
-        let [gb1, gw1, gw2, gv] = self.branches(params, grads);
+        let [gb1, gw1, gw2, gv] = self.parts(params, grads);
         let two = |l: &[Dense; 2], x: &[f32], rows: usize, h: &[f32], out: &[f32], d_out: &mut [f32], g: Part| {
             let (l1, l0) = (g.rebase(&l[1]), g.rebase(&l[0]));
             let mut dh = vec![0.0f32; rows * l0.n_out];
@@ -243,6 +248,7 @@ impl MixerArch {
             dense::backward(&l0, g.params, x, h, &mut dh, rows, g.grads, None);
         };
         let (cw1, ch1, ch2, cw2, chv, cv, cb1) = (&c.w1, &c.h1, &c.h2, &c.w2, &c.hv, &c.v, &c.b1);
+        let b1_pass = || dense::backward(&gb1.rebase(&self.b1), gb1.params, xg, cb1, &mut db1, t, gb1.grads, None);
         both(
             || {
                 both(
@@ -250,34 +256,15 @@ impl MixerArch {
                     || two(&self.w2, xg, t, ch2, cw2, &mut dw2, gw2),
                 )
             },
-            || {
-                both(
-                    || two(&self.value, xg, t, chv, cv, &mut dv, gv),
-                    || {
-                        let l = gb1.rebase(&self.b1);
-                        dense::backward(&l, gb1.params, xg, cb1, &mut db1, t, gb1.grads, None);
-                    },
-                )
-            },
+            || both(|| two(&self.value, xg, t, chv, cv, &mut dv, gv), b1_pass),
         );
     }
 
-    /// The parameters and gradients of `hyper_b1`, `hyper_w1`, `hyper_w2` and `value`, in that
-    /// order: each hypernetwork's variables lie together (sorted names), apart from the others'.
-    fn branches<'a>(&self, params: &'a [f32], grads: &'a mut [f32]) -> [Part<'a>; 4] {
-        let span = |ls: &[Dense]| {
-            let lo = ls.iter().map(|d| d.weight.min(d.bias)).min().expect("a layer");
-            let hi = ls.iter().map(|d| (d.weight + d.n_out * d.n_in).max(d.bias + d.n_out)).max().expect("a layer");
-            lo..hi
-        };
-        let spans = [span(&[self.b1]), span(&self.w1), span(&self.w2), span(&self.value)];
-        assert!(
-            spans.windows(2).all(|w| w[0].end <= w[1].start) && spans[3].end <= grads.len(),
-            "the mixer's hypernetworks lie apart in name order"
-        );
-        let mut rest = grads;
-        let mut at = 0;
-        spans.map(|r| {
+    /// The parts of the parameters and gradients of `hyper_b1`, `hyper_w1`, `hyper_w2` and
+    /// `value`, in that order (`Self::branches`).
+    fn parts<'a>(&self, params: &'a [f32], grads: &'a mut [f32]) -> [Part<'a>; 4] {
+        let (mut rest, mut at) = (grads, 0);
+        self.branches.clone().map(|r| {
             let (_, tail) = std::mem::take(&mut rest).split_at_mut(r.start - at);
             let (mine, tail) = tail.split_at_mut(r.len());
             (rest, at) = (tail, r.end);

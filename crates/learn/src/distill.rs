@@ -98,7 +98,7 @@ impl Teacher {
         let pass = || model.q_values(0, images, vectors, rows, caches);
         match pool {
             Some(pool) => pool.install(pass),
-            None => crate::net::native::net::serially(pass),
+            None => crate::net::native::tasks::serially(pass),
         }
     }
 }

@@ -96,10 +96,20 @@ fn check_with_teammates(cfg: &NetworkConfig, shape: NetShape, rows: usize, seed:
     let q_train = net.forward(&img, &vec, true);
     let dq = Tensor::randn([r, shape.n_actions as i64], (Kind::Float, Device::Cpu));
     (&q_train * &dq).sum(Kind::Float).backward();
+    let stats_before = w.stats.clone();
     let q = arch.forward(&w.params, Mode::Batch(&mut w.stats), &img_v, &vec_v, rows, &mut cache).unwrap().to_vec();
     assert_close("train Q", &q, &to_vec(&q_train), 1e-4);
     let mut grads = vec![0.0; arch.n_params];
     arch.backward(&w.params, &mut cache, &to_vec(&dq), &mut grads).unwrap();
+    // The batch statistics computed beforehand (`batch_moments`, then `Mode::Given`, as the
+    // learner runs its passes side by side): the same Q-values, running statistics and
+    // gradients, bit for bit.
+    let (mut stats, mut moments, mut given) = (stats_before, Vec::new(), Cache::default());
+    arch.batch_moments(&mut stats, &img_v, &vec_v, rows, &mut moments).unwrap();
+    let qg = arch.forward(&w.params, Mode::Given(&moments), &img_v, &vec_v, rows, &mut given).unwrap().to_vec();
+    let mut grads_g = vec![0.0; arch.n_params];
+    arch.backward(&w.params, &mut given, &to_vec(&dq), &mut grads_g).unwrap();
+    assert!(qg == q && stats == w.stats && grads_g == grads, "Mode::Given against Mode::Batch");
     let after = Weights::from_buffers(&arch, &network_buffers(&net)).unwrap();
     assert_close("running statistics", &w.stats, &after.stats, 1e-5);
     for (var, (name, t)) in arch.vars.iter().filter(|v| v.trainable).zip(net.named_parameters()) {

@@ -20,7 +20,8 @@ use crate::net::arch::{Arch, Var};
 use crate::net::native::adam::{self, Hyper};
 use crate::net::native::batchnorm::Mode;
 use crate::net::native::mixer::{MixerArch, MixerCache};
-use crate::net::native::net::{Cache, both};
+use crate::net::native::net::Cache;
+use crate::net::native::tasks::both;
 use crate::net::native::weights::{Weights, buffers};
 
 /// QMIX's mixer on flat buffers: online and target parameters, Adam's moments, gradients.
@@ -61,6 +62,8 @@ pub struct NativeLearner {
     q: Vec<f32>,
     best: Vec<usize>,
     dq: Vec<f32>,
+    /// The training pass's batch statistics (`Mode::Given`), computed before the three passes.
+    moments: Vec<(f32, f32)>,
     /// The threads the passes' tasks run on (`train.threads`; the results do not depend on
     /// them); `None`: one, the calling thread.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
@@ -101,6 +104,7 @@ impl NativeLearner {
             q: Vec::new(),
             best: Vec::new(),
             dq: Vec::new(),
+            moments: Vec::new(),
             pool: None,
         }
     }
@@ -121,7 +125,7 @@ impl NativeLearner {
     fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         match self.pool.clone() {
             Some(pool) => pool.install(|| f(self)),
-            None => crate::net::native::net::serially(|| f(self)),
+            None => crate::net::native::tasks::serially(|| f(self)),
         }
     }
 
@@ -161,31 +165,41 @@ impl NativeLearner {
         let fits = "the sampled batch fits the network of its own config";
         let (online, train, eval, q_sa_rows, best) =
             (&mut self.online, &mut self.train, &mut self.eval, &mut self.q, &mut self.best);
-        // The target network's pass reads nothing the online passes write: on several threads
-        // it runs beside them (`both`), filling the other's waits for its serial parts.
-        let ((), q_target) = both(
+        // The training pass's batch statistics first, and the running statistics moved as that
+        // pass moves them: then the three passes read nothing another writes, and on several
+        // threads they run side by side (`both`), each filling the others' waits for its
+        // serial parts (the dense layers after the image blocks).
+        arch.batch_moments(&mut online.stats, b.images, b.vectors, rows, &mut self.moments).expect(fits);
+        let (online, moments) = (&*online, &self.moments[..]);
+        let ((), ((), q_target)) = both(
             || {
-                // Q(s, ·) in training mode (moves the online running statistics first).
-                let q = arch.forward(&online.params, Mode::Batch(&mut online.stats), b.images, b.vectors, rows, train);
+                // Q(s, ·) in training mode.
+                let q = arch.forward(&online.params, Mode::Given(moments), b.images, b.vectors, rows, train);
                 q_sa_rows.clear();
                 q_sa_rows.extend_from_slice(q.expect(fits));
-                // a*: each next-state row's first argmax under the online network.
-                let stats = Mode::Running(&online.stats);
-                let q_next = arch.forward(&online.params, stats, b.next_images, b.next_vectors, rows, eval);
-                best.clear();
-                best.extend(q_next.expect(fits).chunks_exact(na).map(td::first_argmax));
             },
             || {
-                let stats = Mode::Running(&self.target.stats);
-                let q = arch.forward(
-                    &self.target.params,
-                    stats,
-                    b.next_images,
-                    b.next_vectors,
-                    rows,
-                    &mut self.target_eval,
-                );
-                q.expect(fits)
+                both(
+                    || {
+                        // a*: each next-state row's first argmax under the online network.
+                        let stats = Mode::Running(&online.stats);
+                        let q_next = arch.forward(&online.params, stats, b.next_images, b.next_vectors, rows, eval);
+                        best.clear();
+                        best.extend(q_next.expect(fits).chunks_exact(na).map(td::first_argmax));
+                    },
+                    || {
+                        let stats = Mode::Running(&self.target.stats);
+                        let q = arch.forward(
+                            &self.target.params,
+                            stats,
+                            b.next_images,
+                            b.next_vectors,
+                            rows,
+                            &mut self.target_eval,
+                        );
+                        q.expect(fits)
+                    },
+                )
             },
         );
         // The mixed values of the chosen actions and of the next greedy actions, per transition.
@@ -334,7 +348,7 @@ fn import_moments(vars: &[Var], from: &[Buffer], m: &mut [f32], v: &mut [f32]) -
 impl QLearner for NativeLearner {
     fn q_values(&mut self, images: &[f32], vectors: &[f32], rows: usize) -> Vec<f32> {
         // Acting's passes are of a few rows: on the calling thread, without a hand-over.
-        crate::net::native::net::serially(|| {
+        crate::net::native::tasks::serially(|| {
             let stats = Mode::Running(&self.online.stats);
             let q = self.arch.forward(&self.online.params, stats, images, vectors, rows, &mut self.act);
             q.expect("observations fit the network of their own config").to_vec()

@@ -4,7 +4,11 @@
 //! `p ← p − (lr / (1 − β₁ᵗ)) · m / (√(v / (1 − β₂ᵗ)) + ε)`, with `g` the gradient times the
 //! clipping scale; and the sum of squares that the gradient's global L2 norm is taken of.
 
+use super::tasks::run_tasks;
 use crate::net::arch::Var;
+
+/// Elements of a task of [`update`]: the update is elementwise, so any split gives the same bits.
+const CHUNK: usize = 1 << 14;
 
 /// Adam's hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,20 +32,26 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
     let (b1, b2, one_b1, one_b2) = (h.beta1 as f32, h.beta2 as f32, (1.0 - h.beta1) as f32, (1.0 - h.beta2) as f32);
     let (bc2, eps, lr_bc1, scale) = (bc2 as f32, h.eps as f32, (h.lr / bc1) as f32, grad_scale as f32);
     let scaled = grad_scale != 1.0;
-    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
-        let g = if scaled { g * scale } else { g };
-        *m = *m * b1 + g * one_b1;
-        *v = *v * b2 + g * g * one_b2;
-        let denom = (*v / bc2).sqrt() + eps;
-        *p -= *m / denom * lr_bc1;
-    }
+    let tasks = params.chunks_mut(CHUNK).zip(grads.chunks(CHUNK)).zip(m.chunks_mut(CHUNK).zip(v.chunks_mut(CHUNK)));
+    run_tasks(tasks.collect(), |((params, grads), (m, v))| {
+        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
+            let g = if scaled { g * scale } else { g };
+            *m = *m * b1 + g * one_b1;
+            *v = *v * b2 + g * g * one_b2;
+            let denom = (*v / bc2).sqrt() + eps;
+            *p -= *m / denom * lr_bc1;
+        }
+    });
 }
 
 /// The sum of squares of the trainable variables' gradients, each variable's in `f64` and
 /// then their sum, as [`crate::backend::adam::Adam::grad_norm`] adds them up before its square root.
 pub fn sum_squares(vars: &[Var], grads: &[f32]) -> f64 {
-    vars.iter()
-        .filter(|v| v.trainable)
-        .map(|v| grads[v.offset..v.offset + v.len()].iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>())
-        .sum()
+    // Each variable's sum in a task of its own, then the sums in the variables' order.
+    let trainable: Vec<&Var> = vars.iter().filter(|v| v.trainable).collect();
+    let mut sums = vec![0.0f64; trainable.len()];
+    run_tasks(sums.iter_mut().zip(&trainable).collect(), |(sum, v)| {
+        *sum = grads[v.offset..v.offset + v.len()].iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>();
+    });
+    sums.iter().sum()
 }

@@ -15,10 +15,10 @@
 //! [`crate::net::torch::mixer::TeamMixer::named_variables`] lists them (`mixer.hyper_b1.bias`, …).
 //!
 //! The four hypernetworks read the state alone and own their variables, so on several threads
-//! their passes run side by side ([`super::net::both`]), each computing what it computes alone.
+//! their passes run side by side ([`super::tasks::both`]), each computing what it computes alone.
 
 use super::dense;
-use super::net::both;
+use super::tasks::both;
 use crate::config::MixerConfig;
 use crate::method::state::POSE_LEN;
 use crate::net::arch::{Dense, Var};

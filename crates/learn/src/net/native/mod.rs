@@ -17,6 +17,7 @@
 //! | [`fold`] | the image batch norm folded into the first convolution |
 //! | [`dense`] | dense layers and their gradients |
 //! | [`team`] | the shared teammate embedding (DeepSets) and its gradients |
+//! | [`tasks`] | where the work runs: rayon tasks split by shapes only, or in order on one thread |
 //! | [`net`] | the whole network's forward and backward passes |
 //! | [`mixer`] | QMIX's mixing network and its gradients |
 //! | [`adam`] | Adam over flat buffers, as [`crate::backend::adam`] |
@@ -33,6 +34,7 @@ pub mod fold;
 pub mod gemm;
 pub mod mixer;
 pub mod net;
+pub mod tasks;
 pub mod team;
 pub mod weights;
 

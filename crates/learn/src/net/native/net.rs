@@ -7,7 +7,7 @@
 //! gradient on the output rows.
 //!
 //! The image blocks' work runs as rayon tasks on the pool the caller runs in (`train.threads`,
-//! [`crate::backend::native`]; at one thread, in order on the calling thread, [`serially`]): the forward pass, and the input gradient of the backward
+//! [`crate::backend::native`]; at one thread, in order on the calling thread, [`super::tasks`]): the forward pass, and the input gradient of the backward
 //! pass, in tasks of whole images; the weight gradient of an im2col block, a sum over the
 //! images, in its fixed chunks of images accumulated in order, each chunk's im2col rows written
 //! image by image and its product split by columns of those rows. Every task computes what the
@@ -18,15 +18,15 @@
 //! same as a single pass. The direct kernels' weight gradient (a sum over the images too) runs
 //! in tasks of one tap each, and the ReLU and max-pool backward in tasks of images. The rest
 //! (dense layers, batch norms) runs on the calling thread in
-//! a fixed order; the learner runs the target network's pass beside the online ones ([`both`]).
+//! a fixed order; the learner runs the target network's pass beside the online ones ([`super::tasks::both`]).
 
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
 use super::gemm::{View, gemm, gemm_part};
+use super::tasks::{is_serial, run_tasks, task_images};
 use super::team::TeamCache;
 use super::{conv, dense, fold};
 use crate::net::arch::{Arch, ConvBlock};
-use rayon::prelude::*;
 
 /// Inputs that do not fit the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -120,70 +120,17 @@ fn chunk_images(b: &ConvBlock, k: usize, rows: usize) -> usize {
     (CHUNK_FLOATS / (b.side * b.side * k * k * b.c_in)).clamp(1, rows.max(1))
 }
 
-/// A pass over `rows` images is split into at most this many tasks, which rayon runs on the
-/// threads of the pool it runs in (`train.threads`). The tasks depend on the shapes only,
-/// never on the thread count, and split only what is not summed over (images, output
-/// channels), so results do not depend on the threads either.
-const TASKS: usize = 16;
-
-/// Images per task of a pass over `rows` images of `floats` floats of work buffers each:
-/// [`TASKS`] tasks, of at least [`TASK_FLOATS`] floats each; one task [`serially`].
-fn task_images(rows: usize, floats: usize) -> usize {
-    if SERIAL.get() {
-        // One task: the fewest products (each packs its operands), the same bits.
-        return rows.max(1);
-    }
-    rows.div_ceil(TASKS).max(TASK_FLOATS / floats.max(1)).clamp(1, rows.max(1))
-}
-
 /// The largest divisor of `n` (≥ 1) that is at most `cap` (1 when `cap` is 0).
 fn largest_divisor_at_most(n: usize, cap: usize) -> usize {
     (1..=cap.min(n)).rev().find(|d| n.is_multiple_of(*d)).unwrap_or(1)
 }
-
-/// The least work of a task (floats of its buffers): smaller ones cost more to hand to a
-/// thread than to compute (acting's few rows run as one task).
-const TASK_FLOATS: usize = 1 << 13;
 
 /// Columns of a task of an im2col block's weight gradient, split by the columns of the im2col
 /// rows: two of the matrix product's register tiles (16 columns on AVX-512, 8 on AVX2), so the
 /// tasks' tiles are the whole product's.
 const TASK_COLUMNS: usize = 32;
 
-/// Runs `f` on every task: in parallel on the current rayon pool, or in order on this thread
-/// inside [`serially`] (the learner at one thread, which so hands nothing to another thread).
-fn run_tasks<T: Send>(tasks: Vec<T>, f: impl Fn(T) + Sync + Send) {
-    if SERIAL.get() {
-        tasks.into_iter().for_each(f);
-    } else {
-        tasks.into_par_iter().for_each(f);
-    }
-}
-
-/// `(a(), b())`: at the same time on the current rayon pool (each may hand its passes' tasks
-/// to the other's thread), or `a` then `b` on this thread inside [`serially`]. For work whose
-/// results do not depend on each other's, so the order changes no bit.
-pub fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
-    if SERIAL.get() {
-        let a = a();
-        (a, b())
-    } else {
-        rayon::join(a, b)
-    }
-}
-
-/// Runs `f` with every pass it makes on this thread, task by task in order (the same results
-/// as in parallel).
-pub fn serially<R>(f: impl FnOnce() -> R) -> R {
-    let before = SERIAL.replace(true);
-    let r = f();
-    SERIAL.set(before);
-    r
-}
-
 thread_local! {
-    /// Whether this thread runs its passes' tasks itself, in order ([`serially`]).
-    static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
     /// Each thread's im2col rows (of its task's images): contents unspecified, every user
     /// overwrites what it reads.
     static COLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
@@ -232,10 +179,66 @@ impl Arch {
             && (l == 0 || direct::supports(b.c_in))
     }
 
+    /// The teammate blocks per row of inputs that fit the network and its statistics buffer
+    /// (of `n_stats` floats), in training mode if `training`.
+    fn check_inputs(
+        &self,
+        n_stats: usize,
+        training: bool,
+        images: &[f32],
+        vectors: &[f32],
+        rows: usize,
+    ) -> Result<usize, BadInput> {
+        if n_stats != self.n_stats {
+            return Err(BadInput(format!("{n_stats} running statistics, the network has {}", self.n_stats)));
+        }
+        if rows == 0 || images.len() != rows * self.image_len() {
+            return Err(BadInput(format!(
+                "{rows} rows need {} image floats, got {}",
+                rows * self.image_len(),
+                images.len()
+            )));
+        }
+        let m = self.teammates_in(vectors.len(), rows).map_err(BadInput)?;
+        if training && rows < 2 && self.vec_bn.is_some() {
+            return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
+        }
+        Ok(m)
+    }
+
+    /// The batch statistics of a training-mode pass over these inputs, into `moments`, and the
+    /// running statistics in `stats` moved as that pass moves them: [`Arch::forward`] with
+    /// `Mode::Given(moments)` then gives the bits of the pass with `Mode::Batch(stats)`, and a
+    /// pass on the updated running statistics can run beside it.
+    pub fn batch_moments(
+        &self,
+        stats: &mut [f32],
+        images: &[f32],
+        vectors: &[f32],
+        rows: usize,
+        moments: &mut Vec<(f32, f32)>,
+    ) -> Result<(), BadInput> {
+        let (ch, s, vl) = (self.shape.channels, self.shape.size, self.shape.vector_len);
+        let m = self.check_inputs(stats.len(), true, images, vectors, rows)?;
+        moments.clear();
+        moments.resize(self.n_stats, (0.0, 1.0));
+        if let Some(bn) = &self.img_bn {
+            batchnorm::batch_moments(bn, stats, images, (rows, ch, s * s), moments);
+        }
+        if let Some(bn) = &self.vec_bn {
+            // The vector batch norm sees each row's own part, as the pass does.
+            let width = vl + m * self.team.as_ref().map_or(0, |t| t.block);
+            let own: Vec<f32> = vectors.chunks_exact(width).flat_map(|row| &row[..vl]).copied().collect();
+            batchnorm::batch_moments(bn, stats, &own, (rows, vl, 1), moments);
+        }
+        Ok(())
+    }
+
     /// Q-values `[rows, |A|]` of `rows` inputs (vector rows of `V` floats, or with a teammate
     /// embedding `V + M · block`, the same `M` in every row). `Mode::Batch(stats)` is training mode (batch
-    /// statistics normalise, the running statistics in `stats` are updated), `Mode::Running` is
-    /// evaluation.
+    /// statistics normalise, the running statistics in `stats` are updated), `Mode::Given` the
+    /// same with the batch's statistics computed beforehand ([`Arch::batch_moments`]),
+    /// `Mode::Running` is evaluation.
     pub fn forward<'c>(
         &self,
         params: &[f32],
@@ -249,20 +252,7 @@ impl Arch {
         if params.len() != self.n_params {
             return Err(BadInput(format!("{} parameters, the network has {}", params.len(), self.n_params)));
         }
-        if stats.len() != self.n_stats {
-            return Err(BadInput(format!("{} running statistics, the network has {}", stats.len(), self.n_stats)));
-        }
-        if rows == 0 || images.len() != rows * self.image_len() {
-            return Err(BadInput(format!(
-                "{rows} rows need {} image floats, got {}",
-                rows * self.image_len(),
-                images.len()
-            )));
-        }
-        let m = self.teammates_in(vectors.len(), rows).map_err(BadInput)?;
-        if matches!(stats, Mode::Batch(_)) && rows < 2 && self.vec_bn.is_some() {
-            return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
-        }
+        let m = self.check_inputs(stats.len(), stats.is_training(), images, vectors, rows)?;
         c.rows = rows;
         let mut stats = stats;
         let n_img = rows * s * s;
@@ -367,8 +357,7 @@ impl Arch {
             vectors
         };
         sized_list(&mut c.vec_acts, self.vec.len() + 1);
-        let vec_hat =
-            (matches!(stats, Mode::Batch(_)) && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
+        let vec_hat = (stats.is_training() && self.vec_bn.is_some()).then(|| sized(&mut c.vec_hat, rows * vl));
         batchnorm::forward(
             self.vec_bn.as_ref(),
             params,
@@ -537,7 +526,7 @@ impl Arch {
                 // task accumulating its block of ∂W in a buffer of its own, copied into place
                 // after the last chunk: every row is packed by one task only, and each element
                 // is the same row against the same column, summed in the same order.
-                let serial = SERIAL.get();
+                let serial = is_serial();
                 let blocks = if serial { 0 } else { kkc.div_ceil(TASK_COLUMNS) };
                 sized_list(&mut c.grad_blocks, blocks);
                 for (t, blk) in c.grad_blocks.iter_mut().enumerate() {

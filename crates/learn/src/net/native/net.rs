@@ -16,9 +16,11 @@
 //! around it, [`super::gemm::gemm_part`]), and the tasks depend on the
 //! shapes only, so the same inputs give bit-identical results at any thread count, and the
 //! same as a single pass. The direct kernels' weight gradient (a sum over the images too) runs
-//! in tasks of one tap each, and the ReLU and max-pool backward in tasks of images. The rest
-//! (dense layers, batch norms) runs on the calling thread in
-//! a fixed order; the learner runs the target network's pass beside the online ones ([`super::tasks::both`]).
+//! in tasks of one tap each, and the ReLU and max-pool backward in tasks of images; the dense
+//! layers ([`super::dense`]) and the batch norms' transposes ([`super::batchnorm`]) split their
+//! own work the same way. The learner runs a step's three forward passes side by side
+//! ([`super::tasks::both`]), the training pass on batch statistics computed beforehand
+//! ([`Arch::batch_moments`]).
 
 use super::batchnorm::{self, Mode};
 use super::direct::{self, Pass};
@@ -206,6 +208,16 @@ impl Arch {
         Ok(m)
     }
 
+    /// Each row's own part (its first `V` floats, without the `m` teammate blocks), contiguous,
+    /// into `out`: what the vector branch and its batch norm read.
+    fn own_part(&self, vectors: &[f32], m: usize, rows: usize, out: &mut Vec<f32>) {
+        let vl = self.shape.vector_len;
+        let width = vl + m * self.team.as_ref().map_or(0, |t| t.block);
+        for (o, row) in sized(out, rows * vl).chunks_exact_mut(vl).zip(vectors.chunks_exact(width)) {
+            o.copy_from_slice(&row[..vl]);
+        }
+    }
+
     /// The batch statistics of a training-mode pass over these inputs, into `moments`, and the
     /// running statistics in `stats` moved as that pass moves them: [`Arch::forward`] with
     /// `Mode::Given(moments)` then gives the bits of the pass with `Mode::Batch(stats)`, and a
@@ -227,9 +239,14 @@ impl Arch {
         }
         if let Some(bn) = &self.vec_bn {
             // The vector batch norm sees each row's own part, as the pass does.
-            let width = vl + m * self.team.as_ref().map_or(0, |t| t.block);
-            let own: Vec<f32> = vectors.chunks_exact(width).flat_map(|row| &row[..vl]).copied().collect();
-            batchnorm::batch_moments(bn, stats, &own, (rows, vl, 1), moments);
+            let mut own = Vec::new();
+            let own = if self.team.is_some() {
+                self.own_part(vectors, m, rows, &mut own);
+                &own[..]
+            } else {
+                vectors
+            };
+            batchnorm::batch_moments(bn, stats, own, (rows, vl, 1), moments);
         }
         Ok(())
     }
@@ -346,11 +363,7 @@ impl Arch {
         }
         // Vector branch, on the rows' own part.
         let vectors = if let Some(t) = &self.team {
-            let width = vl + m * t.block;
-            let own = sized(&mut c.own, rows * vl);
-            for (o, row) in own.chunks_exact_mut(vl).zip(vectors.chunks_exact(width)) {
-                o.copy_from_slice(&row[..vl]);
-            }
+            self.own_part(vectors, m, rows, &mut c.own);
             t.forward(params, vectors, vl, rows, &mut c.team, sized(&mut c.team_out, rows * self.team_features()));
             &c.own[..]
         } else {

@@ -77,7 +77,7 @@ fn moments(
             (stats[bn.mean + ch] as f64, 1.0 / (stats[bn.var + ch] as f64 + EPS).sqrt())
         }
         (Some(bn), Mode::Batch(stats)) => {
-            let (mean, sq) = batch_sums(x, n, c, hw, ch);
+            let (mean, sq) = batch_sums(x, n, c * hw, hw, ch);
             return update_running(bn, stats, ch, mean, sq, count);
         }
         (Some(bn), Mode::Given(m)) => return m[bn.mean + ch],
@@ -85,10 +85,12 @@ fn moments(
     (mean as f32, invstd as f32)
 }
 
-/// The batch's mean of channel `ch` of `x` (`[n, c, hw]`) and the sum of squared deviations
-/// from it, in `f64`, image by image in order.
-fn batch_sums(x: &[f32], n: usize, c: usize, hw: usize, ch: usize) -> (f64, f64) {
-    let plane = |b: usize| &x[(b * c + ch) * hw..(b * c + ch + 1) * hw];
+/// The batch's mean of channel `ch` of `x` (`n` images of `c` channels of `hw` floats, image
+/// `b` starting at `b · row`: `row = c · hw` when they are packed, more when each row carries
+/// other data after them) and the sum of squared deviations from it, in `f64`, image by image
+/// in order.
+fn batch_sums(x: &[f32], n: usize, row: usize, hw: usize, ch: usize) -> (f64, f64) {
+    let plane = |b: usize| &x[b * row + ch * hw..b * row + (ch + 1) * hw];
     let sum: f64 = (0..n).map(|b| plane(b).iter().map(|&v| v as f64).sum::<f64>()).sum();
     let mean = sum / (n * hw) as f64;
     let sq: f64 = (0..n).map(|b| plane(b).iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>()).sum();
@@ -107,19 +109,20 @@ fn update_running(bn: &BatchNorm, stats: &mut [f32], ch: usize, mean: f64, sq: f
     (mean as f32, (1.0 / (sq / count as f64 + EPS).sqrt()) as f32)
 }
 
-/// Training mode's `(μ, 1/σ)` of every channel of `x` (`[n, c, hw]`) into `out` (at
-/// `bn.mean + ch`), the running averages in `stats` moved as a pass in [`Mode::Batch`] moves
-/// them: a pass in [`Mode::Given`] on `out` then normalises with the same numbers. The
-/// channels' sums run in tasks of one channel each.
+/// Training mode's `(μ, 1/σ)` of every channel of `x` (`[n, c, hw]`, image `b` starting at
+/// `b · row`, so the rows' own part of a vector input with teammate blocks after it is read in
+/// place) into `out` (at `bn.mean + ch`), the running averages in `stats` moved as a pass in
+/// [`Mode::Batch`] moves them: a pass in [`Mode::Given`] on `out` then normalises with the same
+/// numbers. The channels' sums run in tasks of one channel each.
 pub fn batch_moments(
     bn: &BatchNorm,
     stats: &mut [f32],
     x: &[f32],
-    (n, c, hw): (usize, usize, usize),
+    (n, c, hw, row): (usize, usize, usize, usize),
     out: &mut [(f32, f32)],
 ) {
     let mut sums = vec![(0.0f64, 0.0f64); c];
-    run_tasks(sums.iter_mut().enumerate().collect(), |(ch, s)| *s = batch_sums(x, n, c, hw, ch));
+    run_tasks(sums.iter_mut().enumerate().collect(), |(ch, s)| *s = batch_sums(x, n, row, hw, ch));
     for (ch, (mean, sq)) in sums.into_iter().enumerate() {
         out[bn.mean + ch] = update_running(bn, stats, ch, mean, sq, n * hw);
     }

@@ -181,8 +181,9 @@ impl Arch {
             && (l == 0 || direct::supports(b.c_in))
     }
 
-    /// The teammate blocks per row of inputs that fit the network and its statistics buffer
-    /// (of `n_stats` floats), in training mode if `training`.
+    /// Whether the inputs fit the network (`rows` image inputs, and vector rows of `V` floats
+    /// and whole teammate blocks) and its statistics buffer (of `n_stats` floats), in training
+    /// mode if `training`.
     fn check_inputs(
         &self,
         n_stats: usize,
@@ -190,7 +191,7 @@ impl Arch {
         images: &[f32],
         vectors: &[f32],
         rows: usize,
-    ) -> Result<usize, BadInput> {
+    ) -> Result<(), BadInput> {
         if n_stats != self.n_stats {
             return Err(BadInput(format!("{n_stats} running statistics, the network has {}", self.n_stats)));
         }
@@ -201,18 +202,18 @@ impl Arch {
                 images.len()
             )));
         }
-        let m = self.teammates_in(vectors.len(), rows).map_err(BadInput)?;
+        self.teammates_in(vectors.len(), rows).map_err(BadInput)?;
         if training && rows < 2 && self.vec_bn.is_some() {
             return Err(BadInput("training-mode batch norm needs at least 2 rows".into()));
         }
-        Ok(m)
+        Ok(())
     }
 
-    /// Each row's own part (its first `V` floats, without the `m` teammate blocks), contiguous,
-    /// into `out`: what the vector branch and its batch norm read.
-    fn own_part(&self, vectors: &[f32], m: usize, rows: usize, out: &mut Vec<f32>) {
-        let vl = self.shape.vector_len;
-        let width = vl + m * self.team.as_ref().map_or(0, |t| t.block);
+    /// Each row's own part (its first `V` floats, without its teammate blocks), contiguous,
+    /// into `out`: what the vector branch and its batch norm read ([`Arch::batch_moments`]
+    /// reads it in place).
+    fn own_part(&self, vectors: &[f32], rows: usize, out: &mut Vec<f32>) {
+        let (vl, width) = (self.shape.vector_len, vectors.len() / rows);
         for (o, row) in sized(out, rows * vl).chunks_exact_mut(vl).zip(vectors.chunks_exact(width)) {
             o.copy_from_slice(&row[..vl]);
         }
@@ -231,22 +232,16 @@ impl Arch {
         moments: &mut Vec<(f32, f32)>,
     ) -> Result<(), BadInput> {
         let (ch, s, vl) = (self.shape.channels, self.shape.size, self.shape.vector_len);
-        let m = self.check_inputs(stats.len(), true, images, vectors, rows)?;
+        self.check_inputs(stats.len(), true, images, vectors, rows)?;
         moments.clear();
         moments.resize(self.n_stats, (0.0, 1.0));
         if let Some(bn) = &self.img_bn {
-            batchnorm::batch_moments(bn, stats, images, (rows, ch, s * s), moments);
+            batchnorm::batch_moments(bn, stats, images, (rows, ch, s * s, ch * s * s), moments);
         }
         if let Some(bn) = &self.vec_bn {
-            // The vector batch norm sees each row's own part, as the pass does.
-            let mut own = Vec::new();
-            let own = if self.team.is_some() {
-                self.own_part(vectors, m, rows, &mut own);
-                &own[..]
-            } else {
-                vectors
-            };
-            batchnorm::batch_moments(bn, stats, own, (rows, vl, 1), moments);
+            // The vector batch norm sees each row's own part, as the pass does: its first `V`
+            // floats, read in place (a row is `V` floats and its teammate blocks).
+            batchnorm::batch_moments(bn, stats, vectors, (rows, vl, 1, vectors.len() / rows), moments);
         }
         Ok(())
     }
@@ -269,7 +264,7 @@ impl Arch {
         if params.len() != self.n_params {
             return Err(BadInput(format!("{} parameters, the network has {}", params.len(), self.n_params)));
         }
-        let m = self.check_inputs(stats.len(), stats.is_training(), images, vectors, rows)?;
+        self.check_inputs(stats.len(), stats.is_training(), images, vectors, rows)?;
         c.rows = rows;
         let mut stats = stats;
         let n_img = rows * s * s;
@@ -363,7 +358,7 @@ impl Arch {
         }
         // Vector branch, on the rows' own part.
         let vectors = if let Some(t) = &self.team {
-            self.own_part(vectors, m, rows, &mut c.own);
+            self.own_part(vectors, rows, &mut c.own);
             t.forward(params, vectors, vl, rows, &mut c.team, sized(&mut c.team_out, rows * self.team_features()));
             &c.own[..]
         } else {

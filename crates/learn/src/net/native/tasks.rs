@@ -50,12 +50,16 @@ pub fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> 
 }
 
 /// Runs `f` with every pass it makes on this thread, task by task in order (the same results
-/// as in parallel).
+/// as in parallel). The thread's mode before is restored however `f` ends, a panic included.
 pub fn serially<R>(f: impl FnOnce() -> R) -> R {
-    let before = SERIAL.replace(true);
-    let r = f();
-    SERIAL.set(before);
-    r
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SERIAL.set(self.0);
+        }
+    }
+    let _restore = Restore(SERIAL.replace(true));
+    f()
 }
 
 /// Whether this thread runs its passes' tasks itself, in order ([`serially`]).

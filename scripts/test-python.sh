@@ -18,5 +18,5 @@ rm -f "$wheels"/firefront-*.whl
 (cd "$root/python" && "$venv/bin/maturin" build --release --quiet --interpreter "$venv/bin/python" --out "$wheels")
 "$venv/bin/pip" install --quiet --no-deps --force-reinstall "$wheels"/firefront-*.whl
 cd "$root"
-# --durations: the slowest tests, to keep CI under its 40 minutes.
+# --durations: the slowest tests, to keep CI under its 25 minutes.
 exec "$venv/bin/python" -m pytest python/tests -q --durations=8 "$@"

@@ -10,7 +10,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$here/setup.sh"
 source "$here/env.sh"
 cd "$root"
-# Each phase's header says how long the run has taken so far (CI must stay under 40 minutes).
+# Each phase's header says how long the run has taken so far (CI must stay under 25 minutes).
 phase() { echo "== $1 (at $((SECONDS / 60)) min $((SECONDS % 60)) s)" >&2; }
 phase "cargo fmt --all --check"
 cargo fmt --all --check

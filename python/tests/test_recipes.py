@@ -8,6 +8,7 @@ code follows the docs line by line; only the sizes are smaller."""
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -19,6 +20,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 import firefront
 
 TINY = {"size": 8, "scales": [4], "length": 40}
+
+
+@pytest.fixture(autouse=True)
+def sb3_logs_in_tmp_path(tmp_path, monkeypatch):
+    """SB3's `learn` makes a log folder per call (`SB3_LOGDIR`, else a new `SB3-<time>` folder in
+    the system's temporary directory, never removed): here it goes in the test's own
+    `tmp_path`, which pytest cleans up."""
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path / "sb3"))
 
 
 class Losses(BaseCallback):
@@ -186,6 +195,8 @@ def test_rllib_multi_agent_ppo_shared_policy(local_ray):
         assert 0.0 <= score <= 1.0
     finally:
         algo.stop()
+        # RLlib makes a results folder per algorithm in ~/ray_results; this one is the test's.
+        shutil.rmtree(algo.logdir, ignore_errors=True)
 
 
 def test_rllib_default_cnn_takes_the_image_format(local_ray):

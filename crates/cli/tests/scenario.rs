@@ -34,6 +34,38 @@ fn eval_in_scenarios_reports_false_flags_and_the_scenario() {
     assert_ne!(paper["scores"], sensing["scores"]);
 }
 
+/// Every scenario file the repository ships (the public suite, `train/`, `stress/`) loads, is
+/// named by its file, and changes the world: only `nominal` plays the paper's episodes, so a
+/// file whose keys were all misspelt into defaults would not pass unnoticed.
+#[test]
+fn every_shipped_scenario_loads_and_changes_the_world() {
+    let paper = eval_json(&[]);
+    let mut seen = 0;
+    for dir in ["scenarios", "scenarios/train", "scenarios/stress"] {
+        let mut files: Vec<_> = std::fs::read_dir(repo(dir))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        assert!(!files.is_empty(), "no scenarios in {dir}");
+        for file in files {
+            let name = file.file_stem().unwrap().to_str().unwrap().to_string();
+            let run = eval_json(&["--scenario", file.to_str().unwrap()]);
+            assert_eq!(run["scenario"], name.as_str(), "{}", file.display());
+            let same = run["scores"] == paper["scores"];
+            assert_eq!(
+                same,
+                dir == "scenarios" && name == "nominal",
+                "{}: the paper's episodes or not",
+                file.display()
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen >= 30, "{seen} scenario files");
+}
+
 #[test]
 fn ranges_are_drawn_per_episode_and_errors_name_the_key() {
     let dir = tempfile::tempdir().unwrap();

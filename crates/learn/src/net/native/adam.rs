@@ -31,17 +31,40 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
     // libtorch casts each scalar operand to the tensor's f32.
     let (b1, b2, one_b1, one_b2) = (h.beta1 as f32, h.beta2 as f32, (1.0 - h.beta1) as f32, (1.0 - h.beta2) as f32);
     let (bc2, eps, lr_bc1, scale) = (bc2 as f32, h.eps as f32, (h.lr / bc1) as f32, grad_scale as f32);
-    let scaled = grad_scale != 1.0;
+    let k = Coeffs { b1, b2, one_b1, one_b2, bc2, eps, lr_bc1, scale: (grad_scale != 1.0).then_some(scale) };
     let tasks = params.chunks_mut(CHUNK).zip(grads.chunks(CHUNK)).zip(m.chunks_mut(CHUNK).zip(v.chunks_mut(CHUNK)));
-    run_tasks(tasks.collect(), |((params, grads), (m, v))| {
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
-            let g = if scaled { g * scale } else { g };
-            *m = *m * b1 + g * one_b1;
-            *v = *v * b2 + g * g * one_b2;
-            let denom = (*v / bc2).sqrt() + eps;
-            *p -= *m / denom * lr_bc1;
-        }
-    });
+    run_tasks(tasks.collect(), |((params, grads), (m, v))| update_chunk(k, params, grads, m, v));
+}
+
+/// [`update`]'s coefficients, in `f32` (libtorch's scalar operands); `scale` is `None` for
+/// an unclipped gradient.
+#[derive(Clone, Copy)]
+struct Coeffs {
+    b1: f32,
+    b2: f32,
+    one_b1: f32,
+    one_b2: f32,
+    bc2: f32,
+    eps: f32,
+    lr_bc1: f32,
+    scale: Option<f32>,
+}
+
+/// One task's elements of [`update`]. A function of values rather than the loop inside the
+/// task's closure: there its coefficients are read through the closure's references and LLVM
+/// keeps the loop scalar (docs/performance.md); here it vectorises. Elementwise, so the same
+/// bits either way.
+fn update_chunk(k: Coeffs, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let g = match k.scale {
+            Some(scale) => g * scale,
+            None => g,
+        };
+        *m = *m * k.b1 + g * k.one_b1;
+        *v = *v * k.b2 + g * g * k.one_b2;
+        let denom = (*v / k.bc2).sqrt() + k.eps;
+        *p -= *m / denom * k.lr_bc1;
+    }
 }
 
 /// The sum of squares of the trainable variables' gradients, each variable's in `f64` and

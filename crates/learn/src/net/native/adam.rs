@@ -29,9 +29,16 @@ pub fn update(h: &Hyper, step: i64, params: &mut [f32], grads: &[f32], m: &mut [
     let bc1 = 1.0 - h.beta1.powi(step as i32);
     let bc2 = 1.0 - h.beta2.powi(step as i32);
     // libtorch casts each scalar operand to the tensor's f32.
-    let (b1, b2, one_b1, one_b2) = (h.beta1 as f32, h.beta2 as f32, (1.0 - h.beta1) as f32, (1.0 - h.beta2) as f32);
-    let (bc2, eps, lr_bc1, scale) = (bc2 as f32, h.eps as f32, (h.lr / bc1) as f32, grad_scale as f32);
-    let k = Coeffs { b1, b2, one_b1, one_b2, bc2, eps, lr_bc1, scale: (grad_scale != 1.0).then_some(scale) };
+    let k = Coeffs {
+        b1: h.beta1 as f32,
+        b2: h.beta2 as f32,
+        one_b1: (1.0 - h.beta1) as f32,
+        one_b2: (1.0 - h.beta2) as f32,
+        bc2: bc2 as f32,
+        eps: h.eps as f32,
+        lr_bc1: (h.lr / bc1) as f32,
+        scale: (grad_scale != 1.0).then_some(grad_scale as f32),
+    };
     let tasks = params.chunks_mut(CHUNK).zip(grads.chunks(CHUNK)).zip(m.chunks_mut(CHUNK).zip(v.chunks_mut(CHUNK)));
     run_tasks(tasks.collect(), |((params, grads), (m, v))| update_chunk(k, params, grads, m, v));
 }

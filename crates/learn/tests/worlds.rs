@@ -128,3 +128,32 @@ fn bad_mixtures_are_refused_naming_the_key() {
     assert!(e.contains("--scenario") && e.contains("train.scenarios"), "{e}");
     assert!(!dir.path().join("run").join("worlds").exists(), "nothing kept of a refused run");
 }
+
+#[test]
+fn a_widening_schedule_starts_in_the_first_world_resumes_exactly_and_cannot_change() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = mixture(dir.path());
+    cfg.train.widen_episodes = 6;
+    cfg.validate().unwrap();
+    // Episode 0 plays the first world; the worlds of the episodes from 6 on are the mixture's.
+    let worlds = Worlds::of_run(&cfg, &dir.path().join("unused"), false).unwrap();
+    let seed = |e| train_seed(cfg.seed, e);
+    assert_eq!(worlds.pick_at(seed(0), 0), 0);
+    assert!((6..64).all(|e| worlds.pick_at(seed(e), e) == worlds.pick(seed(e))));
+    // Exact through a resume inside the schedule (the tiny run's six episodes, resumed at four).
+    let part = assert_resume_exact(&cfg, dir.path());
+    // Another schedule on --resume: refused, naming the key.
+    let mut other = cfg.clone();
+    other.train.widen_episodes = 5;
+    let mut r = args(write_config(dir.path(), &other), part);
+    r.resume = true;
+    r.episodes = Some(7);
+    let e = format!("{:#}", firefront_learn::train(&r, &mut NoProgress).unwrap_err());
+    assert!(e.contains("train.widen_episodes"), "{e}");
+    // A schedule needs a mixture to widen.
+    let mut single = cfg.clone();
+    single.train.scenarios.truncate(1);
+    let e = format!("{:#}", single.validate().unwrap_err());
+    assert!(e.contains("train.widen_episodes") && e.contains("two worlds"), "{e}");
+}

@@ -220,6 +220,16 @@ pub struct RunConfig {
     /// directory. Empty: every episode in `env`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub scenarios: Vec<ScenarioShare>,
+    /// Widening domain randomisation over `train.scenarios` (issue 34, ours; curriculum DR): the
+    /// first file's world is where the run starts, and every other world's weight grows in
+    /// proportion to the episode's index `e` (from 0) up to its full weight at `e =
+    /// widen_episodes`: weight × min(1, e / widen_episodes), the first world's weight fixed. So
+    /// episode 0 plays the first world only, and from episode `widen_episodes` on each episode
+    /// draws its world exactly as without the schedule (the same draw from the same stream).
+    /// Validation always plays the whole mixture. Needs at least two worlds; cannot change on
+    /// `--resume`. 0: every world at its full weight from the first episode (uniform DR).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub widen_episodes: u64,
     /// A checkpoint (and `model/`) is written every this many episodes and at the end; a
     /// resumed run loses at most this many episodes.
     pub checkpoint_every: u64,
@@ -285,6 +295,7 @@ impl Default for RunConfig {
             eval_sizes: Vec::new(),
             team_sizes: Vec::new(),
             scenarios: Vec::new(),
+            widen_episodes: 0,
             checkpoint_every: 50,
             threads: 1,
             init_from: None,

@@ -205,6 +205,14 @@ impl TrainConfig {
                 format!("[{k}] ({}): weight must be in (0, 1e6], got {}", share.file.display(), share.weight),
             )?;
         }
+        check(
+            t.widen_episodes == 0 || t.scenarios.len() >= 2,
+            "train.widen_episodes",
+            format!(
+                "widens train.scenarios from its first world to the others, so it needs at least two worlds (got {})",
+                t.scenarios.len()
+            ),
+        )?;
         check(t.checkpoint_every >= 1, "train.checkpoint_every", "must be ≥ 1")?;
         check(t.threads <= 256, "train.threads", "at most 256")?;
         if !self.method.parts().any_team_size {

@@ -269,7 +269,8 @@ fn refill(
             break;
         }
         let seed = train_seed(cfg.seed ^ REFILL_SEED_MIX, (episode << 20).wrapping_add(k));
-        let (env, obs) = &mut envs[team_size(envs.len(), seed)][worlds.pick(seed)];
+        // The worlds of the resumed episode's point of the widening schedule, if any.
+        let (env, obs) = &mut envs[team_size(envs.len(), seed)][worlds.pick_at(seed, episode)];
         learner.refill_episode(env, seed, obs)?;
         played += cfg.env.episode.length as u64;
     }
@@ -283,7 +284,7 @@ fn refill(
 
 /// Checks that a resumed run uses the checkpoint's config (only the `[train]` table may change).
 fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
-    let sections: [(&str, bool); 12] = [
+    let sections: [(&str, bool); 13] = [
         ("method", old.method == new.method),
         ("seed", old.seed == new.seed),
         // A scenario's draws are not in the checkpoint's config: they come from the run's own
@@ -301,6 +302,8 @@ fn check_same_run(old: &TrainConfig, new: &TrainConfig) -> anyhow::Result<()> {
         ("train.team_sizes", old.team_sizes() == new.team_sizes()),
         // The worlds' frames are in the memories, their draws in the episodes still to come.
         ("train.scenarios", old.train.scenarios == new.train.scenarios),
+        // The schedule's worlds are drawn by the episodes still to come.
+        ("train.widen_episodes", old.train.widen_episodes == new.train.widen_episodes),
     ];
     for (name, same) in sections {
         if !same {
@@ -477,7 +480,7 @@ pub fn train(args: &TrainOptions, progress: &mut dyn Progress) -> anyhow::Result
     while episode < cfg.train.episodes {
         let seed = train_seed(cfg.seed, episode);
         let t0 = Instant::now();
-        let (env, obs) = &mut envs[team_size(sizes.len(), seed)][worlds.pick(seed)];
+        let (env, obs) = &mut envs[team_size(sizes.len(), seed)][worlds.pick_at(seed, episode)];
         let stats = learner.play_episode(env, seed, obs)?;
         let dt = t0.elapsed().as_secs_f64().max(1e-9);
         episode += 1;

@@ -36,12 +36,17 @@ pub struct Worlds {
     pub envs: Vec<EnvConfig>,
     /// Cumulative normalised weights, the last exactly 1.
     cumulative: Vec<f64>,
+    /// The weights as given (`train.scenarios`), for the widening schedule.
+    weights: Vec<f64>,
+    /// `train.widen_episodes`: the training episodes over which the worlds after the first
+    /// reach their weights (0: none, every world at its weight from the start).
+    widen: u64,
 }
 
 impl Worlds {
     /// The one world `env`.
     pub fn single(env: &EnvConfig) -> Self {
-        Self { names: vec!["env".into()], envs: vec![env.clone()], cumulative: vec![1.0] }
+        Self { names: vec!["env".into()], envs: vec![env.clone()], cumulative: vec![1.0], weights: vec![1.0], widen: 0 }
     }
 
     /// Whether the run has several worlds (`train.scenarios`).
@@ -52,12 +57,30 @@ impl Worlds {
     /// Which world the episode of `seed` plays: by the weights, from the seed's own stream; the
     /// only one without a mixture (no draw).
     pub fn pick(&self, seed: u64) -> usize {
+        self.pick_by(seed, &self.cumulative)
+    }
+
+    /// Which world the training episode of `seed`, the run's episode `episode` (from 0), plays:
+    /// [`Worlds::pick`] by the weights of the widening schedule (`train.widen_episodes`, the
+    /// config's doc): the same draw from the same stream, the worlds after the first weighted by
+    /// `min(1, episode / widen)`; exactly [`Worlds::pick`] without a schedule or once it is over.
+    pub fn pick_at(&self, seed: u64, episode: u64) -> usize {
+        if self.widen == 0 || episode >= self.widen {
+            return self.pick(seed);
+        }
+        let s = episode as f64 / self.widen as f64;
+        let widened: Vec<f64> = self.weights.iter().enumerate().map(|(k, &w)| if k == 0 { w } else { w * s }).collect();
+        self.pick_by(seed, &cumulative(&widened))
+    }
+
+    /// The world whose interval of `cumulative` holds the seed's uniform draw.
+    fn pick_by(&self, seed: u64, cumulative: &[f64]) -> usize {
         use rand::RngExt;
         if self.envs.len() <= 1 {
             return 0;
         }
         let u: f64 = firefront_sim::seeds::stream(seed, WORLD_STREAM).random();
-        self.cumulative.iter().position(|&c| u < c).unwrap_or(self.envs.len() - 1)
+        cumulative.iter().position(|&c| u < c).unwrap_or(self.envs.len() - 1)
     }
 
     /// Whether any world restricts communication in some episodes (SPEC §8), drawn or not.
@@ -148,7 +171,7 @@ impl Worlds {
             envs.push(env);
             weights.push(share.weight);
         }
-        Ok(Self { names, envs, cumulative: cumulative(&weights) })
+        Ok(Self { names, envs, cumulative: cumulative(&weights), weights, widen: cfg.train.widen_episodes })
     }
 
     /// Keeps the text of every file of `cfg.train.scenarios` in `out/worlds/` (a new run only;
@@ -222,7 +245,24 @@ mod tests {
             names: (0..weights.len()).map(|k| format!("w{k}")).collect(),
             envs: vec![EnvConfig::default(); weights.len()],
             cumulative: cumulative(weights),
+            weights: weights.to_vec(),
+            widen: 0,
         }
+    }
+
+    #[test]
+    fn a_widening_schedule_starts_in_the_first_world_and_ends_in_the_mixture() {
+        let w = Worlds { widen: 100, ..mixture(&[1.0, 1.0, 2.0]) };
+        // Episode 0: the first world alone; from episode 100 on: the mixture's own draw.
+        assert!((0..500u64).all(|s| w.pick_at(s, 0) == 0));
+        assert!((0..500u64).all(|s| w.pick_at(s, 100) == w.pick(s) && w.pick_at(s, 7000) == w.pick(s)));
+        assert!((0..500u64).any(|s| w.pick(s) != 0));
+        // Halfway: weights 1, 0.5, 1, so the first world gets 1 / 2.5 = 40 % of the episodes.
+        let first = (0..5000u64).filter(|&s| w.pick_at(s, 50) == 0).count();
+        assert!((1850..2150).contains(&first), "{first} of 5000 at 40 %");
+        // A world of the schedule is one the mixture can draw; no schedule: the mixture's draw.
+        assert!((0..500u64).all(|s| w.pick_at(s, 30) < 3));
+        assert!((0..500u64).all(|s| mixture(&[1.0, 1.0, 2.0]).pick_at(s, 3) == w.pick(s)));
     }
 
     #[test]

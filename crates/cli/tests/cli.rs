@@ -620,6 +620,9 @@ fn suite_bad_input_gives_clear_errors() {
     let dir = tiny_scenarios("bad");
     std::fs::write(dir.join("scenarios/typo.toml"), "[env.sensor]\ndetektion = 0.9\n").unwrap();
     std::fs::create_dir_all(dir.join("empty")).unwrap();
+    // A model whose config has a key this binary does not know (a later binary's, or a typo).
+    std::fs::create_dir_all(dir.join("later")).unwrap();
+    std::fs::write(dir.join("later/config.toml"), "[train]\nwiden_faster = 3\n").unwrap();
     let path = |p: &str| dir.join(p).to_str().unwrap().to_string();
     let cases = [
         (vec!["--scenarios".to_string(), path("missing.toml")], "no scenario file or directory".to_string()),
@@ -628,6 +631,10 @@ fn suite_bad_input_gives_clear_errors() {
         (
             vec!["--scenarios".into(), path("scenarios/a.toml"), "--policies".into(), "nope".into()],
             "unknown policy `nope`".into(),
+        ),
+        (
+            vec!["--scenarios".into(), path("scenarios/a.toml"), "--policies".into(), path("later")],
+            "widen_faster".into(),
         ),
         (vec!["--scenarios".into(), path("scenarios/a.toml"), "--episodes".into(), "0".into()], "--episodes".into()),
         (vec!["--scenarios".into(), path("scenarios/a.toml"), "--agents".into(), "0".into()], "--agents".into()),

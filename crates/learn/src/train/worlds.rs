@@ -4,9 +4,10 @@
 //! Each scenario applies over the config's `env` ([`Scenario::apply`]), so every world keeps the
 //! run's UAV type, grid, observation and episode: one network and one replay memory per team
 //! size serve all of them. An episode's world is drawn from the episode seed's own stream
-//! ([`WORLD_STREAM`]) by the weights, then its ranges from the same seed as the environment
-//! draws them at reset; so a resumed run plays the same worlds, and a validation seed always
-//! the same world. The files are kept in the run directory (`OUT/worlds/`), which `--resume`
+//! ([`WORLD_STREAM`]) by the weights (early in a run with `train.widen_episodes`, by the
+//! widening schedule's: [`Worlds::pick_at`]), then its ranges from the same seed as the
+//! environment draws them at reset; so a resumed run plays the same worlds, and a validation
+//! seed always the same world. The files are kept in the run directory (`OUT/worlds/`), which `--resume`
 //! reads: a changed file is an error, as a changed `train.scenarios` is.
 //!
 //! Where some worlds restrict communication (SPEC §8) and others do not, the replay memories

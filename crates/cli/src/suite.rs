@@ -432,12 +432,6 @@ fn candidates(args: &SuiteArgs) -> Result<(Vec<Candidate>, Vec<String>)> {
         }
         let name = dir.file_name().map_or_else(|| p.to_string(), |n| n.to_string_lossy().into());
         let model = read_model(&name, dir).with_context(|| format!("cannot read the model {p}"))?;
-        // A named model whose config this binary cannot read would only fill its row with notes.
-        let config = dir.join("config.toml");
-        std::fs::read_to_string(&config)
-            .map_err(anyhow::Error::from)
-            .and_then(|text| Ok(firefront_learn::config::TrainConfig::from_toml_str(&text, &config)?))
-            .with_context(|| format!("cannot read the model {p}"))?;
         out.push(Candidate { name, policy: p.into(), model: Some(model), explicit: true });
     }
     Ok((out, Vec::new()))

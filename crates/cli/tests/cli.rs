@@ -197,6 +197,11 @@ fn report_on_a_tiny_config() {
     )
     .unwrap();
     std::fs::write(models.join("indi-broken/model.safetensors"), b"not a network").unwrap();
+    // A network whose config has a key this binary does not know (a later binary's): skipped
+    // once with the key named, not a row of failed cells.
+    std::fs::create_dir_all(models.join("msta-later")).unwrap();
+    std::fs::write(models.join("msta-later/config.toml"), format!("later_key = 1\n{cfg}")).unwrap();
+    std::fs::copy(shipped_model().join("model.safetensors"), models.join("msta-later/model.safetensors")).unwrap();
     // The same network as if trained under restricted communication (SPEC §8): Fig. 8's, not
     // Figs. 6 and 7's, and evaluated under perfect communication in Table 5 all the same.
     std::fs::create_dir_all(models.join("msta-r")).unwrap();
@@ -284,6 +289,8 @@ fn report_on_a_tiny_config() {
         "- Across the suite: `",
         "- `calm`: `",
         "- note: skipped, cannot be read: ",
+        "msta-later",
+        "later_key",
         "Reproduce: `firefront suite --uav fixed-wing --agents 3 --episodes 2 --scenarios ",
     ] {
         assert!(md.contains(needle), "missing `{needle}` in:\n{md}");

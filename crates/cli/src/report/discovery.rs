@@ -136,14 +136,13 @@ pub fn read_model(name: &str, path: &Path) -> Result<Model> {
     // training-seed run may be shorter than the shipped one: each network is its own run's best
     // on validation seeds) and how the step is computed (dqn.backend, train.threads: the same
     // algorithm, other fp32 rounding and speed).
-    let parsed = TrainConfig::from_toml_str(&text, &path.join("config.toml")).ok();
-    let restricted = parsed.as_ref().is_some_and(|c| !c.env.comm.is_full());
-    let multi_size = parsed.as_ref().is_some_and(|c| c.team_sizes().len() > 1);
-    let spreads = parsed.as_ref().is_some_and(|c| c.act.spread.is_some());
-    let mut key = match &parsed {
-        Some(cfg) => toml::from_str::<toml::Table>(&cfg.to_toml()).unwrap_or_else(|_| v.clone()),
-        None => v.clone(),
-    };
+    // A config this binary cannot read (a later binary's key, a typo) makes a model that no
+    // evaluation could load: refused here, once, not in every cell of a report or suite.
+    let parsed = TrainConfig::from_toml_str(&text, &path.join("config.toml"))?;
+    let restricted = !parsed.env.comm.is_full();
+    let multi_size = parsed.team_sizes().len() > 1;
+    let spreads = parsed.act.spread.is_some();
+    let mut key = toml::from_str::<toml::Table>(&parsed.to_toml()).unwrap_or_else(|_| v.clone());
     key.remove("seed");
     if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
         train.remove("episodes");

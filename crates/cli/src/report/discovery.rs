@@ -142,7 +142,8 @@ pub fn read_model(name: &str, path: &Path) -> Result<Model> {
     let restricted = !parsed.env.comm.is_full();
     let multi_size = parsed.team_sizes().len() > 1;
     let spreads = parsed.act.spread.is_some();
-    let mut key = toml::from_str::<toml::Table>(&parsed.to_toml()).unwrap_or_else(|_| v.clone());
+    let mut key: toml::Table =
+        toml::from_str(&parsed.to_toml()).context("a parsed config.toml did not write back as TOML")?;
     key.remove("seed");
     if let Some(train) = key.get_mut("train").and_then(|t| t.as_table_mut()) {
         train.remove("episodes");

@@ -261,8 +261,10 @@ mod tests {
         // Halfway: weights 1, 0.5, 1, so the first world gets 1 / 2.5 = 40 % of the episodes.
         let first = (0..5000u64).filter(|&s| w.pick_at(s, 50) == 0).count();
         assert!((1850..2150).contains(&first), "{first} of 5000 at 40 %");
-        // A world of the schedule is one the mixture can draw; no schedule: the mixture's draw.
-        assert!((0..500u64).all(|s| w.pick_at(s, 30) < 3));
+        // At episode 30: weights 1, 0.3, 0.6, so the first world gets 1 / 1.9 ≈ 53 %.
+        let first = (0..5000u64).filter(|&s| w.pick_at(s, 30) == 0).count();
+        assert!((2480..2780).contains(&first), "{first} of 5000 at 53 %");
+        // No schedule: the mixture's draw.
         assert!((0..500u64).all(|s| mixture(&[1.0, 1.0, 2.0]).pick_at(s, 3) == w.pick(s)));
     }
 
